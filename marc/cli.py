@@ -1,0 +1,157 @@
+"""Command line: ``marc run``, ``marc check``, ``marc schema``.
+
+Exit status: 0 success; 1 a controller's run failed or an expectation missed; 2 bad input
+(the scenario, an override or the plant parameters), with a one-line message and no
+traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any, Sequence
+
+from marc import __version__
+from marc.metrics import check_expectations
+from marc.plant import PlantError
+from marc.runner import run, with_plant
+from marc.scenario import Scenario, ScenarioError, load, schema_text
+
+__all__ = ["main", "format_table"]
+
+EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
+
+
+def format_table(summary: dict[str, Any]) -> str:
+    """Text table of a run: controller, RMSD and max |error| [rad], wall time [s].
+
+    Parameters
+    ----------
+    summary : dict
+        As returned by :func:`marc.runner.run`.
+
+    Returns
+    -------
+    str
+    """
+    p = summary["plant_params"]
+    lines = [f"scenario {summary['scenario']} on the {summary['plant']} plant: "
+             f"J = {p['J']:.4g} kg m^2, D = {p['D']:.4g} N m s/rad, U = {p['U']:.4g} N m, "
+             f"Coulomb = {p['coulomb']:.4g} N m; {summary['ticks']} ticks of "
+             f"{summary['duration'] / summary['ticks'] * 1e3:g} ms",
+             f"{'controller':<16} {'RMSD [rad]':>12} {'max |e| [rad]':>14} {'wall [s]':>9}"]
+    for name, r in summary["controllers"].items():
+        if "error" in r:
+            lines.append(f"{name:<16} FAILED: {r['error']}")
+        else:
+            lines.append(f"{name:<16} {r['rmsd']:>12.4e} {r['max_abs_error']:>14.4e} "
+                         f"{r['wall_s']:>9.2f}")
+    return "\n".join(lines)
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="marc",
+        description="Virtual test bench for multirate adaptive robust control of a tilting "
+                    "table: MuJoCo two-motor bench and the ideal model of eq. 2.",
+        epilog="Units are SI (rad, s, N m). Scenario keys: `marc schema`.")
+    parser.add_argument("--version", action="version", version=f"marc {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    def scenario_options(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--plant", choices=("bench", "ideal"),
+                       help="override plant.kind: the MuJoCo bench or the ideal model of eq. 2")
+        p.add_argument("--set", dest="overrides", action="append", default=[],
+                       metavar="KEY=VALUE",
+                       help="override a scenario key by its dotted path, value parsed as YAML, "
+                            "e.g. --set plant.coulomb=0.02 --set duration=2 "
+                            "--set controllers.PID.pole=40 (repeatable)")
+
+    p_run = sub.add_parser("run", help="run every controller of a scenario, print the table, "
+                                       "write summary.json and run.mcap",
+                           description="Run every controller of SCENARIO on its plant; print "
+                                       "RMSD and max |theta_d - theta| [rad]; write "
+                                       "DIR/summary.json and DIR/run.mcap.")
+    p_run.add_argument("scenario", type=Path, help="scenario YAML file")
+    p_run.add_argument("--out", type=Path, metavar="DIR",
+                       help="output folder (default: runs/<scenario name>/)")
+    scenario_options(p_run)
+
+    p_check = sub.add_parser("check", help="run scenarios and check their expect blocks",
+                             description="Run each SCENARIO and check its `expect` block; "
+                                         "exit 1 if any expectation misses or a run fails.")
+    p_check.add_argument("scenarios", type=Path, nargs="+", metavar="SCENARIO")
+    p_check.add_argument("--out", type=Path, metavar="DIR",
+                         help="also write each run to DIR/<scenario name>/")
+    scenario_options(p_check)
+
+    sub.add_parser("schema", help="print the scenario schema (keys, types, defaults, units)")
+    return parser
+
+
+def _load(path: Path, args: argparse.Namespace) -> Scenario:
+    return with_plant(load(path, args.overrides), args.plant)
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    scenario = _load(args.scenario, args)
+    out = args.out if args.out is not None else Path("runs") / scenario.name
+    summary = run(scenario, out)
+    print(format_table(summary))
+    print(f"wrote {out / 'summary.json'} and {out / 'run.mcap'}")
+    failed = [n for n, r in summary["controllers"].items() if "error" in r]
+    return EXIT_FAILED if failed else EXIT_OK
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    scenarios = [_load(path, args) for path in args.scenarios]     # all inputs first
+    status = EXIT_OK
+    for path, scenario in zip(args.scenarios, scenarios):
+        out = args.out / scenario.name if args.out is not None else None
+        summary = run(scenario, out)
+        outcomes = check_expectations(scenario, summary)
+        failed = [n for n, r in summary["controllers"].items() if "error" in r]
+        for name in failed:
+            print(f"FAIL {path}: {name}: {summary['controllers'][name]['error']}")
+        for o in outcomes:
+            print(f"{'ok  ' if o.ok else 'MISS'} {path}: {o.detail}"
+                  + (f"  [{o.expectation.why}]" if o.expectation.why else ""))
+        if not outcomes:
+            print(f"note {path}: no expectations to check")
+        if failed or not all(o.ok for o in outcomes):
+            status = EXIT_FAILED
+    return status
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``marc`` command.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        Arguments without the program name; ``sys.argv[1:]`` when None.
+
+    Returns
+    -------
+    int
+        Exit status.
+    """
+    args = _parser().parse_args(argv)
+    try:
+        if args.command == "run":
+            return _cmd_run(args)
+        if args.command == "check":
+            return _cmd_check(args)
+        print(schema_text(), end="")
+        return EXIT_OK
+    except (ScenarioError, PlantError) as exc:
+        print(f"marc: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("marc: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,180 @@
+"""MCAP run log: publish-only writer and a reader that survives a run cut short.
+
+One file per run. Per controller three channels, JSON messages with JSON Schemas whose
+descriptions carry the units, ``log_time`` = simulated time in ns (so Foxglove plots
+against simulated time):
+
+========================  ====================================================
+topic                     fields
+========================  ====================================================
+``/<name>/reference``     theta_d [rad], omega_d [rad/s], alpha_d [rad/s^2]
+``/<name>/measurement``   y (encoder) [rad], theta1, theta2 (true) [rad],
+                          error = theta_d - theta1 [rad]
+``/<name>/command``       u (applied) [N m], u_ff [N m], u_fb [N m]
+========================  ====================================================
+
+Every chunk the scheduler hands over (0.1 s of simulated time) is closed as an MCAP chunk
+and flushed to the file, so a run that dies keeps everything up to its last chunk; the
+reader falls back to streaming when the file has no footer or summary.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+from mcap.exceptions import McapError
+from mcap.reader import NonSeekingReader, make_reader
+from mcap.writer import CompressionType, Writer
+
+__all__ = ["GROUPS", "McapLog", "read_log"]
+
+_UNITS = {"theta_d": ("rad", "desired angle"), "omega_d": ("rad/s", "desired velocity"),
+          "alpha_d": ("rad/s^2", "desired acceleration"),
+          "y": ("rad", "encoder reading of motor 1 (quantized, noisy)"),
+          "theta1": ("rad", "true angle of motor 1"), "theta2": ("rad", "true angle of motor 2"),
+          "error": ("rad", "tracking error theta_d - theta1"),
+          "u": ("N m", "applied total torque (after limits)"),
+          "u_ff": ("N m", "feedforward torque"), "u_fb": ("N m", "feedback torque")}
+
+GROUPS: dict[str, tuple[str, ...]] = {
+    "reference": ("theta_d", "omega_d", "alpha_d"),
+    "measurement": ("y", "theta1", "theta2", "error"),
+    "command": ("u", "u_ff", "u_fb"),
+}
+"""Channel group -> fields, in message order."""
+
+
+def _schema(group: str) -> bytes:
+    props = {f: {"type": "number", "description": f"{_UNITS[f][1]} [{_UNITS[f][0]}]"}
+             for f in GROUPS[group]}
+    return json.dumps({"title": f"marc.{group}", "type": "object", "properties": props,
+                       "required": list(props)}).encode()
+
+
+def _rows(fields: tuple[str, ...], columns: list[np.ndarray]) -> list[bytes]:
+    """JSON objects of one row each; non-finite numbers become null (JSON has no NaN)."""
+    if all(np.isfinite(c).all() for c in columns):
+        template = "{" + ",".join(f'"{f}":%r' for f in fields) + "}"
+        return [(template % row).encode() for row in zip(*(c.tolist() for c in columns))]
+    return [json.dumps({f: (v if math.isfinite(v) else None) for f, v in zip(fields, row)}).encode()
+            for row in zip(*(c.tolist() for c in columns))]
+
+
+class McapLog:
+    """Write a run's signals to an MCAP file; a :class:`marc.scheduler.Sink`.
+
+    Parameters
+    ----------
+    path : str or Path
+        Output file (its folder is created).
+    Tu : float
+        Tick period [s], to stamp messages with simulated time.
+    metadata : dict of str to str, optional
+        Stored as the MCAP metadata record ``marc`` (scenario name, plant, ...).
+    """
+
+    def __init__(self, path: str | Path, Tu: float, metadata: dict[str, str] | None = None) -> None:
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.Tu = Tu
+        self._file = open(self.path, "wb")
+        self._writer = Writer(self._file, compression=CompressionType.ZSTD)
+        self._writer.start(profile="", library="marc")
+        self._schemas = {g: self._writer.register_schema(f"marc.{g}", "jsonschema", _schema(g))
+                         for g in GROUPS}
+        self._channels: dict[tuple[str, str], int] = {}
+        if metadata:
+            self._writer.add_metadata("marc", metadata)
+        self._writer.flush()
+
+    def _channel(self, controller: str, group: str) -> int:
+        key = (controller, group)
+        if key not in self._channels:
+            self._channels[key] = self._writer.register_channel(
+                f"/{controller}/{group}", "json", self._schemas[group])
+        return self._channels[key]
+
+    def write(self, controller: str, k0: int, chunk: dict[str, np.ndarray]) -> None:
+        """Write ticks ``k0 ..`` of one controller and flush them to the file."""
+        n = len(chunk["theta1"])
+        cols = dict(chunk, error=chunk["theta_d"] - chunk["theta1"])
+        stamps = [round(k * self.Tu * 1e9) for k in range(k0, k0 + n)]
+        for group, fields in GROUPS.items():
+            channel = self._channel(controller, group)
+            for seq, (stamp, data) in enumerate(zip(stamps, _rows(fields, [cols[f] for f in fields]))):
+                self._writer.add_message(channel, log_time=stamp, data=data, publish_time=stamp,
+                                         sequence=k0 + seq)
+        self._writer.flush()
+
+    def close(self) -> None:
+        """Write the summary and footer and close the file."""
+        if not self._file.closed:
+            self._writer.finish()
+            self._file.close()
+
+    def __enter__(self) -> "McapLog":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def read_log(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
+    """Read a marc MCAP log into arrays, also one cut short by a crash.
+
+    A complete file is read with the indexed reader; a file without footer (a killed run)
+    is streamed up to its last complete record.
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.mcap`` file.
+
+    Returns
+    -------
+    dict
+        ``{controller: {field: ndarray}}`` with a ``t`` field [s] per controller group; the
+        fields of all three groups are merged, truncated to the ticks every group has.
+    """
+    records: dict[str, dict[str, list]] = {}
+
+    def take(channel, message) -> None:
+        _, controller, group = channel.topic.split("/", 2)
+        if group not in GROUPS:
+            return
+        rec = records.setdefault(controller, {})
+        rec.setdefault(f"t_{group}", []).append(message.log_time * 1e-9)
+        values = json.loads(message.data)
+        for f in GROUPS[group]:
+            v = values[f]
+            rec.setdefault(f, []).append(math.nan if v is None else v)
+
+    with open(path, "rb") as stream:
+        try:
+            reader = make_reader(stream)
+            summary = reader.get_summary()
+        except (McapError, EOFError, ValueError, OSError):
+            summary = None
+        if summary is not None and summary.chunk_indexes:
+            for _, channel, message in reader.iter_messages(log_time_order=False):
+                take(channel, message)
+        else:
+            stream.seek(0)
+            try:
+                for _, channel, message in NonSeekingReader(stream).iter_messages(
+                        log_time_order=False):
+                    take(channel, message)
+            except (McapError, EOFError, ValueError):
+                pass                                  # truncated tail: keep what was read
+    out: dict[str, dict[str, np.ndarray]] = {}
+    for controller, rec in records.items():
+        n = min(len(rec.get(f"t_{g}", [])) for g in GROUPS)
+        arrays = {"t": np.asarray(rec["t_reference"][:n])}
+        for group, fields in GROUPS.items():
+            for f in fields:
+                arrays[f] = np.asarray(rec[f][:n], dtype=float)
+        out[controller] = arrays
+    return out

@@ -1,0 +1,361 @@
+"""Plants: the MuJoCo two-motor bench and the ideal model of eq. 2, behind one interface.
+
+Symbols
+-------
+J : total inertia [kg m^2];  D : total viscous damping [N m s/rad];  U : unbalance torque [N m]
+theta : angle of motor 1 [rad], 0 with the disc centres of mass straight down
+u : total commanded torque [N m], held over one Tu (each bench motor receives u / 2)
+
+Eq. 2:  J theta'' + D theta' + U sin(theta) = u
+
+Both plants have the same small interface, used by :mod:`marc.scheduler`:
+
+``reset(theta0)``, ``step(u) -> applied torque``, ``measure() -> encoder angle``,
+``angles() -> (theta1, theta2)`` and ``params`` (the effective J, D, U and Coulomb torque).
+Neither knows about controllers.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from marc.scenario import PlantConfig
+
+__all__ = ["PlantError", "PlantParams", "Encoder", "BenchPlant", "IdealPlant", "make_plant",
+           "model_path"]
+
+_NOISE_BLOCK = 4096
+
+
+class PlantError(RuntimeError):
+    """The plant cannot be built, or the simulation went bad (the message names the time)."""
+
+
+@dataclass(frozen=True)
+class PlantParams:
+    """Effective parameters of a plant as eq. 2 sees them.
+
+    Attributes
+    ----------
+    J : float
+        Total inertia about the axis [kg m^2].
+    D : float
+        Total viscous damping [N m s/rad].
+    U : float
+        Maximum unbalance torque [N m].
+    coulomb : float
+        Total Coulomb friction torque [N m] (0 for the ideal plant).
+    """
+
+    J: float
+    D: float
+    U: float
+    coulomb: float
+
+
+def model_path(name: str = "bench.xml") -> Path:
+    """Path of a model file shipped with the package (``models/`` in the source tree).
+
+    Parameters
+    ----------
+    name : str
+        File name inside ``models/``.
+
+    Returns
+    -------
+    Path
+        Absolute path of the file.
+    """
+    installed = Path(str(resources.files("marc").joinpath("models", name)))
+    if installed.exists():                      # wheel: models/ is packaged as marc/models/
+        return installed
+    return Path(__file__).resolve().parent.parent / "models" / name    # source tree
+
+
+class Encoder:
+    """Encoder of motor 1: round-to-nearest quantization plus seeded Gaussian noise.
+
+    Parameters
+    ----------
+    counts_per_rev : int
+        Resolution; 0 disables quantization.
+    noise : float
+        Standard deviation of the added noise [rad]; drawn in blocks from a
+        ``numpy.random.default_rng(seed)`` generator, so a seed gives the same sequence.
+    seed : int
+        Seed of the noise generator.
+    """
+
+    def __init__(self, counts_per_rev: int, noise: float, seed: int) -> None:
+        self.quantum = 2.0 * math.pi / counts_per_rev if counts_per_rev else 0.0
+        self.noise = noise
+        self._seed = seed
+        self.reset()
+
+    def reset(self) -> None:
+        """Restart the noise sequence from the seed."""
+        self._rng = np.random.default_rng(self._seed)
+        self._block: list[float] = []
+        self._i = 0
+
+    def read(self, theta: float) -> float:
+        """Encoder reading of the true angle ``theta`` [rad]."""
+        q = self.quantum
+        y = q * math.floor(theta / q + 0.5) if q else theta
+        if self.noise:
+            if self._i == len(self._block):
+                self._block = (self.noise * self._rng.standard_normal(_NOISE_BLOCK)).tolist()
+                self._i = 0
+            y += self._block[self._i]
+            self._i += 1
+        return y
+
+
+class BenchPlant:
+    """The MuJoCo two-motor bench of ``models/bench.xml``, stepped at Tu.
+
+    The model is edited per scenario through :class:`mujoco.MjSpec`: each side carries the
+    share ``motor1_share`` (motor 1) or ``1 - motor1_share`` (motor 2) of J, D, U and the
+    Coulomb torque. U sets the disc masses (m = U_side / (g 4R/(3 pi)), R from the disc mesh),
+    the rotor inertia makes up the rest of J. Physics timestep = Tu / substeps.
+
+    Parameters
+    ----------
+    cfg : PlantConfig
+        Plant section of the scenario (``kind`` is ignored).
+    Tu : float
+        Control period [s]; each :meth:`step` advances this much.
+    seed : int
+        Seed of the encoder noise.
+    xml_path : str or Path, optional
+        Model file; defaults to the packaged ``models/bench.xml``.
+
+    Raises
+    ------
+    PlantError
+        If the parameters cannot be realized (e.g. J too small for the discs U needs).
+    """
+
+    kind = "bench"
+
+    def __init__(self, cfg: PlantConfig, Tu: float, seed: int = 0,
+                 xml_path: str | Path | None = None) -> None:
+        self.cfg = cfg
+        self.Tu = Tu
+        self.substeps = cfg.substeps
+        spec = mujoco.MjSpec.from_file(str(xml_path or model_path("bench.xml")))
+        self._configure(spec, cfg, Tu / cfg.substeps)
+        try:
+            self.model = spec.compile()
+        except ValueError as exc:
+            raise PlantError(f"plant: MuJoCo cannot compile the bench ({exc})") from None
+        self.data = mujoco.MjData(self.model)
+        self.encoder = Encoder(cfg.encoder.counts_per_rev, cfg.encoder.noise, seed)
+        self.u_max = 2.0 * cfg.torque_limit
+        self._qpos = self.data.qpos
+        self._ctrl = self.data.ctrl
+        self.params = self._effective_params()
+        self.reset()
+
+    @staticmethod
+    def _disc_geometry(spec: mujoco.MjSpec) -> tuple[float, float]:
+        """Radius and thickness [m] of the semicircular disc mesh of the file."""
+        model = spec.copy().compile()
+        mesh = model.mesh("half_disc")
+        start, count = mesh.vertadr[0], mesh.vertnum[0]
+        vert = model.mesh_vert[start:start + count]
+        radius = float(np.max(np.hypot(vert[:, 1], vert[:, 2])))
+        thickness = float(np.ptp(vert[:, 0]))
+        return radius, thickness
+
+    def _configure(self, spec: mujoco.MjSpec, cfg: PlantConfig, dt: float) -> None:
+        R, h = self._disc_geometry(spec)
+        g = -spec.option.gravity[2]
+        r_com = 4.0 * R / (3.0 * math.pi)         # COM of a semicircular disc
+        spec.option.timestep = dt
+        # Keep MuJoCo from silently resetting the state on a bad acceleration: the scheduler
+        # sees the non-finite state and stops the run with the time.
+        spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
+        shares = (cfg.motor1_share, 1.0 - cfg.motor1_share)
+        for side, share in zip((1, 2), shares):
+            m = share * cfg.U / (g * r_com)
+            I_axis = 0.5 * m * R**2                  # semicircular disc about its axis
+            I_rotor = share * cfg.J - I_axis
+            if I_rotor <= 0.0:
+                raise PlantError(
+                    f"plant.J: {cfg.J:g} kg m^2 is too small: side {side} needs more than "
+                    f"{I_axis:.4g} kg m^2 of disc inertia to carry U share {share * cfg.U:g} N m "
+                    f"(disc radius {R:g} m)")
+            disc = spec.body(f"disc{side}")
+            disc.mass = m
+            disc.ipos = [0.0, 0.0, -r_com]
+            in_plane = 0.25 * m * R**2 + m * h**2 / 12.0
+            disc.inertia = [I_axis - m * r_com**2, in_plane - m * r_com**2, in_plane]
+            disc.explicitinertial = True
+            rotor = spec.body(f"rotor{side}")
+            rotor.inertia = [I_rotor, I_rotor, I_rotor]
+            rotor.explicitinertial = True
+        bearing1, bearing2 = spec.joint("theta1"), spec.tendon("theta2")
+        # MuJoCo 4 stores damping and stiffness as [linear, polynomial terms...]: linear only.
+        for bearing, share in ((bearing1, shares[0]), (bearing2, shares[1])):
+            bearing.damping = [share * cfg.D, 0.0, 0.0]
+            bearing.frictionloss = share * cfg.coulomb
+        coupling = spec.joint("coupling")
+        coupling.stiffness = [cfg.coupling.stiffness, 0.0, 0.0]
+        coupling.damping = [cfg.coupling.damping, 0.0, 0.0]
+        for act in spec.actuators:
+            act.ctrlrange = [-cfg.torque_limit, cfg.torque_limit]
+
+    def _effective_params(self) -> PlantParams:
+        """J, D, U and Coulomb torque of the compiled model for rigid motion (no twist)."""
+        m, d = self.model, mujoco.MjData(self.model)
+        mujoco.mj_forward(m, d)
+        M = np.zeros((m.nv, m.nv))
+        mujoco.mj_fullM(m, d, M)
+        d.qpos[:] = [math.pi / 2, 0.0]
+        mujoco.mj_forward(m, d)
+        t2 = m.tendon("theta2").id
+        return PlantParams(J=float(M[0, 0]),
+                           D=float(m.dof_damping[0] + m.tendon_damping[t2]),
+                           U=float(d.qfrc_bias[0]),
+                           coulomb=float(m.dof_frictionloss[0] + m.tendon_frictionloss[t2]))
+
+    def reset(self, theta0: float = 0.0) -> None:
+        """Rest at angle ``theta0`` [rad] with no twist; restart the encoder noise."""
+        mujoco.mj_resetData(self.model, self.data)
+        self._qpos[0] = theta0
+        mujoco.mj_forward(self.model, self.data)
+        self.encoder.reset()
+
+    @property
+    def time(self) -> float:
+        """Simulated time [s]."""
+        return self.data.time
+
+    def step(self, u: float) -> float:
+        """Hold total torque ``u`` [N m] for Tu; return the torque applied after limits."""
+        u = -self.u_max if u < -self.u_max else (self.u_max if u > self.u_max else u)
+        ctrl = self._ctrl
+        ctrl[0] = ctrl[1] = 0.5 * u
+        mujoco.mj_step(self.model, self.data, self.substeps)
+        return u
+
+    def measure(self) -> float:
+        """Encoder reading of motor 1 [rad] at the current time."""
+        return self.encoder.read(self._qpos.item(0))
+
+    def angles(self) -> tuple[float, float]:
+        """True absolute angles of motor 1 and motor 2 [rad]."""
+        q = self._qpos
+        theta1 = q.item(0)
+        return theta1, theta1 + q.item(1)
+
+    def check_warnings(self) -> None:
+        """Raise :class:`PlantError` naming the time if MuJoCo has raised any warning."""
+        for w in mujoco.mjtWarning.__members__.values():
+            if w.name == "mjNWARNING":
+                continue
+            n = self.data.warning[w].number
+            if n:
+                raise PlantError(
+                    f"t = {self.data.time:.4f} s: MuJoCo warning {w.name} "
+                    f"({n} times, last info {self.data.warning[w].lastinfo})")
+
+
+class IdealPlant:
+    """The ideal model of eq. 2, integrated with the torque held over each Tu.
+
+    Classical RK4 with ``substeps`` steps per Tu (Tu / 4 by default); the global error
+    against a converged reference is below 1e-9 rad (tested).
+
+    Parameters
+    ----------
+    cfg : PlantConfig
+        Plant section of the scenario; J, D, U, encoder, substeps and torque_limit are used.
+        Coulomb friction and the coupling are not part of eq. 2 and are ignored.
+    Tu : float
+        Control period [s].
+    seed : int
+        Seed of the encoder noise.
+    """
+
+    kind = "ideal"
+
+    def __init__(self, cfg: PlantConfig, Tu: float, seed: int = 0) -> None:
+        self.cfg = cfg
+        self.Tu = Tu
+        self.substeps = cfg.substeps
+        self.params = PlantParams(J=cfg.J, D=cfg.D, U=cfg.U, coulomb=0.0)
+        self.encoder = Encoder(cfg.encoder.counts_per_rev, cfg.encoder.noise, seed)
+        self.u_max = 2.0 * cfg.torque_limit
+        self._h = Tu / cfg.substeps
+        self.reset()
+
+    def reset(self, theta0: float = 0.0) -> None:
+        """Rest at angle ``theta0`` [rad]; restart the encoder noise."""
+        self.theta = theta0
+        self.omega = 0.0
+        self.time = 0.0
+        self._k = 0
+        self.encoder.reset()
+
+    def step(self, u: float) -> float:
+        """Hold total torque ``u`` [N m] for Tu; return the torque applied after limits."""
+        u = -self.u_max if u < -self.u_max else (self.u_max if u > self.u_max else u)
+        inv_J = 1.0 / self.params.J
+        a, b = u * inv_J, self.params.D * inv_J       # theta'' = a - b theta' - c sin(theta)
+        c = self.params.U * inv_J
+        h, sin = self._h, math.sin
+        th, om = self.theta, self.omega
+        for _ in range(self.substeps):
+            k1v = a - b * om - c * sin(th)
+            th2, om2 = th + 0.5 * h * om, om + 0.5 * h * k1v
+            k2v = a - b * om2 - c * sin(th2)
+            th3, om3 = th + 0.5 * h * om2, om + 0.5 * h * k2v
+            k3v = a - b * om3 - c * sin(th3)
+            th4, om4 = th + h * om3, om + h * k3v
+            k4v = a - b * om4 - c * sin(th4)
+            th += h / 6.0 * (om + 2.0 * om2 + 2.0 * om3 + om4)
+            om += h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+        self.theta, self.omega = th, om
+        self._k += 1
+        self.time = self._k * self.Tu
+        return u
+
+    def measure(self) -> float:
+        """Encoder reading [rad] at the current time."""
+        return self.encoder.read(self.theta)
+
+    def angles(self) -> tuple[float, float]:
+        """True angle [rad], twice (the ideal plant is one rigid body)."""
+        return self.theta, self.theta
+
+    def check_warnings(self) -> None:
+        """The ideal plant raises no warnings; present for the common interface."""
+
+
+def make_plant(cfg: PlantConfig, Tu: float, seed: int = 0) -> BenchPlant | IdealPlant:
+    """Build the plant named by ``cfg.kind``.
+
+    Parameters
+    ----------
+    cfg : PlantConfig
+        Plant section of the scenario.
+    Tu : float
+        Control period [s].
+    seed : int
+        Seed of the encoder noise.
+
+    Returns
+    -------
+    BenchPlant or IdealPlant
+    """
+    if cfg.kind == "bench":
+        return BenchPlant(cfg, Tu, seed)
+    return IdealPlant(cfg, Tu, seed)

@@ -1,0 +1,115 @@
+"""Run a scenario: every controller against the scenario's plant, logged and summarized.
+
+This is the reusable entry point behind ``marc run`` (the CLI only parses and prints).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from marc.control import build_controller
+from marc.log import McapLog
+from marc.plant import PlantError, make_plant
+from marc.scenario import Scenario
+from marc.scheduler import Divergence, simulate
+from marc.trajectory import SCurve
+
+__all__ = ["run", "write_json_atomic", "with_plant"]
+
+
+def with_plant(scenario: Scenario, kind: str | None) -> Scenario:
+    """The scenario with ``plant.kind`` replaced (``--plant``); unchanged for None."""
+    if kind is None or kind == scenario.plant.kind:
+        return scenario
+    return dataclasses.replace(scenario, plant=dataclasses.replace(scenario.plant, kind=kind))
+
+
+def write_json_atomic(path: Path, data: Any) -> None:
+    """Write JSON to ``path`` through a temporary file and a rename: never half a file.
+
+    Parameters
+    ----------
+    path : Path
+        Destination.
+    data : Any
+        JSON-serializable data.
+    """
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)              # mkstemp makes 0600; use the usual mode
+        with os.fdopen(fd, "w") as f:
+            json.dump(data, f, indent=2, sort_keys=False)
+            f.write("\n")
+        os.replace(tmp, path)
+    except BaseException:
+        os.unlink(tmp)
+        raise
+
+
+def run(scenario: Scenario, out_dir: str | Path | None = None) -> dict[str, Any]:
+    """Run every controller of a scenario on its plant.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Validated scenario.
+    out_dir : str or Path, optional
+        Folder for ``summary.json`` and ``run.mcap``; nothing is written when None.
+
+    Returns
+    -------
+    dict
+        The summary (as written to ``summary.json``): scenario, plant, ticks, wall_s,
+        plant_params and per controller rmsd [rad], max_abs_error [rad], wall_s [s], ticks,
+        or ``error`` (a message naming the time) for a run that failed.
+
+    Raises
+    ------
+    marc.plant.PlantError
+        If the plant cannot be built from the scenario.
+    """
+    plant = make_plant(scenario.plant, scenario.timing.Tu, scenario.seed)
+    trajectory = SCurve.from_config(scenario.trajectory)
+    n_ticks = scenario.n_ticks
+    out = Path(out_dir) if out_dir is not None else None
+    log = None
+    if out is not None:
+        log = McapLog(out / "run.mcap", scenario.timing.Tu,
+                      metadata={"scenario": scenario.name, "plant": plant.kind,
+                                "Tu": repr(scenario.timing.Tu), "ticks": str(n_ticks)})
+    results: dict[str, Any] = {}
+    try:
+        for cfg in scenario.controllers:
+            controller = build_controller(cfg, scenario.nominal, scenario.timing, plant.u_max)
+            try:
+                stats = simulate(plant, controller, trajectory, scenario.timing, n_ticks,
+                                 sinks=(log,) if log else ())
+            except (Divergence, PlantError) as exc:
+                results[cfg.name] = {"error": str(exc)}
+                continue
+            results[cfg.name] = {"rmsd": stats.rmsd, "max_abs_error": stats.max_abs_error,
+                                 "wall_s": stats.wall_s, "ticks": stats.ticks}
+    finally:
+        if log is not None:
+            log.close()
+    summary = {
+        "scenario": scenario.name,
+        "plant": plant.kind,
+        "ticks": n_ticks,
+        "wall_s": sum(r.get("wall_s", 0.0) for r in results.values()),
+        "duration": scenario.duration,
+        "seed": scenario.seed,
+        "plant_params": dataclasses.asdict(plant.params),
+        "controllers": results,
+    }
+    if out is not None:
+        write_json_atomic(out / "summary.json", summary)
+    return summary

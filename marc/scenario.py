@@ -1,0 +1,561 @@
+"""Scenario schema: the typed, validated form of a scenario YAML file.
+
+The frozen dataclasses below *are* the schema. :func:`load` reads a YAML file, applies
+``--set`` overrides and builds a :class:`Scenario`, rejecting unknown keys, wrong types,
+non-finite numbers, non-positive physical quantities and periods that are not integer
+multiples of each other. Every error is a :class:`ScenarioError` whose one-line message
+names the dotted path of the field, the value and what was expected, e.g.::
+
+    timing.Tr: 0.0007 s is not an integer multiple of timing.Ty = 0.0004 s
+
+Units are SI (angles in rad, periods in s) unless the key says otherwise (``amplitude_deg``).
+Numbers may be written as the paper writes them (``20e-4``): YAML 1.1 would read that as a
+string; this loader reads it as a float, in files and in ``--set`` values.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal, Union
+
+import yaml
+
+__all__ = [
+    "ScenarioError",
+    "Timing",
+    "Coupling",
+    "Encoder",
+    "PlantConfig",
+    "Nominal",
+    "TrajectoryConfig",
+    "PidConfig",
+    "ControllerConfig",
+    "Expectation",
+    "Scenario",
+    "load",
+    "from_dict",
+    "parse_override",
+    "parse_value",
+    "schema_text",
+]
+
+
+class ScenarioError(ValueError):
+    """A scenario that does not match the schema; the message is one line."""
+
+
+def _spec(doc: str, unit: str = "", check: str = "", default: Any = dataclasses.MISSING,
+          factory: Any = dataclasses.MISSING) -> Any:
+    """Declare a schema field with its documentation, unit and value check.
+
+    Parameters
+    ----------
+    doc : str
+        One-line description for ``marc schema``.
+    unit : str
+        SI unit shown in docs and error messages ("" for dimensionless).
+    check : {"", "positive", "nonnegative", "fraction"}
+        Value constraint applied on load.
+    default, factory
+        As for :func:`dataclasses.field`.
+    """
+    meta = {"doc": doc, "unit": unit, "check": check}
+    if factory is not dataclasses.MISSING:
+        return field(default_factory=factory, metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class Timing:
+    """Sampling periods of the multirate loop (paper section 5.1)."""
+
+    Tu: float = _spec("control (torque hold) period, the base tick", "s", "positive", 4e-4)
+    Ty: float = _spec("encoder sampling period, an integer multiple of Tu", "s", "positive", 4e-4)
+    Tr: float = _spec("reference / PTC frame period, an integer multiple of Ty", "s",
+                      "positive", 8e-4)
+    T_rls: float = _spec("estimator period, an integer multiple of Tr", "s", "positive", 4e-3)
+
+
+@dataclass(frozen=True)
+class Coupling:
+    """Compliant coupling between the two rotors (bench plant only)."""
+
+    stiffness: float = _spec("torsional stiffness", "N m/rad", "positive", 800.0)
+    damping: float = _spec("torsional damping", "N m s/rad", "nonnegative", 0.05)
+
+
+@dataclass(frozen=True)
+class Encoder:
+    """Motor 1 encoder: quantization and optional Gaussian noise."""
+
+    counts_per_rev: int = _spec("encoder resolution (0: no quantization)", "counts/rev",
+                                "nonnegative", 131072)
+    noise: float = _spec("standard deviation of added Gaussian noise, seeded by `seed`", "rad",
+                         "nonnegative", 0.0)
+
+
+@dataclass(frozen=True)
+class PlantConfig:
+    """The true plant the controllers run against."""
+
+    kind: Literal["bench", "ideal"] = _spec("MuJoCo bench or the ideal model of eq. 2",
+                                            default="bench")
+    J: float = _spec("total inertia (eq. 2)", "kg m^2", "positive", 20e-4)
+    D: float = _spec("total viscous damping at the bearings (eq. 2)", "N m s/rad",
+                     "nonnegative", 10e-3)
+    U: float = _spec("maximum unbalance torque (eq. 2)", "N m", "nonnegative", 10e-2)
+    coulomb: float = _spec("total Coulomb friction torque at the bearings", "N m",
+                           "nonnegative", 0.01)
+    coupling: Coupling = _spec("compliant coupling (bench only)", factory=Coupling)
+    encoder: Encoder = _spec("encoder of motor 1", factory=Encoder)
+    substeps: int = _spec("physics steps per Tu (physics timestep = Tu / substeps)", "",
+                          "positive", 4)
+    motor1_share: float = _spec("share of J, D, U and Coulomb friction on motor 1's side "
+                                "(bench only; 0.5 is symmetric and leaves the coupling "
+                                "untwisted)", "", "fraction", 0.5)
+    torque_limit: float = _spec("peak torque per motor; the total command is limited to "
+                                "twice this (paper 5.1)", "N m", "positive", 15.27)
+
+
+@dataclass(frozen=True)
+class Nominal:
+    """The model the controllers are designed on (paper Table 2)."""
+
+    J: float = _spec("nominal inertia", "kg m^2", "positive", 20e-4)
+    D: float = _spec("nominal damping", "N m s/rad", "nonnegative", 10e-3)
+    U: float = _spec("nominal unbalance torque", "N m", "nonnegative", 10e-2)
+
+
+@dataclass(frozen=True)
+class TrajectoryConfig:
+    """Periodic point-to-point reference (paper Fig. 6: 0 to 90 deg in 1 s and back)."""
+
+    profile: Literal["quintic"] = _spec("move profile: quintic minimum-jerk S-curve",
+                                        default="quintic")
+    start_deg: float = _spec("start (and return) angle", "deg", default=0.0)
+    amplitude_deg: float = _spec("signed travel of each move", "deg", default=90.0)
+    move_time: float = _spec("duration of one move", "s", "positive", 1.0)
+    dwell: float = _spec("rest at each end of a move", "s", "nonnegative", 0.0)
+
+
+@dataclass(frozen=True)
+class PidConfig:
+    """PID feedback by pole placement on the nominal model (paper section 4.1)."""
+
+    name: str = _spec("unique controller name, used in tables, logs and `expect`")
+    kind: Literal["pid"] = _spec("controller kind", default="pid")
+    pole: float = _spec("triple closed-loop pole at -pole", "rad/s", "positive",
+                        10 * math.pi)
+    derivative_tau: float = _spec("time constant of the derivative filter", "s", "positive",
+                                  1e-3)
+
+
+ControllerConfig = PidConfig
+_CONTROLLER_KINDS: dict[str, type] = {"pid": PidConfig}
+
+
+@dataclass(frozen=True)
+class Expectation:
+    """An outcome the scenario claims, checked by ``marc check``.
+
+    ``metric`` is ``CONTROLLER.METRIC`` or a ratio ``A.METRIC / B.METRIC``; metrics are the
+    keys of a controller's entry in ``summary.json`` (``rmsd``, ``max_abs_error``, ...).
+    """
+
+    metric: str = _spec("CONTROLLER.METRIC or CONTROLLER.METRIC / CONTROLLER.METRIC")
+    min: float | None = _spec("lower bound (inclusive)", default=None)
+    max: float | None = _spec("upper bound (inclusive)", default=None)
+    why: str = _spec("where the bound comes from", default="")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A reproducible study: plant, timing, reference, controllers and expected outcome."""
+
+    name: str = _spec("scenario name; the default output folder is runs/<name>/")
+    description: str = _spec("what the study shows", default="")
+    duration: float = _spec("simulated time of each controller's run", "s", "positive", 4.0)
+    seed: int = _spec("seed of the encoder noise", "", "nonnegative", 0)
+    timing: Timing = _spec("sampling periods", factory=Timing)
+    plant: PlantConfig = _spec("true plant", factory=PlantConfig)
+    nominal: Nominal = _spec("design model of the controllers", factory=Nominal)
+    trajectory: TrajectoryConfig = _spec("reference trajectory", factory=TrajectoryConfig)
+    controllers: tuple[ControllerConfig, ...] = _spec("controllers, each run in turn",
+                                                      factory=tuple)
+    expect: tuple[Expectation, ...] = _spec("claimed outcome", factory=tuple)
+
+    @property
+    def n_ticks(self) -> int:
+        """Number of control ticks (of Tu) in one controller's run."""
+        return round(self.duration / self.timing.Tu)
+
+
+# --------------------------------------------------------------------------------------
+# YAML with paper-style numbers
+# --------------------------------------------------------------------------------------
+
+class _Loader(yaml.SafeLoader):
+    """SafeLoader that also reads ``20e-4`` and ``1e3`` (no dot) as floats."""
+
+
+_FLOAT_NO_DOT = re.compile(r"^[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+$")
+_Loader.yaml_implicit_resolvers = {k: list(v) for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+for _first in "-+0123456789":
+    _Loader.yaml_implicit_resolvers.setdefault(_first, []).insert(
+        0, ("tag:yaml.org,2002:float", _FLOAT_NO_DOT))
+
+
+def parse_value(text: str, where: str = "value") -> Any:
+    """Parse one YAML scalar or flow value the way scenario files are read.
+
+    Parameters
+    ----------
+    text : str
+        YAML text, e.g. ``"20e-4"`` or ``"[1, 2]"``.
+    where : str
+        Name used in the error message.
+
+    Returns
+    -------
+    Any
+        The parsed value.
+
+    Raises
+    ------
+    ScenarioError
+        If the text is not valid YAML.
+    """
+    try:
+        return yaml.load(text, Loader=_Loader)
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"{where}: {text!r} is not valid YAML ({_one_line(exc)})") from None
+
+
+def _one_line(exc: Exception) -> str:
+    return " ".join(str(exc).split())
+
+
+# --------------------------------------------------------------------------------------
+# Building dataclasses from plain data, with errors that name the path
+# --------------------------------------------------------------------------------------
+
+def _describe(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _with_unit(value: Any, unit: str) -> str:
+    return f"{_describe(value)} {unit}" if unit and isinstance(value, (int, float)) else _describe(value)
+
+
+def _convert(tp: Any, value: Any, path: str, meta: dict) -> Any:
+    if tp is ControllerConfig:
+        return _build_controller(value, path)
+    origin = typing.get_origin(tp)
+    unit = meta.get("unit", "")
+    if origin in (Union, types.UnionType):
+        args = typing.get_args(tp)
+        if value is None and type(None) in args:
+            return None
+        (inner,) = [a for a in args if a is not type(None)]
+        return _convert(inner, value, path, meta)
+    if origin is Literal:
+        choices = typing.get_args(tp)
+        if value not in choices:
+            raise ScenarioError(f"{path}: {_describe(value)} is not one of "
+                                f"{', '.join(map(str, choices))}")
+        return value
+    if origin is tuple:
+        item_tp = typing.get_args(tp)[0]
+        if not isinstance(value, list):
+            raise ScenarioError(f"{path}: {_describe(value)} is not a list")
+        return tuple(_convert(item_tp, v, f"{path}[{i}]", {}) for i, v in enumerate(value))
+    if dataclasses.is_dataclass(tp):
+        return _build(tp, value, path)
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ScenarioError(f"{path}: {_describe(value)} is not true or false")
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ScenarioError(f"{path}: {_describe(value)} is not an integer")
+        _check(value, path, meta)
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ScenarioError(f"{path}: {_describe(value)} is not a number"
+                                + (f" in {unit}" if unit else ""))
+        value = float(value)
+        if not math.isfinite(value):
+            raise ScenarioError(f"{path}: {value} is not a finite number")
+        _check(value, path, meta)
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            raise ScenarioError(f"{path}: {_describe(value)} is not a string")
+        return value
+    raise TypeError(f"schema type {tp!r} at {path} is not supported")  # a bug in the schema
+
+
+def _check(value: float, path: str, meta: dict) -> None:
+    check, unit = meta.get("check", ""), meta.get("unit", "")
+    if check == "positive" and not value > 0:
+        raise ScenarioError(f"{path}: {_with_unit(value, unit)} must be positive")
+    if check == "nonnegative" and not value >= 0:
+        raise ScenarioError(f"{path}: {_with_unit(value, unit)} must be zero or positive")
+    if check == "fraction" and not 0 < value < 1:
+        raise ScenarioError(f"{path}: {_describe(value)} must be strictly between 0 and 1")
+
+
+def _build(cls: type, data: Any, path: str) -> Any:
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{path or 'scenario'}: {_describe(data)} is not a mapping")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    for key in data:
+        if key not in fields:
+            where = f"{path}.{key}" if path else str(key)
+            raise ScenarioError(f"{where}: unknown key (expected one of {', '.join(fields)})")
+    kwargs = {}
+    for name, f in fields.items():
+        where = f"{path}.{name}" if path else name
+        if name in data:
+            kwargs[name] = _convert(hints[name], data[name], where, dict(f.metadata))
+        elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+            raise ScenarioError(f"{where}: missing (required: {f.metadata.get('doc', '')})")
+    return cls(**kwargs)
+
+
+def _build_controller(data: Any, path: str) -> ControllerConfig:
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{path}: {_describe(data)} is not a mapping")
+    kind = data.get("kind", "pid")
+    if kind not in _CONTROLLER_KINDS:
+        raise ScenarioError(f"{path}.kind: {_describe(kind)} is not one of "
+                            f"{', '.join(_CONTROLLER_KINDS)}")
+    return _build(_CONTROLLER_KINDS[kind], data, path)
+
+
+_METRIC_TERM = re.compile(r"^\s*([^./\s]+)\.([A-Za-z_][A-Za-z0-9_.]*)\s*$")
+
+
+def _validate(sc: Scenario) -> None:
+    t = sc.timing
+    physics_dt = t.Tu / sc.plant.substeps
+    for name, big, small, small_name in (("Ty", t.Ty, t.Tu, "Tu"), ("Tr", t.Tr, t.Ty, "Ty"),
+                                         ("T_rls", t.T_rls, t.Tr, "Tr"),):
+        ratio = big / small
+        if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+            raise ScenarioError(f"timing.{name}: {big:g} s is not an integer multiple of "
+                                f"timing.{small_name} = {small:g} s")
+    ratio = sc.duration / t.Tu
+    if abs(ratio - round(ratio)) > 1e-9 * ratio:
+        raise ScenarioError(f"duration: {sc.duration:g} s is not an integer multiple of "
+                            f"timing.Tu = {t.Tu:g} s")
+    if sc.plant.kind == "bench":
+        omega = math.sqrt(sc.plant.coupling.stiffness * 4.0 / sc.plant.J)
+        if omega * physics_dt >= 2.0:
+            raise ScenarioError(
+                f"plant.coupling.stiffness: {sc.plant.coupling.stiffness:g} N m/rad gives "
+                f"omega_n * dt = {omega * physics_dt:.3g} >= 2 at dt = Tu / substeps = "
+                f"{physics_dt:g} s (explicit stiffness goes unstable); raise plant.substeps "
+                f"or lower the stiffness")
+    if not sc.controllers:
+        raise ScenarioError("controllers: the list is empty (expected at least one controller)")
+    seen: set[str] = set()
+    for i, c in enumerate(sc.controllers):
+        if not c.name or "." in c.name or "/" in c.name or c.name != c.name.strip():
+            raise ScenarioError(f"controllers[{i}].name: {c.name!r} must be non-empty, without "
+                                f"'.', '/' or surrounding spaces")
+        if c.name in seen:
+            raise ScenarioError(f"controllers[{i}].name: {c.name!r} is used twice "
+                                f"(names must be unique)")
+        seen.add(c.name)
+    for i, e in enumerate(sc.expect):
+        for term in e.metric.split("/"):
+            m = _METRIC_TERM.match(term)
+            if not m:
+                raise ScenarioError(f"expect[{i}].metric: {e.metric!r} is not "
+                                    f"CONTROLLER.METRIC or A.METRIC / B.METRIC")
+            if m.group(1) not in seen:
+                raise ScenarioError(f"expect[{i}].metric: controller {m.group(1)!r} is not in "
+                                    f"controllers ({', '.join(seen)})")
+        if len(e.metric.split("/")) > 2:
+            raise ScenarioError(f"expect[{i}].metric: {e.metric!r} has more than one '/'")
+        if e.min is None and e.max is None:
+            raise ScenarioError(f"expect[{i}]: needs min, max or both")
+
+
+def from_dict(data: Any) -> Scenario:
+    """Build and validate a scenario from plain data (as read from YAML).
+
+    Parameters
+    ----------
+    data : dict
+        The scenario mapping.
+
+    Returns
+    -------
+    Scenario
+        The validated scenario.
+
+    Raises
+    ------
+    ScenarioError
+        Naming the field, the value and what was expected.
+    """
+    sc = _build(Scenario, data, "")
+    _validate(sc)
+    return sc
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """Split a ``dotted.key=value`` override and parse its value as YAML.
+
+    Parameters
+    ----------
+    text : str
+        For example ``"plant.coulomb=0.02"``.
+
+    Returns
+    -------
+    tuple of (str, Any)
+        The dotted key and the parsed value.
+
+    Raises
+    ------
+    ScenarioError
+        If there is no ``=`` or the value is not valid YAML.
+    """
+    key, sep, raw = text.partition("=")
+    key = key.strip()
+    if not sep or not key:
+        raise ScenarioError(f"--set: {text!r} is not dotted.key=value")
+    return key, parse_value(raw, where=key)
+
+
+def _apply_override(data: dict, key: str, value: Any) -> None:
+    parts = key.split(".")
+    node: Any = data
+    for depth, part in enumerate(parts):
+        where = ".".join(parts[: depth + 1])
+        last = depth == len(parts) - 1
+        if isinstance(node, list):
+            idx = _list_index(node, part, where)
+            if last:
+                node[idx] = value
+            else:
+                node = node[idx]
+            continue
+        if not isinstance(node, dict):
+            raise ScenarioError(f"--set {key}: {'.'.join(parts[:depth])} is not a mapping")
+        if last:
+            node[part] = value
+        else:
+            if node.get(part) is None:
+                node[part] = {}
+            node = node[part]
+
+
+def _list_index(node: list, part: str, where: str) -> int:
+    if part.isdigit() and int(part) < len(node):
+        return int(part)
+    for i, item in enumerate(node):
+        if isinstance(item, dict) and item.get("name") == part:
+            return i
+    raise ScenarioError(f"--set {where}: no list item with index or name {part!r}")
+
+
+def load(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
+    """Read, override and validate a scenario YAML file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The YAML file.
+    overrides : list of str
+        ``dotted.key=value`` strings applied before validation (``--set``); list items are
+        addressed by index or by ``name`` (``controllers.PID.pole=40``).
+
+    Returns
+    -------
+    Scenario
+        The validated scenario.
+
+    Raises
+    ------
+    ScenarioError
+        If the file cannot be read or any field is wrong.
+    """
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read ({exc.strerror})") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{path}: byte {exc.start} is not UTF-8 text") from None
+    try:
+        data = yaml.load(text, Loader=_Loader)
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"{path}: not valid YAML ({_one_line(exc)})") from None
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{path}: the top level is not a mapping")
+    for text_override in overrides:
+        key, value = parse_override(text_override)
+        _apply_override(data, key, value)
+    return from_dict(data)
+
+
+def schema_text() -> str:
+    """Render the scenario schema as a Markdown table (``marc schema``).
+
+    Returns
+    -------
+    str
+        One row per dotted key: type, default, unit, check and description.
+    """
+    rows = ["| key | type | default | unit | description |", "|---|---|---|---|---|"]
+
+    def walk(cls: type, prefix: str) -> None:
+        hints = typing.get_type_hints(cls)
+        for f in dataclasses.fields(cls):
+            key = f"{prefix}{f.name}"
+            tp = hints[f.name]
+            if dataclasses.is_dataclass(tp):
+                walk(tp, key + ".")
+                continue
+            if typing.get_origin(tp) is tuple:
+                item = typing.get_args(tp)[0]
+                rows.append(f"| `{key}` | list | [] | | {f.metadata['doc']} |")
+                walk(item, key + "[]." if item is not ControllerConfig else key + "[].")
+                continue
+            default = "required" if f.default is dataclasses.MISSING else repr(f.default)
+            tname = _type_name(tp)
+            doc = f.metadata.get("doc", "")
+            check = f.metadata.get("check", "")
+            if check:
+                doc += f" ({check})"
+            rows.append(f"| `{key}` | {tname} | {default} | {f.metadata.get('unit', '')} | {doc} |")
+
+    walk(Scenario, "")
+    return "\n".join(rows) + "\n"
+
+
+def _type_name(tp: Any) -> str:
+    if typing.get_origin(tp) is Literal:
+        return " \\| ".join(map(str, typing.get_args(tp)))
+    if typing.get_origin(tp) in (Union, types.UnionType):
+        return _type_name([a for a in typing.get_args(tp) if a is not type(None)][0]) + " or null"
+    return getattr(tp, "__name__", str(tp))
