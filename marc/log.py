@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import math
+import struct
 from pathlib import Path
 
 import numpy as np
@@ -122,6 +123,10 @@ class McapLog:
         self.close()
 
 
+_TRUNCATED = (McapError, EOFError, ValueError, struct.error)
+"""What mcap's readers raise on a file cut short (no footer, or a partial record)."""
+
+
 def read_log(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
     """Read a marc MCAP log into arrays, also one cut short by a crash.
 
@@ -156,7 +161,7 @@ def read_log(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
         try:
             reader = make_reader(stream)
             summary = reader.get_summary()
-        except (McapError, EOFError, ValueError, OSError):
+        except _TRUNCATED:
             summary = None
         if summary is not None and summary.chunk_indexes:
             for _, channel, message in reader.iter_messages(log_time_order=False):
@@ -167,7 +172,7 @@ def read_log(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
                 for _, channel, message in NonSeekingReader(stream).iter_messages(
                         log_time_order=False):
                     take(channel, message)
-            except (McapError, EOFError, ValueError):
+            except _TRUNCATED:
                 pass                                  # truncated tail: keep what was read
     out: dict[str, dict[str, np.ndarray]] = {}
     for controller, rec in records.items():

@@ -165,14 +165,12 @@ class BenchPlant:
 
     @staticmethod
     def _disc_geometry(spec: mujoco.MjSpec) -> tuple[float, float]:
-        """Radius and thickness [m] of the semicircular disc mesh of the file."""
-        model = spec.copy().compile()
-        mesh = model.mesh("half_disc")
-        start, count = mesh.vertadr[0], mesh.vertnum[0]
-        vert = model.mesh_vert[start:start + count]
-        radius = float(np.max(np.hypot(vert[:, 1], vert[:, 2])))
-        thickness = float(np.ptp(vert[:, 0]))
-        return radius, thickness
+        """Radius and thickness [m] of the semicircular disc mesh as written in the file.
+
+        The vertices are read from the spec: the compiled mesh is re-centred at its centroid.
+        """
+        vert = np.asarray(spec.mesh("half_disc").uservert, dtype=float).reshape(-1, 3)
+        return float(np.max(np.hypot(vert[:, 1], vert[:, 2]))), float(np.ptp(vert[:, 0]))
 
     def _configure(self, spec: mujoco.MjSpec, cfg: PlantConfig, dt: float) -> None:
         R, h = self._disc_geometry(spec)

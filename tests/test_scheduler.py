@@ -1,0 +1,117 @@
+"""The multirate loop: block counts, order within a tick, chunking and determinism."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conftest import make_scenario, table2_pid
+from marc.control.base import Controller
+from marc.plant import IdealPlant, make_plant
+from marc.runner import run
+from marc.scenario import PlantConfig, Timing, TrajectoryConfig
+from marc.scheduler import Divergence, Rates, simulate
+from marc.trajectory import SCurve
+
+
+class Probe(Controller):
+    """Records every call the scheduler makes, with the tick it happened in."""
+
+    uses_frame = True
+    uses_estimate = True
+
+    def __init__(self) -> None:
+        super().__init__("probe")
+        self.calls: list[tuple[str, int]] = []
+        self.k = 0
+
+    def estimate(self) -> None:
+        self.calls.append(("estimate", self.k))
+
+    def frame(self, theta_d0, omega_d0, theta_d1, omega_d1) -> None:
+        self.calls.append(("frame", self.k))
+        self.frame_args = (theta_d0, omega_d0, theta_d1, omega_d1)
+
+    def update(self, j, y, theta_d, fresh) -> float:
+        self.calls.append(("update", self.k, j, fresh))
+        self.k += 1
+        return 0.0
+
+
+TIMING = Timing(Tu=4e-4, Ty=8e-4, Tr=1.6e-3, T_rls=4.8e-3)
+
+
+def test_each_block_fires_duration_over_its_period():
+    probe = Probe()
+    plant = IdealPlant(PlantConfig(kind="ideal"), TIMING.Tu)
+    n = 3000                                                   # 1.2 s
+    stats = simulate(plant, probe, SCurve(), TIMING, n)
+    duration = n * TIMING.Tu
+    assert stats.ticks == n
+    assert stats.samples == round(duration / TIMING.Ty) == 1500
+    assert stats.frames == round(duration / TIMING.Tr) == 750
+    assert stats.estimates == round(duration / TIMING.T_rls) == 250
+    assert sum(1 for c in probe.calls if c[0] == "update") == n
+
+
+def test_order_within_a_tick_and_frame_index():
+    """estimate before frame before update in the same tick; j counts ticks in the frame;
+    fresh marks the ticks with a new sample."""
+    probe = Probe()
+    simulate(IdealPlant(PlantConfig(kind="ideal"), TIMING.Tu), probe, SCurve(), TIMING, 24)
+    first = probe.calls[:3]
+    assert [c[0] for c in first] == ["estimate", "frame", "update"]
+    updates = [c for c in probe.calls if c[0] == "update"]
+    assert [c[2] for c in updates[:8]] == [0, 1, 2, 3, 0, 1, 2, 3]
+    assert [c[3] for c in updates[:4]] == [True, False, True, False]
+    assert [c[1] for c in probe.calls if c[0] == "estimate"] == [0, 12]
+
+
+def test_frame_receives_this_and_next_frame_state():
+    tr = SCurve()
+    probe = Probe()
+    simulate(IdealPlant(PlantConfig(kind="ideal"), TIMING.Tu), probe, tr, TIMING, 1000)
+    k = 996                                                    # last frame starts at tick 996
+    th, om, _ = tr.sample(TIMING.Tu * np.array([k, k + 4]))
+    assert probe.frame_args == pytest.approx((th[0], om[0], th[1], om[1]), rel=1e-15)
+
+
+def test_chunk_size_does_not_change_the_result(recorder):
+    tr = SCurve.from_config(TrajectoryConfig())
+    cfg = PlantConfig(kind="ideal")
+    a = simulate(IdealPlant(cfg, 4e-4), table2_pid(), tr, Timing(), 2000, chunk_ticks=250)
+    b = simulate(IdealPlant(cfg, 4e-4), table2_pid(), tr, Timing(), 2000, chunk_ticks=37)
+    assert a.max_abs_error == b.max_abs_error
+    assert a.rmsd == pytest.approx(b.rmsd, rel=1e-12)          # only the summation order differs
+
+
+def test_rates_are_integer_tick_counts():
+    assert Rates.from_timing(Timing()) == Rates(Tu=4e-4, ny=1, nr=2, n_rls=10)
+
+
+def test_same_scenario_and_seed_give_identical_summaries():
+    sc = make_scenario(duration=1.0, seed=7,
+                       plant={"encoder": {"counts_per_rev": 4096, "noise": 1e-4}})
+    a, b = run(sc), run(sc)
+    for s in (a, b):
+        s.pop("wall_s")
+        for r in s["controllers"].values():
+            r.pop("wall_s")
+    assert a == b
+    c = run(make_scenario(duration=1.0, seed=8,
+                          plant={"encoder": {"counts_per_rev": 4096, "noise": 1e-4}}))
+    assert c["controllers"]["PID"]["rmsd"] != a["controllers"]["PID"]["rmsd"]
+
+
+def test_unstable_loop_stops_with_time_signal_and_value(recorder):
+    """A PID placed at a pole far beyond what Tu supports diverges; the run stops with a
+    message naming the time and the signal, and the ticks before it reach the sinks."""
+    sc = make_scenario(plant={"kind": "ideal", "torque_limit": 1e9},
+                       controllers=[{"name": "hot", "kind": "pid", "pole": 2e4}])
+    plant = make_plant(sc.plant, sc.timing.Tu)
+    from marc.control import build_controller
+    ctrl = build_controller(sc.controllers[0], sc.nominal, sc.timing, plant.u_max)
+    with pytest.raises(Divergence, match=r"t = \d+\.\d+ s: theta1 = "):
+        simulate(plant, ctrl, SCurve(), sc.timing, sc.n_ticks, (recorder,))
+    theta = recorder.signal("hot", "theta1")
+    assert len(theta) > 0 and np.all(np.abs(theta) < 100.0)
