@@ -1,0 +1,36 @@
+"""Every scenario file runs end to end, writes its log, and its `expect` block holds."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+
+import pytest
+
+from conftest import REPO, SCENARIOS
+from marc.log import GROUPS, read_log
+from marc.scenario import load
+
+
+def test_there_are_scenarios():
+    assert {p.name for p in SCENARIOS} >= {"pid_ideal.yaml", "pid_bench.yaml"}
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.name)
+def test_scenario_passes_marc_check_and_logs_the_stated_shape(path, tmp_path):
+    """`marc check` exits 0; the MCAP has the channels x messages its header comment states."""
+    r = subprocess.run([sys.executable, "-m", "marc", "check", str(path), "--out", str(tmp_path)],
+                       capture_output=True, text=True, timeout=600, cwd=REPO)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "MISS" not in r.stdout and "ok  " in r.stdout
+    scenario = load(path)
+    summary = json.loads((tmp_path / scenario.name / "summary.json").read_text())
+    log = read_log(tmp_path / scenario.name / "run.mcap")
+    stated = re.search(r"# MCAP: (\d+) channels .* x (\d+) messages", path.read_text())
+    assert stated, "the scenario's header comment states the MCAP shape"
+    n_channels, n_messages = int(stated.group(1)), int(stated.group(2))
+    assert n_channels == len(GROUPS) * len(scenario.controllers)
+    for c in scenario.controllers:
+        assert len(log[c.name]["t"]) == n_messages == summary["ticks"] == scenario.n_ticks
