@@ -166,3 +166,13 @@ def test_encoder_quantizes_to_counts_per_revolution():
         y = plant.measure()
         assert abs(y - theta) <= 0.5 * q + 1e-15
         assert y / q == pytest.approx(round(y / q), abs=1e-9)
+
+
+def test_mujoco_warning_raises_with_the_time():
+    """A non-finite torque command trips MuJoCo's bad-control warning; the plant reports it
+    with the simulated time instead of running on."""
+    plant = BenchPlant(PlantConfig(), 4e-4)
+    plant.step(0.0)
+    plant.step(float("nan"))
+    with pytest.raises(PlantError, match=r"^t = 0\.0008 s: MuJoCo warning mjWARN_BADCTRL"):
+        plant.check_warnings()
