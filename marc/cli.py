@@ -24,7 +24,11 @@ EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 
 
 def format_table(summary: dict[str, Any]) -> str:
-    """Text table of a run: controller, RMSD and max |error| [rad], wall time [s].
+    """Text table of a run, like the paper's Table 3.
+
+    Columns: controller, RMSD and max |error| [rad], RMSD relative to PID (the first
+    ``kind: pid`` controller, or the first controller) and the improvement over it in %,
+    final RLS estimates, wall time [s].
 
     Parameters
     ----------
@@ -36,17 +40,25 @@ def format_table(summary: dict[str, Any]) -> str:
     str
     """
     p = summary["plant_params"]
+    results = summary["controllers"]
+    base_name = summary.get("baseline") or next(iter(results))
+    base = results.get(base_name, {}).get("rmsd")
     lines = [f"scenario {summary['scenario']} on the {summary['plant']} plant: "
              f"J = {p['J']:.4g} kg m^2, D = {p['D']:.4g} N m s/rad, U = {p['U']:.4g} N m, "
              f"Coulomb = {p['coulomb']:.4g} N m; {summary['ticks']} ticks of "
              f"{summary['duration'] / summary['ticks'] * 1e3:g} ms",
-             f"{'controller':<16} {'RMSD [rad]':>12} {'max |e| [rad]':>14} {'wall [s]':>9}"]
-    for name, r in summary["controllers"].items():
+             f"{'controller':<14} {'RMSD [rad]':>11} {'max |e| [rad]':>13} "
+             f"{'/' + base_name:>8} {'improv.':>8}  {'J, D, U estimates':<30} {'wall [s]':>8}"]
+    for name, r in results.items():
         if "error" in r:
-            lines.append(f"{name:<16} FAILED: {r['error']}")
-        else:
-            lines.append(f"{name:<16} {r['rmsd']:>12.4e} {r['max_abs_error']:>14.4e} "
-                         f"{r['wall_s']:>9.2f}")
+            lines.append(f"{name:<14} FAILED: {r['error']}")
+            continue
+        ratio = r["rmsd"] / base if base else float("nan")
+        est = r.get("estimates")
+        est_text = (f"{est['J']:.3e} {est['D']:.3e} {est['U']:.3e}" if est else "-")
+        lines.append(f"{name:<14} {r['rmsd']:>11.4e} {r['max_abs_error']:>13.4e} "
+                     f"{ratio:>8.3f} {100 * (1 - ratio):>7.1f}%  {est_text:<30} "
+                     f"{r['wall_s']:>8.2f}")
     return "\n".join(lines)
 
 

@@ -11,6 +11,8 @@ topic                     fields
 ``/<name>/measurement``   y (encoder) [rad], theta1, theta2 (true) [rad],
                           error = theta_d - theta1 [rad]
 ``/<name>/command``       u (applied) [N m], u_ff [N m], u_fb [N m]
+``/<name>/estimates``     J [kg m^2], D [N m s/rad], U [N m] (adaptive only, every T_rls)
+``/<name>/pe``            kappa (eq. 8), gate (eq. 18, 0/1), updated (0/1) (adaptive only)
 ========================  ====================================================
 
 Every chunk the scheduler hands over (0.1 s of simulated time) is closed as an MCAP chunk
@@ -30,7 +32,7 @@ from mcap.exceptions import McapError
 from mcap.reader import NonSeekingReader, make_reader
 from mcap.writer import CompressionType, Writer
 
-__all__ = ["GROUPS", "McapLog", "read_log"]
+__all__ = ["GROUPS", "ESTIMATOR_GROUPS", "McapLog", "read_log"]
 
 _UNITS = {"theta_d": ("rad", "desired angle"), "omega_d": ("rad/s", "desired velocity"),
           "alpha_d": ("rad/s^2", "desired acceleration"),
@@ -38,19 +40,32 @@ _UNITS = {"theta_d": ("rad", "desired angle"), "omega_d": ("rad/s", "desired vel
           "theta1": ("rad", "true angle of motor 1"), "theta2": ("rad", "true angle of motor 2"),
           "error": ("rad", "tracking error theta_d - theta1"),
           "u": ("N m", "applied total torque (after limits)"),
-          "u_ff": ("N m", "feedforward torque"), "u_fb": ("N m", "feedback torque")}
+          "u_ff": ("N m", "feedforward torque"), "u_fb": ("N m", "feedback torque"),
+          "J": ("kg m^2", "RLS estimate of the inertia"),
+          "D": ("N m s/rad", "RLS estimate of the damping"),
+          "U": ("N m", "RLS estimate of the unbalance torque"),
+          "kappa": ("-", "smallest eigenvalue of the PE matrix (eq. 8)"),
+          "gate": ("-", "1 when the trajectory condition (18) holds"),
+          "updated": ("-", "1 when the RLS updated the estimate")}
 
 GROUPS: dict[str, tuple[str, ...]] = {
     "reference": ("theta_d", "omega_d", "alpha_d"),
     "measurement": ("y", "theta1", "theta2", "error"),
     "command": ("u", "u_ff", "u_fb"),
 }
-"""Channel group -> fields, in message order."""
+"""Channel group -> fields of the per-tick channels, in message order."""
+
+ESTIMATOR_GROUPS: dict[str, tuple[str, ...]] = {
+    "estimates": ("J", "D", "U"),
+    "pe": ("kappa", "gate", "updated"),
+}
+"""Channel group -> fields of the channels written at every estimator call (T_rls)."""
 
 
 def _schema(group: str) -> bytes:
+    fields = GROUPS.get(group) or ESTIMATOR_GROUPS[group]
     props = {f: {"type": "number", "description": f"{_UNITS[f][1]} [{_UNITS[f][0]}]"}
-             for f in GROUPS[group]}
+             for f in fields}
     return json.dumps({"title": f"marc.{group}", "type": "object", "properties": props,
                        "required": list(props)}).encode()
 
@@ -85,7 +100,7 @@ class McapLog:
         self._writer = Writer(self._file, compression=CompressionType.ZSTD)
         self._writer.start(profile="", library="marc")
         self._schemas = {g: self._writer.register_schema(f"marc.{g}", "jsonschema", _schema(g))
-                         for g in GROUPS}
+                         for g in (*GROUPS, *ESTIMATOR_GROUPS)}
         self._channels: dict[tuple[str, str], int] = {}
         if metadata:
             self._writer.add_metadata("marc", metadata)
@@ -108,6 +123,17 @@ class McapLog:
             for seq, (stamp, data) in enumerate(zip(stamps, _rows(fields, [cols[f] for f in fields]))):
                 self._writer.add_message(channel, log_time=stamp, data=data, publish_time=stamp,
                                          sequence=k0 + seq)
+        records = chunk.get("estimator") or []
+        if records:
+            table = np.array(records, dtype=float)              # k, J, D, U, kappa, gate, updated
+            stamps = [round(k * self.Tu * 1e9) for k in table[:, 0].astype(int).tolist()]
+            for group, fields, columns in (("estimates", ESTIMATOR_GROUPS["estimates"], (1, 2, 3)),
+                                           ("pe", ESTIMATOR_GROUPS["pe"], (4, 5, 6))):
+                channel = self._channel(controller, group)
+                rows = _rows(fields, [table[:, c] for c in columns])
+                for k, stamp, data in zip(table[:, 0].astype(int).tolist(), stamps, rows):
+                    self._writer.add_message(channel, log_time=stamp, data=data,
+                                             publish_time=stamp, sequence=k)
         self._writer.flush()
 
     def close(self) -> None:
@@ -141,19 +167,25 @@ def read_log(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
     Returns
     -------
     dict
-        ``{controller: {field: ndarray}}`` with a ``t`` field [s] per controller group; the
-        fields of all three groups are merged, truncated to the ticks every group has.
+        ``{controller: {field: ndarray}}``: ``t`` [s] and the per-tick fields of
+        :data:`GROUPS`, truncated to the ticks every group has; for adaptive controllers
+        also ``t_estimator`` [s] and the fields of :data:`ESTIMATOR_GROUPS`.
     """
     records: dict[str, dict[str, list]] = {}
 
+    estimator: dict[str, dict[str, list]] = {}
+
     def take(channel, message) -> None:
         _, controller, group = channel.topic.split("/", 2)
-        if group not in GROUPS:
+        if group in GROUPS:
+            rec, fields = records.setdefault(controller, {}), GROUPS[group]
+        elif group in ESTIMATOR_GROUPS:
+            rec, fields = estimator.setdefault(controller, {}), ESTIMATOR_GROUPS[group]
+        else:
             return
-        rec = records.setdefault(controller, {})
         rec.setdefault(f"t_{group}", []).append(message.log_time * 1e-9)
         values = json.loads(message.data)
-        for f in GROUPS[group]:
+        for f in fields:
             v = values[f]
             rec.setdefault(f, []).append(math.nan if v is None else v)
 
@@ -181,5 +213,12 @@ def read_log(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
         for group, fields in GROUPS.items():
             for f in fields:
                 arrays[f] = np.asarray(rec[f][:n], dtype=float)
+        rec = estimator.get(controller)
+        if rec:
+            m = min(len(rec.get(f"t_{g}", [])) for g in ESTIMATOR_GROUPS)
+            arrays["t_estimator"] = np.asarray(rec["t_estimates"][:m])
+            for fields in ESTIMATOR_GROUPS.values():
+                for f in fields:
+                    arrays[f] = np.asarray(rec[f][:m], dtype=float)
         out[controller] = arrays
     return out

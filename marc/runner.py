@@ -54,6 +54,16 @@ def write_json_atomic(path: Path, data: Any) -> None:
         raise
 
 
+def _estimate_summary(estimates: dict[str, float] | None, params) -> dict[str, Any]:
+    """Final estimates and their relative errors against the plant's effective values."""
+    if estimates is None:
+        return {"estimates": None, "estimate_error": None}
+    truth = {"J": params.J, "D": params.D, "U": params.U}
+    return {"estimates": estimates,
+            "estimate_error": {k: (v - truth[k]) / truth[k] if truth[k] else None
+                               for k, v in estimates.items()}}
+
+
 def run(scenario: Scenario, out_dir: str | Path | None = None) -> dict[str, Any]:
     """Run every controller of a scenario on its plant.
 
@@ -68,7 +78,9 @@ def run(scenario: Scenario, out_dir: str | Path | None = None) -> dict[str, Any]
     -------
     dict
         The summary (as written to ``summary.json``): scenario, plant, ticks, wall_s,
-        plant_params and per controller rmsd [rad], max_abs_error [rad], wall_s [s], ticks,
+        plant_params (the true J, D, U, Coulomb torque) and per controller rmsd [rad],
+        max_abs_error [rad], wall_s [s], ticks, estimates ({J, D, U} final values, null
+        without an estimator) and estimate_error ((estimate - true) / true per parameter),
         or ``error`` (a message naming the time) for a run that failed.
 
     Raises
@@ -96,10 +108,12 @@ def run(scenario: Scenario, out_dir: str | Path | None = None) -> dict[str, Any]
                 results[cfg.name] = {"error": str(exc)}
                 continue
             results[cfg.name] = {"rmsd": stats.rmsd, "max_abs_error": stats.max_abs_error,
-                                 "wall_s": stats.wall_s, "ticks": stats.ticks}
+                                 "wall_s": stats.wall_s, "ticks": stats.ticks,
+                                 **_estimate_summary(controller.estimates, plant.params)}
     finally:
         if log is not None:
             log.close()
+    pids = [c.name for c in scenario.controllers if c.kind == "pid"]
     summary = {
         "scenario": scenario.name,
         "plant": plant.kind,
@@ -108,6 +122,7 @@ def run(scenario: Scenario, out_dir: str | Path | None = None) -> dict[str, Any]
         "duration": scenario.duration,
         "seed": scenario.seed,
         "plant_params": dataclasses.asdict(plant.params),
+        "baseline": pids[0] if pids else scenario.controllers[0].name,
         "controllers": results,
     }
     if out is not None:

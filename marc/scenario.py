@@ -35,6 +35,8 @@ __all__ = [
     "Nominal",
     "TrajectoryConfig",
     "PidConfig",
+    "EstimatorConfig",
+    "MarcConfig",
     "ControllerConfig",
     "Expectation",
     "Scenario",
@@ -156,8 +158,61 @@ class PidConfig:
                                   1e-3)
 
 
-ControllerConfig = PidConfig
-_CONTROLLER_KINDS: dict[str, type] = {"pid": PidConfig}
+@dataclass(frozen=True)
+class EstimatorConfig:
+    """Conditional RLS of J, D, U (eqs. 4-8, 18); see :mod:`marc.control.rls`."""
+
+    forgetting: Literal["per_parameter", "scalar"] = _spec(
+        "per_parameter: each parameter's variance inflated by (1/lambda_i - 1) p0_i per "
+        "update (Table 2 factors, see marc.control.rls); scalar: eq. 6 with lambda_scalar",
+        default="per_parameter")
+    lambda_J: float = _spec("forgetting factor of J (per_parameter, Table 2)", "", "factor", 0.995)
+    lambda_D: float = _spec("forgetting factor of D (per_parameter, Table 2)", "", "factor", 0.950)
+    lambda_U: float = _spec("forgetting factor of U (per_parameter, Table 2)", "", "factor", 0.900)
+    lambda_scalar: float = _spec("forgetting factor of eq. 6 (scalar)", "", "factor", 0.995)
+    p0_J: float = _spec("initial covariance of J (per torque^2)", "(kg m^2)^2/(N m)^2",
+                        "positive", 100.0)
+    p0_D: float = _spec("initial covariance of D (per torque^2)", "(N m s/rad)^2/(N m)^2",
+                        "positive", 100.0)
+    p0_U: float = _spec("initial covariance of U (per torque^2)", "-", "positive", 100.0)
+    inflation: float = _spec("per_parameter: variance scale s, P_ii += (1/lambda_i - 1) s per "
+                             "update", "-", "positive", 1e-4)
+    J_min: float = _spec("projection bound (eq. 7)", "kg m^2", "positive", 2e-4)
+    J_max: float = _spec("projection bound (eq. 7)", "kg m^2", "positive", 2e-2)
+    D_min: float = _spec("projection bound (eq. 7)", "N m s/rad", "nonnegative", 0.0)
+    D_max: float = _spec("projection bound (eq. 7)", "N m s/rad", "positive", 0.1)
+    U_min: float = _spec("projection bound (eq. 7)", "N m", "nonnegative", 0.0)
+    U_max: float = _spec("projection bound (eq. 7)", "N m", "positive", 1.0)
+    span: float = _spec("half-width L of the triangular regressor kernel, a multiple of Ty",
+                        "s", "positive", 0.01)
+    pe_window: int = _spec("W of the PE matrix (eq. 8), in RLS samples", "", "positive", 100)
+    kappa_min: float = _spec("threshold on the smallest eigenvalue of the PE matrix (eq. 8)",
+                             "", "nonnegative", 1e-3)
+    theta_min: float = _spec("gate (18): theta_d above this", "rad", default=0.1)
+    omega_min: float = _spec("gate (18): |theta_d'| above this", "rad/s", "nonnegative", 0.5)
+    alpha_min: float = _spec("gate (18): |theta_d''| above this", "rad/s^2", "nonnegative", 1.0)
+
+
+@dataclass(frozen=True)
+class MarcConfig:
+    """MARC: PTC + MNC (Algorithm I or II) + PID, optionally adaptive (Fig. 3, Table 1)."""
+
+    name: str = _spec("unique controller name, used in tables, logs and `expect`")
+    kind: Literal["marc"] = _spec("controller kind", default="marc")
+    algorithm: Literal[1, 2] = _spec("MNC algorithm: 1 (eq. 13) or 2 (eqs. 14-17)", default=1)
+    adaptive: bool = _spec("update PTC and MNC from the RLS estimates (eq. 12)", default=False)
+    pole: float = _spec("PID: triple closed-loop pole at -pole", "rad/s", "positive",
+                        10 * math.pi)
+    derivative_tau: float = _spec("PID: time constant of the derivative filter", "s",
+                                  "positive", 1e-3)
+    mnc_second_sample: Literal[1, 2] = _spec(
+        "Algorithm I: tick of theta_d in the second MNC entry, 2 = eq. 13 as printed (k+2), "
+        "1 = k+1 for comparison", default=2)
+    estimator: EstimatorConfig = _spec("conditional RLS (adaptive only)", factory=EstimatorConfig)
+
+
+ControllerConfig = PidConfig | MarcConfig
+_CONTROLLER_KINDS: dict[str, type] = {"pid": PidConfig, "marc": MarcConfig}
 
 
 @dataclass(frozen=True)
@@ -255,7 +310,7 @@ def _with_unit(value: Any, unit: str) -> str:
 
 
 def _convert(tp: Any, value: Any, path: str, meta: dict) -> Any:
-    if tp is ControllerConfig:
+    if tp == ControllerConfig:
         return _build_controller(value, path)
     origin = typing.get_origin(tp)
     unit = meta.get("unit", "")
@@ -267,7 +322,7 @@ def _convert(tp: Any, value: Any, path: str, meta: dict) -> Any:
         return _convert(inner, value, path, meta)
     if origin is Literal:
         choices = typing.get_args(tp)
-        if value not in choices:
+        if value not in choices or isinstance(value, bool):
             raise ScenarioError(f"{path}: {_describe(value)} is not one of "
                                 f"{', '.join(map(str, choices))}")
         return value
@@ -311,6 +366,8 @@ def _check(value: float, path: str, meta: dict) -> None:
         raise ScenarioError(f"{path}: {_with_unit(value, unit)} must be zero or positive")
     if check == "fraction" and not 0 < value < 1:
         raise ScenarioError(f"{path}: {_describe(value)} must be strictly between 0 and 1")
+    if check == "factor" and not 0 < value <= 1:
+        raise ScenarioError(f"{path}: {_describe(value)} must be in (0, 1]")
 
 
 def _build(cls: type, data: Any, path: str) -> Any:
@@ -379,6 +436,8 @@ def _validate(sc: Scenario) -> None:
             raise ScenarioError(f"controllers[{i}].name: {c.name!r} is used twice "
                                 f"(names must be unique)")
         seen.add(c.name)
+        if isinstance(c, MarcConfig):
+            _validate_marc(sc, c, f"controllers[{i}]")
     for i, e in enumerate(sc.expect):
         for term in e.metric.split("/"):
             m = _METRIC_TERM.match(term)
@@ -392,6 +451,26 @@ def _validate(sc: Scenario) -> None:
             raise ScenarioError(f"expect[{i}].metric: {e.metric!r} has more than one '/'")
         if e.min is None and e.max is None:
             raise ScenarioError(f"expect[{i}]: needs min, max or both")
+
+
+def _validate_marc(sc: Scenario, c: MarcConfig, path: str) -> None:
+    t = sc.timing
+    if abs(t.Ty - t.Tu) > 1e-12 * t.Tu:
+        raise ScenarioError(f"{path}.kind: marc needs timing.Ty = timing.Tu (the PTC of eqs. "
+                            f"9-11 samples the encoder at Tu), got Ty = {t.Ty:g} s")
+    if abs(t.Tr - 2 * t.Tu) > 1e-12 * t.Tu:
+        raise ScenarioError(f"{path}.kind: marc needs timing.Tr = 2 Tu = {2 * t.Tu:g} s (the "
+                            f"frame spans the plant order), got Tr = {t.Tr:g} s")
+    e = c.estimator
+    for name in ("J", "D", "U"):
+        lo, hi = getattr(e, f"{name}_min"), getattr(e, f"{name}_max")
+        if not lo < hi:
+            raise ScenarioError(f"{path}.estimator.{name}_min: {lo:g} is not below "
+                                f"{name}_max = {hi:g}")
+    ratio = e.span / t.Ty
+    if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+        raise ScenarioError(f"{path}.estimator.span: {e.span:g} s is not an integer multiple "
+                            f"of timing.Ty = {t.Ty:g} s")
 
 
 def from_dict(data: Any) -> Scenario:
@@ -539,7 +618,11 @@ def schema_text() -> str:
             if typing.get_origin(tp) is tuple:
                 item = typing.get_args(tp)[0]
                 rows.append(f"| `{key}` | list | [] | | {f.metadata['doc']} |")
-                walk(item, key + "[]." if item is not ControllerConfig else key + "[].")
+                if item == ControllerConfig:
+                    for kind, cls in _CONTROLLER_KINDS.items():
+                        walk(cls, f"{key}[kind={kind}].")
+                else:
+                    walk(item, key + "[].")
                 continue
             default = "required" if f.default is dataclasses.MISSING else repr(f.default)
             tname = _type_name(tp)

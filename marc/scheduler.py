@@ -8,7 +8,8 @@ stored here as integer tick counts of the base tick Tu):
 Order of work within tick k (time t = k Tu), fixed:
 
 1. **sample**: every Ty, the encoder y[k] of motor 1 (offset 0);
-2. **estimator**: every T_rls, ``controller.estimate()`` (offset 0, after the sample);
+2. **estimator**: every T_rls, ``controller.estimate(x_d(t - delay))`` (offset 0, after the
+   sample; ``delay`` = the controller's ``estimate_delay`` ticks, the age of its regressor);
 3. **feedforward frame**: every Tr, ``controller.frame(x_d(t), x_d(t + Tr))`` (offset 0);
 4. **feedback**: ``controller.update(j, y, theta_d, fresh)`` -> torque command;
 5. **hold**: the plant holds the command (after its torque limits) for Tu;
@@ -16,7 +17,8 @@ Order of work within tick k (time t = k Tu), fixed:
 
 Signals are recorded at the start of each tick (the sample instant) into fixed-size chunks
 that are handed to the sinks (the MCAP log) and then reused, so a long run does not hold
-its history in memory. No wall-clock time enters the loop; wall time is measured around it.
+its history in memory. A chunk also carries, under ``"estimator"``, one record
+``(k, J, D, U, kappa, gate, updated)`` per estimator call in it. No wall-clock time enters the loop; wall time is measured around it.
 """
 
 from __future__ import annotations
@@ -110,8 +112,9 @@ class RunStats:
 class Sink(Protocol):
     """Receives recorded chunks; must not change them (publish only)."""
 
-    def write(self, controller: str, k0: int, chunk: dict[str, np.ndarray]) -> None:
-        """Take signals of ticks ``k0 .. k0 + n - 1`` (arrays of :data:`SIGNALS`)."""
+    def write(self, controller: str, k0: int, chunk: dict) -> None:
+        """Take signals of ticks ``k0 .. k0 + n - 1`` (arrays of :data:`SIGNALS`) and the
+        chunk's estimator records (list under ``"estimator"``)."""
 
 
 def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, n_ticks: int,
@@ -159,6 +162,9 @@ def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, 
     update, step, measure, angles = controller.update, plant.step, plant.measure, plant.angles
     frame = controller.frame if controller.uses_frame else None
     estimate = controller.estimate if controller.uses_estimate else None
+    record = controller.estimator_record if estimate is not None else None
+    lb = controller.estimate_delay                 # look-back of the reference, in ticks
+    events: list[tuple] = []
     bound = DIVERGENCE_ANGLE
     # Buffers reused for every chunk (lists: item stores are cheaper than ndarray stores).
     buf = {name: [0.0] * chunk_ticks for name in ("y", "theta1", "theta2", "u", "u_ff", "u_fb")}
@@ -169,9 +175,10 @@ def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, 
     for k0 in range(0, n_ticks, chunk_ticks):
         n = min(chunk_ticks, n_ticks - k0)
         # Reference for this chunk plus one frame of look-ahead, computed vectorized.
-        t = Tu * np.arange(k0, k0 + n + nr)
+        t = Tu * np.arange(k0 - lb, k0 + n + nr)
         ref = trajectory.sample(t)
-        th_d, om_d = ref[0].tolist(), ref[1].tolist()
+        th_d, om_d, al_d = ref[0].tolist(), ref[1].tolist(), ref[2].tolist()
+        events.clear()
         j, completed = 0, False
         try:
             for j in range(n):
@@ -181,28 +188,31 @@ def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, 
                     y = measure()
                     stats.samples += 1
                 if estimate is not None and k % n_rls == 0:                   # 2. estimator
-                    estimate()
+                    estimate(th_d[j], om_d[j], al_d[j])        # index j is tick k - lb
+                    events.append((k, *record()))
                     stats.estimates += 1
+                i = j + lb                                     # index of tick k in the lists
                 jf = k % nr
                 if jf == 0:                                                   # 3. frame
                     if frame is not None:
-                        frame(th_d[j], om_d[j], th_d[j + nr], om_d[j + nr])
+                        frame(th_d[i], om_d[i], th_d[i + nr], om_d[i + nr])
                     stats.frames += 1
                 th1, th2 = angles()
                 if not -bound < th1 < bound:
                     raise Divergence(f"t = {k * Tu:.4f} s: theta1 = {th1!r} rad is beyond "
                                      f"+-{bound:g} rad (the loop is unstable)")
                 b_y[j], b_th1[j], b_th2[j] = y, th1, th2
-                u = update(jf, y, th_d[j], fresh)                             # 4. feedback
+                u = update(jf, y, th_d[i], fresh)                             # 4. feedback
                 b_u[j] = step(u)                                              # 5.-6. hold, step
                 b_uff[j], b_ufb[j] = controller.u_ff, controller.u_fb
             completed = True
         finally:
             done = n if completed else j      # ticks before the failing one are complete
             if done:
-                chunk = {"theta_d": ref[0][:done], "omega_d": ref[1][:done],
-                         "alpha_d": ref[2][:done]}
+                chunk = {"theta_d": ref[0][lb:lb + done], "omega_d": ref[1][lb:lb + done],
+                         "alpha_d": ref[2][lb:lb + done]}
                 chunk.update({name: np.array(values[:done]) for name, values in buf.items()})
+                chunk["estimator"] = [e for e in events if e[0] < k0 + done]
                 err = chunk["theta_d"] - chunk["theta1"]
                 stats.ticks += done
                 stats.sum_sq_error += float(err @ err)

@@ -58,7 +58,7 @@ def test_overrides_reach_nested_keys_and_list_items_by_name_or_index(tmp_path):
     ("duration=1.0001", r"^duration: 1\.0001 s is not an integer multiple of timing\.Tu"),
     ("controllers=[]", r"^controllers: the list is empty"),
     ("controllers=[{name: A}, {name: A}]", r"^controllers\[1\]\.name: 'A' is used twice"),
-    ("controllers.0.kind=lqr", r"^controllers\[0\]\.kind: 'lqr' is not one of pid$"),
+    ("controllers.0.kind=lqr", r"^controllers\[0\]\.kind: 'lqr' is not one of pid, marc$"),
     ("controllers.0.pole=0", r"^controllers\[0\]\.pole: 0\.0 rad/s must be positive$"),
     ("plant.motor1_share=1", r"^plant\.motor1_share: 1\.0 must be strictly between 0 and 1$"),
     ("plant.coupling.stiffness=1e9",
@@ -100,7 +100,8 @@ def test_defaults_are_the_paper_values():
 def test_schema_lists_every_key():
     text = schema_text()
     for key in ("timing.Tu", "plant.coupling.stiffness", "plant.encoder.counts_per_rev",
-                "nominal.U", "trajectory.amplitude_deg", "controllers[].pole", "expect[].metric"):
+                "nominal.U", "trajectory.amplitude_deg", "controllers[kind=pid].pole",
+                "controllers[kind=marc].estimator.kappa_min", "expect[].metric"):
         assert f"`{key}`" in text
 
 

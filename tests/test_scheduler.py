@@ -25,8 +25,11 @@ class Probe(Controller):
         self.calls: list[tuple[str, int]] = []
         self.k = 0
 
-    def estimate(self) -> None:
+    def estimate(self, theta_d, omega_d, alpha_d) -> None:
         self.calls.append(("estimate", self.k))
+
+    def estimator_record(self):
+        return (0.0, 0.0, 0.0, 0.0, False, False)
 
     def frame(self, theta_d0, omega_d0, theta_d1, omega_d1) -> None:
         self.calls.append(("frame", self.k))

@@ -28,10 +28,14 @@ class Controller:
     uses_frame, uses_estimate : bool
         Whether :meth:`frame` / :meth:`estimate` do anything; the scheduler skips the calls
         when they do not.
+    estimate_delay : int
+        Ticks between the newest sample and the instant the estimator's regressor describes;
+        the scheduler hands :meth:`estimate` the desired state of that instant.
     """
 
     uses_frame = False
     uses_estimate = False
+    estimate_delay = 0
 
     def __init__(self, name: str) -> None:
         self.name = name
@@ -43,8 +47,23 @@ class Controller:
         self.u_ff = 0.0
         self.u_fb = 0.0
 
-    def estimate(self) -> None:
-        """Estimator update, every T_rls (after the sample of that tick)."""
+    def estimate(self, theta_d: float, omega_d: float, alpha_d: float) -> None:
+        """Estimator update, every T_rls (after the sample of that tick).
+
+        Parameters
+        ----------
+        theta_d, omega_d, alpha_d : float
+            Desired state ``estimate_delay`` ticks ago [rad], [rad/s], [rad/s^2].
+        """
+
+    def estimator_record(self) -> tuple[float, float, float, float, bool, bool]:
+        """After :meth:`estimate`: (J, D, U, kappa, gate (18), updated), for the log."""
+        raise NotImplementedError
+
+    @property
+    def estimates(self) -> dict[str, float] | None:
+        """Final estimates {J, D, U} for the summary (None without an estimator)."""
+        return None
 
     def frame(self, theta_d0: float, omega_d0: float, theta_d1: float, omega_d1: float) -> None:
         """Start a feedforward frame of Tr.

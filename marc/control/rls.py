@@ -1,0 +1,303 @@
+"""Conditional recursive least squares of J, D, U (eqs. 4-8, 18), from measured signals.
+
+Symbols
+-------
+vartheta = [J, D, U]       : parameters (eq. 4); hat: their estimate
+phi = [y'', y', sin y]     : regressor (eq. 4), y the encoder angle [rad]
+u                          : applied torque [N m];  model u = phi^T vartheta
+L, P                       : gain and covariance (eq. 6); lambda: forgetting factor
+Proj                       : projection onto [min, max] per parameter (eq. 7)
+M[k]                       : PE matrix, mean of phi phi^T over the last W regressors (eq. 8);
+                             kappa = its smallest eigenvalue
+gate (18)                  : theta_d > 0.1 rad and |theta_d'| > 0.5 rad/s and |theta_d''| > 1 rad/s^2
+
+Regressor (the documented choice)
+---------------------------------
+Differentiating a quantized encoder at 0.4 ms is hopeless (one count, 4.8e-5 rad, over
+(0.4 ms)^2 is 300 rad/s^2). Instead both sides of eq. 2 are filtered with one triangular
+kernel w of half-width L = span (unit area, centre t_c = now - L):
+
+    J (w * theta'') + D (w * theta') + U (w * sin theta) = (w * u)
+
+which holds exactly because the filter is linear. With the samples y_0 .. y_2M over the
+window (M = L / Ty):
+
+* w * theta''  = (y_2M - 2 y_M + y_0) / L^2                     (exact for any C1 motion)
+* w * theta'   = (mean of y over the right half - over the left half) / L (trapezoid)
+* w * sin y    = trapezoid sum of w(t_j) sin(y_j) Ty
+* w * u        = sum of u_j times the exact integral of w over tick j (u is held)
+
+so the torque side is exact and the angle side has only O(Ty^2) quadrature error; the
+quantization enters phi_1 attenuated by 4 / L^2 instead of 4 / Ty^2.
+
+Forgetting
+----------
+``scalar``: eq. 6 with one factor lambda: P <- (I - L phi^T) P / lambda.
+
+``per_parameter``: the paper's per-parameter factors (Table 2: 0.995, 0.950, 0.900 for
+J, D, U). Applying them as P <- Lambda^-1/2 (I - L phi^T) P Lambda^-1/2 inflates the
+cross-covariances as well and drifts even on noise-free data (measured here, same data as
+below: D +614 %, U +669 % after 4 s with P0 = 1e-2 I). marc instead reads forgetting with
+factor lambda_i as what it does to the variance of parameter i, an inflation by
+(1/lambda_i - 1) of it per update, and applies it to a fixed variance scale s
+(``inflation``), as a random-walk model of each parameter:
+
+    L = P phi / (1 + phi^T P phi),   P <- (I - L phi^T) P + diag((1/lambda_i - 1) s)
+
+so each parameter keeps its own rate of forgetting, no cross-covariance is inflated and P
+grows at most linearly while the gate holds updates back. Measured on the ideal plant with
+J, D, U = +40 %, +40 %, +30 % off nominal, 4 s: within 0.01 % of the truth without
+quantization and 0.4 % with the 17-bit encoder (s = 1e-4); s = 1 lets the quantization in
+(J -32 %, D -51 %). The scalar form reaches 0.01 % and 1.0 %. See tests/test_rls.py.
+"""
+
+from __future__ import annotations
+
+import math
+import operator
+from collections import deque
+from dataclasses import dataclass
+
+__all__ = ["TriangularRegressor", "RlsConfig", "ConditionalRls", "min_eig_sym3"]
+
+
+class TriangularRegressor:
+    """Filtered regressor and torque of eq. 4 from the encoder and the applied torque.
+
+    Parameters
+    ----------
+    M : int
+        Half-width of the triangular kernel in samples of Ty (L = M Ty).
+    Ty : float
+        Sampling period [s] (the encoder and the torque share it: Ty = Tu).
+    """
+
+    def __init__(self, M: int, Ty: float) -> None:
+        self.M = M
+        L = M * Ty
+        n = 2 * M + 1
+        c1 = [0.0] * n
+        c1[0], c1[M], c1[2 * M] = 1.0 / L**2, -2.0 / L**2, 1.0 / L**2
+        c2 = [0.0] * n
+        for j in range(n):
+            side = 1.0 if j > M else (-1.0 if j < M else 0.0)
+            edge = 0.5 if j in (0, M, 2 * M) else 1.0
+            c2[j] = side * edge * Ty / L**2
+        w = [(M - abs(j - M)) / M**2 for j in range(n)]          # Ty * w(t_j)
+        self._c1, self._c2, self._c3 = c1, c2, w
+        self._c4 = [0.5 * (w[j] + w[j + 1]) for j in range(n - 1)]   # int of w over tick j
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget all samples."""
+        self._y: deque[float] = deque(maxlen=2 * self.M + 1)
+        self._u: deque[float] = deque(maxlen=2 * self.M + 1)
+
+    def push(self, y: float, u: float) -> None:
+        """Add the sample of one tick and the torque held after it [rad], [N m]."""
+        self._y.append(y)
+        self._u.append(u)
+
+    @property
+    def ready(self) -> bool:
+        """Whether a full window of samples is there."""
+        return len(self._y) == 2 * self.M + 1
+
+    def regress(self) -> tuple[float, float, float, float]:
+        """Filtered (theta'', theta', sin theta) and torque over the last window.
+
+        The window ends at the latest sample; the torque after the latest sample is not
+        used. The centre is M samples before the latest one.
+
+        Returns
+        -------
+        phi1, phi2, phi3 : float
+            [rad/s^2], [rad/s], [-].
+        u : float
+            Filtered torque [N m].
+        """
+        y, mul = self._y, operator.mul
+        u_window = list(self._u)[:-1]
+        return (sum(map(mul, self._c1, y)), sum(map(mul, self._c2, y)),
+                sum(map(mul, self._c3, map(math.sin, y))), sum(map(mul, self._c4, u_window)))
+
+
+def min_eig_sym3(a11: float, a12: float, a13: float, a22: float, a23: float, a33: float) -> float:
+    """Smallest eigenvalue of a symmetric 3x3 matrix (closed form, trigonometric).
+
+    Parameters
+    ----------
+    a11, a12, a13, a22, a23, a33 : float
+        Upper triangle.
+
+    Returns
+    -------
+    float
+    """
+    p1 = a12 * a12 + a13 * a13 + a23 * a23
+    q = (a11 + a22 + a33) / 3.0
+    b11, b22, b33 = a11 - q, a22 - q, a33 - q
+    p2 = b11 * b11 + b22 * b22 + b33 * b33 + 2.0 * p1
+    if p2 <= 1e-300:
+        return q
+    p = math.sqrt(p2 / 6.0)
+    det = (b11 * (b22 * b33 - a23 * a23) - a12 * (a12 * b33 - a23 * a13)
+           + a13 * (a12 * a23 - b22 * a13))
+    r = max(-1.0, min(1.0, det / (2.0 * p**3)))
+    return q + 2.0 * p * math.cos(math.acos(r) / 3.0 + 2.0 * math.pi / 3.0)
+
+
+@dataclass(frozen=True)
+class RlsConfig:
+    """Settings of the conditional RLS (see :class:`marc.scenario.EstimatorConfig`).
+
+    Attributes
+    ----------
+    forgetting : str
+        ``"per_parameter"`` or ``"scalar"``.
+    lambdas : tuple of 3 floats
+        Per-parameter factors for J, D, U (per_parameter).
+    lam : float
+        Scalar factor (scalar).
+    p0 : tuple of 3 floats
+        Initial covariance diagonal.
+    inflation : float
+        Variance scale s of the per-parameter forgetting.
+    lower, upper : tuple of 3 floats
+        Projection bounds of J, D, U (eq. 7).
+    kappa_min : float
+        PE threshold on the smallest eigenvalue of M[k] (eq. 8).
+    window : int
+        W of eq. 8.
+    theta_min, omega_min, alpha_min : float
+        Gate (18) on the desired trajectory [rad], [rad/s], [rad/s^2].
+    """
+
+    forgetting: str
+    lambdas: tuple[float, float, float]
+    lam: float
+    p0: tuple[float, float, float]
+    inflation: float
+    lower: tuple[float, float, float]
+    upper: tuple[float, float, float]
+    kappa_min: float
+    window: int
+    theta_min: float
+    omega_min: float
+    alpha_min: float
+
+
+class ConditionalRls:
+    """RLS of [J, D, U] with projection, forgetting and the PE gates (eqs. 5-8, 18).
+
+    Parameters
+    ----------
+    cfg : RlsConfig
+        Settings.
+    initial : tuple of 3 floats
+        Initial estimate of J, D, U (Table 2: the nominal values).
+
+    Attributes
+    ----------
+    estimate : list of 3 floats
+        Current J [kg m^2], D [N m s/rad], U [N m].
+    P : list of 3 lists of 3 floats
+        Covariance.
+    kappa : float
+        Smallest eigenvalue of the PE matrix at the last call.
+    gate : bool
+        Whether the gate (18) held at the last call.
+    updated : bool
+        Whether the last call updated the estimate.
+    """
+
+    def __init__(self, cfg: RlsConfig, initial: tuple[float, float, float]) -> None:
+        self.cfg = cfg
+        self.initial = tuple(initial)
+        self._inflation = [(1.0 / lam - 1.0) * cfg.inflation for lam in cfg.lambdas]
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the initial estimate and covariance; empty PE window."""
+        c = self.cfg
+        self.estimate = [min(max(v, lo), hi) for v, lo, hi in zip(self.initial, c.lower, c.upper)]
+        self.P = [[c.p0[i] if i == j else 0.0 for j in range(3)] for i in range(3)]
+        self._window: deque[tuple[float, float, float]] = deque()
+        self._S = [0.0] * 6
+        self._since_refresh = 0
+        self.kappa = 0.0
+        self.gate = False
+        self.updated = False
+
+    def _pe(self, phi: tuple[float, float, float]) -> float:
+        """Push phi into the moving window and return kappa (eq. 8)."""
+        f1, f2, f3 = phi
+        S = self._S
+        terms = (f1 * f1, f1 * f2, f1 * f3, f2 * f2, f2 * f3, f3 * f3)
+        for i in range(6):
+            S[i] += terms[i]
+        self._window.append(phi)
+        if len(self._window) > self.cfg.window:
+            g1, g2, g3 = self._window.popleft()
+            old = (g1 * g1, g1 * g2, g1 * g3, g2 * g2, g2 * g3, g3 * g3)
+            for i in range(6):
+                S[i] -= old[i]
+        self._since_refresh += 1
+        if self._since_refresh >= self.cfg.window:          # keep the running sum exact
+            self._since_refresh = 0
+            fresh = [0.0] * 6
+            for g1, g2, g3 in self._window:
+                for i, v in enumerate((g1 * g1, g1 * g2, g1 * g3, g2 * g2, g2 * g3, g3 * g3)):
+                    fresh[i] += v
+            self._S = S = fresh
+        W = self.cfg.window
+        return min_eig_sym3(S[0] / W, S[1] / W, S[2] / W, S[3] / W, S[4] / W, S[5] / W)
+
+    def _project(self, i: int, delta: float) -> None:
+        """Eq. 7, then clip into the box."""
+        c, est = self.cfg, self.estimate
+        if (est[i] >= c.upper[i] and delta >= 0.0) or (est[i] <= c.lower[i] and delta <= 0.0):
+            return
+        est[i] = min(max(est[i] + delta, c.lower[i]), c.upper[i])
+
+    def update(self, phi: tuple[float, float, float], u: float, theta_d: float, omega_d: float,
+               alpha_d: float) -> bool:
+        """One conditional update (eqs. 5-8), gated by (18) and by kappa > kappa_min.
+
+        Parameters
+        ----------
+        phi : tuple of 3 floats
+            Regressor [rad/s^2, rad/s, -].
+        u : float
+            Torque [N m].
+        theta_d, omega_d, alpha_d : float
+            Desired state at the regressor's instant, for the gate (18).
+
+        Returns
+        -------
+        bool
+            Whether the estimate was updated; otherwise estimate and P are unchanged.
+        """
+        c = self.cfg
+        self.kappa = self._pe(phi)
+        self.gate = (theta_d > c.theta_min and abs(omega_d) > c.omega_min
+                     and abs(alpha_d) > c.alpha_min)
+        self.updated = self.gate and self.kappa > c.kappa_min
+        if not self.updated:
+            return False
+        est, P = self.estimate, self.P
+        lam = c.lam if c.forgetting == "scalar" else 1.0
+        Pphi = [P[i][0] * phi[0] + P[i][1] * phi[1] + P[i][2] * phi[2] for i in range(3)]
+        denom = lam + phi[0] * Pphi[0] + phi[1] * Pphi[1] + phi[2] * Pphi[2]
+        e = u - (phi[0] * est[0] + phi[1] * est[1] + phi[2] * est[2])
+        gain = [v / denom for v in Pphi]                                  # L, eq. 6
+        for i in range(3):
+            self._project(i, gain[i] * e)                                 # eqs. 5, 7
+        # (I - L phi^T) P = P - L (P phi)^T, kept symmetric
+        new = [[P[i][j] - gain[i] * Pphi[j] for j in range(3)] for i in range(3)]
+        if c.forgetting == "scalar":
+            self.P = [[0.5 * (new[i][j] + new[j][i]) / lam for j in range(3)] for i in range(3)]
+        else:
+            self.P = [[0.5 * (new[i][j] + new[j][i]) + (self._inflation[i] if i == j else 0.0)
+                       for j in range(3)] for i in range(3)]
+        return True
