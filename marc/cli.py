@@ -43,20 +43,21 @@ def format_table(summary: dict[str, Any]) -> str:
     results = summary["controllers"]
     base_name = summary.get("baseline") or next(iter(results))
     base = results.get(base_name, {}).get("rmsd")
+    w = max(10, *(len(name) for name in results))
     lines = [f"scenario {summary['scenario']} on the {summary['plant']} plant: "
              f"J = {p['J']:.4g} kg m^2, D = {p['D']:.4g} N m s/rad, U = {p['U']:.4g} N m, "
              f"Coulomb = {p['coulomb']:.4g} N m; {summary['ticks']} ticks of "
              f"{summary['duration'] / summary['ticks'] * 1e3:g} ms",
-             f"{'controller':<14} {'RMSD [rad]':>11} {'max |e| [rad]':>13} "
+             f"{'controller':<{w}} {'RMSD [rad]':>11} {'max |e| [rad]':>13} "
              f"{'/' + base_name:>8} {'improv.':>8}  {'J, D, U estimates':<30} {'wall [s]':>8}"]
     for name, r in results.items():
         if "error" in r:
-            lines.append(f"{name:<14} FAILED: {r['error']}")
+            lines.append(f"{name:<{w}} FAILED: {r['error']}")
             continue
         ratio = r["rmsd"] / base if base else float("nan")
         est = r.get("estimates")
         est_text = (f"{est['J']:.3e} {est['D']:.3e} {est['U']:.3e}" if est else "-")
-        lines.append(f"{name:<14} {r['rmsd']:>11.4e} {r['max_abs_error']:>13.4e} "
+        lines.append(f"{name:<{w}} {r['rmsd']:>11.4e} {r['max_abs_error']:>13.4e} "
                      f"{ratio:>8.3f} {100 * (1 - ratio):>7.1f}%  {est_text:<30} "
                      f"{r['wall_s']:>8.2f}")
     return "\n".join(lines)

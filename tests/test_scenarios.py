@@ -10,12 +10,13 @@ import sys
 import pytest
 
 from conftest import REPO, SCENARIOS
-from marc.log import GROUPS, read_log
+from marc.log import ESTIMATOR_GROUPS, GROUPS, read_log
 from marc.scenario import load
 
 
 def test_there_are_scenarios():
-    assert {p.name for p in SCENARIOS} >= {"pid_ideal.yaml", "pid_bench.yaml"}
+    assert {p.name for p in SCENARIOS} >= {"pid_ideal.yaml", "pid_bench.yaml", "table3_ideal.yaml",
+                                           "table3_bench.yaml", "rls_ideal.yaml"}
 
 
 @pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.name)
@@ -31,6 +32,10 @@ def test_scenario_passes_marc_check_and_logs_the_stated_shape(path, tmp_path):
     stated = re.search(r"# MCAP: (\d+) channels .* x (\d+) messages", path.read_text())
     assert stated, "the scenario's header comment states the MCAP shape"
     n_channels, n_messages = int(stated.group(1)), int(stated.group(2))
-    assert n_channels == len(GROUPS) * len(scenario.controllers)
+    adaptive = [c for c in scenario.controllers if getattr(c, "adaptive", False)]
+    assert n_channels == (len(GROUPS) * len(scenario.controllers)
+                          + len(ESTIMATOR_GROUPS) * len(adaptive))
     for c in scenario.controllers:
         assert len(log[c.name]["t"]) == n_messages == summary["ticks"] == scenario.n_ticks
+    for c in adaptive:                                  # estimator channels at every T_rls
+        assert len(log[c.name]["t_estimator"]) == round(scenario.duration / scenario.timing.T_rls)

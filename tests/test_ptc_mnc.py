@@ -1,0 +1,132 @@
+"""PTC (eqs. 9-12) and the MNC (eqs. 13-17): discretization, exactness, tracking."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from conftest import make_scenario
+from marc.control import build_controller
+from marc.control.ptc import LiftedPtc, linear_part, zoh
+from marc.plant import IdealPlant
+from marc.scheduler import simulate
+from marc.trajectory import SCurve
+
+
+def _zoh_reference(A, B, T):
+    """ZOH by the augmented-matrix exponential (scipy), the textbook oracle."""
+    M = np.zeros((3, 3))
+    M[:2, :2], M[:2, 2] = A, B
+    E = expm(M * T)
+    return E[:2, :2], E[:2, 2]
+
+
+@pytest.mark.parametrize("A, B, T", [
+    ([[0, 1], [0, -5.0]], [0, 500.0], 4e-4),                   # Table 2 linear part
+    ([[0, 1], [-50.0, -5.0]], [0, 500.0], 4e-4),               # linearized at theta = 0
+    ([[0, 1], [35.0, -5.0]], [0, 500.0], 4e-4),                # at theta = pi (unstable)
+    ([[0, 1], [-4e4, -300.0]], [0, 1e3], 4e-3),                # needs scaling and squaring
+    ([[-2.0, 3.0], [1.0, -7.0]], [1.0, -2.0], 0.3),
+])
+def test_zoh_matches_matrix_exponential(A, B, T):
+    Ad, Bd = zoh(*np.ravel(A), *B, T)
+    Ad_ref, Bd_ref = _zoh_reference(np.array(A, float), np.array(B, float), T)
+    assert np.allclose(np.reshape(Ad, (2, 2)), Ad_ref, rtol=1e-12, atol=1e-15)
+    assert np.allclose(Bd, Bd_ref, rtol=1e-12, atol=1e-18)
+
+
+def test_linear_part_matches_closed_form():
+    """Ad = [[1, (1-e)/a], [0, e]], Bd = [(T - (1-e)/a)/(a J), (1-e)/(a J)], e = exp(-a T)."""
+    J, D, T = 20e-4, 10e-3, 4e-4
+    a = D / J
+    e = math.exp(-a * T)
+    Ad, Bd = linear_part(J, D, T)
+    assert Ad == pytest.approx((1, (1 - e) / a, 0, e), rel=1e-13, abs=1e-17)
+    assert Bd == pytest.approx(((T - (1 - e) / a) / (a * J), (1 - e) / (a * J)), rel=1e-11)
+
+
+def test_lifted_ptc_inverts_the_frame_model():
+    """x[i+1] = A x[i] + B u_PTC and y0[1] = Cd Ad x + Cd Bd u0 (eq. 10), by simulation of
+    the discrete model over the two ticks."""
+    Ad, Bd = linear_part(20e-4, 10e-3, 4e-4)
+    ptc = LiftedPtc()
+    ptc.set_model(Ad, Bd)
+    Ad_m, Bd_v = np.reshape(Ad, (2, 2)), np.array(Bd)
+    x0, x1 = np.array([0.3, 1.2]), np.array([0.3012, 1.25])
+    u0, u1, y1 = ptc.frame(*x0, *x1)
+    mid = Ad_m @ x0 + Bd_v * u0
+    end = Ad_m @ mid + Bd_v * u1
+    assert end == pytest.approx(x1, rel=1e-12)
+    assert y1 == pytest.approx(mid[0], rel=1e-14)
+
+
+def _ideal(scenario_plant, controllers, duration=4.0, nominal=None):
+    return make_scenario(duration=duration, plant=scenario_plant, controllers=controllers,
+                         nominal=nominal or {})
+
+
+def _run(sc, recorder, name):
+    plant = IdealPlant(sc.plant, sc.timing.Tu)
+    cfg = next(c for c in sc.controllers if c.name == name)
+    ctrl = build_controller(cfg, sc.nominal, sc.timing, plant.u_max)
+    stats = simulate(plant, ctrl, SCurve.from_config(sc.trajectory), sc.timing, sc.n_ticks,
+                     (recorder,))
+    return stats, ctrl
+
+
+EXACT = {"kind": "ideal", "coulomb": 0.0, "encoder": {"counts_per_rev": 0, "noise": 0.0}}
+
+
+def test_ptc_is_exact_at_frame_instants_on_the_linear_plant(recorder):
+    """Ideal plant with U = 0 and true = nominal: PTC + PID tracks to < 1e-9 rad at every
+    frame instant (and the feedback stays ~0)."""
+    sc = _ideal(dict(EXACT, U=0.0), [{"name": "I", "kind": "marc", "algorithm": 1}],
+                nominal={"U": 0.0})
+    stats, _ = _run(sc, recorder, "I")
+    e = recorder.signal("I", "theta_d") - recorder.signal("I", "theta1")
+    assert np.max(np.abs(e[::2])) < 1e-9
+    assert np.max(np.abs(e)) < 1e-9
+    assert np.max(np.abs(recorder.signal("I", "u_fb"))) < 1e-5
+    assert np.max(np.abs(recorder.signal("I", "u_ff"))) > 0.01
+
+
+@pytest.mark.parametrize("algorithm", [1, 2])
+def test_both_algorithms_track_the_nonlinear_plant(recorder, algorithm):
+    """True = nominal (Table 2), U sin(theta) included: RMSD < 1e-6 rad for I and II, against
+    1.9e-3 rad for PID alone."""
+    sc = _ideal(EXACT, [{"name": "M", "kind": "marc", "algorithm": algorithm}])
+    stats, _ = _run(sc, recorder, "M")
+    assert stats.rmsd < 1e-6
+
+
+def test_mnc_k_plus_2_beats_k_plus_1(recorder):
+    """Eq. 13 as printed (k, k+2): the two held torques err in opposite directions and
+    cancel over the frame; (k, k+1) leaves a first-order error, orders of magnitude larger."""
+    sc = _ideal(EXACT, [{"name": "k2", "kind": "marc", "algorithm": 1},
+                        {"name": "k1", "kind": "marc", "algorithm": 1, "mnc_second_sample": 1}])
+    k2, _ = _run(sc, recorder, "k2")
+    k1, _ = _run(sc, recorder, "k1")
+    assert k1.rmsd > 100 * k2.rmsd
+    assert k1.rmsd < 1e-4
+
+
+def test_adaptive_algorithm_1_rediscretizes_only_after_rls_updates(recorder, monkeypatch):
+    calls = []
+    original = LiftedPtc.set_model
+
+    def counting(self, Ad, Bd):
+        calls.append(1)
+        original(self, Ad, Bd)
+
+    monkeypatch.setattr(LiftedPtc, "set_model", counting)
+    sc = _ideal(dict(EXACT, J=28e-4), [{"name": "Ia", "kind": "marc", "algorithm": 1,
+                                        "adaptive": True}], duration=2.0)
+    plant = IdealPlant(sc.plant, sc.timing.Tu)
+    ctrl = build_controller(sc.controllers[0], sc.nominal, sc.timing, plant.u_max)
+    calls.clear()
+    simulate(plant, ctrl, SCurve.from_config(sc.trajectory), sc.timing, sc.n_ticks, (recorder,))
+    updates = sum(1 for r in recorder.chunks["Ia"] for e in r["estimator"] if e[6])
+    assert 0 < updates and len(calls) == updates + 1            # + 1 at reset
