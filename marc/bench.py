@@ -8,10 +8,11 @@ compiled model with the same substeps:
   sinks (sample, PID, hold, step and chunk recording included);
 * **loop + log**: the same with the MCAP log as sink, for information;
 
-at the scenario default substeps and at 1 substep, and the same loop on the ideal plant.
-Each timing is the best of ``--repeat`` runs (the least disturbed by the rest of the
-machine); ratios compare the same model and substeps. Targets (issue 2): PID loop
-<= 1.5x bare at the default substeps, <= 2.0x at 1 substep.
+for PID and every MARC variant, at the scenario default substeps and at 1 substep, and the
+same loop on the ideal plant. Each timing is the best of ``--repeat`` runs (the least
+disturbed by the rest of the machine); ratios compare the same model and substeps.
+Targets: PID loop <= 1.5x bare at the default substeps and <= 2.0x at 1 substep (issue 2);
+adaptive Algorithm II <= 2.5x at the default substeps (issue 3).
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ import mujoco
 from marc.control import build_controller
 from marc.log import McapLog
 from marc.plant import BenchPlant, IdealPlant
-from marc.scenario import PidConfig, Scenario, from_dict
+from marc.scenario import Scenario, from_dict
 from marc.scheduler import simulate
 from marc.trajectory import SCurve
 
@@ -49,7 +50,8 @@ def bare_step_cost(plant: BenchPlant, ticks: int, repeat: int) -> float:
     return best
 
 
-def loop_cost(scenario: Scenario, plant, ticks: int, repeat: int, log_dir: Path | None = None) -> float:
+def loop_cost(scenario: Scenario, plant, ticks: int, repeat: int,
+              log_dir: Path | None = None) -> float:
     """Seconds per tick of the closed loop of the scenario's first controller (best of repeats).
 
     Parameters
@@ -86,6 +88,16 @@ def loop_cost(scenario: Scenario, plant, ticks: int, repeat: int, log_dir: Path 
     return best
 
 
+CONTROLLERS = (
+    ({"name": "PID", "kind": "pid"}, 1.5, 2.0),
+    ({"name": "I", "kind": "marc", "algorithm": 1}, None, None),
+    ({"name": "II", "kind": "marc", "algorithm": 2}, None, None),
+    ({"name": "I-adaptive", "kind": "marc", "algorithm": 1, "adaptive": True}, None, None),
+    ({"name": "II-adaptive", "kind": "marc", "algorithm": 2, "adaptive": True}, 2.5, None),
+)
+"""Controllers timed, with the targets at (default, 1) substeps (issues 2 and 3)."""
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Print the benchmark table; see the module docstring.
 
@@ -99,30 +111,35 @@ def main(argv: Sequence[str] | None = None) -> int:
     int
         0.
     """
-    parser = argparse.ArgumentParser(prog="python -m marc.bench", description=__doc__.split("\n")[0])
-    parser.add_argument("--ticks", type=int, default=10000, help="ticks per timed run (10000 = 4 s)")
-    parser.add_argument("--repeat", type=int, default=5, help="timed runs per entry; the best counts")
+    parser = argparse.ArgumentParser(prog="python -m marc.bench",
+                                     description=__doc__.split("\n")[0])
+    parser.add_argument("--ticks", type=int, default=10000,
+                        help="ticks per timed run (10000 = 4 s simulated)")
+    parser.add_argument("--repeat", type=int, default=5,
+                        help="timed runs per entry; the fastest counts")
     args = parser.parse_args(argv)
-    base = from_dict({"name": "bench", "controllers": [dataclasses.asdict(PidConfig(name="PID"))]})
+    base = from_dict({"name": "bench", "controllers": [c for c, _, _ in CONTROLLERS]})
     print(f"cost per control tick, best of {args.repeat} runs of {args.ticks} ticks "
-          f"(Tu = {base.timing.Tu * 1e3:g} ms, PID on the bench, Coulomb "
-          f"{base.plant.coulomb:g} N m)")
-    print(f"{'substeps':>8} {'bare mj_step':>14} {'PID loop':>12} {'ratio':>7} {'target':>7}"
-          f" {'loop+MCAP':>12} {'ratio':>7} {'ideal loop':>12}")
-    default = base.plant.substeps
+          f"(Tu = {base.timing.Tu * 1e3:g} ms, bench with Coulomb {base.plant.coulomb:g} N m; "
+          f"ratio = loop / bare mj_step loop of the same model and substeps)")
+    print(f"{'controller':<12} {'substeps':>8} {'bare':>9} {'loop':>9} {'ratio':>6} "
+          f"{'target':>6} {'+MCAP':>9} {'ratio':>6} {'ideal':>9}")
     with tempfile.TemporaryDirectory() as tmp:
-        for substeps, target in ((default, 1.5), (1, 2.0)):
+        for substeps, column in ((base.plant.substeps, 0), (1, 1)):
             plant_cfg = dataclasses.replace(base.plant, substeps=substeps)
-            scenario = dataclasses.replace(base, plant=plant_cfg)
             bench = BenchPlant(plant_cfg, base.timing.Tu)
+            ideal = IdealPlant(plant_cfg, base.timing.Tu)
             bare = bare_step_cost(bench, args.ticks, args.repeat)
-            loop = loop_cost(scenario, bench, args.ticks, args.repeat)
-            logged = loop_cost(scenario, bench, args.ticks, min(args.repeat, 2), Path(tmp))
-            ideal = loop_cost(scenario, IdealPlant(plant_cfg, base.timing.Tu), args.ticks,
-                              args.repeat)
-            print(f"{substeps:>8} {bare * 1e6:>11.2f} us {loop * 1e6:>9.2f} us "
-                  f"{loop / bare:>6.2f}x {target:>6.1f}x {logged * 1e6:>9.2f} us "
-                  f"{logged / bare:>6.2f}x {ideal * 1e6:>9.2f} us")
+            for cfg, (_, *targets) in zip(base.controllers, CONTROLLERS):
+                target = targets[column]
+                scenario = dataclasses.replace(base, plant=plant_cfg, controllers=(cfg,))
+                loop = loop_cost(scenario, bench, args.ticks, args.repeat)
+                logged = loop_cost(scenario, bench, args.ticks, min(args.repeat, 2), Path(tmp))
+                on_ideal = loop_cost(scenario, ideal, args.ticks, args.repeat)
+                target_text = f"{target:.1f}x" if target else "-"
+                print(f"{cfg.name:<12} {substeps:>8} {bare * 1e6:>6.2f} us {loop * 1e6:>6.2f} us "
+                      f"{loop / bare:>5.2f}x {target_text:>6} {logged * 1e6:>6.2f} us "
+                      f"{logged / bare:>5.2f}x {on_ideal * 1e6:>6.2f} us")
     return 0
 
 
