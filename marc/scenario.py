@@ -148,14 +148,17 @@ class TrajectoryConfig:
 
 @dataclass(frozen=True)
 class PidConfig:
-    """PID feedback by pole placement on the nominal model (paper section 4.1)."""
+    """PID feedback by pole placement on the nominal model (paper section 4.1).
+
+    Every controller kind has this PID as its feedback part.
+    """
 
     name: str = _spec("unique controller name, used in tables, logs and `expect`")
     kind: Literal["pid"] = _spec("controller kind", default="pid")
-    pole: float = _spec("triple closed-loop pole at -pole", "rad/s", "positive",
+    pole: float = _spec("PID: triple closed-loop pole at -pole", "rad/s", "positive",
                         10 * math.pi)
-    derivative_tau: float = _spec("time constant of the derivative filter", "s", "positive",
-                                  1e-3)
+    derivative_tau: float = _spec("PID: time constant of the derivative filter", "s",
+                                  "positive", 1e-3)
 
 
 @dataclass(frozen=True)
@@ -194,17 +197,12 @@ class EstimatorConfig:
 
 
 @dataclass(frozen=True)
-class MarcConfig:
+class MarcConfig(PidConfig):
     """MARC: PTC + MNC (Algorithm I or II) + PID, optionally adaptive (Fig. 3, Table 1)."""
 
-    name: str = _spec("unique controller name, used in tables, logs and `expect`")
     kind: Literal["marc"] = _spec("controller kind", default="marc")
     algorithm: Literal[1, 2] = _spec("MNC algorithm: 1 (eq. 13) or 2 (eqs. 14-17)", default=1)
     adaptive: bool = _spec("update PTC and MNC from the RLS estimates (eq. 12)", default=False)
-    pole: float = _spec("PID: triple closed-loop pole at -pole", "rad/s", "positive",
-                        10 * math.pi)
-    derivative_tau: float = _spec("PID: time constant of the derivative filter", "s",
-                                  "positive", 1e-3)
     mnc_second_sample: Literal[1, 2] = _spec(
         "Algorithm I: tick of theta_d in the second MNC entry, 2 = eq. 13 as printed (k+2), "
         "1 = k+1 for comparison", default=2)
