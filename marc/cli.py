@@ -15,7 +15,7 @@ from typing import Any, Sequence
 from marc import __version__
 from marc.metrics import check_expectations
 from marc.plant import PlantError
-from marc.runner import run, with_plant
+from marc.runner import run_study
 from marc.scenario import Scenario, ScenarioError, load, schema_text
 
 __all__ = ["main", "format_table"]
@@ -26,9 +26,10 @@ EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 def format_table(summary: dict[str, Any]) -> str:
     """Text table of a run, like the paper's Table 3.
 
-    Columns: controller, RMSD and max |error| [rad], RMSD relative to PID (the first
-    ``kind: pid`` controller, or the first controller) and the improvement over it in %,
-    final RLS estimates, wall time [s].
+    Columns: controller, RMSD and max |error| at the ticks [rad], max |error| over every
+    physics substep [rad], RMSD relative to PID (the first ``kind: pid`` controller, or the
+    first controller) and the improvement over it in %, mean reversal peak [rad], final RLS
+    estimates, wall time [s].
 
     Parameters
     ----------
@@ -49,7 +50,8 @@ def format_table(summary: dict[str, Any]) -> str:
              f"Coulomb = {p['coulomb']:.4g} N m; {summary['ticks']} ticks of "
              f"{summary['duration'] / summary['ticks'] * 1e3:g} ms",
              f"{'controller':<{w}} {'RMSD [rad]':>11} {'max |e| [rad]':>13} "
-             f"{'/' + base_name:>8} {'improv.':>8}  {'J, D, U estimates':<30} {'wall [s]':>8}"]
+             f"{'inter-sample':>12} {'/' + base_name:>8} {'improv.':>8} {'rev. peak':>10} "
+             f"{'J, D, U estimates':<30} {'wall [s]':>8}"]
     for name, r in results.items():
         if "error" in r:
             lines.append(f"{name:<{w}} FAILED: {r['error']}")
@@ -57,8 +59,12 @@ def format_table(summary: dict[str, Any]) -> str:
         ratio = r["rmsd"] / base if base else float("nan")
         est = r.get("estimates")
         est_text = (f"{est['J']:.3e} {est['D']:.3e} {est['U']:.3e}" if est else "-")
+        inter = r.get("intersample_max_abs_error")
+        peak = r.get("reversal_peak")
         lines.append(f"{name:<{w}} {r['rmsd']:>11.4e} {r['max_abs_error']:>13.4e} "
-                     f"{ratio:>8.3f} {100 * (1 - ratio):>7.1f}%  {est_text:<30} "
+                     f"{inter if inter is not None else float('nan'):>12.4e} "
+                     f"{ratio:>8.3f} {100 * (1 - ratio):>7.1f}% "
+                     f"{peak if peak is not None else float('nan'):>10.3e} {est_text:<30} "
                      f"{r['wall_s']:>8.2f}")
     return "\n".join(lines)
 
@@ -104,16 +110,28 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _load(path: Path, args: argparse.Namespace) -> Scenario:
-    return with_plant(load(path, args.overrides), args.plant)
+    return load(path, args.overrides)
+
+
+def _print_study(summary: dict[str, Any]) -> list[str]:
+    """Print the table of each variant; return the failed 'variant/controller' names."""
+    failed = []
+    runs = summary["variants"] if "variants" in summary else {"": summary}
+    for variant, run_summary in runs.items():
+        if variant:
+            print(f"\n[variant {variant}]")
+        print(format_table(run_summary))
+        failed += [f"{variant + '/' if variant else ''}{n}"
+                   for n, r in run_summary["controllers"].items() if "error" in r]
+    return failed
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
     scenario = _load(args.scenario, args)
     out = args.out if args.out is not None else Path("runs") / scenario.name
-    summary = run(scenario, out)
-    print(format_table(summary))
-    print(f"wrote {out / 'summary.json'} and {out / 'run.mcap'}")
-    failed = [n for n, r in summary["controllers"].items() if "error" in r]
+    summary = run_study(scenario, out, args.plant)
+    failed = _print_study(summary)
+    print(f"wrote {out / 'summary.json'} and the MCAP log(s) under {out}")
     return EXIT_FAILED if failed else EXIT_OK
 
 
@@ -122,11 +140,13 @@ def _cmd_check(args: argparse.Namespace) -> int:
     status = EXIT_OK
     for path, scenario in zip(args.scenarios, scenarios):
         out = args.out / scenario.name if args.out is not None else None
-        summary = run(scenario, out)
+        summary = run_study(scenario, out, args.plant)
         outcomes = check_expectations(scenario, summary)
-        failed = [n for n, r in summary["controllers"].items() if "error" in r]
-        for name in failed:
-            print(f"FAIL {path}: {name}: {summary['controllers'][name]['error']}")
+        runs = summary["variants"] if "variants" in summary else {"": summary}
+        failed = [(v, n, r["error"]) for v, s in runs.items()
+                  for n, r in s["controllers"].items() if "error" in r]
+        for variant, name, error in failed:
+            print(f"FAIL {path}: {variant + '/' if variant else ''}{name}: {error}")
         for o in outcomes:
             print(f"{'ok  ' if o.ok else 'MISS'} {path}: {o.detail}"
                   + (f"  [{o.expectation.why}]" if o.expectation.why else ""))

@@ -13,6 +13,8 @@ topic                     fields
 ``/<name>/command``       u (applied) [N m], u_ff [N m], u_fb [N m]
 ``/<name>/estimates``     J [kg m^2], D [N m s/rad], U [N m] (adaptive only, every T_rls)
 ``/<name>/pe``            kappa (eq. 8), gate (eq. 18, 0/1), updated (0/1) (adaptive only)
+``/<name>/substeps``      theta1 [rad] after each physics substep of the tick (array),
+                          when ``analysis.record_substeps`` is on
 ========================  ====================================================
 
 Every chunk the scheduler hands over (0.1 s of simulated time) is closed as an MCAP chunk
@@ -62,6 +64,13 @@ ESTIMATOR_GROUPS: dict[str, tuple[str, ...]] = {
 """Channel group -> fields of the channels written at every estimator call (T_rls)."""
 
 
+_SUBSTEP_SCHEMA = json.dumps({
+    "title": "marc.substeps", "type": "object", "required": ["theta1"],
+    "properties": {"theta1": {"type": "array", "items": {"type": "number"},
+                              "description": "true angle of motor 1 after each physics "
+                                             "substep of this tick [rad]"}}}).encode()
+
+
 def _schema(group: str) -> bytes:
     fields = GROUPS.get(group) or ESTIMATOR_GROUPS[group]
     props = {f: {"type": "number", "description": f"{_UNITS[f][1]} [{_UNITS[f][0]}]"}
@@ -101,6 +110,8 @@ class McapLog:
         self._writer.start(profile="", library="marc")
         self._schemas = {g: self._writer.register_schema(f"marc.{g}", "jsonschema", _schema(g))
                          for g in (*GROUPS, *ESTIMATOR_GROUPS)}
+        self._schemas["substeps"] = self._writer.register_schema("marc.substeps", "jsonschema",
+                                                                 _SUBSTEP_SCHEMA)
         self._channels: dict[tuple[str, str], int] = {}
         if metadata:
             self._writer.add_metadata("marc", metadata)
@@ -123,6 +134,12 @@ class McapLog:
             for seq, (stamp, data) in enumerate(zip(stamps, _rows(fields, [cols[f] for f in fields]))):
                 self._writer.add_message(channel, log_time=stamp, data=data, publish_time=stamp,
                                          sequence=k0 + seq)
+        if "theta1_substeps" in chunk:
+            channel = self._channel(controller, "substeps")
+            for seq, (stamp, row) in enumerate(zip(stamps, chunk["theta1_substeps"].tolist())):
+                self._writer.add_message(channel, log_time=stamp, publish_time=stamp,
+                                         sequence=k0 + seq,
+                                         data=json.dumps({"theta1": row}).encode())
         records = chunk.get("estimator") or []
         if records:
             table = np.array(records, dtype=float)              # k, J, D, U, kappa, gate, updated
@@ -168,17 +185,22 @@ def read_log(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
     -------
     dict
         ``{controller: {field: ndarray}}``: ``t`` [s] and the per-tick fields of
-        :data:`GROUPS`, truncated to the ticks every group has; for adaptive controllers
-        also ``t_estimator`` [s] and the fields of :data:`ESTIMATOR_GROUPS`.
+        :data:`GROUPS`, truncated to the ticks every group has; ``theta1_substeps``, shape
+        (n, substeps), when recorded; for adaptive controllers also ``t_estimator`` [s] and
+        the fields of :data:`ESTIMATOR_GROUPS`.
     """
     records: dict[str, dict[str, list]] = {}
 
     estimator: dict[str, dict[str, list]] = {}
+    substeps: dict[str, list[list[float]]] = {}
 
     def take(channel, message) -> None:
         _, controller, group = channel.topic.split("/", 2)
         if group in GROUPS:
             rec, fields = records.setdefault(controller, {}), GROUPS[group]
+        elif group == "substeps":
+            substeps.setdefault(controller, []).append(json.loads(message.data)["theta1"])
+            return
         elif group in ESTIMATOR_GROUPS:
             rec, fields = estimator.setdefault(controller, {}), ESTIMATOR_GROUPS[group]
         else:
@@ -213,6 +235,8 @@ def read_log(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
         for group, fields in GROUPS.items():
             for f in fields:
                 arrays[f] = np.asarray(rec[f][:n], dtype=float)
+        if substeps.get(controller):
+            arrays["theta1_substeps"] = np.asarray(substeps[controller][:n], dtype=float)
         rec = estimator.get(controller)
         if rec:
             m = min(len(rec.get(f"t_{g}", [])) for g in ESTIMATOR_GROUPS)

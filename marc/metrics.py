@@ -3,20 +3,79 @@
 Controller metrics in ``summary.json`` (all on the true angle of motor 1, sampled at every
 tick of Tu; the encoder reading is logged beside it):
 
-``rmsd``            root-mean-square of theta_d - theta1 [rad]
-``max_abs_error``   largest |theta_d - theta1| [rad]
-``wall_s``          wall-clock time of the closed loop [s]
-``ticks``           ticks of Tu that ran
+``rmsd``                       root-mean-square of e = theta_d - theta1 [rad]
+``max_abs_error``              largest |e| at the ticks [rad]
+``intersample_max_abs_error``  largest |e| over every physics substep, between the ticks
+                               too [rad] (``analysis.record_substeps``)
+``reversal_peaks``             per velocity reversal of the reference (the start of every
+                               move but the first), the largest |e| in the window
+                               [t_r, t_r + ``analysis.reversal_window``) [rad]
+``reversal_peak``              their mean [rad]
+``reversal_share``             share of the run's sum of e^2 inside those windows [-]
+``peak_ratio``                 largest |e| inside the windows / largest |e| outside [-]
+``estimates``                  final RLS J, D, U (null without an estimator)
+``estimate_error``             (estimate - true) / true per parameter [-]
+``wall_s``                     wall-clock time of the closed loop [s]
+``ticks``                      ticks of Tu that ran
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
+
+import numpy as np
 
 from marc.scenario import Expectation, Scenario
 
-__all__ = ["Outcome", "evaluate", "check_expectations"]
+__all__ = ["ReversalWindows", "Outcome", "evaluate", "check_expectations"]
+
+
+@dataclass
+class ReversalWindows:
+    """Friction-peak metrics after the velocity reversals; a scheduler sink.
+
+    Parameters
+    ----------
+    reversals : ndarray
+        Reversal instants of the reference [s].
+    window : float
+        Window length after each reversal [s].
+    Tu : float
+        Tick period [s].
+    """
+
+    reversals: np.ndarray
+    window: float
+    Tu: float
+    _peaks: dict[str, np.ndarray] = field(default_factory=dict)
+    _acc: dict[str, list[float]] = field(default_factory=dict)
+
+    def write(self, controller: str, k0: int, chunk: dict) -> None:
+        """Accumulate the chunk's errors inside and outside the windows."""
+        e = np.abs(chunk["theta_d"] - chunk["theta1"])
+        t = self.Tu * np.arange(k0, k0 + len(e))
+        idx = np.searchsorted(self.reversals, t, side="right") - 1
+        inside = (idx >= 0) & (t < self.reversals[np.maximum(idx, 0)] + self.window) \
+            if len(self.reversals) else np.zeros(len(e), dtype=bool)
+        peaks = self._peaks.setdefault(controller, np.zeros(len(self.reversals)))
+        acc = self._acc.setdefault(controller, [0.0, 0.0, 0.0, 0.0])   # sq in, sq all, max in, max out
+        if inside.any():
+            np.maximum.at(peaks, idx[inside], e[inside])
+            acc[0] += float(e[inside] @ e[inside])
+            acc[2] = max(acc[2], float(e[inside].max()))
+        if (~inside).any():
+            acc[3] = max(acc[3], float(e[~inside].max()))
+        acc[1] += float(e @ e)
+
+    def summary(self, controller: str) -> dict[str, Any]:
+        """The metrics of one controller (see the module docstring)."""
+        peaks = self._peaks.get(controller, np.zeros(0))
+        sq_in, sq_all, max_in, max_out = self._acc.get(controller, [0.0, 0.0, 0.0, 0.0])
+        return {"reversal_peaks": peaks.tolist(),
+                "reversal_peak": float(peaks.mean()) if len(peaks) else None,
+                "reversal_share": sq_in / sq_all if sq_all else None,
+                "peak_ratio": max_in / max_out if max_out else None}
 
 
 @dataclass(frozen=True)
@@ -83,30 +142,56 @@ def evaluate(summary: dict[str, Any], metric: str) -> float:
     return value
 
 
+def _summaries(summary: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """Variant name -> summary ({"": summary} for a scenario without variants)."""
+    return summary["variants"] if "variants" in summary else {"": summary}
+
+
 def check_expectations(scenario: Scenario, summary: dict[str, Any]) -> list[Outcome]:
     """Check every expectation of a scenario against a run summary.
+
+    Bounds must hold in every variant (or in the expectation's ``variant``); a ``trend``
+    must rise (fall) strictly from each variant to the next, in file order.
 
     Parameters
     ----------
     scenario : Scenario
         The scenario, with its ``expect`` block.
     summary : dict
-        The run's summary.
+        The run's summary (with ``variants`` when the scenario has variants).
 
     Returns
     -------
     list of Outcome
         One per expectation, in order.
     """
+    runs = _summaries(summary)
     outcomes = []
     for e in scenario.expect:
-        bounds = " and ".join(b for b in (f">= {e.min:g}" if e.min is not None else "",
-                                          f"<= {e.max:g}" if e.max is not None else "") if b)
-        try:
-            value = evaluate(summary, e.metric)
-        except (KeyError, ZeroDivisionError) as exc:
-            outcomes.append(Outcome(e, None, False, f"{e.metric}: {exc}"))
+        selected = {e.variant: runs[e.variant]} if e.variant else runs
+        values: dict[str, float] = {}
+        failure = ""
+        for name, run_summary in selected.items():
+            try:
+                v = evaluate(run_summary, e.metric)
+            except (KeyError, ZeroDivisionError) as exc:
+                failure = f"{name + ': ' if name else ''}{exc}"
+                break
+            values[name] = abs(v) if e.abs else v
+        label = f"|{e.metric}|" if e.abs else e.metric
+        if failure:
+            outcomes.append(Outcome(e, None, False, f"{label}: {failure}"))
             continue
-        ok = (e.min is None or value >= e.min) and (e.max is None or value <= e.max)
-        outcomes.append(Outcome(e, value, ok, f"{e.metric} = {value:.4g} (expected {bounds})"))
+        ok = all((e.min is None or v >= e.min) and (e.max is None or v <= e.max)
+                 for v in values.values())
+        seq = list(values.values())
+        if e.trend:
+            steps = [b - a for a, b in zip(seq, seq[1:])]
+            ok = ok and all((d > 0) if e.trend == "increasing" else (d < 0) for d in steps)
+        bounds = " and ".join(b for b in (f">= {e.min:g}" if e.min is not None else "",
+                                          f"<= {e.max:g}" if e.max is not None else "",
+                                          e.trend) if b)
+        shown = ", ".join(f"{n}: {v:.4g}" if n else f"{v:.4g}" for n, v in values.items())
+        value = seq[0] if len(seq) == 1 else None
+        outcomes.append(Outcome(e, value, ok, f"{label} = {shown} (expected {bounds})"))
     return outcomes

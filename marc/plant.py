@@ -11,7 +11,8 @@ Eq. 2:  J theta'' + D theta' + U sin(theta) = u
 Both plants have the same small interface, used by :mod:`marc.scheduler`:
 
 ``reset(theta0)``, ``step(u) -> applied torque``, ``measure() -> encoder angle``,
-``angles() -> (theta1, theta2)`` and ``params`` (the effective J, D, U and Coulomb torque).
+``angles() -> (theta1, theta2)``, ``params`` (the effective J, D, U and Coulomb torque),
+and ``record_substeps`` / ``substep_theta`` (motor 1's angle after each physics step).
 Neither knows about controllers.
 """
 
@@ -160,6 +161,8 @@ class BenchPlant:
         self.u_max = 2.0 * cfg.torque_limit
         self._qpos = self.data.qpos
         self._ctrl = self.data.ctrl
+        self.record_substeps = False
+        self.substep_theta = [0.0] * cfg.substeps
         self.params = self._effective_params()
         self.reset()
 
@@ -237,11 +240,21 @@ class BenchPlant:
         return self.data.time
 
     def step(self, u: float) -> float:
-        """Hold total torque ``u`` [N m] for Tu; return the torque applied after limits."""
+        """Hold total torque ``u`` [N m] for Tu; return the torque applied after limits.
+
+        With ``record_substeps`` set, the angle of motor 1 after each physics step is kept
+        in ``substep_theta`` (length ``substeps``).
+        """
         u = -self.u_max if u < -self.u_max else (self.u_max if u > self.u_max else u)
         ctrl = self._ctrl
         ctrl[0] = ctrl[1] = 0.5 * u
-        mujoco.mj_step(self.model, self.data, self.substeps)
+        if self.record_substeps:
+            m, d, q, out = self.model, self.data, self._qpos, self.substep_theta
+            for i in range(self.substeps):
+                mujoco.mj_step(m, d)
+                out[i] = q.item(0)
+        else:
+            mujoco.mj_step(self.model, self.data, self.substeps)
         return u
 
     def measure(self) -> float:
@@ -270,7 +283,8 @@ class IdealPlant:
     """The ideal model of eq. 2, integrated with the torque held over each Tu.
 
     Classical RK4 with ``substeps`` steps per Tu (Tu / 4 by default); the global error
-    against a converged reference is below 1e-9 rad (tested).
+    against a converged reference is below 1e-9 rad (tested). ``substep_theta`` holds the
+    angle after each RK4 step.
 
     Parameters
     ----------
@@ -293,6 +307,8 @@ class IdealPlant:
         self.encoder = Encoder(cfg.encoder.counts_per_rev, cfg.encoder.noise, seed)
         self.u_max = 2.0 * cfg.torque_limit
         self._h = Tu / cfg.substeps
+        self.record_substeps = False
+        self.substep_theta = [0.0] * cfg.substeps
         self.reset()
 
     def reset(self, theta0: float = 0.0) -> None:
@@ -311,7 +327,8 @@ class IdealPlant:
         c = self.params.U * inv_J
         h, sin = self._h, math.sin
         th, om = self.theta, self.omega
-        for _ in range(self.substeps):
+        out = self.substep_theta
+        for i in range(self.substeps):
             k1v = a - b * om - c * sin(th)
             th2, om2 = th + 0.5 * h * om, om + 0.5 * h * k1v
             k2v = a - b * om2 - c * sin(th2)
@@ -321,6 +338,7 @@ class IdealPlant:
             k4v = a - b * om4 - c * sin(th4)
             th += h / 6.0 * (om + 2.0 * om2 + 2.0 * om3 + om4)
             om += h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+            out[i] = th
         self.theta, self.omega = th, om
         self._k += 1
         self.time = self._k * self.Tu

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 import tempfile
 from pathlib import Path
@@ -14,12 +15,13 @@ from typing import Any
 
 from marc.control import build_controller
 from marc.log import McapLog
+from marc.metrics import ReversalWindows
 from marc.plant import PlantError, make_plant
 from marc.scenario import Scenario
 from marc.scheduler import Divergence, simulate
 from marc.trajectory import SCurve
 
-__all__ = ["run", "write_json_atomic", "with_plant"]
+__all__ = ["run", "run_study", "write_json_atomic", "with_plant"]
 
 
 def with_plant(scenario: Scenario, kind: str | None) -> Scenario:
@@ -78,10 +80,8 @@ def run(scenario: Scenario, out_dir: str | Path | None = None) -> dict[str, Any]
     -------
     dict
         The summary (as written to ``summary.json``): scenario, plant, ticks, wall_s,
-        plant_params (the true J, D, U, Coulomb torque) and per controller rmsd [rad],
-        max_abs_error [rad], wall_s [s], ticks, estimates ({J, D, U} final values, null
-        without an estimator) and estimate_error ((estimate - true) / true per parameter),
-        or ``error`` (a message naming the time) for a run that failed.
+        plant_params (the true J, D, U, Coulomb torque) and per controller the metrics of
+        :mod:`marc.metrics`, or ``error`` (a message naming the time) for a run that failed.
 
     Raises
     ------
@@ -97,19 +97,25 @@ def run(scenario: Scenario, out_dir: str | Path | None = None) -> dict[str, Any]
         log = McapLog(out / "run.mcap", scenario.timing.Tu,
                       metadata={"scenario": scenario.name, "plant": plant.kind,
                                 "Tu": repr(scenario.timing.Tu), "ticks": str(n_ticks)})
+    windows = ReversalWindows(trajectory.reversal_times(scenario.duration),
+                              scenario.analysis.reversal_window, scenario.timing.Tu)
+    sinks = (windows, log) if log else (windows,)
     results: dict[str, Any] = {}
     try:
         for cfg in scenario.controllers:
             controller = build_controller(cfg, scenario.nominal, scenario.timing, plant.u_max)
             try:
                 stats = simulate(plant, controller, trajectory, scenario.timing, n_ticks,
-                                 sinks=(log,) if log else ())
+                                 sinks=sinks, record_substeps=scenario.analysis.record_substeps)
             except (Divergence, PlantError) as exc:
                 results[cfg.name] = {"error": str(exc)}
                 continue
+            inter = stats.intersample_max_abs_error
             results[cfg.name] = {"rmsd": stats.rmsd, "max_abs_error": stats.max_abs_error,
-                                 "wall_s": stats.wall_s, "ticks": stats.ticks,
-                                 **_estimate_summary(controller.estimates, plant.params)}
+                                 "intersample_max_abs_error": None if math.isnan(inter) else inter,
+                                 **windows.summary(cfg.name),
+                                 **_estimate_summary(controller.estimates, plant.params),
+                                 "wall_s": stats.wall_s, "ticks": stats.ticks}
     finally:
         if log is not None:
             log.close()
@@ -125,6 +131,37 @@ def run(scenario: Scenario, out_dir: str | Path | None = None) -> dict[str, Any]
         "baseline": pids[0] if pids else scenario.controllers[0].name,
         "controllers": results,
     }
+    if out is not None:
+        write_json_atomic(out / "summary.json", summary)
+    return summary
+
+
+def run_study(scenario: Scenario, out_dir: str | Path | None = None,
+              plant_kind: str | None = None) -> dict[str, Any]:
+    """Run a scenario, or each of its variants in turn.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Validated scenario.
+    out_dir : str or Path, optional
+        Output folder; a variant writes into ``out_dir/<variant>/`` and the folder gets a
+        ``summary.json`` with every variant's summary under ``variants``.
+    plant_kind : {"bench", "ideal"}, optional
+        Replaces ``plant.kind`` (of every variant).
+
+    Returns
+    -------
+    dict
+        :func:`run`'s summary, or ``{"scenario", "variants": {name: summary}}``.
+    """
+    if not scenario.variants:
+        return run(with_plant(scenario, plant_kind), out_dir)
+    out = Path(out_dir) if out_dir is not None else None
+    variants = {v.name: run(with_plant(v.scenario, plant_kind),
+                            out / v.name if out is not None else None)
+                for v in scenario.variants}
+    summary = {"scenario": scenario.name, "variants": variants}
     if out is not None:
         write_json_atomic(out / "summary.json", summary)
     return summary

@@ -15,6 +15,7 @@ string; this loader reads it as a float, in files and in ``--set`` values.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import re
@@ -38,7 +39,9 @@ __all__ = [
     "EstimatorConfig",
     "MarcConfig",
     "ControllerConfig",
+    "AnalysisConfig",
     "Expectation",
+    "Variant",
     "Scenario",
     "load",
     "from_dict",
@@ -214,16 +217,43 @@ _CONTROLLER_KINDS: dict[str, type] = {"pid": PidConfig, "marc": MarcConfig}
 
 
 @dataclass(frozen=True)
+class AnalysisConfig:
+    """Settings of the trace metrics (:mod:`marc.metrics`)."""
+
+    reversal_window: float = _spec("length of the window after each velocity reversal of the "
+                                   "reference in which the friction peak is measured", "s",
+                                   "positive", 0.25)
+    record_substeps: bool = _spec("record the angle at every physics substep, for the "
+                                  "inter-sample error (costs a Python loop over the substeps)",
+                                  default=True)
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One variant of a scenario: its name and the fully validated scenario it gives."""
+
+    name: str
+    scenario: "Scenario"
+
+
+@dataclass(frozen=True)
 class Expectation:
     """An outcome the scenario claims, checked by ``marc check``.
 
     ``metric`` is ``CONTROLLER.METRIC`` or a ratio ``A.METRIC / B.METRIC``; metrics are the
-    keys of a controller's entry in ``summary.json`` (``rmsd``, ``max_abs_error``, ...).
+    keys of a controller's entry in ``summary.json`` (``rmsd``, ``max_abs_error``,
+    ``estimate_error.D``, ``reversal_peak``, ...). With ``variants`` the bounds hold in every
+    variant (or in ``variant``), and ``trend`` compares the variants in order.
     """
 
     metric: str = _spec("CONTROLLER.METRIC or CONTROLLER.METRIC / CONTROLLER.METRIC")
     min: float | None = _spec("lower bound (inclusive)", default=None)
     max: float | None = _spec("upper bound (inclusive)", default=None)
+    abs: bool = _spec("check the absolute value of the metric", default=False)
+    variant: str = _spec("check in this variant only (default: every variant)", default="")
+    trend: Literal["", "increasing", "decreasing"] = _spec(
+        "the metric rises (falls) strictly from each variant to the next, in file order",
+        default="")
     why: str = _spec("where the bound comes from", default="")
 
 
@@ -241,7 +271,11 @@ class Scenario:
     trajectory: TrajectoryConfig = _spec("reference trajectory", factory=TrajectoryConfig)
     controllers: tuple[ControllerConfig, ...] = _spec("controllers, each run in turn",
                                                       factory=tuple)
+    analysis: AnalysisConfig = _spec("metrics computed from the traces", factory=AnalysisConfig)
     expect: tuple[Expectation, ...] = _spec("claimed outcome", factory=tuple)
+    variants: tuple[Variant, ...] = _spec(
+        "variants of the scenario, each {name, set: {dotted.key: value}} run in turn; "
+        "`expect` then holds per variant and `trend` compares them", factory=tuple)
 
     @property
     def n_ticks(self) -> int:
@@ -436,19 +470,29 @@ def _validate(sc: Scenario) -> None:
         seen.add(c.name)
         if isinstance(c, MarcConfig):
             _validate_marc(sc, c, f"controllers[{i}]")
+
+
+def _validate_expectations(sc: Scenario) -> None:
+    names = {c.name for c in sc.controllers}
+    variant_names = [v.name for v in sc.variants]
     for i, e in enumerate(sc.expect):
         for term in e.metric.split("/"):
             m = _METRIC_TERM.match(term)
             if not m:
                 raise ScenarioError(f"expect[{i}].metric: {e.metric!r} is not "
                                     f"CONTROLLER.METRIC or A.METRIC / B.METRIC")
-            if m.group(1) not in seen:
+            if m.group(1) not in names:
                 raise ScenarioError(f"expect[{i}].metric: controller {m.group(1)!r} is not in "
-                                    f"controllers ({', '.join(seen)})")
+                                    f"controllers ({', '.join(sorted(names))})")
         if len(e.metric.split("/")) > 2:
             raise ScenarioError(f"expect[{i}].metric: {e.metric!r} has more than one '/'")
-        if e.min is None and e.max is None:
-            raise ScenarioError(f"expect[{i}]: needs min, max or both")
+        if e.min is None and e.max is None and not e.trend:
+            raise ScenarioError(f"expect[{i}]: needs min, max or trend")
+        if e.trend and len(variant_names) < 2:
+            raise ScenarioError(f"expect[{i}].trend: {e.trend!r} needs at least two variants")
+        if e.variant and e.variant not in variant_names:
+            raise ScenarioError(f"expect[{i}].variant: {e.variant!r} is not in variants "
+                                f"({', '.join(variant_names) or 'none'})")
 
 
 def _validate_marc(sc: Scenario, c: MarcConfig, path: str) -> None:
@@ -489,8 +533,37 @@ def from_dict(data: Any) -> Scenario:
     ScenarioError
         Naming the field, the value and what was expected.
     """
+    if not isinstance(data, dict):
+        raise ScenarioError(f"scenario: {_describe(data)} is not a mapping")
+    data = dict(data)
+    raw_variants = data.pop("variants", None) or []
     sc = _build(Scenario, data, "")
     _validate(sc)
+    if not isinstance(raw_variants, list):
+        raise ScenarioError(f"variants: {_describe(raw_variants)} is not a list")
+    variants = []
+    for i, v in enumerate(raw_variants):
+        where = f"variants[{i}]"
+        if not isinstance(v, dict) or set(v) - {"name", "set"} or "name" not in v:
+            raise ScenarioError(f"{where}: {_describe(v)} is not {{name: ..., set: {{...}}}}")
+        name, overrides = v["name"], v.get("set") or {}
+        if not isinstance(name, str) or not name or "/" in name or name != name.strip():
+            raise ScenarioError(f"{where}.name: {_describe(name)} must be a non-empty name "
+                                f"without '/'")
+        if name in {w.name for w in variants}:
+            raise ScenarioError(f"{where}.name: {name!r} is used twice (names must be unique)")
+        if not isinstance(overrides, dict):
+            raise ScenarioError(f"{where}.set: {_describe(overrides)} is not a mapping")
+        variant_data = copy.deepcopy(data)
+        for key, value in overrides.items():
+            _apply_override(variant_data, str(key), copy.deepcopy(value))
+        try:
+            variant_sc = from_dict(variant_data)
+        except ScenarioError as exc:
+            raise ScenarioError(f"{where} ({name}): {exc}") from None
+        variants.append(Variant(name, variant_sc))
+    sc = dataclasses.replace(sc, variants=tuple(variants))
+    _validate_expectations(sc)
     return sc
 
 
@@ -610,6 +683,9 @@ def schema_text() -> str:
         for f in dataclasses.fields(cls):
             key = f"{prefix}{f.name}"
             tp = hints[f.name]
+            if cls is Scenario and f.name == "variants":
+                rows.append(f"| `variants` | list | [] | | {f.metadata['doc']} |")
+                continue
             if dataclasses.is_dataclass(tp):
                 walk(tp, key + ".")
                 continue
@@ -617,8 +693,8 @@ def schema_text() -> str:
                 item = typing.get_args(tp)[0]
                 rows.append(f"| `{key}` | list | [] | | {f.metadata['doc']} |")
                 if item == ControllerConfig:
-                    for kind, cls in _CONTROLLER_KINDS.items():
-                        walk(cls, f"{key}[kind={kind}].")
+                    for kind, kind_cls in _CONTROLLER_KINDS.items():
+                        walk(kind_cls, f"{key}[kind={kind}].")
                 else:
                     walk(item, key + "[].")
                 continue

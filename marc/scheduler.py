@@ -90,7 +90,9 @@ class RunStats:
     sum_sq_error : float
         Sum of (theta_d - theta1)^2 over the ticks [rad^2].
     max_abs_error : float
-        Largest |theta_d - theta1| [rad].
+        Largest |theta_d - theta1| at the ticks [rad].
+    intersample_max_abs_error : float
+        Largest |theta_d - theta1| over every physics substep (NaN if not recorded) [rad].
     wall_s : float
         Wall-clock time of the loop [s].
     """
@@ -101,6 +103,7 @@ class RunStats:
     estimates: int = 0
     sum_sq_error: float = 0.0
     max_abs_error: float = 0.0
+    intersample_max_abs_error: float = math.nan
     wall_s: float = 0.0
 
     @property
@@ -118,7 +121,8 @@ class Sink(Protocol):
 
 
 def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, n_ticks: int,
-             sinks: tuple[Sink, ...] = (), chunk_ticks: int = CHUNK_TICKS) -> RunStats:
+             sinks: tuple[Sink, ...] = (), chunk_ticks: int = CHUNK_TICKS,
+             record_substeps: bool = False) -> RunStats:
     """Run one controller against one plant in the multirate loop.
 
     The plant is reset to rest at theta_d(0); the controller is reset.
@@ -139,6 +143,9 @@ def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, 
         Receivers of the recorded chunks (e.g. the MCAP log).
     chunk_ticks : int
         Ticks per chunk.
+    record_substeps : bool
+        Also record motor 1's angle after every physics substep (chunk key
+        ``theta1_substeps``, shape (n, substeps)) and measure the inter-sample error.
 
     Returns
     -------
@@ -166,6 +173,10 @@ def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, 
     lb = controller.estimate_delay                 # look-back of the reference, in ticks
     events: list[tuple] = []
     bound = DIVERGENCE_ANGLE
+    plant.record_substeps = record_substeps
+    ns = plant.substeps
+    substeps = plant.substep_theta
+    b_sub = [0.0] * (chunk_ticks * ns) if record_substeps else None
     # Buffers reused for every chunk (lists: item stores are cheaper than ndarray stores).
     buf = {name: [0.0] * chunk_ticks for name in ("y", "theta1", "theta2", "u", "u_ff", "u_fb")}
     b_y, b_th1, b_th2 = buf["y"], buf["theta1"], buf["theta2"]
@@ -205,6 +216,8 @@ def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, 
                 u = update(jf, y, th_d[i], fresh)                             # 4. feedback
                 b_u[j] = step(u)                                              # 5.-6. hold, step
                 b_uff[j], b_ufb[j] = controller.u_ff, controller.u_fb
+                if b_sub is not None:
+                    b_sub[j * ns:(j + 1) * ns] = substeps
             completed = True
         finally:
             done = n if completed else j      # ticks before the failing one are complete
@@ -213,6 +226,15 @@ def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, 
                          "alpha_d": ref[2][lb:lb + done]}
                 chunk.update({name: np.array(values[:done]) for name, values in buf.items()})
                 chunk["estimator"] = [e for e in events if e[0] < k0 + done]
+                if b_sub is not None:
+                    sub = np.array(b_sub[:done * ns]).reshape(done, ns)
+                    t_sub = Tu * (k0 + (np.arange(done * ns) + 1.0) / ns)
+                    e_sub = trajectory.sample(t_sub)[0] - sub.ravel()
+                    peak = float(np.max(np.abs(e_sub)))
+                    stats.intersample_max_abs_error = (
+                        peak if math.isnan(stats.intersample_max_abs_error)
+                        else max(stats.intersample_max_abs_error, peak))
+                    chunk["theta1_substeps"] = sub
                 err = chunk["theta_d"] - chunk["theta1"]
                 stats.ticks += done
                 stats.sum_sq_error += float(err @ err)

@@ -53,6 +53,15 @@ class SCurve:
         """Period of the motion [s]."""
         return 2.0 * (self.move_time + self.dwell)
 
+    def reversal_times(self, t_end: float) -> np.ndarray:
+        """Instants in (0, t_end) where the motion restarts in the opposite direction [s].
+
+        These are the starts of every move but the first: n (move_time + dwell), n >= 1.
+        """
+        step = self.move_time + self.dwell
+        times = step * np.arange(1, math.ceil(t_end / step) + 1)
+        return times[times < t_end]
+
     def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Evaluate the reference at times ``t``.
 

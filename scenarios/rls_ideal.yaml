@@ -2,7 +2,7 @@
 # +30 % off the nominal J, D, U, the 17-bit encoder, both forgetting formulations.
 # Measured final errors (J, D, U): per_parameter -0.4 %, -0.1 %, -0.1 %; scalar (eq. 6,
 # lambda = 0.995) -1.0 %, -0.4 %, -0.2 %.
-# MCAP: 18 channels (3 per controller, 2 more per adaptive one) x 10000 messages.
+# MCAP: 22 channels (4 per controller, 2 more per adaptive one) x 10000 messages.
 name: rls_ideal
 description: Conditional RLS recovers J, D, U on the ideal model without friction, per-parameter and scalar forgetting.
 duration: 4.0

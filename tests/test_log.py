@@ -31,13 +31,15 @@ def test_channels_schemas_and_time_stamps(logged_run):
         reader = make_reader(f)
         s = reader.get_summary()
         topics = sorted(c.topic for c in s.channels.values())
-        assert topics == sorted(f"/{n}/{g}" for n in ("A", "B") for g in GROUPS)
+        assert topics == sorted(f"/{n}/{g}" for n in ("A", "B") for g in (*GROUPS, "substeps"))
         for ch in s.channels.values():
             assert ch.message_encoding == "json"
             schema = s.schemas[ch.schema_id]
             assert schema.encoding == "jsonschema"
             props = json.loads(schema.data)["properties"]
             assert all("[" in p["description"] for p in props.values())      # units
+        substeps = read_log(out / "run.mcap")["A"]["theta1_substeps"]
+        assert substeps.shape == (1000, 4)
         counts = s.statistics.channel_message_counts
         assert set(counts.values()) == {summary["ticks"]} == {1000}
         stamps = [m.log_time for _, ch, m in reader.iter_messages(topics=["/A/command"])]

@@ -33,7 +33,8 @@ def test_scenario_passes_marc_check_and_logs_the_stated_shape(path, tmp_path):
     assert stated, "the scenario's header comment states the MCAP shape"
     n_channels, n_messages = int(stated.group(1)), int(stated.group(2))
     adaptive = [c for c in scenario.controllers if getattr(c, "adaptive", False)]
-    assert n_channels == (len(GROUPS) * len(scenario.controllers)
+    per_controller = len(GROUPS) + (1 if scenario.analysis.record_substeps else 0)
+    assert n_channels == (per_controller * len(scenario.controllers)
                           + len(ESTIMATOR_GROUPS) * len(adaptive))
     for c in scenario.controllers:
         assert len(log[c.name]["t"]) == n_messages == summary["ticks"] == scenario.n_ticks
