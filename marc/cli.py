@@ -1,4 +1,4 @@
-"""Command line: ``marc run``, ``marc check``, ``marc schema``.
+"""Command line: ``marc run``, ``marc check``, ``marc compare``, ``marc plot``, ``marc schema``.
 
 Exit status: 0 success; 1 a controller's run failed or an expectation missed; 2 bad input
 (the scenario, an override or the plant parameters), with a one-line message and no
@@ -13,7 +13,9 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from marc import __version__
+from marc.compare import compare, format_compare
 from marc.metrics import check_expectations
+from marc.plots import plot_run
 from marc.plant import PlantError
 from marc.runner import run_study
 from marc.scenario import Scenario, ScenarioError, load, schema_text
@@ -95,7 +97,28 @@ def _parser() -> argparse.ArgumentParser:
     p_run.add_argument("scenario", type=Path, help="scenario YAML file")
     p_run.add_argument("--out", type=Path, metavar="DIR",
                        help="output folder (default: runs/<scenario name>/)")
+    p_run.add_argument("--plot", action="store_true",
+                       help="also write the figures (errors.png, estimates.png, pe.png) into DIR")
     scenario_options(p_run)
+
+    p_cmp = sub.add_parser("compare", help="run every controller on the bench and on the ideal "
+                                           "model, side by side",
+                           description="Run SCENARIO on the MuJoCo bench and on the ideal model "
+                                       "of eq. 2; print RMSD and max error of both and their "
+                                       "difference; write DIR/bench/, DIR/ideal/, "
+                                       "DIR/compare.json, DIR/compare.mcap (bench minus ideal) "
+                                       "and DIR/compare.png.")
+    p_cmp.add_argument("scenario", type=Path, help="scenario YAML file (without variants)")
+    p_cmp.add_argument("--out", type=Path, metavar="DIR",
+                       help="output folder (default: runs/<scenario name>-compare/)")
+    p_cmp.add_argument("--set", dest="overrides", action="append", default=[],
+                       metavar="KEY=VALUE", help="override a scenario key (as for run)")
+
+    p_plot = sub.add_parser("plot", help="write the figures of a run folder",
+                            description="Write errors.png, estimates.png and pe.png (and "
+                                        "study.png for scenarios with variants) into RUN_DIR.")
+    p_plot.add_argument("run_dir", type=Path, metavar="RUN_DIR",
+                        help="folder written by marc run (summary.json, run.mcap)")
 
     p_check = sub.add_parser("check", help="run scenarios and check their expect blocks",
                              description="Run each SCENARIO and check its `expect` block; "
@@ -132,7 +155,30 @@ def _cmd_run(args: argparse.Namespace) -> int:
     summary = run_study(scenario, out, args.plant)
     failed = _print_study(summary)
     print(f"wrote {out / 'summary.json'} and the MCAP log(s) under {out}")
+    if args.plot:
+        for path in plot_run(out):
+            print(f"wrote {path}")
     return EXIT_FAILED if failed else EXIT_OK
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    scenario = load(args.scenario, args.overrides)
+    out = args.out if args.out is not None else Path("runs") / f"{scenario.name}-compare"
+    summary = compare(scenario, out)
+    print(format_compare(summary))
+    print(f"wrote {out / 'compare.json'}, {out / 'compare.mcap'}, {out / 'compare.png'}")
+    failed = [n for n, e in summary["controllers"].items() if "rmsd_difference" not in e]
+    return EXIT_FAILED if failed else EXIT_OK
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    if not (args.run_dir / "summary.json").is_file():
+        print(f"marc: error: {args.run_dir}: no summary.json (not a folder written by marc run)",
+              file=sys.stderr)
+        return EXIT_USAGE
+    for path in plot_run(args.run_dir):
+        print(f"wrote {path}")
+    return EXIT_OK
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
@@ -176,6 +222,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_run(args)
         if args.command == "check":
             return _cmd_check(args)
+        if args.command == "compare":
+            return _cmd_compare(args)
+        if args.command == "plot":
+            return _cmd_plot(args)
         print(schema_text(), end="")
         return EXIT_OK
     except (ScenarioError, PlantError) as exc:

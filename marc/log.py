@@ -34,7 +34,7 @@ from mcap.exceptions import McapError
 from mcap.reader import NonSeekingReader, make_reader
 from mcap.writer import CompressionType, Writer
 
-__all__ = ["GROUPS", "ESTIMATOR_GROUPS", "McapLog", "read_log"]
+__all__ = ["GROUPS", "ESTIMATOR_GROUPS", "DIFFERENCE_FIELDS", "McapLog", "read_log"]
 
 _UNITS = {"theta_d": ("rad", "desired angle"), "omega_d": ("rad/s", "desired velocity"),
           "alpha_d": ("rad/s^2", "desired acceleration"),
@@ -46,6 +46,7 @@ _UNITS = {"theta_d": ("rad", "desired angle"), "omega_d": ("rad/s", "desired vel
           "J": ("kg m^2", "RLS estimate of the inertia"),
           "D": ("N m s/rad", "RLS estimate of the damping"),
           "U": ("N m", "RLS estimate of the unbalance torque"),
+          "Fc": ("N m", "RLS estimate of the Coulomb torque (friction: true only)"),
           "kappa": ("-", "smallest eigenvalue of the PE matrix (eq. 8)"),
           "gate": ("-", "1 when the trajectory condition (18) holds"),
           "updated": ("-", "1 when the RLS updated the estimate")}
@@ -56,6 +57,9 @@ GROUPS: dict[str, tuple[str, ...]] = {
     "command": ("u", "u_ff", "u_fb"),
 }
 """Channel group -> fields of the per-tick channels, in message order."""
+
+DIFFERENCE_FIELDS = ("theta1", "error", "u")
+"""Fields of ``/<name>/bench_minus_ideal`` in the log ``marc compare`` writes."""
 
 ESTIMATOR_GROUPS: dict[str, tuple[str, ...]] = {
     "estimates": ("J", "D", "U"),
@@ -72,11 +76,18 @@ _SUBSTEP_SCHEMA = json.dumps({
 
 
 def _schema(group: str) -> bytes:
+    if group == "bench_minus_ideal":
+        props = {f: {"type": "number",
+                     "description": f"bench minus ideal: {_UNITS[f][1]} [{_UNITS[f][0]}]"}
+                 for f in DIFFERENCE_FIELDS}
+        return json.dumps({"title": "marc.bench_minus_ideal", "type": "object",
+                           "properties": props, "required": list(props)}).encode()
     fields = GROUPS.get(group) or ESTIMATOR_GROUPS[group]
+    optional = ("Fc",) if group == "estimates" else ()
     props = {f: {"type": "number", "description": f"{_UNITS[f][1]} [{_UNITS[f][0]}]"}
-             for f in fields}
+             for f in (*fields, *optional)}
     return json.dumps({"title": f"marc.{group}", "type": "object", "properties": props,
-                       "required": list(props)}).encode()
+                       "required": list(fields)}).encode()
 
 
 def _rows(fields: tuple[str, ...], columns: list[np.ndarray]) -> list[bytes]:
@@ -109,7 +120,7 @@ class McapLog:
         self._writer = Writer(self._file, compression=CompressionType.ZSTD)
         self._writer.start(profile="", library="marc")
         self._schemas = {g: self._writer.register_schema(f"marc.{g}", "jsonschema", _schema(g))
-                         for g in (*GROUPS, *ESTIMATOR_GROUPS)}
+                         for g in (*GROUPS, *ESTIMATOR_GROUPS, "bench_minus_ideal")}
         self._schemas["substeps"] = self._writer.register_schema("marc.substeps", "jsonschema",
                                                                  _SUBSTEP_SCHEMA)
         self._channels: dict[tuple[str, str], int] = {}
@@ -142,15 +153,27 @@ class McapLog:
                                          data=json.dumps({"theta1": row}).encode())
         records = chunk.get("estimator") or []
         if records:
-            table = np.array(records, dtype=float)              # k, J, D, U, kappa, gate, updated
+            table = np.array(records, dtype=float)      # k, J, D, U[, Fc], kappa, gate, updated
             stamps = [round(k * self.Tu * 1e9) for k in table[:, 0].astype(int).tolist()]
-            for group, fields, columns in (("estimates", ESTIMATOR_GROUPS["estimates"], (1, 2, 3)),
-                                           ("pe", ESTIMATOR_GROUPS["pe"], (4, 5, 6))):
+            n_est = table.shape[1] - 4
+            est_fields = ("J", "D", "U", "Fc")[:n_est]
+            for group, fields, columns in (("estimates", est_fields, range(1, 1 + n_est)),
+                                           ("pe", ESTIMATOR_GROUPS["pe"], range(1 + n_est, 4 + n_est))):
                 channel = self._channel(controller, group)
                 rows = _rows(fields, [table[:, c] for c in columns])
                 for k, stamp, data in zip(table[:, 0].astype(int).tolist(), stamps, rows):
                     self._writer.add_message(channel, log_time=stamp, data=data,
                                              publish_time=stamp, sequence=k)
+        self._writer.flush()
+
+    def write_difference(self, controller: str, columns: dict[str, np.ndarray]) -> None:
+        """Write a bench-minus-ideal trace (:data:`DIFFERENCE_FIELDS`) from tick 0."""
+        channel = self._channel(controller, "bench_minus_ideal")
+        cols = [columns[f] for f in DIFFERENCE_FIELDS]
+        for k, data in enumerate(_rows(DIFFERENCE_FIELDS, cols)):
+            stamp = round(k * self.Tu * 1e9)
+            self._writer.add_message(channel, log_time=stamp, data=data, publish_time=stamp,
+                                     sequence=k)
         self._writer.flush()
 
     def close(self) -> None:
@@ -207,7 +230,7 @@ def read_log(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
             return
         rec.setdefault(f"t_{group}", []).append(message.log_time * 1e-9)
         values = json.loads(message.data)
-        for f in fields:
+        for f in (*fields, "Fc") if "Fc" in values else fields:
             v = values[f]
             rec.setdefault(f, []).append(math.nan if v is None else v)
 
@@ -241,8 +264,9 @@ def read_log(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
         if rec:
             m = min(len(rec.get(f"t_{g}", [])) for g in ESTIMATOR_GROUPS)
             arrays["t_estimator"] = np.asarray(rec["t_estimates"][:m])
-            for fields in ESTIMATOR_GROUPS.values():
+            for fields in (*ESTIMATOR_GROUPS.values(), ("Fc",)):
                 for f in fields:
-                    arrays[f] = np.asarray(rec[f][:m], dtype=float)
+                    if f in rec:
+                        arrays[f] = np.asarray(rec[f][:m], dtype=float)
         out[controller] = arrays
     return out

@@ -60,7 +60,7 @@ def _estimate_summary(estimates: dict[str, float] | None, params) -> dict[str, A
     """Final estimates and their relative errors against the plant's effective values."""
     if estimates is None:
         return {"estimates": None, "estimate_error": None}
-    truth = {"J": params.J, "D": params.D, "U": params.U}
+    truth = {"J": params.J, "D": params.D, "U": params.U, "Fc": params.coulomb}
     return {"estimates": estimates,
             "estimate_error": {k: (v - truth[k]) / truth[k] if truth[k] else None
                                for k, v in estimates.items()}}
@@ -97,7 +97,8 @@ def run(scenario: Scenario, out_dir: str | Path | None = None) -> dict[str, Any]
         log = McapLog(out / "run.mcap", scenario.timing.Tu,
                       metadata={"scenario": scenario.name, "plant": plant.kind,
                                 "Tu": repr(scenario.timing.Tu), "ticks": str(n_ticks)})
-    windows = ReversalWindows(trajectory.reversal_times(scenario.duration),
+    reversals = trajectory.reversal_times(scenario.duration)
+    windows = ReversalWindows(reversals,
                               scenario.analysis.reversal_window, scenario.timing.Tu)
     sinks = (windows, log) if log else (windows,)
     results: dict[str, Any] = {}
@@ -129,6 +130,7 @@ def run(scenario: Scenario, out_dir: str | Path | None = None) -> dict[str, Any]
         "seed": scenario.seed,
         "plant_params": dataclasses.asdict(plant.params),
         "baseline": pids[0] if pids else scenario.controllers[0].name,
+        "reversals": reversals.tolist(),
         "controllers": results,
     }
     if out is not None:

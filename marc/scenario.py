@@ -192,8 +192,17 @@ class EstimatorConfig:
     span: float = _spec("half-width L of the triangular regressor kernel, a multiple of Ty",
                         "s", "positive", 0.01)
     pe_window: int = _spec("W of the PE matrix (eq. 8), in RLS samples", "", "positive", 100)
-    kappa_min: float = _spec("threshold on the smallest eigenvalue of the PE matrix (eq. 8)",
-                             "", "nonnegative", 1e-3)
+    kappa_min: float | None = _spec(
+        "threshold on the smallest eigenvalue of the PE matrix (eq. 8); null: 1e-3 for J, D, "
+        "U and 1e-5 with friction (the fourth regressor is less excited)", "", "nonnegative",
+        None)
+    lambda_Fc: float = _spec("forgetting factor of Fc (per_parameter, friction only)", "",
+                             "factor", 0.950)
+    p0_Fc: float = _spec("initial covariance of Fc (friction only)", "-", "positive", 100.0)
+    Fc_min: float = _spec("projection bound of Fc (friction only)", "N m", "nonnegative", 0.0)
+    Fc_max: float = _spec("projection bound of Fc (friction only)", "N m", "positive", 0.1)
+    friction_velocity: float = _spec("v_s of the smoothed sign tanh(v / v_s) in the friction "
+                                     "regressor and feedforward", "rad/s", "positive", 0.05)
     theta_min: float = _spec("gate (18): theta_d above this", "rad", default=0.1)
     omega_min: float = _spec("gate (18): |theta_d'| above this", "rad/s", "nonnegative", 0.5)
     alpha_min: float = _spec("gate (18): |theta_d''| above this", "rad/s^2", "nonnegative", 1.0)
@@ -210,6 +219,8 @@ class MarcConfig(PidConfig):
         "Algorithm I: tick of theta_d in the second MNC entry, 2 = eq. 13 as printed (k+2), "
         "1 = k+1 for comparison", default=2)
     estimator: EstimatorConfig = _spec("conditional RLS (adaptive only)", factory=EstimatorConfig)
+    friction: bool = _spec("beyond the paper: also estimate the Coulomb torque Fc and feed "
+                           "Fc tanh(theta_d' / v_s) forward (adaptive only)", default=False)
 
 
 ControllerConfig = PidConfig | MarcConfig
@@ -503,8 +514,10 @@ def _validate_marc(sc: Scenario, c: MarcConfig, path: str) -> None:
     if abs(t.Tr - 2 * t.Tu) > 1e-12 * t.Tu:
         raise ScenarioError(f"{path}.kind: marc needs timing.Tr = 2 Tu = {2 * t.Tu:g} s (the "
                             f"frame spans the plant order), got Tr = {t.Tr:g} s")
+    if c.friction and not c.adaptive:
+        raise ScenarioError(f"{path}.friction: true needs adaptive: true (Fc comes from the RLS)")
     e = c.estimator
-    for name in ("J", "D", "U"):
+    for name in ("J", "D", "U", "Fc"):
         lo, hi = getattr(e, f"{name}_min"), getattr(e, f"{name}_max")
         if not lo < hi:
             raise ScenarioError(f"{path}.estimator.{name}_min: {lo:g} is not below "
@@ -555,6 +568,7 @@ def from_dict(data: Any) -> Scenario:
         if not isinstance(overrides, dict):
             raise ScenarioError(f"{where}.set: {_describe(overrides)} is not a mapping")
         variant_data = copy.deepcopy(data)
+        variant_data.pop("expect", None)             # the expectations belong to the parent
         for key, value in overrides.items():
             _apply_override(variant_data, str(key), copy.deepcopy(value))
         try:

@@ -18,7 +18,7 @@ Order of work within tick k (time t = k Tu), fixed:
 Signals are recorded at the start of each tick (the sample instant) into fixed-size chunks
 that are handed to the sinks (the MCAP log) and then reused, so a long run does not hold
 its history in memory. A chunk also carries, under ``"estimator"``, one record
-``(k, J, D, U, kappa, gate, updated)`` per estimator call in it. No wall-clock time enters the loop; wall time is measured around it.
+``(k, J, D, U[, Fc], kappa, gate, updated)`` per estimator call in it. No wall-clock time enters the loop; wall time is measured around it.
 """
 
 from __future__ import annotations

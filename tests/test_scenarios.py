@@ -16,7 +16,8 @@ from marc.scenario import load
 
 def test_there_are_scenarios():
     assert {p.name for p in SCENARIOS} >= {"pid_ideal.yaml", "pid_bench.yaml", "table3_ideal.yaml",
-                                           "table3_bench.yaml", "rls_ideal.yaml"}
+                                           "table3_bench.yaml", "rls_ideal.yaml",
+                                           "friction_study.yaml", "friction_compensation.yaml"}
 
 
 @pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.name)
@@ -27,16 +28,19 @@ def test_scenario_passes_marc_check_and_logs_the_stated_shape(path, tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     assert "MISS" not in r.stdout and "ok  " in r.stdout
     scenario = load(path)
-    summary = json.loads((tmp_path / scenario.name / "summary.json").read_text())
-    log = read_log(tmp_path / scenario.name / "run.mcap")
-    stated = re.search(r"# MCAP: (\d+) channels .* x (\d+) messages", path.read_text())
+    stated = re.search(r"# MCAP[^:]*: (\d+) channels .* x (\d+) messages", path.read_text())
     assert stated, "the scenario's header comment states the MCAP shape"
     n_channels, n_messages = int(stated.group(1)), int(stated.group(2))
-    adaptive = [c for c in scenario.controllers if getattr(c, "adaptive", False)]
-    per_controller = len(GROUPS) + (1 if scenario.analysis.record_substeps else 0)
-    assert n_channels == (per_controller * len(scenario.controllers)
-                          + len(ESTIMATOR_GROUPS) * len(adaptive))
-    for c in scenario.controllers:
-        assert len(log[c.name]["t"]) == n_messages == summary["ticks"] == scenario.n_ticks
-    for c in adaptive:                                  # estimator channels at every T_rls
-        assert len(log[c.name]["t_estimator"]) == round(scenario.duration / scenario.timing.T_rls)
+    runs = ([(v.scenario, tmp_path / scenario.name / v.name) for v in scenario.variants]
+            or [(scenario, tmp_path / scenario.name)])
+    for sc, folder in runs:
+        summary = json.loads((folder / "summary.json").read_text())
+        log = read_log(folder / "run.mcap")
+        adaptive = [c for c in sc.controllers if getattr(c, "adaptive", False)]
+        per_controller = len(GROUPS) + (1 if sc.analysis.record_substeps else 0)
+        assert n_channels == (per_controller * len(sc.controllers)
+                              + len(ESTIMATOR_GROUPS) * len(adaptive))
+        for c in sc.controllers:
+            assert len(log[c.name]["t"]) == n_messages == summary["ticks"] == sc.n_ticks
+        for c in adaptive:                              # estimator channels at every T_rls
+            assert len(log[c.name]["t_estimator"]) == round(sc.duration / sc.timing.T_rls)

@@ -10,25 +10,36 @@ __all__ = ["Controller", "Pid", "PidController", "MarcController", "pid_gains",
            "build_controller", "rls_config"]
 
 
-def rls_config(est) -> RlsConfig:
+KAPPA_MIN_DEFAULT = {3: 1e-3, 4: 1e-5}
+"""Default PE threshold by number of parameters: kappa of the 4x4 PE matrix along the
+paper's trajectory has its median near 2e-4 where the 3x3 one has 2e-3 (measured)."""
+
+
+def rls_config(est, friction: bool = False) -> RlsConfig:
     """RLS settings from a :class:`marc.scenario.EstimatorConfig`.
 
     Parameters
     ----------
     est : marc.scenario.EstimatorConfig
         The ``estimator`` block of a marc controller.
+    friction : bool
+        Add the fourth parameter Fc.
 
     Returns
     -------
     RlsConfig
     """
-    return RlsConfig(forgetting=est.forgetting, lambdas=(est.lambda_J, est.lambda_D, est.lambda_U),
-                     lam=est.lambda_scalar, p0=(est.p0_J, est.p0_D, est.p0_U),
+    names = ("J", "D", "U", "Fc") if friction else ("J", "D", "U")
+    return RlsConfig(forgetting=est.forgetting,
+                     lambdas=tuple(getattr(est, f"lambda_{n}") for n in names),
+                     lam=est.lambda_scalar, p0=tuple(getattr(est, f"p0_{n}") for n in names),
                      inflation=est.inflation,
-                     lower=(est.J_min, est.D_min, est.U_min),
-                     upper=(est.J_max, est.D_max, est.U_max), kappa_min=est.kappa_min,
-                     window=est.pe_window, theta_min=est.theta_min, omega_min=est.omega_min,
-                     alpha_min=est.alpha_min)
+                     lower=tuple(getattr(est, f"{n}_min") for n in names),
+                     upper=tuple(getattr(est, f"{n}_max") for n in names),
+                     kappa_min=(est.kappa_min if est.kappa_min is not None
+                                else KAPPA_MIN_DEFAULT[len(names)]),
+                     window=est.pe_window, theta_min=est.theta_min,
+                     omega_min=est.omega_min, alpha_min=est.alpha_min)
 
 
 def build_controller(cfg, nominal, timing, u_max: float) -> Controller:
@@ -56,8 +67,12 @@ def build_controller(cfg, nominal, timing, u_max: float) -> Controller:
         model = (nominal.J, nominal.D, nominal.U)
         rls = regressor = None
         if cfg.adaptive:
-            rls = ConditionalRls(rls_config(cfg.estimator), model)
-            regressor = TriangularRegressor(round(cfg.estimator.span / timing.Ty), timing.Ty)
+            est = cfg.estimator
+            initial = (*model, 0.0) if cfg.friction else model            # Fc starts at 0
+            rls = ConditionalRls(rls_config(est, cfg.friction), initial)
+            regressor = TriangularRegressor(round(est.span / timing.Ty), timing.Ty,
+                                            est.friction_velocity if cfg.friction else 0.0,
+                                            max(1, round(2e-3 / timing.Ty)))
         return MarcController(cfg.name, cfg.algorithm, pid, model, timing.Tu,
                               cfg.mnc_second_sample, rls, regressor)
     raise ValueError(f"unknown controller kind {cfg.kind!r}")  # the schema rejects it first

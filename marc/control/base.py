@@ -56,8 +56,8 @@ class Controller:
             Desired state ``estimate_delay`` ticks ago [rad], [rad/s], [rad/s^2].
         """
 
-    def estimator_record(self) -> tuple[float, float, float, float, bool, bool]:
-        """After :meth:`estimate`: (J, D, U, kappa, gate (18), updated), for the log."""
+    def estimator_record(self) -> tuple:
+        """After :meth:`estimate`: (J, D, U[, Fc], kappa, gate (18), updated), for the log."""
         raise NotImplementedError
 
     @property

@@ -17,6 +17,9 @@ anew each frame; PTC on the delta states of eq. 17,
     x_d[i] = [0, theta_d'[k]],  x_d[i+1] = [theta_d[k+2] - theta_offset, theta_d'[k+2]],
 plus u_MNC = [U sin(theta_offset), U sin(theta_offset) cos(delta theta[k+2])] (eq. 16).
 
+Beyond the paper (``friction: true``): the RLS also estimates the Coulomb torque Fc and
+the MNC adds Fc tanh(theta_d'[k] / v_s), Fc tanh(theta_d'[k+2] / v_s) to the frame.
+
 Adaptive variants (eq. 12 and the adaptive forms of eqs. 13, 16) take J, D, U from the
 conditional RLS; Algorithm I re-discretizes only when the RLS has updated (at most once per
 T_rls), Algorithm II uses the current estimate in its per-frame discretization.
@@ -75,6 +78,8 @@ class MarcController(Controller):
         self.regressor = regressor
         self.uses_estimate = rls is not None
         self.estimate_delay = regressor.M + 1 if regressor is not None else 0
+        self.friction = rls is not None and rls.n == 4
+        self.v_s = regressor.friction_velocity if self.friction else 1.0
         self.ptc = LiftedPtc()
         self.u_max = pid.u_max
         self.reset()
@@ -84,31 +89,41 @@ class MarcController(Controller):
         super().reset()
         self.pid.reset()
         self.J, self.D, self.U = self.nominal
+        self.Fc = 0.0
         if self.rls is not None:
             self.rls.reset()
             self.regressor.reset()
-            self.J, self.D, self.U = self.rls.estimate
+            self._take_estimate()
         self.ptc.set_model(*linear_part(self.J, self.D, self.Tu))
         self._uff = [0.0, 0.0]
+        self._ufc = [0.0, 0.0]
         self._uptc1 = 0.0
         self._y0 = [0.0, 0.0]
 
+    def _take_estimate(self) -> None:
+        est = self.rls.estimate
+        self.J, self.D, self.U = est[0], est[1], est[2]
+        if self.friction:
+            self.Fc = est[3]
+
     @property
     def estimates(self) -> dict[str, float] | None:
-        """Current RLS estimate {J, D, U} (None when not adaptive)."""
+        """Current RLS estimate {J, D, U[, Fc]} (None when not adaptive)."""
         if self.rls is None:
             return None
-        J, D, U = self.rls.estimate
-        return {"J": J, "D": D, "U": U}
+        return dict(zip(("J", "D", "U", "Fc"), self.rls.estimate))
 
-    def estimator_record(self) -> tuple[float, float, float, float, bool, bool]:
-        """(J, D, U, kappa, gate (18), updated) after the last :meth:`estimate`."""
+    def estimator_record(self) -> tuple:
+        """(J, D, U[, Fc], kappa, gate (18), updated) after the last :meth:`estimate`."""
         r = self.rls
         return (*r.estimate, r.kappa, r.gate, r.updated)
 
     def frame(self, theta_d0: float, omega_d0: float, theta_d1: float, omega_d1: float) -> None:
         """Feedforward and nominal outputs of the frame starting now (eqs. 11-17)."""
         U = self.U
+        if self.friction:                 # beyond the paper: Fc tanh(theta_d' / v_s), k and k+2
+            self._ufc[0] = self.Fc * math.tanh(omega_d0 / self.v_s)
+            self._ufc[1] = self.Fc * math.tanh(omega_d1 / self.v_s)
         if self.algorithm == 1:
             u0, u1, y1 = self.ptc.frame(theta_d0, omega_d0, theta_d1, omega_d1)
             self._uff[0] = u0 + U * math.sin(theta_d0)
@@ -137,9 +152,9 @@ class MarcController(Controller):
         if not self.regressor.ready:
             self.rls.kappa, self.rls.gate, self.rls.updated = 0.0, False, False
             return
-        f1, f2, f3, u = self.regressor.regress()
-        if self.rls.update((f1, f2, f3), u, theta_d, omega_d, alpha_d):
-            self.J, self.D, self.U = self.rls.estimate
+        *phi, u = self.regressor.regress()
+        if self.rls.update(tuple(phi), u, theta_d, omega_d, alpha_d):
+            self._take_estimate()
             if self.algorithm == 1:
                 self.ptc.set_model(*linear_part(self.J, self.D, self.Tu))    # eq. 12
 
@@ -149,6 +164,8 @@ class MarcController(Controller):
             u_ff = self._uptc1 + self.U * math.sin(theta_d)     # MNC at theta_d[k+1]
         else:
             u_ff = self._uff[j]
+        if self.friction:
+            u_ff += self._ufc[j]
         self.u_ff = u_ff
         if fresh:
             self.u_fb = self.pid.update(self._y0[j] - y, u_ff)

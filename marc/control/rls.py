@@ -30,6 +30,14 @@ window (M = L / Ty):
 so the torque side is exact and the angle side has only O(Ty^2) quadrature error; the
 quantization enters phi_1 attenuated by 4 / L^2 instead of 4 / Ty^2.
 
+Friction (beyond the paper)
+---------------------------
+With ``friction``, a fourth parameter Fc (Coulomb torque [N m]) has the regressor
+w * tanh(v / v_s): the sign of the velocity, smoothed over |v| < v_s (0.05 rad/s by
+default) so the regressor and the feedforward stay continuous through a reversal, and the
+velocity v from a central difference of the encoder over +-2 ms (the sign needs no accuracy
+away from zero velocity). The PE matrix is then 4x4.
+
 Forgetting
 ----------
 ``scalar``: eq. 6 with one factor lambda: P <- (I - L phi^T) P / lambda.
@@ -58,6 +66,8 @@ import operator
 from collections import deque
 from dataclasses import dataclass
 
+import numpy as np
+
 __all__ = ["TriangularRegressor", "RlsConfig", "ConditionalRls", "min_eig_sym3"]
 
 
@@ -70,10 +80,19 @@ class TriangularRegressor:
         Half-width of the triangular kernel in samples of Ty (L = M Ty).
     Ty : float
         Sampling period [s] (the encoder and the torque share it: Ty = Tu).
+    friction_velocity : float
+        v_s [rad/s] of the smoothed sign tanh(v / v_s) of the Coulomb-friction regressor;
+        0 (default) leaves it out.
+    velocity_half_span : int
+        Samples on each side of the central difference that gives v for that regressor.
     """
 
-    def __init__(self, M: int, Ty: float) -> None:
+    def __init__(self, M: int, Ty: float, friction_velocity: float = 0.0,
+                 velocity_half_span: int = 5) -> None:
         self.M = M
+        self.friction_velocity = friction_velocity
+        self._h = velocity_half_span
+        self._Ty = Ty
         L = M * Ty
         n = 2 * M + 1
         c1 = [0.0] * n
@@ -103,7 +122,7 @@ class TriangularRegressor:
         """Whether a full window of samples is there."""
         return len(self._y) == 2 * self.M + 1
 
-    def regress(self) -> tuple[float, float, float, float]:
+    def regress(self) -> tuple[float, ...]:
         """Filtered (theta'', theta', sin theta) and torque over the last window.
 
         The window ends at the latest sample; the torque after the latest sample is not
@@ -111,15 +130,28 @@ class TriangularRegressor:
 
         Returns
         -------
-        phi1, phi2, phi3 : float
-            [rad/s^2], [rad/s], [-].
+        phi1, phi2, phi3[, phi4] : float
+            [rad/s^2], [rad/s], [-] and, with friction, the filtered smoothed sign [-].
         u : float
             Filtered torque [N m].
         """
         y, mul = self._y, operator.mul
         u_window = list(self._u)[:-1]
-        return (sum(map(mul, self._c1, y)), sum(map(mul, self._c2, y)),
-                sum(map(mul, self._c3, map(math.sin, y))), sum(map(mul, self._c4, u_window)))
+        phi = (sum(map(mul, self._c1, y)), sum(map(mul, self._c2, y)),
+               sum(map(mul, self._c3, map(math.sin, y))))
+        if self.friction_velocity:
+            phi += (sum(map(mul, self._c3, self._velocity_sign(list(y)))),)
+        return (*phi, sum(map(mul, self._c4, u_window)))
+
+    def _velocity_sign(self, y: list[float]) -> list[float]:
+        """tanh(v / v_s) at each sample, v by a central difference over +-h samples
+        (one-sided near the window's ends, where the kernel weight is small)."""
+        h, last, vs = self._h, len(y) - 1, self.friction_velocity * self._Ty
+        out = []
+        for j in range(len(y)):
+            a, b = max(j - h, 0), min(j + h, last)
+            out.append(math.tanh((y[b] - y[a]) / ((b - a) * vs)))
+        return out
 
 
 def min_eig_sym3(a11: float, a12: float, a13: float, a22: float, a23: float, a33: float) -> float:
@@ -155,16 +187,16 @@ class RlsConfig:
     ----------
     forgetting : str
         ``"per_parameter"`` or ``"scalar"``.
-    lambdas : tuple of 3 floats
-        Per-parameter factors for J, D, U (per_parameter).
+    lambdas : tuple of n floats
+        Per-parameter factors for J, D, U (and Fc) (per_parameter).
     lam : float
         Scalar factor (scalar).
-    p0 : tuple of 3 floats
+    p0 : tuple of n floats
         Initial covariance diagonal.
     inflation : float
         Variance scale s of the per-parameter forgetting.
-    lower, upper : tuple of 3 floats
-        Projection bounds of J, D, U (eq. 7).
+    lower, upper : tuple of n floats
+        Projection bounds of J, D, U (and Fc) (eq. 7).
     kappa_min : float
         PE threshold on the smallest eigenvalue of M[k] (eq. 8).
     window : int
@@ -174,12 +206,12 @@ class RlsConfig:
     """
 
     forgetting: str
-    lambdas: tuple[float, float, float]
+    lambdas: tuple[float, ...]
     lam: float
-    p0: tuple[float, float, float]
+    p0: tuple[float, ...]
     inflation: float
-    lower: tuple[float, float, float]
-    upper: tuple[float, float, float]
+    lower: tuple[float, ...]
+    upper: tuple[float, ...]
     kappa_min: float
     window: int
     theta_min: float
@@ -188,20 +220,21 @@ class RlsConfig:
 
 
 class ConditionalRls:
-    """RLS of [J, D, U] with projection, forgetting and the PE gates (eqs. 5-8, 18).
+    """RLS of [J, D, U] (or [J, D, U, Fc]) with projection, forgetting and the PE gates
+    (eqs. 5-8, 18).
 
     Parameters
     ----------
     cfg : RlsConfig
-        Settings.
-    initial : tuple of 3 floats
-        Initial estimate of J, D, U (Table 2: the nominal values).
+        Settings, one entry per parameter.
+    initial : tuple of n floats
+        Initial estimate of J, D, U (Table 2: the nominal values) and Fc.
 
     Attributes
     ----------
-    estimate : list of 3 floats
-        Current J [kg m^2], D [N m s/rad], U [N m].
-    P : list of 3 lists of 3 floats
+    estimate : list of n floats
+        Current J [kg m^2], D [N m s/rad], U [N m] (and Fc [N m]).
+    P : list of n lists of n floats
         Covariance.
     kappa : float
         Smallest eigenvalue of the PE matrix at the last call.
@@ -214,44 +247,49 @@ class ConditionalRls:
     def __init__(self, cfg: RlsConfig, initial: tuple[float, float, float]) -> None:
         self.cfg = cfg
         self.initial = tuple(initial)
+        self.n = len(self.initial)
+        if not all(len(v) == self.n for v in (cfg.lambdas, cfg.p0, cfg.lower, cfg.upper)):
+            raise ValueError("RLS settings and initial estimate differ in length")
         self._inflation = [(1.0 / lam - 1.0) * cfg.inflation for lam in cfg.lambdas]
         self.reset()
 
     def reset(self) -> None:
         """Back to the initial estimate and covariance; empty PE window."""
         c = self.cfg
+        n = self.n
         self.estimate = [min(max(v, lo), hi) for v, lo, hi in zip(self.initial, c.lower, c.upper)]
-        self.P = [[c.p0[i] if i == j else 0.0 for j in range(3)] for i in range(3)]
-        self._window: deque[tuple[float, float, float]] = deque()
-        self._S = [0.0] * 6
+        self.P = [[c.p0[i] if i == j else 0.0 for j in range(n)] for i in range(n)]
+        self._window: deque[tuple[float, ...]] = deque()
+        self._S = [[0.0] * n for _ in range(n)]
         self._since_refresh = 0
         self.kappa = 0.0
         self.gate = False
         self.updated = False
 
-    def _pe(self, phi: tuple[float, float, float]) -> float:
+    def _pe(self, phi: tuple[float, ...]) -> float:
         """Push phi into the moving window and return kappa (eq. 8)."""
-        f1, f2, f3 = phi
-        S = self._S
-        terms = (f1 * f1, f1 * f2, f1 * f3, f2 * f2, f2 * f3, f3 * f3)
-        for i in range(6):
-            S[i] += terms[i]
+        S, n = self._S, self.n
+        for i in range(n):
+            row, fi = S[i], phi[i]
+            for j in range(i, n):
+                row[j] += fi * phi[j]
         self._window.append(phi)
         if len(self._window) > self.cfg.window:
-            g1, g2, g3 = self._window.popleft()
-            old = (g1 * g1, g1 * g2, g1 * g3, g2 * g2, g2 * g3, g3 * g3)
-            for i in range(6):
-                S[i] -= old[i]
+            old = self._window.popleft()
+            for i in range(n):
+                row, gi = S[i], old[i]
+                for j in range(i, n):
+                    row[j] -= gi * old[j]
         self._since_refresh += 1
         if self._since_refresh >= self.cfg.window:          # keep the running sum exact
             self._since_refresh = 0
-            fresh = [0.0] * 6
-            for g1, g2, g3 in self._window:
-                for i, v in enumerate((g1 * g1, g1 * g2, g1 * g3, g2 * g2, g2 * g3, g3 * g3)):
-                    fresh[i] += v
-            self._S = S = fresh
+            S = self._S = [[sum(g[i] * g[j] for g in self._window) if j >= i else 0.0
+                            for j in range(n)] for i in range(n)]
         W = self.cfg.window
-        return min_eig_sym3(S[0] / W, S[1] / W, S[2] / W, S[3] / W, S[4] / W, S[5] / W)
+        if n == 3:
+            return min_eig_sym3(S[0][0] / W, S[0][1] / W, S[0][2] / W, S[1][1] / W,
+                                S[1][2] / W, S[2][2] / W)
+        return float(np.linalg.eigvalsh(np.triu(np.array(S)) / W, UPLO="U")[0])
 
     def _project(self, i: int, delta: float) -> None:
         """Eq. 7, then clip into the box."""
@@ -260,14 +298,14 @@ class ConditionalRls:
             return
         est[i] = min(max(est[i] + delta, c.lower[i]), c.upper[i])
 
-    def update(self, phi: tuple[float, float, float], u: float, theta_d: float, omega_d: float,
+    def update(self, phi: tuple[float, ...], u: float, theta_d: float, omega_d: float,
                alpha_d: float) -> bool:
         """One conditional update (eqs. 5-8), gated by (18) and by kappa > kappa_min.
 
         Parameters
         ----------
-        phi : tuple of 3 floats
-            Regressor [rad/s^2, rad/s, -].
+        phi : tuple of n floats
+            Regressor [rad/s^2, rad/s, -(, -)].
         u : float
             Torque [N m].
         theta_d, omega_d, alpha_d : float
@@ -285,19 +323,20 @@ class ConditionalRls:
         self.updated = self.gate and self.kappa > c.kappa_min
         if not self.updated:
             return False
-        est, P = self.estimate, self.P
+        est, P, n = self.estimate, self.P, self.n
         lam = c.lam if c.forgetting == "scalar" else 1.0
-        Pphi = [P[i][0] * phi[0] + P[i][1] * phi[1] + P[i][2] * phi[2] for i in range(3)]
-        denom = lam + phi[0] * Pphi[0] + phi[1] * Pphi[1] + phi[2] * Pphi[2]
-        e = u - (phi[0] * est[0] + phi[1] * est[1] + phi[2] * est[2])
+        r = range(n)
+        Pphi = [sum(P[i][j] * phi[j] for j in r) for i in r]
+        denom = lam + sum(phi[i] * Pphi[i] for i in r)
+        e = u - sum(phi[i] * est[i] for i in r)
         gain = [v / denom for v in Pphi]                                  # L, eq. 6
-        for i in range(3):
+        for i in r:
             self._project(i, gain[i] * e)                                 # eqs. 5, 7
         # (I - L phi^T) P = P - L (P phi)^T, kept symmetric
-        new = [[P[i][j] - gain[i] * Pphi[j] for j in range(3)] for i in range(3)]
+        new = [[P[i][j] - gain[i] * Pphi[j] for j in r] for i in r]
         if c.forgetting == "scalar":
-            self.P = [[0.5 * (new[i][j] + new[j][i]) / lam for j in range(3)] for i in range(3)]
+            self.P = [[0.5 * (new[i][j] + new[j][i]) / lam for j in r] for i in r]
         else:
             self.P = [[0.5 * (new[i][j] + new[j][i]) + (self._inflation[i] if i == j else 0.0)
-                       for j in range(3)] for i in range(3)]
+                       for j in r] for i in r]
         return True

@@ -1,0 +1,100 @@
+"""``marc compare``: every controller of a scenario on the bench and on the ideal model.
+
+Both runs use the same scenario (controllers, trajectory, seed, nominal model); only
+``plant.kind`` differs, so the difference is what compliance, Coulomb friction and
+quantization do to controllers designed on eq. 2. Writes ``DIR/bench/`` and ``DIR/ideal/``
+(each a normal run folder), ``DIR/compare.json``, ``DIR/compare.mcap`` with the
+bench-minus-ideal trace of every controller, and ``DIR/compare.png``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from marc.log import McapLog, read_log
+from marc.plots import plot_compare
+from marc.runner import run, with_plant, write_json_atomic
+from marc.scenario import Scenario, ScenarioError
+
+__all__ = ["compare", "format_compare"]
+
+
+def compare(scenario: Scenario, out_dir: str | Path) -> dict[str, Any]:
+    """Run the scenario on both plants and write the comparison.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A scenario without variants.
+    out_dir : str or Path
+        Output folder.
+
+    Returns
+    -------
+    dict
+        ``{"scenario", "controllers": {NAME: {"bench": {...}, "ideal": {...},
+        "rmsd_difference", "max_abs_error_difference"}}, "plant_params": {...}}``, the
+        differences being bench minus ideal [rad].
+
+    Raises
+    ------
+    ScenarioError
+        If the scenario has variants (compare one of them with ``--set``).
+    """
+    if scenario.variants:
+        raise ScenarioError("variants: marc compare runs one scenario; pick a variant's values "
+                            "with --set (e.g. --set plant.coulomb=0.02)")
+    out = Path(out_dir)
+    runs = {kind: run(with_plant(scenario, kind), out / kind) for kind in ("bench", "ideal")}
+    logs = {kind: read_log(out / kind / "run.mcap") for kind in runs}
+    table: dict[str, Any] = {}
+    with McapLog(out / "compare.mcap", scenario.timing.Tu,
+                 metadata={"scenario": scenario.name, "content": "bench minus ideal"}) as log:
+        for name in runs["bench"]["controllers"]:
+            b, i = runs["bench"]["controllers"][name], runs["ideal"]["controllers"][name]
+            entry: dict[str, Any] = {"bench": b, "ideal": i}
+            if "error" not in b and "error" not in i:
+                entry["rmsd_difference"] = b["rmsd"] - i["rmsd"]
+                entry["max_abs_error_difference"] = b["max_abs_error"] - i["max_abs_error"]
+                lb, li = logs["bench"][name], logs["ideal"][name]
+                m = min(len(lb["t"]), len(li["t"]))
+                log.write_difference(name, {f: lb[f][:m] - li[f][:m] for f in ("theta1", "error", "u")})
+            table[name] = entry
+    summary = {"scenario": scenario.name, "controllers": table,
+               "plant_params": {k: r["plant_params"] for k, r in runs.items()}}
+    write_json_atomic(out / "compare.json", summary)
+    plot_compare(runs["bench"], runs["ideal"], logs["bench"], logs["ideal"], out)
+    return summary
+
+
+def format_compare(summary: dict[str, Any]) -> str:
+    """Side-by-side table of a comparison.
+
+    Parameters
+    ----------
+    summary : dict
+        As returned by :func:`compare`.
+
+    Returns
+    -------
+    str
+    """
+    w = max(10, *(len(n) for n in summary["controllers"]))
+    lines = [f"scenario {summary['scenario']}: bench vs ideal (eq. 2); errors in rad",
+             f"{'controller':<{w}} {'RMSD bench':>11} {'RMSD ideal':>11} {'difference':>11} "
+             f"{'max bench':>10} {'max ideal':>10}  final D estimate bench / ideal"]
+    for name, e in summary["controllers"].items():
+        if "rmsd_difference" not in e:
+            failed = e["bench"].get("error") or e["ideal"].get("error")
+            lines.append(f"{name:<{w}} FAILED: {failed}")
+            continue
+        b, i = e["bench"], e["ideal"]
+        est = ""
+        if b.get("estimates") and i.get("estimates"):
+            est = (f"{b['estimates']['D']:.3e} / {i['estimates']['D']:.3e} "
+                   f"(J {b['estimates']['J']:.3e} / {i['estimates']['J']:.3e})")
+        lines.append(f"{name:<{w}} {b['rmsd']:>11.4e} {i['rmsd']:>11.4e} "
+                     f"{e['rmsd_difference']:>+11.3e} {b['max_abs_error']:>10.3e} "
+                     f"{i['max_abs_error']:>10.3e}  {est}")
+    return "\n".join(lines)
