@@ -1,0 +1,129 @@
+"""Study tools: reversal-window metrics, inter-sample error, variants and trends, compare, plots."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import REPO, make_scenario
+from marc.compare import compare
+from marc.log import read_log
+from marc.metrics import ReversalWindows, check_expectations
+from marc.plots import plot_run
+from marc.runner import run, run_study
+from marc.scenario import from_dict
+
+
+def test_reversal_windows_on_a_known_error():
+    """Error 1 everywhere except 3 inside the first window and 2 inside the second."""
+    Tu = 0.01
+    t = Tu * np.arange(400)                                   # 4 s
+    e = np.ones_like(t)
+    e[(t >= 1.0) & (t < 1.25)] = 3.0
+    e[(t >= 2.0) & (t < 2.1)] = 2.0
+    w = ReversalWindows(np.array([1.0, 2.0, 3.0]), 0.25, Tu)
+    for k0 in range(0, 400, 37):                              # chunking must not matter
+        sl = slice(k0, min(k0 + 37, 400))
+        w.write("c", k0, {"theta_d": e[sl], "theta1": np.zeros(sl.stop - sl.start)})
+    s = w.summary("c")
+    assert s["reversal_peaks"] == [3.0, 2.0, 1.0]
+    assert s["reversal_peak"] == pytest.approx(2.0)
+    assert s["peak_ratio"] == pytest.approx(3.0)
+    inside = (e[(t >= 1) & (t < 1.25)] ** 2).sum() + (e[(t >= 2) & (t < 2.25)] ** 2).sum() \
+        + (e[(t >= 3) & (t < 3.25)] ** 2).sum()
+    assert s["reversal_share"] == pytest.approx(inside / (e**2).sum())
+
+
+def test_intersample_error_covers_every_substep(tmp_path):
+    """The inter-sample maximum equals the maximum over the logged substeps and is at least
+    the at-sample maximum."""
+    sc = make_scenario(duration=1.0, controllers=[{"name": "PID"}])
+    summary = run(sc, tmp_path)
+    r = summary["controllers"]["PID"]
+    log = read_log(tmp_path / "run.mcap")["PID"]
+    from marc.trajectory import SCurve
+    sub = log["theta1_substeps"]
+    t_sub = 4e-4 * (np.arange(sub.size) + 1.0) / sub.shape[1]
+    e = SCurve.from_config(sc.trajectory).sample(t_sub)[0] - sub.ravel()
+    assert r["intersample_max_abs_error"] == pytest.approx(np.max(np.abs(e)), rel=1e-12)
+    assert r["intersample_max_abs_error"] >= r["max_abs_error"] * (1 - 1e-12)
+    assert sub.shape == (2500, 4)
+
+
+def test_intersample_error_is_null_when_substeps_are_not_recorded():
+    sc = make_scenario(duration=0.2, analysis={"record_substeps": False})
+    assert run(sc)["controllers"]["PID"]["intersample_max_abs_error"] is None
+
+
+def _variant_scenario(expect):
+    return from_dict({
+        "name": "v", "duration": 0.4, "plant": {"kind": "ideal"},
+        "controllers": [{"name": "PID", "pole": 31.4}],
+        "variants": [{"name": "slow", "set": {"controllers.PID.pole": 20.0}},
+                     {"name": "fast", "set": {"controllers.PID.pole": 40.0}}],
+        "expect": expect})
+
+
+def test_variants_run_in_turn_and_trends_are_checked(tmp_path):
+    """A stiffer PID (higher pole) tracks better: RMSD decreasing from slow to fast holds,
+    increasing misses; per-variant bounds apply to the named variant only."""
+    sc = _variant_scenario([{"metric": "PID.rmsd", "trend": "decreasing"},
+                            {"metric": "PID.rmsd", "trend": "increasing"},
+                            {"metric": "PID.rmsd", "variant": "fast", "max": 1.0}])
+    summary = run_study(sc, tmp_path)
+    assert set(summary["variants"]) == {"slow", "fast"}
+    assert (tmp_path / "slow" / "run.mcap").exists() and (tmp_path / "fast" / "summary.json").exists()
+    ok = [o.ok for o in check_expectations(sc, summary)]
+    assert ok == [True, False, True]
+    assert json.loads((tmp_path / "summary.json").read_text())["variants"]["fast"]["controllers"]
+
+
+def test_compare_writes_bench_minus_ideal(tmp_path):
+    sc = make_scenario(duration=0.4, plant={"coulomb": 0.02},
+                       controllers=[{"name": "PID"}, {"name": "I", "kind": "marc"}])
+    summary = compare(sc, tmp_path)
+    bench = read_log(tmp_path / "bench" / "run.mcap")
+    ideal = read_log(tmp_path / "ideal" / "run.mcap")
+    import mcap.reader
+    with open(tmp_path / "compare.mcap", "rb") as f:
+        msgs = [(ch.topic, json.loads(m.data)) for _, ch, m in
+                mcap.reader.make_reader(f).iter_messages(topics=["/PID/bench_minus_ideal"])]
+    assert len(msgs) == 1000
+    k = 700
+    assert msgs[k][1]["error"] == pytest.approx(bench["PID"]["error"][k] - ideal["PID"]["error"][k])
+    assert summary["controllers"]["PID"]["rmsd_difference"] == pytest.approx(
+        summary["controllers"]["PID"]["bench"]["rmsd"] - summary["controllers"]["PID"]["ideal"]["rmsd"])
+    assert summary["plant_params"]["ideal"]["coulomb"] == 0.0
+    assert (tmp_path / "compare.png").stat().st_size > 10_000
+
+
+def test_plots_are_written_for_runs_and_studies(tmp_path):
+    sc = make_scenario(duration=0.8, controllers=[{"name": "PID"},
+                                                  {"name": "Ia", "kind": "marc", "adaptive": True}])
+    run(sc, tmp_path)
+    written = {p.name for p in plot_run(tmp_path)}
+    assert written == {"errors.png", "estimates.png", "pe.png"}
+    for name in written:
+        data = (tmp_path / name).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
+    study = tmp_path / "study"
+    run_study(_variant_scenario([]), study)
+    assert {p.name for p in plot_run(study)} >= {"study.png", "errors.png"}
+
+
+def test_cli_plot_and_compare(tmp_path):
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text("name: s\nduration: 0.4\ncontrollers: [{name: PID}]\n")
+    run_cmd = [sys.executable, "-m", "marc", "run", str(scenario), "--out", str(tmp_path / "r"), "--plot"]
+    r = subprocess.run(run_cmd, capture_output=True, text=True, cwd=REPO, timeout=300)
+    assert r.returncode == 0 and (tmp_path / "r" / "errors.png").exists()
+    r = subprocess.run([sys.executable, "-m", "marc", "compare", str(scenario), "--out",
+                        str(tmp_path / "c")], capture_output=True, text=True, cwd=REPO, timeout=300)
+    assert r.returncode == 0 and "RMSD bench" in r.stdout
+    r = subprocess.run([sys.executable, "-m", "marc", "plot", str(tmp_path / "nothing")],
+                       capture_output=True, text=True, cwd=REPO, timeout=300)
+    assert r.returncode == 2 and "no summary.json" in r.stderr
