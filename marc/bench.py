@@ -98,6 +98,42 @@ CONTROLLERS = (
 """Controllers timed, with the targets at (default, 1) substeps (issues 2 and 3)."""
 
 
+def view_overhead(scenario_path: Path, repeat: int) -> tuple[float, float, int]:
+    """Closed-loop wall time of a scenario without and with the live meshcat view.
+
+    Parameters
+    ----------
+    scenario_path : Path
+        Scenario file.
+    repeat : int
+        Runs of each; the fastest counts.
+
+    Returns
+    -------
+    without, with_view : float
+        Total loop wall time [s] (``summary["wall_s"]``, logging included).
+    updates : int
+        Live updates sent in the run with the view.
+    """
+    from marc.runner import run
+    from marc.scenario import load
+    from marc.viewer import LiveView, Viewer
+    scenario = load(scenario_path)
+    viewer = Viewer([c.name for c in scenario.controllers])
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            without = min(run(scenario, Path(tmp) / f"a{i}")["wall_s"] for i in range(repeat))
+            best, updates = float("inf"), 0
+            for i in range(repeat):
+                live = LiveView(viewer)
+                wall = run(scenario, Path(tmp) / f"b{i}", extra_sinks=(live,))["wall_s"]
+                if wall < best:
+                    best, updates = wall, live.updates
+    finally:
+        viewer.close()
+    return without, best, updates
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Print the benchmark table; see the module docstring.
 
@@ -117,7 +153,16 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="ticks per timed run (10000 = 4 s simulated)")
     parser.add_argument("--repeat", type=int, default=5,
                         help="timed runs per entry; the fastest counts")
+    parser.add_argument("--view", type=Path, metavar="SCENARIO",
+                        help="instead: wall time of SCENARIO with and without the live meshcat "
+                             "view (marc run --view)")
     args = parser.parse_args(argv)
+    if args.view is not None:
+        without, with_view, updates = view_overhead(args.view, args.repeat)
+        print(f"{args.view}: loops {without:.3f} s without the live view, {with_view:.3f} s "
+              f"with it ({updates} updates): {100 * (with_view / without - 1):+.1f} % "
+              f"(target <= +10 %)")
+        return 0
     base = from_dict({"name": "bench", "controllers": [c for c, _, _ in CONTROLLERS]})
     print(f"cost per control tick, best of {args.repeat} runs of {args.ticks} ticks "
           f"(Tu = {base.timing.Tu * 1e3:g} ms, bench with Coulomb {base.plant.coulomb:g} N m; "

@@ -1,4 +1,4 @@
-"""Command line: ``marc run``, ``marc check``, ``marc compare``, ``marc plot``, ``marc schema``.
+"""Command line: ``marc run``, ``check``, ``compare``, ``plot``, ``view``, ``schema``.
 
 Exit status: 0 success; 1 a controller's run failed or an expectation missed; 2 bad input
 (the scenario, an override or the plant parameters), with a one-line message and no
@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -17,7 +18,8 @@ from marc.compare import compare, format_compare
 from marc.metrics import check_expectations
 from marc.plots import plot_run
 from marc.plant import PlantError
-from marc.runner import run_study
+from marc.log import read_log
+from marc.runner import run, run_study, with_plant
 from marc.scenario import Scenario, ScenarioError, load, schema_text
 
 __all__ = ["main", "format_table"]
@@ -99,6 +101,9 @@ def _parser() -> argparse.ArgumentParser:
                        help="output folder (default: runs/<scenario name>/)")
     p_run.add_argument("--plot", action="store_true",
                        help="also write the figures (errors.png, estimates.png, pe.png) into DIR")
+    p_run.add_argument("--view", action="store_true",
+                       help="show the run in meshcat while it computes (URL printed), then "
+                            "replay it; in a terminal it serves until Ctrl-C")
     scenario_options(p_run)
 
     p_cmp = sub.add_parser("compare", help="run every controller on the bench and on the ideal "
@@ -113,6 +118,24 @@ def _parser() -> argparse.ArgumentParser:
                        help="output folder (default: runs/<scenario name>-compare/)")
     p_cmp.add_argument("--set", dest="overrides", action="append", default=[],
                        metavar="KEY=VALUE", help="override a scenario key (as for run)")
+
+    p_view = sub.add_parser("view", help="replay a run in meshcat, or write it as one HTML file",
+                            description="Open a meshcat scene (URL printed; the server listens "
+                                        "on 127.0.0.1 only) and replay a run: both rotors at "
+                                        "their logged angles, the desired angle as a "
+                                        "translucent ghost disc, the tracking error as a red "
+                                        "bar, a time slider under Open Controls > Animations. "
+                                        "Serves until Ctrl-C, or writes --html FILE and exits.")
+    p_view.add_argument("run", type=Path, metavar="RUN_DIR|RUN.mcap",
+                        help="folder written by marc run, or its run.mcap")
+    p_view.add_argument("--controller", action="append", default=[], metavar="NAME",
+                        help="show this controller (repeatable; default: all, side by side)")
+    p_view.add_argument("--speed", type=float, default=1.0,
+                        help="simulated seconds per second of replay (default 1)")
+    p_view.add_argument("--twist-gain", type=float, default=1.0, metavar="G",
+                        help="exaggerate the coupling twist theta2 - theta1 by G (default 1)")
+    p_view.add_argument("--html", type=Path, metavar="FILE",
+                        help="write a self-contained HTML file (works offline) and exit")
 
     p_plot = sub.add_parser("plot", help="write the figures of a run folder",
                             description="Write errors.png, estimates.png and pe.png (and "
@@ -152,6 +175,8 @@ def _print_study(summary: dict[str, Any]) -> list[str]:
 def _cmd_run(args: argparse.Namespace) -> int:
     scenario = _load(args.scenario, args)
     out = args.out if args.out is not None else Path("runs") / scenario.name
+    if args.view:
+        return _run_with_view(scenario, out, args)
     summary = run_study(scenario, out, args.plant)
     failed = _print_study(summary)
     print(f"wrote {out / 'summary.json'} and the MCAP log(s) under {out}")
@@ -159,6 +184,78 @@ def _cmd_run(args: argparse.Namespace) -> int:
         for path in plot_run(out):
             print(f"wrote {path}")
     return EXIT_FAILED if failed else EXIT_OK
+
+
+def _serve(viewer) -> None:
+    """Keep the meshcat server up until Ctrl-C when a person is watching (a terminal)."""
+    if not sys.stdout.isatty():
+        return
+    print(f"serving the replay at {viewer.url}; press Ctrl-C to stop")
+    try:
+        while True:
+            time.sleep(3600)
+    except KeyboardInterrupt:
+        pass
+
+
+def _run_with_view(scenario, out: Path, args: argparse.Namespace) -> int:
+    from marc.viewer import LiveView, Viewer
+    if scenario.variants:
+        raise ScenarioError("variants: --view shows one scenario; pick a variant's values "
+                            "with --set")
+    scenario = with_plant(scenario, args.plant)
+    viewer = Viewer([c.name for c in scenario.controllers])
+    try:
+        print(f"live view at {viewer.url}")
+        live = LiveView(viewer)
+        summary = run(scenario, out, extra_sinks=(live,))
+        print(format_table(summary))
+        print(f"wrote {out / 'summary.json'} and {out / 'run.mcap'} "
+              f"({live.updates} live updates)")
+        viewer.animate(read_log(out / "run.mcap"))
+        _serve(viewer)
+    finally:
+        viewer.close()
+    failed = [n for n, r in summary["controllers"].items() if "error" in r]
+    return EXIT_FAILED if failed else EXIT_OK
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    from marc.viewer import Viewer, load_run
+    try:
+        log, title = load_run(args.run)
+    except FileNotFoundError as exc:
+        print(f"marc: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    names = args.controller or list(log)
+    missing = [n for n in names if n not in log]
+    if missing:
+        print(f"marc: error: --controller: {', '.join(missing)} not in the log "
+              f"(it has {', '.join(log)})", file=sys.stderr)
+        return EXIT_USAGE
+    if not args.speed > 0:
+        print(f"marc: error: --speed: {args.speed} must be positive", file=sys.stderr)
+        return EXIT_USAGE
+    viewer = Viewer(names, twist_gain=args.twist_gain)
+    try:
+        scale = viewer.animate({n: log[n] for n in names}, speed=args.speed)
+        legend = (f"{title}, from the left: " + ", ".join(names) + "\n"
+                  f"ghost: desired angle; red bar: |error|, {0.01 / scale * 1e3:.3g} mrad per cm"
+                  + (f"\ntwist x{args.twist_gain:g}" if args.twist_gain != 1 else "")
+                  + "\ntime slider: Open Controls > Animations")
+        print(legend)
+        if args.html is not None:
+            args.html.parent.mkdir(parents=True, exist_ok=True)
+            args.html.write_text(viewer.static_html(f"marc: {title}", legend))
+            print(f"wrote {args.html}")
+        else:
+            print(f"replay at {viewer.url}")
+            if not sys.stdout.isatty():
+                print("(not a terminal: exiting; use --html FILE to keep the replay)")
+            _serve(viewer)
+    finally:
+        viewer.close()
+    return EXIT_OK
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
@@ -226,6 +323,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_compare(args)
         if args.command == "plot":
             return _cmd_plot(args)
+        if args.command == "view":
+            return _cmd_view(args)
         print(schema_text(), end="")
         return EXIT_OK
     except (ScenarioError, PlantError) as exc:

@@ -66,7 +66,8 @@ def _estimate_summary(estimates: dict[str, float] | None, params) -> dict[str, A
                                for k, v in estimates.items()}}
 
 
-def run(scenario: Scenario, out_dir: str | Path | None = None) -> dict[str, Any]:
+def run(scenario: Scenario, out_dir: str | Path | None = None,
+        extra_sinks: tuple = ()) -> dict[str, Any]:
     """Run every controller of a scenario on its plant.
 
     Parameters
@@ -75,6 +76,8 @@ def run(scenario: Scenario, out_dir: str | Path | None = None) -> dict[str, Any]
         Validated scenario.
     out_dir : str or Path, optional
         Folder for ``summary.json`` and ``run.mcap``; nothing is written when None.
+    extra_sinks : tuple of Sink
+        More receivers of the recorded chunks (e.g. :class:`marc.viewer.LiveView`).
 
     Returns
     -------
@@ -100,7 +103,7 @@ def run(scenario: Scenario, out_dir: str | Path | None = None) -> dict[str, Any]
     reversals = trajectory.reversal_times(scenario.duration)
     windows = ReversalWindows(reversals,
                               scenario.analysis.reversal_window, scenario.timing.Tu)
-    sinks = (windows, log) if log else (windows,)
+    sinks = ((windows, log) if log else (windows,)) + tuple(extra_sinks)
     results: dict[str, Any] = {}
     try:
         for cfg in scenario.controllers:

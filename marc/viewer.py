@@ -1,0 +1,377 @@
+"""meshcat viewer: replay a run from its log, share it as one HTML file, or watch it live.
+
+Geometry and poses come from the compiled MuJoCo model (``models/scene.xml``): every geom's
+mesh (vertices and faces of the compiled mesh), box, cylinder or plane, its colour, and its
+world pose from ``mj_kinematics`` at the logged joint angles. Changing the MJCF changes the
+viewer. Per controller the scene shows:
+
+* the bench at the logged angles of motor 1 and motor 2 (the coupling twist
+  theta2 - theta1 optionally exaggerated by ``twist_gain``);
+* a translucent ghost of disc 1 at the desired angle theta_d;
+* a red bar above the bench whose height is |theta_d - theta1| (scale in the legend).
+
+Several controllers stand side by side along y. The viewer only reads the log; it never
+changes a run.
+
+meshcat 0.3.2 notes: its ``transformations`` helpers fail under NumPy 2 for lists, float32
+and int arrays, so poses are converted here (MuJoCo's ``mju_mat2Quat``) and animation tracks
+are set as properties; its server is a subprocess on 127.0.0.1 (ports from 7000), stopped by
+:meth:`Viewer.close`; ``vis.wait()`` is never called (it blocks without a browser).
+"""
+
+from __future__ import annotations
+
+import html
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from marc.log import read_log
+from marc.plant import model_path
+
+__all__ = ["SceneModel", "Viewer", "LiveView", "load_run"]
+
+SPACING = 0.4
+"""Distance between the benches of two controllers along y [m]."""
+
+_GHOST_OPACITY = 0.35
+_BAR_HEIGHT = 0.15        # bar length for the largest error of the run [m]
+_BAR_POS = np.array([0.0, 0.0, 0.32])
+
+
+def _meshcat():
+    import meshcat
+    import meshcat.geometry as g
+    return meshcat, g
+
+
+def _hex(rgba: np.ndarray) -> int:
+    r, gr, b = (int(round(255 * float(np.clip(c, 0, 1)))) for c in rgba[:3])
+    return (r << 16) | (gr << 8) | b
+
+
+def _pose(pos: np.ndarray, mat: np.ndarray) -> tuple[list[float], list[float]]:
+    """Position and three.js quaternion [x, y, z, w] of a MuJoCo world pose."""
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(mat, dtype=np.float64).reshape(9))
+    return [float(v) for v in pos], [float(q[1]), float(q[2]), float(q[3]), float(q[0])]
+
+
+def _matrix(pos, quat_xyzw, scale=(1.0, 1.0, 1.0)) -> np.ndarray:
+    x, y, z, w = quat_xyzw
+    R = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                  [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                  [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    M = np.eye(4)
+    M[:3, :3] = R * np.asarray(scale, dtype=np.float64)
+    M[:3, 3] = pos
+    return M
+
+
+@dataclass
+class _Geom:
+    name: str
+    geom_id: int
+    group: str                     # the welded body group it moves with ("static": none)
+    world: bool                    # on the world body (the floor)
+    is_disc1: bool
+    local: np.ndarray              # 4x4 pose in its group's frame (at rest)
+
+
+class SceneModel:
+    """The compiled scene, its geoms grouped by the bodies that move them, and their poses.
+
+    Geoms welded to the same moving body (rotor 1 with disc 1, rotor 2 with disc 2) share
+    one meshcat node, so one update moves a whole rotor.
+
+    Parameters
+    ----------
+    xml_path : str or Path, optional
+        Scene file; the packaged ``models/scene.xml`` by default.
+    """
+
+    def __init__(self, xml_path: str | Path | None = None) -> None:
+        self.model = mujoco.MjModel.from_xml_path(str(xml_path or model_path("scene.xml")))
+        self.data = mujoco.MjData(self.model)
+        m, d = self.model, self.data
+        mujoco.mj_kinematics(m, d)
+        disc1 = m.body("disc1").id
+        self.groups = sorted({int(m.body_weldid[b]) for b in range(1, m.nbody)
+                              if m.body_weldid[b] != 0})
+        self.group_names = {g: m.body(g).name for g in self.groups}
+        self.ghost_group = self.group_names[int(m.body_weldid[disc1])]
+        self.geoms = []
+        for i in range(m.ngeom):
+            body = int(m.geom_bodyid[i])
+            group = int(m.body_weldid[body])
+            frame = _matrix(*_pose(d.xpos[group], d.xmat[group])) if group else np.eye(4)
+            geom = _matrix(*self._geom_pose(i))
+            self.geoms.append(_Geom(m.geom(i).name or f"geom{i}", i,
+                                    self.group_names.get(group, "static"), body == 0,
+                                    body == disc1, np.linalg.solve(frame, geom)))
+
+    def _geom_pose(self, i: int) -> tuple[list, list]:
+        d = self.data
+        pos, quat = _pose(d.geom_xpos[i], d.geom_xmat[i])
+        if self.model.geom_type[i] == mujoco.mjtGeom.mjGEOM_CYLINDER:
+            quat = _quat_mul(quat, [math.sin(math.pi / 4), 0.0, 0.0, math.cos(math.pi / 4)])
+        return pos, quat                           # meshcat cylinders lie along y, MuJoCo's z
+
+    def geometry(self, geom: _Geom, extent: float = 1.0):
+        """meshcat geometry and RGBA colour of one geom (an infinite plane drawn
+        ``extent`` + 0.6 m wide)."""
+        _, g = _meshcat()
+        m, i = self.model, geom.geom_id
+        size = m.geom_size[i]
+        kind = m.geom_type[i]
+        if kind == mujoco.mjtGeom.mjGEOM_MESH:
+            mesh = m.geom_dataid[i]
+            v0, nv = m.mesh_vertadr[mesh], m.mesh_vertnum[mesh]
+            f0, nf = m.mesh_faceadr[mesh], m.mesh_facenum[mesh]
+            shape = g.TriangularMeshGeometry(np.array(m.mesh_vert[v0:v0 + nv], dtype=np.float64),
+                                             np.array(m.mesh_face[f0:f0 + nf]))
+        elif kind == mujoco.mjtGeom.mjGEOM_BOX:
+            shape = g.Box([2 * float(s) for s in size])
+        elif kind == mujoco.mjtGeom.mjGEOM_CYLINDER:
+            shape = g.Cylinder(2 * float(size[1]), float(size[0]))
+        elif kind == mujoco.mjtGeom.mjGEOM_PLANE:
+            half = [float(s) if s > 0 else 0.3 + extent / 2 for s in size[:2]]
+            shape = g.Box([2 * half[0], 2 * half[1], 0.002])
+        else:
+            raise ValueError(f"geom {geom.name}: type {kind} is not drawn by the viewer")
+        matid = m.geom_matid[i]
+        rgba = m.mat_rgba[matid] if matid >= 0 else m.geom_rgba[i]
+        if kind == mujoco.mjtGeom.mjGEOM_PLANE:
+            rgba = np.array([0.45, 0.5, 0.55, 1.0])    # its checker texture is not drawn
+        return shape, rgba
+
+    def poses(self, theta1: float, theta2: float) -> dict[str, tuple[list, list]]:
+        """World pose of every moving body group with motor angles ``theta1``, ``theta2``
+        [rad]: {group name: (position, quaternion [x, y, z, w])}."""
+        d = self.data
+        d.qpos[0], d.qpos[1] = theta1, theta2 - theta1
+        mujoco.mj_kinematics(self.model, d)
+        return {name: _pose(d.xpos[g], d.xmat[g]) for g, name in self.group_names.items()}
+
+
+def _quat_mul(a, b):
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return [aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz]
+
+
+def load_run(path: str | Path) -> tuple[dict[str, dict[str, np.ndarray]], str]:
+    """Read the log of a run folder or an ``.mcap`` file.
+
+    Parameters
+    ----------
+    path : str or Path
+        A folder written by ``marc run`` or its ``run.mcap``.
+
+    Returns
+    -------
+    log : dict
+        As :func:`marc.log.read_log`.
+    title : str
+        Name to show (the folder's name).
+
+    Raises
+    ------
+    FileNotFoundError
+        If there is no log there.
+    """
+    path = Path(path)
+    mcap = path / "run.mcap" if path.is_dir() else path
+    if not mcap.is_file():
+        raise FileNotFoundError(f"{path}: no run.mcap (not a folder written by marc run)")
+    return read_log(mcap), (path if path.is_dir() else path.parent).name
+
+
+class Viewer:
+    """A meshcat scene of one or more controllers' benches.
+
+    Parameters
+    ----------
+    controllers : list of str
+        Names, one bench each, side by side along y.
+    scene : SceneModel, optional
+        Geometry source (the packaged scene by default).
+    twist_gain : float
+        Exaggeration of the coupling twist theta2 - theta1 in the picture.
+    """
+
+    def __init__(self, controllers: list[str], scene: SceneModel | None = None,
+                 twist_gain: float = 1.0) -> None:
+        meshcat, g = _meshcat()
+        self.scene = scene or SceneModel()
+        self.controllers = list(controllers)
+        self.twist_gain = twist_gain
+        self.vis = meshcat.Visualizer()
+        self.url = self.vis.url()
+        self.vis["/Background"].set_property("top_color", [0.85, 0.9, 0.95])
+        self.vis["/Background"].set_property("bottom_color", [0.55, 0.6, 0.7])
+        self.vis["/Grid"].set_property("visible", False)
+        self.vis["/Axes"].set_property("visible", False)
+        # Camera in world coordinates (z up); meshcat's camera frame is y-up: (x, z, -y).
+        reach = 0.45 + 0.15 * len(self.controllers)
+        eye = np.array([0.8, -0.6, 0.3]) * reach
+        self.vis["/Cameras/default"].set_transform(_matrix([0.0, 0.0, 0.12], [0, 0, 0, 1]))
+        self.vis["/Cameras/default/rotated/<object>"].set_property(
+            "position", [float(eye[0]), float(eye[2]), float(-eye[1])])
+        for row, name in enumerate(self.controllers):
+            self._add_bench(name, row, g)
+        self.show({n: (0.0, 0.0, 0.0) for n in self.controllers})
+
+    def _offset(self, row: int) -> np.ndarray:
+        return np.array([0.0, SPACING * (row - (len(self.controllers) - 1) / 2), 0.0])
+
+    def _add_bench(self, name: str, row: int, g) -> None:
+        root = self.vis["marc"][name]
+        root.set_transform(_matrix(self._offset(row), [0, 0, 0, 1]))
+        for geom in self.scene.geoms:
+            shape, rgba = self.scene.geometry(geom, extent=SPACING * len(self.controllers))
+            if geom.world:                                  # the floor: once, for all benches
+                if row == 0:
+                    node = self.vis["marc"]["world"][geom.name]
+                    node.set_object(shape, g.MeshLambertMaterial(color=_hex(rgba)))
+                    node.set_transform(geom.local)
+                continue
+            node = root["bench"][geom.group][geom.name]
+            node.set_object(shape, g.MeshLambertMaterial(color=_hex(rgba)))
+            node.set_transform(geom.local)
+            if geom.is_disc1:
+                ghost = root["ghost"][geom.name]
+                ghost.set_object(shape, g.MeshLambertMaterial(color=0x2e86de,
+                                                              opacity=_GHOST_OPACITY))
+                ghost.set_transform(geom.local)
+        root["error"].set_object(g.Box([0.02, 0.02, 1.0]), g.MeshLambertMaterial(color=0xd62728))
+
+    def _frame_values(self, theta1: float, theta2: float, theta_d: float, error_scale: float):
+        bench = self.scene.poses(theta1, theta1 + self.twist_gain * (theta2 - theta1))
+        ghost = self.scene.poses(theta_d, theta_d)[self.scene.ghost_group]
+        return bench, ghost, max(abs(theta_d - theta1) * error_scale, 1e-6)
+
+    def show(self, state: dict[str, tuple[float, float, float]], error_scale: float = 0.0) -> None:
+        """Set the scene to one instant (live view): one transform per rotor, the ghost and
+        the error bar.
+
+        Parameters
+        ----------
+        state : dict
+            Controller -> (theta1, theta2, theta_d) [rad].
+        error_scale : float
+            Bar height per rad of error [m/rad].
+        """
+        for name, (theta1, theta2, theta_d) in state.items():
+            bench, ghost, bar = self._frame_values(theta1, theta2, theta_d, error_scale)
+            root = self.vis["marc"][name]
+            for group, pose in bench.items():
+                root["bench"][group].set_transform(_matrix(*pose))
+            root["ghost"].set_transform(_matrix(*ghost))
+            root["error"].set_transform(_matrix(_BAR_POS + [0, 0, bar / 2], [0, 0, 0, 1],
+                                                (1.0, 1.0, bar)))
+
+    def animate(self, log: dict[str, dict[str, np.ndarray]], speed: float = 1.0,
+                fps: int = 30) -> float:
+        """Replay logged runs as a meshcat animation (time slider in the controls).
+
+        Parameters
+        ----------
+        log : dict
+            As :func:`marc.log.read_log`, for the viewer's controllers.
+        speed : float
+            Simulated seconds per second of animation.
+        fps : int
+            Animation frames per second.
+
+        Returns
+        -------
+        float
+            Bar height per rad of error [m/rad], the same for every controller.
+        """
+        import meshcat.animation as ma
+        peak = max(float(np.max(np.abs(log[n]["error"]))) for n in self.controllers)
+        scale = _BAR_HEIGHT / peak if peak > 0 else 0.0
+        anim = ma.Animation(default_framerate=fps)
+        for name in self.controllers:
+            a = log[name]
+            t_end = float(a["t"][-1])
+            times = np.arange(0.0, t_end + 1e-12, speed / fps)
+            idx = np.minimum(np.searchsorted(a["t"], times), len(a["t"]) - 1)
+            base = self.vis["marc"][name]
+            for frame, k in enumerate(idx):
+                bench, ghost, bar = self._frame_values(float(a["theta1"][k]),
+                                                       float(a["theta2"][k]),
+                                                       float(a["theta_d"][k]), scale)
+                with anim.at_frame(base, frame) as f:
+                    for group, (pos, quat) in bench.items():
+                        f["bench"][group].set_property("position", "vector3", pos)
+                        f["bench"][group].set_property("quaternion", "quaternion", quat)
+                    f["ghost"].set_property("position", "vector3", ghost[0])
+                    f["ghost"].set_property("quaternion", "quaternion", ghost[1])
+                    f["error"].set_property("position", "vector3",
+                                            [float(v) for v in _BAR_POS + [0, 0, bar / 2]])
+                    f["error"].set_property("scale", "vector3", [1.0, 1.0, float(bar)])
+        self.vis.set_animation(anim, play=True, repetitions=1000)
+        return scale
+
+    def static_html(self, title: str, legend: str) -> str:
+        """The whole scene, with its animation, as one self-contained HTML page."""
+        page = self.vis.static_html()
+        overlay = (f'<div id="marc-legend" style="position:absolute;top:8px;left:8px;'
+                   f'font:13px sans-serif;background:rgba(255,255,255,0.8);padding:6px 9px;'
+                   f'border-radius:4px;white-space:pre">{html.escape(legend)}</div>')
+        page = page.replace("<title>MeshCat</title>", f"<title>{html.escape(title)}</title>", 1)
+        return page.replace('<div id="meshcat-pane">', overlay + '<div id="meshcat-pane">', 1)
+
+    def close(self) -> None:
+        """Close the connection and stop the meshcat server subprocess."""
+        window = self.vis.window
+        window.zmq_socket.close(linger=0)
+        proc = getattr(window, "server_proc", None)
+        if proc is not None and proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        for stream in (proc.stdout, proc.stderr) if proc is not None else ():
+            stream.close()
+
+
+class LiveView:
+    """Show a run in meshcat while it computes; a scheduler sink.
+
+    At most ``rate`` scene updates per second of wall time, each showing the last tick of
+    the latest chunk: the loop pays for at most ``rate`` updates a second, whatever its
+    speed.
+
+    Parameters
+    ----------
+    viewer : Viewer
+        The scene (its controllers must include the ones that run).
+    rate : float
+        Updates per second of wall time [1/s].
+    error_scale : float
+        Bar height per rad of error [m/rad].
+    """
+
+    def __init__(self, viewer: Viewer, rate: float = 30.0, error_scale: float = 30.0) -> None:
+        self.viewer = viewer
+        self.period = 1.0 / rate
+        self.error_scale = error_scale
+        self._last = -math.inf
+        self.updates = 0
+
+    def write(self, controller: str, k0: int, chunk: dict) -> None:
+        """Publish the chunk's last tick if the last update is older than 1 / rate."""
+        now = time.monotonic()
+        if now - self._last < self.period or controller not in self.viewer.controllers:
+            return
+        self._last = now
+        self.updates += 1
+        last = (float(chunk["theta1"][-1]), float(chunk["theta2"][-1]),
+                float(chunk["theta_d"][-1]))
+        self.viewer.show({controller: last}, self.error_scale)

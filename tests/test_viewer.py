@@ -1,0 +1,127 @@
+"""meshcat viewer: geometry from the compiled model, replay, static HTML, live view, and a
+real browser rendering the shared HTML."""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import REPO, make_scenario
+from marc.plant import model_path
+from marc.runner import run
+from marc.viewer import LiveView, SceneModel, Viewer, load_run
+
+
+@pytest.fixture(scope="module")
+def logged(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run")
+    run(make_scenario(duration=0.6, controllers=[{"name": "PID"}, {"name": "I", "kind": "marc"}]),
+        out)
+    return out
+
+
+def _disc_radius(scene: SceneModel) -> float:
+    geom = next(g for g in scene.geoms if g.is_disc1)
+    shape, _ = scene.geometry(geom)
+    v = shape.vertices.astype(float) @ geom.local[:3, :3].T + geom.local[:3, 3]
+    return float(np.max(np.hypot(v[:, 1], v[:, 2])))
+
+
+def test_geometry_follows_the_mjcf(tmp_path):
+    """Scale the disc mesh in a copy of the model: the viewer's disc follows."""
+    assert _disc_radius(SceneModel()) == pytest.approx(0.05, rel=1e-6)
+    for name in ("bench.xml", "scene.xml"):
+        shutil.copy(model_path(name), tmp_path / name)
+    text = (tmp_path / "bench.xml").read_text()
+    text = text.replace('<mesh name="half_disc" vertex=', '<mesh name="half_disc" scale="1 1.6 1.6" vertex=')
+    (tmp_path / "bench.xml").write_text(text)
+    assert _disc_radius(SceneModel(tmp_path / "scene.xml")) == pytest.approx(0.08, rel=1e-6)
+
+
+def test_poses_come_from_mujoco_kinematics():
+    """Disc 1 drawn at the pose the viewer gives for theta: its centroid hangs at angle
+    theta about the axis (y = 0, z = 0.15 m), as MuJoCo puts the disc."""
+    from marc.viewer import _matrix
+    scene = SceneModel()
+    geom = next(g for g in scene.geoms if g.is_disc1)
+    shape, _ = scene.geometry(geom)
+    for theta in (0.0, 0.7, -1.2):
+        world = _matrix(*scene.poses(theta, theta)[scene.ghost_group]) @ geom.local
+        c = (shape.vertices.astype(float) @ world[:3, :3].T + world[:3, 3]).mean(axis=0)
+        assert np.arctan2(c[1], 0.15 - c[2]) == pytest.approx(theta, abs=1e-6)
+
+
+def test_static_html_is_self_contained_with_the_animation(logged, tmp_path):
+    r = subprocess.run([sys.executable, "-m", "marc", "view", str(logged), "--html",
+                        str(tmp_path / "run.html"), "--speed", "2", "--twist-gain", "50"],
+                       capture_output=True, text=True, cwd=REPO, timeout=300)
+    assert r.returncode == 0, r.stderr
+    page = (tmp_path / "run.html").read_text()
+    assert 200_000 < len(page) < 3_000_000
+    assert not re.search(r"<script[^>]+src=", page)            # nothing fetched: works offline
+    assert "set_animation" in page or "animations" in page or "MeshCat.Viewer" in page
+    assert "twist x50" in page and "marc-legend" in page
+
+
+def test_view_rejects_unknown_controller(logged):
+    r = subprocess.run([sys.executable, "-m", "marc", "view", str(logged), "--controller", "X"],
+                       capture_output=True, text=True, cwd=REPO, timeout=300)
+    assert r.returncode == 2 and "X not in the log" in r.stderr
+
+
+def test_live_view_is_throttled(logged):
+    log, _ = load_run(logged)
+    viewer = Viewer(["PID"])
+    try:
+        chunk = {k: log["PID"][k][:250] for k in ("theta1", "theta2", "theta_d")}
+        eager, lazy = LiveView(viewer, rate=1e9), LiveView(viewer, rate=1e-6)
+        for k0 in range(0, 2500, 250):
+            eager.write("PID", k0, chunk)
+            lazy.write("PID", k0, chunk)
+        assert eager.updates == 10 and lazy.updates == 1
+    finally:
+        viewer.close()
+    assert viewer.vis.window.server_proc.poll() is not None       # server stopped
+
+
+def _screenshot(html_path, png_path, tmp_path) -> np.ndarray:
+    from PIL import Image
+    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
+    assert chromium, "Chromium is needed for this test: .ci/run installs the Debian package"
+    subprocess.run([chromium, "--headless", "--no-sandbox", "--disable-gpu",
+                    "--disable-background-networking", "--no-first-run",
+                    "--disable-component-update", "--disable-sync",
+                    f"--user-data-dir={tmp_path / 'chromium-profile'}", "--window-size=1000,700",
+                    "--virtual-time-budget=1500", f"--screenshot={png_path}",
+                    html_path.as_uri()], capture_output=True, timeout=120, check=True)
+    return np.asarray(Image.open(png_path).convert("RGB")).astype(int)
+
+
+def _disc_pixels(img: np.ndarray) -> int:
+    """Pixels of the discs' orange (material "disc", rgba 0.80 0.45 0.10), any shading."""
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    return int(np.sum((r > 90) & (r > g + 25) & (g > b + 15)))
+
+
+@pytest.mark.browser
+def test_shared_html_renders_the_bench_in_a_real_browser(logged, tmp_path):
+    """Headless Chromium opens the HTML offline; the discs are on the canvas. An empty scene
+    from the same viewer has none of their colour (the check can fail)."""
+    page = tmp_path / "run.html"
+    subprocess.run([sys.executable, "-m", "marc", "view", str(logged), "--html", str(page),
+                    "--controller", "PID"], check=True, capture_output=True, cwd=REPO,
+                   timeout=300)
+    img = _screenshot(page, tmp_path / "run.png", tmp_path)
+    assert img.std() > 10                                      # not a blank canvas
+    assert _disc_pixels(img) > 300
+    empty = Viewer([])
+    try:
+        (tmp_path / "empty.html").write_text(empty.static_html("empty", "empty"))
+    finally:
+        empty.close()
+    assert _disc_pixels(_screenshot(tmp_path / "empty.html", tmp_path / "empty.png", tmp_path)) < 20
