@@ -130,3 +130,19 @@ def test_adaptive_algorithm_1_rediscretizes_only_after_rls_updates(recorder, mon
     simulate(plant, ctrl, SCurve.from_config(sc.trajectory), sc.timing, sc.n_ticks, (recorder,))
     updates = sum(1 for r in recorder.chunks["Ia"] for e in r["estimator"] if e[6])
     assert 0 < updates and len(calls) == updates + 1            # + 1 at reset
+
+
+@pytest.mark.parametrize("J, D, U", [(20e-4, 10e-3, 10e-2), (64e-4, 15e-3, 12e-2),
+                                     (2e-4, 0.1, 1.0), (20e-4, 0.0, 0.0)])
+def test_linearized_zoh_matches_the_matrix_exponential(J, D, U):
+    """Algorithm II's per-frame ZOH from the polynomial-in-w series equals the exact ZOH
+    of eq. 16 at every theta_offset (or falls back to it)."""
+    from marc.control.ptc import LinearizedZoh
+    lin = LinearizedZoh(J, D, U, 4e-4)
+    for theta in np.linspace(-math.pi, math.pi, 41):
+        w = U * math.cos(theta) / J
+        A = np.array([[0.0, 1.0], [-w, -D / J]])
+        Ad_ref, Bd_ref = _zoh_reference(A, np.array([0.0, 1.0 / J]), 4e-4)
+        got = lin.at(w)
+        assert np.allclose(np.reshape(got[:4], (2, 2)), Ad_ref, rtol=1e-13, atol=1e-16)
+        assert np.allclose(got[4:], Bd_ref, rtol=1e-13, atol=1e-20)

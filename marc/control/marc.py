@@ -21,8 +21,9 @@ Beyond the paper (``friction: true``): the RLS also estimates the Coulomb torque
 the MNC adds Fc tanh(theta_d'[k] / v_s), Fc tanh(theta_d'[k+2] / v_s) to the frame.
 
 Adaptive variants (eq. 12 and the adaptive forms of eqs. 13, 16) take J, D, U from the
-conditional RLS; Algorithm I re-discretizes only when the RLS has updated (at most once per
-T_rls), Algorithm II uses the current estimate in its per-frame discretization.
+conditional RLS and re-discretize only when the RLS has updated (at most once per T_rls):
+Algorithm I its ZOH, Algorithm II the interpolant (:class:`LinearizedZoh`) from which each
+frame's exact ZOH at theta_offset is evaluated.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ import math
 
 from marc.control.base import Controller
 from marc.control.pid import Pid
-from marc.control.ptc import LiftedPtc, linear_part, zoh
+from marc.control.ptc import LiftedPtc, LinearizedZoh, linear_part
 from marc.control.rls import ConditionalRls, TriangularRegressor
 
 __all__ = ["MarcController"]
@@ -94,11 +95,19 @@ class MarcController(Controller):
             self.rls.reset()
             self.regressor.reset()
             self._take_estimate()
-        self.ptc.set_model(*linear_part(self.J, self.D, self.Tu))
+        self._rediscretize()
         self._uff = [0.0, 0.0]
         self._ufc = [0.0, 0.0]
         self._uptc1 = 0.0
         self._y0 = [0.0, 0.0]
+
+    def _rediscretize(self) -> None:
+        """New model (nominal or estimate): Algorithm I's ZOH, or Algorithm II's
+        interpolant of the per-frame ZOH in w = U cos(theta_offset) / J."""
+        if self.algorithm == 1:
+            self.ptc.set_model(*linear_part(self.J, self.D, self.Tu))
+        else:
+            self._linearized = LinearizedZoh(self.J, self.D, self.U, self.Tu)
 
     def _take_estimate(self) -> None:
         est = self.rls.estimate
@@ -131,9 +140,9 @@ class MarcController(Controller):
             self._uptc1 = u1                                # for the k+1 variant in update()
             self._y0[0], self._y0[1] = theta_d0, y1
             return
-        J, D = self.J, self.D
         s, c = math.sin(theta_d0), math.cos(theta_d0)
-        self.ptc.set_model(*zoh(0.0, 1.0, -U * c / J, -D / J, 0.0, 1.0 / J, self.Tu))  # eq. 16
+        d11, d12, d21, d22, b1, b2 = self._linearized.at(U * c / self.J)              # eq. 16
+        self.ptc.set_model((d11, d12, d21, d22), (b1, b2))
         delta = theta_d1 - theta_d0                                                   # eq. 17
         u0, u1, y1 = self.ptc.frame(0.0, omega_d0, delta, omega_d1)
         self._uff[0] = u0 + U * s
@@ -155,8 +164,7 @@ class MarcController(Controller):
         *phi, u = self.regressor.regress()
         if self.rls.update(tuple(phi), u, theta_d, omega_d, alpha_d):
             self._take_estimate()
-            if self.algorithm == 1:
-                self.ptc.set_model(*linear_part(self.J, self.D, self.Tu))    # eq. 12
+            self._rediscretize()                                              # eq. 12
 
     def update(self, j: int, y: float, theta_d: float, fresh: bool) -> float:
         """Feedforward of tick ``j`` of the frame plus PID on y0 - y [N m]."""
