@@ -1,4 +1,4 @@
-"""Command line: ``marc run``, ``check``, ``compare``, ``plot``, ``view``, ``schema``.
+"""Command line: ``marc run``, ``check``, ``compare``, ``sweep``, ``plot``, ``view``, ``schema``.
 
 Exit status: 0 success; 1 a controller's run failed or an expectation missed; 2 bad input
 (the scenario, an override or the plant parameters), with a one-line message and no
@@ -137,6 +137,21 @@ def _parser() -> argparse.ArgumentParser:
     p_view.add_argument("--html", type=Path, metavar="FILE",
                         help="write a self-contained HTML file (works offline) and exit")
 
+    p_sweep = sub.add_parser("sweep", help="run a parameter sweep on every core or on Dask",
+                             description="Run every point of SWEEP.yaml (grid axes, random "
+                                         "samples, seeds) with every chosen controller; write "
+                                         "DIR/results.csv, results.parquet (with pyarrow), "
+                                         "sweep.png and points.jsonl. Re-running into the same "
+                                         "DIR skips finished points.")
+    p_sweep.add_argument("sweep", type=Path, help="sweep YAML file")
+    p_sweep.add_argument("--out", type=Path, metavar="DIR",
+                         help="output folder (default: runs/<sweep name>/)")
+    p_sweep.add_argument("--workers", type=int, metavar="N",
+                         help="worker processes (default: every core; 1 runs in this process)")
+    p_sweep.add_argument("--dask", metavar="ADDRESS",
+                         help="send the runs to a Dask scheduler at ADDRESS, or 'local' for a "
+                              "LocalCluster of --workers processes (needs marc[dask])")
+
     p_plot = sub.add_parser("plot", help="write the figures of a run folder",
                             description="Write errors.png, estimates.png and pe.png (and "
                                         "study.png for scenarios with variants) into RUN_DIR.")
@@ -258,6 +273,33 @@ def _cmd_view(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from marc.sweep import load_sweep, run_sweep
+    sweep = load_sweep(args.sweep)
+    if args.workers is not None and args.workers < 1:
+        raise ScenarioError(f"--workers: {args.workers} must be at least 1")
+    if args.dask is not None:
+        try:
+            import dask.distributed  # noqa: F401
+        except ImportError:
+            raise ScenarioError("--dask: dask.distributed is not installed "
+                                "(pip install 'marc[dask]')") from None
+    out = args.out if args.out is not None else Path("runs") / sweep.name
+    n = len(sweep.points())
+    print(f"sweep {sweep.name}: {n} points x {len(sweep.controllers)} controllers -> {out}")
+    start = time.perf_counter()
+    try:
+        rows = run_sweep(sweep, out, workers=args.workers, dask=args.dask)
+    except KeyboardInterrupt:
+        print(f"interrupted: finished points are in {out / 'points.jsonl'}; run the same "
+              f"command again to resume", file=sys.stderr)
+        return 130
+    failed = sum(1 for r in rows if r.get("error"))
+    print(f"{len(rows)} rows ({failed} failed) in {time.perf_counter() - start:.1f} s; wrote "
+          f"{out / 'results.csv'}, {out / 'sweep.png'}")
+    return EXIT_FAILED if failed else EXIT_OK
+
+
 def _cmd_compare(args: argparse.Namespace) -> int:
     scenario = load(args.scenario, args.overrides)
     out = args.out if args.out is not None else Path("runs") / f"{scenario.name}-compare"
@@ -325,6 +367,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_plot(args)
         if args.command == "view":
             return _cmd_view(args)
+        if args.command == "sweep":
+            return _cmd_sweep(args)
         print(schema_text(), end="")
         return EXIT_OK
     except (ScenarioError, PlantError) as exc:

@@ -96,12 +96,12 @@ class Encoder:
     def __init__(self, counts_per_rev: int, noise: float, seed: int) -> None:
         self.quantum = 2.0 * math.pi / counts_per_rev if counts_per_rev else 0.0
         self.noise = noise
-        self._seed = seed
+        self.seed = seed
         self.reset()
 
     def reset(self) -> None:
         """Restart the noise sequence from the seed."""
-        self._rng = np.random.default_rng(self._seed)
+        self._rng = np.random.default_rng(self.seed)
         self._block: list[float] = []
         self._i = 0
 
@@ -176,14 +176,34 @@ class BenchPlant:
         return float(np.max(np.hypot(vert[:, 1], vert[:, 2]))), float(np.ptp(vert[:, 0]))
 
     def _configure(self, spec: mujoco.MjSpec, cfg: PlantConfig, dt: float) -> None:
-        R, h = self._disc_geometry(spec)
-        g = -spec.option.gravity[2]
-        r_com = 4.0 * R / (3.0 * math.pi)         # COM of a semicircular disc
+        self._geometry = self._disc_geometry(spec) + (-spec.option.gravity[2],)
         spec.option.timestep = dt
         # Keep MuJoCo from silently resetting the state on a bad acceleration: the scheduler
         # sees the non-finite state and stops the run with the time.
         spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
+        p = self._parameters(cfg)
+        for side in (1, 2):
+            disc, rotor = spec.body(f"disc{side}"), spec.body(f"rotor{side}")
+            disc.mass, disc.ipos, disc.inertia = p[f"disc{side}"]
+            rotor.inertia = p[f"rotor{side}"]
+            disc.explicitinertial = rotor.explicitinertial = True
+        # MuJoCo 4 stores damping and stiffness as [linear, polynomial terms...]: linear only.
+        for bearing, (damping, friction) in ((spec.joint("theta1"), p["bearing1"]),
+                                             (spec.tendon("theta2"), p["bearing2"])):
+            bearing.damping = [damping, 0.0, 0.0]
+            bearing.frictionloss = friction
+        coupling = spec.joint("coupling")
+        coupling.stiffness = [p["coupling"][0], 0.0, 0.0]
+        coupling.damping = [p["coupling"][1], 0.0, 0.0]
+        for act in spec.actuators:
+            act.ctrlrange = [-cfg.torque_limit, cfg.torque_limit]
+
+    def _parameters(self, cfg: PlantConfig) -> dict:
+        """MJCF values realizing the scenario's J, D, U, friction and coupling."""
+        R, h, g = self._geometry
+        r_com = 4.0 * R / (3.0 * math.pi)         # COM of a semicircular disc
         shares = (cfg.motor1_share, 1.0 - cfg.motor1_share)
+        out: dict = {}
         for side, share in zip((1, 2), shares):
             m = share * cfg.U / (g * r_com)
             I_axis = 0.5 * m * R**2                  # semicircular disc about its axis
@@ -193,25 +213,55 @@ class BenchPlant:
                     f"plant.J: {cfg.J:g} kg m^2 is too small: side {side} needs more than "
                     f"{I_axis:.4g} kg m^2 of disc inertia to carry U share {share * cfg.U:g} N m "
                     f"(disc radius {R:g} m)")
-            disc = spec.body(f"disc{side}")
-            disc.mass = m
-            disc.ipos = [0.0, 0.0, -r_com]
             in_plane = 0.25 * m * R**2 + m * h**2 / 12.0
-            disc.inertia = [I_axis - m * r_com**2, in_plane - m * r_com**2, in_plane]
-            disc.explicitinertial = True
-            rotor = spec.body(f"rotor{side}")
-            rotor.inertia = [I_rotor, I_rotor, I_rotor]
-            rotor.explicitinertial = True
-        bearing1, bearing2 = spec.joint("theta1"), spec.tendon("theta2")
-        # MuJoCo 4 stores damping and stiffness as [linear, polynomial terms...]: linear only.
-        for bearing, share in ((bearing1, shares[0]), (bearing2, shares[1])):
-            bearing.damping = [share * cfg.D, 0.0, 0.0]
-            bearing.frictionloss = share * cfg.coulomb
-        coupling = spec.joint("coupling")
-        coupling.stiffness = [cfg.coupling.stiffness, 0.0, 0.0]
-        coupling.damping = [cfg.coupling.damping, 0.0, 0.0]
-        for act in spec.actuators:
-            act.ctrlrange = [-cfg.torque_limit, cfg.torque_limit]
+            out[f"disc{side}"] = (m, [0.0, 0.0, -r_com],
+                                  [I_axis - m * r_com**2, in_plane - m * r_com**2, in_plane])
+            out[f"rotor{side}"] = [I_rotor, I_rotor, I_rotor]
+            out[f"bearing{side}"] = (share * cfg.D, share * cfg.coulomb)
+        out["coupling"] = (cfg.coupling.stiffness, cfg.coupling.damping)
+        return out
+
+    def reconfigure(self, cfg: PlantConfig, seed: int) -> None:
+        """Apply another scenario's plant to the compiled model, without recompiling.
+
+        Same effect as building a new plant from ``cfg`` (tested to the bit): the inertials,
+        damping, friction, coupling and torque limits are written into the ``MjModel`` and
+        ``mj_setConst`` recomputes what depends on them. A sweep worker keeps one plant.
+
+        Parameters
+        ----------
+        cfg : PlantConfig
+            New plant section; ``substeps`` must equal this plant's.
+        seed : int
+            Seed of the encoder noise.
+
+        Raises
+        ------
+        ValueError
+            If ``substeps`` differs (the timestep is fixed at compile time here).
+        PlantError
+            If the parameters cannot be realized.
+        """
+        if cfg.substeps != self.substeps:
+            raise ValueError("reconfigure keeps the timestep: substeps must not change")
+        p = self._parameters(cfg)
+        m = self.model
+        for side in (1, 2):
+            disc, rotor = m.body(f"disc{side}"), m.body(f"rotor{side}")
+            disc.mass[0], disc.ipos[:], disc.inertia[:] = p[f"disc{side}"]
+            rotor.inertia[:] = p[f"rotor{side}"]
+        t2 = m.tendon("theta2").id
+        m.dof_damping[0], m.dof_frictionloss[0] = p["bearing1"]
+        m.tendon_damping[t2], m.tendon_frictionloss[t2] = p["bearing2"]
+        m.jnt_stiffness[m.joint("coupling").id] = p["coupling"][0]
+        m.dof_damping[m.joint("coupling").dofadr[0]] = p["coupling"][1]
+        m.actuator_ctrlrange[:] = [-cfg.torque_limit, cfg.torque_limit]
+        mujoco.mj_setConst(m, self.data)
+        self.cfg = cfg
+        self.encoder = Encoder(cfg.encoder.counts_per_rev, cfg.encoder.noise, seed)
+        self.u_max = 2.0 * cfg.torque_limit
+        self.params = self._effective_params()
+        self.reset()
 
     def _effective_params(self) -> PlantParams:
         """J, D, U and Coulomb torque of the compiled model for rigid motion (no twist)."""

@@ -24,7 +24,7 @@ import numpy as np  # noqa: E402
 
 from marc.log import read_log  # noqa: E402
 
-__all__ = ["plot_run", "plot_compare", "plot_study"]
+__all__ = ["plot_run", "plot_compare", "plot_study", "plot_sweep"]
 
 _UNITS = {"J": "kg m²", "D": "N m s/rad", "U": "N m", "Fc": "N m"}
 _TRUE = {"J": "J", "D": "D", "U": "U", "Fc": "coulomb"}
@@ -209,3 +209,42 @@ def plot_compare(bench: dict, ideal: dict, bench_log: dict, ideal_log: dict, out
     axes[-1, 0].set_xlabel("time [s]")
     fig.suptitle(f"{bench['scenario']}: MuJoCo bench against the ideal model")
     return _save(fig, out / "compare.png")
+
+
+def plot_sweep(sweep, rows: list[dict[str, Any]], path: Path) -> Path:
+    """Sweep metric vs each axis, one line per controller (mean over the rest) (``sweep.png``).
+
+    Parameters
+    ----------
+    sweep : marc.sweep.Sweep
+        The sweep (axes, metric).
+    rows : list of dict
+        Its results table.
+    path : Path
+        PNG file to write.
+
+    Returns
+    -------
+    Path
+    """
+    axes = sweep.axis_names + (["seed"] if len(sweep.seeds) > 1 else [])
+    metric = sweep.metric
+    fig, subplots = plt.subplots(1, max(1, len(axes)), figsize=(4.2 * max(1, len(axes)), 3.8),
+                                 squeeze=False)
+    for ax, key in zip(subplots[0], axes or ["point"]):
+        for c in sweep.controllers:
+            by_value: dict[float, list[float]] = {}
+            for r in rows:
+                if r["controller"] == c and r.get(metric) is not None and not r.get("error"):
+                    by_value.setdefault(float(r[key]) if key != "point" else 0.0,
+                                        []).append(float(r[metric]))
+            xs = sorted(by_value)
+            if xs:
+                ax.plot(xs, [np.mean(by_value[x]) for x in xs], "o-", ms=3, label=c)
+        ax.set_xlabel(key)
+        ax.set_ylabel(f"{metric} (mean)")
+        ax.grid(alpha=0.3)
+    subplots[0][0].legend(fontsize=8)
+    n_fail = sum(1 for r in rows if r.get("error"))
+    fig.suptitle(f"sweep {sweep.name}: {metric} by axis ({len(rows)} rows, {n_fail} failed)")
+    return _save(fig, path)

@@ -67,7 +67,7 @@ def _estimate_summary(estimates: dict[str, float] | None, params) -> dict[str, A
 
 
 def run(scenario: Scenario, out_dir: str | Path | None = None,
-        extra_sinks: tuple = ()) -> dict[str, Any]:
+        extra_sinks: tuple = (), plant=None) -> dict[str, Any]:
     """Run every controller of a scenario on its plant.
 
     Parameters
@@ -78,6 +78,9 @@ def run(scenario: Scenario, out_dir: str | Path | None = None,
         Folder for ``summary.json`` and ``run.mcap``; nothing is written when None.
     extra_sinks : tuple of Sink
         More receivers of the recorded chunks (e.g. :class:`marc.viewer.LiveView`).
+    plant : BenchPlant or IdealPlant, optional
+        A plant already built for this scenario's plant section (a sweep worker's);
+        built from the scenario when None.
 
     Returns
     -------
@@ -91,7 +94,8 @@ def run(scenario: Scenario, out_dir: str | Path | None = None,
     marc.plant.PlantError
         If the plant cannot be built from the scenario.
     """
-    plant = make_plant(scenario.plant, scenario.timing.Tu, scenario.seed)
+    if plant is None:
+        plant = make_plant(scenario.plant, scenario.timing.Tu, scenario.seed)
     trajectory = SCurve.from_config(scenario.trajectory)
     n_ticks = scenario.n_ticks
     out = Path(out_dir) if out_dir is not None else None

@@ -638,7 +638,8 @@ def _list_index(node: list, part: str, where: str) -> int:
     raise ScenarioError(f"--set {where}: no list item with index or name {part!r}")
 
 
-def load(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
+def load(path: str | Path, overrides: list[str] | tuple[str, ...] = (),
+         set_values: dict[str, Any] | None = None) -> Scenario:
     """Read, override and validate a scenario YAML file.
 
     Parameters
@@ -648,6 +649,8 @@ def load(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> Scena
     overrides : list of str
         ``dotted.key=value`` strings applied before validation (``--set``); list items are
         addressed by index or by ``name`` (``controllers.PID.pole=40``).
+    set_values : dict, optional
+        Dotted key -> value overrides applied after ``overrides`` (sweeps).
 
     Returns
     -------
@@ -679,6 +682,8 @@ def load(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> Scena
     for text_override in overrides:
         key, value = parse_override(text_override)
         _apply_override(data, key, value)
+    for key, value in (set_values or {}).items():
+        _apply_override(data, str(key), copy.deepcopy(value))
     return from_dict(data)
 
 

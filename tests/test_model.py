@@ -176,3 +176,23 @@ def test_mujoco_warning_raises_with_the_time():
     plant.step(float("nan"))
     with pytest.raises(PlantError, match=r"^t = 0\.0008 s: MuJoCo warning mjWARN_BADCTRL"):
         plant.check_warnings()
+
+
+def test_reconfigure_equals_a_fresh_build():
+    """A sweep worker reconfigures one compiled model: the same trajectory, to the bit, as a
+    plant built from scratch, for a change of every parameter."""
+    first = PlantConfig()
+    second = PlantConfig(J=50e-4, D=17e-3, U=13e-2, coulomb=0.02, motor1_share=0.6,
+                         coupling=Coupling(stiffness=1200.0, damping=0.02), torque_limit=10.0)
+    reused = BenchPlant(first, 4e-4)
+    reused.reconfigure(second, seed=0)
+    fresh = BenchPlant(second, 4e-4)
+    assert reused.params == fresh.params
+    for plant in (reused, fresh):
+        plant.reset(0.3)
+    rng = np.random.default_rng(5)
+    for u in rng.uniform(-0.5, 0.5, 500):
+        reused.step(u)
+        fresh.step(u)
+    assert np.array_equal(reused.data.qpos, fresh.data.qpos)
+    assert np.array_equal(reused.data.qvel, fresh.data.qvel)
