@@ -11,7 +11,7 @@ Eq. 2:  J theta'' + D theta' + U sin(theta) = u
 Both plants have the same small interface, used by :mod:`marc.scheduler`:
 
 ``reset(theta0)``, ``step(u) -> applied torque``, ``measure() -> encoder angle``,
-``angles() -> (theta1, theta2)``, ``params`` (the effective J, D, U and Coulomb torque),
+``angles() -> (theta1, theta2)``, ``sample() -> (encoder, theta1, theta2)``, ``params`` (the effective J, D, U and Coulomb torque),
 and ``record_substeps`` / ``substep_theta`` (motor 1's angle after each physics step).
 Neither knows about controllers.
 """
@@ -311,6 +311,12 @@ class BenchPlant:
         """Encoder reading of motor 1 [rad] at the current time."""
         return self.encoder.read(self._qpos.item(0))
 
+    def sample(self) -> tuple[float, float, float]:
+        """Encoder reading and true angles of motor 1 and 2 [rad], in one call."""
+        q = self._qpos
+        theta1 = q.item(0)
+        return self.encoder.read(theta1), theta1, theta1 + q.item(1)
+
     def angles(self) -> tuple[float, float]:
         """True absolute angles of motor 1 and motor 2 [rad]."""
         q = self._qpos
@@ -397,6 +403,11 @@ class IdealPlant:
     def measure(self) -> float:
         """Encoder reading [rad] at the current time."""
         return self.encoder.read(self.theta)
+
+    def sample(self) -> tuple[float, float, float]:
+        """Encoder reading and the true angle, twice [rad], in one call."""
+        theta = self.theta
+        return self.encoder.read(theta), theta, theta
 
     def angles(self) -> tuple[float, float]:
         """True angle [rad], twice (the ideal plant is one rigid body)."""

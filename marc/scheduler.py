@@ -166,7 +166,7 @@ def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, 
     theta_d0 = float(trajectory.sample(np.zeros(1))[0][0])
     plant.reset(theta_d0)
     controller.reset()
-    update, step, measure, angles = controller.update, plant.step, plant.measure, plant.angles
+    update, step, sample, angles = controller.update, plant.step, plant.sample, plant.angles
     frame = controller.frame if controller.uses_frame else None
     estimate = controller.estimate if controller.uses_estimate else None
     record = controller.estimator_record if estimate is not None else None
@@ -196,19 +196,16 @@ def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, 
                 k = k0 + j
                 fresh = k % ny == 0
                 if fresh:                                                     # 1. sample
-                    y = measure()
-                    stats.samples += 1
+                    y, th1, th2 = sample()
+                else:
+                    th1, th2 = angles()
                 if estimate is not None and k % n_rls == 0:                   # 2. estimator
                     estimate(th_d[j], om_d[j], al_d[j])        # index j is tick k - lb
                     events.append((k, *record()))
-                    stats.estimates += 1
                 i = j + lb                                     # index of tick k in the lists
                 jf = k % nr
-                if jf == 0:                                                   # 3. frame
-                    if frame is not None:
-                        frame(th_d[i], om_d[i], th_d[i + nr], om_d[i + nr])
-                    stats.frames += 1
-                th1, th2 = angles()
+                if jf == 0 and frame is not None:                             # 3. frame
+                    frame(th_d[i], om_d[i], th_d[i + nr], om_d[i + nr])
                 if not -bound < th1 < bound:
                     raise Divergence(f"t = {k * Tu:.4f} s: theta1 = {th1!r} rad is beyond "
                                      f"+-{bound:g} rad (the loop is unstable)")
@@ -236,7 +233,10 @@ def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, 
                         else max(stats.intersample_max_abs_error, peak))
                     chunk["theta1_substeps"] = sub
                 err = chunk["theta_d"] - chunk["theta1"]
-                stats.ticks += done
+                stats.ticks += done                 # blocks fired: multiples of their period
+                stats.samples = -(-stats.ticks // ny)
+                stats.frames = -(-stats.ticks // nr)
+                stats.estimates = -(-stats.ticks // n_rls) if estimate is not None else 0
                 stats.sum_sq_error += float(err @ err)
                 stats.max_abs_error = max(stats.max_abs_error, float(np.max(np.abs(err))))
                 for sink in sinks:

@@ -135,8 +135,8 @@ def test_adaptive_algorithm_1_rediscretizes_only_after_rls_updates(recorder, mon
 @pytest.mark.parametrize("J, D, U", [(20e-4, 10e-3, 10e-2), (64e-4, 15e-3, 12e-2),
                                      (2e-4, 0.1, 1.0), (20e-4, 0.0, 0.0)])
 def test_linearized_zoh_matches_the_matrix_exponential(J, D, U):
-    """Algorithm II's per-frame ZOH from the polynomial-in-w series equals the exact ZOH
-    of eq. 16 at every theta_offset (or falls back to it)."""
+    """Algorithm II's per-frame ZOH in closed form equals the exact ZOH of eq. 16 at every
+    theta_offset (or falls back to it)."""
     from marc.control.ptc import LinearizedZoh
     lin = LinearizedZoh(J, D, U, 4e-4)
     for theta in np.linspace(-math.pi, math.pi, 41):

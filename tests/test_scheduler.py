@@ -55,6 +55,8 @@ def test_each_block_fires_duration_over_its_period():
     assert stats.frames == round(duration / TIMING.Tr) == 750
     assert stats.estimates == round(duration / TIMING.T_rls) == 250
     assert sum(1 for c in probe.calls if c[0] == "update") == n
+    assert sum(1 for c in probe.calls if c[0] == "frame") == stats.frames
+    assert sum(1 for c in probe.calls if c[0] == "estimate") == stats.estimates
 
 
 def test_order_within_a_tick_and_frame_index():

@@ -22,8 +22,8 @@ the MNC adds Fc tanh(theta_d'[k] / v_s), Fc tanh(theta_d'[k+2] / v_s) to the fra
 
 Adaptive variants (eq. 12 and the adaptive forms of eqs. 13, 16) take J, D, U from the
 conditional RLS and re-discretize only when the RLS has updated (at most once per T_rls):
-Algorithm I its ZOH, Algorithm II the interpolant (:class:`LinearizedZoh`) from which each
-frame's exact ZOH at theta_offset is evaluated.
+Algorithm I its ZOH, Algorithm II the constants of :class:`LinearizedZoh`, the closed form
+from which each frame's exact ZOH at theta_offset is evaluated.
 """
 
 from __future__ import annotations
@@ -83,6 +83,7 @@ class MarcController(Controller):
         self.v_s = regressor.friction_velocity if self.friction else 1.0
         self.ptc = LiftedPtc()
         self.u_max = pid.u_max
+        self._push = regressor.push if regressor is not None else None
         self.reset()
 
     def reset(self) -> None:
@@ -180,6 +181,6 @@ class MarcController(Controller):
         u = u_ff + self.u_fb
         u_max = self.u_max
         u = -u_max if u < -u_max else (u_max if u > u_max else u)
-        if self.regressor is not None:
-            self.regressor.push(y, u)
+        if self._push is not None:
+            self._push(y, u)
         return u

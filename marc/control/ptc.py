@@ -98,15 +98,21 @@ def linear_part(J: float, D: float, T: float):
 
 
 class LinearizedZoh:
-    """ZOH of the model linearized at theta_offset (eq. 16), as polynomials in w.
+    """Exact ZOH of the model linearized at theta_offset (eq. 16), in closed form.
 
-    x' = [[0, 1], [-w, -a]] x + [0, b] u, with a = D/J, b = 1/J and
-    w = U cos(theta_offset) / J, changes every frame; J, D, U only when the RLS updates.
-    The Taylor series of (Ad, Bd) is summed here with polynomials in w as coefficients,
-    truncated after w^4: the dropped terms are of relative size (|w| T^2)^5 / 5!, below
-    1e-25 for Table 2 (|w| T^2 <= 8e-6). Built once per model (about 200 float operations),
-    a frame then costs six Horner evaluations instead of a matrix exponential. Where
-    (|w| T^2) or (a T) is not small the frame falls back to :func:`zoh`.
+    x' = A x + B u with A = [[0, 1], [-w, -a]], B = [0, b], a = D/J, b = 1/J and
+    w = U cos(theta_offset) / J, which changes every frame. For a 2x2 matrix
+    exp(T A) = e^(-h) [C(x) I + S(x) (T A + h I)] with h = a T / 2, x = h^2 - w T^2,
+    C(x) = cosh(sqrt x) and S(x) = sinh(sqrt x) / sqrt x, entire in x:
+
+        Ad = e^(-h) [[C + h S, T S], [-w T S, C - h S]]
+
+    and, from Bd = A^-1 (Ad - I) B, Bd2 = b Ad12 and Bd1 = b (1 - Ad11) / w, whose
+    cancellation at small w is removed by writing it as a divided difference of
+    g(x) = C(x) + h S(x) between x0 = h^2 (where g = e^h) and x. Both series are summed to
+    x^5, exact to rounding for |x| <= 1e-2 (Table 2: |x| <= 1.1e-5); beyond that
+    :func:`zoh` is used. A frame costs about 50 float operations, and a new model (an RLS
+    update) only the constants.
 
     Parameters
     ----------
@@ -121,51 +127,38 @@ class LinearizedZoh:
         ``at(w) -> (Ad11, Ad12, Ad21, Ad22, Bd1, Bd2)`` for w [1/s^2].
     """
 
+    _C = tuple(1.0 / math.factorial(2 * n) for n in range(6))         # cosh(sqrt x)
+    _S = tuple(1.0 / math.factorial(2 * n + 1) for n in range(6))     # sinh(sqrt x)/sqrt x
 
     def __init__(self, J: float, D: float, U: float, T: float) -> None:
         self.a, self.b, self.T = D / J, 1.0 / J, T
-        small = abs(U) / J * T * T < 1e-3 and self.a * T < 0.1
-        self.at = self._poly if small else self._direct
-        if not small:
-            return
-        # Terms in T until nu^n / n! < 1e-17, nu = max(a T, sqrt|w| T) (at most 12 for 0.1).
-        nu, terms, mag = max(self.a * T, math.sqrt(abs(U) / J) * T, 1e-12), 1, 1.0
-        while mag > 1e-17:
-            mag *= nu / terms
-            terms += 1
-        a, zero = self.a, [0.0] * 5
-        p11, p12, p21, p22 = [1.0, 0, 0, 0, 0], list(zero), list(zero), [1.0, 0, 0, 0, 0]
-        f11, f12, f21, f22 = list(p11), list(zero), list(zero), list(p22)
-        g12, g22 = list(zero), [T, 0, 0, 0, 0]               # sum A^n e2 T^(n+1) / (n+1)!
-        for n in range(1, terms):
-            s, r = T / n, T / (n + 1)
-            # (A0 - w E) p: -w p12 shifts a degree up (dropping w^5), p11 - a p12, ...
-            p11, p12, p21, p22 = ([0.0] + [-s * c for c in p12[:4]],
-                                  [s * (x - a * y) for x, y in zip(p11, p12)],
-                                  [0.0] + [-s * c for c in p22[:4]],
-                                  [s * (x - a * y) for x, y in zip(p21, p22)])
-            f11 = [x + y for x, y in zip(f11, p11)]
-            f12 = [x + y for x, y in zip(f12, p12)]
-            f21 = [x + y for x, y in zip(f21, p21)]
-            f22 = [x + y for x, y in zip(f22, p22)]
-            g12 = [x + r * y for x, y in zip(g12, p12)]
-            g22 = [x + r * y for x, y in zip(g22, p22)]
-        b = self.b
-        self._coef = (f11, f12, f21, f22, [b * c for c in g12], [b * c for c in g22])
+        h = 0.5 * self.a * T
+        self._h, self._h2, self._T2, self._E = h, h * h, T * T, math.exp(-h)
+        self._g = tuple(c + h * s for c, s in zip(self._C, self._S))   # coefficients of g
+        small = self._h2 + abs(U) / J * T * T <= 1e-2
+        self.at = self._closed if small else self._direct
 
     def _direct(self, w: float) -> tuple[float, ...]:
         Ad, Bd = zoh(0.0, 1.0, -w, -self.a, 0.0, self.b, self.T)
         return (*Ad, *Bd)
 
-    def _poly(self, w: float) -> tuple[float, ...]:
-        (a0, a1, a2, a3, a4), (b0, b1, b2, b3, b4), (c0, c1, c2, c3, c4), \
-            (d0, d1, d2, d3, d4), (e0, e1, e2, e3, e4), (f0, f1, f2, f3, f4) = self._coef
-        return (a0 + w * (a1 + w * (a2 + w * (a3 + w * a4))),
-                b0 + w * (b1 + w * (b2 + w * (b3 + w * b4))),
-                c0 + w * (c1 + w * (c2 + w * (c3 + w * c4))),
-                d0 + w * (d1 + w * (d2 + w * (d3 + w * d4))),
-                e0 + w * (e1 + w * (e2 + w * (e3 + w * e4))),
-                f0 + w * (f1 + w * (f2 + w * (f3 + w * f4))))
+    def _closed(self, w: float) -> tuple[float, ...]:
+        h, x0, T, E, b = self._h, self._h2, self.T, self._E, self.b
+        x = x0 - w * self._T2
+        c0, c1, c2, c3, c4, c5 = self._C
+        s0, s1, s2, s3, s4, s5 = self._S
+        C = c0 + x * (c1 + x * (c2 + x * (c3 + x * (c4 + x * c5))))
+        S = s0 + x * (s1 + x * (s2 + x * (s3 + x * (s4 + x * s5))))
+        # (g(x0) - g(x)) / (x0 - x) = sum_n g_n q_n, q_n = (x0^n - x^n) / (x0 - x)
+        _, g1, g2, g3, g4, g5 = self._g
+        q2 = x + x0
+        q3 = x * q2 + x0 * x0
+        q4 = x * q3 + x0 * x0 * x0
+        q5 = x * q4 + x0 * x0 * x0 * x0
+        dd = g1 + g2 * q2 + g3 * q3 + g4 * q4 + g5 * q5
+        ES = E * S
+        return (E * (C + h * S), ES * T, -ES * w * T, E * (C - h * S),
+                b * E * self._T2 * dd, b * ES * T)
 
 
 class LiftedPtc:

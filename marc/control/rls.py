@@ -136,12 +136,12 @@ class TriangularRegressor:
             Filtered torque [N m].
         """
         y, mul = self._y, operator.mul
-        u_window = list(self._u)[:-1]
         phi = (sum(map(mul, self._c1, y)), sum(map(mul, self._c2, y)),
                sum(map(mul, self._c3, map(math.sin, y))))
         if self.friction_velocity:
             phi += (sum(map(mul, self._c3, self._velocity_sign(list(y)))),)
-        return (*phi, sum(map(mul, self._c4, u_window)))
+        # c4 has one entry fewer than the window: the torque after the newest sample drops out
+        return (*phi, sum(map(mul, self._c4, self._u)))
 
     def _velocity_sign(self, y: list[float]) -> list[float]:
         """tanh(v / v_s) at each sample, v by a central difference over +-h samples
@@ -259,8 +259,8 @@ class ConditionalRls:
         n = self.n
         self.estimate = [min(max(v, lo), hi) for v, lo, hi in zip(self.initial, c.lower, c.upper)]
         self.P = [[c.p0[i] if i == j else 0.0 for j in range(n)] for i in range(n)]
-        self._window: deque[tuple[float, ...]] = deque()
-        self._S = [[0.0] * n for _ in range(n)]
+        self._window: deque[list[float]] = deque()         # upper triangles of phi phi^T
+        self._S = [0.0] * (n * (n + 1) // 2)
         self._since_refresh = 0
         self.kappa = 0.0
         self.gate = False
@@ -269,27 +269,21 @@ class ConditionalRls:
     def _pe(self, phi: tuple[float, ...]) -> float:
         """Push phi into the moving window and return kappa (eq. 8)."""
         S, n = self._S, self.n
-        for i in range(n):
-            row, fi = S[i], phi[i]
-            for j in range(i, n):
-                row[j] += fi * phi[j]
-        self._window.append(phi)
+        outer = [phi[i] * phi[j] for i in range(n) for j in range(i, n)]   # upper triangle
+        S[:] = map(operator.add, S, outer)
+        self._window.append(outer)
         if len(self._window) > self.cfg.window:
-            old = self._window.popleft()
-            for i in range(n):
-                row, gi = S[i], old[i]
-                for j in range(i, n):
-                    row[j] -= gi * old[j]
+            S[:] = map(operator.sub, S, self._window.popleft())
         self._since_refresh += 1
         if self._since_refresh >= self.cfg.window:          # keep the running sum exact
             self._since_refresh = 0
-            S = self._S = [[sum(g[i] * g[j] for g in self._window) if j >= i else 0.0
-                            for j in range(n)] for i in range(n)]
+            S[:] = [sum(col) for col in zip(*self._window)]
         W = self.cfg.window
         if n == 3:
-            return min_eig_sym3(S[0][0] / W, S[0][1] / W, S[0][2] / W, S[1][1] / W,
-                                S[1][2] / W, S[2][2] / W)
-        return float(np.linalg.eigvalsh(np.triu(np.array(S)) / W, UPLO="U")[0])
+            return min_eig_sym3(*(v / W for v in S))
+        M = np.zeros((n, n))
+        M[np.triu_indices(n)] = S
+        return float(np.linalg.eigvalsh(M / W, UPLO="U")[0])
 
     def _project(self, i: int, delta: float) -> None:
         """Eq. 7, then clip into the box."""
@@ -323,20 +317,22 @@ class ConditionalRls:
         self.updated = self.gate and self.kappa > c.kappa_min
         if not self.updated:
             return False
-        est, P, n = self.estimate, self.P, self.n
+        est, P, r = self.estimate, self.P, range(self.n)
         lam = c.lam if c.forgetting == "scalar" else 1.0
-        r = range(n)
-        Pphi = [sum(P[i][j] * phi[j] for j in r) for i in r]
-        denom = lam + sum(phi[i] * Pphi[i] for i in r)
-        e = u - sum(phi[i] * est[i] for i in r)
+        Pphi = [sum(map(operator.mul, row, phi)) for row in P]
+        denom = lam + sum(map(operator.mul, phi, Pphi))
+        e = u - sum(map(operator.mul, phi, est))
         gain = [v / denom for v in Pphi]                                  # L, eq. 6
         for i in r:
             self._project(i, gain[i] * e)                                 # eqs. 5, 7
-        # (I - L phi^T) P = P - L (P phi)^T, kept symmetric
-        new = [[P[i][j] - gain[i] * Pphi[j] for j in r] for i in r]
+        # (I - L phi^T) P = P - L (P phi)^T, kept symmetric; P is symmetric, so the
+        # symmetrized update is P - (L Pphi^T + Pphi L^T) / 2
         if c.forgetting == "scalar":
-            self.P = [[0.5 * (new[i][j] + new[j][i]) / lam for j in r] for i in r]
-        else:
-            self.P = [[0.5 * (new[i][j] + new[j][i]) + (self._inflation[i] if i == j else 0.0)
+            inv = 1.0 / lam
+            self.P = [[(P[i][j] - 0.5 * (gain[i] * Pphi[j] + gain[j] * Pphi[i])) * inv
                        for j in r] for i in r]
+        else:
+            q = self._inflation
+            self.P = [[P[i][j] - 0.5 * (gain[i] * Pphi[j] + gain[j] * Pphi[i])
+                       + (q[i] if i == j else 0.0) for j in r] for i in r]
         return True
