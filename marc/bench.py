@@ -134,6 +134,33 @@ def view_overhead(scenario_path: Path, repeat: int) -> tuple[float, float, int]:
     return without, best, updates
 
 
+def sweep_throughput(sweep_path: Path, workers: tuple[int, ...] = (1, 2)) -> dict[int, float]:
+    """Points per second of a sweep with each number of local workers.
+
+    Parameters
+    ----------
+    sweep_path : Path
+        Sweep file.
+    workers : tuple of int
+        Worker counts to time.
+
+    Returns
+    -------
+    dict
+        Workers -> points per second (wall time of the whole sweep, pool start included).
+    """
+    from marc.sweep import load_sweep, run_sweep
+    sweep = load_sweep(sweep_path)
+    n = len(sweep.points())
+    rates = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for w in workers:
+            start = time.perf_counter()
+            run_sweep(sweep, Path(tmp) / f"w{w}", workers=w, progress=False)
+            rates[w] = n / (time.perf_counter() - start)
+    return rates
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Print the benchmark table; see the module docstring.
 
@@ -156,7 +183,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--view", type=Path, metavar="SCENARIO",
                         help="instead: wall time of SCENARIO with and without the live meshcat "
                              "view (marc run --view)")
+    parser.add_argument("--throughput", type=Path, metavar="SWEEP",
+                        help="instead: points per second of SWEEP with 1 and 2 local workers")
     args = parser.parse_args(argv)
+    if args.throughput is not None:
+        rates = sweep_throughput(args.throughput)
+        for w, rate in rates.items():
+            print(f"{args.throughput}: {w} worker(s): {rate:.2f} points/s")
+        print(f"speed-up with 2 workers: {rates[2] / rates[1]:.2f}x (target >= 1.7x)")
+        return 0
     if args.view is not None:
         without, with_view, updates = view_overhead(args.view, args.repeat)
         print(f"{args.view}: loops {without:.3f} s without the live view, {with_view:.3f} s "
