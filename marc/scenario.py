@@ -51,6 +51,10 @@ __all__ = [
 ]
 
 
+MAX_TICKS = 1e9
+"""Most ticks of Tu one run may have (4.6 days of simulated time at 0.4 ms)."""
+
+
 class ScenarioError(ValueError):
     """A scenario that does not match the schema; the message is one line."""
 
@@ -438,7 +442,7 @@ def _build_controller(data: Any, path: str) -> ControllerConfig:
     if not isinstance(data, dict):
         raise ScenarioError(f"{path}: {_describe(data)} is not a mapping")
     kind = data.get("kind", "pid")
-    if kind not in _CONTROLLER_KINDS:
+    if not isinstance(kind, str) or kind not in _CONTROLLER_KINDS:
         raise ScenarioError(f"{path}.kind: {_describe(kind)} is not one of "
                             f"{', '.join(_CONTROLLER_KINDS)}")
     return _build(_CONTROLLER_KINDS[kind], data, path)
@@ -457,6 +461,9 @@ def _validate(sc: Scenario) -> None:
             raise ScenarioError(f"timing.{name}: {big:g} s is not an integer multiple of "
                                 f"timing.{small_name} = {small:g} s")
     ratio = sc.duration / t.Tu
+    if ratio > MAX_TICKS:
+        raise ScenarioError(f"duration: {sc.duration:g} s is {ratio:.3g} ticks of Tu = "
+                            f"{t.Tu:g} s; at most {MAX_TICKS:.0e} ticks are allowed")
     if abs(ratio - round(ratio)) > 1e-9 * ratio:
         raise ScenarioError(f"duration: {sc.duration:g} s is not an integer multiple of "
                             f"timing.Tu = {t.Tu:g} s")

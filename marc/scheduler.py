@@ -35,13 +35,18 @@ from marc.scenario import Timing
 from marc.trajectory import SCurve
 
 __all__ = ["Rates", "Divergence", "RunStats", "Sink", "simulate", "CHUNK_TICKS",
-           "DIVERGENCE_ANGLE", "SIGNALS"]
+           "DIVERGENCE_ANGLE", "TORQUE_BOUND", "SIGNALS"]
 
 CHUNK_TICKS = 250
 """Ticks per recorded chunk (0.1 s at Tu = 0.4 ms): the most a killed run can lose."""
 
 DIVERGENCE_ANGLE = 100.0
 """|theta| [rad] beyond which a run is declared diverged (about 16 turns)."""
+
+TORQUE_BOUND = 1e9
+"""|u| [N m] of a torque command beyond which (or NaN) a run is declared diverged; the
+plant saturates any finite command at its limit, so this only catches a controller that
+has blown up."""
 
 SIGNALS = ("theta_d", "omega_d", "alpha_d", "y", "theta1", "theta2", "u", "u_ff", "u_fb")
 """Signals of a chunk, each an array of shape (n,): reference [rad, rad/s, rad/s^2],
@@ -155,8 +160,9 @@ def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, 
     Raises
     ------
     Divergence
-        If |theta| leaves :data:`DIVERGENCE_ANGLE` or becomes non-finite; the chunk up to
-        that tick is handed to the sinks first.
+        If |theta| leaves :data:`DIVERGENCE_ANGLE`, or the torque command
+        :data:`TORQUE_BOUND`, or either becomes non-finite; the message names the time, the
+        signal and its value, and the chunk up to that tick is handed to the sinks first.
     marc.plant.PlantError
         If MuJoCo raised a warning (checked after every chunk).
     """
@@ -211,6 +217,9 @@ def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, 
                                      f"+-{bound:g} rad (the loop is unstable)")
                 b_y[j], b_th1[j], b_th2[j] = y, th1, th2
                 u = update(jf, y, th_d[i], fresh)                             # 4. feedback
+                if not -TORQUE_BOUND < u < TORQUE_BOUND:
+                    raise Divergence(f"t = {k * Tu:.4f} s: torque command u = {u!r} N m is "
+                                     f"not finite or beyond +-{TORQUE_BOUND:g} N m")
                 b_u[j] = step(u)                                              # 5.-6. hold, step
                 b_uff[j], b_ufb[j] = controller.u_ff, controller.u_fb
                 if b_sub is not None:

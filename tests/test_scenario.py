@@ -56,6 +56,7 @@ def test_overrides_reach_nested_keys_and_list_items_by_name_or_index(tmp_path):
     ("timing.Ty=2e-4", r"^timing\.Ty: 0\.0002 s is not an integer multiple of timing\.Tu = 0\.0004 s$"),
     ("timing.Tu=-4e-4", r"^timing\.Tu: -0\.0004 s must be positive$"),
     ("duration=1.0001", r"^duration: 1\.0001 s is not an integer multiple of timing\.Tu"),
+    ("duration=1e12", r"^duration: 1e\+12 s is 2\.5e\+15 ticks of Tu = 0\.0004 s; at most 1e\+09"),
     ("controllers=[]", r"^controllers: the list is empty"),
     ("controllers=[{name: A}, {name: A}]", r"^controllers\[1\]\.name: 'A' is used twice"),
     ("controllers.0.kind=lqr", r"^controllers\[0\]\.kind: 'lqr' is not one of pid, marc$"),

@@ -120,3 +120,47 @@ def test_unstable_loop_stops_with_time_signal_and_value(recorder):
         simulate(plant, ctrl, SCurve(), sc.timing, sc.n_ticks, (recorder,))
     theta = recorder.signal("hot", "theta1")
     assert len(theta) > 0 and np.all(np.abs(theta) < 100.0)
+
+
+class NanController(Controller):
+    """Commands a NaN torque from t = 0.2 s on."""
+
+    def update(self, j, y, theta_d, fresh):
+        self.k = getattr(self, "k", 0) + 1
+        return float("nan") if self.k > 500 else 0.0
+
+    def reset(self):
+        super().reset()
+        self.k = 0
+
+
+def test_non_finite_torque_stops_the_run_naming_time_and_signal(recorder):
+    ctrl = NanController("nan")
+    plant = make_plant(make_scenario().plant, 4e-4)
+    with pytest.raises(Divergence, match=r"^t = 0\.2000 s: torque command u = nan N m"):
+        simulate(plant, ctrl, SCurve(), Timing(), 2500, (recorder,))
+    assert len(recorder.signal("nan", "u")) == 500
+
+
+def test_a_diverging_controller_fails_alone_and_the_log_stays_readable(tmp_path):
+    """One controller blows up, the other runs; exit status 1; the log holds the failed run
+    up to the tick before the divergence."""
+    import subprocess
+    import sys
+    from conftest import REPO
+    from marc.log import read_log
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text("name: s\nduration: 1.0\nplant: {kind: ideal, torque_limit: 1e9}\n"
+                        "controllers:\n  - {name: hot, kind: pid, pole: 2e4}\n"
+                        "  - {name: PID, kind: pid}\n")
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, "-m", "marc", "run", str(scenario), "--out", str(out)],
+                       capture_output=True, text=True, cwd=REPO, timeout=300)
+    assert r.returncode == 1
+    assert "hot" in r.stdout and "FAILED: t = " in r.stdout and "theta1 = " in r.stdout
+    import json
+    summary = json.loads((out / "summary.json").read_text())
+    assert "error" in summary["controllers"]["hot"]
+    assert summary["controllers"]["PID"]["rmsd"] < 0.01
+    log = read_log(out / "run.mcap")
+    assert 0 < len(log["hot"]["t"]) < 2500 and len(log["PID"]["t"]) == 2500
