@@ -13,6 +13,11 @@ tick of Tu; the encoder reading is logged beside it):
 ``reversal_peak``              their mean [rad]
 ``reversal_share``             share of the run's sum of e^2 inside those windows [-]
 ``peak_ratio``                 largest |e| inside the windows / largest |e| outside [-]
+``saturation_share``           share of ticks with the applied torque at the limit [-]
+``rls_update_share``           share of RLS periods that updated (null without an estimator)
+``recovery_time``              after a load change (``plant.load_change``), the time until
+                               the J and U estimates are within 5 % of the new values for
+                               good [s] (null if they never are or there is no change)
 ``estimates``                  final RLS J, D, U (null without an estimator)
 ``estimate_error``             (estimate - true) / true per parameter [-]
 ``wall_s``                     wall-clock time of the closed loop [s]
@@ -28,7 +33,10 @@ import numpy as np
 
 from marc.scenario import Expectation, Scenario
 
-__all__ = ["ReversalWindows", "Outcome", "evaluate", "check_expectations"]
+__all__ = ["ReversalWindows", "EstimatorTrace", "Outcome", "evaluate", "check_expectations"]
+
+RECOVERY_BAND = 0.05
+"""Relative band around the new J and U that counts as recovered after a load change."""
 
 
 @dataclass
@@ -76,6 +84,53 @@ class ReversalWindows:
                 "reversal_peak": float(peaks.mean()) if len(peaks) else None,
                 "reversal_share": sq_in / sq_all if sq_all else None,
                 "peak_ratio": max_in / max_out if max_out else None}
+
+
+class EstimatorTrace:
+    """RLS update share and the recovery after a load change; a scheduler sink.
+
+    Parameters
+    ----------
+    Tu : float
+        Tick period [s].
+    change_time : float or None
+        Time of the load change [s].
+    after : tuple of 2 floats or None
+        True J [kg m^2] and U [N m] after the change.
+    """
+
+    def __init__(self, Tu: float, change_time: float | None,
+                 after: tuple[float, float] | None) -> None:
+        self.Tu, self.change_time, self.after = Tu, change_time, after
+        self._calls: dict[str, int] = {}
+        self._updates: dict[str, int] = {}
+        self._last_out: dict[str, float] = {}
+
+    def write(self, controller: str, k0: int, chunk: dict) -> None:
+        """Count the chunk's estimator calls and updates; track the last time outside the
+        band after the change."""
+        for rec in chunk.get("estimator") or []:
+            self._calls[controller] = self._calls.get(controller, 0) + 1
+            self._updates[controller] = self._updates.get(controller, 0) + bool(rec[-1])
+            t = rec[0] * self.Tu
+            if self.change_time is not None and t >= self.change_time:
+                J, U = rec[1], rec[3]
+                J_true, U_true = self.after
+                inside = (abs(J - J_true) <= RECOVERY_BAND * J_true
+                          and abs(U - U_true) <= RECOVERY_BAND * max(U_true, 1e-12))
+                if not inside or controller not in self._last_out:
+                    self._last_out[controller] = t if not inside else self.change_time
+
+    def summary(self, controller: str, duration: float) -> dict[str, Any]:
+        """``rls_update_share`` and ``recovery_time`` of one controller."""
+        calls = self._calls.get(controller, 0)
+        share = self._updates.get(controller, 0) / calls if calls else None
+        recovery = None
+        if calls and self.change_time is not None and controller in self._last_out:
+            last_out = self._last_out[controller]
+            if last_out < duration - 0.25:           # inside for (at least) the last 0.25 s
+                recovery = last_out - self.change_time
+        return {"rls_update_share": share, "recovery_time": recovery}
 
 
 @dataclass(frozen=True)

@@ -18,6 +18,7 @@ Neither knows about controllers.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from importlib import resources
@@ -91,19 +92,47 @@ class Encoder:
         ``numpy.random.default_rng(seed)`` generator, so a seed gives the same sequence.
     seed : int
         Seed of the noise generator.
+    dropout : tuple of 2 int, optional
+        Fault: reads number ``dropout[0]`` up to ``dropout[1] - 1`` (counted from the reset)
+        return the last reading before them.
     """
 
-    def __init__(self, counts_per_rev: int, noise: float, seed: int) -> None:
+    def __init__(self, counts_per_rev: int, noise: float, seed: int,
+                 dropout: tuple[int, int] | None = None) -> None:
         self.quantum = 2.0 * math.pi / counts_per_rev if counts_per_rev else 0.0
         self.noise = noise
         self.seed = seed
+        self.dropout = dropout
+        if dropout is not None:
+            self.read = self._read_with_dropout
         self.reset()
 
+    @classmethod
+    def from_config(cls, cfg, Ty: float, seed: int) -> "Encoder":
+        """From a :class:`marc.scenario.Encoder` section; ``Ty`` [s] places the dropout."""
+        dropout = None
+        if cfg.dropout_start is not None and cfg.dropout_samples > 0:
+            first = round(cfg.dropout_start / Ty)
+            dropout = (first, first + cfg.dropout_samples)
+        return cls(cfg.counts_per_rev, cfg.noise, seed, dropout)
+
     def reset(self) -> None:
-        """Restart the noise sequence from the seed."""
+        """Restart the noise sequence from the seed and the sample count from 0."""
         self._rng = np.random.default_rng(self.seed)
         self._block: list[float] = []
         self._i = 0
+        self._n = 0
+        self._held = 0.0
+
+    def _read_with_dropout(self, theta: float) -> float:
+        """Fault: samples ``dropout[0]`` .. ``dropout[1] - 1`` repeat the last good one."""
+        n = self._n
+        self._n = n + 1
+        first, end = self.dropout
+        if first <= n < end:
+            return self._held
+        self._held = Encoder.read(self, theta)
+        return self._held
 
     def read(self, theta: float) -> float:
         """Encoder reading of the true angle ``theta`` [rad]."""
@@ -147,7 +176,7 @@ class BenchPlant:
 
     def __init__(self, cfg: PlantConfig, Tu: float, seed: int = 0,
                  xml_path: str | Path | None = None) -> None:
-        self.cfg = cfg
+        self.cfg = self._configured = cfg
         self.Tu = Tu
         self.substeps = cfg.substeps
         spec = mujoco.MjSpec.from_file(str(xml_path or model_path("bench.xml")))
@@ -157,13 +186,14 @@ class BenchPlant:
         except ValueError as exc:
             raise PlantError(f"plant: MuJoCo cannot compile the bench ({exc})") from None
         self.data = mujoco.MjData(self.model)
-        self.encoder = Encoder(cfg.encoder.counts_per_rev, cfg.encoder.noise, seed)
+        self.encoder = Encoder.from_config(cfg.encoder, Tu, seed)
         self.u_max = 2.0 * cfg.torque_limit
         self._qpos = self.data.qpos
         self._ctrl = self.data.ctrl
         self.record_substeps = False
         self.substep_theta = [0.0] * cfg.substeps
         self.params = self._effective_params()
+        self._change_at = cfg.load_change.time
         self.reset()
 
     @staticmethod
@@ -244,8 +274,17 @@ class BenchPlant:
         """
         if cfg.substeps != self.substeps:
             raise ValueError("reconfigure keeps the timestep: substeps must not change")
+        self._write_parameters(cfg)
+        self._configured = cfg
+        self.encoder = Encoder.from_config(cfg.encoder, self.Tu, seed)
+        self.u_max = 2.0 * cfg.torque_limit
+        self.reset()
+
+    def _write_parameters(self, cfg: PlantConfig) -> None:
+        """Write cfg's inertials, damping, friction, coupling and limits into the compiled
+        model and recompute its constants; the state (qpos, qvel, time) is kept."""
         p = self._parameters(cfg)
-        m = self.model
+        m, d = self.model, self.data
         for side in (1, 2):
             disc, rotor = m.body(f"disc{side}"), m.body(f"rotor{side}")
             disc.mass[0], disc.ipos[:], disc.inertia[:] = p[f"disc{side}"]
@@ -256,12 +295,18 @@ class BenchPlant:
         m.jnt_stiffness[m.joint("coupling").id] = p["coupling"][0]
         m.dof_damping[m.joint("coupling").dofadr[0]] = p["coupling"][1]
         m.actuator_ctrlrange[:] = [-cfg.torque_limit, cfg.torque_limit]
-        mujoco.mj_setConst(m, self.data)
+        state = (d.qpos.copy(), d.qvel.copy(), d.time)
+        mujoco.mj_setConst(m, d)
+        d.qpos[:], d.qvel[:], d.time = state
         self.cfg = cfg
-        self.encoder = Encoder(cfg.encoder.counts_per_rev, cfg.encoder.noise, seed)
-        self.u_max = 2.0 * cfg.torque_limit
         self.params = self._effective_params()
-        self.reset()
+
+    def _load_change(self) -> None:
+        """Fault: J and U jump by the configured factors, at the current state."""
+        change = self.cfg.load_change
+        self._change_at = None
+        self._write_parameters(dataclasses.replace(
+            self.cfg, J=self.cfg.J * change.J_factor, U=self.cfg.U * change.U_factor))
 
     def _effective_params(self) -> PlantParams:
         """J, D, U and Coulomb torque of the compiled model for rigid motion (no twist)."""
@@ -278,7 +323,11 @@ class BenchPlant:
                            coulomb=float(m.dof_frictionloss[0] + m.tendon_frictionloss[t2]))
 
     def reset(self, theta0: float = 0.0) -> None:
-        """Rest at angle ``theta0`` [rad] with no twist; restart the encoder noise."""
+        """Rest at angle ``theta0`` [rad] with no twist; restart the encoder noise; undo a
+        load change of the previous run."""
+        if self.cfg is not self._configured:
+            self._write_parameters(self._configured)
+        self._change_at = self.cfg.load_change.time
         mujoco.mj_resetData(self.model, self.data)
         self._qpos[0] = theta0
         mujoco.mj_forward(self.model, self.data)
@@ -296,6 +345,8 @@ class BenchPlant:
         in ``substep_theta`` (length ``substeps``).
         """
         u = -self.u_max if u < -self.u_max else (self.u_max if u > self.u_max else u)
+        if self._change_at is not None and self.data.time >= self._change_at - 1e-12:
+            self._load_change()
         ctrl = self._ctrl
         ctrl[0] = ctrl[1] = 0.5 * u
         if self.record_substeps:
@@ -359,8 +410,8 @@ class IdealPlant:
         self.cfg = cfg
         self.Tu = Tu
         self.substeps = cfg.substeps
-        self.params = PlantParams(J=cfg.J, D=cfg.D, U=cfg.U, coulomb=0.0)
-        self.encoder = Encoder(cfg.encoder.counts_per_rev, cfg.encoder.noise, seed)
+        self.params = self._initial_params = PlantParams(J=cfg.J, D=cfg.D, U=cfg.U, coulomb=0.0)
+        self.encoder = Encoder.from_config(cfg.encoder, Tu, seed)
         self.u_max = 2.0 * cfg.torque_limit
         self._h = Tu / cfg.substeps
         self.record_substeps = False
@@ -368,7 +419,9 @@ class IdealPlant:
         self.reset()
 
     def reset(self, theta0: float = 0.0) -> None:
-        """Rest at angle ``theta0`` [rad]; restart the encoder noise."""
+        """Rest at angle ``theta0`` [rad]; restart the encoder noise; undo a load change."""
+        self.params = self._initial_params
+        self._change_at = self.cfg.load_change.time
         self.theta = theta0
         self.omega = 0.0
         self.time = 0.0
@@ -378,6 +431,10 @@ class IdealPlant:
     def step(self, u: float) -> float:
         """Hold total torque ``u`` [N m] for Tu; return the torque applied after limits."""
         u = -self.u_max if u < -self.u_max else (self.u_max if u > self.u_max else u)
+        if self._change_at is not None and self.time >= self._change_at - 1e-12:
+            change, p = self.cfg.load_change, self.params
+            self.params = dataclasses.replace(p, J=p.J * change.J_factor, U=p.U * change.U_factor)
+            self._change_at = None
         inv_J = 1.0 / self.params.J
         a, b = u * inv_J, self.params.D * inv_J       # theta'' = a - b theta' - c sin(theta)
         c = self.params.U * inv_J

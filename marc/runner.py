@@ -15,7 +15,7 @@ from typing import Any
 
 from marc.control import build_controller
 from marc.log import McapLog
-from marc.metrics import ReversalWindows
+from marc.metrics import EstimatorTrace, ReversalWindows
 from marc.plant import PlantError, make_plant
 from marc.scenario import Scenario
 from marc.scheduler import Divergence, simulate
@@ -107,7 +107,12 @@ def run(scenario: Scenario, out_dir: str | Path | None = None,
     reversals = trajectory.reversal_times(scenario.duration)
     windows = ReversalWindows(reversals,
                               scenario.analysis.reversal_window, scenario.timing.Tu)
-    sinks = ((windows, log) if log else (windows,)) + tuple(extra_sinks)
+    change = scenario.plant.load_change
+    after = None
+    if change.time is not None:
+        after = (plant.params.J * change.J_factor, plant.params.U * change.U_factor)
+    trace = EstimatorTrace(scenario.timing.Tu, change.time, after)
+    sinks = ((windows, trace, log) if log else (windows, trace)) + tuple(extra_sinks)
     results: dict[str, Any] = {}
     try:
         for cfg in scenario.controllers:
@@ -122,6 +127,8 @@ def run(scenario: Scenario, out_dir: str | Path | None = None,
             results[cfg.name] = {"rmsd": stats.rmsd, "max_abs_error": stats.max_abs_error,
                                  "intersample_max_abs_error": None if math.isnan(inter) else inter,
                                  **windows.summary(cfg.name),
+                                 "saturation_share": stats.saturated_ticks / max(stats.ticks, 1),
+                                 **trace.summary(cfg.name, scenario.duration),
                                  **_estimate_summary(controller.estimates, plant.params),
                                  "wall_s": stats.wall_s, "ticks": stats.ticks}
     finally:
@@ -135,7 +142,7 @@ def run(scenario: Scenario, out_dir: str | Path | None = None,
         "wall_s": sum(r.get("wall_s", 0.0) for r in results.values()),
         "duration": scenario.duration,
         "seed": scenario.seed,
-        "plant_params": dataclasses.asdict(plant.params),
+        "plant_params": dataclasses.asdict(plant.params),     # at the end (after a load change)
         "baseline": pids[0] if pids else scenario.controllers[0].name,
         "reversals": reversals.tolist(),
         "controllers": results,

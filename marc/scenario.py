@@ -32,6 +32,7 @@ __all__ = [
     "Timing",
     "Coupling",
     "Encoder",
+    "LoadChange",
     "PlantConfig",
     "Nominal",
     "TrajectoryConfig",
@@ -107,6 +108,19 @@ class Encoder:
                                 "nonnegative", 131072)
     noise: float = _spec("standard deviation of added Gaussian noise, seeded by `seed`", "rad",
                          "nonnegative", 0.0)
+    dropout_start: float | None = _spec("fault: from this time the encoder holds its last "
+                                        "value (null: no dropout)", "s", "nonnegative", None)
+    dropout_samples: int = _spec("fault: samples the encoder holds its value for", "",
+                                 "nonnegative", 0)
+
+
+@dataclass(frozen=True)
+class LoadChange:
+    """Fault: the load changes during the run (J and U jump)."""
+
+    time: float | None = _spec("when J and U jump (null: never)", "s", "nonnegative", None)
+    J_factor: float = _spec("J after the jump / J before", "", "positive", 1.0)
+    U_factor: float = _spec("U after the jump / U before", "", "nonnegative", 1.0)
 
 
 @dataclass(frozen=True)
@@ -130,6 +144,7 @@ class PlantConfig:
                                 "untwisted)", "", "fraction", 0.5)
     torque_limit: float = _spec("peak torque per motor; the total command is limited to "
                                 "twice this (paper 5.1)", "N m", "positive", 15.27)
+    load_change: LoadChange = _spec("fault: a load change during the run", factory=LoadChange)
 
 
 @dataclass(frozen=True)
@@ -467,6 +482,9 @@ def _validate(sc: Scenario) -> None:
     if abs(ratio - round(ratio)) > 1e-9 * ratio:
         raise ScenarioError(f"duration: {sc.duration:g} s is not an integer multiple of "
                             f"timing.Tu = {t.Tu:g} s")
+    if sc.plant.encoder.dropout_start is not None and abs(t.Ty - t.Tu) > 1e-12 * t.Tu:
+        raise ScenarioError(f"plant.encoder.dropout_start: a dropout needs timing.Ty = "
+                            f"timing.Tu (it counts samples of Tu), got Ty = {t.Ty:g} s")
     if sc.plant.kind == "bench":
         omega = math.sqrt(sc.plant.coupling.stiffness * 4.0 / sc.plant.J)
         if omega * physics_dt >= 2.0:

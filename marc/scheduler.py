@@ -98,6 +98,8 @@ class RunStats:
         Largest |theta_d - theta1| at the ticks [rad].
     intersample_max_abs_error : float
         Largest |theta_d - theta1| over every physics substep (NaN if not recorded) [rad].
+    saturated_ticks : int
+        Ticks whose applied torque was at the plant's limit.
     wall_s : float
         Wall-clock time of the loop [s].
     """
@@ -109,6 +111,7 @@ class RunStats:
     sum_sq_error: float = 0.0
     max_abs_error: float = 0.0
     intersample_max_abs_error: float = math.nan
+    saturated_ticks: int = 0
     wall_s: float = 0.0
 
     @property
@@ -248,6 +251,8 @@ def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, 
                 stats.estimates = -(-stats.ticks // n_rls) if estimate is not None else 0
                 stats.sum_sq_error += float(err @ err)
                 stats.max_abs_error = max(stats.max_abs_error, float(np.max(np.abs(err))))
+                stats.saturated_ticks += int(np.count_nonzero(
+                    np.abs(chunk["u"]) >= plant.u_max * (1.0 - 1e-12)))
                 for sink in sinks:
                     sink.write(controller.name, k0, chunk)
             stats.wall_s = time.perf_counter() - t_start

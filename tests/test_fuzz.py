@@ -5,9 +5,7 @@ ScenarioError / PlantError naming the field."""
 from __future__ import annotations
 
 import copy
-import math
 
-import yaml
 from hypothesis import HealthCheck, given, seed, settings
 from hypothesis import strategies as st
 
@@ -167,7 +165,6 @@ def test_special_cases(tmp_path):
             _check_one_line(exc)
         else:
             assert sc.plant.J == sc.nominal.J == 30e-4, raw        # only the anchor case loads
-    assert math.isfinite(1.0)
 
 
 def test_yaml_is_safe_loaded():
@@ -179,7 +176,6 @@ def test_yaml_is_safe_loaded():
         _check_one_line(exc)
     else:
         raise AssertionError("a python tag was accepted")
-    assert yaml.__version__
 
 
 def test_cli_rejects_the_special_cases_with_exit_2_and_one_line(tmp_path):
