@@ -19,12 +19,16 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Sequence
 
 import mujoco
+import numpy as np
 
 from marc.control import build_controller
 from marc.log import McapLog
@@ -161,6 +165,65 @@ def sweep_throughput(sweep_path: Path, workers: tuple[int, ...] = (1, 2)) -> dic
     return rates
 
 
+LONG_RUN = {
+    "name": "long_run", "seed": 1,
+    "plant": {"kind": "bench", "coulomb": 0.005, "encoder": {"noise": 1e-5}},
+    "trajectory": {"dwell": 1.0},
+    "controllers": [{"name": "I-adaptive", "kind": "marc", "algorithm": 1, "adaptive": True}],
+}
+"""The long-run study: adaptive Algorithm I on the bench, a 1 s dwell at each end of every
+move (PE fails there), encoder noise, logged to MCAP as any run."""
+
+
+def long_run(duration: float, out_dir: Path) -> dict[str, Any]:
+    """Run :data:`LONG_RUN` for ``duration`` [s] and watch the RLS covariance throughout.
+
+    Parameters
+    ----------
+    duration : float
+        Simulated time [s].
+    out_dir : Path
+        Where the MCAP log goes.
+
+    Returns
+    -------
+    dict
+        Wall time, peak RSS [MiB] of this process, the extreme eigenvalues of P over every
+        estimator call, whether P stayed symmetric and the estimates inside their bounds,
+        the number of updates and the final estimates.
+    """
+    import resource
+    scenario = from_dict({**LONG_RUN, "duration": duration})
+    plant = BenchPlant(scenario.plant, scenario.timing.Tu, scenario.seed)
+    controller = build_controller(scenario.controllers[0], scenario.nominal, scenario.timing,
+                                  plant.u_max)
+    rls, estimate = controller.rls, controller.estimate
+    cfg = rls.cfg
+    watch = {"min_eig": float("inf"), "max_eig": 0.0, "symmetric": True, "in_bounds": True,
+             "updates": 0, "calls": 0}
+
+    def watched(*args) -> None:
+        estimate(*args)
+        P = np.array(rls.P)
+        eig = np.linalg.eigvalsh(0.5 * (P + P.T))
+        watch["min_eig"] = min(watch["min_eig"], float(eig[0]))
+        watch["max_eig"] = max(watch["max_eig"], float(eig[-1]))
+        watch["symmetric"] &= bool(np.allclose(P, P.T, rtol=1e-12, atol=0.0))
+        watch["in_bounds"] &= all(lo <= v <= hi for v, lo, hi in
+                                  zip(rls.estimate, cfg.lower, cfg.upper))
+        watch["updates"] += rls.updated
+        watch["calls"] += 1
+
+    controller.estimate = watched
+    with McapLog(out_dir / "run.mcap", scenario.timing.Tu) as log:
+        stats = simulate(plant, controller, SCurve.from_config(scenario.trajectory),
+                         scenario.timing, scenario.n_ticks, sinks=(log,), record_substeps=True)
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    return {"duration_s": duration, "wall_s": stats.wall_s, "peak_rss_mib": peak,
+            "rmsd": stats.rmsd, **watch, "estimates": dict(zip("JDU", rls.estimate)),
+            "log_mib": (out_dir / "run.mcap").stat().st_size / 2**20}
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Print the benchmark table; see the module docstring.
 
@@ -185,7 +248,28 @@ def main(argv: Sequence[str] | None = None) -> int:
                              "view (marc run --view)")
     parser.add_argument("--throughput", type=Path, metavar="SWEEP",
                         help="instead: points per second of SWEEP with 1 and 2 local workers")
+    parser.add_argument("--long", type=float, nargs="*", metavar="SECONDS",
+                        help="instead: the long run (adaptive I with a dwell, logged) for each "
+                             "duration (default 60 600), each in a fresh process, for its peak "
+                             "memory")
+    parser.add_argument("--long-child", type=float, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if args.long_child is not None:
+        with tempfile.TemporaryDirectory() as tmp:
+            print(json.dumps(long_run(args.long_child, Path(tmp))))
+        return 0
+    if args.long is not None:
+        for duration in args.long or [60.0, 600.0]:
+            out = subprocess.run([sys.executable, "-m", "marc.bench", "--long-child",
+                                  str(duration)], capture_output=True, text=True, check=True)
+            r = json.loads(out.stdout.strip().splitlines()[-1])
+            print(f"{duration:g} s simulated: {r['wall_s']:.1f} s wall, peak RSS "
+                  f"{r['peak_rss_mib']:.0f} MiB, log {r['log_mib']:.0f} MiB, RMSD "
+                  f"{r['rmsd']:.3e} rad; P eigenvalues in [{r['min_eig']:.3g}, "
+                  f"{r['max_eig']:.3g}], symmetric {r['symmetric']}, estimates in bounds "
+                  f"{r['in_bounds']}, {r['updates']} updates of {r['calls']}; final "
+                  + ", ".join(f"{k} {v:.4g}" for k, v in r["estimates"].items()))
+        return 0
     if args.throughput is not None:
         rates = sweep_throughput(args.throughput)
         for w, rate in rates.items():

@@ -164,3 +164,31 @@ def test_a_diverging_controller_fails_alone_and_the_log_stays_readable(tmp_path)
     assert summary["controllers"]["PID"]["rmsd"] < 0.01
     log = read_log(out / "run.mcap")
     assert 0 < len(log["hot"]["t"]) < 2500 and len(log["PID"]["t"]) == 2500
+
+
+def test_two_cli_runs_write_the_same_summary_and_log(tmp_path):
+    """Same scenario and seed: identical summary.json bar the wall times, identical signals."""
+    import json
+    import subprocess
+    import sys
+    from conftest import REPO
+    from marc.log import read_log
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text("name: s\nduration: 0.8\nseed: 4\nplant: {encoder: {noise: 1e-4}}\n"
+                        "controllers: [{name: PID}, {name: IIa, kind: marc, algorithm: 2, "
+                        "adaptive: true}]\n")
+    summaries, logs = [], []
+    for i in range(2):
+        out = tmp_path / f"o{i}"
+        subprocess.run([sys.executable, "-m", "marc", "run", str(scenario), "--out", str(out)],
+                       check=True, capture_output=True, cwd=REPO, timeout=300)
+        s = json.loads((out / "summary.json").read_text())
+        s.pop("wall_s")
+        for r in s["controllers"].values():
+            r.pop("wall_s")
+        summaries.append(s)
+        logs.append(read_log(out / "run.mcap"))
+    assert summaries[0] == summaries[1]
+    for name in ("PID", "IIa"):
+        for key, values in logs[0][name].items():
+            assert np.array_equal(values, logs[1][name][key]), (name, key)
