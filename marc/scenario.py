@@ -45,6 +45,7 @@ __all__ = [
     "Variant",
     "Scenario",
     "load",
+    "read_yaml_mapping",
     "from_dict",
     "parse_override",
     "parse_value",
@@ -663,6 +664,44 @@ def _list_index(node: list, part: str, where: str) -> int:
     raise ScenarioError(f"--set {where}: no list item with index or name {part!r}")
 
 
+def read_yaml_mapping(path: str | Path) -> dict:
+    """Read a YAML file whose top level is a mapping, with paper-style numbers.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+
+    Returns
+    -------
+    dict
+        Its contents (empty for an empty file).
+
+    Raises
+    ------
+    ScenarioError
+        If the file cannot be read, is not UTF-8, is not valid YAML or is not a mapping.
+    """
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read ({exc.strerror})") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{path}: byte {exc.start} is not UTF-8 text") from None
+    try:
+        data = yaml.load(text, Loader=_Loader)
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"{path}: not valid YAML ({_one_line(exc)})") from None
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{path}: the top level is not a mapping")
+    return data
+
+
 def load(path: str | Path, overrides: list[str] | tuple[str, ...] = (),
          set_values: dict[str, Any] | None = None) -> Scenario:
     """Read, override and validate a scenario YAML file.
@@ -687,23 +726,7 @@ def load(path: str | Path, overrides: list[str] | tuple[str, ...] = (),
     ScenarioError
         If the file cannot be read or any field is wrong.
     """
-    path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read ({exc.strerror})") from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ScenarioError(f"{path}: byte {exc.start} is not UTF-8 text") from None
-    try:
-        data = yaml.load(text, Loader=_Loader)
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f"{path}: not valid YAML ({_one_line(exc)})") from None
-    if data is None:
-        data = {}
-    if not isinstance(data, dict):
-        raise ScenarioError(f"{path}: the top level is not a mapping")
+    data = read_yaml_mapping(path)
     for text_override in overrides:
         key, value = parse_override(text_override)
         _apply_override(data, key, value)

@@ -41,10 +41,9 @@ from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
-import yaml
 
 from marc.plant import BenchPlant, PlantError, make_plant
-from marc.scenario import ScenarioError, Scenario, _Loader, load
+from marc.scenario import Scenario, ScenarioError, load, read_yaml_mapping
 
 __all__ = ["Sweep", "Point", "load_sweep", "run_point", "run_sweep", "COLUMNS"]
 
@@ -164,14 +163,7 @@ def load_sweep(path: str | Path) -> Sweep:
         Naming the field, the value and what was expected.
     """
     path = Path(path)
-    try:
-        data = yaml.load(path.read_text(encoding="utf-8"), Loader=_Loader)
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read ({exc.strerror})") from None
-    except (yaml.YAMLError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"{path}: not a valid YAML file ({' '.join(str(exc).split())})") from None
-    if not isinstance(data, dict):
-        raise ScenarioError(f"{path}: the top level is not a mapping")
+    data = read_yaml_mapping(path)
     known = {"name", "description", "base", "set", "controllers", "axes", "random", "seeds",
              "metric"}
     for key in data:
