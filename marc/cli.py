@@ -78,7 +78,15 @@ def _parser() -> argparse.ArgumentParser:
         prog="marc",
         description="Virtual test bench for multirate adaptive robust control of a tilting "
                     "table: MuJoCo two-motor bench and the ideal model of eq. 2.",
-        epilog="Units are SI (rad, s, N m). Scenario keys: `marc schema`.")
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="examples:\n"
+               "  marc run scenarios/table3_bench.yaml --plot      the paper's Table 3 on the bench\n"
+               "  marc compare scenarios/table3_bench.yaml         the same on bench and eq. 2\n"
+               "  marc check scenarios/*.yaml                      every study's expectations\n"
+               "  marc sweep sweeps/degradation.yaml               200 points on every core\n"
+               "  marc view runs/table3_bench --html run.html      a replay to share\n\n"
+               "Units are SI (rad, s, N m); scenario keys: marc schema.\n"
+               "Exit status: 0 fine, 1 a run failed or an expectation missed, 2 bad input.")
     parser.add_argument("--version", action="version", version=f"marc {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
