@@ -118,3 +118,15 @@ def test_cli_sweep(tmp_path):
     r = subprocess.run([sys.executable, "-m", "marc", "sweep", str(tmp_path / "sweep.yaml"),
                         "--workers", "0"], capture_output=True, text=True, cwd=REPO, timeout=600)
     assert r.returncode == 2 and "--workers: 0 must be at least 1" in r.stderr
+
+
+def test_dask_scheduler_address(tmp_path):
+    """--dask ADDRESS: the runs go to an existing scheduler (here a LocalCluster's)."""
+    from dask.distributed import LocalCluster
+    sweep = _sweep(tmp_path, "axes: {plant.coulomb: [0.0, 0.02]}\n")
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        remote = run_sweep(sweep, tmp_path / "remote", dask=cluster.scheduler_address,
+                           progress=False)
+    local = run_sweep(sweep, tmp_path / "local", workers=1, progress=False)
+    assert _table(remote) == _table(local) and len(local) == 4
