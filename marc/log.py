@@ -255,7 +255,7 @@ def read_log(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
     for controller, rec in records.items():
         n = min(len(rec.get(f"t_{g}", [])) for g in GROUPS)
         arrays = {"t": np.asarray(rec["t_reference"][:n])}
-        for group, fields in GROUPS.items():
+        for fields in GROUPS.values():
             for f in fields:
                 arrays[f] = np.asarray(rec[f][:n], dtype=float)
         if substeps.get(controller):

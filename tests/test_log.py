@@ -63,7 +63,8 @@ def test_truncated_file_reads_up_to_the_last_complete_chunk(logged_run, tmp_path
     data = (out / "run.mcap").read_bytes()
     cut = tmp_path / "cut.mcap"
     cut.write_bytes(data[: int(len(data) * 0.6)])
-    with open(cut, "rb") as f, pytest.raises(Exception):
+    from marc.log import _TRUNCATED
+    with open(cut, "rb") as f, pytest.raises(_TRUNCATED):
         make_reader(f).get_summary()
     log = read_log(cut)
     assert len(log["A"]["t"]) == 1000                        # A ran first, B was cut

@@ -29,7 +29,7 @@ def test_ideal_plant_matches_converged_solution_with_held_torque():
     worst = 0.0
     for u in torques:
         plant.step(u)
-        sol = solve_ivp(lambda t, s: [s[1], (u - D * s[1] - U * math.sin(s[0])) / J],
+        sol = solve_ivp(lambda t, s, u=u: [s[1], (u - D * s[1] - U * math.sin(s[0])) / J],
                         (0.0, Tu), x, method="DOP853", rtol=1e-13, atol=1e-15)
         x = sol.y[:, -1]
         worst = max(worst, abs(plant.theta - x[0]))
