@@ -12,7 +12,7 @@ for PID and every MARC variant, at the scenario default substeps and at 1 subste
 same loop on the ideal plant. Each timing is the best of ``--repeat`` runs (the least
 disturbed by the rest of the machine); ratios compare the same model and substeps.
 Targets: PID loop <= 1.5x bare at the default substeps and <= 2.0x at 1 substep (issue 2);
-adaptive Algorithm II <= 2.5x at the default substeps (issue 3).
+adaptive Algorithm II <= 2.0x at the default substeps and <= 3.0x at 1 (issue 6).
 """
 
 from __future__ import annotations
@@ -97,9 +97,9 @@ CONTROLLERS = (
     ({"name": "I", "kind": "marc", "algorithm": 1}, None, None),
     ({"name": "II", "kind": "marc", "algorithm": 2}, None, None),
     ({"name": "I-adaptive", "kind": "marc", "algorithm": 1, "adaptive": True}, None, None),
-    ({"name": "II-adaptive", "kind": "marc", "algorithm": 2, "adaptive": True}, 2.5, None),
+    ({"name": "II-adaptive", "kind": "marc", "algorithm": 2, "adaptive": True}, 2.0, 3.0),
 )
-"""Controllers timed, with the targets at (default, 1) substeps (issues 2 and 3)."""
+"""Controllers timed, with the targets at (default, 1) substeps (issues 2 and 6)."""
 
 
 def view_overhead(scenario_path: Path, repeat: int) -> tuple[float, float, int]:
