@@ -57,6 +57,11 @@ MAX_TICKS = 1e9
 """Most ticks of Tu one run may have (4.6 days of simulated time at 0.4 ms)."""
 
 
+MAX_ANGLE_DEG = 3600.0
+"""Largest |start_deg| and |amplitude_deg| a scenario may ask for [deg]: ten turns, far
+beyond a tilting table and well inside the scheduler's divergence bound of 100 rad."""
+
+
 class ScenarioError(ValueError):
     """A scenario that does not match the schema; the message is one line."""
 
@@ -71,7 +76,7 @@ def _spec(doc: str, unit: str = "", check: str = "", default: Any = dataclasses.
         One-line description for ``marc schema``.
     unit : str
         SI unit shown in docs and error messages ("" for dimensionless).
-    check : {"", "positive", "nonnegative", "fraction"}
+    check : {"", "positive", "nonnegative", "fraction", "factor", "angle"}
         Value constraint applied on load.
     default, factory
         As for :func:`dataclasses.field`.
@@ -163,8 +168,8 @@ class TrajectoryConfig:
 
     profile: Literal["quintic"] = _spec("move profile: quintic minimum-jerk S-curve",
                                         default="quintic")
-    start_deg: float = _spec("start (and return) angle", "deg", default=0.0)
-    amplitude_deg: float = _spec("signed travel of each move", "deg", default=90.0)
+    start_deg: float = _spec("start (and return) angle", "deg", "angle", 0.0)
+    amplitude_deg: float = _spec("signed travel of each move", "deg", "angle", 90.0)
     move_time: float = _spec("duration of one move", "s", "positive", 1.0)
     dwell: float = _spec("rest at each end of a move", "s", "nonnegative", 0.0)
 
@@ -431,6 +436,9 @@ def _check(value: float, path: str, meta: dict) -> None:
         raise ScenarioError(f"{path}: {_describe(value)} must be strictly between 0 and 1")
     if check == "factor" and not 0 < value <= 1:
         raise ScenarioError(f"{path}: {_describe(value)} must be in (0, 1]")
+    if check == "angle" and not abs(value) <= MAX_ANGLE_DEG:
+        raise ScenarioError(f"{path}: {_with_unit(value, unit)} is beyond +-{MAX_ANGLE_DEG:g} deg "
+                            f"(ten turns; a table tilts by less than one)")
 
 
 def _build(cls: type, data: Any, path: str) -> Any:

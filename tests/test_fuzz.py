@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import copy
 
-from hypothesis import HealthCheck, given, seed, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from marc.control import build_controller
@@ -100,8 +100,7 @@ def _exercise(data) -> None:
             _check_one_line(exc)
 
 
-@seed(20261212)
-@settings(max_examples=1000, deadline=None, suppress_health_check=list(HealthCheck))
+@settings(derandomize=True, database=None, max_examples=1000, deadline=None, suppress_health_check=list(HealthCheck))
 @given(st.lists(st.tuples(st.sampled_from(PATHS), values), min_size=1, max_size=4))
 def test_mutated_scenarios_load_or_fail_with_one_line(mutations):
     data = copy.deepcopy(GOOD)
@@ -110,8 +109,7 @@ def test_mutated_scenarios_load_or_fail_with_one_line(mutations):
     _exercise(data)
 
 
-@seed(7)
-@settings(max_examples=300, deadline=None, suppress_health_check=list(HealthCheck))
+@settings(derandomize=True, database=None, max_examples=300, deadline=None, suppress_health_check=list(HealthCheck))
 @given(st.sampled_from(PATHS), st.text(max_size=12))
 def test_set_overrides_parse_or_fail_with_one_line(path, text):
     try:
@@ -124,8 +122,7 @@ def test_set_overrides_parse_or_fail_with_one_line(path, text):
     _exercise(data)
 
 
-@seed(11)
-@settings(max_examples=200, deadline=None, suppress_health_check=list(HealthCheck))
+@settings(derandomize=True, database=None, max_examples=200, deadline=None, suppress_health_check=list(HealthCheck))
 @given(st.binary(max_size=200))
 def test_arbitrary_bytes_as_a_scenario_file(tmp_path_factory, raw):
     path = tmp_path_factory.mktemp("fuzz") / "s.yaml"
@@ -152,6 +149,7 @@ SPECIAL = [
     b"",
     b"- just\n- a list\n",
     b"{{{{",
+    b"name: a\ntrajectory: {amplitude_deg: 4.4258649253298744e+160}\ncontrollers: [{name: P}]\n",
 ]
 
 
