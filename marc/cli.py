@@ -30,10 +30,12 @@ EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 def format_table(summary: dict[str, Any]) -> str:
     """Text table of a run, like the paper's Table 3.
 
-    Columns: controller, RMSD and max |error| at the ticks [rad], max |error| over every
-    physics substep [rad], RMSD relative to PID (the first ``kind: pid`` controller, or the
-    first controller) and the improvement over it in %, mean reversal peak [rad], final RLS
-    estimates, wall time [s].
+    Columns: controller, RMSD over the whole run and over the settled window (after the
+    reference's first period) [rad], max |error| at the ticks and over every physics substep
+    [rad], both RMSDs relative to PID (the first ``kind: pid`` controller, or the first
+    controller) and the improvement over it in %, mean reversal peak [rad], RMS coupling
+    twist [rad], final RLS estimates, wall time [s]. The first line states the plant: its
+    effective J, D, U, friction and the coupling's natural frequency.
 
     Parameters
     ----------
@@ -48,28 +50,42 @@ def format_table(summary: dict[str, Any]) -> str:
     results = summary["controllers"]
     base_name = summary.get("baseline") or next(iter(results))
     base = results.get(base_name, {}).get("rmsd")
+    base_settled = results.get(base_name, {}).get("settled_rmsd")
     w = max(10, *(len(name) for name in results))
+    friction = f"Coulomb = {p['coulomb']:.4g} N m"
+    if p.get("breakaway", p["coulomb"]) > p["coulomb"]:
+        friction += f", breakaway {p['breakaway']:.4g} N m"
+    hz = summary.get("coupling_frequency_hz")
+    mode = f", coupling mode {hz:.1f} Hz" if hz else ""
+    settle = summary.get("settle_time")
     lines = [f"scenario {summary['scenario']} on the {summary['plant']} plant: "
              f"J = {p['J']:.4g} kg m^2, D = {p['D']:.4g} N m s/rad, U = {p['U']:.4g} N m, "
-             f"Coulomb = {p['coulomb']:.4g} N m; {summary['ticks']} ticks of "
-             f"{summary['duration'] / summary['ticks'] * 1e3:g} ms",
-             f"{'controller':<{w}} {'RMSD [rad]':>11} {'max |e| [rad]':>13} "
-             f"{'inter-sample':>12} {'/' + base_name:>8} {'improv.':>8} {'rev. peak':>10} "
-             f"{'J, D, U estimates':<30} {'wall [s]':>8}"]
+             f"{friction}{mode}; {summary['ticks']} ticks of "
+             f"{summary['duration'] / summary['ticks'] * 1e3:g} ms"
+             + (f"; settled: t >= {settle:g} s" if settle is not None else ""),
+             f"{'controller':<{w}} {'RMSD [rad]':>11} {'settled':>10} {'max |e| [rad]':>13} "
+             f"{'inter-sample':>12} {'/' + base_name:>8} {'settled':>8} {'improv.':>8} "
+             f"{'rev. peak':>10} {'twist rms':>10} {'J, D, U estimates':<30} {'wall [s]':>8}"]
+    nan = float("nan")
+
+    def num(value: Any) -> float:
+        return nan if value is None else value
+
     for name, r in results.items():
         if "error" in r:
             lines.append(f"{name:<{w}} FAILED: {r['error']}")
             continue
-        ratio = r["rmsd"] / base if base else float("nan")
+        ratio = r["rmsd"] / base if base else nan
+        settled = r.get("settled_rmsd")
+        ratio_settled = settled / base_settled if settled is not None and base_settled else nan
         est = r.get("estimates")
         est_text = (f"{est['J']:.3e} {est['D']:.3e} {est['U']:.3e}" if est else "-")
-        inter = r.get("intersample_max_abs_error")
-        peak = r.get("reversal_peak")
-        lines.append(f"{name:<{w}} {r['rmsd']:>11.4e} {r['max_abs_error']:>13.4e} "
-                     f"{inter if inter is not None else float('nan'):>12.4e} "
-                     f"{ratio:>8.3f} {100 * (1 - ratio):>7.1f}% "
-                     f"{peak if peak is not None else float('nan'):>10.3e} {est_text:<30} "
-                     f"{r['wall_s']:>8.2f}")
+        lines.append(f"{name:<{w}} {r['rmsd']:>11.4e} {num(settled):>10.3e} "
+                     f"{r['max_abs_error']:>13.4e} "
+                     f"{num(r.get('intersample_max_abs_error')):>12.4e} "
+                     f"{ratio:>8.3f} {ratio_settled:>8.3f} {100 * (1 - ratio):>7.1f}% "
+                     f"{num(r.get('reversal_peak')):>10.3e} {num(r.get('twist_rms')):>10.2e} "
+                     f"{est_text:<30} {r['wall_s']:>8.2f}")
     return "\n".join(lines)
 
 

@@ -9,7 +9,9 @@ topic                     fields
 ========================  ====================================================
 ``/<name>/reference``     theta_d [rad], omega_d [rad/s], alpha_d [rad/s^2]
 ``/<name>/measurement``   y (encoder) [rad], theta1, theta2 (true) [rad],
-                          error = theta_d - theta1 [rad]
+                          error = theta_d - theta1 [rad], twist = theta2 - theta1
+                          [rad], coupling_torque [N m] (older logs have the first
+                          four; the reader derives twist and gives NaN torque)
 ``/<name>/command``       u (applied) [N m], u_ff [N m], u_fb [N m]
 ``/<name>/estimates``     J [kg m^2], D [N m s/rad], U [N m] (adaptive only, every T_rls)
 ``/<name>/pe``            kappa (eq. 8), gate (eq. 18, 0/1), updated (0/1) (adaptive only)
@@ -41,6 +43,9 @@ _UNITS = {"theta_d": ("rad", "desired angle"), "omega_d": ("rad/s", "desired vel
           "y": ("rad", "encoder reading of motor 1 (quantized, noisy)"),
           "theta1": ("rad", "true angle of motor 1"), "theta2": ("rad", "true angle of motor 2"),
           "error": ("rad", "tracking error theta_d - theta1"),
+          "twist": ("rad", "coupling twist theta2 - theta1"),
+          "coupling_torque": ("N m", "torque of the coupling on motor 2's side, "
+                                     "k twist + c twist'"),
           "u": ("N m", "applied total torque (after limits)"),
           "u_ff": ("N m", "feedforward torque"), "u_fb": ("N m", "feedback torque"),
           "J": ("kg m^2", "RLS estimate of the inertia"),
@@ -53,7 +58,7 @@ _UNITS = {"theta_d": ("rad", "desired angle"), "omega_d": ("rad/s", "desired vel
 
 GROUPS: dict[str, tuple[str, ...]] = {
     "reference": ("theta_d", "omega_d", "alpha_d"),
-    "measurement": ("y", "theta1", "theta2", "error"),
+    "measurement": ("y", "theta1", "theta2", "error", "twist", "coupling_torque"),
     "command": ("u", "u_ff", "u_fb"),
 }
 """Channel group -> fields of the per-tick channels, in message order."""
@@ -138,7 +143,8 @@ class McapLog:
     def write(self, controller: str, k0: int, chunk: dict[str, np.ndarray]) -> None:
         """Write ticks ``k0 ..`` of one controller and flush them to the file."""
         n = len(chunk["theta1"])
-        cols = dict(chunk, error=chunk["theta_d"] - chunk["theta1"])
+        cols = dict(chunk, error=chunk["theta_d"] - chunk["theta1"],
+                    twist=chunk["theta2"] - chunk["theta1"])
         stamps = [round(k * self.Tu * 1e9) for k in range(k0, k0 + n)]
         for group, fields in GROUPS.items():
             channel = self._channel(controller, group)
@@ -231,7 +237,7 @@ def read_log(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
         rec.setdefault(f"t_{group}", []).append(message.log_time * 1e-9)
         values = json.loads(message.data)
         for f in (*fields, "Fc") if "Fc" in values else fields:
-            v = values[f]
+            v = values.get(f)                     # None: null, or a field older logs lack
             rec.setdefault(f, []).append(math.nan if v is None else v)
 
     with open(path, "rb") as stream:
@@ -258,6 +264,8 @@ def read_log(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
         for fields in GROUPS.values():
             for f in fields:
                 arrays[f] = np.asarray(rec[f][:n], dtype=float)
+        if np.isnan(arrays["twist"]).all():        # a log written before the coupling fields
+            arrays["twist"] = arrays["theta2"] - arrays["theta1"]
         if substeps.get(controller):
             arrays["theta1_substeps"] = np.asarray(substeps[controller][:n], dtype=float)
         rec = estimator.get(controller)

@@ -4,6 +4,8 @@ Controller metrics in ``summary.json`` (all on the true angle of motor 1, sample
 tick of Tu; the encoder reading is logged beside it):
 
 ``rmsd``                       root-mean-square of e = theta_d - theta1 [rad]
+``settled_rmsd``               the same after the first period of the reference (from
+                               t = 2 (move_time + dwell) on), without the start-up [rad]
 ``max_abs_error``              largest |e| at the ticks [rad]
 ``intersample_max_abs_error``  largest |e| over every physics substep, between the ticks
                                too [rad] (``analysis.record_substeps``)
@@ -18,6 +20,9 @@ tick of Tu; the encoder reading is logged beside it):
 ``recovery_time``              after a load change (``plant.load_change``), the time until
                                the J and U estimates are within 5 % of the new values for
                                good [s] (null if they never are or there is no change)
+``twist_rms``, ``twist_max``   RMS and largest |theta2 - theta1| of the coupling [rad]
+``coupling_torque_rms``,       RMS and largest |torque| the coupling carries [N m]
+``coupling_torque_max``        (0 on the ideal plant, one rigid body)
 ``estimates``                  final RLS J, D, U (null without an estimator)
 ``estimate_error``             (estimate - true) / true per parameter [-]
 ``wall_s``                     wall-clock time of the closed loop [s]
@@ -33,7 +38,8 @@ import numpy as np
 
 from marc.scenario import Expectation, Scenario
 
-__all__ = ["ReversalWindows", "EstimatorTrace", "Outcome", "evaluate", "check_expectations"]
+__all__ = ["ReversalWindows", "CouplingLoad", "EstimatorTrace", "Outcome", "evaluate",
+           "check_expectations"]
 
 RECOVERY_BAND = 0.05
 """Relative band around the new J and U that counts as recovered after a load change."""
@@ -84,6 +90,33 @@ class ReversalWindows:
                 "reversal_peak": float(peaks.mean()) if len(peaks) else None,
                 "reversal_share": sq_in / sq_all if sq_all else None,
                 "peak_ratio": max_in / max_out if max_out else None}
+
+
+class CouplingLoad:
+    """RMS and peak of the coupling's twist and torque; a scheduler sink."""
+
+    def __init__(self) -> None:
+        self._acc: dict[str, list[float]] = {}
+
+    def write(self, controller: str, k0: int, chunk: dict) -> None:
+        """Accumulate the chunk's twist and coupling torque."""
+        twist = chunk["theta2"] - chunk["theta1"]
+        torque = chunk["coupling_torque"]
+        acc = self._acc.setdefault(controller, [0, 0.0, 0.0, 0.0, 0.0])  # n, sq, max, sq, max
+        acc[0] += len(twist)
+        acc[1] += float(twist @ twist)
+        acc[2] = max(acc[2], float(np.max(np.abs(twist))))
+        acc[3] += float(torque @ torque)
+        acc[4] = max(acc[4], float(np.max(np.abs(torque))))
+
+    def summary(self, controller: str) -> dict[str, Any]:
+        """``twist_rms``, ``twist_max`` [rad], ``coupling_torque_rms``, ``_max`` [N m]."""
+        n, sq_tw, max_tw, sq_tc, max_tc = self._acc.get(controller, [0, 0.0, 0.0, 0.0, 0.0])
+        if not n:
+            return {"twist_rms": None, "twist_max": None, "coupling_torque_rms": None,
+                    "coupling_torque_max": None}
+        return {"twist_rms": float(np.sqrt(sq_tw / n)), "twist_max": max_tw,
+                "coupling_torque_rms": float(np.sqrt(sq_tc / n)), "coupling_torque_max": max_tc}
 
 
 class EstimatorTrace:

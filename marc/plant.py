@@ -4,16 +4,26 @@ Symbols
 -------
 J : total inertia [kg m^2];  D : total viscous damping [N m s/rad];  U : unbalance torque [N m]
 theta : angle of motor 1 [rad], 0 with the disc centres of mass straight down
-u : total commanded torque [N m], held over one Tu (each bench motor receives u / 2)
+u : total commanded torque [N m], held over one Tu (each motor receives u / 2 times its
+    torque gain)
+F_i(v) : friction of side i at velocity v (Stribeck law),
+    sign(v) (Fc_i + (Fs_i - Fc_i) exp(-(v / v_s,i)^2)) + D_i v, holding up to Fs_i at rest
 
-Eq. 2:  J theta'' + D theta' + U sin(theta) = u
+Eq. 2 (one rigid body, no friction):  J theta'' + D theta' + U sin(theta) = u
 
 Both plants have the same small interface, used by :mod:`marc.scheduler`:
 
-``reset(theta0)``, ``step(u) -> applied torque``, ``measure() -> encoder angle``,
-``angles() -> (theta1, theta2)``, ``sample() -> (encoder, theta1, theta2)``, ``params`` (the effective J, D, U and Coulomb torque),
+``reset(theta0)``, ``step(u) -> torque command applied``, ``measure() -> encoder angle``,
+``angles() -> (theta1, theta2, coupling torque)``, ``sample() -> (encoder, theta1, theta2,
+coupling torque)``, ``params`` (the effective J, D, U and friction), ``coupling_frequency``
 and ``record_substeps`` / ``substep_theta`` (motor 1's angle after each physics step).
 Neither knows about controllers.
+
+What happens between the command and the motion, in order (each off by default):
+computation delay (``plant.actuator.delay_samples``: u[k] is applied at tick k + 1), the
+torque limit, each motor's torque gain, a first-order current loop
+(``plant.actuator.current_loop_hz``), cogging (``plant.actuator.cogging``) and the friction
+law of each side (``plant.breakaway``, ``plant.stribeck_velocity``, ``plant.side1/2``).
 """
 
 from __future__ import annotations
@@ -27,7 +37,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from marc.scenario import PlantConfig
+from marc.scenario import PlantConfig, SideParams
 
 __all__ = ["PlantError", "PlantParams", "Encoder", "BenchPlant", "IdealPlant", "make_plant",
            "model_path"]
@@ -52,13 +62,16 @@ class PlantParams:
     U : float
         Maximum unbalance torque [N m].
     coulomb : float
-        Total Coulomb friction torque [N m] (0 for the ideal plant).
+        Total Coulomb (sliding) friction torque [N m].
+    breakaway : float
+        Total static friction torque [N m] (equal to ``coulomb`` without breakaway).
     """
 
     J: float
     D: float
     U: float
     coulomb: float
+    breakaway: float
 
 
 def model_path(name: str = "bench.xml") -> Path:
@@ -147,13 +160,26 @@ class Encoder:
         return y
 
 
+def _stribeck(side: SideParams) -> tuple[float, float, float]:
+    """(Fc, Fs - Fc, 1 / v_s) of a side's friction law [N m], [N m], [s/rad]."""
+    return side.coulomb, side.breakaway - side.coulomb, 1.0 / side.stribeck_velocity
+
+
 class BenchPlant:
     """The MuJoCo two-motor bench of ``models/bench.xml``, stepped at Tu.
 
-    The model is edited per scenario through :class:`mujoco.MjSpec`: each side carries the
-    share ``motor1_share`` (motor 1) or ``1 - motor1_share`` (motor 2) of J, D, U and the
-    Coulomb torque. U sets the disc masses (m = U_side / (g 4R/(3 pi)), R from the disc mesh),
-    the rotor inertia makes up the rest of J. Physics timestep = Tu / substeps.
+    The model is edited per scenario through :class:`mujoco.MjSpec`: each side gets its own
+    J, D, U, friction and motor torque gain (:meth:`marc.scenario.PlantConfig.sides`). U sets
+    the disc masses (m = U_side / (g 4R/(3 pi)), R from the disc mesh), the rotor inertia
+    makes up the rest of the side's J. Physics timestep = Tu / substeps.
+
+    Friction: each bearing is a MuJoCo ``frictionloss`` (dry friction as a constraint, made
+    hard by ``noslip_iterations``, so a static load below the level does not creep). With
+    breakaway above the Coulomb level, the level is set before every physics step from the
+    side's velocity, Fc + (Fs - Fc) exp(-(v / v_s)^2): Fs holds at rest and the friction of
+    a sliding side follows the Stribeck curve. A current loop is MuJoCo's exact first-order
+    actuator filter (``dyntype="filterexact"``); cogging is a generalized force set before
+    every physics step.
 
     Parameters
     ----------
@@ -176,25 +202,50 @@ class BenchPlant:
 
     def __init__(self, cfg: PlantConfig, Tu: float, seed: int = 0,
                  xml_path: str | Path | None = None) -> None:
-        self.cfg = self._configured = cfg
         self.Tu = Tu
         self.substeps = cfg.substeps
-        spec = mujoco.MjSpec.from_file(str(xml_path or model_path("bench.xml")))
-        self._configure(spec, cfg, Tu / cfg.substeps)
+        self._xml_path = xml_path
+        self._compile(cfg)
+        self.encoder = Encoder.from_config(cfg.encoder, Tu, seed)
+        self.record_substeps = False
+        self.substep_theta = [0.0] * cfg.substeps
+        self.reset()
+
+    def _compile(self, cfg: PlantConfig) -> None:
+        """Build the model from the spec with cfg's structure (current loop or not)."""
+        self.cfg = self._configured = cfg
+        spec = mujoco.MjSpec.from_file(str(self._xml_path or model_path("bench.xml")))
+        self._configure(spec, cfg, self.Tu / cfg.substeps)
         try:
             self.model = spec.compile()
         except ValueError as exc:
             raise PlantError(f"plant: MuJoCo cannot compile the bench ({exc})") from None
         self.data = mujoco.MjData(self.model)
-        self.encoder = Encoder.from_config(cfg.encoder, Tu, seed)
-        self.u_max = 2.0 * cfg.torque_limit
-        self._qpos = self.data.qpos
+        self._current_loop = cfg.actuator.current_loop_hz is not None
+        self._qpos, self._qvel = self.data.qpos, self.data.qvel
         self._ctrl = self.data.ctrl
-        self.record_substeps = False
-        self.substep_theta = [0.0] * cfg.substeps
-        self.params = self._effective_params()
+        self._qfrc = self.data.qfrc_applied
+        self._t2 = self.model.tendon("theta2").id
+        self._coupling_dof = self.model.joint("coupling").dofadr[0]
+        self._apply(cfg)
+
+    def _apply(self, cfg: PlantConfig) -> None:
+        """Python-side settings of cfg: limits, friction law, cogging, delay, readouts."""
+        self.cfg = cfg
+        self.u_max = 2.0 * cfg.torque_limit
+        sides = cfg.sides()
+        self._friction_law = any(side.has_breakaway for side in sides)
+        self._laws = tuple(_stribeck(side) for side in sides)
+        cog = cfg.actuator.cogging
+        self._cog = (cog.amplitude, float(cog.periods_per_rev)) if cog.amplitude > 0 else None
+        self._per_substep = self._friction_law or self._cog is not None
+        self._delay = cfg.actuator.delay_samples == 1
         self._change_at = cfg.load_change.time
-        self.reset()
+        m = self.model
+        self._k_c = float(m.jnt_stiffness[m.joint("coupling").id])
+        self._c_c = float(m.dof_damping[self._coupling_dof])
+        self.params = self._effective_params()
+        self.coupling_frequency = self._coupling_frequency()
 
     @staticmethod
     def _disc_geometry(spec: mujoco.MjSpec) -> tuple[float, float]:
@@ -225,38 +276,44 @@ class BenchPlant:
         coupling = spec.joint("coupling")
         coupling.stiffness = [p["coupling"][0], 0.0, 0.0]
         coupling.damping = [p["coupling"][1], 0.0, 0.0]
-        for act in spec.actuators:
+        hz = cfg.actuator.current_loop_hz
+        for act, gain in zip(spec.actuators, p["gains"]):
             act.ctrlrange = [-cfg.torque_limit, cfg.torque_limit]
+            act.gear[0] = gain
+            if hz is not None:             # first-order current loop, integrated exactly
+                act.dyntype = mujoco.mjtDyn.mjDYN_FILTEREXACT
+                act.dynprm[0] = 1.0 / (2.0 * math.pi * hz)
 
     def _parameters(self, cfg: PlantConfig) -> dict:
-        """MJCF values realizing the scenario's J, D, U, friction and coupling."""
+        """MJCF values realizing the scenario's sides, coupling and motors."""
         R, h, g = self._geometry
         r_com = 4.0 * R / (3.0 * math.pi)         # COM of a semicircular disc
-        shares = (cfg.motor1_share, 1.0 - cfg.motor1_share)
         out: dict = {}
-        for side, share in zip((1, 2), shares):
-            m = share * cfg.U / (g * r_com)
+        for n, side in zip((1, 2), cfg.sides()):
+            m = side.U / (g * r_com)
             I_axis = 0.5 * m * R**2                  # semicircular disc about its axis
-            I_rotor = share * cfg.J - I_axis
+            I_rotor = side.J - I_axis
             if I_rotor <= 0.0:
                 raise PlantError(
-                    f"plant.J: {cfg.J:g} kg m^2 is too small: side {side} needs more than "
-                    f"{I_axis:.4g} kg m^2 of disc inertia to carry U share {share * cfg.U:g} N m "
+                    f"plant.J: side {n}'s {side.J:g} kg m^2 is too small: it needs more than "
+                    f"{I_axis:.4g} kg m^2 of disc inertia to carry U = {side.U:g} N m "
                     f"(disc radius {R:g} m)")
             in_plane = 0.25 * m * R**2 + m * h**2 / 12.0
-            out[f"disc{side}"] = (m, [0.0, 0.0, -r_com],
-                                  [I_axis - m * r_com**2, in_plane - m * r_com**2, in_plane])
-            out[f"rotor{side}"] = [I_rotor, I_rotor, I_rotor]
-            out[f"bearing{side}"] = (share * cfg.D, share * cfg.coulomb)
+            out[f"disc{n}"] = (m, [0.0, 0.0, -r_com],
+                               [I_axis - m * r_com**2, in_plane - m * r_com**2, in_plane])
+            out[f"rotor{n}"] = [I_rotor, I_rotor, I_rotor]
+            out[f"bearing{n}"] = (side.D, side.breakaway)      # at rest: the static level
         out["coupling"] = (cfg.coupling.stiffness, cfg.coupling.damping)
+        out["gains"] = tuple(side.torque_gain for side in cfg.sides())
         return out
 
     def reconfigure(self, cfg: PlantConfig, seed: int) -> None:
         """Apply another scenario's plant to the compiled model, without recompiling.
 
         Same effect as building a new plant from ``cfg`` (tested to the bit): the inertials,
-        damping, friction, coupling and torque limits are written into the ``MjModel`` and
-        ``mj_setConst`` recomputes what depends on them. A sweep worker keeps one plant.
+        damping, friction, coupling, motor gains and torque limits are written into the
+        ``MjModel`` and ``mj_setConst`` recomputes what depends on them. A sweep worker keeps
+        one plant. A change of structure (a current loop switched on or off) recompiles.
 
         Parameters
         ----------
@@ -274,53 +331,87 @@ class BenchPlant:
         """
         if cfg.substeps != self.substeps:
             raise ValueError("reconfigure keeps the timestep: substeps must not change")
-        self._write_parameters(cfg)
-        self._configured = cfg
+        if (cfg.actuator.current_loop_hz is not None) != self._current_loop:
+            self._compile(cfg)
+        else:
+            self._write_parameters(cfg)
+            self._configured = cfg
         self.encoder = Encoder.from_config(cfg.encoder, self.Tu, seed)
-        self.u_max = 2.0 * cfg.torque_limit
         self.reset()
 
     def _write_parameters(self, cfg: PlantConfig) -> None:
-        """Write cfg's inertials, damping, friction, coupling and limits into the compiled
-        model and recompute its constants; the state (qpos, qvel, time) is kept."""
+        """Write cfg's inertials, damping, friction, coupling, gains and limits into the
+        compiled model and recompute its constants; the state (qpos, qvel, act, time) is
+        kept."""
         p = self._parameters(cfg)
         m, d = self.model, self.data
         for side in (1, 2):
             disc, rotor = m.body(f"disc{side}"), m.body(f"rotor{side}")
             disc.mass[0], disc.ipos[:], disc.inertia[:] = p[f"disc{side}"]
             rotor.inertia[:] = p[f"rotor{side}"]
-        t2 = m.tendon("theta2").id
+        t2 = self._t2
         m.dof_damping[0], m.dof_frictionloss[0] = p["bearing1"]
         m.tendon_damping[t2], m.tendon_frictionloss[t2] = p["bearing2"]
         m.jnt_stiffness[m.joint("coupling").id] = p["coupling"][0]
-        m.dof_damping[m.joint("coupling").dofadr[0]] = p["coupling"][1]
+        m.dof_damping[self._coupling_dof] = p["coupling"][1]
         m.actuator_ctrlrange[:] = [-cfg.torque_limit, cfg.torque_limit]
-        state = (d.qpos.copy(), d.qvel.copy(), d.time)
+        m.actuator_gear[:, 0] = p["gains"]
+        if self._current_loop:
+            m.actuator_dynprm[:, 0] = 1.0 / (2.0 * math.pi * cfg.actuator.current_loop_hz)
+        state = (d.qpos.copy(), d.qvel.copy(), d.act.copy(), d.time)
         mujoco.mj_setConst(m, d)
-        d.qpos[:], d.qvel[:], d.time = state
-        self.cfg = cfg
-        self.params = self._effective_params()
+        d.qpos[:], d.qvel[:], d.act[:], d.time = state
+        self._apply(cfg)
 
     def _load_change(self) -> None:
-        """Fault: J and U jump by the configured factors, at the current state."""
-        change = self.cfg.load_change
-        self._change_at = None
+        """Fault: J and U of both sides jump by the configured factors, at the current state."""
+        cfg, change = self.cfg, self.cfg.load_change
+        s1, s2 = cfg.sides()
+        sides = {f"side{n}": dataclasses.replace(
+            getattr(cfg, f"side{n}"), J=s.J * change.J_factor, U=s.U * change.U_factor)
+            for n, s in ((1, s1), (2, s2))}
         self._write_parameters(dataclasses.replace(
-            self.cfg, J=self.cfg.J * change.J_factor, U=self.cfg.U * change.U_factor))
+            cfg, J=cfg.J * change.J_factor, U=cfg.U * change.U_factor, **sides))
+        self._change_at = None
 
     def _effective_params(self) -> PlantParams:
-        """J, D, U and Coulomb torque of the compiled model for rigid motion (no twist)."""
+        """J, D, U and friction of the compiled model for rigid motion (no twist)."""
         m, d = self.model, mujoco.MjData(self.model)
         mujoco.mj_forward(m, d)
         M = np.zeros((m.nv, m.nv))
         mujoco.mj_fullM(m, d, M)
         d.qpos[:] = [math.pi / 2, 0.0]
         mujoco.mj_forward(m, d)
-        t2 = m.tendon("theta2").id
+        sides = self.cfg.sides()
         return PlantParams(J=float(M[0, 0]),
-                           D=float(m.dof_damping[0] + m.tendon_damping[t2]),
+                           D=float(m.dof_damping[0] + m.tendon_damping[self._t2]),
                            U=float(d.qfrc_bias[0]),
-                           coulomb=float(m.dof_frictionloss[0] + m.tendon_frictionloss[t2]))
+                           coulomb=sides[0].coulomb + sides[1].coulomb,
+                           breakaway=sides[0].breakaway + sides[1].breakaway)
+
+    def _coupling_frequency(self) -> float:
+        """Natural frequency of the coupling mode [Hz] of the compiled model at rest.
+
+        The undamped eigenfrequencies of M q'' + K q = 0 at the hanging position, K being
+        the coupling stiffness and the gravity stiffness (d qfrc_bias / d q by a central
+        difference); the coupling mode is the higher one.
+        """
+        m, d = self.model, mujoco.MjData(self.model)
+        mujoco.mj_forward(m, d)
+        M = np.zeros((m.nv, m.nv))
+        mujoco.mj_fullM(m, d, M)
+        K = np.zeros((m.nv, m.nv))
+        eps = 1e-6
+        for j in range(m.nv):
+            col = []
+            for sign in (1.0, -1.0):
+                d.qpos[:] = 0.0
+                d.qpos[j] = sign * eps
+                mujoco.mj_forward(m, d)
+                col.append(d.qfrc_bias.copy() - d.qfrc_passive.copy())
+            K[:, j] = (col[0] - col[1]) / (2.0 * eps)
+        omega2 = np.linalg.eigvals(np.linalg.solve(M, K)).real
+        return float(math.sqrt(max(omega2.max(), 0.0)) / (2.0 * math.pi))
 
     def reset(self, theta0: float = 0.0) -> None:
         """Rest at angle ``theta0`` [rad] with no twist; restart the encoder noise; undo a
@@ -330,6 +421,9 @@ class BenchPlant:
         self._change_at = self.cfg.load_change.time
         mujoco.mj_resetData(self.model, self.data)
         self._qpos[0] = theta0
+        self._pending = 0.0
+        if self._per_substep:
+            self._substep_forces()
         mujoco.mj_forward(self.model, self.data)
         self.encoder.reset()
 
@@ -338,41 +432,74 @@ class BenchPlant:
         """Simulated time [s]."""
         return self.data.time
 
-    def step(self, u: float) -> float:
-        """Hold total torque ``u`` [N m] for Tu; return the torque applied after limits.
+    def _substep_forces(self) -> None:
+        """Before a physics step: friction levels from the sides' velocities, cogging."""
+        q, qv = self._qpos, self._qvel
+        if self._friction_law:
+            (c1, s1, iv1), (c2, s2, iv2) = self._laws
+            v1 = qv.item(0) * iv1
+            v2 = (qv.item(0) + qv.item(1)) * iv2
+            self.model.dof_frictionloss[0] = c1 + s1 * math.exp(-v1 * v1)
+            self.model.tendon_frictionloss[self._t2] = c2 + s2 * math.exp(-v2 * v2)
+        if self._cog is not None:
+            A, N = self._cog
+            th1 = q.item(0)
+            cog1 = -A * math.sin(N * th1)
+            cog2 = -A * math.sin(N * (th1 + q.item(1)))
+            qf = self._qfrc
+            qf[0] = cog1 + cog2                    # motor 2's stator acts on theta1 + twist
+            qf[1] = cog2
 
-        With ``record_substeps`` set, the angle of motor 1 after each physics step is kept
-        in ``substep_theta`` (length ``substeps``).
+    def step(self, u: float) -> float:
+        """Hold total torque command ``u`` [N m] for Tu; return the command applied.
+
+        The command applied is ``u`` after the torque limit and, with a computation delay,
+        the previous tick's. With ``record_substeps`` set, the angle of motor 1 after each
+        physics step is kept in ``substep_theta`` (length ``substeps``).
         """
         u = -self.u_max if u < -self.u_max else (self.u_max if u > self.u_max else u)
+        if self._delay:
+            u, self._pending = self._pending, u
         if self._change_at is not None and self.data.time >= self._change_at - 1e-12:
             self._load_change()
         ctrl = self._ctrl
         ctrl[0] = ctrl[1] = 0.5 * u
-        if self.record_substeps:
-            m, d, q, out = self.model, self.data, self._qpos, self.substep_theta
+        m, d = self.model, self.data
+        if self._per_substep:
+            q, out, record = self._qpos, self.substep_theta, self.record_substeps
+            for i in range(self.substeps):
+                self._substep_forces()
+                mujoco.mj_step(m, d)
+                if record:
+                    out[i] = q.item(0)
+        elif self.record_substeps:
+            q, out = self._qpos, self.substep_theta
             for i in range(self.substeps):
                 mujoco.mj_step(m, d)
                 out[i] = q.item(0)
         else:
-            mujoco.mj_step(self.model, self.data, self.substeps)
+            mujoco.mj_step(m, d, self.substeps)
         return u
 
     def measure(self) -> float:
         """Encoder reading of motor 1 [rad] at the current time."""
         return self.encoder.read(self._qpos.item(0))
 
-    def sample(self) -> tuple[float, float, float]:
-        """Encoder reading and true angles of motor 1 and 2 [rad], in one call."""
+    def sample(self) -> tuple[float, float, float, float]:
+        """Encoder reading [rad], true angles of motor 1 and 2 [rad] and the coupling
+        torque [N m], in one call."""
         q = self._qpos
-        theta1 = q.item(0)
-        return self.encoder.read(theta1), theta1, theta1 + q.item(1)
+        theta1, twist = q.item(0), q.item(1)
+        return (self.encoder.read(theta1), theta1, theta1 + twist,
+                self._k_c * twist + self._c_c * self._qvel.item(1))
 
-    def angles(self) -> tuple[float, float]:
-        """True absolute angles of motor 1 and motor 2 [rad]."""
+    def angles(self) -> tuple[float, float, float]:
+        """True absolute angles of motor 1 and motor 2 [rad] and the coupling torque
+        k (theta2 - theta1) + c (theta2' - theta1') [N m] that motor 1's side exerts on
+        motor 2's."""
         q = self._qpos
-        theta1 = q.item(0)
-        return theta1, theta1 + q.item(1)
+        theta1, twist = q.item(0), q.item(1)
+        return theta1, theta1 + twist, self._k_c * twist + self._c_c * self._qvel.item(1)
 
     def check_warnings(self) -> None:
         """Raise :class:`PlantError` naming the time if MuJoCo has raised any warning."""
@@ -387,17 +514,28 @@ class BenchPlant:
 
 
 class IdealPlant:
-    """The ideal model of eq. 2, integrated with the torque held over each Tu.
+    """The ideal model of eq. 2, one rigid body, integrated with the torque held over Tu.
 
     Classical RK4 with ``substeps`` steps per Tu (Tu / 4 by default); the global error
     against a converged reference is below 1e-9 rad (tested). ``substep_theta`` holds the
     angle after each RK4 step.
 
+    The plant section's friction and actuator apply to the rigid body too: J, D, U and the
+    friction of both sides add up, the two motors' torque gains average, cogging is both
+    motors' (in phase), the delay and the current loop are the same. Friction is integrated
+    as stick-slip, with no smoothing of the sign: at rest the body stays at rest while the
+    other torques are within the total breakaway level (no creep); otherwise each RK4 step
+    keeps the friction's direction of its start (the velocity's, or the net torque's when
+    breaking away), and a step whose velocity crosses zero ends at rest, to be tested
+    against the breakaway level at the next step. The stop instant is so resolved to one
+    physics step (Tu / substeps). Without friction, cogging, gains or current loop this is
+    exactly the plain RK4 of eq. 2.
+
     Parameters
     ----------
     cfg : PlantConfig
-        Plant section of the scenario; J, D, U, encoder, substeps and torque_limit are used.
-        Coulomb friction and the coupling are not part of eq. 2 and are ignored.
+        Plant section of the scenario; the coupling is not part of the rigid body and is
+        ignored.
     Tu : float
         Control period [s].
     seed : int
@@ -405,12 +543,26 @@ class IdealPlant:
     """
 
     kind = "ideal"
+    coupling_frequency = None
+    """The rigid body has no coupling mode."""
 
     def __init__(self, cfg: PlantConfig, Tu: float, seed: int = 0) -> None:
         self.cfg = cfg
         self.Tu = Tu
         self.substeps = cfg.substeps
-        self.params = self._initial_params = PlantParams(J=cfg.J, D=cfg.D, U=cfg.U, coulomb=0.0)
+        s1, s2 = cfg.sides()
+        self.params = self._initial_params = PlantParams(
+            J=s1.J + s2.J, D=s1.D + s2.D, U=s1.U + s2.U, coulomb=s1.coulomb + s2.coulomb,
+            breakaway=s1.breakaway + s2.breakaway)
+        self._laws = (_stribeck(s1), _stribeck(s2))
+        self._gain = 0.5 * (s1.torque_gain + s2.torque_gain)
+        cog = cfg.actuator.cogging
+        self._cog = (2.0 * cog.amplitude, float(cog.periods_per_rev))
+        hz = cfg.actuator.current_loop_hz
+        self._tau_c = None if hz is None else 1.0 / (2.0 * math.pi * hz)
+        self._delay = cfg.actuator.delay_samples == 1
+        self._rigid = (self.params.breakaway == 0.0 and self._gain == 1.0
+                       and cog.amplitude == 0.0 and hz is None)
         self.encoder = Encoder.from_config(cfg.encoder, Tu, seed)
         self.u_max = 2.0 * cfg.torque_limit
         self._h = Tu / cfg.substeps
@@ -424,17 +576,32 @@ class IdealPlant:
         self._change_at = self.cfg.load_change.time
         self.theta = theta0
         self.omega = 0.0
+        self.torque = 0.0
         self.time = 0.0
         self._k = 0
+        self._pending = 0.0
         self.encoder.reset()
 
     def step(self, u: float) -> float:
-        """Hold total torque ``u`` [N m] for Tu; return the torque applied after limits."""
+        """Hold total torque command ``u`` [N m] for Tu; return the command applied (after
+        the torque limit and the delay)."""
         u = -self.u_max if u < -self.u_max else (self.u_max if u > self.u_max else u)
+        if self._delay:
+            u, self._pending = self._pending, u
         if self._change_at is not None and self.time >= self._change_at - 1e-12:
             change, p = self.cfg.load_change, self.params
             self.params = dataclasses.replace(p, J=p.J * change.J_factor, U=p.U * change.U_factor)
             self._change_at = None
+        if self._rigid:
+            self._step_rigid(u)
+        else:
+            self._step_general(u)
+        self._k += 1
+        self.time = self._k * self.Tu
+        return u
+
+    def _step_rigid(self, u: float) -> None:
+        """Eq. 2 alone: classical RK4 over the substeps."""
         inv_J = 1.0 / self.params.J
         a, b = u * inv_J, self.params.D * inv_J       # theta'' = a - b theta' - c sin(theta)
         c = self.params.U * inv_J
@@ -453,22 +620,68 @@ class IdealPlant:
             om += h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
             out[i] = th
         self.theta, self.omega = th, om
-        self._k += 1
-        self.time = self._k * self.Tu
-        return u
+
+    def _step_general(self, u: float) -> None:
+        """Eq. 2 with friction (stick-slip), motor gains, current loop and cogging."""
+        p = self.params
+        J, D, U = p.J, p.D, p.U
+        (c1, s1, iv1), (c2, s2, iv2) = self._laws
+        A, N = self._cog
+        sticks = p.breakaway > 0.0
+        h, sin, exp = self._h, math.sin, math.exp
+        target = self._gain * u
+        fade = (exp(-0.5 * h / self._tau_c), exp(-h / self._tau_c)) if self._tau_c else (0.0, 0.0)
+        th, om, tau = self.theta, self.omega, self.torque
+        out = self.substep_theta
+        for i in range(self.substeps):
+            # motor torque at the start, middle and end of the step (exact first-order lag)
+            if self._tau_c is None:
+                t0 = tm = t1 = target
+            else:
+                t0, tm, t1 = tau, target + (tau - target) * fade[0], target + (tau - target) * fade[1]
+            if om == 0.0 and sticks:
+                drive = t0 - U * sin(th) - A * sin(N * th)
+                if -p.breakaway <= drive <= p.breakaway:
+                    out[i] = th                       # static friction holds the body
+                    tau = t1
+                    continue
+                s = 1.0 if drive > 0.0 else -1.0      # breaks away in the net torque's sense
+            else:
+                s = 1.0 if om >= 0.0 else -1.0
+
+            def acc(th_: float, om_: float, torque: float) -> float:
+                v1, v2 = om_ * iv1, om_ * iv2
+                friction = c1 + s1 * exp(-v1 * v1) + c2 + s2 * exp(-v2 * v2)
+                return (torque - D * om_ - U * sin(th_) - A * sin(N * th_) - s * friction) / J
+
+            k1v = acc(th, om, t0)
+            th2, om2 = th + 0.5 * h * om, om + 0.5 * h * k1v
+            k2v = acc(th2, om2, tm)
+            th3, om3 = th + 0.5 * h * om2, om + 0.5 * h * k2v
+            k3v = acc(th3, om3, tm)
+            th4, om4 = th + h * om3, om + h * k3v
+            k4v = acc(th4, om4, t1)
+            th += h / 6.0 * (om + 2.0 * om2 + 2.0 * om3 + om4)
+            om += h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+            if sticks and om * s < 0.0:
+                om = 0.0                              # the velocity crossed zero: at rest
+            out[i] = th
+            tau = t1
+        self.theta, self.omega, self.torque = th, om, tau
 
     def measure(self) -> float:
         """Encoder reading [rad] at the current time."""
         return self.encoder.read(self.theta)
 
-    def sample(self) -> tuple[float, float, float]:
-        """Encoder reading and the true angle, twice [rad], in one call."""
+    def sample(self) -> tuple[float, float, float, float]:
+        """Encoder reading, the true angle twice [rad] and a coupling torque of 0 [N m]."""
         theta = self.theta
-        return self.encoder.read(theta), theta, theta
+        return self.encoder.read(theta), theta, theta, 0.0
 
-    def angles(self) -> tuple[float, float]:
-        """True angle [rad], twice (the ideal plant is one rigid body)."""
-        return self.theta, self.theta
+    def angles(self) -> tuple[float, float, float]:
+        """True angle [rad], twice (the ideal plant is one rigid body), and 0 coupling
+        torque [N m]."""
+        return self.theta, self.theta, 0.0
 
     def check_warnings(self) -> None:
         """The ideal plant raises no warnings; present for the common interface."""

@@ -15,7 +15,7 @@ from typing import Any
 
 from marc.control import build_controller
 from marc.log import McapLog
-from marc.metrics import EstimatorTrace, ReversalWindows
+from marc.metrics import CouplingLoad, EstimatorTrace, ReversalWindows
 from marc.plant import PlantError, make_plant
 from marc.scenario import Scenario
 from marc.scheduler import Divergence, simulate
@@ -112,21 +112,28 @@ def run(scenario: Scenario, out_dir: str | Path | None = None,
     if change.time is not None:
         after = (plant.params.J * change.J_factor, plant.params.U * change.U_factor)
     trace = EstimatorTrace(scenario.timing.Tu, change.time, after)
-    sinks = ((windows, trace, log) if log else (windows, trace)) + tuple(extra_sinks)
+    coupling = CouplingLoad()
+    sinks = (windows, trace, coupling) + ((log,) if log else ()) + tuple(extra_sinks)
+    settle_tick = round(trajectory.period / scenario.timing.Tu)      # after the first period
     results: dict[str, Any] = {}
     try:
         for cfg in scenario.controllers:
             controller = build_controller(cfg, scenario.nominal, scenario.timing, plant.u_max)
             try:
                 stats = simulate(plant, controller, trajectory, scenario.timing, n_ticks,
-                                 sinks=sinks, record_substeps=scenario.analysis.record_substeps)
+                                 sinks=sinks, record_substeps=scenario.analysis.record_substeps,
+                                 settle_tick=settle_tick)
             except (Divergence, PlantError) as exc:
                 results[cfg.name] = {"error": str(exc)}
                 continue
             inter = stats.intersample_max_abs_error
-            results[cfg.name] = {"rmsd": stats.rmsd, "max_abs_error": stats.max_abs_error,
+            settled = stats.settled_rmsd
+            results[cfg.name] = {"rmsd": stats.rmsd,
+                                 "settled_rmsd": None if math.isnan(settled) else settled,
+                                 "max_abs_error": stats.max_abs_error,
                                  "intersample_max_abs_error": None if math.isnan(inter) else inter,
                                  **windows.summary(cfg.name),
+                                 **coupling.summary(cfg.name),
                                  "saturation_share": stats.saturated_ticks / max(stats.ticks, 1),
                                  **trace.summary(cfg.name, scenario.duration),
                                  **_estimate_summary(controller.estimates, plant.params),
@@ -143,6 +150,8 @@ def run(scenario: Scenario, out_dir: str | Path | None = None,
         "duration": scenario.duration,
         "seed": scenario.seed,
         "plant_params": dataclasses.asdict(plant.params),     # at the end (after a load change)
+        "coupling_frequency_hz": plant.coupling_frequency,
+        "settle_time": settle_tick * scenario.timing.Tu,
         "baseline": pids[0] if pids else scenario.controllers[0].name,
         "reversals": reversals.tolist(),
         "controllers": results,

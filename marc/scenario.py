@@ -33,6 +33,10 @@ __all__ = [
     "Coupling",
     "Encoder",
     "LoadChange",
+    "Side",
+    "SideParams",
+    "Cogging",
+    "Actuator",
     "PlantConfig",
     "Nominal",
     "TrajectoryConfig",
@@ -130,27 +134,126 @@ class LoadChange:
 
 
 @dataclass(frozen=True)
+class Side:
+    """One side of the bench: a motor, its bearing and its disc.
+
+    A value left null is the side's share of the plant's total (``motor1_share`` for side 1,
+    the rest for side 2). Friction of the side at velocity v (the Stribeck law):
+    ``F(v) = sign(v) (coulomb + (breakaway - coulomb) exp(-(v / stribeck_velocity)^2)) + D v``,
+    holding any torque up to ``breakaway`` at rest.
+    """
+
+    J: float | None = _spec("inertia of this side (null: share of plant.J)", "kg m^2",
+                            "positive", None)
+    D: float | None = _spec("viscous damping of this side's bearing (null: share of plant.D)",
+                            "N m s/rad", "nonnegative", None)
+    U: float | None = _spec("unbalance torque of this side's disc (null: share of plant.U)",
+                            "N m", "nonnegative", None)
+    coulomb: float | None = _spec("Coulomb (sliding) friction of this side (null: share of "
+                                  "plant.coulomb)", "N m", "nonnegative", None)
+    breakaway: float | None = _spec("static (breakaway) friction of this side, at least its "
+                                    "Coulomb level (null: share of plant.breakaway)", "N m",
+                                    "nonnegative", None)
+    stribeck_velocity: float | None = _spec("Stribeck velocity of this side (null: "
+                                            "plant.stribeck_velocity)", "rad/s", "positive", None)
+    torque_gain: float = _spec("this motor's torque constant over the nominal one: its torque "
+                               "is torque_gain times its half of the shared command", "",
+                               "positive", 1.0)
+
+
+@dataclass(frozen=True)
+class Cogging:
+    """Cogging torque of each motor, -amplitude sin(periods_per_rev theta_motor)."""
+
+    amplitude: float = _spec("cogging torque amplitude per motor (0: none)", "N m",
+                             "nonnegative", 0.0)
+    periods_per_rev: int = _spec("cogging periods per revolution (slots and poles)", "",
+                                 "nonnegative", 0)
+
+
+@dataclass(frozen=True)
+class Actuator:
+    """The computer and the drives between the command and the motor torque; all off by
+    default."""
+
+    delay_samples: Literal[0, 1] = _spec(
+        "computation delay: 1 applies the command u[k] computed after sampling y[k] at tick "
+        "k + 1, as a controller that computes between samples does", default=0)
+    current_loop_hz: float | None = _spec(
+        "bandwidth of a first-order current (torque) loop per motor (null: ideal, instant "
+        "torque)", "Hz", "positive", None)
+    cogging: Cogging = _spec("cogging torque of each motor", factory=Cogging)
+
+
+@dataclass(frozen=True)
 class PlantConfig:
     """The true plant the controllers run against."""
 
-    kind: Literal["bench", "ideal"] = _spec("MuJoCo bench or the ideal model of eq. 2",
-                                            default="bench")
+    kind: Literal["bench", "ideal"] = _spec("MuJoCo bench or the ideal model of eq. 2 "
+                                            "(one rigid body, with the same friction and "
+                                            "actuator)", default="bench")
     J: float = _spec("total inertia (eq. 2)", "kg m^2", "positive", 20e-4)
     D: float = _spec("total viscous damping at the bearings (eq. 2)", "N m s/rad",
                      "nonnegative", 10e-3)
     U: float = _spec("maximum unbalance torque (eq. 2)", "N m", "nonnegative", 10e-2)
     coulomb: float = _spec("total Coulomb friction torque at the bearings", "N m",
                            "nonnegative", 0.01)
+    breakaway: float | None = _spec("total static (breakaway) friction torque, at least "
+                                    "coulomb (null: equal to coulomb, no breakaway)", "N m",
+                                    "nonnegative", None)
+    stribeck_velocity: float = _spec("velocity over which friction falls from breakaway to "
+                                     "Coulomb (Stribeck law, see plant.side1)", "rad/s",
+                                     "positive", 0.02)
     coupling: Coupling = _spec("compliant coupling (bench only)", factory=Coupling)
     encoder: Encoder = _spec("encoder of motor 1", factory=Encoder)
     substeps: int = _spec("physics steps per Tu (physics timestep = Tu / substeps)", "",
                           "positive", 4)
-    motor1_share: float = _spec("share of J, D, U and Coulomb friction on motor 1's side "
-                                "(bench only; 0.5 is symmetric and leaves the coupling "
-                                "untwisted)", "", "fraction", 0.5)
+    motor1_share: float = _spec("share of J, D, U and friction on motor 1's side for the "
+                                "values a side leaves null (0.5 with equal sides leaves the "
+                                "coupling untwisted)", "", "fraction", 0.5)
+    side1: Side = _spec("motor 1's side, read by the encoder (bench; the ideal plant sums "
+                        "the sides)", factory=Side)
+    side2: Side = _spec("motor 2's side", factory=Side)
+    actuator: Actuator = _spec("computation delay, current loop and cogging", factory=Actuator)
     torque_limit: float = _spec("peak torque per motor; the total command is limited to "
                                 "twice this (paper 5.1)", "N m", "positive", 15.27)
     load_change: LoadChange = _spec("fault: a load change during the run", factory=LoadChange)
+
+    def sides(self) -> tuple["SideParams", "SideParams"]:
+        """Both sides with every value resolved from the totals and ``motor1_share``."""
+        breakaway = self.coulomb if self.breakaway is None else self.breakaway
+        out = []
+        for side, share in ((self.side1, self.motor1_share), (self.side2, 1.0 - self.motor1_share)):
+            def pick(name: str, total: float) -> float:
+                value = getattr(side, name)
+                return share * total if value is None else value
+            coulomb = pick("coulomb", self.coulomb)
+            out.append(SideParams(
+                J=pick("J", self.J), D=pick("D", self.D), U=pick("U", self.U), coulomb=coulomb,
+                breakaway=(side.breakaway if side.breakaway is not None
+                           else max(share * breakaway, coulomb)),
+                stribeck_velocity=(side.stribeck_velocity if side.stribeck_velocity is not None
+                                   else self.stribeck_velocity),
+                torque_gain=side.torque_gain))
+        return out[0], out[1]
+
+
+@dataclass(frozen=True)
+class SideParams:
+    """One side with every value resolved (see :class:`Side` for the meaning and units)."""
+
+    J: float
+    D: float
+    U: float
+    coulomb: float
+    breakaway: float
+    stribeck_velocity: float
+    torque_gain: float
+
+    @property
+    def has_breakaway(self) -> bool:
+        """Whether static friction exceeds the Coulomb level (the Stribeck term is on)."""
+        return self.breakaway > self.coulomb
 
 
 @dataclass(frozen=True)
@@ -494,8 +597,19 @@ def _validate(sc: Scenario) -> None:
     if sc.plant.encoder.dropout_start is not None and abs(t.Ty - t.Tu) > 1e-12 * t.Tu:
         raise ScenarioError(f"plant.encoder.dropout_start: a dropout needs timing.Ty = "
                             f"timing.Tu (it counts samples of Tu), got Ty = {t.Ty:g} s")
+    sides = sc.plant.sides()
+    for n, side in zip((1, 2), sides):
+        if side.breakaway < side.coulomb:
+            raise ScenarioError(
+                f"plant.side{n}.breakaway: {side.breakaway:g} N m is below the side's Coulomb "
+                f"friction {side.coulomb:g} N m (static friction is at least the sliding one)")
+    cog = sc.plant.actuator.cogging
+    if cog.amplitude > 0 and cog.periods_per_rev == 0:
+        raise ScenarioError(f"plant.actuator.cogging.periods_per_rev: 0 with amplitude "
+                            f"{cog.amplitude:g} N m (expected the cogging periods per "
+                            f"revolution, e.g. 24)")
     if sc.plant.kind == "bench":
-        omega = math.sqrt(sc.plant.coupling.stiffness * 4.0 / sc.plant.J)
+        omega = math.sqrt(sc.plant.coupling.stiffness * (1.0 / sides[0].J + 1.0 / sides[1].J))
         if omega * physics_dt >= 2.0:
             raise ScenarioError(
                 f"plant.coupling.stiffness: {sc.plant.coupling.stiffness:g} N m/rad gives "

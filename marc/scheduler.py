@@ -48,10 +48,11 @@ TORQUE_BOUND = 1e9
 plant saturates any finite command at its limit, so this only catches a controller that
 has blown up."""
 
-SIGNALS = ("theta_d", "omega_d", "alpha_d", "y", "theta1", "theta2", "u", "u_ff", "u_fb")
+SIGNALS = ("theta_d", "omega_d", "alpha_d", "y", "theta1", "theta2", "coupling_torque", "u",
+           "u_ff", "u_fb")
 """Signals of a chunk, each an array of shape (n,): reference [rad, rad/s, rad/s^2],
-encoder [rad], true angles of motor 1 and 2 [rad], applied, feedforward and feedback
-torque [N m]."""
+encoder [rad], true angles of motor 1 and 2 [rad], the coupling's torque on motor 2's side
+[N m], applied, feedforward and feedback torque [N m]."""
 
 
 class Divergence(RuntimeError):
@@ -94,6 +95,10 @@ class RunStats:
         How often the sample, the feedforward frame and the estimator fired.
     sum_sq_error : float
         Sum of (theta_d - theta1)^2 over the ticks [rad^2].
+    settled_ticks : int
+        Ticks from ``settle_tick`` on (the settled window).
+    settled_sum_sq_error : float
+        Sum of (theta_d - theta1)^2 over the settled window [rad^2].
     max_abs_error : float
         Largest |theta_d - theta1| at the ticks [rad].
     intersample_max_abs_error : float
@@ -109,6 +114,8 @@ class RunStats:
     frames: int = 0
     estimates: int = 0
     sum_sq_error: float = 0.0
+    settled_ticks: int = 0
+    settled_sum_sq_error: float = 0.0
     max_abs_error: float = 0.0
     intersample_max_abs_error: float = math.nan
     saturated_ticks: int = 0
@@ -118,6 +125,12 @@ class RunStats:
     def rmsd(self) -> float:
         """Root-mean-square tracking error theta_d - theta1 [rad]."""
         return math.sqrt(self.sum_sq_error / self.ticks) if self.ticks else math.nan
+
+    @property
+    def settled_rmsd(self) -> float:
+        """Root-mean-square tracking error over the settled window [rad] (NaN if empty)."""
+        return (math.sqrt(self.settled_sum_sq_error / self.settled_ticks)
+                if self.settled_ticks else math.nan)
 
 
 class Sink(Protocol):
@@ -130,7 +143,7 @@ class Sink(Protocol):
 
 def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, n_ticks: int,
              sinks: tuple[Sink, ...] = (), chunk_ticks: int = CHUNK_TICKS,
-             record_substeps: bool = False) -> RunStats:
+             record_substeps: bool = False, settle_tick: int = 0) -> RunStats:
     """Run one controller against one plant in the multirate loop.
 
     The plant is reset to rest at theta_d(0); the controller is reset.
@@ -154,6 +167,8 @@ def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, 
     record_substeps : bool
         Also record motor 1's angle after every physics substep (chunk key
         ``theta1_substeps``, shape (n, substeps)) and measure the inter-sample error.
+    settle_tick : int
+        First tick of the settled window of :attr:`RunStats.settled_rmsd`.
 
     Returns
     -------
@@ -187,8 +202,9 @@ def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, 
     substeps = plant.substep_theta
     b_sub = [0.0] * (chunk_ticks * ns) if record_substeps else None
     # Buffers reused for every chunk (lists: item stores are cheaper than ndarray stores).
-    buf = {name: [0.0] * chunk_ticks for name in ("y", "theta1", "theta2", "u", "u_ff", "u_fb")}
-    b_y, b_th1, b_th2 = buf["y"], buf["theta1"], buf["theta2"]
+    buf = {name: [0.0] * chunk_ticks
+           for name in ("y", "theta1", "theta2", "coupling_torque", "u", "u_ff", "u_fb")}
+    b_y, b_th1, b_th2, b_tc = buf["y"], buf["theta1"], buf["theta2"], buf["coupling_torque"]
     b_u, b_uff, b_ufb = buf["u"], buf["u_ff"], buf["u_fb"]
     y = 0.0
     t_start = time.perf_counter()
@@ -205,9 +221,9 @@ def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, 
                 k = k0 + j
                 fresh = k % ny == 0
                 if fresh:                                                     # 1. sample
-                    y, th1, th2 = sample()
+                    y, th1, th2, tc = sample()
                 else:
-                    th1, th2 = angles()
+                    th1, th2, tc = angles()
                 if estimate is not None and k % n_rls == 0:                   # 2. estimator
                     estimate(th_d[j], om_d[j], al_d[j])        # index j is tick k - lb
                     events.append((k, *record()))
@@ -218,7 +234,7 @@ def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, 
                 if not -bound < th1 < bound:
                     raise Divergence(f"t = {k * Tu:.4f} s: theta1 = {th1!r} rad is beyond "
                                      f"+-{bound:g} rad (the loop is unstable)")
-                b_y[j], b_th1[j], b_th2[j] = y, th1, th2
+                b_y[j], b_th1[j], b_th2[j], b_tc[j] = y, th1, th2, tc
                 u = update(jf, y, th_d[i], fresh)                             # 4. feedback
                 if not -TORQUE_BOUND < u < TORQUE_BOUND:
                     raise Divergence(f"t = {k * Tu:.4f} s: torque command u = {u!r} N m is "
@@ -250,6 +266,9 @@ def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, 
                 stats.frames = -(-stats.ticks // nr)
                 stats.estimates = -(-stats.ticks // n_rls) if estimate is not None else 0
                 stats.sum_sq_error += float(err @ err)
+                settled = err[max(settle_tick - k0, 0):]
+                stats.settled_ticks += len(settled)
+                stats.settled_sum_sq_error += float(settled @ settled)
                 stats.max_abs_error = max(stats.max_abs_error, float(np.max(np.abs(err))))
                 stats.saturated_ticks += int(np.count_nonzero(
                     np.abs(chunk["u"]) >= plant.u_max * (1.0 - 1e-12)))

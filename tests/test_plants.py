@@ -21,7 +21,7 @@ def test_ideal_plant_matches_converged_solution_with_held_torque():
     """Eq. 2 with the torque held over each Tu: RK4 at Tu/4 within 1e-9 rad of DOP853 at
     rtol 1e-13 (the converged reference), over 1 s of piecewise-constant random torque."""
     J, D, U, Tu = 20e-4, 10e-3, 10e-2, 4e-4
-    plant = IdealPlant(PlantConfig(kind="ideal", J=J, D=D, U=U, encoder=NO_ENCODER), Tu)
+    plant = IdealPlant(PlantConfig(kind="ideal", J=J, D=D, U=U, coulomb=0.0, encoder=NO_ENCODER), Tu)
     plant.reset(0.2)
     rng = np.random.default_rng(3)
     torques = rng.uniform(-0.3, 0.3, 2500)

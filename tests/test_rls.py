@@ -33,7 +33,7 @@ def test_triangular_regressor_is_consistent_with_eq2():
     """Samples of an exact eq. 2 motion with held torque: phi^T [J, D, U] = filtered u."""
     J, D, U, T = 20e-4, 10e-3, 10e-2, 4e-4
     from marc.scenario import Encoder, PlantConfig
-    plant = IdealPlant(PlantConfig(kind="ideal", encoder=Encoder(0, 0.0)), T)
+    plant = IdealPlant(PlantConfig(kind="ideal", coulomb=0.0, encoder=Encoder(0, 0.0)), T)
     plant.reset(0.4)
     reg = TriangularRegressor(25, T)
     worst = 0.0

@@ -1,0 +1,216 @@
+"""The bench as the hardware (issue 10): friction law, two unequal sides, actuator and
+computer effects, on the MuJoCo bench and on the rigid ideal plant.
+
+Oracles: the configured friction curve itself (measured on the compiled model by a slow
+ramp and by a velocity loop), solve_ivp on the sliding phase, the two-inertia formula for
+the coupling mode, and first-order closed forms for the current loop."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import mujoco
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from conftest import make_scenario, table2_pid
+from marc.plant import BenchPlant, IdealPlant
+from marc.runner import run
+from marc.scenario import (Actuator, Cogging, Coupling, Encoder, PlantConfig, ScenarioError,
+                           Side, Timing)
+from marc.scheduler import simulate
+from marc.trajectory import SCurve
+
+TU = 4e-4
+NO_ENCODER = Encoder(counts_per_rev=0, noise=0.0)
+FC, FS, VS, D = 0.02, 0.03, 0.05, 10e-3
+# A nearly weightless disc so that the only torques at play are the command and friction.
+FRICTION = PlantConfig(J=20e-4, D=D, U=1e-6, coulomb=FC, breakaway=FS, stribeck_velocity=VS,
+                       encoder=NO_ENCODER)
+PLANTS = [BenchPlant, IdealPlant]
+
+
+def curve(v: float) -> float:
+    """The configured friction torque at a steady velocity v > 0 [N m]."""
+    return FC + (FS - FC) * math.exp(-(v / VS) ** 2) + D * v
+
+
+def velocity(plant) -> float:
+    return float(plant.data.qvel[0]) if isinstance(plant, BenchPlant) else plant.omega
+
+
+@pytest.mark.parametrize("Plant", PLANTS)
+def test_a_slow_torque_ramp_breaks_away_at_the_static_level(Plant):
+    """0.01 N m/s from rest: no motion before the breakaway level, motion within 2 % of it."""
+    plant = Plant(FRICTION, TU)
+    plant.reset(0.0)
+    rate = 0.01
+    for k in range(int(2 * FS / rate / TU)):
+        u = rate * k * TU
+        plant.step(u)
+        if abs(plant.angles()[0]) > 1e-7:
+            break
+    assert u == pytest.approx(FS, rel=0.02)
+    assert u >= FS * (1 - 1e-9)              # it held all the way up to the level
+
+
+@pytest.mark.parametrize("Plant", PLANTS)
+@pytest.mark.parametrize("v_target", [0.01, 0.05, 0.1, 0.5, 2.0])
+def test_steady_friction_torque_follows_the_stribeck_curve(Plant, v_target):
+    """A stiff velocity loop holds v; the mean torque over the last second equals the
+    configured curve at the measured velocity within 2 % (Stribeck dip included)."""
+    plant = Plant(FRICTION, TU)
+    plant.reset(0.0)
+    torques, speeds = [], []
+    for k in range(int(2.5 / TU)):
+        v = velocity(plant)
+        u = plant.step(5.0 * (v_target - v) + FS)
+        if k * TU > 1.5:
+            torques.append(u)
+            speeds.append(velocity(plant))
+    v = float(np.mean(speeds))
+    assert v == pytest.approx(v_target, rel=0.05)
+    assert float(np.mean(torques)) == pytest.approx(curve(v), rel=0.02)
+
+
+@pytest.mark.parametrize("Plant", PLANTS)
+def test_a_static_load_below_breakaway_does_not_creep(Plant):
+    """Gravity at 0.5 rad plus a push, 0.035 N m in all, against a 0.04 N m breakaway with
+    0.02 N m Coulomb: not a nanoradian in 2 s. Above breakaway it moves."""
+    cfg = dataclasses.replace(FRICTION, U=0.1, coulomb=0.02, breakaway=0.04)
+    plant = Plant(cfg, TU)
+    push = 0.035 - 0.1 * math.sin(0.5)
+    plant.reset(0.5)
+    for _ in range(int(2.0 / TU)):
+        plant.step(-push)
+    assert abs(plant.angles()[0] - 0.5) < 1e-9
+    plant.reset(0.5)
+    for _ in range(int(0.5 / TU)):
+        plant.step(-push - 0.01)
+    assert plant.angles()[0] < 0.5 - 1e-3
+
+
+def test_ideal_plant_sliding_phase_matches_a_converged_ode_solution():
+    """While the velocity stays positive the stick-slip integration is plain RK4 of
+    J theta'' = u - D theta' - U sin(theta) - F(theta'): within 1e-9 rad of DOP853."""
+    cfg = dataclasses.replace(FRICTION, U=0.1)
+    plant = IdealPlant(cfg, TU)
+    plant.reset(0.2)
+    u = 0.2
+    x = np.array([0.2, 0.0])
+    rhs = lambda t, s: [s[1], (u - 0.1 * math.sin(s[0]) - curve(s[1])) / 20e-4]  # noqa: E731
+    worst = 0.0
+    for k in range(1250):                    # 0.5 s
+        plant.step(u)
+        if k == 0:
+            x = np.array([plant.theta, plant.omega])          # past the breakaway step
+            continue
+        x = solve_ivp(rhs, (0.0, TU), x, method="DOP853", rtol=1e-13, atol=1e-15).y[:, -1]
+        worst = max(worst, abs(plant.theta - x[0]))
+    assert plant.omega > 0.5
+    assert worst < 1e-9
+
+
+def test_ideal_plant_with_friction_differs_from_without():
+    """--plant ideal keeps the scenario's friction: the PID error grows with it."""
+    errors = []
+    for coulomb in (0.0, 0.03):
+        sc = make_scenario(duration=2.0, plant={"kind": "ideal", "coulomb": coulomb})
+        errors.append(run(sc)["controllers"]["PID"]["rmsd"])
+    assert errors[1] > 1.2 * errors[0]
+
+
+def test_coupling_mode_is_the_two_inertia_frequency_of_the_compiled_model():
+    """f = sqrt(k (1/J1 + 1/J2)) / (2 pi) with each side's J, within 0.5 % (the gravity
+    stiffness U/J is the only difference); 112.5 Hz for table3_bench's J = 64e-4."""
+    for sides, k in (((Side(J=30e-4), Side(J=80e-4)), 800.0), ((Side(), Side()), 2000.0)):
+        cfg = PlantConfig(J=64e-4, side1=sides[0], side2=sides[1], coupling=Coupling(k, 0.05))
+        J1, J2 = (s.J for s in cfg.sides())
+        want = math.sqrt(k * (1 / J1 + 1 / J2)) / (2 * math.pi)
+        assert BenchPlant(cfg, TU).coupling_frequency == pytest.approx(want, rel=5e-3)
+    assert BenchPlant(PlantConfig(J=64e-4), TU).coupling_frequency == pytest.approx(112.5, abs=0.1)
+    assert IdealPlant(PlantConfig(), TU).coupling_frequency is None
+
+
+def test_sides_take_their_own_values_and_shares_of_the_totals():
+    cfg = PlantConfig(J=40e-4, D=0.02, U=0.1, coulomb=0.02, breakaway=0.03, motor1_share=0.6,
+                      side2=Side(U=0.08, breakaway=0.05, torque_gain=0.9))
+    s1, s2 = cfg.sides()
+    assert (s1.J, s1.D, s1.U, s1.coulomb, s1.breakaway) == pytest.approx(
+        (24e-4, 0.012, 0.06, 0.012, 0.018))
+    assert (s2.J, s2.U, s2.breakaway, s2.torque_gain) == pytest.approx((16e-4, 0.08, 0.05, 0.9))
+    p = BenchPlant(cfg, TU).params
+    assert (p.J, p.U, p.coulomb, p.breakaway) == pytest.approx(
+        (40e-4, 0.14, 0.02, 0.068), rel=1e-9)
+
+
+def test_breakaway_below_coulomb_is_refused_at_load():
+    with pytest.raises(ScenarioError, match=r"^plant\.side2\.breakaway: 0\.005 N m is below"):
+        make_scenario(plant={"coulomb": 0.02, "side2": {"breakaway": 0.005}})
+
+
+@pytest.mark.parametrize("Plant", PLANTS)
+def test_torque_gains_scale_each_motor(Plant):
+    """From rest, frictionless and weightless: the two equal sides' mean velocity after Tu
+    is (g1 + g2) / 2 u / J Tu (on the bench the sides also twist)."""
+    cfg = dataclasses.replace(FRICTION, coulomb=0.0, breakaway=None, D=0.0,
+                              side1=Side(torque_gain=1.1), side2=Side(torque_gain=0.7),
+                              coupling=Coupling(1e5, 1.0), substeps=8)
+    plant = Plant(cfg, TU)
+    plant.reset(0.0)
+    plant.step(0.1)
+    if isinstance(plant, BenchPlant):
+        mean_velocity = plant.data.qvel[0] + 0.5 * plant.data.qvel[1]
+    else:
+        mean_velocity = plant.omega
+    assert mean_velocity == pytest.approx(0.5 * (1.1 + 0.7) * 0.1 / 20e-4 * TU, rel=1e-6)
+
+
+@pytest.mark.parametrize("Plant", PLANTS)
+def test_computation_delay_applies_each_command_one_tick_later(Plant):
+    cfg = dataclasses.replace(FRICTION, actuator=Actuator(delay_samples=1))
+    plant = Plant(cfg, TU)
+    plant.reset(0.0)
+    assert [plant.step(u) for u in (0.5, -0.2, 0.1)] == [0.0, 0.5, -0.2]
+
+
+def test_current_loop_is_a_first_order_lag_of_the_configured_bandwidth():
+    """Bench: motor torque after a command step is g u (1 - exp(-t / tau)), tau = 1/(2 pi f)."""
+    hz = 300.0
+    cfg = dataclasses.replace(FRICTION, actuator=Actuator(current_loop_hz=hz))
+    plant = BenchPlant(cfg, TU)
+    plant.reset(0.0)
+    tau = 1.0 / (2 * math.pi * hz)
+    for k in range(1, 6):
+        plant.step(1.0)
+        t = k * TU
+        assert plant.data.act == pytest.approx([0.5 * (1 - math.exp(-t / tau))] * 2, rel=1e-9)
+
+
+def test_bench_and_ideal_agree_with_every_effect_and_a_stiff_coupling():
+    """Equal, stiffly coupled sides: the bench is the rigid ideal plant; with friction
+    (Stribeck), gains, delay, a current loop and cogging on, the PID runs agree within
+    2 % of the error (the friction implementations differ: a MuJoCo constraint against
+    stick-slip RK4)."""
+    cfg = PlantConfig(J=40e-4, coulomb=0.03, breakaway=0.04, encoder=NO_ENCODER,
+                      coupling=Coupling(2e4, 1.0), substeps=8,
+                      side1=Side(torque_gain=0.95), side2=Side(torque_gain=0.95),
+                      actuator=Actuator(delay_samples=1, current_loop_hz=500.0,
+                                        cogging=Cogging(0.005, 24)))
+    timing = Timing()
+    stats = [simulate(P(cfg, TU), table2_pid(), SCurve(), timing, 5000) for P in PLANTS]
+    assert stats[0].rmsd == pytest.approx(stats[1].rmsd, rel=0.02)
+    assert stats[0].max_abs_error == pytest.approx(stats[1].max_abs_error, rel=0.05)
+
+
+def test_cogging_is_a_generalized_force_of_both_motors():
+    cfg = dataclasses.replace(FRICTION, coulomb=0.0, breakaway=None,
+                              actuator=Actuator(cogging=Cogging(0.01, 24)))
+    plant = BenchPlant(cfg, TU)
+    plant.reset(0.1)
+    want = -0.01 * math.sin(24 * 0.1)
+    assert plant.data.qfrc_applied == pytest.approx([2 * want, want], rel=1e-12)
+    with pytest.raises(ScenarioError, match="periods_per_rev"):
+        make_scenario(plant={"actuator": {"cogging": {"amplitude": 0.01}}})
