@@ -44,9 +44,9 @@ _UNITS = {"theta_d": ("rad", "desired angle"), "omega_d": ("rad/s", "desired vel
           "theta1": ("rad", "true angle of motor 1"), "theta2": ("rad", "true angle of motor 2"),
           "error": ("rad", "tracking error theta_d - theta1"),
           "twist": ("rad", "coupling twist theta2 - theta1"),
-          "coupling_torque": ("N m", "torque of the coupling on motor 2's side, "
+          "coupling_torque": ("N m", "torque the coupling exerts on motor 1's side, "
                                      "k twist + c twist'"),
-          "u": ("N m", "applied total torque (after limits)"),
+          "u": ("N m", "total torque command applied (after the limit and the computation delay)"),
           "u_ff": ("N m", "feedforward torque"), "u_fb": ("N m", "feedback torque"),
           "J": ("kg m^2", "RLS estimate of the inertia"),
           "D": ("N m s/rad", "RLS estimate of the damping"),

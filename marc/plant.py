@@ -495,8 +495,8 @@ class BenchPlant:
 
     def angles(self) -> tuple[float, float, float]:
         """True absolute angles of motor 1 and motor 2 [rad] and the coupling torque
-        k (theta2 - theta1) + c (theta2' - theta1') [N m] that motor 1's side exerts on
-        motor 2's."""
+        k (theta2 - theta1) + c (theta2' - theta1') [N m] that the coupling exerts on motor
+        1's side (motor 2's side receives its negative)."""
         q = self._qpos
         theta1, twist = q.item(0), q.item(1)
         return theta1, theta1 + twist, self._k_c * twist + self._c_c * self._qvel.item(1)

@@ -321,8 +321,9 @@ class EstimatorConfig:
                         "s", "positive", 0.01)
     pe_window: int = _spec("W of the PE matrix (eq. 8), in RLS samples", "", "positive", 100)
     kappa_min: float | None = _spec(
-        "threshold on the smallest eigenvalue of the PE matrix (eq. 8); null: 1e-3 for J, D, "
-        "U and 1e-5 with friction (the fourth regressor is less excited)", "", "nonnegative",
+        "an update needs kappa, the smallest eigenvalue of the PE matrix (eq. 8), above this; "
+        "null: 0 for J, D, U (the paper's kappa > 0) and 1e-5 with friction (the fourth "
+        "regressor is less excited)", "", "nonnegative",
         None)
     lambda_Fc: float = _spec("forgetting factor of Fc (per_parameter, friction only)", "",
                              "factor", 0.950)
@@ -331,6 +332,11 @@ class EstimatorConfig:
     Fc_max: float = _spec("projection bound of Fc (friction only)", "N m", "positive", 0.1)
     friction_velocity: float = _spec("v_s of the smoothed sign tanh(v / v_s) in the friction "
                                      "regressor and feedforward", "rad/s", "positive", 0.05)
+    max_rate: float | None = _spec(
+        "start-up remedy (beyond the paper): the model the feedforward uses follows the RLS "
+        "estimate at most this fast, as a fraction of each parameter's initial value per "
+        "second; the RLS itself is untouched (null: the estimate is used at once, eq. 12)",
+        "1/s", "positive", None)
     theta_min: float = _spec("gate (18): theta_d above this", "rad", default=0.1)
     omega_min: float = _spec("gate (18): |theta_d'| above this", "rad/s", "nonnegative", 0.5)
     alpha_min: float = _spec("gate (18): |theta_d''| above this", "rad/s^2", "nonnegative", 1.0)

@@ -10,6 +10,9 @@
 #                1.6 s; the default per-parameter settings track slowly (J -17 % at 6 s)
 #   dropout      20 ms of frozen encoder at 1.5 s: a 60 mrad error for every controller
 #   dwell        1 s rest at each end: 24 % of RLS periods update instead of 51 %, no drift
+# The adaptive controllers here keep the stricter PE threshold kappa_min = 1e-3 (marc's
+# default before it followed the paper's kappa > 0): with kappa > 0 the 12-bit noisy encoder
+# lets the noise into the RLS and I-adaptive ends 2.2x worse than PID (measured), against 0.35x.
 # MCAP (per variant): 16 channels (4 per controller, 2 more per adaptive one) x 15000 messages.
 name: faults
 description: Encoder noise and quantization, torque saturation, load change, encoder dropout, dwell.
@@ -25,8 +28,8 @@ plant:
 nominal: {J: 20e-4, D: 10e-3, U: 10e-2}
 controllers:
   - {name: PID, kind: pid}
-  - {name: I-adaptive, kind: marc, algorithm: 1, adaptive: true}
-  - {name: I-adaptive-fast, kind: marc, algorithm: 1, adaptive: true, estimator: {forgetting: scalar, lambda_scalar: 0.98}}
+  - {name: I-adaptive, kind: marc, algorithm: 1, adaptive: true, estimator: {kappa_min: 1e-3}}
+  - {name: I-adaptive-fast, kind: marc, algorithm: 1, adaptive: true, estimator: {forgetting: scalar, lambda_scalar: 0.98, kappa_min: 1e-3}}
 variants:
   - {name: none, set: {}}
   - {name: encoder, set: {plant.encoder.counts_per_rev: 4096, plant.encoder.noise: 5e-5}}
@@ -41,7 +44,7 @@ expect:
   - {metric: I-adaptive.estimate_error.J, variant: encoder, max: -0.5, why: "12-bit quantization biases J strongly down"}
   - {metric: PID.saturation_share, variant: saturation, min: 0.05, why: "the motors saturate"}
   - {metric: I-adaptive.max_abs_error, variant: saturation, max: 0.02, why: "anti-windup: no runaway"}
-  - {metric: I-adaptive-fast.recovery_time, variant: load_change, max: 3.0, why: "re-converges after the jump"}
+  - {metric: I-adaptive-fast.recovery_time, variant: load_change, max: 2.0, why: "J and U back within 5 % of the new truth within 2 s (issue 10): scalar forgetting, lambda 0.98"}
   - {metric: I-adaptive-fast.estimate_error.J, variant: load_change, abs: true, max: 0.05}
   - {metric: I-adaptive.estimate_error.J, variant: load_change, max: -0.05, why: "per-parameter forgetting with the default inflation is slow to track a jump"}
   - {metric: PID.max_abs_error, variant: dropout, min: 0.03, why: "a frozen encoder costs tens of mrad"}

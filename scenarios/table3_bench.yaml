@@ -1,5 +1,5 @@
 # Paper section 5 / Table 3 analogue on the MuJoCo bench: Coulomb friction 0.006 N m, the
-# 201 Hz coupling, a 17-bit encoder, and a true plant off the nominal model the controllers
+# coupling (800 N m/rad: a 112.5 Hz mode with this J), a 17-bit encoder, and a true plant off the nominal model the controllers
 # are designed on (Table 2): J 3.2x, D 1.5x, U 1.2x. The true plant was chosen so that the
 # RMSD ratios to PID come close to the paper's hardware Table 3:
 #

@@ -214,3 +214,68 @@ def test_cogging_is_a_generalized_force_of_both_motors():
     assert plant.data.qfrc_applied == pytest.approx([2 * want, want], rel=1e-12)
     with pytest.raises(ScenarioError, match="periods_per_rev"):
         make_scenario(plant={"actuator": {"cogging": {"amplitude": 0.01}}})
+
+
+@pytest.fixture(scope="module")
+def paper_hardware(tmp_path_factory):
+    """scenarios/paper_hardware.yaml run once with its log."""
+    from conftest import REPO
+    from marc.log import read_log
+    from marc.scenario import load
+    out = tmp_path_factory.mktemp("paper_hardware")
+    scenario = load(REPO / "scenarios" / "paper_hardware.yaml")
+    summary = run(scenario, out)
+    return scenario, summary, read_log(out / "run.mcap")
+
+
+def test_paper_hardware_coupling_torque_is_the_two_inertia_balance(paper_hardware):
+    """Side 1 of a two-inertia drive: the coupling supplies what motor 1's torque does not,
+    tau_c = J1 theta1'' + D1 theta1' + U1 sin(theta1) + F1(theta1') + cogging - g1 u / 2
+    (u through the 1 kHz current loop). From the logged true angle and command, while
+    moving (|theta1'| > 0.2 rad/s: stuck friction is not a function of the motion), the
+    RMS of this hand calculation and of the logged coupling torque agree within 10 %, and
+    the twist is non-zero."""
+    scenario, summary, log = paper_hardware
+    s1, _ = scenario.plant.sides()
+    act = scenario.plant.actuator
+    for name in ("PID", "I-adaptive"):
+        rec = log[name]
+        th, u, tc = rec["theta1"], rec["u"], rec["coupling_torque"]
+        om = np.gradient(th, TU)
+        al = np.gradient(om, TU)
+        lag = math.exp(-TU * 2 * math.pi * act.current_loop_hz)
+        motor = np.zeros_like(u)                  # the current loop's torque at each sample
+        for k in range(1, len(u)):
+            motor[k] = u[k - 1] + (motor[k - 1] - u[k - 1]) * lag
+        friction = np.sign(om) * (s1.coulomb + (s1.breakaway - s1.coulomb)
+                                  * np.exp(-(om / s1.stribeck_velocity) ** 2))
+        cogging = act.cogging.amplitude * np.sin(act.cogging.periods_per_rev * th)
+        hand = (s1.J * al + s1.D * om + s1.U * np.sin(th) + friction + cogging
+                - s1.torque_gain * 0.5 * motor)
+        moving = np.abs(om) > 0.2
+        rms = lambda x: float(np.sqrt(np.mean(x[moving] ** 2)))  # noqa: E731
+        assert rms(tc) > 1e-3
+        assert rms(hand) == pytest.approx(rms(tc), rel=0.10)
+        assert rms(hand - tc) < 0.10 * rms(tc)
+        assert summary["controllers"][name]["twist_rms"] > 1e-6
+        assert summary["controllers"][name]["coupling_torque_rms"] > 1e-3
+
+
+def test_paper_hardware_has_four_error_peaks_per_period_at_the_direction_changes(paper_hardware):
+    """Paper 5.2.2: four peaks of the error per period, with the moves: every prominent peak
+    of |e| (scipy.signal.find_peaks, prominence above a third of the largest) lies within
+    a move, starting at a direction change, and each 2 s period has four of them (for
+    I-adaptive the settled second period: in the first the estimate is still moving)."""
+    from scipy.signal import find_peaks
+    scenario, summary, log = paper_hardware
+    tr = scenario.trajectory
+    period = 2 * (tr.move_time + tr.dwell)
+    for name in ("PID", "I-adaptive"):
+        e = np.abs(log[name]["error"])
+        t = log[name]["t"]
+        peaks, _ = find_peaks(e, prominence=e.max() / 3, distance=int(0.1 / TU))
+        phase = np.mod(t[peaks], period / 2)
+        assert np.all(phase < tr.move_time + 0.05), (name, t[peaks])
+        counts = np.bincount((t[peaks] // period).astype(int), minlength=2)
+        want = [4, 4] if name == "PID" else [counts[0], 4]
+        assert list(counts) == want, (name, t[peaks])

@@ -10,9 +10,10 @@ __all__ = ["Controller", "Pid", "PidController", "MarcController", "pid_gains",
            "build_controller", "rls_config"]
 
 
-KAPPA_MIN_DEFAULT = {3: 1e-3, 4: 1e-5}
-"""Default PE threshold by number of parameters: kappa of the 4x4 PE matrix along the
-paper's trajectory has its median near 2e-4 where the 3x3 one has 2e-3 (measured)."""
+KAPPA_MIN_DEFAULT = {3: 0.0, 4: 1e-5}
+"""Default PE threshold by number of parameters: the paper's kappa > 0 (eq. 8) for J, D, U;
+for the friction extension's 4x4 PE matrix (median kappa near 2e-4 along the paper's
+trajectory, where the 3x3 one has 2e-3; measured) 1e-5, without which Fc drifts."""
 
 
 def rls_config(est, friction: bool = False) -> RlsConfig:
@@ -73,6 +74,8 @@ def build_controller(cfg, nominal, timing, u_max: float) -> Controller:
             regressor = TriangularRegressor(round(est.span / timing.Ty), timing.Ty,
                                             est.friction_velocity if cfg.friction else 0.0,
                                             max(1, round(2e-3 / timing.Ty)))
+        max_step = (None if not cfg.adaptive or cfg.estimator.max_rate is None
+                    else cfg.estimator.max_rate * timing.T_rls)
         return MarcController(cfg.name, cfg.algorithm, pid, model, timing.Tu,
-                              cfg.mnc_second_sample, rls, regressor)
+                              cfg.mnc_second_sample, rls, regressor, max_step)
     raise ValueError(f"unknown controller kind {cfg.kind!r}")  # the schema rejects it first

@@ -59,13 +59,18 @@ class MarcController(Controller):
         Estimator; adaptive when given.
     regressor : TriangularRegressor, optional
         Builds the RLS regressor; required with ``rls``.
+    max_step : float, optional
+        Start-up remedy: at each estimator call the feedforward model moves toward the RLS
+        estimate by at most this fraction of each parameter's initial value (Fc: of 1 % of
+        its projection range); None uses the estimate at once (eq. 12).
     """
 
     uses_frame = True
 
     def __init__(self, name: str, algorithm: int, pid: Pid, model: tuple[float, float, float],
                  Tu: float, mnc_second_sample: int = 2, rls: ConditionalRls | None = None,
-                 regressor: TriangularRegressor | None = None) -> None:
+                 regressor: TriangularRegressor | None = None,
+                 max_step: float | None = None) -> None:
         super().__init__(name)
         if algorithm not in (1, 2):
             raise ValueError(f"algorithm must be 1 or 2, not {algorithm!r}")
@@ -84,6 +89,10 @@ class MarcController(Controller):
         self.ptc = LiftedPtc()
         self.u_max = pid.u_max
         self._push = regressor.push if regressor is not None else None
+        self._max_delta = None
+        if max_step is not None and rls is not None:
+            self._max_delta = [max_step * (abs(v) if v else 0.01 * (hi - lo))
+                               for v, lo, hi in zip(rls.initial, rls.cfg.lower, rls.cfg.upper)]
         self.reset()
 
     def reset(self) -> None:
@@ -95,7 +104,9 @@ class MarcController(Controller):
         if self.rls is not None:
             self.rls.reset()
             self.regressor.reset()
-            self._take_estimate()
+            self.J, self.D, self.U = self.rls.estimate[:3]        # the initial estimate
+            if self.friction:
+                self.Fc = self.rls.estimate[3]
         self._rediscretize()
         self._uff = [0.0, 0.0]
         self._ufc = [0.0, 0.0]
@@ -110,11 +121,17 @@ class MarcController(Controller):
         else:
             self._linearized = LinearizedZoh(self.J, self.D, self.U, self.Tu)
 
-    def _take_estimate(self) -> None:
+    def _take_estimate(self) -> bool:
+        """Feedforward model from the RLS estimate (rate-limited with ``max_step``); whether
+        it changed."""
         est = self.rls.estimate
-        self.J, self.D, self.U = est[0], est[1], est[2]
-        if self.friction:
-            self.Fc = est[3]
+        if self._max_delta is not None:
+            model = [self.J, self.D, self.U, self.Fc][:len(est)]
+            est = [m + max(-b, min(b, e - m)) for m, e, b in zip(model, est, self._max_delta)]
+        new = (est[0], est[1], est[2], est[3] if self.friction else 0.0)
+        changed = new != (self.J, self.D, self.U, self.Fc)
+        self.J, self.D, self.U, self.Fc = new
+        return changed
 
     @property
     def estimates(self) -> dict[str, float] | None:
@@ -163,8 +180,8 @@ class MarcController(Controller):
             self.rls.kappa, self.rls.gate, self.rls.updated = 0.0, False, False
             return
         *phi, u = self.regressor.regress()
-        if self.rls.update(tuple(phi), u, theta_d, omega_d, alpha_d):
-            self._take_estimate()
+        updated = self.rls.update(tuple(phi), u, theta_d, omega_d, alpha_d)
+        if (updated or self._max_delta is not None) and self._take_estimate():
             self._rediscretize()                                              # eq. 12
 
     def update(self, j: int, y: float, theta_d: float, fresh: bool) -> float:
