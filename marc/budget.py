@@ -6,8 +6,10 @@ D, U and trajectory), each effect is turned on alone at the scenario's value, th
 them together. For every case the RMSD and mean reversal peak of the chosen controllers are
 measured, and each effect's share of the error is its increase of the mean square error
 over the baseline divided by the increase with every effect on,
-``(rmsd_effect^2 - rmsd_none^2) / (rmsd_all^2 - rmsd_none^2)``: shares add up to 1 when the
-effects do not interact.
+``(rmsd_effect^2 - rmsd_none^2) / (rmsd_all^2 - rmsd_none^2)`` (shares add up to 1 when the
+effects do not interact), and its share of the mean reversal peak likewise, linearly,
+``(peak_effect - peak_none) / (peak_all - peak_none)``. The baseline's own row gives what is
+left with no effect at all: ``rmsd_none^2 / rmsd_all^2`` and ``peak_none / peak_all``.
 
 Usage::
 
@@ -37,7 +39,18 @@ STIFF = 2e4
 
 
 def baseline_plant(p: PlantConfig) -> PlantConfig:
-    """The plant with every effect of :data:`EFFECTS` off, its J, D, U and totals kept."""
+    """The plant with every effect of :data:`EFFECTS` off, its J, D, U and totals kept.
+
+    Parameters
+    ----------
+    p : PlantConfig
+        The full plant.
+
+    Returns
+    -------
+    PlantConfig
+        Rigid (:data:`STIFF`), frictionless, symmetric, exact encoder, instant actuator.
+    """
     return dataclasses.replace(
         p, coulomb=0.0, breakaway=None, motor1_share=0.5, side1=Side(), side2=Side(),
         coupling=Coupling(STIFF, p.coupling.damping),
@@ -92,7 +105,8 @@ def budget(scenario: Scenario, controllers: Sequence[str] = ("PID", "I-adaptive"
     -------
     dict
         ``{"scenario", "controllers", "cases": {case: {controller: {"rmsd",
-        "reversal_peak"}}}, "shares": {effect: {controller: share}}}``.
+        "reversal_peak"}}}, "shares": {case: {controller: {"rmsd", "reversal_peak"}}}}``
+        with the shares of the module docstring ("none": the baseline's).
     """
     chosen = tuple(c for c in scenario.controllers if c.name in controllers)
     if len(chosen) != len(controllers):
@@ -110,35 +124,61 @@ def budget(scenario: Scenario, controllers: Sequence[str] = ("PID", "I-adaptive"
         summary = run(sc)["controllers"]
         results[name] = {c: {"rmsd": summary[c]["rmsd"],
                              "reversal_peak": summary[c]["reversal_peak"]} for c in controllers}
-    shares = {}
-    for e in EFFECTS:
-        shares[e.name] = {}
-        for c in controllers:
-            r0, r1, ra = (results[k][c]["rmsd"] for k in ("none", e.name, "all"))
-            shares[e.name][c] = (r1**2 - r0**2) / (ra**2 - r0**2)
+    shares: dict[str, dict[str, dict[str, float]]] = {"none": {}}
+    for c in controllers:
+        r0, ra = results["none"][c]["rmsd"], results["all"][c]["rmsd"]
+        p0, pa = results["none"][c]["reversal_peak"], results["all"][c]["reversal_peak"]
+        shares["none"][c] = {"rmsd": r0**2 / ra**2, "reversal_peak": p0 / pa}
+        for e in EFFECTS:
+            r1, p1 = results[e.name][c]["rmsd"], results[e.name][c]["reversal_peak"]
+            shares.setdefault(e.name, {})[c] = {"rmsd": (r1**2 - r0**2) / (ra**2 - r0**2),
+                                               "reversal_peak": (p1 - p0) / (pa - p0)}
     return {"scenario": scenario.name, "controllers": list(controllers), "cases": results,
             "shares": shares}
 
 
 def format_budget(result: dict[str, Any]) -> str:
-    """The budget as a Markdown table: RMSD, share of the mean square error, reversal peak."""
+    """The budget as a Markdown table: RMSD and mean reversal peak with their shares.
+
+    Parameters
+    ----------
+    result : dict
+        As returned by :func:`budget`.
+
+    Returns
+    -------
+    str
+    """
     cs = result["controllers"]
-    head = " | ".join(f"{c} RMSD [mrad] | {c} share | {c} rev. peak [mrad]" for c in cs)
-    lines = [f"| case | {head} |", "|---" * (1 + 3 * len(cs)) + "|"]
+    head = " | ".join(f"{c} RMSD [mrad] | share | {c} rev. peak [mrad] | share" for c in cs)
+    lines = [f"| case | {head} |", "|---" * (1 + 4 * len(cs)) + "|"]
     for case, row in result["cases"].items():
         cells = []
         for c in cs:
             share = result["shares"].get(case, {}).get(c)
-            peak = row[c]["reversal_peak"]
             cells += [f"{1e3 * row[c]['rmsd']:.2f}",
-                      "" if share is None else f"{100 * share:.0f} %",
-                      "" if peak is None else f"{1e3 * peak:.2f}"]
+                      "" if share is None else f"{round(100 * share['rmsd']):d} %",
+                      f"{1e3 * row[c]['reversal_peak']:.2f}",
+                      "" if share is None else f"{round(100 * share['reversal_peak']):d} %"]
         lines.append(f"| {case} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
 def plot_budget(result: dict[str, Any], out: Path) -> list[Path]:
-    """Bar chart of each effect's RMSD and reversal peak per controller, PNG and SVG."""
+    """Bar chart of each effect's RMSD and reversal peak per controller, PNG and SVG.
+
+    Parameters
+    ----------
+    result : dict
+        As returned by :func:`budget`.
+    out : Path
+        Folder for ``budget.png`` and ``budget.svg``.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -158,8 +198,10 @@ def plot_budget(result: dict[str, Any], out: Path) -> list[Path]:
         ax.grid(axis="x", alpha=0.3)
     axes[0].set_yticks(y, cases)
     axes[0].invert_yaxis()
-    axes[0].legend(loc="lower right", fontsize=8)
     fig.suptitle(f"{result['scenario']}: each effect alone on a rigid, ideal bench", fontsize=10)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=len(cs), fontsize=8,
+               frameon=False)
     out.mkdir(parents=True, exist_ok=True)
     paths = [out / "budget.png", out / "budget.svg"]
     for p in paths:

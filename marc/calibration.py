@@ -52,14 +52,14 @@ class Parameter:
     name : str
         Label in the report.
     keys : tuple of (str, float)
-        Dotted scenario keys and the factor each receives times the value (e.g. breakaway
-        = 1.25 x coulomb), or a key with factor -1 and offset 1 handled by ``offset``.
+        Dotted scenario keys and the factor of the value each receives (e.g. breakaway
+        = 1.25 x coulomb).
     low, high : float
         Bounds of the value.
     unit : str
         SI unit.
     offset : tuple of (str, float)
-        Keys set to ``offset - value`` (the dwell that keeps a move every second).
+        Keys set to ``total - value`` (the dwell that keeps a move every second).
     """
 
     name: str
@@ -90,7 +90,18 @@ FREE = (
 
 
 def table3_numbers(summary: dict) -> dict[str, float]:
-    """The five Table 3 numbers of a run (NaN where a controller failed)."""
+    """The five Table 3 numbers of a run (NaN where a controller failed).
+
+    Parameters
+    ----------
+    summary : dict
+        A run summary with controllers PID, I, II, I-adaptive and II-adaptive.
+
+    Returns
+    -------
+    dict
+        The keys of :data:`TABLE3`: PID RMSD [rad] and the four RMSD ratios to it [-].
+    """
     c = summary["controllers"]
 
     def rmsd(name: str) -> float:

@@ -1,14 +1,18 @@
 """``marc compare``: every controller of a scenario on the bench and on the ideal model.
 
-Both runs use the same scenario (controllers, trajectory, seed, nominal model); only
-``plant.kind`` differs, so the difference is what compliance, Coulomb friction and
-quantization do to controllers designed on eq. 2. Writes ``DIR/bench/`` and ``DIR/ideal/``
-(each a normal run folder), ``DIR/compare.json``, ``DIR/compare.mcap`` with the
-bench-minus-ideal trace of every controller, and ``DIR/compare.png``.
+Both runs use the same scenario (controllers, trajectory, seed, nominal model, friction,
+actuator and encoder); only ``plant.kind`` differs, so the difference is what the bench's
+two bodies (coupling compliance, unequal sides) do to controllers designed on eq. 2. A
+third run, the ideal plant without friction (``DIR/ideal_frictionless/``), separates what
+friction does: ideal minus frictionless ideal. Writes ``DIR/bench/``, ``DIR/ideal/`` and
+``DIR/ideal_frictionless/`` (each a normal run folder), ``DIR/compare.json``,
+``DIR/compare.mcap`` with the bench-minus-ideal trace of every controller, and
+``DIR/compare.png``.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Any
 
@@ -34,8 +38,9 @@ def compare(scenario: Scenario, out_dir: str | Path) -> dict[str, Any]:
     -------
     dict
         ``{"scenario", "controllers": {NAME: {"bench": {...}, "ideal": {...},
-        "rmsd_difference", "max_abs_error_difference"}}, "plant_params": {...}}``, the
-        differences being bench minus ideal [rad].
+        "ideal_frictionless": {...}, "rmsd_difference", "max_abs_error_difference",
+        "friction_rmsd_difference"}}, "plant_params": {...}}``, the differences being bench
+        minus ideal and ideal minus frictionless ideal [rad].
 
     Raises
     ------
@@ -47,13 +52,18 @@ def compare(scenario: Scenario, out_dir: str | Path) -> dict[str, Any]:
                             "with --set (e.g. --set plant.coulomb=0.02)")
     out = Path(out_dir)
     runs = {kind: run(with_plant(scenario, kind), out / kind) for kind in ("bench", "ideal")}
-    logs = {kind: read_log(out / kind / "run.mcap") for kind in runs}
+    runs["ideal_frictionless"] = run(with_plant(_frictionless(scenario), "ideal"),
+                                     out / "ideal_frictionless")
+    logs = {kind: read_log(out / kind / "run.mcap") for kind in ("bench", "ideal")}
     table: dict[str, Any] = {}
     with McapLog(out / "compare.mcap", scenario.timing.Tu,
                  metadata={"scenario": scenario.name, "content": "bench minus ideal"}) as log:
         for name in runs["bench"]["controllers"]:
             b, i = runs["bench"]["controllers"][name], runs["ideal"]["controllers"][name]
-            entry: dict[str, Any] = {"bench": b, "ideal": i}
+            f = runs["ideal_frictionless"]["controllers"][name]
+            entry: dict[str, Any] = {"bench": b, "ideal": i, "ideal_frictionless": f}
+            if "error" not in i and "error" not in f:
+                entry["friction_rmsd_difference"] = i["rmsd"] - f["rmsd"]
             if "error" not in b and "error" not in i:
                 entry["rmsd_difference"] = b["rmsd"] - i["rmsd"]
                 entry["max_abs_error_difference"] = b["max_abs_error"] - i["max_abs_error"]
@@ -66,6 +76,15 @@ def compare(scenario: Scenario, out_dir: str | Path) -> dict[str, Any]:
     write_json_atomic(out / "compare.json", summary)
     plot_compare(runs["bench"], runs["ideal"], logs["bench"], logs["ideal"], out)
     return summary
+
+
+def _frictionless(scenario: Scenario) -> Scenario:
+    """The scenario with every side's Coulomb and breakaway friction at 0."""
+    p = scenario.plant
+    sides = {n: dataclasses.replace(getattr(p, n), coulomb=None, breakaway=None)
+             for n in ("side1", "side2")}
+    return dataclasses.replace(scenario, plant=dataclasses.replace(
+        p, coulomb=0.0, breakaway=None, **sides))
 
 
 def format_compare(summary: dict[str, Any]) -> str:
@@ -81,8 +100,11 @@ def format_compare(summary: dict[str, Any]) -> str:
     str
     """
     w = max(10, *(len(n) for n in summary["controllers"]))
-    lines = [f"scenario {summary['scenario']}: bench vs ideal (eq. 2); errors in rad",
+    lines = [f"scenario {summary['scenario']}: bench vs ideal (one rigid body with the same "
+             f"friction and actuator) and ideal without friction; errors in rad; difference = "
+             f"bench - ideal, friction = ideal - no friction",
              f"{'controller':<{w}} {'RMSD bench':>11} {'RMSD ideal':>11} {'difference':>11} "
+             f"{'no friction':>11} {'friction':>10} "
              f"{'max bench':>10} {'max ideal':>10}  final D estimate bench / ideal"]
     for name, e in summary["controllers"].items():
         if "rmsd_difference" not in e:
@@ -94,7 +116,10 @@ def format_compare(summary: dict[str, Any]) -> str:
         if b.get("estimates") and i.get("estimates"):
             est = (f"{b['estimates']['D']:.3e} / {i['estimates']['D']:.3e} "
                    f"(J {b['estimates']['J']:.3e} / {i['estimates']['J']:.3e})")
+        f = e.get("ideal_frictionless", {})
         lines.append(f"{name:<{w}} {b['rmsd']:>11.4e} {i['rmsd']:>11.4e} "
-                     f"{e['rmsd_difference']:>+11.3e} {b['max_abs_error']:>10.3e} "
+                     f"{e['rmsd_difference']:>+11.3e} {f.get('rmsd', float('nan')):>11.4e} "
+                     f"{e.get('friction_rmsd_difference', float('nan')):>+10.3e} "
+                     f"{b['max_abs_error']:>10.3e} "
                      f"{i['max_abs_error']:>10.3e}  {est}")
     return "\n".join(lines)

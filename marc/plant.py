@@ -295,9 +295,9 @@ class BenchPlant:
             I_rotor = side.J - I_axis
             if I_rotor <= 0.0:
                 raise PlantError(
-                    f"plant.J: side {n}'s {side.J:g} kg m^2 is too small: it needs more than "
-                    f"{I_axis:.4g} kg m^2 of disc inertia to carry U = {side.U:g} N m "
-                    f"(disc radius {R:g} m)")
+                    f"plant.J: {cfg.J:g} kg m^2 is too small: side {n} ({side.J:g} kg m^2) "
+                    f"needs more than {I_axis:.4g} kg m^2 of disc inertia to carry its "
+                    f"U = {side.U:g} N m (disc radius {R:g} m)")
             in_plane = 0.25 * m * R**2 + m * h**2 / 12.0
             out[f"disc{n}"] = (m, [0.0, 0.0, -r_com],
                                [I_axis - m * r_com**2, in_plane - m * r_com**2, in_plane])

@@ -1,10 +1,11 @@
 # The paper's hardware (section 5, Table 3) in absolute numbers: a CALIBRATION, not a
-# prediction. Four values the paper does not give (true J and U, the Coulomb friction, the
-# move time of the S-curve) were fitted by scipy.optimize to the five Table 3 numbers:
+# prediction. Five values the paper does not give (true J and U, the Coulomb friction, the
+# move time of the S-curve, the cogging) were fitted by scipy.optimize to the five Table 3 numbers:
 #     python -m marc.calibration scenarios/paper_hardware.yaml
 # Everything else not in Table 2 is fixed at a value plausible for this hardware; each is in
 # models/README.md with its reason. docs/hardware.md has the fit, the sensitivities and the
 # error budget (one effect at a time).
+# MCAP: 24 channels (4 per controller, 2 more per adaptive one) x 10000 messages.
 name: paper_hardware
 description: Table 3 on a bench calibrated to the paper's hardware - PID, I, II, I-adaptive, II-adaptive.
 duration: 4.0

@@ -97,7 +97,13 @@ def test_compare_writes_bench_minus_ideal(tmp_path):
     assert msgs[k][1]["error"] == pytest.approx(bench["PID"]["error"][k] - ideal["PID"]["error"][k])
     assert summary["controllers"]["PID"]["rmsd_difference"] == pytest.approx(
         summary["controllers"]["PID"]["bench"]["rmsd"] - summary["controllers"]["PID"]["ideal"]["rmsd"])
-    assert summary["plant_params"]["ideal"]["coulomb"] == 0.0
+    # the ideal plant keeps the friction; the frictionless ideal run separates it
+    assert summary["plant_params"]["ideal"]["coulomb"] == pytest.approx(0.02)
+    assert summary["plant_params"]["ideal_frictionless"]["coulomb"] == 0.0
+    pid = summary["controllers"]["PID"]
+    assert pid["friction_rmsd_difference"] == pytest.approx(
+        pid["ideal"]["rmsd"] - pid["ideal_frictionless"]["rmsd"])
+    assert pid["friction_rmsd_difference"] > 0.0
     assert (tmp_path / "compare.png").stat().st_size > 10_000
 
 
