@@ -252,6 +252,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="instead: the long run (adaptive I with a dwell, logged) for each "
                              "duration (default 60 600), each in a fresh process, for its peak "
                              "memory")
+    parser.add_argument("--plant", type=Path, metavar="SCENARIO",
+                        help="time the loop on SCENARIO's plant (e.g. scenarios/"
+                             "paper_hardware.yaml: friction law, cogging and drives) instead "
+                             "of the default bench")
     parser.add_argument("--long-child", type=float, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.long_child is not None:
@@ -283,8 +287,18 @@ def main(argv: Sequence[str] | None = None) -> int:
               f"(target <= +10 %)")
         return 0
     base = from_dict({"name": "bench", "controllers": [c for c, _, _ in CONTROLLERS]})
+    what = f"bench with Coulomb {base.plant.coulomb:g} N m"
+    if args.plant is not None:
+        from marc.scenario import ScenarioError, load
+        try:
+            plant = load(args.plant).plant
+        except ScenarioError as exc:
+            print(f"marc: error: {exc}", file=sys.stderr)
+            return 2
+        base = dataclasses.replace(base, plant=dataclasses.replace(plant, kind="bench"))
+        what = f"the plant of {args.plant}"
     print(f"cost per control tick, best of {args.repeat} runs of {args.ticks} ticks "
-          f"(Tu = {base.timing.Tu * 1e3:g} ms, bench with Coulomb {base.plant.coulomb:g} N m; "
+          f"(Tu = {base.timing.Tu * 1e3:g} ms, {what}; "
           f"ratio = loop / bare mj_step loop of the same model and substeps)")
     print(f"{'controller':<12} {'substeps':>8} {'bare':>9} {'loop':>9} {'ratio':>6} "
           f"{'target':>6} {'+MCAP':>9} {'ratio':>6} {'ideal':>9}")

@@ -51,6 +51,8 @@ class Parameter:
     ----------
     name : str
         Label in the report.
+    short : str
+        Column heading in the sensitivity table.
     keys : tuple of (str, float)
         Dotted scenario keys and the factor of the value each receives (e.g. breakaway
         = 1.25 x coulomb).
@@ -63,6 +65,7 @@ class Parameter:
     """
 
     name: str
+    short: str
     keys: tuple[tuple[str, float], ...]
     low: float
     high: float
@@ -77,14 +80,15 @@ class Parameter:
 
 
 FREE = (
-    Parameter("J (true inertia)", (("plant.J", 1.0),), 20e-4, 120e-4, "kg m^2"),
-    Parameter("U (true unbalance)", (("plant.U", 1.0),), 0.05, 0.3, "N m"),
-    Parameter("Coulomb friction (breakaway 1.25x)",
+    Parameter("J (true inertia)", "J", (("plant.J", 1.0),), 20e-4, 120e-4, "kg m^2"),
+    Parameter("U (true unbalance)", "U", (("plant.U", 1.0),), 0.05, 0.3, "N m"),
+    Parameter("Coulomb friction (breakaway 1.25x)", "Coulomb",
               (("plant.coulomb", 1.0), ("plant.breakaway", 1.25)), 0.002, 0.1, "N m"),
-    Parameter("move time (a move every second)", (("trajectory.move_time", 1.0),), 0.35, 1.0,
-              "s", offset=(("trajectory.dwell", 1.0),)),
-    Parameter("cogging amplitude per motor", (("plant.actuator.cogging.amplitude", 1.0),),
-              5e-4, 0.05, "N m"),
+    Parameter("move time (a move every second)", "move time",
+              (("trajectory.move_time", 1.0),), 0.35, 1.0, "s",
+              offset=(("trajectory.dwell", 1.0),)),
+    Parameter("cogging amplitude per motor", "cogging",
+              (("plant.actuator.cogging.amplitude", 1.0),), 5e-4, 0.05, "N m"),
 )
 """The five free parameters of ``scenarios/paper_hardware.yaml``."""
 
@@ -202,6 +206,7 @@ def calibrate(path: Path, free: Sequence[Parameter] = FREE, evaluations: int = 1
         "sensitivity": sens,
         "singular_values": sv.tolist(),
         "weakest": {p.name: float(c) for p, c in zip(free, vt[-1])},
+        "short": {p.name: p.short for p in free},
         "evaluations": count[0] + 2 * len(free) + 1,
     }
 
@@ -229,14 +234,14 @@ def format_report(result: dict) -> str:
                      f"  {'within' if ok else 'OUTSIDE'}")
     names = list(result["parameters"])
     lines += ["", "sensitivity d ln(number) / d ln(parameter):",
-              "  " + " " * 20 + "".join(f"{n.split(' (')[0]:>18}" for n in names)]
+              "  " + " " * 20 + "".join(f"{result['short'][n]:>11}" for n in names)]
     for k, row in result["sensitivity"].items():
-        lines.append(f"  {k:<20}" + "".join(f"{row[n]:>18.3f}" for n in names))
+        lines.append(f"  {k:<20}" + "".join(f"{row[n]:>11.3f}" for n in names))
     sv = result["singular_values"]
     lines += ["", "singular values of the scaled sensitivity: "
               + ", ".join(f"{v:.3g}" for v in sv),
               "least identified combination (d ln parameter): "
-              + ", ".join(f"{n.split(' (')[0]} {c:+.2f}" for n, c in result["weakest"].items())]
+              + ", ".join(f"{result['short'][n]} {c:+.2f}" for n, c in result["weakest"].items())]
     return "\n".join(lines)
 
 

@@ -279,3 +279,111 @@ def test_paper_hardware_has_four_error_peaks_per_period_at_the_direction_changes
         counts = np.bincount((t[peaks] // period).astype(int), minlength=2)
         want = [4, 4] if name == "PID" else [counts[0], 4]
         assert list(counts) == want, (name, t[peaks])
+
+
+def test_settled_rmsd_is_the_rms_after_the_first_period(recorder):
+    """summary settled_rmsd = RMS of theta_d - theta1 from t = 2 (move_time + dwell) on."""
+    sc = make_scenario(duration=3.0, plant={"kind": "ideal"},
+                       trajectory={"move_time": 0.5, "dwell": 0.25})
+    summary = run(sc)["controllers"]["PID"]
+    stats = simulate(IdealPlant(sc.plant, TU), table2_pid(), SCurve.from_config(sc.trajectory),
+                     sc.timing, sc.n_ticks, sinks=(recorder,), settle_tick=round(1.5 / TU))
+    e = recorder.signal("PID", "theta_d") - recorder.signal("PID", "theta1")
+    want = float(np.sqrt(np.mean(e[round(1.5 / TU):] ** 2)))
+    assert stats.settled_rmsd == pytest.approx(want, rel=1e-12)
+    assert summary["settled_rmsd"] == pytest.approx(want, rel=1e-12)
+    assert summary["settled_rmsd"] != pytest.approx(summary["rmsd"], rel=1e-3)
+
+
+def test_the_default_pe_condition_is_the_papers_kappa_above_zero():
+    from marc.control import rls_config
+    from marc.scenario import EstimatorConfig
+    assert rls_config(EstimatorConfig()).kappa_min == 0.0
+    assert rls_config(EstimatorConfig(), friction=True).kappa_min == 1e-5
+    assert rls_config(EstimatorConfig(kappa_min=1e-3)).kappa_min == 1e-3
+
+
+@pytest.mark.parametrize("max_rate", [None, 5.0])
+def test_max_rate_bounds_each_step_of_the_feedforward_model(max_rate):
+    """With estimator.max_rate the model the feedforward uses moves by at most
+    max_rate * T_rls * (initial value) per estimator call; without it the first RLS update
+    jumps by more (so the bound is what holds the steps back)."""
+    from marc.control import build_controller
+    est = {} if max_rate is None else {"max_rate": max_rate}
+    sc = make_scenario(duration=1.0, plant={"kind": "ideal", "J": 40e-4, "coulomb": 0.0},
+                       controllers=[{"name": "Ia", "kind": "marc", "adaptive": True,
+                                     "estimator": est}])
+    ctrl = build_controller(sc.controllers[0], sc.nominal, sc.timing, 30.0)
+    models, estimate = [], ctrl.estimate
+
+    def spy(*args):
+        estimate(*args)
+        models.append((ctrl.J, ctrl.D, ctrl.U))
+
+    ctrl.estimate = spy
+    simulate(IdealPlant(sc.plant, TU), ctrl, SCurve.from_config(sc.trajectory), sc.timing,
+             sc.n_ticks)
+    steps = np.abs(np.diff(np.array(models), axis=0))
+    bound = 5.0 * sc.timing.T_rls * np.array([20e-4, 10e-3, 10e-2])
+    if max_rate is None:
+        assert steps[:, 0].max() > 10 * bound[0]
+    else:
+        assert np.all(steps <= bound * (1 + 1e-9))
+        assert models[-1][0] > 30e-4                  # and it still gets there
+
+
+def test_calibration_parameters_and_numbers():
+    from marc.calibration import FREE, TABLE3, _residuals, table3_numbers
+    move = next(p for p in FREE if p.short == "move time")
+    assert move.overrides(0.6) == {"trajectory.move_time": 0.6,
+                                   "trajectory.dwell": pytest.approx(0.4)}
+    friction = next(p for p in FREE if p.short == "Coulomb")
+    assert friction.overrides(0.04) == {"plant.coulomb": 0.04,
+                                        "plant.breakaway": pytest.approx(0.05)}
+    assert len(FREE) <= 5
+    summary = {"controllers": {"PID": {"rmsd": 0.02}, "I": {"rmsd": 0.014},
+                               "II": {"rmsd": 0.016}, "I-adaptive": {"rmsd": 0.01},
+                               "II-adaptive": {"error": "diverged"}}}
+    numbers = table3_numbers(summary)
+    assert numbers["I / PID"] == pytest.approx(0.7) and math.isnan(numbers["II-adaptive / PID"])
+    assert np.all(_residuals(numbers) == 1e3)            # a failed controller: far off
+    assert np.all(_residuals(dict(TABLE3)) == 0.0)
+
+
+def test_error_budget_cases_and_shares(tmp_path):
+    """The 'all' case is the scenario itself (to the bit), 'none' its baseline plant, and the
+    shares follow the stated formula."""
+    from conftest import REPO
+    from marc.budget import EFFECTS, baseline_plant, budget
+    from marc.scenario import load
+    sc = dataclasses.replace(load(REPO / "scenarios" / "paper_hardware.yaml"), duration=1.2)
+    result = budget(sc, ("PID",))
+    assert list(result["cases"]) == ["none", *(e.name for e in EFFECTS), "all"]
+    pid = dataclasses.replace(sc, controllers=sc.controllers[:1], expect=())
+    assert result["cases"]["all"]["PID"]["rmsd"] == run(pid)["controllers"]["PID"]["rmsd"]
+    none = dataclasses.replace(pid, plant=baseline_plant(sc.plant))
+    assert result["cases"]["none"]["PID"]["rmsd"] == run(none)["controllers"]["PID"]["rmsd"]
+    r = {k: v["PID"]["rmsd"] for k, v in result["cases"].items()}
+    share = result["shares"]["Coulomb friction"]["PID"]["rmsd"]
+    assert share == pytest.approx((r["Coulomb friction"] ** 2 - r["none"] ** 2)
+                                  / (r["all"] ** 2 - r["none"] ** 2))
+    assert share > 0.3                        # friction is a large part of the error
+
+
+@pytest.mark.parametrize("Plant", PLANTS)
+def test_a_sliding_body_stops_and_stays_stopped(Plant):
+    """Pushed to 0.5 rad/s and released: friction brings it to rest, where it stays (no
+    chattering of the friction's sign around zero velocity)."""
+    plant = Plant(FRICTION, TU)
+    plant.reset(0.0)
+    while velocity(plant) < 0.5:
+        plant.step(0.2)
+    for _ in range(int(0.5 / TU)):                     # stops within about 0.05 s
+        plant.step(0.0)
+    resting = plant.angles()[0]
+    speeds = []
+    for _ in range(int(0.5 / TU)):
+        plant.step(0.0)
+        speeds.append(abs(velocity(plant)))
+    assert abs(plant.angles()[0] - resting) < 1e-9
+    assert max(speeds) < 1e-6
