@@ -200,7 +200,7 @@ def plot_compare(bench: dict, ideal: dict, bench_log: dict, ideal_log: dict, out
         b, i = bench_log[n], ideal_log[n]
         m = min(len(b["t"]), len(i["t"]))
         ax.plot(b["t"][:m], 1e3 * b["error"][:m], lw=0.9, label="bench")
-        ax.plot(i["t"][:m], 1e3 * i["error"][:m], lw=0.9, label="ideal (eq. 2)")
+        ax.plot(i["t"][:m], 1e3 * i["error"][:m], lw=0.9, label="ideal (rigid, same friction)")
         ax.plot(b["t"][:m], 1e3 * (b["error"][:m] - i["error"][:m]), lw=0.9, color="k",
                 alpha=0.7, label="bench − ideal")
         ax.set_ylabel(f"{n}\nerror [mrad]")

@@ -5,7 +5,7 @@
 # 3-parameter adaptive Algorithm I on the same run, measured:
 #
 #                    D bias     Fc estimate      mean reversal peak
-#   I-adaptive       +83 %      -                4.96 mrad
+#   I-adaptive       +86 %      -                4.91 mrad
 #   I-adaptive-fc    -0.5 %     +0.7 %           0.54 mrad
 #   II-adaptive-fc   -0.2 %     within 1 %       0.52 mrad
 #

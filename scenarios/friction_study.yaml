@@ -7,11 +7,11 @@
 #   Coulomb [N m]           0      0.005   0.01    0.02    0.03
 #   PID peak              2.53     2.76    3.61    6.27    8.93
 #   I peak                0.008    1.34    2.65    5.22    7.73
-#   I-adaptive peak       0.07     1.26    2.52    4.96    7.32
-#   I-adaptive D bias     -0.3    +20.9   +41.5   +83.1  +126.6
-#   I-adaptive-scalar D   -0.2    +20.9   +41.7   +83.5  +125.9
+#   I-adaptive peak       0.03     1.29    2.53    4.91    7.20
+#   I-adaptive D bias     -0.4    +21.8   +42.9   +86.1  +129.4
+#   I-adaptive-scalar D   -0.1    +21.3   +42.8   +85.4  +128.9
 #
-# J is biased downwards as well (-3 % to -14 %), U stays within 1.3 %.
+# J is biased downwards as well (-1 % to -6 %), U stays within 0.1 %.
 # MCAP (per variant): 20 channels (4 per controller, 2 more per adaptive one) x 10000 messages.
 name: friction_study
 description: Coulomb friction swept on the bench - reversal peaks grow, the RLS reads friction as damping.

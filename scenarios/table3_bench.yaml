@@ -1,17 +1,19 @@
-# Paper section 5 / Table 3 analogue on the MuJoCo bench: Coulomb friction 0.006 N m, the
-# coupling (800 N m/rad: a 112.5 Hz mode with this J), a 17-bit encoder, and a true plant off the nominal model the controllers
-# are designed on (Table 2): J 3.2x, D 1.5x, U 1.2x. The true plant was chosen so that the
-# RMSD ratios to PID come close to the paper's hardware Table 3:
+# Paper section 5 / Table 3 analogue on the MuJoCo bench: Coulomb friction 0.006 N m, an
+# 800 N m/rad coupling (a 112.5 Hz mode with this J), a 17-bit encoder, and a true plant off
+# the nominal model the controllers are designed on (Table 2): J 3.2x, D 1.5x, U 1.2x. The
+# true plant was chosen by hand (a calibration) so that the RMSD ratios to PID come close to
+# the paper's hardware Table 3:
 #
 #                  paper Table 3      this scenario (measured, bench)
 #   I / PID        0.717              0.703
 #   II / PID       0.708              0.703
-#   I-adaptive     0.473              0.480
-#   II-adaptive    0.469              0.481
+#   I-adaptive     0.473              0.472
+#   II-adaptive    0.469              0.473
 #
-# The absolute RMSDs are smaller than the paper's (PID 3.2e-3 rad here, 0.0226 rad there):
-# the bench has no current loop, no measurement delay and no noise beyond quantization.
-# Friction biases the RLS damping estimate upwards (D +16 % measured), as on the hardware
+# The absolute RMSDs are 7x smaller than the paper's (PID 3.2e-3 rad here, 0.0226 rad there):
+# with 1 s moves the 10 pi PID leaves only a few mrad. scenarios/paper_hardware.yaml is
+# calibrated to the absolute numbers as well (docs/hardware.md).
+# Friction biases the RLS damping estimate upwards (D +17 % measured), as on the hardware
 # (paper Fig. 11: friction cannot be modelled by phi = [y'', y', sin y]).
 # MCAP: 24 channels (4 per controller, 2 more per adaptive one) x 10000 messages.
 name: table3_bench
