@@ -19,7 +19,6 @@ It prints the result and writes ``DIR/calibration.json`` (default ``runs/calibra
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from dataclasses import dataclass

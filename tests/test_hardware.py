@@ -10,7 +10,6 @@ from __future__ import annotations
 import dataclasses
 import math
 
-import mujoco
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
