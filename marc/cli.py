@@ -15,6 +15,7 @@ from typing import Any, Sequence
 
 from marc import __version__
 from marc.compare import compare, format_compare
+from marc.meshcat_server import LOOPBACK
 from marc.metrics import check_expectations
 from marc.plots import plot_run
 from marc.plant import PlantError
@@ -144,6 +145,9 @@ def _parser() -> argparse.ArgumentParser:
                         help="exaggerate the coupling twist theta2 - theta1 by G (default 1)")
     p_view.add_argument("--html", type=Path, metavar="FILE",
                         help="write a self-contained HTML file (works offline) and exit")
+    p_view.add_argument("--host", choices=LOOPBACK, default=LOOPBACK[0],
+                        help="loopback address the meshcat server listens on (default "
+                             f"{LOOPBACK[0]}; nothing else is offered)")
 
     p_sweep = sub.add_parser("sweep", help="run a parameter sweep on every core or on Dask",
                              description="Run every point of SWEEP.yaml (grid axes, random "
@@ -259,7 +263,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
     if not args.speed > 0:
         print(f"marc: error: --speed: {args.speed} must be positive", file=sys.stderr)
         return EXIT_USAGE
-    viewer = Viewer(names, twist_gain=args.twist_gain)
+    viewer = Viewer(names, twist_gain=args.twist_gain, host=args.host)
     try:
         scale = viewer.animate({n: log[n] for n in names}, speed=args.speed)
         legend = (f"{title}, from the left: " + ", ".join(names) + "\n"

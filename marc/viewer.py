@@ -15,12 +15,15 @@ changes a run.
 
 meshcat 0.3.2 notes: its ``transformations`` helpers fail under NumPy 2 for lists, float32
 and int arrays, so poses are converted here (MuJoCo's ``mju_mat2Quat``) and animation tracks
-are set as properties; its server is a subprocess on 127.0.0.1 (ports from 7000), stopped by
-:meth:`Viewer.close`; ``vis.wait()`` is never called (it blocks without a browser).
+are set as properties; its own server launcher listens on every interface and outlives its
+parent, so the server is started by :mod:`marc.meshcat_server` instead: web server on
+127.0.0.1 (or ::1) only, ports from 7000, killed by :meth:`Viewer.close` and by the kernel
+when marc dies; ``vis.wait()`` is never called (it blocks without a browser).
 """
 
 from __future__ import annotations
 
+import atexit
 import html
 import math
 import time
@@ -30,6 +33,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from marc import meshcat_server
 from marc.log import read_log
 from marc.plant import model_path
 
@@ -192,6 +196,20 @@ def load_run(path: str | Path) -> tuple[dict[str, dict[str, np.ndarray]], str]:
     return read_log(mcap), (path if path.is_dir() else path.parent).name
 
 
+def _window(server: meshcat_server.ServerProcess):
+    """A meshcat window on a running server: one ZMQ connection (``ViewerWindow`` given a
+    URL opens two and leaks the first, and prints)."""
+    from meshcat.visualizer import ViewerWindow
+
+    class Window(ViewerWindow):
+        def __init__(self) -> None:                   # noqa: D107 (no super: it connects)
+            self.server_proc = None
+            self.zmq_url, self.web_url = server.zmq_url, server.web_url
+            self.connect_zmq()
+
+    return Window()
+
+
 class Viewer:
     """A meshcat scene of one or more controllers' benches.
 
@@ -203,16 +221,29 @@ class Viewer:
         Geometry source (the packaged scene by default).
     twist_gain : float
         Exaggeration of the coupling twist theta2 - theta1 in the picture.
+    host : str
+        Loopback address the web server listens on: ``127.0.0.1`` or ``::1``.
+
+    Raises
+    ------
+    ValueError
+        If ``host`` is not a loopback address of :data:`marc.meshcat_server.LOOPBACK`.
     """
 
     def __init__(self, controllers: list[str], scene: SceneModel | None = None,
-                 twist_gain: float = 1.0) -> None:
+                 twist_gain: float = 1.0, host: str = "127.0.0.1") -> None:
         meshcat, g = _meshcat()
         self.scene = scene or SceneModel()
         self.controllers = list(controllers)
         self.twist_gain = twist_gain
-        self.vis = meshcat.Visualizer()
-        self.url = self.vis.url()
+        self.server = meshcat_server.start(host)
+        atexit.register(self.server.stop)
+        try:
+            self.vis = meshcat.Visualizer(window=_window(self.server))
+        except BaseException:
+            self.server.stop()
+            raise
+        self.url = self.server.web_url
         self.vis["/Background"].set_property("top_color", [0.85, 0.9, 0.95])
         self.vis["/Background"].set_property("bottom_color", [0.55, 0.6, 0.7])
         self.vis["/Grid"].set_property("visible", False)
@@ -331,14 +362,9 @@ class Viewer:
 
     def close(self) -> None:
         """Close the connection and stop the meshcat server subprocess."""
-        window = self.vis.window
-        window.zmq_socket.close(linger=0)
-        proc = getattr(window, "server_proc", None)
-        if proc is not None and proc.poll() is None:
-            proc.kill()
-            proc.wait()
-        for stream in (proc.stdout, proc.stderr) if proc is not None else ():
-            stream.close()
+        self.vis.window.zmq_socket.close(linger=0)
+        self.server.stop()
+        atexit.unregister(self.server.stop)
 
 
 class LiveView:

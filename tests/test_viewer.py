@@ -3,10 +3,15 @@ real browser rendering the shared HTML."""
 
 from __future__ import annotations
 
+import os
 import re
+import select
 import shutil
+import signal
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -86,7 +91,7 @@ def test_live_view_is_throttled(logged):
         assert eager.updates == 10 and lazy.updates == 1
     finally:
         viewer.close()
-    assert viewer.vis.window.server_proc.poll() is not None       # server stopped
+    assert viewer.server.proc.poll() is not None                  # server stopped
 
 
 def _screenshot(html_path, png_path, tmp_path) -> np.ndarray:
@@ -125,3 +130,133 @@ def test_shared_html_renders_the_bench_in_a_real_browser(logged, tmp_path):
     finally:
         empty.close()
     assert _disc_pixels(_screenshot(tmp_path / "empty.html", tmp_path / "empty.png", tmp_path)) < 20
+
+
+# --- The meshcat server: loopback only, and gone with marc (issue 11) -------------------
+
+def _listening() -> dict[int, tuple[str, int]]:
+    """Listening TCP sockets of this network namespace: inode -> (address, port), read from
+    /proc/net/tcp and /proc/net/tcp6 as the kernel reports them."""
+    import ipaddress
+    found = {}
+    for name, width in (("tcp", 4), ("tcp6", 16)):
+        for line in Path(f"/proc/net/{name}").read_text().splitlines()[1:]:
+            fields = line.split()
+            if fields[3] != "0A":                                  # TCP_LISTEN
+                continue
+            hex_addr, hex_port = fields[1].split(":")
+            raw = bytes.fromhex(hex_addr)
+            # The kernel prints the address as 32-bit words in host (little-endian) order.
+            raw = b"".join(raw[i:i + 4][::-1] for i in range(0, width, 4))
+            found[int(fields[9])] = (str(ipaddress.ip_address(raw)), int(hex_port, 16))
+    return found
+
+
+def _socket_inodes(pid: int) -> set[int]:
+    inodes = set()
+    for fd in Path(f"/proc/{pid}/fd").iterdir():
+        try:
+            target = os.readlink(fd)
+        except OSError:                                          # closed meanwhile
+            continue
+        if target.startswith("socket:["):
+            inodes.add(int(target[8:-1]))
+    return inodes
+
+
+def _children(pid: int) -> list[int]:
+    kids = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:                                # field 4: ppid
+            kids.append(int(stat.parent.name))
+    return kids
+
+
+def _alive(pid: int) -> bool:
+    """Running (not gone, not a zombie waiting for a reaper that may never come)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+class _Serving:
+    """``marc view RUN`` in a pseudo-terminal, so it serves until it is stopped."""
+
+    def __init__(self, run_dir, *args: str) -> None:
+        import pty
+        master, slave = pty.openpty()
+        self.proc = subprocess.Popen([sys.executable, "-m", "marc", "view", str(run_dir), *args],
+                                     stdin=subprocess.DEVNULL, stdout=slave,
+                                     stderr=subprocess.PIPE, cwd=REPO)
+        os.close(slave)
+        self.master = master
+        text, deadline = b"", time.monotonic() + 120
+        while b"press Ctrl-C" not in text:
+            assert time.monotonic() < deadline and self.proc.poll() is None, \
+                (text, self.proc.poll())
+            ready, _, _ = select.select([master], [], [], 1.0)
+            if ready:
+                text += os.read(master, 4096)
+        self.url = re.search(rb"serving the replay at (\S+)", text).group(1).decode()
+        self.server = _children(self.proc.pid)
+
+    def close(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.kill()
+        self.proc.wait()
+        self.proc.stderr.close()
+        os.close(self.master)
+
+
+@pytest.mark.parametrize("host", ["127.0.0.1", "::1"])
+def test_viewer_listens_on_loopback_only(logged, host):
+    """Every listening socket of a serving ``marc view`` and of its server child is bound to
+    the loopback address asked for (ZMQ on 127.0.0.1), as /proc/net reports them."""
+    view = _Serving(logged, "--host", host)
+    try:
+        assert len(view.server) == 1
+        listening = _listening()
+        bound = [listening[i] for pid in (view.proc.pid, *view.server)
+                 for i in _socket_inodes(pid) if i in listening]
+        web_port = int(view.url.rsplit(":", 1)[1].split("/")[0])
+        assert (host, web_port) in bound                          # the page the URL names
+        assert any(addr == "127.0.0.1" and port != web_port for addr, port in bound)  # ZMQ
+        assert {addr for addr, _ in bound} <= {"127.0.0.1", "::1"}, bound
+        assert len([b for b in bound if b[1] == web_port]) == 1  # not also on 0.0.0.0 or ::
+    finally:
+        view.close()
+
+
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM, signal.SIGHUP])
+def test_server_dies_with_marc_view(logged, sig):
+    """Kill ``marc view`` (even with SIGKILL, which runs no cleanup): within a few seconds
+    its server child is gone and its listening sockets with it. (The sockets are compared
+    by inode: on a shared machine another program may listen on a freed port at once.)"""
+    view = _Serving(logged)
+    try:
+        (server,) = view.server
+        sockets = _socket_inodes(server) & set(_listening())
+        assert len(sockets) == 2                                 # web and ZMQ
+        view.proc.send_signal(sig)
+        view.proc.wait(timeout=30)
+        deadline = time.monotonic() + 5
+        while _alive(server) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not _alive(server), f"server {server} outlived marc view ({sig.name})"
+        assert not sockets & set(_listening()), "its sockets still listen"
+    finally:
+        view.close()
+
+
+def test_viewer_refuses_a_host_that_is_not_loopback(logged):
+    with pytest.raises(ValueError, match="loopback only"):
+        Viewer(["PID"], host="0.0.0.0")
+    r = subprocess.run([sys.executable, "-m", "marc", "view", str(logged), "--host", "0.0.0.0"],
+                       capture_output=True, text=True, cwd=REPO, timeout=300)
+    assert r.returncode == 2 and "invalid choice" in r.stderr
