@@ -18,23 +18,30 @@ topic                     fields
 ========================  ====================================================
 
 Every chunk the scheduler hands over (0.1 s of simulated time) is closed as an MCAP chunk
-and flushed to the file, so a run that dies keeps everything up to its last chunk; the
-reader falls back to streaming when the file has no footer or summary.
+and flushed to the file, so a run that dies keeps everything up to its last chunk. The
+reader (:class:`LogReader`, :func:`read_log`) streams the file's records, decodes only the
+channels and fields asked for, reads a file cut short up to its last complete chunk, and
+refuses a corrupt one (chunk and summary CRCs, message counts against the summary).
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
+import re
 import struct
+import zlib
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable, Collection, Iterator, Mapping
 
 import numpy as np
-from mcap.exceptions import McapError
-from mcap.reader import NonSeekingReader, make_reader
+from numpy.lib.stride_tricks import sliding_window_view
 from mcap.writer import CompressionType, Writer
 
-__all__ = ["GROUPS", "ESTIMATOR_GROUPS", "DIFFERENCE_FIELDS", "McapLog", "read_log"]
+__all__ = ["GROUPS", "ESTIMATOR_GROUPS", "DIFFERENCE_FIELDS", "McapLog", "RunFileError", "Batch",
+           "LogReader", "read_log"]
 
 _UNITS = {"theta_d": ("rad", "desired angle"), "omega_d": ("rad/s", "desired velocity"),
           "alpha_d": ("rad/s^2", "desired acceleration"),
@@ -189,20 +196,395 @@ class McapLog:
         self.close()
 
 
-_TRUNCATED = (McapError, EOFError, ValueError, struct.error)
-"""What mcap's readers raise on a file cut short (no footer, or a partial record)."""
+# ---------------------------------------------------------------------------------------
+# Reading. mcap's own readers build a Python object per message; a 600 s run of five
+# controllers is 30 million messages, which took minutes and gigabytes. This reader walks
+# the file's records itself (the MCAP spec, https://mcap.dev/spec): it finds the messages
+# of the channels it is asked for through the message index that follows each chunk (one
+# NumPy gather per chunk, checked against the records it points at) and decodes only those,
+# in one ``json.loads`` per channel and chunk. Corruption is detected, never read through:
+# each chunk's CRC, the summary's CRC, and the per-channel message counts of the summary's
+# statistics against the messages found.
+
+_MAGIC = b"\x89MCAP0\r\n"
+_FOOTER, _CHANNEL, _MESSAGE, _CHUNK, _MESSAGE_INDEX, _STATISTICS, _DATA_END = (
+    0x02, 0x04, 0x05, 0x06, 0x07, 0x0B, 0x0F)
+_FOOTER_SIZE = 1 + 8 + 20                   # opcode, length, summary_start, offset, crc
+_MESSAGE_HEADER = 1 + 8 + 2 + 4 + 8 + 8     # opcode, length, channel, sequence, 2 times
+_MAX_CHUNK = 1 << 30                        # bound on a chunk's uncompressed size [bytes]
+
+_FIELDS: dict[str, tuple[str, ...]] = {**GROUPS, **ESTIMATOR_GROUPS,
+                                       "bench_minus_ideal": DIFFERENCE_FIELDS}
+_OPTIONAL = {"estimates": ("Fc",)}
 
 
-def read_log(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
-    """Read a marc MCAP log into arrays, also one cut short by a crash.
+class RunFileError(Exception):
+    """A file of a run that cannot be used: a log that is empty, not MCAP, corrupt or not
+    marc's.
 
-    A complete file is read with the indexed reader; a file without footer (a killed run)
-    is streamed up to its last complete record.
+    The message is ``PATH: cause`` (with the byte offset where it applies).
+    """
+
+
+@dataclass
+class Batch:
+    """The messages of one channel in one MCAP chunk, as arrays.
+
+    Attributes
+    ----------
+    controller : str
+        Controller name (the topic's first part).
+    group : str
+        Channel group: a key of :data:`GROUPS` or :data:`ESTIMATOR_GROUPS`, ``substeps``
+        or ``bench_minus_ideal``.
+    t : ndarray, shape (n,)
+        Log times [s] (simulated time).
+    values : dict of str to ndarray
+        Field -> shape (n,) values (NaN where the log has null), ``theta1`` of
+        ``substeps`` shape (n, substeps).
+    """
+
+    controller: str
+    group: str
+    t: np.ndarray
+    values: dict[str, np.ndarray]
+
+
+Pick = Callable[[str, str, np.ndarray], np.ndarray]
+"""``pick(controller, group, t)`` -> bool mask of the messages (times ``t`` [s]) to decode."""
+
+Groups = Collection[str] | Mapping[str, Collection[str] | None]
+"""Channel groups to read, or group -> fields to read (None: all)."""
+
+_NUMBER = rb"(-?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?|null|NaN|-?Infinity)"
+
+
+def _scan(text: bytes, n: int, fields: Collection[str], optional: tuple[str, ...]
+          ) -> dict[str, np.ndarray] | None:
+    """The named number fields of ``n`` JSON objects joined in ``text``, by a regular
+    expression: three times faster than ``json.loads`` for one field of four. None when
+    any field is not found exactly once per object (then the caller decodes the JSON)."""
+    out = {}
+    for f in fields:
+        found = re.findall(b'"' + re.escape(f.encode()) + rb'"\s*:\s*' + _NUMBER, text)
+        if len(found) == n:
+            out[f] = np.array([math.nan if v == b"null" else float(v) for v in found])
+        elif not (found == [] and f in optional):
+            return None
+    return out
+
+
+class LogReader:
+    """Stream a marc MCAP log chunk by chunk, also one cut short by a crash.
 
     Parameters
     ----------
     path : str or Path
         The ``.mcap`` file.
+
+    Attributes
+    ----------
+    complete : bool
+        After reading: the file ends with an intact footer and summary (a run that
+        finished), and every channel has the message count the summary states.
+    cut_at : int or None
+        After reading a file without a footer (a run that did not finish): the byte where
+        its last complete chunk ends.
+    size : int
+        File size [bytes].
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.complete = False
+        self.cut_at: int | None = None
+        self.size = 0
+        self._topics: dict[int, tuple[str, str]] = {}
+        self._counts: dict[int, int] = {}
+        self._zstd = None
+
+    def _error(self, cause: str, offset: int | None = None) -> RunFileError:
+        where = f"byte {offset}: " if offset is not None else ""
+        return RunFileError(f"{self.path}: {where}{cause}")
+
+    def batches(self, groups: Groups | None = None,
+                pick: Pick | None = None) -> Iterator[Batch]:
+        """Yield the messages of the chosen channel groups, chunk by chunk, in file order.
+
+        Parameters
+        ----------
+        groups : collection of str, or mapping of str to collection of str, optional
+            Channel groups to decode (all marc groups when None); the others are counted
+            and skipped. A mapping names the fields to decode per group (None: all; an
+            optional field such as ``Fc`` is left out when the log does not have it).
+        pick : callable, optional
+            ``pick(controller, group, t)`` -> bool mask: decode only those messages.
+
+        Yields
+        ------
+        Batch
+
+        Raises
+        ------
+        RunFileError
+            If the file is empty, not MCAP, corrupt (a CRC, a record running past the end
+            of a finished file, a message count that differs from the summary's), cut short
+            before its first complete chunk, or holds messages marc cannot decode.
+        OSError
+            If the file cannot be opened or read.
+        """
+        with open(self.path, "rb") as f:
+            self.size = os.fstat(f.fileno()).st_size
+            head = f.read(len(_MAGIC))
+            if self.size == 0:
+                raise self._error("empty file (0 bytes), not an MCAP log")
+            if head != _MAGIC:
+                raise self._error(f"not an MCAP file (it begins {head!r})")
+            expected = self._read_summary(f)
+            f.seek(len(_MAGIC))
+            yield from self._data_section(f, groups, pick, finished=expected is not None)
+        if expected is not None:
+            for channel, count in expected.items():
+                found = self._counts.get(channel, 0)
+                if found != count:
+                    topic = "/".join(("",) + self._topics.get(channel, ("?", "?")))
+                    raise self._error(f"{topic} has {found} messages where the summary "
+                                      f"counts {count}: the file is corrupt")
+            self.complete = True
+
+    def _read_summary(self, f) -> dict[int, int] | None:
+        """Per-channel message counts from an intact summary; None without a footer."""
+        end = self.size - len(_MAGIC)
+        if end - _FOOTER_SIZE < len(_MAGIC):
+            return None
+        f.seek(end - _FOOTER_SIZE)
+        tail = f.read(_FOOTER_SIZE + len(_MAGIC))
+        if tail[-len(_MAGIC):] != _MAGIC or tail[0] != _FOOTER:
+            return None                                  # cut short: no footer
+        length, start, _, crc = struct.unpack_from("<QQQI", tail, 1)
+        footer = end - _FOOTER_SIZE
+        if length != 20 or start > footer or (start and start < len(_MAGIC)):
+            raise self._error("the footer is corrupt", footer)
+        if start == 0:
+            return None                                  # a file without summary
+        f.seek(start)
+        summary = f.read(footer - start)
+        if crc and zlib.crc32(tail[:_FOOTER_SIZE - 4], zlib.crc32(summary)) != crc:
+            raise self._error("the summary fails its CRC: the file is corrupt", start)
+        counts: dict[int, int] | None = None
+        pos = 0
+        try:
+            while pos + 9 <= len(summary):
+                op, n = struct.unpack_from("<BQ", summary, pos)
+                if op == _STATISTICS:
+                    (size,) = struct.unpack_from("<I", summary, pos + 9 + 42)
+                    entries = summary[pos + 9 + 46:pos + 9 + 46 + size]
+                    counts = {c: m for c, m in struct.iter_unpack("<HQ", entries)}
+                pos += 9 + n
+        except struct.error:
+            raise self._error("the summary's statistics are corrupt", start) from None
+        return counts
+
+    def _data_section(self, f, groups, pick, finished: bool) -> Iterator[Batch]:
+        pending: tuple[int, bytes] | None = None      # a chunk waiting for its indexes
+        indexes: dict[int, bytes] = {}
+        pos = len(_MAGIC)
+        while True:
+            header = f.read(9)
+            if len(header) < 9:
+                break
+            op, length = struct.unpack("<BQ", header)
+            if length > self.size - pos - 9:
+                if finished:
+                    raise self._error(f"a record of {length} bytes runs past the end of the "
+                                      f"file: the file is corrupt", pos)
+                break
+            body = f.read(length)
+            if op == _MESSAGE_INDEX and pending is not None:
+                if length >= 6:
+                    indexes[struct.unpack_from("<H", body)[0]] = body[6:]     # the (time, offset) pairs
+            elif op in (_CHUNK, _DATA_END, _FOOTER):
+                if pending is not None:
+                    yield from self._chunk(*pending, indexes, groups, pick)
+                pending, indexes = None, {}
+                if op == _CHUNK:
+                    pending = (pos, body)
+                else:
+                    return
+            elif op == _CHANNEL:
+                self._channel(body, 0, pos)
+            elif op == _MESSAGE:
+                raise self._error("a message outside a chunk: not a log written by marc", pos)
+            pos += 9 + length
+        if pending is not None:                  # the last chunk is whole; its index may not be
+            yield from self._chunk(*pending, indexes, groups, pick)
+        self.cut_at = pos
+        if not self._counts:
+            raise self._error(f"the log ends at byte {pos} of {self.size}, before its first "
+                              f"complete chunk (a run stopped as it began?)")
+
+    def _channel(self, buf: bytes, at: int, offset: int) -> None:
+        try:
+            cid, _, n = struct.unpack_from("<HHI", buf, at)
+            topic = bytes(buf[at + 8:at + 8 + n]).decode("utf-8")
+        except (struct.error, UnicodeDecodeError):
+            raise self._error("a channel record is corrupt", offset) from None
+        controller, _, group = topic[1:].rpartition("/")
+        self._topics[cid] = (controller, group)
+
+    def _chunk(self, offset: int, body: bytes, indexes: dict[int, bytes], groups, pick
+               ) -> Iterator[Batch]:
+        buf = self._decompress(offset, body)
+        located = self._indexed(buf, indexes) if indexes else None
+        if located is None:
+            located = self._walk(buf, offset)
+        for cid, (times, starts, ends) in located.items():
+            self._counts[cid] = self._counts.get(cid, 0) + len(times)
+            controller, group = self._topics[cid]
+            known = group in _FIELDS or group == "substeps"
+            if not known or (groups is not None and group not in groups):
+                continue
+            t = times * 1e-9
+            if pick is not None:
+                keep = np.asarray(pick(controller, group, t), dtype=bool)
+                t, starts, ends = t[keep], starts[keep], ends[keep]
+            if len(t):
+                fields = groups.get(group) if isinstance(groups, Mapping) else None
+                yield Batch(controller, group, t,
+                            self._decode(buf, group, starts, ends, fields, offset))
+
+    def _decompress(self, offset: int, body: bytes) -> bytes:
+        try:
+            _, _, size, crc, n = struct.unpack_from("<QQQII", body)
+            compression = body[32:32 + n].decode("ascii")
+            (length,) = struct.unpack_from("<Q", body, 32 + n)
+        except (struct.error, UnicodeDecodeError):
+            raise self._error("a chunk header is corrupt", offset) from None
+        data = body[40 + n:40 + n + length]
+        if len(data) != length or size > _MAX_CHUNK:
+            raise self._error("a chunk header is corrupt", offset)
+        try:
+            if compression == "zstd":
+                import zstandard
+                if zstandard.frame_content_size(data) not in (size, -1):
+                    raise zstandard.ZstdError("frame size differs from the chunk's")
+                if self._zstd is None:
+                    self._zstd = zstandard.ZstdDecompressor()
+                buf = self._zstd.decompress(data, max_output_size=size)
+            elif compression == "lz4":
+                import lz4.frame
+                buf = lz4.frame.decompress(data)
+            elif compression == "":
+                buf = data
+            else:
+                raise self._error(f"unknown chunk compression {compression!r}", offset)
+        except ImportError as exc:
+            raise self._error(f"{compression} chunks need the {exc.name} module", offset) from None
+        except RunFileError:
+            raise
+        except Exception as exc:                  # zstd and lz4 raise their own error types
+            raise self._error(f"a chunk does not decompress ({exc}): the file is corrupt",
+                              offset) from None
+        if len(buf) != size or (crc and zlib.crc32(buf) != crc):
+            raise self._error("a chunk fails its CRC: the file is corrupt", offset)
+        return buf
+
+    def _indexed(self, buf: bytes, indexes: dict[int, bytes]):
+        """Messages located through the chunk's message indexes; None if they do not check
+        out against the records (then the chunk is walked)."""
+        if any(c not in self._topics for c in indexes) or any(len(v) % 16 for v in indexes.values()):
+            return None                     # a channel first seen in this chunk: walk it
+        pairs = np.frombuffer(b"".join(indexes.values()), dtype="<u8").reshape(-1, 2)
+        channel_of = np.repeat(np.fromiter(indexes, dtype=np.uint16, count=len(indexes)),
+                               [len(v) // 16 for v in indexes.values()])
+        order = np.argsort(pairs[:, 1], kind="stable")
+        offs = pairs[order, 1].astype(np.int64)
+        if len(offs) == 0 or offs[0] != 0 or offs[-1] > len(buf) - _MESSAGE_HEADER:
+            return None
+        head = sliding_window_view(np.frombuffer(buf, dtype=np.uint8), _MESSAGE_HEADER)[offs]
+        ends = offs + 9 + head[:, 1:9].copy().view("<u8")[:, 0].astype(np.int64)
+        cid = head[:, 9:11].copy().view("<u2")[:, 0]
+        stamp = head[:, 15:23].copy().view("<u8")[:, 0]
+        channel_of = channel_of[order]
+        # Each indexed record must be a message of its channel at its time, and the messages
+        # must tile the chunk: then none is missing from the index. A chunk that also holds
+        # channel or schema records, or whose index is cut short or corrupt, is walked.
+        if not ((head[:, 0] == _MESSAGE).all() and (cid == channel_of).all()
+                and (stamp == pairs[order, 0]).all() and ends[-1] == len(buf)
+                and (offs[1:] == ends[:-1]).all()):
+            return None
+        stamp = stamp.astype(np.int64)
+        located = {}
+        for c in indexes:
+            mine = channel_of == c
+            located[c] = (stamp[mine], offs[mine] + _MESSAGE_HEADER, ends[mine])
+        return located
+
+    def _walk(self, buf: bytes, offset: int):
+        """Messages located by walking every record of the chunk."""
+        found: dict[int, tuple[list, list, list]] = {}
+        pos, n = 0, len(buf)
+        unpack = struct.unpack_from
+        try:
+            while pos < n:
+                op, length = unpack("<BQ", buf, pos)
+                if op == _MESSAGE:
+                    cid, _, stamp = unpack("<HIQ", buf, pos + 9)
+                    times, starts, ends = found.setdefault(cid, ([], [], []))
+                    times.append(stamp)
+                    starts.append(pos + _MESSAGE_HEADER)
+                    ends.append(pos + 9 + length)
+                elif op == _CHANNEL:
+                    self._channel(buf, pos + 9, offset)
+                pos += 9 + length
+        except struct.error:
+            raise self._error("a record inside a chunk is cut: the file is corrupt", offset) \
+                from None
+        if pos != n or any(c not in self._topics for c in found):
+            raise self._error("the records inside a chunk do not add up: the file is corrupt",
+                              offset)
+        return {c: (np.array(t, dtype=np.int64), np.array(s, dtype=np.int64),
+                    np.array(e, dtype=np.int64)) for c, (t, s, e) in found.items()}
+
+    def _decode(self, buf: bytes, group: str, starts: np.ndarray, ends: np.ndarray,
+                fields: Collection[str] | None, offset: int) -> dict[str, np.ndarray]:
+        parts = [buf[a:b] for a, b in zip(starts.tolist(), ends.tolist())]
+        if fields is not None and group != "substeps":
+            values = _scan(b",".join(parts), len(parts), fields, _OPTIONAL.get(group, ()))
+            if values is not None:
+                return values
+        try:
+            rows = json.loads(b"[" + b",".join(parts) + b"]")
+            if group == "substeps":
+                return {"theta1": np.array([r["theta1"] for r in rows], dtype=float)}
+            optional = _OPTIONAL.get(group, ())
+            if fields is None:
+                fields = _FIELDS[group] + optional
+            fields = [f for f in fields if f not in optional or f in rows[0]]
+            return {f: np.array([r[f] for r in rows], dtype=float) for f in fields}
+        except (ValueError, KeyError, TypeError, IndexError) as exc:
+            detail = f"{type(exc).__name__}: {exc}" if not isinstance(exc, KeyError) \
+                else f"no field {exc}"
+            raise self._error(f"a {group} message marc cannot decode ({detail})",
+                              offset) from None
+
+
+def read_log(path: str | Path, groups: Groups | None = None,
+             pick: Pick | None = None) -> dict[str, dict[str, np.ndarray]]:
+    """Read a marc MCAP log into arrays, also one cut short by a crash.
+
+    A file without footer (a killed run) is read up to its last complete chunk.
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.mcap`` file.
+    groups : collection of str, or mapping of str to collection of str, optional
+        Channel groups to read (default: every one), or the fields to read per group (see
+        :meth:`LogReader.batches`); per-tick fields come from the per-tick groups read.
+    pick : callable, optional
+        ``pick(controller, group, t)`` -> bool mask of the messages to keep (see
+        :class:`LogReader`); it must keep the same ticks in every per-tick group.
 
     Returns
     -------
@@ -211,62 +593,42 @@ def read_log(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
         :data:`GROUPS`, truncated to the ticks every group has; ``theta1_substeps``, shape
         (n, substeps), when recorded; for adaptive controllers also ``t_estimator`` [s] and
         the fields of :data:`ESTIMATOR_GROUPS`.
+
+    Raises
+    ------
+    RunFileError
+        If the file is empty, not MCAP or corrupt (see :meth:`LogReader.batches`).
+    OSError
+        If it cannot be read.
     """
-    records: dict[str, dict[str, list]] = {}
-
-    estimator: dict[str, dict[str, list]] = {}
-    substeps: dict[str, list[list[float]]] = {}
-
-    def take(channel, message) -> None:
-        _, controller, group = channel.topic.split("/", 2)
-        if group in GROUPS:
-            rec, fields = records.setdefault(controller, {}), GROUPS[group]
-        elif group == "substeps":
-            substeps.setdefault(controller, []).append(json.loads(message.data)["theta1"])
-            return
-        elif group in ESTIMATOR_GROUPS:
-            rec, fields = estimator.setdefault(controller, {}), ESTIMATOR_GROUPS[group]
-        else:
-            return
-        rec.setdefault(f"t_{group}", []).append(message.log_time * 1e-9)
-        values = json.loads(message.data)
-        for f in (*fields, "Fc") if "Fc" in values else fields:
-            v = values[f]
-            rec.setdefault(f, []).append(math.nan if v is None else v)
-
-    with open(path, "rb") as stream:
-        try:
-            reader = make_reader(stream)
-            summary = reader.get_summary()
-        except _TRUNCATED:
-            summary = None
-        if summary is not None and summary.chunk_indexes:
-            for _, channel, message in reader.iter_messages(log_time_order=False):
-                take(channel, message)
-        else:
-            stream.seek(0)
-            try:
-                for _, channel, message in NonSeekingReader(stream).iter_messages(
-                        log_time_order=False):
-                    take(channel, message)
-            except _TRUNCATED:
-                pass                                  # truncated tail: keep what was read
+    parts: dict[tuple[str, str], dict[str, list[np.ndarray]]] = {}
+    for batch in LogReader(path).batches(groups, pick):
+        rec = parts.setdefault((batch.controller, batch.group), {})
+        rec.setdefault("t", []).append(batch.t)
+        for f, v in batch.values.items():
+            rec.setdefault(f, []).append(v)
+    joined = {key: {f: np.concatenate(v) for f, v in rec.items()} for key, rec in parts.items()}
+    tick_groups = [g for g in GROUPS if groups is None or g in groups]
     out: dict[str, dict[str, np.ndarray]] = {}
-    for controller, rec in records.items():
-        n = min(len(rec.get(f"t_{g}", [])) for g in GROUPS)
-        arrays = {"t": np.asarray(rec["t_reference"][:n])}
-        for fields in GROUPS.values():
-            for f in fields:
-                arrays[f] = np.asarray(rec[f][:n], dtype=float)
-        if substeps.get(controller):
-            arrays["theta1_substeps"] = np.asarray(substeps[controller][:n], dtype=float)
-        rec = estimator.get(controller)
-        if rec:
-            m = min(len(rec.get(f"t_{g}", [])) for g in ESTIMATOR_GROUPS)
-            arrays["t_estimator"] = np.asarray(rec["t_estimates"][:m])
-            for fields in (*ESTIMATOR_GROUPS.values(), ("Fc",)):
-                for f in fields:
-                    if f in rec:
-                        arrays[f] = np.asarray(rec[f][:m], dtype=float)
+    for controller in dict.fromkeys(c for c, g in joined if g in GROUPS):
+        recs = [joined.get((controller, g), {}) for g in tick_groups]
+        n = min(len(r.get("t", ())) for r in recs)
+        arrays = {"t": recs[0]["t"][:n] if n else np.zeros(0)}
+        for g, r in zip(tick_groups, recs):
+            for f in GROUPS[g]:
+                if f in r or not n:
+                    arrays[f] = r[f][:n] if n else np.zeros(0)
+        sub = joined.get((controller, "substeps"))
+        if sub is not None:
+            arrays["theta1_substeps"] = sub["theta1"][:n]
+        est = [joined.get((controller, g)) for g in ESTIMATOR_GROUPS]
+        if all(e is not None for e in est):
+            m = min(len(e["t"]) for e in est)
+            arrays["t_estimator"] = est[0]["t"][:m]
+            for e in est:
+                for f, v in e.items():
+                    if f != "t":
+                        arrays[f] = v[:m]
         out[controller] = arrays
     return out
+

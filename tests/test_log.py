@@ -5,12 +5,14 @@ from __future__ import annotations
 import json
 import os
 import signal
+import struct
 import subprocess
 import sys
 import time
 
 import numpy as np
 import pytest
+from mcap.exceptions import McapError
 from mcap.reader import NonSeekingReader, make_reader
 
 from conftest import make_scenario
@@ -63,8 +65,7 @@ def test_truncated_file_reads_up_to_the_last_complete_chunk(logged_run, tmp_path
     data = (out / "run.mcap").read_bytes()
     cut = tmp_path / "cut.mcap"
     cut.write_bytes(data[: int(len(data) * 0.6)])
-    from marc.log import _TRUNCATED
-    with open(cut, "rb") as f, pytest.raises(_TRUNCATED):
+    with open(cut, "rb") as f, pytest.raises((McapError, EOFError, ValueError, struct.error)):
         make_reader(f).get_summary()
     log = read_log(cut)
     assert len(log["A"]["t"]) == 1000                        # A ran first, B was cut
@@ -100,3 +101,114 @@ def test_sigkilled_run_leaves_a_readable_log(tmp_path):
         except Exception:                       # the cut-off record at the end
             pass
     assert count >= 3 * n
+
+
+def _mcap_arrays(path) -> dict:
+    """Every message through mcap's own reader (an independent decoder): topic -> (times
+    [ns], list of dicts)."""
+    out: dict = {}
+    with open(path, "rb") as f:
+        for _, channel, message in make_reader(f).iter_messages(log_time_order=False):
+            times, rows = out.setdefault(channel.topic, ([], []))
+            times.append(message.log_time)
+            rows.append(json.loads(message.data))
+    return out
+
+
+def test_reader_agrees_with_mcaps_reader(logged_run):
+    """Every field of every channel read_log returns equals what mcap's reader decodes."""
+    out, _ = logged_run
+    log, ref = read_log(out / "run.mcap"), _mcap_arrays(out / "run.mcap")
+    for name in ("A", "B"):
+        for group, fields in GROUPS.items():
+            times, rows = ref[f"/{name}/{group}"]
+            assert np.array_equal(log[name]["t"], np.array(times) * 1e-9)
+            for f in fields:
+                assert np.array_equal(log[name][f], [r[f] for r in rows]), (name, f)
+        assert np.array_equal(log[name]["theta1_substeps"],
+                              [r["theta1"] for r in ref[f"/{name}/substeps"][1]])
+
+
+def test_reader_reads_only_the_fields_and_ticks_asked_for(logged_run):
+    out, _ = logged_run
+    full = read_log(out / "run.mcap")
+    some = read_log(out / "run.mcap", {"measurement": ("error",), "reference": None},
+                    pick=lambda controller, group, t: (np.arange(len(t)) % 10) == 0)
+    assert set(some["A"]) == {"t", "error", "theta_d", "omega_d", "alpha_d"}
+    for f in ("t", "error", "theta_d"):
+        assert np.array_equal(some["A"][f], full["A"][f][::10])
+
+
+@pytest.fixture(scope="module")
+def adaptive_log(tmp_path_factory):
+    out = tmp_path_factory.mktemp("adaptive")
+    run(make_scenario(duration=0.3, controllers=[{"name": "PID"},
+                                                 {"name": "Ia", "kind": "marc",
+                                                  "adaptive": True}]), out)
+    return out / "run.mcap"
+
+
+def _chunks(path) -> list[tuple[int, int]]:
+    """(start, length) of every chunk record, from mcap's summary."""
+    with open(path, "rb") as f:
+        return [(c.chunk_start_offset, c.chunk_length)
+                for c in make_reader(f).get_summary().chunk_indexes]
+
+
+def test_a_flipped_bit_is_reported_or_harmless(adaptive_log, tmp_path):
+    """One bit flipped at 120 places across a finished log (every record type): the
+    reader returns exactly the original signals or raises RunFileError, never anything
+    else; a flip inside any chunk's data is always reported."""
+    from marc.log import RunFileError
+    data = adaptive_log.read_bytes()
+    original = read_log(adaptive_log)
+    chunks = _chunks(adaptive_log)
+    rng = np.random.default_rng(11)
+    inside = [int(rng.integers(s + 60, s + n)) for s, n in chunks]     # compressed data
+    places = sorted(set(inside) | {int(p) for p in rng.integers(0, len(data), 120 - len(inside))})
+    path = tmp_path / "flipped.mcap"
+    reported = 0
+    for place in places:
+        bad = bytearray(data)
+        bad[place] ^= 1 << int(rng.integers(0, 8))
+        path.write_bytes(bad)
+        try:
+            log = read_log(path)
+        except RunFileError as exc:
+            assert str(exc).startswith(f"{path}: ")
+            reported += 1
+            continue
+        assert place not in inside, f"a flip at byte {place} in a chunk went unnoticed"
+        assert log.keys() == original.keys()
+        for c in log:
+            assert log[c].keys() == original[c].keys()
+            for f in log[c]:
+                assert np.array_equal(log[c][f], original[c][f], equal_nan=True), (place, c, f)
+    assert reported >= len(inside)
+
+
+def test_a_finished_log_that_lost_a_chunk_is_corrupt(adaptive_log, tmp_path):
+    """A chunk record turned into an unknown record (which readers skip, per the spec):
+    the message counts no longer match the summary's, and the reader says so."""
+    from marc.log import RunFileError
+    data = bytearray(adaptive_log.read_bytes())
+    start, _ = _chunks(adaptive_log)[2]
+    assert data[start] == 0x06
+    data[start] = 0x80
+    path = tmp_path / "lost.mcap"
+    path.write_bytes(data)
+    with pytest.raises(RunFileError, match=r"has \d+ messages where the summary counts \d+"):
+        read_log(path)
+
+
+@pytest.mark.parametrize("content, cause", [
+    (b"", "empty file"),
+    (b"PK\x03\x04 a zip file", "not an MCAP file"),
+    (b"\x89MCAP0\r\n\x01\x0c\x00", "before its first complete chunk"),
+])
+def test_files_that_are_not_logs(tmp_path, content, cause):
+    from marc.log import RunFileError
+    path = tmp_path / "run.mcap"
+    path.write_bytes(content)
+    with pytest.raises(RunFileError, match=cause):
+        read_log(path)
