@@ -1,8 +1,9 @@
 """Command line: ``marc run``, ``check``, ``compare``, ``sweep``, ``plot``, ``view``, ``schema``.
 
-Exit status: 0 success; 1 a controller's run failed or an expectation missed; 2 bad input
-(the scenario, an override or the plant parameters), with a one-line message and no
-traceback.
+Exit status: 0 success; 1 a controller's run failed or an expectation missed, or a file
+could not be used (an OS error, a corrupt, empty or cut log or summary, a run with nothing
+to plot or show); 2 bad input (the scenario, an override, the plant parameters, a path that
+is not a run folder). Errors are one line ``marc: error: ...`` on stderr, no traceback.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from marc.meshcat_server import LOOPBACK
 from marc.metrics import check_expectations
 from marc.plots import plot_run
 from marc.plant import PlantError
-from marc.log import read_log
+from marc.log import RunFileError
 from marc.runner import run, run_study, with_plant
 from marc.scenario import Scenario, ScenarioError, load, schema_text
 
@@ -226,7 +227,7 @@ def _serve(viewer) -> None:
 
 
 def _run_with_view(scenario, out: Path, args: argparse.Namespace) -> int:
-    from marc.viewer import LiveView, Viewer
+    from marc.viewer import LiveView, Viewer, load_run
     if scenario.variants:
         raise ScenarioError("variants: --view shows one scenario; pick a variant's values "
                             "with --set")
@@ -239,7 +240,7 @@ def _run_with_view(scenario, out: Path, args: argparse.Namespace) -> int:
         print(format_table(summary))
         print(f"wrote {out / 'summary.json'} and {out / 'run.mcap'} "
               f"({live.updates} live updates)")
-        viewer.animate(read_log(out / "run.mcap"))
+        viewer.animate(load_run(out, speed=1.0)[0])
         _serve(viewer)
     finally:
         viewer.close()
@@ -248,10 +249,15 @@ def _run_with_view(scenario, out: Path, args: argparse.Namespace) -> int:
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
-    from marc.viewer import Viewer, load_run
+    from marc.viewer import FPS, Viewer, load_run
+    if not (args.speed > 0 and args.speed < float("inf")):
+        print(f"marc: error: --speed: {args.speed} must be positive and finite", file=sys.stderr)
+        return EXIT_USAGE
     try:
-        log, title = load_run(args.run)
+        log, title = load_run(args.run, speed=args.speed)
     except FileNotFoundError as exc:
+        if exc.filename is not None:                 # an OS error reading it: see main
+            raise
         print(f"marc: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     names = args.controller or list(log)
@@ -260,15 +266,16 @@ def _cmd_view(args: argparse.Namespace) -> int:
         print(f"marc: error: --controller: {', '.join(missing)} not in the log "
               f"(it has {', '.join(log)})", file=sys.stderr)
         return EXIT_USAGE
-    if not args.speed > 0:
-        print(f"marc: error: --speed: {args.speed} must be positive", file=sys.stderr)
-        return EXIT_USAGE
     viewer = Viewer(names, twist_gain=args.twist_gain, host=args.host)
     try:
         scale = viewer.animate({n: log[n] for n in names}, speed=args.speed)
         legend = (f"{title}, from the left: " + ", ".join(names) + "\n"
-                  f"ghost: desired angle; red bar: |error|, {0.01 / scale * 1e3:.3g} mrad per cm"
+                  + "ghost: desired angle; red bar: |error|, "
+                  + (f"{0.01 / scale * 1e3:.3g} mrad per cm" if scale > 0 else "zero throughout")
                   + (f"\ntwist x{args.twist_gain:g}" if args.twist_gain != 1 else "")
+                  + (f"\nkeyframes every {viewer.keyframe_period:.3g} s of the run (a long "
+                     f"run: interpolated between)"
+                     if viewer.keyframe_period > args.speed / FPS * 1.5 else "")
                   + "\ntime slider: Open Controls > Animations")
         print(legend)
         if args.html is not None:
@@ -323,7 +330,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
-    if not (args.run_dir / "summary.json").is_file():
+    if not (args.run_dir / "summary.json").exists():
         print(f"marc: error: {args.run_dir}: no summary.json (not a folder written by marc run)",
               file=sys.stderr)
         return EXIT_USAGE
@@ -386,6 +393,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ScenarioError, PlantError) as exc:
         print(f"marc: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    except RunFileError as exc:
+        print(f"marc: error: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    except OSError as exc:
+        where = f"{exc.filename}: " if exc.filename is not None else ""
+        print(f"marc: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return EXIT_FAILED
     except KeyboardInterrupt:
         print("marc: interrupted", file=sys.stderr)
         return 130

@@ -41,7 +41,7 @@ from numpy.lib.stride_tricks import sliding_window_view
 from mcap.writer import CompressionType, Writer
 
 __all__ = ["GROUPS", "ESTIMATOR_GROUPS", "DIFFERENCE_FIELDS", "McapLog", "RunFileError", "Batch",
-           "LogReader", "read_log"]
+           "LogReader", "read_log", "read_summary"]
 
 _UNITS = {"theta_d": ("rad", "desired angle"), "omega_d": ("rad/s", "desired velocity"),
           "alpha_d": ("rad/s^2", "desired acceleration"),
@@ -220,7 +220,8 @@ _OPTIONAL = {"estimates": ("Fc",)}
 
 class RunFileError(Exception):
     """A file of a run that cannot be used: a log that is empty, not MCAP, corrupt or not
-    marc's.
+    marc's, a ``summary.json`` that is not JSON or not a summary, or a run with nothing to
+    show.
 
     The message is ``PATH: cause`` (with the byte offset where it applies).
     """
@@ -402,7 +403,8 @@ class LogReader:
             body = f.read(length)
             if op == _MESSAGE_INDEX and pending is not None:
                 if length >= 6:
-                    indexes[struct.unpack_from("<H", body)[0]] = body[6:]     # the (time, offset) pairs
+                    # channel id, then the (log time, offset) pairs after their length
+                    indexes[struct.unpack_from("<H", body)[0]] = body[6:]
             elif op in (_CHUNK, _DATA_END, _FOOTER):
                 if pending is not None:
                     yield from self._chunk(*pending, indexes, groups, pick)
@@ -492,8 +494,9 @@ class LogReader:
     def _indexed(self, buf: bytes, indexes: dict[int, bytes]):
         """Messages located through the chunk's message indexes; None if they do not check
         out against the records (then the chunk is walked)."""
-        if any(c not in self._topics for c in indexes) or any(len(v) % 16 for v in indexes.values()):
-            return None                     # a channel first seen in this chunk: walk it
+        if (any(c not in self._topics for c in indexes)      # first seen here: walk it
+                or any(len(v) % 16 for v in indexes.values())):
+            return None
         pairs = np.frombuffer(b"".join(indexes.values()), dtype="<u8").reshape(-1, 2)
         channel_of = np.repeat(np.fromiter(indexes, dtype=np.uint16, count=len(indexes)),
                                [len(v) // 16 for v in indexes.values()])
@@ -632,3 +635,72 @@ def read_log(path: str | Path, groups: Groups | None = None,
         out[controller] = arrays
     return out
 
+
+def _check(value, kind: type | tuple[type, ...], where: str, path: Path, what: str) -> None:
+    if not isinstance(value, kind) or isinstance(value, bool) and kind is not bool:
+        got = "null" if value is None else type(value).__name__
+        raise RunFileError(f"{path}: {where}: expected {what}, got {got} (not a summary "
+                           f"written by marc run)")
+
+
+def _check_run(summary, path: Path, where: str = "") -> None:
+    _check(summary, dict, where or "the top level", path, "an object")
+    for key in ("scenario", "plant"):
+        _check(summary.get(key), str, f"{where}{key}", path, "a string")
+    _check(summary.get("controllers"), dict, f"{where}controllers", path, "an object")
+    for name, result in summary["controllers"].items():
+        _check(result, dict, f"{where}controllers.{name}", path, "an object")
+        if "error" not in result and result.get("estimates") is not None:
+            _check(result["estimates"], dict, f"{where}controllers.{name}.estimates", path,
+                   "an object or null")
+    _check(summary.get("reversals", []), list, f"{where}reversals", path, "a list")
+    for t in summary.get("reversals", []):
+        _check(t, (int, float), f"{where}reversals[]", path, "numbers")
+    params = summary.get("plant_params")
+    _check(params, dict, f"{where}plant_params", path, "an object")
+    for key in ("J", "D", "U", "coulomb"):
+        _check(params.get(key), (int, float), f"{where}plant_params.{key}", path, "a number")
+
+
+def read_summary(path: str | Path) -> dict:
+    """Read and check a run's ``summary.json`` (as written by :func:`marc.runner.run`).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+
+    Returns
+    -------
+    dict
+        The summary: one run's, or ``{"scenario", "variants": {name: summary}}``.
+
+    Raises
+    ------
+    RunFileError
+        If it is empty, not UTF-8 JSON, or lacks what a summary has (the message names the
+        key).
+    OSError
+        If it cannot be read.
+    """
+    path = Path(path)
+    data = path.read_bytes()
+    if not data.strip():
+        raise RunFileError(f"{path}: empty file, not a summary written by marc run")
+    try:
+        text = data.decode("utf-8")
+        summary = json.loads(text)
+    except UnicodeDecodeError as exc:
+        raise RunFileError(f"{path}: byte {exc.start} is not UTF-8 text") from None
+    except json.JSONDecodeError as exc:
+        early = "; the file ends early" if exc.pos >= len(text.rstrip()) else ""
+        raise RunFileError(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno} column "
+                           f"{exc.colno}{early})") from None
+    _check(summary, dict, "the top level", path, "an object")
+    if "variants" in summary:
+        _check(summary["variants"], dict, "variants", path, "an object")
+        for name, variant in summary["variants"].items():
+            _check_run(variant, path, f"variants.{name}.")
+    else:
+        _check_run(summary, path)
+    return summary

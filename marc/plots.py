@@ -7,12 +7,13 @@
 * ``compare.png`` (``marc compare``): bench vs ideal error and their difference;
 * ``study.png`` (scenarios with variants): friction-peak and bias metrics vs variant.
 
-Plotting only reads ``summary.json`` and the MCAP log; it never changes them.
+Plotting only reads ``summary.json`` and the MCAP log; it never changes them. The log is
+streamed and each series decimated (:mod:`marc.decimate`): a 600 s run plots in bounded
+memory. On long runs the shaded spans of ``pe.png`` are drawn at bucket resolution.
 """
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -22,12 +23,24 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
 import numpy as np  # noqa: E402
 
-from marc.log import read_log  # noqa: E402
+from marc.decimate import MinMaxDecimator  # noqa: E402
+from marc.log import LogReader, RunFileError, read_summary  # noqa: E402
 
-__all__ = ["plot_run", "plot_compare", "plot_study", "plot_sweep"]
+__all__ = ["plot_run", "read_series", "plot_compare", "plot_study", "plot_sweep", "BUCKETS"]
 
 _UNITS = {"J": "kg m²", "D": "N m s/rad", "U": "N m", "Fc": "N m"}
 _TRUE = {"J": "J", "D": "D", "U": "U", "Fc": "coulomb"}
+
+
+BUCKETS = 2000
+"""Time buckets per series in the run figures: about two per pixel column of a 9 in wide
+figure at 110 dpi. Each keeps its first, min, max and last sample (:mod:`marc.decimate`)."""
+
+_READ = {"measurement": ("error",), "reference": ("theta_d",),
+         "estimates": ("J", "D", "U", "Fc"), "pe": ("kappa", "gate", "updated")}
+
+Series = dict[str, dict[str, tuple[np.ndarray, np.ndarray]]]
+"""controller -> field -> (t [s], values), decimated."""
 
 
 def _reversals(summary: dict[str, Any], t_end: float) -> list[float]:
@@ -41,13 +54,23 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
-def _errors(summary: dict, log: dict, out: Path) -> Path:
+def _adaptive(summary: dict, series: Series) -> list[str]:
+    return [n for n, r in summary["controllers"].items()
+            if r.get("estimates") and "J" in series.get(n, {})]
+
+
+def _label(summary: dict, name: str) -> str:
+    return name + (" (failed)" if "error" in summary["controllers"][name] else "")
+
+
+def _errors(summary: dict, series: Series, out: Path) -> Path:
     fig, ax = plt.subplots(figsize=(9, 4.5))
+    t_end = 0.0
     for name in summary["controllers"]:
-        if name in log:
-            a = log[name]
-            ax.plot(a["t"], 1e3 * a["error"], lw=0.9, label=name)
-    t_end = max((log[n]["t"][-1] for n in log), default=0.0)
+        if "error" in series.get(name, {}):
+            t, e = series[name]["error"]
+            ax.plot(t, 1e3 * e, lw=0.9, label=_label(summary, name))
+            t_end = max(t_end, float(t[-1]))
     for i, t in enumerate(_reversals(summary, t_end)):
         ax.axvline(t, color="0.6", ls=":", lw=0.8, label="velocity reversal" if i == 0 else None)
     ax.set_xlabel("time [s]")
@@ -58,18 +81,17 @@ def _errors(summary: dict, log: dict, out: Path) -> Path:
     return _save(fig, out / "errors.png")
 
 
-def _estimates(summary: dict, log: dict, out: Path) -> Path | None:
-    adaptive = [n for n, r in summary["controllers"].items()
-                if r.get("estimates") and n in log and "t_estimator" in log[n]]
+def _estimates(summary: dict, series: Series, out: Path) -> Path | None:
+    adaptive = _adaptive(summary, series)
     if not adaptive:
         return None
-    names = [p for p in ("J", "D", "U", "Fc") if any(p in log[n] for n in adaptive)]
+    names = [p for p in ("J", "D", "U", "Fc") if any(p in series[n] for n in adaptive)]
     fig, axes = plt.subplots(len(names), 1, figsize=(9, 2.2 * len(names) + 0.6), sharex=True)
     truth = summary["plant_params"]
     for ax, p in zip(np.atleast_1d(axes), names):
         for n in adaptive:
-            if p in log[n]:
-                ax.plot(log[n]["t_estimator"], log[n][p], lw=1.0, label=n)
+            if p in series[n]:
+                ax.plot(*series[n][p], lw=1.0, label=_label(summary, n))
         ax.axhline(truth[_TRUE[p]], color="k", ls="--", lw=1.0, label=f"true {p}")
         ax.set_ylabel(f"{p} [{_UNITS[p]}]")
         ax.grid(alpha=0.3)
@@ -80,23 +102,25 @@ def _estimates(summary: dict, log: dict, out: Path) -> Path | None:
     return _save(fig, out / "estimates.png")
 
 
-def _pe(summary: dict, log: dict, out: Path) -> Path | None:
-    adaptive = [n for n, r in summary["controllers"].items()
-                if r.get("estimates") and n in log and "t_estimator" in log[n]]
+def _pe(summary: dict, series: Series, out: Path) -> Path | None:
+    adaptive = [n for n in _adaptive(summary, series)
+                if {"theta_d", "kappa", "gate", "updated"} <= set(series[n])]
     if not adaptive:
         return None
-    a = log[adaptive[0]]
+    a = series[adaptive[0]]
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
-    ax1.plot(a["t"], np.degrees(a["theta_d"]), color="C0", label="θd")
+    t, theta_d = a["theta_d"]
+    ax1.plot(t, np.degrees(theta_d), color="C0", label="θd")
     ax1.set_ylabel("desired angle θd [deg]")
-    te = a["t_estimator"]
-    for mask, color, label in ((a["gate"] > 0.5, "C2", "condition (18) holds"),
-                               (a["updated"] > 0.5, "C3", "RLS updated")):
-        ax1.fill_between(te, 0, 1, where=mask, color=color, alpha=0.18, step="mid",
+    for key, color, label in (("gate", "C2", "condition (18) holds"),
+                              ("updated", "C3", "RLS updated")):
+        te, flag = a[key]
+        ax1.fill_between(te, 0, 1, where=flag > 0.5, color=color, alpha=0.18, step="mid",
                          transform=ax1.get_xaxis_transform(), label=label)
     ax1.legend(loc="upper right", fontsize=8)
     ax1.grid(alpha=0.3)
-    ax2.semilogy(te, np.maximum(a["kappa"], 1e-12), color="C1", lw=0.9, label="κ (eq. 8)")
+    te, kappa = a["kappa"]
+    ax2.semilogy(te, np.maximum(kappa, 1e-12), color="C1", lw=0.9, label="κ (eq. 8)")
     ax2.set_ylabel("PE index κ [-]")
     ax2.set_xlabel("time [s]")
     ax2.grid(alpha=0.3, which="both")
@@ -106,13 +130,78 @@ def _pe(summary: dict, log: dict, out: Path) -> Path | None:
     return _save(fig, out / "pe.png")
 
 
-def plot_run(run_dir: str | Path) -> list[Path]:
+def read_series(path: str | Path, summary: dict[str, Any], buckets: int = BUCKETS) -> Series:
+    """Stream the signals the run figures show from a log, decimated.
+
+    Reads the tracking error of every controller, and for the adaptive ones (those with
+    estimates in the summary) the RLS estimates, the PE index and gate; the desired angle
+    of the first adaptive one. Memory stays bounded whatever the run's length.
+
+    Parameters
+    ----------
+    path : str or Path
+        The run's ``run.mcap``.
+    summary : dict
+        Its summary (one run, not variants).
+    buckets : int
+        Time buckets per series (:class:`marc.decimate.MinMaxDecimator`).
+
+    Returns
+    -------
+    dict
+        controller -> field -> (t [s], values), at most 4 * ``buckets`` points each, for
+        the controllers of the summary that have at least two logged ticks.
+
+    Raises
+    ------
+    marc.log.RunFileError
+        If the log is empty, not MCAP or corrupt, or no controller has two logged ticks
+        (the message gives the first controller's failure from the summary).
+    OSError
+        If the log cannot be read.
+    """
+    results = summary["controllers"]
+    adaptive = [n for n, r in results.items() if r.get("estimates")]
+    wanted = {"reference": set(adaptive[:1]), "estimates": set(adaptive), "pe": set(adaptive),
+              "measurement": set(results)}
+
+    def pick(controller: str, group: str, t: np.ndarray) -> np.ndarray:
+        return np.full(len(t), controller in wanted[group])
+
+    decimators: dict[tuple[str, str], MinMaxDecimator] = {}
+    for batch in LogReader(path).batches(_READ, pick):
+        for field, values in batch.values.items():
+            key = (batch.controller, field)
+            if key not in decimators:
+                decimators[key] = MinMaxDecimator(buckets)
+            decimators[key].add(batch.t, values)
+    plotted = {c for (c, f), d in decimators.items() if f == "error" and d.count >= 2}
+    if not plotted:
+        failed = [(n, r["error"]) for n, r in results.items() if "error" in r]
+        why = (f"; {failed[0][0]} failed: {failed[0][1]}"
+               + (f" (and {len(failed) - 1} more)" if len(failed) > 1 else "")) if failed else ""
+        raise RunFileError(f"{path}: nothing to plot: no controller of the summary has two "
+                           f"logged ticks{why}")
+    series: Series = {}
+    for (controller, field), d in decimators.items():
+        if controller in plotted:
+            series.setdefault(controller, {})[field] = d.result()
+    return series
+
+
+def plot_run(run_dir: str | Path, buckets: int = BUCKETS) -> list[Path]:
     """Make the figures of one run (or of every variant and the study) in its folder.
+
+    The log is streamed and every series decimated to at most 4 * ``buckets`` points
+    (first, min, max and last of each time bucket), so a long run takes time in
+    proportion to its log and bounded memory.
 
     Parameters
     ----------
     run_dir : str or Path
         Folder with ``summary.json`` and ``run.mcap`` (as written by ``marc run``).
+    buckets : int
+        Time buckets per series.
 
     Returns
     -------
@@ -121,19 +210,27 @@ def plot_run(run_dir: str | Path) -> list[Path]:
 
     Raises
     ------
-    FileNotFoundError
-        If the folder has no ``summary.json``.
+    marc.log.RunFileError
+        If ``summary.json`` or the log is unusable (not JSON or not a summary, empty, not
+        MCAP, corrupt), or no controller has two logged ticks to draw; nothing is written.
+    OSError
+        If a file cannot be read (``FileNotFoundError`` for a missing ``summary.json`` or
+        ``run.mcap``) or a figure cannot be written.
     """
     run_dir = Path(run_dir)
-    summary = json.loads((run_dir / "summary.json").read_text())
+    summary = read_summary(run_dir / "summary.json")
     if "variants" in summary:
         written = []
         for name in summary["variants"]:
-            written += plot_run(run_dir / name)
+            written += plot_run(run_dir / name, buckets)
         return written + [plot_study(summary, run_dir)]
-    log = read_log(run_dir / "run.mcap")
-    figures = [_errors(summary, log, run_dir), _estimates(summary, log, run_dir),
-               _pe(summary, log, run_dir)]
+    mcap = run_dir / "run.mcap"
+    if not mcap.exists():
+        raise RunFileError(f"{mcap}: missing, though {run_dir / 'summary.json'} is there "
+                           f"(the run's log was moved or deleted)")
+    series = read_series(mcap, summary, buckets)
+    figures = [_errors(summary, series, run_dir), _estimates(summary, series, run_dir),
+               _pe(summary, series, run_dir)]
     return [f for f in figures if f is not None]
 
 

@@ -34,10 +34,11 @@ import mujoco
 import numpy as np
 
 from marc import meshcat_server
-from marc.log import read_log
+from marc.log import Pick, RunFileError, read_log, read_summary
 from marc.plant import model_path
 
-__all__ = ["SceneModel", "Viewer", "LiveView", "load_run"]
+__all__ = ["SceneModel", "Viewer", "LiveView", "load_run", "frame_picker", "keyframes",
+           "FPS", "MAX_FRAMES"]
 
 SPACING = 0.4
 """Distance between the benches of two controllers along y [m]."""
@@ -169,18 +170,101 @@ def _quat_mul(a, b):
             aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz]
 
 
-def load_run(path: str | Path) -> tuple[dict[str, dict[str, np.ndarray]], str]:
-    """Read the log of a run folder or an ``.mcap`` file.
+FPS = 30
+"""Animation frames per second of replay [1/s]."""
+
+MAX_FRAMES = 5000
+"""Keyframes per controller at most (about): a 600 s run at speed 1 has 18,000 frames and
+gets a keyframe every 4 (0.13 s), interpolated between by three.js."""
+
+_SHOWN = {"reference": ("theta_d",), "measurement": ("theta1", "theta2", "error")}
+
+
+def frame_picker(period: float) -> Pick:
+    """Select the ticks a replay shows: the first at or after each multiple of ``period``.
+
+    Parameters
+    ----------
+    period : float
+        Simulated time between animation frames [s] (``speed / fps``).
+
+    Returns
+    -------
+    callable
+        A ``pick(controller, group, t)`` for :meth:`marc.log.LogReader.batches`; it keeps
+        tick i when ``floor(t_i / period) > floor(t_(i-1) / period)`` (the first tick of
+        every frame), the same ticks in every channel.
+    """
+    last: dict[tuple[str, str], float] = {}
+
+    def pick(controller: str, group: str, t: np.ndarray) -> np.ndarray:
+        frame = np.floor(t / period)
+        before = np.empty_like(frame)
+        before[0] = last.get((controller, group), -math.inf)
+        before[1:] = frame[:-1]
+        last[(controller, group)] = float(frame[-1])
+        return frame > before
+
+    return pick
+
+
+def keyframes(times: dict[str, np.ndarray], period: float, max_frames: int = MAX_FRAMES
+              ) -> tuple[int, dict[str, tuple[np.ndarray, np.ndarray]]]:
+    """The animation frames of logged runs and the tick each one shows.
+
+    Frame j is at j * ``period`` of the run and shows its first tick at or after that time
+    (counted as :func:`frame_picker` counts). With more than ``max_frames`` frames only
+    every ``stride``-th frame (2, 4, 8, ...) and the last are kept.
+
+    Parameters
+    ----------
+    times : dict of str to ndarray
+        Controller -> tick times [s] (all ticks, or those :func:`frame_picker` kept).
+    period : float
+        Simulated time between frames [s].
+    max_frames : int
+        Frames per controller at most (before the last is added).
+
+    Returns
+    -------
+    stride : int
+        Frames per keyframe.
+    frames : dict
+        Controller -> (frame numbers, indices into its ``times``), for the controllers
+        with at least one tick.
+    """
+    counted = {name: np.floor(t / period) for name, t in times.items() if len(t)}
+    n_frames = {name: int(c[-1]) + 1 for name, c in counted.items()}
+    stride = 1
+    while max(n_frames.values(), default=0) > stride * max(max_frames, 1):
+        stride *= 2
+    frames = {}
+    for name, c in counted.items():
+        j = np.unique(np.r_[np.arange(0, n_frames[name], stride), n_frames[name] - 1])
+        frames[name] = (j, np.minimum(np.searchsorted(c, j), len(c) - 1))
+    return stride, frames
+
+
+def load_run(path: str | Path, speed: float | None = None, fps: int = FPS
+             ) -> tuple[dict[str, dict[str, np.ndarray]], str]:
+    """Read the log of a run folder or an ``.mcap`` file for a replay.
 
     Parameters
     ----------
     path : str or Path
         A folder written by ``marc run`` or its ``run.mcap``.
+    speed : float, optional
+        Replay speed (simulated seconds per second): read only the ticks a replay at
+        ``speed`` and ``fps`` shows (:func:`frame_picker`), so a long run costs memory in
+        proportion to its frames, not its ticks. Every tick when None.
+    fps : int
+        Animation frames per second.
 
     Returns
     -------
     log : dict
-        As :func:`marc.log.read_log`.
+        As :func:`marc.log.read_log` (``t``, ``theta_d``, ``theta1``, ``theta2``, ``error``
+        when ``speed`` is given), for the controllers with at least one logged tick.
     title : str
         Name to show (the folder's name).
 
@@ -188,12 +272,37 @@ def load_run(path: str | Path) -> tuple[dict[str, dict[str, np.ndarray]], str]:
     ------
     FileNotFoundError
         If there is no log there.
+    marc.log.RunFileError
+        If the log is empty, not MCAP or corrupt, or has no complete tick (with the first
+        failure the run's ``summary.json`` records, when there is one).
     """
     path = Path(path)
+    folder = path if path.is_dir() else path.parent
     mcap = path / "run.mcap" if path.is_dir() else path
     if not mcap.is_file():
+        if (folder / "summary.json").is_file():
+            raise RunFileError(f"{mcap}: missing, though {folder / 'summary.json'} is there "
+                               f"(the run's log was moved or deleted)")
         raise FileNotFoundError(f"{path}: no run.mcap (not a folder written by marc run)")
-    return read_log(mcap), (path if path.is_dir() else path.parent).name
+    if speed is None:
+        log = read_log(mcap)
+    else:
+        log = read_log(mcap, _SHOWN, frame_picker(speed / fps))
+    log = {name: a for name, a in log.items() if len(a["t"])}
+    if not log:
+        why = ""
+        if (folder / "summary.json").is_file():
+            try:
+                failed = [(n, r["error"]) for n, r in
+                          read_summary(folder / "summary.json")["controllers"].items()
+                          if "error" in r]
+            except (RunFileError, OSError, KeyError):
+                failed = []
+            if failed:
+                why = (f"; {failed[0][0]} failed: {failed[0][1]}"
+                       + (f" (and {len(failed) - 1} more)" if len(failed) > 1 else ""))
+        raise RunFileError(f"{mcap}: nothing to show: no controller has a logged tick{why}")
+    return log, folder.name
 
 
 def _window(server: meshcat_server.ServerProcess):
@@ -236,6 +345,8 @@ class Viewer:
         self.scene = scene or SceneModel()
         self.controllers = list(controllers)
         self.twist_gain = twist_gain
+        self.keyframe_period = 0.0
+        """Simulated time between keyframes of the last :meth:`animate` [s]."""
         self.server = meshcat_server.start(host)
         atexit.register(self.server.stop)
         try:
@@ -308,34 +419,48 @@ class Viewer:
                                                 (1.0, 1.0, bar)))
 
     def animate(self, log: dict[str, dict[str, np.ndarray]], speed: float = 1.0,
-                fps: int = 30) -> float:
+                fps: int = FPS, max_frames: int = MAX_FRAMES) -> float:
         """Replay logged runs as a meshcat animation (time slider in the controls).
+
+        Frame j shows the first logged tick at or after j * ``speed`` / ``fps``; a log read
+        with :func:`load_run` at the same ``speed`` and ``fps`` holds exactly those ticks.
+        A run with more than ``max_frames`` frames gets a keyframe every 2, 4, 8, ...
+        frames (and at the last), three.js interpolating in between: the replay keeps its
+        speed and its length, and memory and page size stay bounded
+        (:attr:`keyframe_period` says how far apart the keyframes are).
 
         Parameters
         ----------
         log : dict
-            As :func:`marc.log.read_log`, for the viewer's controllers.
+            As :func:`marc.log.read_log` (at least ``t``, ``theta_d``, ``theta1``,
+            ``theta2``, ``error``); the viewer's controllers without logged ticks stay at
+            rest.
         speed : float
             Simulated seconds per second of animation.
         fps : int
             Animation frames per second.
+        max_frames : int
+            Keyframes per controller at most (about).
 
         Returns
         -------
         float
-            Bar height per rad of error [m/rad], the same for every controller.
+            Bar height per rad of error [m/rad], the same for every controller: the
+            largest error among the keyframes is drawn ``_BAR_HEIGHT`` high.
         """
         import meshcat.animation as ma
-        peak = max(float(np.max(np.abs(log[n]["error"]))) for n in self.controllers)
+        period = speed / fps
+        stride, frames = keyframes({n: log[n]["t"] for n in self.controllers if n in log},
+                                   period, max_frames)
+        self.keyframe_period = stride * period
+        peak = max((float(np.max(np.abs(log[n]["error"][k]))) for n, (_, k) in frames.items()),
+                   default=0.0)
         scale = _BAR_HEIGHT / peak if peak > 0 else 0.0
         anim = ma.Animation(default_framerate=fps)
-        for name in self.controllers:
+        for name, (js, ks) in frames.items():
             a = log[name]
-            t_end = float(a["t"][-1])
-            times = np.arange(0.0, t_end + 1e-12, speed / fps)
-            idx = np.minimum(np.searchsorted(a["t"], times), len(a["t"]) - 1)
             base = self.vis["marc"][name]
-            for frame, k in enumerate(idx):
+            for frame, k in zip(js.tolist(), ks.tolist()):
                 bench, ghost, bar = self._frame_values(float(a["theta1"][k]),
                                                        float(a["theta2"][k]),
                                                        float(a["theta_d"][k]), scale)

@@ -65,3 +65,23 @@ def test_bad_parameters():
         MinMaxDecimator(buckets=0)
     with pytest.raises(ValueError):
         MinMaxDecimator(resolution=0.0)
+
+
+def test_the_figures_read_decimated_series_with_exact_extremes(tmp_path):
+    """read_series (what plot_run draws) on a 2 s run with 25 buckets: at most 100 points a
+    series, and the largest |error| is the summary's max_abs_error, exactly."""
+    from conftest import make_scenario
+    from marc.plots import read_series
+    from marc.runner import run
+    summary = run(make_scenario(duration=2.0, controllers=[{"name": "PID"},
+                                                           {"name": "Ia", "kind": "marc",
+                                                            "adaptive": True}]), tmp_path)
+    series = read_series(tmp_path / "run.mcap", summary, buckets=25)
+    assert set(series["PID"]) == {"error"}                    # nothing it does not draw
+    assert set(series["Ia"]) == {"error", "theta_d", "J", "D", "U", "kappa", "gate", "updated"}
+    for name in ("PID", "Ia"):
+        for t, y in series[name].values():
+            assert 2 <= len(t) <= 100
+        t, e = series[name]["error"]
+        assert np.max(np.abs(e)) == summary["controllers"][name]["max_abs_error"]
+        assert t[0] == 0.0 and t[-1] == pytest.approx(2.0 - 4e-4, abs=1e-12)

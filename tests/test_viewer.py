@@ -260,3 +260,46 @@ def test_viewer_refuses_a_host_that_is_not_loopback(logged):
     r = subprocess.run([sys.executable, "-m", "marc", "view", str(logged), "--host", "0.0.0.0"],
                        capture_output=True, text=True, cwd=REPO, timeout=300)
     assert r.returncode == 2 and "invalid choice" in r.stderr
+
+
+# --- Long runs: read only the ticks a replay shows; bounded keyframes (issue 11) ------
+
+def test_a_replay_reads_only_the_ticks_it_shows(logged):
+    """load_run at a speed, streaming chunk by chunk, keeps exactly the ticks the frames
+    show (frame j: the first tick with floor(t / period) >= j, computed here on the whole
+    log), and nothing else; they differ from 'the first tick >= j * period' only where a
+    tick falls on a frame time to rounding."""
+    from marc.log import read_log
+    from marc.viewer import FPS, keyframes
+    full = read_log(logged / "run.mcap")
+    for speed in (0.1, 0.7, 1.0, 3.0):
+        period = speed / FPS
+        shown, _ = load_run(logged, speed=speed)
+        for name, a in full.items():
+            t = a["t"]
+            frame = np.floor(t / period)
+            first = np.unique(np.searchsorted(frame, np.arange(frame[-1] + 1)))
+            assert np.array_equal(shown[name]["t"], t[first]), (speed, name)
+            for f in ("theta1", "theta2", "theta_d", "error"):
+                assert np.array_equal(shown[name][f], a[f][first])
+            plain = np.unique(np.searchsorted(t, np.arange(0.0, t[-1] + 1e-12, period)))
+
+            def on_a_frame(x):
+                return abs(x / period - round(x / period)) * period < 1e-9
+            assert all(on_a_frame(x) or on_a_frame(x - 4e-4)
+                       for x in np.setxor1d(t[plain], t[first])), (speed, name)
+            _, ks = keyframes({name: t}, period)[1][name]
+            _, ks_shown = keyframes({name: shown[name]["t"]}, period)[1][name]
+            assert np.array_equal(t[ks], shown[name]["t"][ks_shown])  # same picture
+
+
+def test_keyframes_are_bounded_and_keep_the_end():
+    from marc.viewer import keyframes
+    t = np.arange(150_000) * 4e-4                                  # 60 s of ticks
+    stride, frames = keyframes({"A": t, "B": t[:1000]}, 1 / 30, max_frames=500)
+    j, k = frames["A"]
+    assert stride == 4 and len(j) <= 500 + 1 and j[-1] == 1799       # the last frame,
+    assert k[-1] == np.searchsorted(np.floor(t * 30), 1799)        # its first tick
+    assert np.all(np.diff(j) <= stride)
+    assert frames["B"][0][-1] == int(np.floor(t[999] * 30))       # a shorter run: to its end
+    assert keyframes({"A": t[:100]}, 1 / 30)[0] == 1               # short runs: every frame
