@@ -33,6 +33,7 @@ import subprocess
 import sys
 import tempfile
 import threading
+import time
 from typing import Sequence
 
 __all__ = ["LOOPBACK", "ServerProcess", "start", "main"]
@@ -115,11 +116,15 @@ def start(host: str = "127.0.0.1", timeout: float = _START_TIMEOUT) -> ServerPro
              "--parent-pid", str(os.getpid())],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=errors,
             start_new_session=True)         # Ctrl-C in the terminal goes to marc, not to it
-        lines = []
-        while len(lines) < 2:
-            ready, _, _ = select.select([proc.stdout], [], [], timeout)
-            line = proc.stdout.readline().decode("utf-8", "replace").strip() if ready else ""
-            if not line:
+        # Read the two URL lines from the pipe itself, with a deadline: a buffered
+        # readline could take both at once and leave select waiting for a third.
+        out, fd = b"", proc.stdout.fileno()
+        deadline = time.monotonic() + timeout
+        while out.count(b"\n") < 2:
+            left = deadline - time.monotonic()
+            ready = left > 0 and select.select([fd], [], [], left)[0]
+            data = os.read(fd, 4096) if ready else b""
+            if not data:
                 proc.kill()
                 proc.wait()
                 errors.seek(0)
@@ -127,10 +132,11 @@ def start(host: str = "127.0.0.1", timeout: float = _START_TIMEOUT) -> ServerPro
                 proc.stdout.close()
                 proc.stdin.close()
                 raise RuntimeError("the meshcat server "
-                                   + ("did not start" if not ready else "exited")
+                                   + ("did not start in time" if not ready else "exited")
                                    + (f": {tail[-1]}" if tail else ""))
-            lines.append(line)
-    urls = dict(line.split("=", 1) for line in lines)
+            out += data
+        lines = out.decode("utf-8", "replace").splitlines()[:2]
+    urls = dict(line.strip().split("=", 1) for line in lines)
     return ServerProcess(proc, urls["zmq_url"], urls["web_url"])
 
 
@@ -198,8 +204,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     _die_with_parent(args.parent_pid)
     bridge = _bridge(args.host)
-    print(f"zmq_url={bridge.zmq_url}")
-    print(f"web_url={bridge.web_url}", flush=True)
+    print(f"zmq_url={bridge.zmq_url}\nweb_url={bridge.web_url}", flush=True)  # one write
     devnull = os.open(os.devnull, os.O_WRONLY)
     os.dup2(devnull, 1)                       # nothing more on the pipe the parent stopped reading
     try:
