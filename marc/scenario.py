@@ -29,6 +29,7 @@ import yaml
 
 __all__ = [
     "ScenarioError",
+    "check_name",
     "Timing",
     "Coupling",
     "Encoder",
@@ -68,6 +69,55 @@ beyond a tilting table and well inside the scheduler's divergence bound of 100 r
 
 class ScenarioError(ValueError):
     """A scenario that does not match the schema; the message is one line."""
+
+
+MAX_NAME = 64
+"""Longest scenario, variant, sweep or controller name [characters]."""
+
+
+def check_name(value: Any, where: str, forbidden: str = "") -> str:
+    """Validate a name that becomes a folder, a log topic or a table row.
+
+    Parameters
+    ----------
+    value : Any
+        The name as read.
+    where : str
+        Dotted path of the field, for the message.
+    forbidden : str
+        More characters the name may not contain (controllers: ``.`` of metric paths).
+
+    Returns
+    -------
+    str
+        The name.
+
+    Raises
+    ------
+    ScenarioError
+        Unless it is a non-empty string of at most :data:`MAX_NAME` printable characters,
+        without surrounding spaces, path separators or ``..``.
+    """
+    if not isinstance(value, str) or not value:
+        raise ScenarioError(f"{where}: {_describe(value)} is not a non-empty name")
+    if len(value) > MAX_NAME:
+        raise ScenarioError(f"{where}: {_describe(value)} is {len(value)} characters long "
+                            f"(at most {MAX_NAME})")
+    if not value.isprintable() or value != value.strip():
+        raise ScenarioError(f"{where}: {_describe(value)} has control characters or "
+                            f"surrounding spaces (expected a printable name)")
+    for c in "/\\":
+        if c in value:
+            raise ScenarioError(f"{where}: {_describe(value)} contains {c!r} (a name becomes a "
+                                f"folder: no path separators)")
+    if ".." in value or value == ".":
+        raise ScenarioError(f"{where}: {_describe(value)} is '.' or contains '..' (a name "
+                            f"becomes a folder inside the output folder)")
+    for c in forbidden:
+        if c in value:
+            raise ScenarioError(f"{where}: {_describe(value)} contains {c!r} (it separates the "
+                                f"controller from the metric in expect)")
+    return value
 
 
 def _spec(doc: str, unit: str = "", check: str = "", default: Any = dataclasses.MISSING,
@@ -432,15 +482,72 @@ class Scenario:
 # YAML with paper-style numbers
 # --------------------------------------------------------------------------------------
 
+MAX_FILE_BYTES = 1 << 20
+"""Largest scenario or sweep file read [bytes] (1 MiB; the shipped ones are under 4 KiB)."""
+
+MAX_YAML_NODES = 100_000
+"""Most YAML nodes a document may expand to, aliases counted at every use: a few kilobytes
+of nested aliases ("billion laughs") would otherwise expand to gigabytes."""
+
+
 class _Loader(yaml.SafeLoader):
-    """SafeLoader that also reads ``20e-4`` and ``1e3`` (no dot) as floats."""
+    """SafeLoader that reads every decimal notation of a paper or a Python literal as a
+    float (``20e-4``, ``1.5e3``, ``1.5E+3``, ``.5``; YAML 1.1 reads the first two as
+    strings) and refuses a key that appears twice in one mapping."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
+        """A mapping whose keys are unique (YAML says they must be; PyYAML keeps the last)."""
+        seen: dict[Any, Any] = {}
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"key {key!r} appears twice in one mapping", key_node.start_mark)
+            seen[key] = key_node
+        return super().construct_mapping(node, deep=deep)
 
 
-_FLOAT_NO_DOT = re.compile(r"^[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+$")
+_FLOAT = re.compile(r"""^[-+]?(?:(?:[0-9][0-9_]*\.[0-9_]*|\.[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)?
+                        |[0-9][0-9_]*[eE][-+]?[0-9]+)$""", re.X)
 _Loader.yaml_implicit_resolvers = {k: list(v) for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()}
-for _first in "-+0123456789":
+for _first in "-+0123456789.":
     _Loader.yaml_implicit_resolvers.setdefault(_first, []).insert(
-        0, ("tag:yaml.org,2002:float", _FLOAT_NO_DOT))
+        0, ("tag:yaml.org,2002:float", _FLOAT))
+
+
+def _expanded_size(node: yaml.Node, memo: dict[int, int], open_: set[int]) -> int:
+    """Nodes of ``node`` with every alias expanded (memoized, so linear in the file)."""
+    key = id(node)
+    if key in memo:
+        return memo[key]
+    if key in open_:
+        raise ScenarioError("an alias refers to the node that contains it (a recursive "
+                            "structure is not a scenario)")
+    open_.add(key)
+    size = 1
+    if isinstance(node, yaml.SequenceNode):
+        size += sum(_expanded_size(n, memo, open_) for n in node.value)
+    elif isinstance(node, yaml.MappingNode):
+        size += sum(_expanded_size(k, memo, open_) + _expanded_size(v, memo, open_)
+                    for k, v in node.value)
+    open_.discard(key)
+    memo[key] = min(size, MAX_YAML_NODES + 1)
+    return memo[key]
+
+
+def _load_yaml(text: str) -> Any:
+    """Parse YAML with :class:`_Loader`, refusing more than :data:`MAX_YAML_NODES` nodes."""
+    loader = _Loader(text)
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        if _expanded_size(node, {}, set()) > MAX_YAML_NODES:
+            raise ScenarioError(f"aliases expand to more than {MAX_YAML_NODES} YAML nodes "
+                                f"(a scenario has a few hundred)")
+        return loader.construct_document(node)
+    finally:
+        loader.dispose()
 
 
 def parse_value(text: str, where: str = "value") -> Any:
@@ -464,9 +571,11 @@ def parse_value(text: str, where: str = "value") -> Any:
         If the text is not valid YAML.
     """
     try:
-        return yaml.load(text, Loader=_Loader)
+        return _load_yaml(text)
     except yaml.YAMLError as exc:
         raise ScenarioError(f"{where}: {text!r} is not valid YAML ({_one_line(exc)})") from None
+    except ScenarioError as exc:
+        raise ScenarioError(f"{where}: {exc}") from None
 
 
 def _one_line(exc: Exception) -> str:
@@ -583,6 +692,28 @@ def _build_controller(data: Any, path: str) -> ControllerConfig:
 
 _METRIC_TERM = re.compile(r"^\s*([^./\s]+)\.([A-Za-z_][A-Za-z0-9_.]*)\s*$")
 
+CONTROLLER_METRICS = frozenset({
+    "rmsd", "settled_rmsd", "max_abs_error", "intersample_max_abs_error", "reversal_peak",
+    "reversal_share", "peak_ratio", "saturation_share", "rls_update_share", "recovery_time",
+    "twist_rms", "twist_max", "coupling_torque_rms", "coupling_torque_max", "wall_s", "ticks",
+    *(f"{group}.{p}" for group in ("estimates", "estimate_error") for p in ("J", "D", "U", "Fc")),
+})
+"""The metrics an ``expect`` may name (the numbers of a controller's entry in summary.json,
+defined in :mod:`marc.metrics`; a test keeps the two in step)."""
+
+MAX_SUBSTEPS = 1000
+"""Most physics steps per Tu (0.4 us at Tu = 0.4 ms)."""
+
+MIN_MOVE_FRAMES = 5
+"""Shortest move of the reference in frames of Tr: a shorter one is sampled too coarsely
+to be a reference at all (1e-6 s aliased to a constant)."""
+
+MAX_SPAN = 1.0
+"""Longest RLS kernel half-width [s] (its window is held in memory at every tick)."""
+
+MAX_PE_WINDOW = 100_000
+"""Longest PE window W of eq. 8 [RLS samples]."""
+
 
 def _validate(sc: Scenario) -> None:
     t = sc.timing
@@ -593,6 +724,14 @@ def _validate(sc: Scenario) -> None:
         if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
             raise ScenarioError(f"timing.{name}: {big:g} s is not an integer multiple of "
                                 f"timing.{small_name} = {small:g} s")
+    tr = sc.trajectory
+    if tr.move_time < MIN_MOVE_FRAMES * t.Tr * (1 - 1e-9):
+        raise ScenarioError(f"trajectory.move_time: {tr.move_time:g} s is shorter than "
+                            f"{MIN_MOVE_FRAMES} reference frames ({MIN_MOVE_FRAMES} Tr = "
+                            f"{MIN_MOVE_FRAMES * t.Tr:g} s): the sampled reference would alias")
+    if sc.plant.substeps > MAX_SUBSTEPS:
+        raise ScenarioError(f"plant.substeps: {sc.plant.substeps} is more than {MAX_SUBSTEPS} "
+                            f"physics steps per Tu")
     ratio = sc.duration / t.Tu
     if ratio > MAX_TICKS:
         raise ScenarioError(f"duration: {sc.duration:g} s is {ratio:.3g} ticks of Tu = "
@@ -625,10 +764,9 @@ def _validate(sc: Scenario) -> None:
     if not sc.controllers:
         raise ScenarioError("controllers: the list is empty (expected at least one controller)")
     seen: set[str] = set()
+    check_name(sc.name, "name")
     for i, c in enumerate(sc.controllers):
-        if not c.name or "." in c.name or "/" in c.name or c.name != c.name.strip():
-            raise ScenarioError(f"controllers[{i}].name: {c.name!r} must be non-empty, without "
-                                f"'.', '/' or surrounding spaces")
+        check_name(c.name, f"controllers[{i}].name", forbidden=".")
         if c.name in seen:
             raise ScenarioError(f"controllers[{i}].name: {c.name!r} is used twice "
                                 f"(names must be unique)")
@@ -649,10 +787,16 @@ def _validate_expectations(sc: Scenario) -> None:
             if m.group(1) not in names:
                 raise ScenarioError(f"expect[{i}].metric: controller {m.group(1)!r} is not in "
                                     f"controllers ({', '.join(sorted(names))})")
+            if m.group(2) not in CONTROLLER_METRICS:
+                raise ScenarioError(f"expect[{i}].metric: {m.group(2)!r} is not a metric (one "
+                                    f"of {', '.join(sorted(CONTROLLER_METRICS))})")
         if len(e.metric.split("/")) > 2:
             raise ScenarioError(f"expect[{i}].metric: {e.metric!r} has more than one '/'")
         if e.min is None and e.max is None and not e.trend:
             raise ScenarioError(f"expect[{i}]: needs min, max or trend")
+        if e.min is not None and e.max is not None and e.min > e.max:
+            raise ScenarioError(f"expect[{i}].min: {e.min:g} is above max = {e.max:g} (no value "
+                                f"can pass)")
         if e.trend and len(variant_names) < 2:
             raise ScenarioError(f"expect[{i}].trend: {e.trend!r} needs at least two variants")
         if e.variant and e.variant not in variant_names:
@@ -676,6 +820,12 @@ def _validate_marc(sc: Scenario, c: MarcConfig, path: str) -> None:
         if not lo < hi:
             raise ScenarioError(f"{path}.estimator.{name}_min: {lo:g} is not below "
                                 f"{name}_max = {hi:g}")
+    if e.span > MAX_SPAN:
+        raise ScenarioError(f"{path}.estimator.span: {e.span:g} s is longer than {MAX_SPAN:g} s "
+                            f"(the kernel is 0.01 s by default)")
+    if e.pe_window > MAX_PE_WINDOW:
+        raise ScenarioError(f"{path}.estimator.pe_window: {e.pe_window} is more than "
+                            f"{MAX_PE_WINDOW} RLS samples")
     ratio = e.span / t.Ty
     if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
         raise ScenarioError(f"{path}.estimator.span: {e.span:g} s is not an integer multiple "
@@ -714,9 +864,7 @@ def from_dict(data: Any) -> Scenario:
         if not isinstance(v, dict) or set(v) - {"name", "set"} or "name" not in v:
             raise ScenarioError(f"{where}: {_describe(v)} is not {{name: ..., set: {{...}}}}")
         name, overrides = v["name"], v.get("set") or {}
-        if not isinstance(name, str) or not name or "/" in name or name != name.strip():
-            raise ScenarioError(f"{where}.name: {_describe(name)} must be a non-empty name "
-                                f"without '/'")
+        check_name(name, f"{where}.name")
         if name in {w.name for w in variants}:
             raise ScenarioError(f"{where}.name: {name!r} is used twice (names must be unique)")
         if not isinstance(overrides, dict):
@@ -776,11 +924,23 @@ def _apply_override(data: dict, key: str, value: Any) -> None:
         if not isinstance(node, dict):
             raise ScenarioError(f"--set {key}: {'.'.join(parts[:depth])} is not a mapping")
         if last:
-            node[part] = value
+            if isinstance(value, dict) and isinstance(node.get(part), dict):
+                _merge(node[part], value)          # a mapping merges: the other keys stay
+            else:
+                node[part] = value
         else:
             if node.get(part) is None:
                 node[part] = {}
             node = node[part]
+
+
+def _merge(node: dict, value: dict) -> None:
+    """Merge ``value`` into ``node`` key by key, mappings recursively."""
+    for key, item in value.items():
+        if isinstance(item, dict) and isinstance(node.get(key), dict):
+            _merge(node[key], item)
+        else:
+            node[key] = item
 
 
 def _list_index(node: list, part: str, where: str) -> int:
@@ -812,17 +972,23 @@ def read_yaml_mapping(path: str | Path) -> dict:
     """
     path = Path(path)
     try:
-        raw = path.read_bytes()
+        with open(path, "rb") as f:
+            raw = f.read(MAX_FILE_BYTES + 1)
     except OSError as exc:
         raise ScenarioError(f"{path}: cannot read ({exc.strerror})") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise ScenarioError(f"{path}: larger than {MAX_FILE_BYTES >> 20} MiB (a scenario is a "
+                            f"few kilobytes of YAML)")
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise ScenarioError(f"{path}: byte {exc.start} is not UTF-8 text") from None
     try:
-        data = yaml.load(text, Loader=_Loader)
+        data = _load_yaml(text)
     except yaml.YAMLError as exc:
         raise ScenarioError(f"{path}: not valid YAML ({_one_line(exc)})") from None
+    except ScenarioError as exc:
+        raise ScenarioError(f"{path}: {exc}") from None
     if data is None:
         data = {}
     if not isinstance(data, dict):
