@@ -9,6 +9,7 @@ is not a run folder). Errors are one line ``marc: error: ...`` on stderr, no tra
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -21,7 +22,7 @@ from marc.metrics import check_expectations
 from marc.plots import plot_run
 from marc.plant import PlantError
 from marc.log import RunFileError
-from marc.runner import run, run_study, with_plant
+from marc.runner import RunFolderError, check_size, estimate, run, run_study, staged, with_plant
 from marc.scenario import Scenario, ScenarioError, load, schema_text
 
 __all__ = ["main", "format_table"]
@@ -111,6 +112,8 @@ def _parser() -> argparse.ArgumentParser:
     def scenario_options(p: argparse.ArgumentParser) -> None:
         p.add_argument("--plant", choices=("bench", "ideal"),
                        help="override plant.kind: the MuJoCo bench or the ideal model of eq. 2")
+        p.add_argument("--force", action="store_true",
+                       help="start even a run estimated beyond 1e8 ticks or 10 GB of log")
         p.add_argument("--set", dest="overrides", action="append", default=[],
                        metavar="KEY=VALUE",
                        help="override a scenario key by its dotted path, value parsed as YAML, "
@@ -200,7 +203,15 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _load(path: Path, args: argparse.Namespace) -> Scenario:
-    return load(path, args.overrides)
+    scenario = load(path, args.overrides)
+    if not getattr(args, "force", False):
+        check_size(scenario)
+    return scenario
+
+
+def _show_progress(scenario: Scenario) -> bool:
+    """A progress bar for runs estimated at more than 10 s, when stderr is a terminal."""
+    return sys.stderr.isatty() and estimate(scenario).wall_s > 10.0
 
 
 def _print_study(summary: dict[str, Any]) -> list[str]:
@@ -221,7 +232,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     out = args.out if args.out is not None else Path("runs") / scenario.name
     if args.view:
         return _run_with_view(scenario, out, args)
-    summary = run_study(scenario, out, args.plant)
+    summary = run_study(scenario, out, args.plant, progress=_show_progress(scenario))
     failed = _print_study(summary)
     print(f"wrote {out / 'summary.json'} and the MCAP log(s) under {out}")
     if args.plot:
@@ -252,7 +263,8 @@ def _run_with_view(scenario, out: Path, args: argparse.Namespace) -> int:
     try:
         print(f"live view at {viewer.url}")
         live = LiveView(viewer)
-        summary = run(scenario, out, extra_sinks=(live,))
+        with staged(out) as stage:
+            summary = run(scenario, stage, extra_sinks=(live,))
         print(format_table(summary))
         print(f"wrote {out / 'summary.json'} and {out / 'run.mcap'} "
               f"({live.updates} live updates)")
@@ -336,9 +348,10 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    scenario = load(args.scenario, args.overrides)
+    scenario = _load(args.scenario, args)
     out = args.out if args.out is not None else Path("runs") / f"{scenario.name}-compare"
-    summary = compare(scenario, out)
+    with staged(out) as stage:
+        summary = compare(scenario, stage)
     print(format_compare(summary))
     print(f"wrote {out / 'compare.json'}, {out / 'compare.mcap'}, {out / 'compare.png'}")
     failed = [n for n, e in summary["controllers"].items() if "rmsd_difference" not in e]
@@ -360,7 +373,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
     status = EXIT_OK
     for path, scenario in zip(args.scenarios, scenarios):
         out = args.out / scenario.name if args.out is not None else None
-        summary = run_study(scenario, out, args.plant)
+        summary = run_study(scenario, out, args.plant, progress=_show_progress(scenario))
         outcomes = check_expectations(scenario, summary)
         runs = summary["variants"] if "variants" in summary else {"": summary}
         failed = [(v, n, r["error"]) for v, s in runs.items()
@@ -409,15 +422,25 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ScenarioError, PlantError) as exc:
         print(f"marc: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
-    except RunFileError as exc:
+    except (RunFileError, RunFolderError) as exc:
         print(f"marc: error: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    except BrokenPipeError:
+        # the reader of stdout went away (``marc run ... | head -1``): say so once and keep
+        # the interpreter from complaining again when it flushes stdout at exit
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        print("marc: error: stdout: Broken pipe (the program reading it has exited)",
+              file=sys.stderr)
         return EXIT_FAILED
     except OSError as exc:
         where = f"{exc.filename}: " if exc.filename is not None else ""
         print(f"marc: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return EXIT_FAILED
-    except KeyboardInterrupt:
-        print("marc: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as exc:
+        partial = getattr(exc, "marc_partial", None)
+        print("marc: interrupted" + (f"; the partial results are in {partial} (an earlier "
+                                     f"complete run is untouched)" if partial else ""),
+              file=sys.stderr)
         return 130
 
 

@@ -1,27 +1,222 @@
 """Run a scenario: every controller against the scenario's plant, logged and summarized.
 
 This is the reusable entry point behind ``marc run`` (the CLI only parses and prints).
+
+Run folders. A run is written into a hidden sibling of its folder, ``.NAME.partial-XXXX``
+beside ``NAME``, and renamed into place only when every controller (and variant) has run:
+
+* an earlier complete run in the folder is replaced as a whole, never mixed with the new
+  one: stale variant folders and logs of the earlier run go with it;
+* a run that fails (an exception, Ctrl-C) or is killed leaves the earlier run untouched;
+  its partial results stay in the hidden ``.NAME.partial-XXXX`` folder (the MCAP log there
+  is readable up to its last 0.1 s chunk); an empty one is removed;
+* a second run into the same folder while one runs is refused (an advisory lock on
+  ``.NAME.lock`` beside the folder);
+* the two renames that swap a finished run in leave, if the process dies between them, the
+  earlier run in ``.NAME.old-XXXX``.
+
+A controller that diverges is a result, not a failure of the run: its entry in summary.json
+says where and why, and the folder is replaced.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import fcntl
 import json
 import math
 import os
+import shutil
+import sys
 import tempfile
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 from marc.control import build_controller
 from marc.log import McapLog
 from marc.metrics import CouplingLoad, EstimatorTrace, ReversalWindows
 from marc.plant import PlantError, make_plant
-from marc.scenario import Scenario
+from marc.scenario import Scenario, ScenarioError
 from marc.scheduler import Divergence, simulate
 from marc.trajectory import SCurve
 
-__all__ = ["run", "run_study", "write_json_atomic", "with_plant"]
+__all__ = ["run", "run_study", "write_json_atomic", "with_plant", "staged", "RunFolderError",
+           "RunEstimate", "estimate", "check_size", "Progress", "MAX_RUN_TICKS",
+           "MAX_LOG_BYTES"]
+
+MAX_RUN_TICKS = 1e8
+"""Most ticks (all controllers and variants) a run starts without ``--force`` (about 1.4 h
+of wall time at 50 us per tick)."""
+
+MAX_LOG_BYTES = 10e9
+"""Largest estimated MCAP log a run starts without ``--force`` [bytes]."""
+
+LOG_BYTES_PER_TICK = 250.0
+"""Measured MCAP bytes per controller and tick with the substeps recorded (240 B on
+table3_bench)."""
+
+WALL_PER_TICK = 50e-6
+"""Measured wall time per controller and tick of a logged run on this machine [s]."""
+
+
+class RunFolderError(Exception):
+    """The output folder cannot take the run (it is a file, or another run writes it)."""
+
+
+@dataclass(frozen=True)
+class RunEstimate:
+    """What a run will cost, estimated before it starts.
+
+    Attributes
+    ----------
+    ticks : int
+        Ticks of Tu of every controller in every variant.
+    log_bytes : float
+        MCAP log size [bytes].
+    wall_s : float
+        Wall time [s].
+    """
+
+    ticks: int
+    log_bytes: float
+    wall_s: float
+
+
+def estimate(scenario: Scenario) -> RunEstimate:
+    """Estimate the ticks, log size and wall time of :func:`run_study`.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Validated scenario.
+
+    Returns
+    -------
+    RunEstimate
+    """
+    runs = scenario.variants and [v.scenario for v in scenario.variants] or [scenario]
+    ticks = sum(s.n_ticks * len(s.controllers) for s in runs)
+    return RunEstimate(ticks, ticks * LOG_BYTES_PER_TICK, ticks * WALL_PER_TICK)
+
+
+def check_size(scenario: Scenario) -> RunEstimate:
+    """Refuse a run beyond :data:`MAX_RUN_TICKS` or :data:`MAX_LOG_BYTES`.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Validated scenario.
+
+    Returns
+    -------
+    RunEstimate
+        The estimate, when within the limits.
+
+    Raises
+    ------
+    ScenarioError
+        With the estimate and the key to change (the CLI's ``--force`` skips this check).
+    """
+    e = estimate(scenario)
+    if e.ticks > MAX_RUN_TICKS or e.log_bytes > MAX_LOG_BYTES:
+        raise ScenarioError(
+            f"duration: {scenario.duration:g} s is {e.ticks:.3g} ticks in all, about "
+            f"{e.log_bytes / 1e9:.3g} GB of log and {e.wall_s / 3600:.3g} h (limits "
+            f"{MAX_RUN_TICKS:.0e} ticks, {MAX_LOG_BYTES / 1e9:g} GB); shorten duration or "
+            f"pass --force")
+    return e
+
+
+class Progress:
+    """A tqdm progress bar over the ticks of a run, on stderr; a scheduler sink.
+
+    Parameters
+    ----------
+    total : int
+        Ticks of every controller in every variant.
+    """
+
+    def __init__(self, total: int) -> None:
+        from tqdm import tqdm
+        self._bar = tqdm(total=total, unit="tick", unit_scale=True, file=sys.stderr,
+                         desc="simulating", leave=False, mininterval=0.5)
+
+    def write(self, controller: str, k0: int, chunk: dict) -> None:
+        """Advance by the chunk's ticks."""
+        self._bar.set_postfix_str(controller, refresh=False)
+        self._bar.update(len(chunk["theta1"]))
+
+    def close(self) -> None:
+        """Remove the bar."""
+        self._bar.close()
+
+
+@contextmanager
+def staged(out: str | Path) -> Iterator[Path]:
+    """A hidden sibling folder to write a run into, renamed to ``out`` when complete.
+
+    See the module docstring for what happens on failure, kill and concurrent runs.
+
+    Parameters
+    ----------
+    out : str or Path
+        The run folder.
+
+    Yields
+    ------
+    Path
+        The folder to write into.
+
+    Raises
+    ------
+    RunFolderError
+        If ``out`` is a file, or another run holds its lock.
+    OSError
+        If the parent folder cannot be created or written.
+    """
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise RunFolderError(f"{out}: exists and is not a folder")
+    parent = out.parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        lock = open(parent / f".{out.name}.lock", "a")
+    except OSError as exc:
+        raise RunFolderError(f"{out}: cannot write a run folder here ({exc.strerror})") from None
+    try:
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise RunFolderError(f"{out}: another marc run is writing it (lock "
+                                 f"{parent / f'.{out.name}.lock'})") from None
+        try:
+            stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=parent))
+        except OSError as exc:
+            raise RunFolderError(f"{out}: cannot write a run folder here "
+                                 f"({exc.strerror})") from None
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(stage, 0o777 & ~umask)             # mkdtemp makes 0700; use the usual mode
+        try:
+            yield stage
+        except BaseException as exc:
+            if any(stage.iterdir()):
+                exc.marc_partial = stage                # for the CLI's message
+            else:
+                stage.rmdir()
+            raise
+        if out.exists():
+            old = parent / f".{out.name}.old-{os.getpid()}-{time.time_ns()}"
+            os.rename(out, old)
+            os.rename(stage, out)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.rename(stage, out)
+    finally:
+        lock.close()
 
 
 def with_plant(scenario: Scenario, kind: str | None) -> Scenario:
@@ -162,29 +357,50 @@ def run(scenario: Scenario, out_dir: str | Path | None = None,
 
 
 def run_study(scenario: Scenario, out_dir: str | Path | None = None,
-              plant_kind: str | None = None) -> dict[str, Any]:
-    """Run a scenario, or each of its variants in turn.
+              plant_kind: str | None = None, progress: bool = False) -> dict[str, Any]:
+    """Run a scenario, or each of its variants in turn, into a staged run folder.
 
     Parameters
     ----------
     scenario : Scenario
         Validated scenario.
     out_dir : str or Path, optional
-        Output folder; a variant writes into ``out_dir/<variant>/`` and the folder gets a
+        Output folder, written through :func:`staged` (replaced as a whole when the run is
+        complete); a variant writes into ``out_dir/<variant>/`` and the folder gets a
         ``summary.json`` with every variant's summary under ``variants``.
     plant_kind : {"bench", "ideal"}, optional
         Replaces ``plant.kind`` (of every variant).
+    progress : bool
+        Show a progress bar over the ticks on stderr.
 
     Returns
     -------
     dict
         :func:`run`'s summary, or ``{"scenario", "variants": {name: summary}}``.
+
+    Raises
+    ------
+    RunFolderError
+        If the output folder is a file or another run writes it.
     """
+    bar = Progress(estimate(scenario).ticks) if progress else None
+    sinks = (bar,) if bar is not None else ()
+    try:
+        if out_dir is None:
+            return _study(scenario, None, plant_kind, sinks)
+        with staged(out_dir) as stage:
+            return _study(scenario, stage, plant_kind, sinks)
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def _study(scenario: Scenario, out: Path | None, plant_kind: str | None,
+           sinks: tuple) -> dict[str, Any]:
     if not scenario.variants:
-        return run(with_plant(scenario, plant_kind), out_dir)
-    out = Path(out_dir) if out_dir is not None else None
+        return run(with_plant(scenario, plant_kind), out, extra_sinks=sinks)
     variants = {v.name: run(with_plant(v.scenario, plant_kind),
-                            out / v.name if out is not None else None)
+                            out / v.name if out is not None else None, extra_sinks=sinks)
                 for v in scenario.variants}
     summary = {"scenario": scenario.name, "variants": variants}
     if out is not None:

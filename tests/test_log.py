@@ -75,21 +75,29 @@ def test_truncated_file_reads_up_to_the_last_complete_chunk(logged_run, tmp_path
 
 
 def test_sigkilled_run_leaves_a_readable_log(tmp_path):
-    """A run killed with SIGKILL half way: marc's reader and mcap's non-seeking reader both
-    read the chunks flushed before the kill."""
+    """A run killed with SIGKILL half way: its staged folder (``.NAME.partial-*`` beside the
+    run folder, which is never created) keeps a log that marc's reader and mcap's
+    non-seeking reader both read up to the chunks flushed before the kill."""
     out = tmp_path / "killed"
     scenario = tmp_path / "long.yaml"
     scenario.write_text("name: long\nduration: 120\ncontrollers: [{name: PID}]\n")
     proc = subprocess.Popen([sys.executable, "-m", "marc", "run", str(scenario), "--out", str(out)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    path = out / "run.mcap"
     deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and (not path.exists() or path.stat().st_size < 300_000):
+
+    def partial_log():
+        found = list(tmp_path.glob(".killed.partial-*/run.mcap"))
+        return found[0] if found else None
+
+    while time.monotonic() < deadline and (partial_log() is None
+                                           or partial_log().stat().st_size < 300_000):
         time.sleep(0.05)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait(timeout=30)
     assert proc.returncode == -signal.SIGKILL
-    assert not (out / "summary.json").exists()
+    assert not out.exists()
+    path = partial_log()
+    assert not (path.parent / "summary.json").exists()
     log = read_log(path)
     n = len(log["PID"]["t"])
     assert n >= 250 and np.all(np.isfinite(log["PID"]["theta1"]))

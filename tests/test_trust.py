@@ -155,3 +155,102 @@ def test_a_mapping_override_merges_instead_of_resetting(tmp_path):
     path.write_text(GOOD + "plant: {J: 30e-4, coulomb: 0.02}\n")
     sc = load(path, ["plant={coulomb: 0}"])
     assert sc.plant.J == 30e-4 and sc.plant.coulomb == 0.0
+
+
+# ---- run folders (issue 11, item 4) and OS errors (item 5) -----------------------------
+
+PID_BENCH = str(REPO / "scenarios" / "pid_bench.yaml")
+
+
+def _marc(*args: str, cwd=REPO, **kw):
+    return subprocess.run([sys.executable, "-m", "marc", *args], capture_output=True,
+                          text=True, cwd=cwd, timeout=300, **kw)
+
+
+def test_a_failed_rerun_keeps_the_earlier_run_whole(tmp_path):
+    out = tmp_path / "run"
+    assert _marc("run", PID_BENCH, "--out", str(out), "--set", "duration=0.4").returncode == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    r = _marc("run", PID_BENCH, "--out", str(out), "--set", "duration=0.4",
+              "--set", "plant.J=1e-5")                 # the plant cannot be built
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".run.lock", "run"]
+
+
+def test_a_killed_rerun_leaves_the_earlier_run_and_a_readable_partial_log(tmp_path):
+    import signal
+    from marc.log import read_log
+    out = tmp_path / "run"
+    assert _marc("run", PID_BENCH, "--out", str(out), "--set", "duration=0.4").returncode == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    p = subprocess.Popen([sys.executable, "-m", "marc", "run", PID_BENCH, "--out", str(out),
+                          "--set", "duration=600"], cwd=REPO, stdout=subprocess.DEVNULL,
+                         stderr=subprocess.DEVNULL)
+    deadline = time.time() + 60
+    while time.time() < deadline:
+        partial = list(tmp_path.glob(".run.partial-*/run.mcap"))
+        if partial and partial[0].stat().st_size > 200_000:
+            break
+        time.sleep(0.2)
+    # meanwhile a second run into the same folder is refused with one line
+    r = _marc("run", PID_BENCH, "--out", str(out), "--set", "duration=0.4")
+    assert r.returncode == 1 and "another marc run is writing it" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+    p.send_signal(signal.SIGKILL)
+    p.wait()
+    assert {q.name: q.read_bytes() for q in out.iterdir()} == before
+    log = read_log(partial[0])
+    assert len(log["PID"]["t"]) >= 250                   # whole 0.1 s chunks up to the kill
+
+
+def test_a_rerun_replaces_the_folder_whole_without_stale_variants(tmp_path):
+    spec = tmp_path / "v.yaml"
+    spec.write_text("name: v\nduration: 0.4\ncontrollers: [{name: PID}]\n"
+                    "variants: [{name: a, set: {}}, {name: b, set: {plant.coulomb: 0.0}}]\n")
+    out = tmp_path / "out"
+    assert _marc("run", str(spec), "--out", str(out)).returncode == 0
+    assert sorted(p.name for p in out.iterdir()) == ["a", "b", "summary.json"]
+    spec.write_text(spec.read_text().replace("{name: b, set: {plant.coulomb: 0.0}}",
+                                             "{name: c, set: {}}"))
+    assert _marc("run", str(spec), "--out", str(out)).returncode == 0
+    assert sorted(p.name for p in out.iterdir()) == ["a", "c", "summary.json"]
+
+
+@pytest.mark.parametrize("where", ["file", "/proc/marc-x", "under-file"])
+def test_os_errors_on_the_output_are_one_line_exit_1(tmp_path, where):
+    (tmp_path / "afile").write_text("x")
+    out = {"file": str(tmp_path / "afile"), "/proc/marc-x": "/proc/marc-x",
+           "under-file": str(tmp_path / "afile" / "run")}[where]
+    r = _marc("run", PID_BENCH, "--out", out, "--set", "duration=0.4")
+    assert r.returncode == 1, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"marc: error: {out}"), r.stderr
+    assert "Traceback" not in r.stderr
+    assert (tmp_path / "afile").read_text() == "x"
+
+
+def test_a_closed_stdout_is_one_line(tmp_path):
+    import os
+    p = subprocess.Popen([sys.executable, "-m", "marc", "run", PID_BENCH, "--set",
+                          "duration=0.4", "--out", str(tmp_path / "o")], cwd=REPO,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    p.stdout.close()
+    assert p.wait(timeout=120) == 1
+    with p.stderr:
+        err = p.stderr.read().decode()
+    assert err.strip() == "marc: error: stdout: Broken pipe (the program reading it has exited)"
+    assert os.path.exists(tmp_path / "o" / "summary.json")    # the run itself is complete
+
+
+def test_a_run_beyond_the_size_limits_is_refused_with_its_estimate(tmp_path):
+    r = _marc("run", PID_BENCH, "--out", str(tmp_path / "o"), "--set", "duration=399999")
+    assert r.returncode == 2
+    assert "ticks in all" in r.stderr and "--force" in r.stderr
+    assert not (tmp_path / "o").exists()
+    from marc.runner import check_size, estimate
+    sc = load(PID_BENCH, ["duration=399999"])
+    assert estimate(sc).ticks == round(399999 / 4e-4)
+    with pytest.raises(ScenarioError, match="^duration: "):
+        check_size(sc)
+    check_size(load(PID_BENCH))
