@@ -5,11 +5,12 @@ symmetric bench with an exact encoder and an instant actuator, but the scenario'
 D, U and trajectory), each effect is turned on alone at the scenario's value, then all of
 them together. For every case the RMSD and mean reversal peak of the chosen controllers are
 measured, and each effect's share of the error is its increase of the mean square error
-over the baseline divided by the increase with every effect on,
-``(rmsd_effect^2 - rmsd_none^2) / (rmsd_all^2 - rmsd_none^2)`` (shares add up to 1 when the
-effects do not interact), and its share of the mean reversal peak likewise, linearly,
-``(peak_effect - peak_none) / (peak_all - peak_none)``. The baseline's own row gives what is
-left with no effect at all: ``rmsd_none^2 / rmsd_all^2`` and ``peak_none / peak_all``.
+over the case it adds to (the baseline, or for two effects the case they build on, see
+:data:`EFFECTS`) divided by the increase with every effect on,
+``(rmsd_effect^2 - rmsd_over^2) / (rmsd_all^2 - rmsd_none^2)``, and its share of the mean
+reversal peak likewise, linearly. The shares add up to 1 when the effects do not interact;
+the table's "sum of the shares" row says how far they do. The baseline's own row gives what
+is left with no effect at all: ``rmsd_none^2 / rmsd_all^2`` and ``peak_none / peak_all``.
 
 Usage::
 
@@ -28,10 +29,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
+from marc.plant import PlantError
 from marc.runner import run, write_json_atomic
 from marc.scenario import Actuator, Coupling, PlantConfig, Scenario, ScenarioError, Side, load
 
-__all__ = ["EFFECTS", "baseline_plant", "budget", "format_budget", "plot_budget", "main"]
+__all__ = ["EFFECTS", "baseline_plant", "budget", "failed_cases", "format_budget", "plot_budget",
+           "main"]
 
 STIFF = 2e4
 """Coupling stiffness of the baseline [N m/rad]: rigid for the 5 Hz loop (a mode near
@@ -39,7 +42,7 @@ STIFF = 2e4
 
 
 def baseline_plant(p: PlantConfig) -> PlantConfig:
-    """The plant with every effect of :data:`EFFECTS` off, its J, D, U and totals kept.
+    """The plant with every effect of :data:`EFFECTS` off, its J, D, U kept.
 
     Parameters
     ----------
@@ -49,30 +52,57 @@ def baseline_plant(p: PlantConfig) -> PlantConfig:
     Returns
     -------
     PlantConfig
-        Rigid (:data:`STIFF`), frictionless, symmetric, exact encoder, instant actuator.
+        Rigid (:data:`STIFF`), frictionless, two equal sides carrying the full plant's
+        total J, D, U (its sides' sums), exact encoder, instant actuator.
     """
+    s1, s2 = p.sides()
     return dataclasses.replace(
-        p, coulomb=0.0, breakaway=None, motor1_share=0.5, side1=Side(), side2=Side(),
+        p, J=s1.J + s2.J, D=s1.D + s2.D, U=s1.U + s2.U, coulomb=0.0, breakaway=None,
+        motor1_share=0.5, side1=Side(), side2=Side(),
         coupling=Coupling(STIFF, p.coupling.damping),
         encoder=dataclasses.replace(p.encoder, counts_per_rev=0, noise=0.0),
         actuator=Actuator())
 
 
+def _friction(p: PlantConfig) -> tuple[float, float]:
+    """Total Coulomb and breakaway friction of a plant's sides [N m]."""
+    s1, s2 = p.sides()
+    return s1.coulomb + s2.coulomb, s1.breakaway + s2.breakaway
+
+
+def _sides_without_friction(p: PlantConfig) -> dict[str, Side]:
+    return {n: dataclasses.replace(getattr(p, n), coulomb=None, breakaway=None)
+            for n in ("side1", "side2")}
+
+
 @dataclass(frozen=True)
 class Effect:
-    """One effect: its name and how to turn it on in the baseline from the full plant."""
+    """One effect: its name, how to turn it on from the full plant, and the case it adds to.
+
+    Attributes
+    ----------
+    name : str
+        Row of the table.
+    on : callable
+        ``on(baseline, full) -> PlantConfig`` of the case.
+    over : str
+        The case this one adds the effect to ("none": the baseline); the share is the
+        increase over that case, so that the shares do not count an effect twice.
+    """
 
     name: str
     on: Callable[[PlantConfig, PlantConfig], PlantConfig]
+    over: str = "none"
 
 
 EFFECTS = (
-    Effect("Coulomb friction", lambda b, p: dataclasses.replace(b, coulomb=p.coulomb)),
+    Effect("Coulomb friction", lambda b, p: dataclasses.replace(b, coulomb=_friction(p)[0])),
     Effect("breakaway / Stribeck", lambda b, p: dataclasses.replace(
-        b, coulomb=p.coulomb, breakaway=p.breakaway, stribeck_velocity=p.stribeck_velocity)),
+        b, coulomb=_friction(p)[0], breakaway=_friction(p)[1],
+        stribeck_velocity=p.stribeck_velocity), over="Coulomb friction"),
     Effect("side asymmetry", lambda b, p: dataclasses.replace(
-        b, motor1_share=p.motor1_share, side1=p.side1, side2=p.side2,
-        coupling=p.coupling)),
+        b, motor1_share=p.motor1_share, coupling=p.coupling, **_sides_without_friction(p)),
+        over="coupling compliance"),
     Effect("coupling compliance", lambda b, p: dataclasses.replace(b, coupling=p.coupling)),
     Effect("computation delay", lambda b, p: dataclasses.replace(
         b, actuator=dataclasses.replace(b.actuator, delay_samples=p.actuator.delay_samples))),
@@ -82,10 +112,11 @@ EFFECTS = (
     Effect("cogging", lambda b, p: dataclasses.replace(
         b, actuator=dataclasses.replace(b.actuator, cogging=p.actuator.cogging))),
 )
-"""The effects of issue 10's error budget, in order. "breakaway / Stribeck" is the whole
-friction law (Coulomb with breakaway); its increase over "Coulomb friction" is what the
-breakaway adds. "side asymmetry" needs the compliant coupling to show (with a rigid one
-the sides cannot differ in motion), so it carries the scenario's coupling."""
+"""The effects of issue 10's error budget, in order. "breakaway / Stribeck" runs the whole
+friction law (Coulomb with breakaway, the sides' totals, at plant.stribeck_velocity) and
+counts its increase over "Coulomb friction"; "side asymmetry" runs the sides' own J, D, U,
+shares and torque gains (without their friction) on the compliant coupling, as a rigid one
+would not let the sides move apart, and counts its increase over "coupling compliance"."""
 
 
 def budget(scenario: Scenario, controllers: Sequence[str] = ("PID", "I-adaptive"),
@@ -108,33 +139,67 @@ def budget(scenario: Scenario, controllers: Sequence[str] = ("PID", "I-adaptive"
         "reversal_peak"}}}, "shares": {case: {controller: {"rmsd", "reversal_peak"}}}}``
         with the shares of the module docstring ("none": the baseline's).
     """
+    controllers = tuple(dict.fromkeys(controllers))
+    if scenario.variants:
+        raise ScenarioError("variants: the budget runs one scenario; pick a variant's values "
+                            "with the scenario's own keys")
+    missing = [c for c in controllers if c not in {k.name for k in scenario.controllers}]
+    if missing:
+        raise ScenarioError(f"--controllers: {', '.join(missing)} not in the scenario (it has "
+                            f"{', '.join(c.name for c in scenario.controllers)})")
     chosen = tuple(c for c in scenario.controllers if c.name in controllers)
-    if len(chosen) != len(controllers):
-        missing = set(controllers) - {c.name for c in chosen}
-        raise ScenarioError(f"controllers: {', '.join(sorted(missing))} not in the scenario")
     full = scenario.plant
     base = baseline_plant(full)
-    cases = {"none": base, **{e.name: e.on(base, full) for e in EFFECTS},
-             "all": full}
-    results: dict[str, dict[str, dict[str, float]]] = {}
+    cases = {"none": base, **{e.name: e.on(base, full) for e in EFFECTS}, "all": full}
+    results: dict[str, dict[str, dict[str, Any]]] = {}
     for name, plant in cases.items():
         if progress is not None:
             progress(name)
         sc = dataclasses.replace(scenario, plant=plant, controllers=chosen, expect=())
         summary = run(sc)["controllers"]
-        results[name] = {c: {"rmsd": summary[c]["rmsd"],
-                             "reversal_peak": summary[c]["reversal_peak"]} for c in controllers}
-    shares: dict[str, dict[str, dict[str, float]]] = {"none": {}}
+        results[name] = {c: ({"error": summary[c]["error"]} if "error" in summary[c] else
+                             {"rmsd": summary[c]["rmsd"],
+                              "reversal_peak": summary[c]["reversal_peak"]})
+                         for c in controllers}
+
+    def share(value: float | None, over: float | None, full: float | None,
+              none: float | None, power: int) -> float | None:
+        if None in (value, over, full, none) or full**power == none**power:
+            return None
+        return (value**power - over**power) / (full**power - none**power)
+
+    def get(case: str, c: str, metric: str) -> float | None:
+        return results[case][c].get(metric)
+
+    shares: dict[str, dict[str, dict[str, float | None]]] = {"none": {}}
     for c in controllers:
-        r0, ra = results["none"][c]["rmsd"], results["all"][c]["rmsd"]
-        p0, pa = results["none"][c]["reversal_peak"], results["all"][c]["reversal_peak"]
-        shares["none"][c] = {"rmsd": r0**2 / ra**2, "reversal_peak": p0 / pa}
+        r0, ra = get("none", c, "rmsd"), get("all", c, "rmsd")
+        p0, pa = get("none", c, "reversal_peak"), get("all", c, "reversal_peak")
+        shares["none"][c] = {"rmsd": r0**2 / ra**2 if r0 is not None and ra else None,
+                             "reversal_peak": p0 / pa if p0 is not None and pa else None}
         for e in EFFECTS:
-            r1, p1 = results[e.name][c]["rmsd"], results[e.name][c]["reversal_peak"]
-            shares.setdefault(e.name, {})[c] = {"rmsd": (r1**2 - r0**2) / (ra**2 - r0**2),
-                                               "reversal_peak": (p1 - p0) / (pa - p0)}
+            shares.setdefault(e.name, {})[c] = {
+                "rmsd": share(get(e.name, c, "rmsd"), get(e.over, c, "rmsd"), ra, r0, 2),
+                "reversal_peak": share(get(e.name, c, "reversal_peak"),
+                                       get(e.over, c, "reversal_peak"), pa, p0, 1)}
     return {"scenario": scenario.name, "controllers": list(controllers), "cases": results,
             "shares": shares}
+
+
+def failed_cases(result: dict[str, Any]) -> list[str]:
+    """``case/controller`` of every run that failed.
+
+    Parameters
+    ----------
+    result : dict
+        As returned by :func:`budget`.
+
+    Returns
+    -------
+    list of str
+    """
+    return [f"{case}/{c}: {r['error']}" for case, row in result["cases"].items()
+            for c, r in row.items() if "error" in r]
 
 
 def format_budget(result: dict[str, Any]) -> str:
@@ -152,15 +217,29 @@ def format_budget(result: dict[str, Any]) -> str:
     cs = result["controllers"]
     head = " | ".join(f"{c} RMSD [mrad] | share | {c} rev. peak [mrad] | share" for c in cs)
     lines = [f"| case | {head} |", "|---" * (1 + 4 * len(cs)) + "|"]
+    def mrad(value: float | None) -> str:
+        return "" if value is None else f"{1e3 * value:.2f}"
+
+    def percent(value: float | None) -> str:
+        return "" if value is None else f"{round(100 * value):d} %"
+
     for case, row in result["cases"].items():
         cells = []
         for c in cs:
-            share = result["shares"].get(case, {}).get(c)
-            cells += [f"{1e3 * row[c]['rmsd']:.2f}",
-                      "" if share is None else f"{round(100 * share['rmsd']):d} %",
-                      f"{1e3 * row[c]['reversal_peak']:.2f}",
-                      "" if share is None else f"{round(100 * share['reversal_peak']):d} %"]
+            r = row[c]
+            if "error" in r:
+                cells += ["FAILED", "", "", ""]
+                continue
+            share = result["shares"].get(case, {}).get(c) or {}
+            cells += [mrad(r["rmsd"]), percent(share.get("rmsd")),
+                      mrad(r["reversal_peak"]), percent(share.get("reversal_peak"))]
         lines.append(f"| {case} | " + " | ".join(cells) + " |")
+    cells = []
+    for c in cs:
+        for metric in ("rmsd", "reversal_peak"):
+            values = [result["shares"][e.name][c][metric] for e in EFFECTS]
+            cells += ["", percent(sum(values) if None not in values else None)]
+    lines.append("| sum of the shares | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
@@ -192,13 +271,14 @@ def plot_budget(result: dict[str, Any], out: Path) -> list[Path]:
     for ax, metric, label in ((axes[0], "rmsd", "RMSD [mrad]"),
                               (axes[1], "reversal_peak", "mean reversal peak [mrad]")):
         for i, c in enumerate(cs):
-            values = [1e3 * (result["cases"][k][c][metric] or 0.0) for k in cases]
+            values = [1e3 * (result["cases"][k][c].get(metric) or 0.0) for k in cases]
             ax.barh(y + (i - (len(cs) - 1) / 2) * h, values, height=h, label=c)
         ax.set_xlabel(label)
         ax.grid(axis="x", alpha=0.3)
     axes[0].set_yticks(y, cases)
     axes[0].invert_yaxis()
-    fig.suptitle(f"{result['scenario']}: each effect alone on a rigid, ideal bench", fontsize=10)
+    fig.suptitle(f"{result['scenario']}: a rigid, ideal bench (none), each effect added alone, "
+                 f"and the full bench (all)", fontsize=9)
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncol=len(cs), fontsize=8,
                frameon=False)
@@ -221,13 +301,20 @@ def main(argv: Sequence[str] | None = None) -> int:
                         metavar="NAME", help="controllers to run (default: PID I-adaptive)")
     args = parser.parse_args(argv)
     try:
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        print(f"marc: error: {args.out}: {exc.strerror}", file=sys.stderr)
+        return 1
+    try:
         scenario = load(args.scenario)
         result = budget(scenario, args.controllers, progress=lambda name: print(
             f"running: {name}", file=sys.stderr) if sys.stderr.isatty() else None)
-    except ScenarioError as exc:
+    except (ScenarioError, PlantError) as exc:
         print(f"marc: error: {exc}", file=sys.stderr)
         return 2
     print(format_budget(result))
+    for line in failed_cases(result):
+        print(f"FAILED {line}")
     try:
         write_json_atomic(args.out / "budget.json", result)
         paths = plot_budget(result, args.out)
@@ -235,7 +322,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"marc: error: {args.out}: {exc.strerror}", file=sys.stderr)
         return 1
     print(f"wrote {args.out / 'budget.json'}, " + ", ".join(map(str, paths)))
-    return 0
+    return 1 if failed_cases(result) else 0
 
 
 if __name__ == "__main__":

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,6 +29,7 @@ from typing import Sequence
 import numpy as np
 from scipy.optimize import least_squares
 
+from marc.plant import PlantError
 from marc.runner import run, write_json_atomic
 from marc.scenario import Scenario, ScenarioError, load
 
@@ -123,7 +125,7 @@ def _evaluate(path: Path, values: Sequence[float], free: Sequence[Parameter]) ->
     try:
         scenario = load(path, set_values=overrides)
         return table3_numbers(run(scenario))
-    except ScenarioError:
+    except (ScenarioError, PlantError):       # a trial point outside what the bench allows
         return {k: math.nan for k in TABLE3}
 
 
@@ -162,7 +164,16 @@ def calibrate(path: Path, free: Sequence[Parameter] = FREE, evaluations: int = 1
     if len(free) > 5:
         raise ValueError("at most five free parameters")
     base = load(path)
-    start = [_current(base, p) for p in free]
+    missing = [n for n in ("PID", "I", "II", "I-adaptive", "II-adaptive")
+               if n not in {c.name for c in base.controllers}]
+    if missing:
+        raise ScenarioError(f"controllers: {', '.join(missing)} missing (Table 3's five "
+                            f"controllers are named PID, I, II, I-adaptive, II-adaptive)")
+    start = [min(max(_current(base, p), p.low), p.high) for p in free]
+    overrides: dict[str, float] = {}
+    for p, v in zip(free, start):
+        overrides.update(p.overrides(v))
+    load(path, set_values=overrides)            # every free parameter must be settable
     lo = np.log([p.low for p in free])
     hi = np.log([p.high for p in free])
     count = [0]
@@ -247,27 +258,42 @@ def format_report(result: dict) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m marc.calibration SCENARIO``: fit, print and write calibration.json."""
     parser = argparse.ArgumentParser(prog="python -m marc.calibration",
-                                     description="Fit a scenario's free parameters (true J, "
-                                                 "U, Coulomb friction, move time) to the "
-                                                 "paper's Table 3 with scipy.optimize.")
+                                     description="Fit a scenario's five free parameters "
+                                                 "(true J and U, Coulomb friction, move time, "
+                                                 "cogging amplitude) to the paper's Table 3 "
+                                                 "with scipy.optimize.least_squares; a "
+                                                 "calibration, not a prediction.")
     parser.add_argument("scenario", type=Path, help="scenario YAML (scenarios/paper_hardware.yaml)")
     parser.add_argument("--out", type=Path, default=Path("runs/calibration"), metavar="DIR",
                         help="folder for calibration.json (default: runs/calibration)")
     parser.add_argument("--evaluations", type=int, default=120, metavar="N",
-                        help="most scenario runs of the optimizer (default 120, ~1.3 s each)")
+                        help="most scenario runs of the optimizer (default 120; 1.3-2.5 s each "
+                             "on 2 cores, 47-78 runs for paper_hardware.yaml)")
     args = parser.parse_args(argv)
-    try:
-        load(args.scenario)
-    except ScenarioError as exc:
-        print(f"marc: error: {exc}", file=sys.stderr)
+    if args.evaluations < 1:
+        print(f"marc: error: --evaluations: {args.evaluations} must be at least 1",
+              file=sys.stderr)
         return 2
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+        if not os.access(args.out, os.W_OK):
+            raise PermissionError(13, "Permission denied", str(args.out))
+    except OSError as exc:
+        print(f"marc: error: {args.out}: {exc.strerror}", file=sys.stderr)
+        return 1
 
     def progress(i: int, cost: float) -> None:
         if sys.stderr.isatty():
             print(f"\rrun {i}/{args.evaluations}: cost {cost:.3g}   ", end="", file=sys.stderr,
                   flush=True)
+        elif i % 10 == 0:                             # a log: a line every 10 runs
+            print(f"run {i}/{args.evaluations}: cost {cost:.3g}", file=sys.stderr, flush=True)
 
-    result = calibrate(args.scenario, evaluations=args.evaluations, progress=progress)
+    try:
+        result = calibrate(args.scenario, evaluations=args.evaluations, progress=progress)
+    except (ScenarioError, PlantError) as exc:
+        print(f"marc: error: {exc}", file=sys.stderr)
+        return 2
     if sys.stderr.isatty():
         print(file=sys.stderr)
     print(format_report(result))

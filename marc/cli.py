@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from marc import __version__
-from marc.compare import compare, format_compare
+from marc.compare import compare, failed_controllers, format_compare
 from marc.meshcat_server import LOOPBACK
 from marc.metrics import check_expectations
 from marc.plots import plot_run
@@ -36,8 +36,8 @@ def format_table(summary: dict[str, Any]) -> str:
     Columns: controller, RMSD over the whole run and over the settled window (after the
     reference's first period) [rad], max |error| at the ticks and over every physics substep
     [rad], both RMSDs relative to PID (the first ``kind: pid`` controller, or the first
-    controller) and the improvement over it in %, mean reversal peak [rad], RMS coupling
-    twist [rad], final RLS estimates, wall time [s]. The first line states the plant: its
+    controller) and the whole run's improvement over it in %, mean reversal peak [rad], RMS
+    coupling twist [rad] ("-" on the rigid ideal plant), final RLS estimates, wall time [s]. The first line states the plant: its
     effective J, D, U, friction and the coupling's natural frequency.
 
     Parameters
@@ -61,19 +61,24 @@ def format_table(summary: dict[str, Any]) -> str:
     hz = summary.get("coupling_frequency_hz")
     mode = f", coupling mode {hz:.1f} Hz" if hz else ""
     settle = summary.get("settle_time")
+    settled_text = ""
+    if settle is not None:
+        settled_text = (f"; settled: t >= {settle:g} s" if summary["duration"] > settle else
+                        f"; no settled window (the first period ends at {settle:g} s)")
     lines = [f"scenario {summary['scenario']} on the {summary['plant']} plant: "
              f"J = {p['J']:.4g} kg m^2, D = {p['D']:.4g} N m s/rad, U = {p['U']:.4g} N m, "
              f"{friction}{mode}; {summary['ticks']} ticks of "
-             f"{summary['duration'] / summary['ticks'] * 1e3:g} ms"
-             + (f"; settled: t >= {settle:g} s" if settle is not None else ""),
-             f"{'controller':<{w}} {'RMSD [rad]':>11} {'settled':>10} {'max |e| [rad]':>13} "
-             f"{'inter-sample':>12} {'/' + base_name:>8} {'settled':>8} {'improv.':>8} "
-             f"{'rev. peak':>10} {'twist rms':>10} {'J, D, U estimates':<30} {'wall [s]':>8}"]
+             f"{summary['duration'] / summary['ticks'] * 1e3:g} ms" + settled_text,
+             f"{'controller':<{w}} {'RMSD [rad]':>11} {'settled [rad]':>13} "
+             f"{'max |e| [rad]':>13} {'inter-sample [rad]':>18} {'/' + base_name:>8} "
+             f"{'settled/' + base_name:>11} {'improv.':>8} {'rev. peak [rad]':>15} "
+             f"{'twist rms [rad]':>15} {'J, D, U estimates':<30} {'wall [s]':>8}"]
     nan = float("nan")
 
     def num(value: Any) -> float:
         return nan if value is None else value
 
+    rigid = summary["plant"] == "ideal"
     for name, r in results.items():
         if "error" in r:
             lines.append(f"{name:<{w}} FAILED: {r['error']}")
@@ -83,11 +88,12 @@ def format_table(summary: dict[str, Any]) -> str:
         ratio_settled = settled / base_settled if settled is not None and base_settled else nan
         est = r.get("estimates")
         est_text = (f"{est['J']:.3e} {est['D']:.3e} {est['U']:.3e}" if est else "-")
-        lines.append(f"{name:<{w}} {r['rmsd']:>11.4e} {num(settled):>10.3e} "
+        twist = "-" if rigid else f"{num(r.get('twist_rms')):.2e}"
+        lines.append(f"{name:<{w}} {r['rmsd']:>11.4e} {num(settled):>13.4e} "
                      f"{r['max_abs_error']:>13.4e} "
-                     f"{num(r.get('intersample_max_abs_error')):>12.4e} "
-                     f"{ratio:>8.3f} {ratio_settled:>8.3f} {100 * (1 - ratio):>7.1f}% "
-                     f"{num(r.get('reversal_peak')):>10.3e} {num(r.get('twist_rms')):>10.2e} "
+                     f"{num(r.get('intersample_max_abs_error')):>18.4e} "
+                     f"{ratio:>8.3g} {ratio_settled:>11.3g} {100 * (1 - ratio):>7.1f}% "
+                     f"{num(r.get('reversal_peak')):>15.4e} {twist:>15} "
                      f"{est_text:<30} {r['wall_s']:>8.2f}")
     return "\n".join(lines)
 
@@ -137,11 +143,14 @@ def _parser() -> argparse.ArgumentParser:
 
     p_cmp = sub.add_parser("compare", help="run every controller on the bench and on the ideal "
                                            "model, side by side",
-                           description="Run SCENARIO on the MuJoCo bench and on the ideal model "
-                                       "of eq. 2; print RMSD and max error of both and their "
-                                       "difference; write DIR/bench/, DIR/ideal/, "
-                                       "DIR/compare.json, DIR/compare.mcap (bench minus ideal) "
-                                       "and DIR/compare.png.")
+                           description="Run SCENARIO on the MuJoCo bench, on the ideal model "
+                                       "(one rigid body with the same friction and drives) "
+                                       "and on the ideal model without friction; print RMSD "
+                                       "and max error [rad], bench - ideal and ideal - "
+                                       "frictionless; write DIR/bench/, DIR/ideal/, "
+                                       "DIR/ideal_frictionless/, DIR/compare.json, "
+                                       "DIR/compare.mcap (bench minus ideal) and "
+                                       "DIR/compare.png.")
     p_cmp.add_argument("scenario", type=Path, help="scenario YAML file (without variants)")
     p_cmp.add_argument("--out", type=Path, metavar="DIR",
                        help="output folder (default: runs/<scenario name>-compare/)")
@@ -354,8 +363,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         summary = compare(scenario, stage)
     print(format_compare(summary))
     print(f"wrote {out / 'compare.json'}, {out / 'compare.mcap'}, {out / 'compare.png'}")
-    failed = [n for n, e in summary["controllers"].items() if "rmsd_difference" not in e]
-    return EXIT_FAILED if failed else EXIT_OK
+    return EXIT_FAILED if failed_controllers(summary) else EXIT_OK
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:

@@ -21,7 +21,7 @@ from marc.plots import plot_compare
 from marc.runner import run, with_plant, write_json_atomic
 from marc.scenario import Scenario, ScenarioError
 
-__all__ = ["compare", "format_compare"]
+__all__ = ["compare", "format_compare", "failed_controllers"]
 
 
 def compare(scenario: Scenario, out_dir: str | Path) -> dict[str, Any]:
@@ -87,6 +87,23 @@ def _frictionless(scenario: Scenario) -> Scenario:
         p, coulomb=0.0, breakaway=None, **sides))
 
 
+def failed_controllers(summary: dict[str, Any]) -> list[str]:
+    """Names of the controllers whose run failed on any of the three plants.
+
+    Parameters
+    ----------
+    summary : dict
+        As returned by :func:`compare`.
+
+    Returns
+    -------
+    list of str
+    """
+    return [name for name, e in summary["controllers"].items()
+            if any("error" in e.get(kind, {}) for kind in ("bench", "ideal",
+                                                           "ideal_frictionless"))]
+
+
 def format_compare(summary: dict[str, Any]) -> str:
     """Side-by-side table of a comparison.
 
@@ -107,9 +124,11 @@ def format_compare(summary: dict[str, Any]) -> str:
              f"{'no friction':>11} {'friction':>10} "
              f"{'max bench':>10} {'max ideal':>10}  final D estimate bench / ideal"]
     for name, e in summary["controllers"].items():
-        if "rmsd_difference" not in e:
-            failed = e["bench"].get("error") or e["ideal"].get("error")
-            lines.append(f"{name:<{w}} FAILED: {failed}")
+        errors = [f"{kind}: {e[kind]['error']}" for kind in ("bench", "ideal",
+                                                               "ideal_frictionless")
+                  if "error" in e.get(kind, {})]
+        if errors:
+            lines.append(f"{name:<{w}} FAILED: " + "; ".join(errors))
             continue
         b, i = e["bench"], e["ideal"]
         est = ""

@@ -150,7 +150,9 @@ class Encoder:
     def read(self, theta: float) -> float:
         """Encoder reading of the true angle ``theta`` [rad]."""
         q = self.quantum
-        y = q * math.floor(theta / q + 0.5) if q else theta
+        # a non-finite or absurd angle passes through unquantized, for the scheduler's
+        # divergence check to name it
+        y = q * math.floor(theta / q + 0.5) if q and -1e12 < theta < 1e12 else theta
         if self.noise:
             if self._i == len(self._block):
                 self._block = (self.noise * self._rng.standard_normal(_NOISE_BLOCK)).tolist()
@@ -163,6 +165,17 @@ class Encoder:
 def _stribeck(side: SideParams) -> tuple[float, float, float]:
     """(Fc, Fs - Fc, 1 / v_s) of a side's friction law [N m], [N m], [s/rad]."""
     return side.coulomb, side.breakaway - side.coulomb, 1.0 / side.stribeck_velocity
+
+
+def _ignore(message: str) -> None:
+    """MuJoCo warning callback: marc reads the warning counters instead (check_warnings)."""
+
+
+def _quiet_mujoco() -> None:
+    """Keep MuJoCo from printing its warnings and writing MUJOCO_LOG.TXT: every warning is
+    still counted in ``MjData.warning`` and turned into one line by :meth:`check_warnings`."""
+    if mujoco.get_mju_user_warning() is None:
+        mujoco.set_mju_user_warning(_ignore)
 
 
 class BenchPlant:
@@ -202,6 +215,7 @@ class BenchPlant:
 
     def __init__(self, cfg: PlantConfig, Tu: float, seed: int = 0,
                  xml_path: str | Path | None = None) -> None:
+        _quiet_mujoco()
         self.Tu = Tu
         self.substeps = cfg.substeps
         self._xml_path = xml_path
@@ -294,8 +308,10 @@ class BenchPlant:
             I_axis = 0.5 * m * R**2                  # semicircular disc about its axis
             I_rotor = side.J - I_axis
             if I_rotor <= 0.0:
+                own = getattr(cfg, f"side{n}").J is not None
+                where, value = (f"plant.side{n}.J", side.J) if own else ("plant.J", cfg.J)
                 raise PlantError(
-                    f"plant.J: {cfg.J:g} kg m^2 is too small: side {n} ({side.J:g} kg m^2) "
+                    f"{where}: {value:g} kg m^2 is too small: side {n} ({side.J:g} kg m^2) "
                     f"needs more than {I_axis:.4g} kg m^2 of disc inertia to carry its "
                     f"U = {side.U:g} N m (disc radius {R:g} m)")
             in_plane = 0.25 * m * R**2 + m * h**2 / 12.0
@@ -592,10 +608,13 @@ class IdealPlant:
             change, p = self.cfg.load_change, self.params
             self.params = dataclasses.replace(p, J=p.J * change.J_factor, U=p.U * change.U_factor)
             self._change_at = None
-        if self._rigid:
-            self._step_rigid(u)
-        else:
-            self._step_general(u)
+        try:
+            if self._rigid:
+                self._step_rigid(u)
+            else:
+                self._step_general(u)
+        except (ValueError, OverflowError):       # sin(inf): the state has blown up
+            self.theta = self.omega = math.nan
         self._k += 1
         self.time = self._k * self.Tu
         return u

@@ -181,6 +181,9 @@ def staged(out: str | Path) -> Iterator[Path]:
     if out.exists() and not out.is_dir():
         raise RunFolderError(f"{out}: exists and is not a folder")
     parent = out.parent
+    existing = next(p for p in (out.parent, *out.parent.parents) if p.exists() or p == Path())
+    if existing.exists() and not existing.is_dir():
+        raise RunFolderError(f"{out}: {existing} is a file, not a folder")
     try:
         parent.mkdir(parents=True, exist_ok=True)
         lock = open(parent / f".{out.name}.lock", "a")

@@ -121,7 +121,7 @@ def check_name(value: Any, where: str, forbidden: str = "") -> str:
 
 
 def _spec(doc: str, unit: str = "", check: str = "", default: Any = dataclasses.MISSING,
-          factory: Any = dataclasses.MISSING) -> Any:
+          factory: Any = dataclasses.MISSING, bounds: tuple[float, float] | None = None) -> Any:
     """Declare a schema field with its documentation, unit and value check.
 
     Parameters
@@ -134,8 +134,11 @@ def _spec(doc: str, unit: str = "", check: str = "", default: Any = dataclasses.
         Value constraint applied on load.
     default, factory
         As for :func:`dataclasses.field`.
+    bounds : tuple of 2 floats, optional
+        Inclusive range of a number beyond which it is physically absurd or numerically
+        unsafe (shown by ``marc schema``).
     """
-    meta = {"doc": doc, "unit": unit, "check": check}
+    meta = {"doc": doc, "unit": unit, "check": check, "bounds": bounds}
     if factory is not dataclasses.MISSING:
         return field(default_factory=factory, metadata=meta)
     return field(default=default, metadata=meta)
@@ -205,10 +208,11 @@ class Side:
                                     "Coulomb level (null: share of plant.breakaway)", "N m",
                                     "nonnegative", None)
     stribeck_velocity: float | None = _spec("Stribeck velocity of this side (null: "
-                                            "plant.stribeck_velocity)", "rad/s", "positive", None)
+                                            "plant.stribeck_velocity)", "rad/s", "positive",
+                                            None, bounds=(1e-6, 1e3))
     torque_gain: float = _spec("this motor's torque constant over the nominal one: its torque "
                                "is torque_gain times its half of the shared command", "",
-                               "positive", 1.0)
+                               "positive", 1.0, bounds=(1e-3, 10.0))
 
 
 @dataclass(frozen=True)
@@ -216,9 +220,9 @@ class Cogging:
     """Cogging torque of each motor, -amplitude sin(periods_per_rev theta_motor)."""
 
     amplitude: float = _spec("cogging torque amplitude per motor (0: none)", "N m",
-                             "nonnegative", 0.0)
+                             "nonnegative", 0.0, bounds=(0.0, 100.0))
     periods_per_rev: int = _spec("cogging periods per revolution (slots and poles)", "",
-                                 "nonnegative", 0)
+                                 "nonnegative", 0, bounds=(0, 1000))
 
 
 @dataclass(frozen=True)
@@ -231,7 +235,7 @@ class Actuator:
         "k + 1, as a controller that computes between samples does", default=0)
     current_loop_hz: float | None = _spec(
         "bandwidth of a first-order current (torque) loop per motor (null: ideal, instant "
-        "torque)", "Hz", "positive", None)
+        "torque)", "Hz", "positive", None, bounds=(1.0, 1e6))
     cogging: Cogging = _spec("cogging torque of each motor", factory=Cogging)
 
 
@@ -253,7 +257,7 @@ class PlantConfig:
                                     "nonnegative", None)
     stribeck_velocity: float = _spec("velocity over which friction falls from breakaway to "
                                      "Coulomb (Stribeck law, see plant.side1)", "rad/s",
-                                     "positive", 0.02)
+                                     "positive", 0.02, bounds=(1e-6, 1e3))
     coupling: Coupling = _spec("compliant coupling (bench only)", factory=Coupling)
     encoder: Encoder = _spec("encoder of motor 1", factory=Encoder)
     substeps: int = _spec("physics steps per Tu (physics timestep = Tu / substeps)", "",
@@ -608,7 +612,8 @@ def _convert(tp: Any, value: Any, path: str, meta: dict) -> Any:
         return _convert(inner, value, path, meta)
     if origin is Literal:
         choices = typing.get_args(tp)
-        if value not in choices or isinstance(value, bool):
+        if isinstance(value, bool) or not any(value == c and type(value) is type(c)
+                                              for c in choices):
             raise ScenarioError(f"{path}: {_describe(value)} is not one of "
                                 f"{', '.join(map(str, choices))}")
         return value
@@ -654,6 +659,10 @@ def _check(value: float, path: str, meta: dict) -> None:
         raise ScenarioError(f"{path}: {_describe(value)} must be strictly between 0 and 1")
     if check == "factor" and not 0 < value <= 1:
         raise ScenarioError(f"{path}: {_describe(value)} must be in (0, 1]")
+    bounds = meta.get("bounds")
+    if bounds is not None and not bounds[0] <= value <= bounds[1]:
+        raise ScenarioError(f"{path}: {_with_unit(value, unit)} is outside {bounds[0]:g} .. "
+                            f"{bounds[1]:g}{' ' + unit if unit else ''}")
     if check == "angle" and not abs(value) <= MAX_ANGLE_DEG:
         raise ScenarioError(f"{path}: {_with_unit(value, unit)} is beyond +-{MAX_ANGLE_DEG:g} deg "
                             f"(ten turns; a table tilts by less than one)")
@@ -742,7 +751,24 @@ def _validate(sc: Scenario) -> None:
     if sc.plant.encoder.dropout_start is not None and abs(t.Ty - t.Tu) > 1e-12 * t.Tu:
         raise ScenarioError(f"plant.encoder.dropout_start: a dropout needs timing.Ty = "
                             f"timing.Tu (it counts samples of Tu), got Ty = {t.Ty:g} s")
+    p = sc.plant
+    if p.breakaway is not None and p.breakaway < p.coulomb:
+        raise ScenarioError(f"plant.breakaway: {p.breakaway:g} N m is below plant.coulomb "
+                            f"{p.coulomb:g} N m (static friction is at least the sliding one)")
     sides = sc.plant.sides()
+    # Checked whatever plant.kind says: --plant and marc compare run either plant.
+    h = physics_dt
+    J, D, U = (sum(getattr(s, k) for s in sides) for k in ("J", "D", "U"))
+    if h * D / J > 2.5:
+        raise ScenarioError(f"plant.D: {D:g} N m s/rad on J = {J:g} kg m^2 gives D/J * dt = "
+                            f"{h * D / J:.3g} > 2.5 at dt = Tu / substeps = {h:g} s (the ideal "
+                            f"plant's RK4 goes unstable); raise plant.substeps")
+    for n, side in zip((1, 2), sides):
+        if h * math.sqrt(side.U / side.J) > 2.0:
+            raise ScenarioError(f"plant.U: side {n}'s {side.U:g} N m on {side.J:g} kg m^2 gives "
+                                f"sqrt(U/J) * dt = {h * math.sqrt(side.U / side.J):.3g} > 2 "
+                                f"at dt = {h:g} s (explicit gravity goes unstable); raise "
+                                f"plant.substeps")
     for n, side in zip((1, 2), sides):
         if side.breakaway < side.coulomb:
             raise ScenarioError(
@@ -753,14 +779,13 @@ def _validate(sc: Scenario) -> None:
         raise ScenarioError(f"plant.actuator.cogging.periods_per_rev: 0 with amplitude "
                             f"{cog.amplitude:g} N m (expected the cogging periods per "
                             f"revolution, e.g. 24)")
-    if sc.plant.kind == "bench":
-        omega = math.sqrt(sc.plant.coupling.stiffness * (1.0 / sides[0].J + 1.0 / sides[1].J))
-        if omega * physics_dt >= 2.0:
-            raise ScenarioError(
-                f"plant.coupling.stiffness: {sc.plant.coupling.stiffness:g} N m/rad gives "
-                f"omega_n * dt = {omega * physics_dt:.3g} >= 2 at dt = Tu / substeps = "
-                f"{physics_dt:g} s (explicit stiffness goes unstable); raise plant.substeps "
-                f"or lower the stiffness")
+    omega = math.sqrt(sc.plant.coupling.stiffness * (1.0 / sides[0].J + 1.0 / sides[1].J))
+    if omega * physics_dt >= 2.0:                  # the bench's coupling (see above)
+        raise ScenarioError(
+            f"plant.coupling.stiffness: {sc.plant.coupling.stiffness:g} N m/rad gives "
+            f"omega_n * dt = {omega * physics_dt:.3g} >= 2 at dt = Tu / substeps = "
+            f"{physics_dt:g} s (explicit stiffness goes unstable); raise plant.substeps "
+            f"or lower the stiffness")
     if not sc.controllers:
         raise ScenarioError("controllers: the list is empty (expected at least one controller)")
     seen: set[str] = set()
@@ -794,6 +819,12 @@ def _validate_expectations(sc: Scenario) -> None:
             raise ScenarioError(f"expect[{i}].metric: {e.metric!r} has more than one '/'")
         if e.min is None and e.max is None and not e.trend:
             raise ScenarioError(f"expect[{i}]: needs min, max or trend")
+        period = 2.0 * (sc.trajectory.move_time + sc.trajectory.dwell)
+        runs = [v.scenario for v in sc.variants] or [sc]
+        if "settled_rmsd" in e.metric and any(r.duration <= period for r in runs):
+            raise ScenarioError(f"expect[{i}].metric: settled_rmsd is measured after the first "
+                                f"period ({period:g} s), and duration {sc.duration:g} s leaves "
+                                f"nothing after it")
         if e.min is not None and e.max is not None and e.min > e.max:
             raise ScenarioError(f"expect[{i}].min: {e.min:g} is above max = {e.max:g} (no value "
                                 f"can pass)")
@@ -814,6 +845,9 @@ def _validate_marc(sc: Scenario, c: MarcConfig, path: str) -> None:
                             f"frame spans the plant order), got Tr = {t.Tr:g} s")
     if c.friction and not c.adaptive:
         raise ScenarioError(f"{path}.friction: true needs adaptive: true (Fc comes from the RLS)")
+    if c.estimator.max_rate is not None and not c.adaptive:
+        raise ScenarioError(f"{path}.estimator.max_rate: {c.estimator.max_rate:g} 1/s needs "
+                            f"adaptive: true (it limits how fast the RLS estimate is used)")
     e = c.estimator
     for name in ("J", "D", "U", "Fc"):
         lo, hi = getattr(e, f"{name}_min"), getattr(e, f"{name}_max")
@@ -1065,6 +1099,9 @@ def schema_text() -> str:
             check = f.metadata.get("check", "")
             if check:
                 doc += f" ({check})"
+            if f.metadata.get("bounds"):
+                lo, hi = f.metadata["bounds"]
+                doc += f" ({lo:g} .. {hi:g})"
             rows.append(f"| `{key}` | {tname} | {default} | {f.metadata.get('unit', '')} | {doc} |")
 
     walk(Scenario, "")

@@ -33,13 +33,13 @@ controllers:
   - {name: II, kind: marc, algorithm: 2}
   - {name: I-adaptive, kind: marc, algorithm: 1, adaptive: true}
   - {name: II-adaptive, kind: marc, algorithm: 2, adaptive: true}
-analysis: {reversal_window: 0.45}
 expect:
   - {metric: PID.rmsd, min: 0.01921, max: 0.02599, why: "Table 3: PID 0.0226 rad, within 15 % (calibrated)"}
   - {metric: I.rmsd / PID.rmsd, min: 0.667, max: 0.767, why: "Table 3: 0.717 within 0.05 (calibrated)"}
   - {metric: II.rmsd / PID.rmsd, min: 0.658, max: 0.758, why: "Table 3: 0.708 within 0.05 (calibrated)"}
   - {metric: I-adaptive.rmsd / PID.rmsd, min: 0.423, max: 0.523, why: "Table 3: 0.473 within 0.05 (calibrated)"}
   - {metric: II-adaptive.rmsd / PID.rmsd, min: 0.419, max: 0.519, why: "Table 3: 0.469 within 0.05 (calibrated)"}
-  - {metric: PID.reversal_share, min: 0.5, why: "most of the error follows the direction changes (paper 5.2.2); the four peaks per period are tested in tests/test_hardware.py"}
+  - {metric: PID.peak_ratio, min: 1.1, why: "the largest errors follow the direction changes (paper 5.2.2): 1.18 here, 0.99 on the same plant without friction and cogging"}
+  - {metric: I-adaptive.reversal_peak, min: 0.01, why: "friction's peak after each direction change stays with adaptive MARC (23.6 mrad; 0.4 mrad without friction and cogging)"}
   - {metric: I-adaptive.estimate_error.D, min: 0.5, why: "Coulomb friction read as damping (paper Fig. 11: friction cannot be estimated by phi)"}
   - {metric: PID.twist_rms, min: 1e-6, why: "unequal sides and gains: the coupling twists"}
