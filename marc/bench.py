@@ -32,9 +32,9 @@ import numpy as np
 
 from marc.control import build_controller
 from marc.log import McapLog
-from marc.plant import BenchPlant, IdealPlant
+from marc.plant import BenchPlant, IdealPlant, PlantError
 from marc.scenario import Scenario, from_dict
-from marc.scheduler import simulate
+from marc.scheduler import Divergence, simulate
 from marc.trajectory import SCurve
 
 __all__ = ["bare_step_cost", "loop_cost", "main"]
@@ -286,6 +286,10 @@ def main(argv: Sequence[str] | None = None) -> int:
               f"with it ({updates} updates): {100 * (with_view / without - 1):+.1f} % "
               f"(target <= +10 %)")
         return 0
+    if args.ticks < 1 or args.repeat < 1:
+        print(f"marc: error: --ticks {args.ticks} and --repeat {args.repeat} must be at least 1",
+              file=sys.stderr)
+        return 2
     base = from_dict({"name": "bench", "controllers": [c for c, _, _ in CONTROLLERS]})
     what = f"bench with Coulomb {base.plant.coulomb:g} N m"
     if args.plant is not None:
@@ -296,20 +300,36 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"marc: error: {exc}", file=sys.stderr)
             return 2
         base = dataclasses.replace(base, plant=dataclasses.replace(plant, kind="bench"))
-        what = f"the plant of {args.plant}"
+        what = f"the plant of {args.plant}; the targets are the default bench's"
     print(f"cost per control tick, best of {args.repeat} runs of {args.ticks} ticks "
           f"(Tu = {base.timing.Tu * 1e3:g} ms, {what}; "
           f"ratio = loop / bare mj_step loop of the same model and substeps)")
     print(f"{'controller':<12} {'substeps':>8} {'bare':>9} {'loop':>9} {'ratio':>6} "
           f"{'target':>6} {'+MCAP':>9} {'ratio':>6} {'ideal':>9}")
+    try:
+        _timing_rows(base, args, targets_apply=args.plant is None)
+    except (PlantError, Divergence) as exc:
+        print(f"marc: error: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _timing_rows(base: Scenario, args: argparse.Namespace, targets_apply: bool) -> None:
+    """Print the cost rows at the scenario's substeps and at 1 (when that is valid)."""
+    from marc.scenario import ScenarioError, validate
     with tempfile.TemporaryDirectory() as tmp:
         for substeps, column in ((base.plant.substeps, 0), (1, 1)):
             plant_cfg = dataclasses.replace(base.plant, substeps=substeps)
+            try:
+                validate(dataclasses.replace(base, plant=plant_cfg))
+            except ScenarioError as exc:
+                print(f"(no rows at {substeps} substep(s): {exc})")
+                continue
             bench = BenchPlant(plant_cfg, base.timing.Tu)
             ideal = IdealPlant(plant_cfg, base.timing.Tu)
             bare = bare_step_cost(bench, args.ticks, args.repeat)
             for cfg, (_, *targets) in zip(base.controllers, CONTROLLERS):
-                target = targets[column]
+                target = targets[column] if targets_apply else None
                 scenario = dataclasses.replace(base, plant=plant_cfg, controllers=(cfg,))
                 loop = loop_cost(scenario, bench, args.ticks, args.repeat)
                 logged = loop_cost(scenario, bench, args.ticks, min(args.repeat, 2), Path(tmp))
@@ -318,7 +338,6 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print(f"{cfg.name:<12} {substeps:>8} {bare * 1e6:>6.2f} us {loop * 1e6:>6.2f} us "
                       f"{loop / bare:>5.2f}x {target_text:>6} {logged * 1e6:>6.2f} us "
                       f"{logged / bare:>5.2f}x {on_ideal * 1e6:>6.2f} us")
-    return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -50,6 +50,7 @@ __all__ = [
     "Variant",
     "Scenario",
     "load",
+    "validate",
     "read_yaml_mapping",
     "from_dict",
     "parse_override",
@@ -722,6 +723,23 @@ MAX_SPAN = 1.0
 
 MAX_PE_WINDOW = 100_000
 """Longest PE window W of eq. 8 [RLS samples]."""
+
+
+def validate(sc: Scenario) -> None:
+    """Check a scenario built or changed in code as :func:`load` checks a file.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario (e.g. after :func:`dataclasses.replace`).
+
+    Raises
+    ------
+    ScenarioError
+        Naming the field, the value and what was expected.
+    """
+    _validate(sc)
+    _validate_expectations(sc)
 
 
 def _validate(sc: Scenario) -> None:
