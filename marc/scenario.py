@@ -342,9 +342,9 @@ class PidConfig:
     name: str = _spec("unique controller name, used in tables, logs and `expect`")
     kind: Literal["pid"] = _spec("controller kind", default="pid")
     pole: float = _spec("PID: triple closed-loop pole at -pole", "rad/s", "positive",
-                        10 * math.pi)
+                        10 * math.pi, bounds=(1e-6, 1e5))
     derivative_tau: float = _spec("PID: time constant of the derivative filter", "s",
-                                  "positive", 1e-3)
+                                  "positive", 1e-3, bounds=(1e-9, 1e3))
 
 
 @dataclass(frozen=True)
