@@ -239,6 +239,7 @@ class BenchPlant:
         self._qpos, self._qvel = self.data.qpos, self.data.qvel
         self._ctrl = self.data.ctrl
         self._qfrc = self.data.qfrc_applied
+        self._frictionloss = (self.model.dof_frictionloss, self.model.tendon_frictionloss)
         self._t2 = self.model.tendon("theta2").id
         self._coupling_dof = self.model.joint("coupling").dofadr[0]
         self._apply(cfg)
@@ -453,17 +454,17 @@ class BenchPlant:
         q, qv = self._qpos, self._qvel
         if self._friction_law:
             (c1, s1, iv1), (c2, s2, iv2) = self._laws
-            v1 = qv.item(0) * iv1
-            v2 = (qv.item(0) + qv.item(1)) * iv2
-            self.model.dof_frictionloss[0] = c1 + s1 * math.exp(-v1 * v1)
-            self.model.tendon_frictionloss[self._t2] = c2 + s2 * math.exp(-v2 * v2)
+            dof, tendon = self._frictionloss
+            v0 = qv.item(0)
+            v1, v2 = v0 * iv1, (v0 + qv.item(1)) * iv2
+            dof[0] = c1 + s1 * math.exp(-v1 * v1)
+            tendon[self._t2] = c2 + s2 * math.exp(-v2 * v2)
         if self._cog is not None:
             A, N = self._cog
             th1 = q.item(0)
-            cog1 = -A * math.sin(N * th1)
             cog2 = -A * math.sin(N * (th1 + q.item(1)))
             qf = self._qfrc
-            qf[0] = cog1 + cog2                    # motor 2's stator acts on theta1 + twist
+            qf[0] = cog2 - A * math.sin(N * th1)      # motor 2's stator acts on theta1 + twist
             qf[1] = cog2
 
     def step(self, u: float) -> float:
@@ -483,9 +484,10 @@ class BenchPlant:
         m, d = self.model, self.data
         if self._per_substep:
             q, out, record = self._qpos, self.substep_theta, self.record_substeps
+            forces, step = self._substep_forces, mujoco.mj_step
             for i in range(self.substeps):
-                self._substep_forces()
-                mujoco.mj_step(m, d)
+                forces()
+                step(m, d)
                 if record:
                     out[i] = q.item(0)
         elif self.record_substeps:
