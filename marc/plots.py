@@ -244,7 +244,8 @@ def plot_sweep(sweep, rows: list[dict[str, Any]], path: Path) -> Path:
         ax.set_xlabel(key)
         ax.set_ylabel(f"{metric} (mean)")
         ax.grid(alpha=0.3)
-    subplots[0][0].legend(fontsize=8)
+    if subplots[0][0].get_legend_handles_labels()[0]:       # nothing to plot if all failed
+        subplots[0][0].legend(fontsize=8)
     n_fail = sum(1 for r in rows if r.get("error"))
     fig.suptitle(f"sweep {sweep.name}: {metric} by axis ({len(rows)} rows, {n_fail} failed)")
     return _save(fig, path)
