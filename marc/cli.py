@@ -150,15 +150,23 @@ def _parser() -> argparse.ArgumentParser:
                                          "samples, seeds) with every chosen controller; write "
                                          "DIR/results.csv, results.parquet (with pyarrow), "
                                          "sweep.png and points.jsonl. Re-running into the same "
-                                         "DIR skips finished points.")
+                                         "DIR runs only the points not journaled there under "
+                                         "their current identity (resolved scenario, "
+                                         "controllers, marc version): a changed set, base or "
+                                         "controller list runs its points again. A sweep has "
+                                         "at most 100000 points; Ctrl-C stops it within 2 s "
+                                         "(exit 130), what finished stays journaled.")
     p_sweep.add_argument("sweep", type=Path, help="sweep YAML file")
     p_sweep.add_argument("--out", type=Path, metavar="DIR",
                          help="output folder (default: runs/<sweep name>/)")
     p_sweep.add_argument("--workers", type=int, metavar="N",
-                         help="worker processes (default: every core; 1 runs in this process)")
+                         help="worker processes (default: every core; at most 4 per core; "
+                              "1 runs in this process)")
     p_sweep.add_argument("--dask", metavar="ADDRESS",
-                         help="send the runs to a Dask scheduler at ADDRESS, or 'local' for a "
-                              "LocalCluster of --workers processes (needs marc[dask])")
+                         help="send the runs to a Dask scheduler at ADDRESS (e.g. "
+                              "tcp://10.0.0.5:8786; exit 1 if it does not answer within "
+                              "10 s), or 'local' for a LocalCluster of --workers processes "
+                              "(needs marc[dask])")
 
     p_plot = sub.add_parser("plot", help="write the figures of a run folder",
                             description="Write errors.png, estimates.png and pe.png (and "
@@ -282,10 +290,9 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from marc.sweep import load_sweep, run_sweep
+    from marc.sweep import SweepExecutorError, check_workers, load_sweep, run_sweep
+    workers = check_workers(args.workers)
     sweep = load_sweep(args.sweep)
-    if args.workers is not None and args.workers < 1:
-        raise ScenarioError(f"--workers: {args.workers} must be at least 1")
     if args.dask is not None:
         try:
             import dask.distributed  # noqa: F401
@@ -293,15 +300,22 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             raise ScenarioError("--dask: dask.distributed is not installed "
                                 "(pip install 'marc[dask]')") from None
     out = args.out if args.out is not None else Path("runs") / sweep.name
-    n = len(sweep.points())
-    print(f"sweep {sweep.name}: {n} points x {len(sweep.controllers)} controllers -> {out}")
+    print(f"sweep {sweep.name}: {sweep.size} points x {len(sweep.controllers)} controllers "
+          f"-> {out}", flush=True)
     start = time.perf_counter()
     try:
-        rows = run_sweep(sweep, out, workers=args.workers, dask=args.dask)
+        rows = run_sweep(sweep, out, workers=workers, dask=args.dask)
     except KeyboardInterrupt:
         print(f"interrupted: finished points are in {out / 'points.jsonl'}; run the same "
               f"command again to resume", file=sys.stderr)
         return 130
+    except SweepExecutorError as exc:
+        print(f"marc: error: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    except OSError as exc:
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"marc: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return EXIT_FAILED
     failed = sum(1 for r in rows if r.get("error"))
     print(f"{len(rows)} rows ({failed} failed) in {time.perf_counter() - start:.1f} s; wrote "
           f"{out / 'results.csv'}, {out / 'sweep.png'}")

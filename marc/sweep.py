@@ -17,11 +17,26 @@ A sweep file (YAML)::
     seeds: 5                                 # seeds 0..4 (or a list)
     metric: rmsd                             # plotted in sweep.png
 
-Outputs in the sweep folder: ``points.jsonl`` (one line per finished point, appended and
-flushed as points finish: re-running the same sweep into the same folder skips them),
-``results.csv`` and ``results.parquet`` (one row per point x controller: the axis values,
-seed, RMSD, max error, estimates, wall time, error message), ``sweep.png`` (metric vs each
-axis, one line per controller, mean over the other axes and seeds).
+The file is validated whole at load, before anything runs, like a scenario: unknown keys,
+wrong types, bad names, a ``metric`` that is not a column, more than :data:`MAX_POINTS`
+points; each error is one line naming the field. Every point's scenario is resolved (base,
+``set``, the point's values) and validated at load too; a point whose scenario is invalid
+is a failed point (its rows carry the message), unless no point is valid at all.
+
+Identity and resuming: a point's id is a hash of everything that determines its result:
+the fully resolved scenario (minus the base's ``name`` and ``description``, which reach
+neither the run nor the table), the point's axis values, the controller set, and the marc
+and MuJoCo versions (:func:`point_identity`). ``points.jsonl`` journals each finished point
+under its id, appended and flushed as points finish. Re-running into the same folder runs
+only the points whose id is not in the journal, i.e. new points and points whose identity
+changed (another ``set``, base scenario, controller list or marc version); the table is
+built only from journal records whose id matches a current point, so old numbers are never
+reported as current. A cut-off last line (a crash mid-write) is skipped with a note and the
+next record starts on a fresh line.
+
+Failures: a point that raises (any exception) becomes rows carrying its one-line message,
+is journaled, and the sweep goes on, in every executor. A lost worker (killed by the OS, a
+Dask worker gone) fails its points without journaling them, so the next run retries them.
 
 The progress bar is tqdm's: small, no dependencies of its own, an ETA, and it writes to
 stderr so the table on stdout stays clean.
@@ -29,28 +44,56 @@ stderr so the table on stdout stays clean.
 
 from __future__ import annotations
 
+import contextlib
+import copy
 import dataclasses
 import hashlib
 import itertools
 import json
 import math
+import multiprocessing
 import os
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Iterable, Iterator
 
+import mujoco
 import numpy as np
 
+from marc import __version__
 from marc.plant import BenchPlant, PlantError, make_plant
-from marc.scenario import Scenario, ScenarioError, load, read_yaml_mapping
+from marc.scenario import Scenario, ScenarioError, from_dict, read_yaml_mapping
+from marc.scenario import _apply_override  # the one override rule of --set and variants
 
-__all__ = ["Sweep", "Point", "load_sweep", "run_point", "run_sweep", "COLUMNS"]
+__all__ = ["Sweep", "Point", "SweepExecutorError", "load_sweep", "point_identity",
+           "run_point", "run_sweep", "check_workers", "check_name", "failure_text",
+           "read_journal", "COLUMNS", "METRICS",
+           "MAX_POINTS", "MAX_NAME_LENGTH", "DASK_CONNECT_TIMEOUT", "WORKERS_PER_CORE"]
 
-COLUMNS = ("point", "seed", "controller", "rmsd", "max_abs_error", "intersample_max_abs_error",
-           "reversal_peak", "J_estimate", "D_estimate", "U_estimate", "Fc_estimate",
-           "wall_s", "error")
+METRICS = ("rmsd", "max_abs_error", "intersample_max_abs_error", "reversal_peak",
+           "J_estimate", "D_estimate", "U_estimate", "Fc_estimate", "wall_s")
+"""Numeric columns of the results table: the values ``metric:`` may name."""
+
+COLUMNS = ("point", "seed", "controller") + METRICS + ("error",)
 """Columns of the results table after the axis columns."""
+
+MAX_POINTS = 100_000
+"""Most points a sweep may have (each runs every controller; at 0.5 s per point and
+controller on one core that is about 14 hours per controller)."""
+
+MAX_NAME_LENGTH = 64
+"""Longest sweep name [characters] (it names the default output folder)."""
+
+WORKERS_PER_CORE = 4
+"""``--workers`` is capped at this many processes per core."""
+
+DASK_CONNECT_TIMEOUT = 10.0
+"""How long to wait for a Dask scheduler to answer [s]."""
+
+
+class SweepExecutorError(RuntimeError):
+    """The executor could not be started (e.g. no Dask scheduler at the address); one line."""
 
 
 @dataclass(frozen=True)
@@ -60,13 +103,22 @@ class Point:
     Attributes
     ----------
     id : str
-        Stable identifier (hash of the overrides): what resuming matches on.
+        Hash of the point's identity (:func:`point_identity`): what resuming matches on.
     values : dict
-        Axis key -> value (grid and random axes), and ``seed``.
+        Axis key -> value (grid and random axes, in table order), then ``seed``.
+    controllers : tuple of str
+        Controllers run at the point, in the base's order.
+    scenario : Scenario or None
+        The fully resolved, validated scenario of the point; None if it is invalid.
+    error : str
+        Why the scenario is invalid (one line), or "".
     """
 
     id: str
     values: dict[str, Any]
+    controllers: tuple[str, ...] = ()
+    scenario: Scenario | None = None
+    error: str = ""
 
 
 @dataclass(frozen=True)
@@ -92,9 +144,11 @@ class Sweep:
     seeds : list of int
         Values of the scenario's ``seed``.
     controllers : tuple of str
-        Controllers run at each point (all of the base's by default).
+        Controllers run at each point (all of the base's by default), in the base's order.
     metric : str
-        Metric plotted in ``sweep.png``.
+        Metric plotted in ``sweep.png``, one of :data:`METRICS`.
+    base_data : dict
+        The base scenario as read at load (every point starts from this copy).
     """
 
     name: str
@@ -107,46 +161,316 @@ class Sweep:
     seeds: list[int]
     controllers: tuple[str, ...]
     metric: str
+    base_data: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
+    _points: list[Point] = field(default_factory=list, init=False, repr=False, compare=False)
 
     @property
     def axis_names(self) -> list[str]:
         """Grid and random axis keys, in table order."""
         return [k for k, _ in self.axes] + [k for k, _, _ in self.random_ranges]
 
+    @property
+    def size(self) -> int:
+        """Number of points: grid x random samples x seeds."""
+        return math.prod(len(v) for _, v in self.axes) * self.samples * len(self.seeds)
+
     def points(self) -> list[Point]:
-        """Every point: grid x random samples x seeds, in a fixed order."""
+        """Every point, resolved: grid x random samples x seeds, in a fixed order.
+
+        Computed once per sweep (about 1 ms per point) and kept.
+
+        Returns
+        -------
+        list of Point
+        """
+        if not self._points:
+            self._points.extend(self._resolve())
+        return list(self._points)
+
+    def _resolve(self) -> Iterator[Point]:
         rng = np.random.default_rng(self.random_seed)
-        grid = list(itertools.product(*[values for _, values in self.axes])) or [()]
+        grid = list(itertools.product(*[values for _, values in self.axes]))
         samples = [[float(rng.uniform(lo, hi)) for _, lo, hi in self.random_ranges]
                    for _ in range(self.samples)]
-        out = []
         for combo in grid:
             for sample in samples:
                 for seed in self.seeds:
                     values = dict(zip([k for k, _ in self.axes], combo))
                     values.update(zip([k for k, _, _ in self.random_ranges], sample))
                     values["seed"] = seed
-                    key = json.dumps(values, sort_keys=True, default=repr)
-                    out.append(Point(hashlib.sha1(key.encode()).hexdigest()[:12], values))
-        return out
+                    yield self._point(values)
 
-    def scenario(self, point: Point) -> Scenario:
-        """The validated scenario of one point (the chosen controllers, no expectations)."""
-        sc = load(self.base, set_values={**self.fixed, **point.values})
-        if sc.variants:
-            raise ScenarioError(f"base: {self.base} has variants; a sweep's base must not")
-        return dataclasses.replace(
-            sc, expect=(), controllers=tuple(c for c in sc.controllers if c.name in self.controllers))
+    def _point(self, values: dict[str, Any]) -> Point:
+        """Resolve and validate one point's scenario; an invalid one keeps its message."""
+        data = copy.deepcopy(self.base_data)
+        try:
+            for key, value in {**self.fixed, **values}.items():
+                _apply_override(data, str(key), copy.deepcopy(value))
+            if isinstance(data.get("controllers"), list):
+                # only the chosen controllers are built and run; the base's expectations
+                # name the others and belong to the base
+                data["controllers"] = [c for c in data["controllers"]
+                                       if isinstance(c, dict) and c.get("name") in self.controllers]
+            data.pop("expect", None)
+            scenario = from_dict(data)
+        except Exception as exc:                      # noqa: BLE001 - the point fails, not the sweep
+            return Point(point_identity(values, self.controllers, data), values,
+                         self.controllers, None, failure_text(exc))
+        return Point(point_identity(values, self.controllers, scenario), values,
+                     self.controllers, scenario)
+
+
+def point_identity(values: dict[str, Any], controllers: Iterable[str],
+                   scenario: Scenario | dict[str, Any]) -> str:
+    """Hash of everything that determines a point's result.
+
+    Parameters
+    ----------
+    values : dict
+        The point's axis values and seed (they are the table's axis columns).
+    controllers : iterable of str
+        The controllers run at the point.
+    scenario : Scenario or dict
+        The resolved scenario, or for a point whose scenario is invalid the data it was
+        built from.
+
+    Returns
+    -------
+    str
+        16 hex digits of the SHA-256 of a canonical JSON (sorted keys) of the values, the
+        controller names, the scenario (``dataclasses.asdict``, without ``name`` and
+        ``description``) and the marc and MuJoCo versions.
+    """
+    data = dataclasses.asdict(scenario) if isinstance(scenario, Scenario) else scenario
+    data = {k: v for k, v in data.items() if k not in ("name", "description")}
+    payload = {"marc": __version__, "mujoco": mujoco.__version__, "values": values,
+               "controllers": list(controllers), "scenario": data,
+               "valid": isinstance(scenario, Scenario)}
+    try:
+        text = json.dumps(payload, sort_keys=True, separators=(",", ":"), default=repr)
+    except (TypeError, ValueError):                  # keys of mixed types in invalid data
+        text = repr(payload)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def failure_text(exc: BaseException) -> str:
+    """One line describing an exception: the message, with the type unless it is marc's own.
+
+    Parameters
+    ----------
+    exc : BaseException
+        The exception.
+
+    Returns
+    -------
+    str
+        At most 500 characters.
+    """
+    text = " ".join(str(exc).split())
+    if not isinstance(exc, (ScenarioError, PlantError)) or not text:
+        text = f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+    return text if len(text) <= 500 else text[:497] + "..."
+
+
+# --------------------------------------------------------------------------------------
+# Loading and validating a sweep file
+# --------------------------------------------------------------------------------------
+
+_KEYS = ("name", "description", "base", "set", "controllers", "axes", "random", "seeds",
+         "metric")
+_RANDOM_KEYS = ("samples", "seed", "ranges")
+
+
+def _describe(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _is_int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
 
 
 def _number(value: Any, where: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ScenarioError(f"{where}: {value!r} is not a finite number")
+        raise ScenarioError(f"{where}: {_describe(value)} is not a finite number")
     return float(value)
 
 
+def _count(value: Any, where: str) -> int:
+    """A positive integer, at most MAX_POINTS."""
+    if not _is_int(value) or value < 1:
+        raise ScenarioError(f"{where}: {_describe(value)} is not a positive integer")
+    if value > MAX_POINTS:
+        raise ScenarioError(f"{where}: {value} is more than the {MAX_POINTS} points a sweep "
+                            f"may have")
+    return value
+
+
+def _mapping(value: Any, where: str, what: str) -> dict:
+    if value is None:
+        return {}
+    if not isinstance(value, dict):
+        raise ScenarioError(f"{where}: {_describe(value)} is not a mapping of {what}")
+    for key in value:
+        if not isinstance(key, str) or not key.strip():
+            raise ScenarioError(f"{where}: key {_describe(key)} is not a dotted key")
+    return value
+
+
+def check_name(value: Any, where: str) -> str:
+    """Check a name that becomes a folder name: non-empty, printable, no path parts.
+
+    Parameters
+    ----------
+    value : Any
+        The name as read.
+    where : str
+        Field name for the message.
+
+    Returns
+    -------
+    str
+        The name.
+
+    Raises
+    ------
+    ScenarioError
+        Unless it is 1 to :data:`MAX_NAME_LENGTH` printable characters without ``/``, ``\\``,
+        ``..`` or surrounding spaces, and not ``.``.
+    """
+    expected = (f"expected 1 to {MAX_NAME_LENGTH} printable characters without '/', '\\', "
+                f"'..' or surrounding spaces")
+    if not isinstance(value, str):
+        raise ScenarioError(f"{where}: {_describe(value)} is not a string ({expected})")
+    bad = (not value or len(value) > MAX_NAME_LENGTH or not value.isprintable()
+           or "/" in value or "\\" in value or ".." in value or value == "."
+           or value != value.strip())
+    if bad:
+        raise ScenarioError(f"{where}: {_describe(value)} is not a valid name ({expected})")
+    return value
+
+
+def _axis_values(values: list, where: str) -> list:
+    """A non-empty list of distinct values of one kind: finite numbers, strings or booleans."""
+    if not values:
+        raise ScenarioError(f"{where}: [] is empty (expected at least one value)")
+    kinds = set()
+    for v in values:
+        if isinstance(v, bool):
+            kinds.add("bool")
+        elif isinstance(v, (int, float)):
+            _number(v, where)
+            kinds.add("number")
+        elif isinstance(v, str):
+            kinds.add("string")
+        else:
+            raise ScenarioError(f"{where}: {_describe(v)} is not a number, a string or "
+                                f"true/false (an axis value is one table cell)")
+    if len(kinds) > 1:
+        raise ScenarioError(f"{where}: {_describe(values)} mixes {' and '.join(sorted(kinds))} "
+                            f"values (expected one kind per axis)")
+    seen: list = []
+    for v in values:
+        if v in seen:
+            raise ScenarioError(f"{where}: {_describe(v)} is given twice (each point once)")
+        seen.append(v)
+    return list(values)
+
+
+def _axes(spec: Any) -> list[tuple[str, list]]:
+    axes = []
+    for key, values in _mapping(spec, "axes", "dotted keys to lists or ranges").items():
+        where = f"axes.{key}"
+        if isinstance(values, list):
+            axes.append((key, _axis_values(values, where)))
+        elif isinstance(values, dict):
+            for k in values:
+                if k not in ("start", "stop", "num"):
+                    raise ScenarioError(f"{where}.{k}: unknown key (expected start, stop, num)")
+            for k in ("start", "stop", "num"):
+                if k not in values:
+                    raise ScenarioError(f"{where}.{k}: missing (a range is {{start, stop, num}})")
+            num = _count(values["num"], f"{where}.num")
+            line = np.linspace(_number(values["start"], f"{where}.start"),
+                               _number(values["stop"], f"{where}.stop"), num).tolist()
+            axes.append((key, _axis_values(line, where)))
+        else:
+            raise ScenarioError(f"{where}: {_describe(values)} is not a list of values or "
+                                f"{{start, stop, num}}")
+    return axes
+
+
+def _random(spec: Any) -> tuple[list[tuple[str, float, float]], int, int]:
+    if spec is None:
+        spec = {}
+    if not isinstance(spec, dict):
+        raise ScenarioError(f"random: {_describe(spec)} is not a mapping {{samples, seed, "
+                            f"ranges}}")
+    for key in spec:
+        if key not in _RANDOM_KEYS:
+            raise ScenarioError(f"random.{key}: unknown key (expected one of "
+                                f"{', '.join(_RANDOM_KEYS)})")
+    ranges = []
+    for key, bounds in _mapping(spec.get("ranges"), "random.ranges",
+                                "dotted keys to [low, high]").items():
+        if not (isinstance(bounds, list) and len(bounds) == 2):
+            raise ScenarioError(f"random.ranges.{key}: {_describe(bounds)} is not [low, high]")
+        lo, hi = (_number(b, f"random.ranges.{key}") for b in bounds)
+        if not lo < hi:
+            raise ScenarioError(f"random.ranges.{key}: {lo:g} is not below {hi:g}")
+        ranges.append((key, lo, hi))
+    if ranges:
+        if "samples" not in spec:
+            raise ScenarioError("random.samples: missing (required with random.ranges)")
+        samples = _count(spec["samples"], "random.samples")
+    else:
+        samples = spec.get("samples", 1)
+        if not (_is_int(samples) and samples == 1):
+            raise ScenarioError(f"random.samples: {_describe(samples)} without random.ranges "
+                                f"(every sample would be the same point; expected 1)")
+    seed = spec.get("seed", 0)
+    if not _is_int(seed) or seed < 0:
+        raise ScenarioError(f"random.seed: {_describe(seed)} is not a non-negative integer")
+    return ranges, samples, seed
+
+
+def _seeds(spec: Any) -> list[int]:
+    expected = "a count or a list of distinct non-negative integers"
+    if _is_int(spec):
+        if spec < 1:
+            raise ScenarioError(f"seeds: {spec} is not {expected}")
+        return list(range(_count(spec, "seeds")))
+    if not isinstance(spec, list) or not spec:
+        raise ScenarioError(f"seeds: {_describe(spec)} is not {expected}")
+    for s in spec:
+        if not _is_int(s) or s < 0:
+            raise ScenarioError(f"seeds: {_describe(s)} is not a non-negative integer "
+                                f"(expected {expected})")
+    if len(set(spec)) != len(spec):
+        raise ScenarioError(f"seeds: {_describe(spec)} gives a seed twice (expected {expected})")
+    if len(spec) > MAX_POINTS:
+        raise ScenarioError(f"seeds: {len(spec)} seeds are more than the {MAX_POINTS} points "
+                            f"a sweep may have")
+    return list(spec)
+
+
+def _controllers(spec: Any, names: tuple[str, ...]) -> tuple[str, ...]:
+    if spec is None:
+        return names
+    if not isinstance(spec, list) or not spec or not all(isinstance(c, str) for c in spec):
+        raise ScenarioError(f"controllers: {_describe(spec)} is not a non-empty list of "
+                            f"controller names of the base ({', '.join(names)})")
+    unknown = [c for c in spec if c not in names]
+    if unknown:
+        raise ScenarioError(f"controllers: {', '.join(unknown)} not in the base "
+                            f"scenario ({', '.join(names)})")
+    if len(set(spec)) != len(spec):
+        raise ScenarioError(f"controllers: {_describe(spec)} names a controller twice")
+    return tuple(n for n in names if n in spec)
+
+
 def load_sweep(path: str | Path) -> Sweep:
-    """Read and validate a sweep file; the base scenario is checked too.
+    """Read and validate a sweep file, its base scenario and every point's scenario.
 
     Parameters
     ----------
@@ -156,85 +480,113 @@ def load_sweep(path: str | Path) -> Sweep:
     Returns
     -------
     Sweep
+        With its points resolved (:meth:`Sweep.points`).
 
     Raises
     ------
     ScenarioError
-        Naming the field, the value and what was expected.
+        Naming the field, the value and what was expected; also when no point's scenario
+        is valid (the first point's message).
     """
     path = Path(path)
     data = read_yaml_mapping(path)
-    known = {"name", "description", "base", "set", "controllers", "axes", "random", "seeds",
-             "metric"}
     for key in data:
-        if key not in known:
-            raise ScenarioError(f"{key}: unknown key (expected one of {', '.join(sorted(known))})")
-    for key in ("name", "base"):
-        if not isinstance(data.get(key), str) or not data[key]:
-            raise ScenarioError(f"{key}: {data.get(key)!r} is not a non-empty string")
+        if key not in _KEYS:
+            raise ScenarioError(f"{key}: unknown key (expected one of {', '.join(_KEYS)})")
+    if "name" not in data:
+        raise ScenarioError("name: missing (required: the sweep's name)")
+    name = check_name(data["name"], "name")
+    if not isinstance(data.get("description", ""), str):
+        raise ScenarioError(f"description: {_describe(data['description'])} is not a string")
+    if not isinstance(data.get("base"), str) or not data["base"].strip():
+        raise ScenarioError(f"base: {_describe(data.get('base'))} is not a non-empty string "
+                            f"(the base scenario file, relative to the sweep file)")
     base = (path.parent / data["base"]).resolve()
-    fixed = data.get("set") or {}
-    if not isinstance(fixed, dict):
-        raise ScenarioError(f"set: {fixed!r} is not a mapping of dotted keys to values")
-    axes = []
-    for key, spec in (data.get("axes") or {}).items():
-        where = f"axes.{key}"
-        if isinstance(spec, list) and spec:
-            axes.append((str(key), spec))
-        elif isinstance(spec, dict) and set(spec) == {"start", "stop", "num"}:
-            num = spec["num"]
-            if isinstance(num, bool) or not isinstance(num, int) or num < 1:
-                raise ScenarioError(f"{where}.num: {num!r} is not a positive integer")
-            axes.append((str(key), np.linspace(_number(spec["start"], f"{where}.start"),
-                                               _number(spec["stop"], f"{where}.stop"),
-                                               num).tolist()))
-        else:
-            raise ScenarioError(f"{where}: {spec!r} is not a list of values or "
-                                f"{{start, stop, num}}")
-    rnd = data.get("random") or {}
-    if not isinstance(rnd, dict) or set(rnd) - {"samples", "seed", "ranges"}:
-        raise ScenarioError(f"random: {rnd!r} is not {{samples, seed, ranges}}")
-    ranges = []
-    for key, bounds in (rnd.get("ranges") or {}).items():
-        if not (isinstance(bounds, list) and len(bounds) == 2):
-            raise ScenarioError(f"random.ranges.{key}: {bounds!r} is not [low, high]")
-        lo, hi = (_number(b, f"random.ranges.{key}") for b in bounds)
-        if not lo < hi:
-            raise ScenarioError(f"random.ranges.{key}: {lo:g} is not below {hi:g}")
-        ranges.append((str(key), lo, hi))
-    samples = rnd.get("samples", 1 if not ranges else None)
-    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
-        raise ScenarioError(f"random.samples: {samples!r} is not a positive integer")
-    seeds = data.get("seeds", [0])
-    if isinstance(seeds, int) and not isinstance(seeds, bool) and seeds >= 1:
-        seeds = list(range(seeds))
-    if not (isinstance(seeds, list) and seeds and all(
-            isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds)):
-        raise ScenarioError(f"seeds: {data.get('seeds')!r} is not a count or a list of "
-                            f"non-negative integers")
+    fixed = _mapping(data.get("set"), "set", "dotted keys to values")
+    axes = _axes(data.get("axes"))
+    ranges, samples, random_seed = _random(data.get("random"))
+    seeds = _seeds(data.get("seeds", [0]))
+    metric = data.get("metric", "rmsd")
+    if not isinstance(metric, str) or metric not in METRICS:
+        raise ScenarioError(f"metric: {_describe(metric)} is not a column of the table "
+                            f"(expected one of {', '.join(METRICS)})")
     keys = [k for k, _ in axes] + [k for k, _, _ in ranges]
-    if len(set(keys)) != len(keys) or "seed" in keys:
-        raise ScenarioError("axes: an axis is given twice (seed is the `seeds` key)")
-    base_sc = load(base, set_values=fixed)          # the base must be valid on its own
-    names = tuple(c.name for c in base_sc.controllers)
-    chosen = data.get("controllers") or list(names)
-    unknown = [c for c in chosen if c not in names]
-    if unknown:
-        raise ScenarioError(f"controllers: {', '.join(map(str, unknown))} not in the base "
-                            f"scenario ({', '.join(names)})")
-    sweep = Sweep(name=data["name"], base=base, fixed=fixed, axes=axes, random_ranges=ranges,
-                  samples=samples, random_seed=int(rnd.get("seed", 0)), seeds=seeds,
-                  controllers=tuple(chosen), metric=str(data.get("metric", "rmsd")))
-    first = sweep.points()[0]
-    sweep.scenario(first)                            # an axis value the schema rejects
+    for key in keys:
+        if key == "seed":
+            raise ScenarioError("axes.seed: the scenario's seed is swept by the `seeds` key")
+        if keys.count(key) > 1:
+            raise ScenarioError(f"random.ranges.{key}: also a grid axis (an axis is given "
+                                f"once)")
+    size = math.prod(len(v) for _, v in axes) * samples * len(seeds)
+    if size > MAX_POINTS:
+        parts = ([f"{len(v)} ({k})" for k, v in axes]
+                 + [f"{samples} random sample{'s' if samples > 1 else ''}",
+                    f"{len(seeds)} seed{'s' if len(seeds) > 1 else ''}"])
+        raise ScenarioError(f"axes: {' x '.join(parts)} = {size} points is more than the "
+                            f"{MAX_POINTS} a sweep may have")
+    base_data = read_yaml_mapping(base)
+    with_fixed = copy.deepcopy(base_data)
+    for key, value in fixed.items():
+        _apply_override(with_fixed, key, copy.deepcopy(value))
+    base_sc = from_dict(with_fixed)                  # the base must be valid on its own
+    if base_sc.variants:
+        raise ScenarioError(f"base: {base} has variants; a sweep's base must not")
+    controllers = _controllers(data.get("controllers"),
+                               tuple(c.name for c in base_sc.controllers))
+    sweep = Sweep(name=name, base=base, fixed=fixed, axes=axes, random_ranges=ranges,
+                  samples=samples, random_seed=random_seed, seeds=seeds,
+                  controllers=controllers, metric=metric, base_data=base_data)
+    points = sweep.points()
+    if all(p.scenario is None for p in points):
+        raise ScenarioError(points[0].error)         # nothing would run: bad input
     return sweep
 
+
+def check_workers(workers: int | None) -> int:
+    """The number of local worker processes: default every core, at most 4 per core.
+
+    Parameters
+    ----------
+    workers : int or None
+        As asked (``--workers``); None for every core.
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    ScenarioError
+        Below 1 or above :data:`WORKERS_PER_CORE` times the cores.
+    """
+    cores = _cores()
+    if workers is None:
+        return cores
+    if workers < 1:
+        raise ScenarioError(f"--workers: {workers} must be at least 1")
+    cap = WORKERS_PER_CORE * cores
+    if workers > cap:
+        raise ScenarioError(f"--workers: {workers} is more than {WORKERS_PER_CORE} per core "
+                            f"({cap} on {cores} cores)")
+    return workers
+
+
+def _cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0)) or 1
+    except AttributeError:                            # not Linux
+        return os.cpu_count() or 1
+
+
+# --------------------------------------------------------------------------------------
+# Running one point (in a worker)
+# --------------------------------------------------------------------------------------
 
 _PLANTS: dict[tuple, Any] = {}
 """Per-process plant cache: one compiled bench per (substeps, Tu), reconfigured per point."""
 
 
-def _plant(scenario: Scenario):
+def _plant(scenario: Scenario) -> Any:
     cfg = scenario.plant
     if cfg.kind != "bench":
         return make_plant(cfg, scenario.timing.Tu, scenario.seed)
@@ -247,30 +599,33 @@ def _plant(scenario: Scenario):
     return plant
 
 
-def run_point(sweep: Sweep, point: Point) -> list[dict[str, Any]]:
-    """Run every chosen controller at one point; a failure becomes rows with its message.
+def _error_rows(point: Point, message: str) -> list[dict[str, Any]]:
+    base = {**point.values, "point": point.id}
+    return [{**base, "controller": c, "error": message} for c in point.controllers]
+
+
+def run_point(point: Point) -> list[dict[str, Any]]:
+    """Run every controller at one point; any failure becomes rows with its message.
 
     Parameters
     ----------
-    sweep : Sweep
-        The sweep.
     point : Point
-        The point.
+        The point, with its resolved scenario.
 
     Returns
     -------
     list of dict
         One row per controller (axis columns, then :data:`COLUMNS`).
     """
+    if point.scenario is None:
+        return _error_rows(point, point.error)
     from marc.runner import run                      # workers import lazily
-    axes = {k: point.values[k] for k in sweep.axis_names}
-    base = {**axes, "point": point.id, "seed": point.values["seed"]}
     try:
-        scenario = sweep.scenario(point)
-        summary = run(scenario, plant=_plant(scenario))
-    except (ScenarioError, PlantError, ValueError) as exc:
-        return [{**base, "controller": c, "error": str(exc)} for c in sweep.controllers]
+        summary = run(point.scenario, plant=_plant(point.scenario))
+    except Exception as exc:                          # noqa: BLE001 - the point fails, not the sweep
+        return _error_rows(point, failure_text(exc))
     rows = []
+    base = {**point.values, "point": point.id}
     for name, r in summary["controllers"].items():
         row = {**base, "controller": name, "error": r.get("error", "")}
         if "error" not in r:
@@ -282,44 +637,158 @@ def run_point(sweep: Sweep, point: Point) -> list[dict[str, Any]]:
     return rows
 
 
-def _done(path: Path) -> dict[str, list[dict]]:
-    """Finished points of an earlier run of the sweep (a cut-off last line is ignored)."""
+# --------------------------------------------------------------------------------------
+# The journal
+# --------------------------------------------------------------------------------------
+
+def read_journal(path: Path, note: Callable[[str], None]) -> tuple[dict[str, list[dict]], int | None]:
+    """Finished points of earlier runs: id -> rows, skipping lines that are not records.
+
+    Parameters
+    ----------
+    path : Path
+        ``points.jsonl`` (need not exist).
+    note : callable
+        Receives one line about the skipped lines (a cut-off last line, a garbled line).
+
+    Returns
+    -------
+    dict
+        Point id -> rows; a later record of an id wins.
+    int or None
+        Where the next record must start [bytes from the file's start] if the file does
+        not end with a newline: after a whole last record, or where a cut-off last line
+        begins (that half record is to be cut). None if the file ends with a newline.
+
+    Raises
+    ------
+    OSError
+        If the file exists but cannot be read.
+    """
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        return {}, None
     done: dict[str, list[dict]] = {}
-    if path.exists():
-        for line in path.read_text().splitlines():
-            try:
-                entry = json.loads(line)
-            except json.JSONDecodeError:
-                continue
-            done[entry["point"]] = entry["rows"]
-    return done
+    bad = []
+    lines = raw.split(b"\n")
+    for number, line in enumerate(lines, 1):
+        if not line.strip():
+            continue
+        try:
+            entry = json.loads(line)
+        except ValueError:                            # JSON or UTF-8
+            entry = None
+        if not (isinstance(entry, dict) and isinstance(entry.get("point"), str)
+                and isinstance(entry.get("rows"), list)
+                and all(isinstance(r, dict) for r in entry["rows"])):
+            bad.append(number)
+            continue
+        done[entry["point"]] = entry["rows"]
+    resume_at = None
+    if raw and not raw.endswith(b"\n"):
+        torn = bad[-1:] == [len(lines)]
+        resume_at = raw.rfind(b"\n") + 1 if torn else len(raw)
+        if torn:
+            bad.pop()
+            note(f"{path}: its last line is cut off (a write interrupted); skipped, and cut "
+                 f"before the next record (that point runs again)")
+    if bad:
+        shown = ", ".join(map(str, bad[:10])) + (" ..." if len(bad) > 10 else "")
+        note(f"{path}: line{'s' if len(bad) > 1 else ''} {shown} "
+             f"{'are' if len(bad) > 1 else 'is'} not a whole record; skipped (those points "
+             f"run again)")
+    return done, resume_at
 
 
-def _executor(workers: int, dask: str | None):
-    """(submit(fn, *args) -> future, as_completed, close) for local processes or Dask."""
-    if dask is not None:
-        from dask.distributed import Client, LocalCluster, as_completed
-        cluster = None
-        if dask == "local":
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=None)
-            client = Client(cluster)
-        else:
-            client = Client(dask)
+# --------------------------------------------------------------------------------------
+# Executors: local processes or Dask
+# --------------------------------------------------------------------------------------
 
-        def close() -> None:
-            client.close()
-            if cluster is not None:
-                cluster.close()
-        return (lambda fn, *a: client.submit(fn, *a, pure=False)), as_completed, close
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-    pool = ProcessPoolExecutor(max_workers=workers)
-    return pool.submit, as_completed, lambda: pool.shutdown(wait=False, cancel_futures=True)
+_START = "fork" if sys.platform.startswith("linux") else None
+"""Start method of the local workers: fork on Linux, where a worker starts in ~20 ms
+instead of ~0.7 s (spawn, forkserver); the pool starts before the progress bar, so no
+thread of marc's is forked. The platform's default elsewhere."""
+
+
+class _LocalPool:
+    """A pool of local worker processes."""
+
+    def __init__(self, workers: int) -> None:
+        from concurrent.futures import ProcessPoolExecutor
+        context = multiprocessing.get_context(_START)
+        self.pool = ProcessPoolExecutor(max_workers=workers, mp_context=context)
+
+    def submit(self, point: Point) -> Any:
+        return self.pool.submit(run_point, point)
+
+    def as_completed(self, futures: dict) -> Iterable[Any]:
+        from concurrent.futures import as_completed
+        return as_completed(futures)
+
+    def close(self, abort: bool) -> None:
+        self.pool.shutdown(wait=not abort, cancel_futures=abort)
+
+
+class _DaskPool:
+    """A Dask client, on a LocalCluster (``"local"``) or a scheduler's address."""
+
+    def __init__(self, address: str, workers: int, timeout: float) -> None:
+        import logging
+
+        from dask.distributed import Client, LocalCluster
+        self.cluster = None
+        try:
+            if address == "local":
+                self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
+                                            processes=True, dashboard_address=None,
+                                            silence_logs=logging.CRITICAL)
+                self.client = Client(self.cluster, timeout=timeout)
+            else:
+                self.client = Client(address, timeout=timeout)
+        except Exception as exc:                      # noqa: BLE001 - reported in one line
+            if self.cluster is not None:
+                self.cluster.close()
+            cause = failure_text(exc)
+            if isinstance(exc, (OSError, TimeoutError)):
+                cause = f"no Dask scheduler answered within {timeout:g} s ({cause})"
+            elif isinstance(exc, ValueError):
+                cause = f"not a Dask scheduler address ({' '.join(str(exc).split())})"
+            raise SweepExecutorError(f"--dask {address}: {cause}") from None
+        self.futures: list = []
+
+    def submit(self, point: Point) -> Any:
+        future = self.client.submit(run_point, point, pure=False)
+        self.futures.append(future)
+        return future
+
+    def as_completed(self, futures: dict) -> Iterable[Any]:
+        from dask.distributed import as_completed
+        return as_completed(futures)
+
+    def close(self, abort: bool) -> None:
+        if abort:
+            self.client.cancel(self.futures, force=True)
+        with contextlib.suppress(TimeoutError, OSError):
+            self.client.close()
+        if self.cluster is not None:
+            with contextlib.suppress(TimeoutError, OSError):
+                self.cluster.close()
+
+
+# --------------------------------------------------------------------------------------
+# Running a sweep
+# --------------------------------------------------------------------------------------
+
+def _stderr_note(text: str) -> None:
+    print(f"marc: note: {text}", file=sys.stderr)
 
 
 def run_sweep(sweep: Sweep, out_dir: str | Path, workers: int | None = None,
               dask: str | None = None, progress: bool = True,
-              on_point: Callable[[int], None] | None = None) -> list[dict[str, Any]]:
+              on_point: Callable[[int], None] | None = None,
+              note: Callable[[str], None] = _stderr_note,
+              dask_timeout: float = DASK_CONNECT_TIMEOUT) -> list[dict[str, Any]]:
     """Run the points not yet in ``out_dir/points.jsonl`` and write the tables and plot.
 
     Parameters
@@ -327,7 +796,9 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, workers: int | None = None,
     sweep : Sweep
         The sweep.
     out_dir : str or Path
-        Output folder (created; an earlier run's finished points are kept and skipped).
+        Output folder (created). Points journaled there under their current id are kept
+        and not run again; records of other ids (an earlier version of the sweep) are
+        ignored.
     workers : int, optional
         Local worker processes (default: every core); with ``dask="local"`` the number of
         Dask workers. 1 runs in this process.
@@ -337,45 +808,100 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, workers: int | None = None,
         Show a progress bar with an ETA on stderr.
     on_point : callable, optional
         Called with the number of points finished so far, after each one is saved.
+    note : callable
+        Receives one-line notes (resuming, stale or cut-off journal lines); default stderr.
+    dask_timeout : float
+        How long to wait for the Dask scheduler [s].
 
     Returns
     -------
     list of dict
         Every row of the sweep, in point order.
+
+    Raises
+    ------
+    SweepExecutorError
+        If the Dask scheduler cannot be reached.
+    OSError
+        If the folder or a file in it cannot be written.
+    KeyboardInterrupt
+        On Ctrl-C; finished points stay journaled.
     """
     from tqdm import tqdm
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     points = sweep.points()
     journal = out / "points.jsonl"
-    done = _done(journal)
+    journaled, resume_at = read_journal(journal, note)
+    current = {p.id for p in points}
+    done = {pid: rows for pid, rows in journaled.items() if pid in current}
+    stale = len(journaled) - len(done)
+    if stale:
+        note(f"{journal}: {stale} journaled point{'s' if stale > 1 else ''} no longer in this "
+             f"sweep (its set, base scenario, controllers or axes, or the marc version "
+             f"changed); ignored")
+    if done:
+        rest = len(points) - len(done)
+        note(f"{journal}: {len(done)} of {len(points)} points already done; "
+             + (f"running the other {rest}" if rest else "nothing to run"))
     pending = [p for p in points if p.id not in done]
-    workers = workers or os.cpu_count() or 1
-    bar = tqdm(total=len(points), initial=len(points) - len(pending), unit="point",
-               desc=sweep.name, disable=not progress, file=sys.stderr, mininterval=0.5)
-    with open(journal, "a") as log:
-        def save(point: Point, rows: list[dict]) -> None:
-            done[point.id] = rows
-            log.write(json.dumps({"point": point.id, "rows": rows}) + "\n")
-            log.flush()
-            bar.update(1)
-            if on_point is not None:
-                on_point(len(done))
-        try:
-            if workers == 1 and dask is None:
-                for p in pending:
-                    save(p, run_point(sweep, p))
-            elif pending:
-                submit, as_completed, close = _executor(workers, dask)
-                try:
-                    futures = {submit(run_point, sweep, p): p for p in pending}
-                    for fut in as_completed(futures):
-                        save(futures[fut], fut.result())
-                finally:
-                    close()
-        finally:
+    runnable = [p for p in pending if p.scenario is not None]
+    workers = workers or _cores()
+    lost: dict[str, list[dict]] = {}                  # failed by the executor, not journaled
+    pool: _LocalPool | _DaskPool | None = None
+    futures: dict = {}
+    bar = None
+    abort = True
+    try:
+        if runnable and (workers > 1 or dask is not None):
+            # connect first: an unreachable scheduler writes nothing
+            pool = (_DaskPool(dask, workers, dask_timeout) if dask is not None
+                    else _LocalPool(workers))
+            futures = {pool.submit(p): p for p in runnable}
+        out.mkdir(parents=True, exist_ok=True)
+        if resume_at is not None:                     # a record starts on a fresh line
+            with open(journal, "r+b") as f:
+                f.truncate(resume_at)                 # the half record, if any, goes
+                if resume_at:
+                    f.seek(resume_at - 1)
+                    if f.read(1) != b"\n":
+                        f.write(b"\n")                # a whole last record gets its newline
+        with open(journal, "a", encoding="utf-8") as log:
+
+            def save(point: Point, rows: list[dict]) -> None:
+                done[point.id] = rows
+                log.write(json.dumps({"point": point.id, "rows": rows}) + "\n")
+                log.flush()
+                if bar is not None:
+                    bar.update(1)
+                if on_point is not None:
+                    on_point(len(done))
+
+            bar = tqdm(total=len(points), initial=len(points) - len(pending), unit="point",
+                       desc=sweep.name, disable=not progress, file=sys.stderr,
+                       mininterval=0.5)
+            for p in pending:
+                if pool is None or p.scenario is None:
+                    save(p, run_point(p))             # serial, or a point that is invalid
+            if pool is not None:
+                for fut in pool.as_completed(futures):
+                    point = futures[fut]
+                    try:
+                        rows = fut.result()
+                    except Exception as exc:          # noqa: BLE001 - the worker, not the point
+                        lost[point.id] = _error_rows(point, f"worker lost: {failure_text(exc)}")
+                        bar.update(1)
+                        continue
+                    save(point, rows)
+        abort = False
+    finally:
+        if bar is not None:
             bar.close()
-    rows = [row for p in points for row in done[p.id]]
+        if pool is not None:
+            pool.close(abort)
+    if lost:
+        note(f"{len(lost)} point{'s' if len(lost) > 1 else ''} lost with a worker; not "
+             f"journaled, so the next run retries them")
+    rows = [row for p in points for row in (done[p.id] if p.id in done else lost[p.id])]
     _write_tables(sweep, rows, out)
     return rows
 

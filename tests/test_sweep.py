@@ -1,18 +1,25 @@
 """Sweeps: points, failures recorded, resuming, and the same table from 1 or 2 local
-workers and from a Dask LocalCluster."""
+workers and from a Dask LocalCluster; point identity, a torn journal, validation of the
+file and unreachable Dask schedulers (issue 11)."""
 
 from __future__ import annotations
 
 import csv
+import dataclasses
+import json
+import os
 import subprocess
 import sys
 import textwrap
+import time
 
 import pytest
 
+import marc.sweep
 from conftest import REPO
+from marc.cli import main
 from marc.scenario import ScenarioError
-from marc.sweep import load_sweep, run_sweep
+from marc.sweep import SweepExecutorError, load_sweep, run_point, run_sweep
 
 BASE = textwrap.dedent("""\
     name: base
@@ -24,10 +31,11 @@ BASE = textwrap.dedent("""\
     """)
 
 
-def _sweep(tmp_path, body: str):
-    (tmp_path / "base.yaml").write_text(BASE)
+def _sweep(tmp_path, body: str, base: str = BASE):
+    (tmp_path / "base.yaml").write_text(base)
     path = tmp_path / "sweep.yaml"
-    path.write_text("name: s\nbase: base.yaml\n" + textwrap.dedent(body))
+    path.write_text(("" if body.startswith("name:") else "name: s\n") + "base: base.yaml\n"
+                    + textwrap.dedent(body))
     return load_sweep(path)
 
 
@@ -60,6 +68,32 @@ def test_points_are_the_product_with_stable_ids(tmp_path):
     ("seeds: -2\n", r"^seeds: -2 is not a count"),
     ("axis: {}\n", r"^axis: unknown key"),
     ("random: {ranges: {plant.D: [0.2, 0.1]}}\n", r"^random\.ranges\.plant\.D: 0\.2 is not below"),
+    # issue 11: every key, type, name, metric, seed and count checked at load
+    ("random: {sample: 2}\n", r"^random\.sample: unknown key"),
+    ("axes: {plant.J: {start: 1, stop: 2, num: 3, step: 1}}\n", r"^axes\.plant\.J\.step: unknown key"),
+    ("axes: 5\n", r"^axes: 5 is not a mapping"),
+    ("set: [1]\n", r"^set: \[1\] is not a mapping"),
+    ("random: {ranges: 5}\n", r"^random\.ranges: 5 is not a mapping"),
+    ("axes: {plant.J: [20e-4, a]}\n", r"^axes\.plant\.J: .* mixes number and string values"),
+    ("axes: {plant.J: [20e-4, 20e-4]}\n", r"^axes\.plant\.J: 0\.002 is given twice"),
+    ("axes: {plant.J: [2021-01-01]}\n", r"^axes\.plant\.J: datetime\.date.* is not a number, a string"),
+    ("description: 5\n", r"^description: 5 is not a string"),
+    ("metric: rmsdd\n", r"^metric: 'rmsdd' is not a column of the table \(expected one of rmsd, "),
+    ("random: {samples: 2, seed: 1.5, ranges: {plant.D: [0.005, 0.02]}}\n",
+     r"^random\.seed: 1\.5 is not a non-negative integer$"),
+    ("random: {seed: abc}\n", r"^random\.seed: 'abc' is not a non-negative integer$"),
+    ("random: {seed: -1}\n", r"^random\.seed: -1 is not a non-negative integer$"),
+    ("random: {samples: 3}\n", r"^random\.samples: 3 without random\.ranges"),
+    ("controllers: 5\n", r"^controllers: 5 is not a non-empty list of controller names"),
+    ("controllers: [PID, PID]\n", r"^controllers: .* names a controller twice"),
+    ("seeds: 1000000000\n", r"^seeds: 1000000000 is more than the 100000 points"),
+    ("seeds: [1, 1]\n", r"^seeds: \[1, 1\] gives a seed twice"),
+    ("seeds: 1.5\n", r"^seeds: 1\.5 is not a count"),
+    ("axes: {plant.J: {start: 1e-3, stop: 2e-3, num: 1000000000}}\n",
+     r"^axes\.plant\.J\.num: 1000000000 is more than the 100000 points"),
+    ("axes: {plant.J: {start: 1e-3, stop: 2e-3, num: 400}, plant.D: {start: 0, stop: 1e-2, num: 400}}\n",
+     r"^axes: 400 \(plant\.J\) x 400 \(plant\.D\) x 1 random sample x 1 seed = 160000 points is "
+     r"more than the 100000"),
 ])
 def test_bad_sweep_files_name_the_field(tmp_path, body, message):
     with pytest.raises(ScenarioError, match=message):
@@ -130,3 +164,181 @@ def test_dask_scheduler_address(tmp_path):
                            progress=False)
     local = run_sweep(sweep, tmp_path / "local", workers=1, progress=False)
     assert _table(remote) == _table(local) and len(local) == 4
+
+
+@pytest.mark.parametrize("name", ["", "a/b", "a\\\\b", "..", ".", "x" * 65, "a\\tb", " a"])
+def test_sweep_names_that_are_not_folder_names_are_refused(tmp_path, name):
+    with pytest.raises(ScenarioError, match=r"^name: .* is not a (valid name|string)"):
+        _sweep(tmp_path, f'name: "{name}"\n')
+
+
+def test_a_64_character_name_is_fine(tmp_path):
+    assert _sweep(tmp_path, f"name: {'x' * 64}\n").name == "x" * 64
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--workers", "1000"], r"--workers: 1000 is more than 4 per core \(\d+ on \d+ cores\)"),
+    (["--workers", "0"], r"--workers: 0 must be at least 1"),
+])
+def test_cli_refuses_too_many_workers_before_anything_runs(tmp_path, capsys, args, message):
+    _sweep(tmp_path, "axes: {plant.coulomb: [0.0]}\n")
+    status = main(["sweep", str(tmp_path / "sweep.yaml"), "--out", str(tmp_path / "o"), *args])
+    err = capsys.readouterr().err
+    assert status == 2 and len(err.splitlines()) == 1
+    assert err.startswith("marc: error: ") and __import__("re").search(message, err)
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("body", ["metric: nope\n", "controllers: 5\n", "random: {seed: 1.5}\n",
+                                  "seeds: 1000000000\n"])
+def test_cli_bad_sweep_file_is_one_line_exit_2(tmp_path, capsys, body):
+    (tmp_path / "base.yaml").write_text(BASE)
+    (tmp_path / "sweep.yaml").write_text("name: s\nbase: base.yaml\n" + body)
+    status = main(["sweep", str(tmp_path / "sweep.yaml"), "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert status == 2 and len(err.splitlines()) == 1 and err.startswith("marc: error: ")
+    assert body.split(":")[0] in err and not (tmp_path / "o").exists()
+
+
+def test_a_point_whose_scenario_is_invalid_fails_alone(tmp_path):
+    """A cross-field check that fails at one axis value only: that point's rows carry the
+    message, found at load; the others run. A sweep with no valid point is bad input."""
+    sweep = _sweep(tmp_path, "axes:\n  plant.coupling.stiffness: [800, 1e9]\n")
+    bad = [p for p in sweep.points() if p.scenario is None]
+    assert len(bad) == 1 and bad[0].error.startswith("plant.coupling.stiffness: 1e+09 N m/rad")
+    rows = run_sweep(sweep, tmp_path / "out", workers=2, progress=False, note=lambda _: None)
+    assert [bool(r["error"]) for r in rows] == [False, False, True, True]
+    assert "omega_n * dt" in rows[2]["error"]
+    with pytest.raises(ScenarioError, match=r"^plant\.coupling\.stiffness: 1e\+09"):
+        _sweep(tmp_path, "axes:\n  plant.coupling.stiffness: [1e9]\n")
+
+
+def _fresh(sweep, tmp_path, name):
+    return _table(run_sweep(sweep, tmp_path / name, workers=1, progress=False,
+                            note=lambda _: None))
+
+
+def test_a_changed_sweep_reruns_exactly_the_points_whose_identity_changed(tmp_path, monkeypatch):
+    """Identity = resolved scenario + controllers + marc version: a changed set, base file,
+    controller list or version reruns the points; the table never shows old numbers."""
+    out = tmp_path / "out"
+
+    def again(body, base=BASE):
+        sweep = _sweep(tmp_path, body, base)
+        calls, notes = [], []
+        rows = run_sweep(sweep, out, workers=1, progress=False, on_point=calls.append,
+                         note=notes.append)
+        assert _table(rows) == _fresh(sweep, tmp_path, f"fresh{len(os.listdir(tmp_path))}")
+        return rows, len(calls), " ".join(notes)
+
+    first, ran, _ = again("axes: {plant.coulomb: [0.0, 0.02]}\n")
+    assert ran == 2
+    same, ran, notes = again("axes: {plant.coulomb: [0.0, 0.02]}\n")
+    assert ran == 0 and _table(same) == _table(first) and "2 of 2 points already done" in notes
+    changed, ran, notes = again("set: {plant.D: 0.02}\naxes: {plant.coulomb: [0.0, 0.02]}\n")
+    assert ran == 2 and "2 journaled points no longer in this sweep" in notes
+    assert all(a["rmsd"] != b["rmsd"] for a, b in zip(changed, first))
+    _, ran, _ = again("set: {plant.D: 0.02}\naxes: {plant.coulomb: [0.0, 0.01, 0.02]}\n")
+    assert ran == 1                                          # only the new point
+    only_pid, ran, _ = again("controllers: [PID]\naxes: {plant.coulomb: [0.0, 0.02]}\n")
+    assert ran == 2 and {r["controller"] for r in only_pid} == {"PID"}
+    both, ran, _ = again("controllers: [PID, Ia]\naxes: {plant.coulomb: [0.0, 0.02]}\n")
+    assert ran == 0 and _table(both) == _table(first)        # back to the first identity
+    _, ran, _ = again("axes: {plant.coulomb: [0.0, 0.02]}\n", BASE.replace("0.4", "0.8"))
+    assert ran == 2                                          # the base file changed
+    _, ran, _ = again("axes: {plant.coulomb: [0.0, 0.02]}\n", "# a comment\n" + BASE)
+    assert ran == 0                                          # the same resolved scenario
+    monkeypatch.setattr(marc.sweep, "__version__", "99.0")
+    _, ran, _ = again("axes: {plant.coulomb: [0.0, 0.02]}\n")
+    assert ran == 2                                          # another marc version
+
+
+def test_a_journal_with_a_torn_last_line_resumes_and_stays_readable(tmp_path):
+    sweep = _sweep(tmp_path, "axes: {plant.coulomb: [0.0, 0.01, 0.02]}\n")
+    out = tmp_path / "out"
+    run_sweep(sweep, out, workers=1, progress=False)
+    journal = out / "points.jsonl"
+    text = journal.read_text()
+    journal.write_text(text[: len(text) - len(text.splitlines()[-1]) // 2])   # half a line
+    calls, notes = [], []
+    rows = run_sweep(sweep, out, workers=1, progress=False, on_point=calls.append,
+                     note=notes.append)
+    assert len(calls) == 1 and "its last line is cut off" in notes[0]
+    lines = journal.read_text().splitlines()
+    assert len(lines) == 3 and all(json.loads(line) for line in lines)   # the half is gone
+    assert _table(rows) == _fresh(sweep, tmp_path, "fresh")
+    journal.write_text("garbage\n" + "\n".join(lines[1:]))                 # no newline at the end
+    notes.clear()
+    calls.clear()
+    run_sweep(sweep, out, workers=1, progress=False, on_point=calls.append, note=notes.append)
+    assert len(calls) == 1 and len(notes) == 2 and "line 1 is not a whole record" in notes[0]
+    lines = journal.read_text().splitlines()
+    assert len(lines) == 4 and all(json.loads(line) for line in lines[1:])
+
+
+@pytest.mark.parametrize("executor", [{"workers": 1}, {"workers": 2},
+                                      {"workers": 1, "dask": "local"}])
+def test_a_point_that_raises_is_recorded_and_the_rest_journaled(tmp_path, executor):
+    """Any exception in a point (here an AttributeError from a broken scenario) becomes its
+    rows' message, in every executor, and every point is journaled as it finishes."""
+    sweep = _sweep(tmp_path, "axes: {plant.coulomb: [0.0, 0.01, 0.02]}\n")
+    points = sweep.points()
+    broken = dataclasses.replace(points[0].scenario, plant=None)
+    sweep._points[0] = dataclasses.replace(points[0], scenario=broken)
+    rows = run_sweep(sweep, tmp_path / "out", progress=False, **executor)
+    assert [r["error"] for r in rows[:2]] == ["AttributeError: 'NoneType' object has no "
+                                              "attribute 'kind'"] * 2
+    assert all(not r["error"] and r["rmsd"] > 0 for r in rows[2:])
+    assert len((tmp_path / "out" / "points.jsonl").read_text().splitlines()) == 3
+    assert run_point(sweep.points()[0])[0]["error"].startswith("AttributeError")
+
+
+class _KillsTheWorker:
+    """Unpickled in a worker, ends that process (a worker the OS killed, e.g. out of memory)."""
+
+    def __reduce__(self):
+        return (os._exit, (3,))
+
+
+def test_a_lost_worker_fails_its_points_without_journaling_them(tmp_path):
+    """The pool breaks: the sweep still writes its table, and the lost points are not
+    journaled, so the next run retries them."""
+    sweep = _sweep(tmp_path, "axes: {plant.coulomb: [0.0, 0.01, 0.02]}\n")
+    sweep._points[1] = dataclasses.replace(sweep.points()[1], scenario=_KillsTheWorker())
+    notes = []
+    rows = run_sweep(sweep, tmp_path / "out", workers=2, progress=False, note=notes.append)
+    lost = [r for r in rows if r["error"].startswith("worker lost: BrokenProcessPool")]
+    assert {r["point"] for r in lost} >= {sweep.points()[1].id}
+    journaled = {json.loads(line)["point"]
+                 for line in (tmp_path / "out" / "points.jsonl").read_text().splitlines()}
+    assert not journaled & {r["point"] for r in lost} and "not journaled" in notes[-1]
+    assert len((tmp_path / "out" / "results.csv").read_text().splitlines()) == 1 + 6
+    calls = []
+    run_sweep(load_sweep(tmp_path / "sweep.yaml"), tmp_path / "out", workers=1,
+              progress=False, on_point=calls.append, note=notes.append)
+    assert len(calls) == len({r["point"] for r in lost})
+
+
+def test_unreachable_or_malformed_dask_addresses_are_one_line(tmp_path, capsys):
+    sweep = _sweep(tmp_path, "axes: {plant.coulomb: [0.0]}\n")
+    start = time.perf_counter()
+    with pytest.raises(SweepExecutorError, match=r"^--dask tcp://127\.0\.0\.1:1: no Dask "
+                                                 r"scheduler answered within 1 s \("):
+        run_sweep(sweep, tmp_path / "o", dask="tcp://127.0.0.1:1", dask_timeout=1.0,
+                  progress=False)
+    assert time.perf_counter() - start < 5 and not (tmp_path / "o").exists()
+    status = main(["sweep", str(tmp_path / "sweep.yaml"), "--out", str(tmp_path / "o"),
+                   "--dask", "not an address"])
+    err = capsys.readouterr().err
+    assert status == 1 and err == ("marc: error: --dask not an address: not a Dask scheduler "
+                                   "address (missing port number in address 'not an "
+                                   "address')\n")
+
+
+def test_an_output_folder_that_cannot_be_made_is_one_line_exit_1(tmp_path, capsys):
+    _sweep(tmp_path, "axes: {plant.coulomb: [0.0]}\n")
+    (tmp_path / "file").write_text("")
+    status = main(["sweep", str(tmp_path / "sweep.yaml"), "--out", str(tmp_path / "file"),
+                   "--workers", "1"])
+    err = capsys.readouterr().err
+    assert status == 1 and err == f"marc: error: {tmp_path / 'file' / 'points.jsonl'}: Not a directory\n"
