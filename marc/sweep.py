@@ -38,6 +38,10 @@ Failures: a point that raises (any exception) becomes rows carrying its one-line
 is journaled, and the sweep goes on, in every executor. A lost worker (killed by the OS, a
 Dask worker gone) fails its points without journaling them, so the next run retries them.
 
+Processes: local workers die with the sweep (``PR_SET_PDEATHSIG`` on Linux, a watchdog
+thread elsewhere) and ignore SIGINT; on Ctrl-C the sweep kills them and returns at once,
+what finished staying journaled.
+
 The progress bar is tqdm's: small, no dependencies of its own, an ETA, and it writes to
 stderr so the table on stdout stays clean.
 """
@@ -53,7 +57,9 @@ import json
 import math
 import multiprocessing
 import os
+import signal
 import sys
+import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator
@@ -705,6 +711,56 @@ def read_journal(path: Path, note: Callable[[str], None]) -> tuple[dict[str, lis
 # Executors: local processes or Dask
 # --------------------------------------------------------------------------------------
 
+_PR_SET_PDEATHSIG = 1                                 # <linux/prctl.h>
+
+
+def _worker_init(parent: int) -> None:
+    """Tie a local worker to the sweep process: die with it, leave Ctrl-C to it."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)     # the parent stops the sweep
+    if sys.platform.startswith("linux"):
+        import ctypes
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    else:                                             # pragma: no cover - not Linux
+        def watch() -> None:
+            while os.getppid() == parent:
+                threading.Event().wait(0.5)
+            os._exit(1)
+        threading.Thread(target=watch, daemon=True).start()
+    if os.getppid() != parent:                        # the parent died before prctl
+        os._exit(1)
+
+
+@contextlib.contextmanager
+def _sigint_blocked(block: bool = True, spawns: bool = True) -> Iterator[None]:
+    """Block SIGINT in this thread while worker processes start.
+
+    Processes started meanwhile, and threads that start them later (Dask's event loop),
+    inherit the blocked signal, so the terminal's Ctrl-C, sent to the whole process group,
+    reaches only this process (no traceback from every worker); a Ctrl-C that comes
+    meanwhile is delivered when the block ends, not lost.
+
+    Parameters
+    ----------
+    block : bool
+        False does nothing.
+    spawns : bool
+        The workers are started by spawn, not fork: start multiprocessing's resource
+        tracker first, as starting it unblocks SIGINT.
+    """
+    if not block or not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    if spawns:
+        from multiprocessing import resource_tracker
+        resource_tracker.ensure_running()
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
 _START = "fork" if sys.platform.startswith("linux") else None
 """Start method of the local workers: fork on Linux, where a worker starts in ~20 ms
 instead of ~0.7 s (spawn, forkserver); the pool starts before the progress bar, so no
@@ -712,12 +768,13 @@ thread of marc's is forked. The platform's default elsewhere."""
 
 
 class _LocalPool:
-    """A pool of local worker processes."""
+    """A process pool whose workers die with the sweep and are killed when it stops."""
 
     def __init__(self, workers: int) -> None:
         from concurrent.futures import ProcessPoolExecutor
         context = multiprocessing.get_context(_START)
-        self.pool = ProcessPoolExecutor(max_workers=workers, mp_context=context)
+        self.pool = ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                                        initializer=_worker_init, initargs=(os.getpid(),))
 
     def submit(self, point: Point) -> Any:
         return self.pool.submit(run_point, point)
@@ -727,7 +784,17 @@ class _LocalPool:
         return as_completed(futures)
 
     def close(self, abort: bool) -> None:
-        self.pool.shutdown(wait=not abort, cancel_futures=abort)
+        if not abort:
+            self.pool.shutdown(wait=True)
+            return
+        # the running points cannot be cancelled: kill the workers so the process can exit
+        kill = getattr(self.pool, "kill_workers", None)          # Python >= 3.14
+        if kill is not None:
+            kill()
+        else:
+            for process in list((getattr(self.pool, "_processes", None) or {}).values()):
+                process.kill()
+        self.pool.shutdown(wait=False, cancel_futures=True)
 
 
 class _DaskPool:
@@ -767,13 +834,39 @@ class _DaskPool:
         return as_completed(futures)
 
     def close(self, abort: bool) -> None:
-        if abort:
+        if abort and self.cluster is not None:
+            # a running task cannot be cancelled, and a graceful close waits for it: tell
+            # our own cluster's nannies not to restart their workers, then kill those
+            for nanny in list(self.cluster.workers.values()):
+                pid = getattr(nanny, "pid", None)
+                if hasattr(nanny, "close_gracefully") and pid:
+                    nanny.close_gracefully(reason="marc sweep interrupted")
+                    with contextlib.suppress(OSError):
+                        os.kill(pid, signal.SIGKILL)
+        elif abort:                                   # someone else's scheduler
             self.client.cancel(self.futures, force=True)
-        with contextlib.suppress(TimeoutError, OSError):
-            self.client.close()
-        if self.cluster is not None:
+        timeout = 1 if abort else None
+        with contextlib.ExitStack() as stack:
+            if abort:                                 # the comms to the killed workers break
+                stack.enter_context(_quiet("distributed"))
             with contextlib.suppress(TimeoutError, OSError):
-                self.cluster.close()
+                self.client.close(timeout=timeout)
+            if self.cluster is not None:
+                with contextlib.suppress(TimeoutError, OSError):
+                    self.cluster.close(timeout=timeout)
+
+
+@contextlib.contextmanager
+def _quiet(name: str) -> Iterator[None]:
+    """Only critical messages from the logger ``name`` meanwhile."""
+    import logging
+    logger = logging.getLogger(name)
+    level = logger.level
+    logger.setLevel(logging.CRITICAL)
+    try:
+        yield
+    finally:
+        logger.setLevel(level)
 
 
 # --------------------------------------------------------------------------------------
@@ -825,7 +918,7 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, workers: int | None = None,
     OSError
         If the folder or a file in it cannot be written.
     KeyboardInterrupt
-        On Ctrl-C; finished points stay journaled.
+        On Ctrl-C, after the workers are killed; finished points stay journaled.
     """
     from tqdm import tqdm
     out = Path(out_dir)
@@ -854,9 +947,11 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, workers: int | None = None,
     try:
         if runnable and (workers > 1 or dask is not None):
             # connect first: an unreachable scheduler writes nothing
-            pool = (_DaskPool(dask, workers, dask_timeout) if dask is not None
-                    else _LocalPool(workers))
-            futures = {pool.submit(p): p for p in runnable}
+            with _sigint_blocked(dask is None or dask == "local",
+                                 spawns=dask is not None or _START != "fork"):
+                pool = (_DaskPool(dask, workers, dask_timeout) if dask is not None
+                        else _LocalPool(workers))
+                futures = {pool.submit(p): p for p in runnable}
         out.mkdir(parents=True, exist_ok=True)
         if resume_at is not None:                     # a record starts on a fresh line
             with open(journal, "r+b") as f:

@@ -1,6 +1,6 @@
 """Sweeps: points, failures recorded, resuming, and the same table from 1 or 2 local
 workers and from a Dask LocalCluster; point identity, a torn journal, validation of the
-file and unreachable Dask schedulers (issue 11)."""
+file, Ctrl-C and SIGKILL, and unreachable Dask schedulers (issue 11)."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import csv
 import dataclasses
 import json
 import os
+import signal
 import subprocess
 import sys
 import textwrap
@@ -342,3 +343,120 @@ def test_an_output_folder_that_cannot_be_made_is_one_line_exit_1(tmp_path, capsy
                    "--workers", "1"])
     err = capsys.readouterr().err
     assert status == 1 and err == f"marc: error: {tmp_path / 'file' / 'points.jsonl'}: Not a directory\n"
+
+
+# --------------------------------------------------------------------------------------
+# Processes: Ctrl-C and SIGKILL (Linux: /proc)
+# --------------------------------------------------------------------------------------
+
+def _descendants(pid: int) -> list[int]:
+    """Every live process below pid, from /proc."""
+    parents = {}
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as f:
+                    fields = f.read().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if fields[0] != "Z":
+                parents.setdefault(int(fields[1]), []).append(int(entry))
+    out, todo = [], [pid]
+    while todo:
+        kids = parents.get(todo.pop(), [])
+        out += kids
+        todo += kids
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def _start_busy_sweep(tmp_path, *extra):
+    """`marc sweep` in its own process group, once its 4 short points are journaled and
+    its workers are on the 30 s ones (about 7 s of wall time each).
+
+    Its output goes to files: a worker left behind must not hold a pipe open."""
+    _sweep(tmp_path, "axes: {duration: [0.4, 30.0]}\nseeds: 4\n")
+    with open(tmp_path / "stdout", "w") as out, open(tmp_path / "stderr", "w") as err:
+        proc = subprocess.Popen([sys.executable, "-m", "marc", "sweep",
+                                 str(tmp_path / "sweep.yaml"), "--out", str(tmp_path / "o"),
+                                 "--workers", "2", *extra],
+                                cwd=REPO, start_new_session=True, stdout=out, stderr=err)
+    journal = tmp_path / "o" / "points.jsonl"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        if journal.exists() and len(journal.read_bytes().splitlines()) >= 4:
+            time.sleep(0.3)                              # the long points start
+            return proc, _descendants(proc.pid)
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    pytest.fail("the sweep did not finish its short points in 60 s")
+
+
+def _kill_left_behind(workers: list[int]) -> list[int]:
+    """The workers still alive, each killed (so a failing test leaves nothing running)."""
+    alive = [w for w in workers if _alive(w)]
+    for w in alive:
+        os.kill(w, signal.SIGKILL)
+    return alive
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+@pytest.mark.parametrize("executor", [[], ["--dask", "local"]], ids=["processes", "dask"])
+def test_ctrl_c_stops_the_sweep_within_2_s_and_keeps_what_finished(tmp_path, executor):
+    proc, workers = _start_busy_sweep(tmp_path, *executor)
+    start = time.monotonic()
+    os.killpg(proc.pid, signal.SIGINT)                   # what a terminal's Ctrl-C does
+    try:
+        proc.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+    elapsed = time.monotonic() - start
+    time.sleep(0.2)
+    assert _kill_left_behind(workers) == []
+    err = (tmp_path / "stderr").read_text()
+    assert proc.returncode == 130 and elapsed < 2.0, (elapsed, err)
+    assert "Traceback" not in err and "run the same command again to resume" in err
+    lines = (tmp_path / "o" / "points.jsonl").read_text().splitlines()
+    assert len(lines) == 4 and all(json.loads(line)["rows"] for line in lines)
+    assert len(workers) >= 2
+
+
+def test_a_ctrl_c_while_the_workers_start_is_kept_until_they_can_be_stopped(tmp_path,
+                                                                           monkeypatch):
+    """Ctrl-C while the pool starts is delivered once it is up, so the pool is stopped
+    (not left half-started to the interpreter's exit)."""
+    import threading
+    sweep = _sweep(tmp_path, "axes: {plant.coulomb: [0.0, 0.01]}\n")
+    closed = []
+    start, close = marc.sweep._LocalPool.__init__, marc.sweep._LocalPool.close
+
+    def ctrl_c_then_start(self, workers):
+        signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
+        time.sleep(0.1)                                  # delivered here if not held
+        start(self, workers)
+
+    monkeypatch.setattr(marc.sweep._LocalPool, "__init__", ctrl_c_then_start)
+    monkeypatch.setattr(marc.sweep._LocalPool, "close",
+                        lambda self, abort: (closed.append(abort), close(self, abort)))
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(sweep, tmp_path / "o", workers=2, progress=False)
+    assert closed == [True]
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_workers_die_with_a_sigkilled_sweep(tmp_path):
+    proc, workers = _start_busy_sweep(tmp_path)
+    proc.kill()
+    proc.wait()
+    deadline = time.monotonic() + 5
+    while any(_alive(w) for w in workers) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert _kill_left_behind(workers) == []
