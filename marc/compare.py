@@ -21,7 +21,10 @@ from marc.plots import plot_compare
 from marc.runner import run, with_plant, write_json_atomic
 from marc.scenario import Scenario, ScenarioError
 
-__all__ = ["compare", "format_compare", "failed_controllers"]
+__all__ = ["compare", "format_compare", "failed_controllers", "RUNS"]
+
+RUNS = ("bench", "ideal", "ideal_frictionless")
+"""The three runs of a comparison, each a run folder under the comparison's folder."""
 
 
 def compare(scenario: Scenario, out_dir: str | Path) -> dict[str, Any]:
@@ -100,8 +103,7 @@ def failed_controllers(summary: dict[str, Any]) -> list[str]:
     list of str
     """
     return [name for name, e in summary["controllers"].items()
-            if any("error" in e.get(kind, {}) for kind in ("bench", "ideal",
-                                                           "ideal_frictionless"))]
+            if any("error" in e.get(kind, {}) for kind in RUNS)]
 
 
 def format_compare(summary: dict[str, Any]) -> str:
@@ -124,9 +126,7 @@ def format_compare(summary: dict[str, Any]) -> str:
              f"{'no friction':>11} {'friction':>10} "
              f"{'max bench':>10} {'max ideal':>10}  final D estimate bench / ideal"]
     for name, e in summary["controllers"].items():
-        errors = [f"{kind}: {e[kind]['error']}" for kind in ("bench", "ideal",
-                                                               "ideal_frictionless")
-                  if "error" in e.get(kind, {})]
+        errors = [f"{kind}: {e[kind]['error']}" for kind in RUNS if "error" in e.get(kind, {})]
         if errors:
             lines.append(f"{name:<{w}} FAILED: " + "; ".join(errors))
             continue

@@ -69,13 +69,13 @@ import numpy as np
 
 from marc import __version__
 from marc.plant import BenchPlant, PlantError, make_plant
-from marc.scenario import Scenario, ScenarioError, from_dict, read_yaml_mapping
+from marc.scenario import Scenario, ScenarioError, check_name, from_dict, read_yaml_mapping
 from marc.scenario import _apply_override  # the one override rule of --set and variants
 
 __all__ = ["Sweep", "Point", "SweepExecutorError", "load_sweep", "point_identity",
-           "run_point", "run_sweep", "check_workers", "check_name", "failure_text",
+           "run_point", "run_sweep", "check_workers", "failure_text",
            "read_journal", "COLUMNS", "METRICS",
-           "MAX_POINTS", "MAX_NAME_LENGTH", "DASK_CONNECT_TIMEOUT", "WORKERS_PER_CORE"]
+           "MAX_POINTS", "DASK_CONNECT_TIMEOUT", "WORKERS_PER_CORE"]
 
 METRICS = ("rmsd", "max_abs_error", "intersample_max_abs_error", "reversal_peak",
            "J_estimate", "D_estimate", "U_estimate", "Fc_estimate", "wall_s")
@@ -87,9 +87,6 @@ COLUMNS = ("point", "seed", "controller") + METRICS + ("error",)
 MAX_POINTS = 100_000
 """Most points a sweep may have (each runs every controller; at 0.5 s per point and
 controller on one core that is about 14 hours per controller)."""
-
-MAX_NAME_LENGTH = 64
-"""Longest sweep name [characters] (it names the default output folder)."""
 
 WORKERS_PER_CORE = 4
 """``--workers`` is capped at this many processes per core."""
@@ -320,39 +317,6 @@ def _mapping(value: Any, where: str, what: str) -> dict:
     for key in value:
         if not isinstance(key, str) or not key.strip():
             raise ScenarioError(f"{where}: key {_describe(key)} is not a dotted key")
-    return value
-
-
-def check_name(value: Any, where: str) -> str:
-    """Check a name that becomes a folder name: non-empty, printable, no path parts.
-
-    Parameters
-    ----------
-    value : Any
-        The name as read.
-    where : str
-        Field name for the message.
-
-    Returns
-    -------
-    str
-        The name.
-
-    Raises
-    ------
-    ScenarioError
-        Unless it is 1 to :data:`MAX_NAME_LENGTH` printable characters without ``/``, ``\\``,
-        ``..`` or surrounding spaces, and not ``.``.
-    """
-    expected = (f"expected 1 to {MAX_NAME_LENGTH} printable characters without '/', '\\', "
-                f"'..' or surrounding spaces")
-    if not isinstance(value, str):
-        raise ScenarioError(f"{where}: {_describe(value)} is not a string ({expected})")
-    bad = (not value or len(value) > MAX_NAME_LENGTH or not value.isprintable()
-           or "/" in value or "\\" in value or ".." in value or value == "."
-           or value != value.strip())
-    if bad:
-        raise ScenarioError(f"{where}: {_describe(value)} is not a valid name ({expected})")
     return value
 
 
