@@ -7,4 +7,4 @@ Data flow: scenario (:mod:`marc.scenario`) -> plant (:mod:`marc.plant`) and cont
 command (:mod:`marc.cli`) calls it.
 """
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
