@@ -150,9 +150,10 @@ class Encoder:
     def read(self, theta: float) -> float:
         """Encoder reading of the true angle ``theta`` [rad]."""
         q = self.quantum
-        # a non-finite or absurd angle passes through unquantized, for the scheduler's
-        # divergence check to name it
-        y = q * math.floor(theta / q + 0.5) if q and -1e12 < theta < 1e12 else theta
+        try:
+            y = q * math.floor(theta / q + 0.5) if q else theta
+        except (ValueError, OverflowError):   # NaN or inf: passed on for the scheduler's
+            y = theta                         # divergence check to name it
         if self.noise:
             if self._i == len(self._block):
                 self._block = (self.noise * self._rng.standard_normal(_NOISE_BLOCK)).tolist()
