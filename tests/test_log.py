@@ -220,3 +220,30 @@ def test_files_that_are_not_logs(tmp_path, content, cause):
     path.write_bytes(content)
     with pytest.raises(RunFileError, match=cause):
         read_log(path)
+
+
+def test_a_log_written_before_the_coupling_fields_reads(tmp_path):
+    """Logs from marc 0.1 have measurement = (y, theta1, theta2, error): the reader derives
+    the twist and leaves the coupling torque out."""
+    import json as _json
+    from mcap.writer import Writer
+    path = tmp_path / "old.mcap"
+    with open(path, "wb") as f:
+        w = Writer(f)
+        w.start(profile="", library="marc")
+        schema = w.register_schema("marc.x", "jsonschema", b"{}")
+        channels = {g: w.register_channel(f"/PID/{g}", "json", schema)
+                    for g in ("reference", "measurement", "command")}
+        for k in range(300):
+            t = round(k * 4e-4 * 1e9)
+            rows = {"reference": {"theta_d": 0.1 * k, "omega_d": 0.0, "alpha_d": 0.0},
+                    "measurement": {"y": 0.1 * k, "theta1": 0.1 * k, "theta2": 0.1 * k + 1e-6,
+                                    "error": 0.0},
+                    "command": {"u": 0.0, "u_ff": 0.0, "u_fb": 0.0}}
+            for g, ch in channels.items():
+                w.add_message(ch, log_time=t, publish_time=t, data=_json.dumps(rows[g]).encode())
+        w.finish()
+    log = read_log(path)["PID"]
+    assert len(log["t"]) == 300
+    assert np.allclose(log["twist"], 1e-6, atol=1e-12)
+    assert "coupling_torque" not in log or np.isnan(log["coupling_torque"]).all()
