@@ -305,7 +305,7 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"(Tu = {base.timing.Tu * 1e3:g} ms, {what}; "
           f"ratio = loop / bare mj_step loop of the same model and substeps)")
     print(f"{'controller':<12} {'substeps':>8} {'bare':>9} {'loop':>9} {'ratio':>6} "
-          f"{'target':>6} {'+MCAP':>9} {'ratio':>6} {'ideal':>9}")
+          f"{'target':>13} {'+MCAP':>9} {'ratio':>6} {'ideal':>9}")
     try:
         _timing_rows(base, args, targets_apply=args.plant is None)
     except (PlantError, Divergence) as exc:
@@ -335,8 +335,10 @@ def _timing_rows(base: Scenario, args: argparse.Namespace, targets_apply: bool) 
                 logged = loop_cost(scenario, bench, args.ticks, min(args.repeat, 2), Path(tmp))
                 on_ideal = loop_cost(scenario, ideal, args.ticks, args.repeat)
                 target_text = f"{target:.1f}x" if target else "-"
+                if target and loop / bare > target:
+                    target_text += " MISSED"
                 print(f"{cfg.name:<12} {substeps:>8} {bare * 1e6:>6.2f} us {loop * 1e6:>6.2f} us "
-                      f"{loop / bare:>5.2f}x {target_text:>6} {logged * 1e6:>6.2f} us "
+                      f"{loop / bare:>5.2f}x {target_text:>13} {logged * 1e6:>6.2f} us "
                       f"{logged / bare:>5.2f}x {on_ideal * 1e6:>6.2f} us")
 
 

@@ -135,7 +135,8 @@ def _parser() -> argparse.ArgumentParser:
     p_run.add_argument("--out", type=Path, metavar="DIR",
                        help="output folder (default: runs/<scenario name>/)")
     p_run.add_argument("--plot", action="store_true",
-                       help="also write the figures (errors.png, estimates.png, pe.png) into DIR")
+                       help="also write the figures (errors.png, estimates.png, pe.png, and "
+                            "study.png for variants) into DIR")
     p_run.add_argument("--view", action="store_true",
                        help="show the run in meshcat while it computes (URL printed), then "
                             "replay it; in a terminal it serves until Ctrl-C")
@@ -210,12 +211,16 @@ def _parser() -> argparse.ArgumentParser:
     p_check = sub.add_parser("check", help="run scenarios and check their expect blocks",
                              description="Run each SCENARIO and check its `expect` block; "
                                          "exit 1 if any expectation misses or a run fails.")
-    p_check.add_argument("scenarios", type=Path, nargs="+", metavar="SCENARIO")
+    p_check.add_argument("scenarios", type=Path, nargs="+", metavar="SCENARIO",
+                         help="scenario YAML files; every one is loaded and checked before any "
+                              "runs")
     p_check.add_argument("--out", type=Path, metavar="DIR",
                          help="also write each run to DIR/<scenario name>/")
     scenario_options(p_check)
 
-    sub.add_parser("schema", help="print the scenario schema (keys, types, defaults, units)")
+    sub.add_parser("schema", help="print the scenario schema (keys, types, defaults, units)",
+                   description="Print every scenario key as a Markdown table: dotted key, type, "
+                               "default, SI unit, meaning, check and bounds.")
     return parser
 
 
@@ -461,7 +466,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt as exc:
         partial = getattr(exc, "marc_partial", None)
         print("marc: interrupted" + (f"; the partial results are in {partial} (an earlier "
-                                     f"complete run is untouched)" if partial else ""),
+                                     f"complete run there, if any, is untouched)"
+                                     if partial else ""),
               file=sys.stderr)
         return 130
 

@@ -353,7 +353,7 @@ class EstimatorConfig:
     """Conditional RLS of J, D, U (eqs. 4-8, 18); see :mod:`marc.control.rls`."""
 
     forgetting: Literal["per_parameter", "scalar"] = _spec(
-        "per_parameter: each parameter's variance inflated by (1/lambda_i - 1) p0_i per "
+        "per_parameter: each parameter's variance inflated by (1/lambda_i - 1) inflation per "
         "update (Table 2 factors, see marc.control.rls); scalar: eq. 6 with lambda_scalar",
         default="per_parameter")
     lambda_J: float = _spec("forgetting factor of J (per_parameter, Table 2)", "", "factor", 0.995)
