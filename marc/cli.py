@@ -155,6 +155,8 @@ def _parser() -> argparse.ArgumentParser:
     p_cmp.add_argument("scenario", type=Path, help="scenario YAML file (without variants)")
     p_cmp.add_argument("--out", type=Path, metavar="DIR",
                        help="output folder (default: runs/<scenario name>-compare/)")
+    p_cmp.add_argument("--force", action="store_true",
+                       help="start even a comparison estimated beyond 1e8 ticks or 10 GB of log")
     p_cmp.add_argument("--set", dest="overrides", action="append", default=[],
                        metavar="KEY=VALUE", help="override a scenario key (as for run)")
 
@@ -224,10 +226,10 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _load(path: Path, args: argparse.Namespace) -> Scenario:
+def _load(path: Path, args: argparse.Namespace, runs: int = 1) -> Scenario:
     scenario = load(path, args.overrides)
     if not getattr(args, "force", False):
-        check_size(scenario)
+        check_size(scenario, runs)
     return scenario
 
 
@@ -376,7 +378,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    scenario = _load(args.scenario, args)
+    scenario = _load(args.scenario, args, runs=3)           # bench, ideal, frictionless
     out = args.out if args.out is not None else Path("runs") / f"{scenario.name}-compare"
     with staged(out) as stage:
         summary = compare(scenario, stage)
@@ -397,6 +399,11 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 def _cmd_check(args: argparse.Namespace) -> int:
     scenarios = [_load(path, args) for path in args.scenarios]     # all inputs first
+    names = [s.name for s in scenarios]
+    if args.out is not None and len(set(names)) < len(names):
+        twice = sorted({n for n in names if names.count(n) > 1})
+        raise ScenarioError(f"name: {', '.join(twice)} named by more than one scenario; with "
+                            f"--out each writes DIR/<name>/, so one would replace another")
     status = EXIT_OK
     for path, scenario in zip(args.scenarios, scenarios):
         out = args.out / scenario.name if args.out is not None else None

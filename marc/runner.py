@@ -54,16 +54,43 @@ of wall time at 50 us per tick)."""
 MAX_LOG_BYTES = 10e9
 """Largest estimated MCAP log a run starts without ``--force`` [bytes]."""
 
-LOG_BYTES_PER_TICK = 250.0
-"""Measured MCAP bytes per controller and tick with the substeps recorded (240 B on
-table3_bench)."""
+MAX_WALL_S = 4 * 3600.0
+"""Longest estimated wall time a run starts without ``--force`` [s]."""
 
-WALL_PER_TICK = 50e-6
-"""Measured wall time per controller and tick of a logged run on this machine [s]."""
+LOG_BYTES_PER_TICK = 150.0
+"""Measured MCAP bytes per controller and tick without the substeps (table3_bench: 240 B
+with its 4 substeps recorded)."""
+
+LOG_BYTES_PER_SUBSTEP = 25.0
+"""Measured MCAP bytes per recorded physics substep."""
+
+WALL_PER_TICK = 35e-6
+"""Measured wall time per controller and tick of a logged run on this machine, besides
+the physics [s]."""
+
+WALL_PER_SUBSTEP = 4e-6
+"""Measured wall time per physics substep (MuJoCo, 2 bodies) [s]; 1000 substeps per tick
+cost 4.25 ms a tick."""
+
+
+RUN_MARKER = ".marc-run"
+"""File in every run folder marc writes: marc replaces only folders that have it (or are
+empty, or hold an older marc's summary.json or compare.json)."""
 
 
 class RunFolderError(Exception):
-    """The output folder cannot take the run (it is a file, or another run writes it)."""
+    """The output folder cannot take the run (it is a file, another run writes it, or it
+    holds something that is not a marc run)."""
+
+
+def _is_run_folder(path: Path) -> bool:
+    """Whether ``path`` is a folder marc may replace: empty, or a run folder of marc."""
+    names = {p.name for p in path.iterdir()}
+    return (not names or RUN_MARKER in names
+            or bool(names & {"summary.json", "compare.json"}) and names <= {
+                "summary.json", "compare.json", "run.mcap", "compare.mcap", "errors.png",
+                "estimates.png", "pe.png", "study.png", "compare.png", "bench", "ideal",
+                "ideal_frictionless"} | {p.name for p in path.iterdir() if p.is_dir()})
 
 
 @dataclass(frozen=True)
@@ -85,30 +112,41 @@ class RunEstimate:
     wall_s: float
 
 
-def estimate(scenario: Scenario) -> RunEstimate:
+def estimate(scenario: Scenario, runs: int = 1) -> RunEstimate:
     """Estimate the ticks, log size and wall time of :func:`run_study`.
 
     Parameters
     ----------
     scenario : Scenario
         Validated scenario.
+    runs : int
+        Times the study runs (``marc compare``: 3).
 
     Returns
     -------
     RunEstimate
     """
-    runs = scenario.variants and [v.scenario for v in scenario.variants] or [scenario]
-    ticks = sum(s.n_ticks * len(s.controllers) for s in runs)
-    return RunEstimate(ticks, ticks * LOG_BYTES_PER_TICK, ticks * WALL_PER_TICK)
+    studies = scenario.variants and [v.scenario for v in scenario.variants] or [scenario]
+    ticks = log = wall = 0.0
+    for s in studies:
+        n = s.n_ticks * len(s.controllers) * runs
+        sub = s.plant.substeps
+        ticks += n
+        log += n * (LOG_BYTES_PER_TICK + (sub * LOG_BYTES_PER_SUBSTEP
+                                          if s.analysis.record_substeps else 0.0))
+        wall += n * (WALL_PER_TICK + sub * WALL_PER_SUBSTEP)
+    return RunEstimate(int(ticks), log, wall)
 
 
-def check_size(scenario: Scenario) -> RunEstimate:
+def check_size(scenario: Scenario, runs: int = 1) -> RunEstimate:
     """Refuse a run beyond :data:`MAX_RUN_TICKS` or :data:`MAX_LOG_BYTES`.
 
     Parameters
     ----------
     scenario : Scenario
         Validated scenario.
+    runs : int
+        Times the study runs (``marc compare``: 3).
 
     Returns
     -------
@@ -120,13 +158,13 @@ def check_size(scenario: Scenario) -> RunEstimate:
     ScenarioError
         With the estimate and the key to change (the CLI's ``--force`` skips this check).
     """
-    e = estimate(scenario)
-    if e.ticks > MAX_RUN_TICKS or e.log_bytes > MAX_LOG_BYTES:
+    e = estimate(scenario, runs)
+    if e.ticks > MAX_RUN_TICKS or e.log_bytes > MAX_LOG_BYTES or e.wall_s > MAX_WALL_S:
         raise ScenarioError(
             f"duration: {scenario.duration:g} s is {e.ticks:.3g} ticks in all, about "
             f"{e.log_bytes / 1e9:.3g} GB of log and {e.wall_s / 3600:.3g} h (limits "
-            f"{MAX_RUN_TICKS:.0e} ticks, {MAX_LOG_BYTES / 1e9:g} GB); shorten duration or "
-            f"pass --force")
+            f"{MAX_RUN_TICKS:.0e} ticks, {MAX_LOG_BYTES / 1e9:g} GB, {MAX_WALL_S / 3600:g} h); "
+            f"shorten duration or pass --force")
     return e
 
 
@@ -173,32 +211,50 @@ def staged(out: str | Path) -> Iterator[Path]:
     Raises
     ------
     RunFolderError
-        If ``out`` is a file, or another run holds its lock.
+        If ``out`` is a file, a symbolic link, the current folder, the root or a mount point,
+        a folder that is not a marc run folder or lies inside one, or another run holds its
+        lock; or if the finished run cannot be renamed into place (it is then complete in
+        the hidden folder the message names).
     OSError
         If the parent folder cannot be created or written.
     """
-    out = Path(out)
+    given = Path(out)
+    out = Path(os.path.abspath(given))
+    if given.is_symlink():
+        raise RunFolderError(f"{given}: is a symbolic link (give the folder itself)")
+    if out.parent == out or given.name in ("", ".", "..") or os.path.ismount(out):
+        raise RunFolderError(f"{given}: cannot be a run folder (it is the current folder, a "
+                             f"parent, the root or a mount point; name a folder inside it)")
     if out.exists() and not out.is_dir():
-        raise RunFolderError(f"{out}: exists and is not a folder")
+        raise RunFolderError(f"{given}: exists and is not a folder")
+    if out.is_dir() and not _is_run_folder(out):
+        raise RunFolderError(f"{given}: exists and is not a marc run folder (it holds "
+                             f"{', '.join(sorted(p.name for p in out.iterdir())[:3])}...); "
+                             f"marc replaces a run folder whole, so choose another --out")
+    for ancestor in out.parents:
+        if (ancestor / RUN_MARKER).is_file():
+            raise RunFolderError(f"{given}: is inside the run folder {ancestor}, which a rerun "
+                                 f"replaces whole; choose a folder outside it")
     parent = out.parent
-    existing = next(p for p in (out.parent, *out.parent.parents) if p.exists() or p == Path())
-    if existing.exists() and not existing.is_dir():
-        raise RunFolderError(f"{out}: {existing} is a file, not a folder")
+    existing = next(p for p in out.parents if p.exists())
+    if not existing.is_dir():
+        raise RunFolderError(f"{given}: {existing} is a file, not a folder")
     try:
         parent.mkdir(parents=True, exist_ok=True)
         lock = open(parent / f".{out.name}.lock", "a")
     except OSError as exc:
-        raise RunFolderError(f"{out}: cannot write a run folder here ({exc.strerror})") from None
+        raise RunFolderError(f"{given}: cannot write a run folder here ({exc.strerror})") from None
     try:
         try:
             fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
-            raise RunFolderError(f"{out}: another marc run is writing it (lock "
+            raise RunFolderError(f"{given}: another marc run is writing it (lock "
                                  f"{parent / f'.{out.name}.lock'})") from None
         try:
             stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=parent))
+            (stage / RUN_MARKER).write_text("a marc run folder: marc replaces it whole\n")
         except OSError as exc:
-            raise RunFolderError(f"{out}: cannot write a run folder here "
+            raise RunFolderError(f"{given}: cannot write a run folder here "
                                  f"({exc.strerror})") from None
         umask = os.umask(0)
         os.umask(umask)
@@ -206,18 +262,24 @@ def staged(out: str | Path) -> Iterator[Path]:
         try:
             yield stage
         except BaseException as exc:
-            if any(stage.iterdir()):
+            if any(p.name != RUN_MARKER for p in stage.iterdir()):
                 exc.marc_partial = stage                # for the CLI's message
             else:
-                stage.rmdir()
+                shutil.rmtree(stage, ignore_errors=True)
+            if isinstance(exc, OSError) and exc.filename is None:
+                exc.filename = str(stage)               # e.g. a full disk: say where
             raise
-        if out.exists():
-            old = parent / f".{out.name}.old-{os.getpid()}-{time.time_ns()}"
-            os.rename(out, old)
-            os.rename(stage, out)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.rename(stage, out)
+        try:
+            if out.exists():
+                old = parent / f".{out.name}.old-{os.getpid()}-{time.time_ns()}"
+                os.rename(out, old)
+                os.rename(stage, out)
+                shutil.rmtree(old, ignore_errors=True)
+            else:
+                os.rename(stage, out)
+        except OSError as exc:
+            raise RunFolderError(f"{given}: the finished run cannot be moved into place "
+                                 f"({exc.strerror}); it is complete in {stage}") from None
     finally:
         lock.close()
 
@@ -384,8 +446,15 @@ def run_study(scenario: Scenario, out_dir: str | Path | None = None,
     Raises
     ------
     RunFolderError
-        If the output folder is a file or another run writes it.
+        If the output folder cannot take the run (see :func:`staged`).
+    marc.plant.PlantError
+        If a variant's plant cannot be built (checked before anything runs).
     """
+    for i, v in enumerate(scenario.variants):          # every plant builds, before any run
+        try:
+            make_plant(with_plant(v.scenario, plant_kind).plant, v.scenario.timing.Tu)
+        except PlantError as exc:
+            raise PlantError(f"variants[{i}] ({v.name}): {exc}") from None
     bar = Progress(estimate(scenario).ticks) if progress else None
     sinks = (bar,) if bar is not None else ()
     try:

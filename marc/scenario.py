@@ -76,6 +76,10 @@ class ScenarioError(ValueError):
 MAX_NAME = 64
 """Longest scenario, variant, sweep or controller name [characters]."""
 
+MAX_NAME_BYTES = 128
+"""Longest name in UTF-8 bytes: a folder name is at most 255 bytes, and marc's hidden
+siblings add about 25."""
+
 
 def check_name(value: Any, where: str, forbidden: str = "") -> str:
     """Validate a name that becomes a folder, a log topic or a table row.
@@ -102,9 +106,10 @@ def check_name(value: Any, where: str, forbidden: str = "") -> str:
     """
     if not isinstance(value, str) or not value:
         raise ScenarioError(f"{where}: {_describe(value)} is not a non-empty name")
-    if len(value) > MAX_NAME:
-        raise ScenarioError(f"{where}: {_describe(value)} is {len(value)} characters long "
-                            f"(at most {MAX_NAME})")
+    if len(value) > MAX_NAME or len(value.encode("utf-8")) > MAX_NAME_BYTES:
+        raise ScenarioError(f"{where}: {_describe(value)} is {len(value)} characters, "
+                            f"{len(value.encode('utf-8'))} bytes long (at most {MAX_NAME} "
+                            f"characters and {MAX_NAME_BYTES} bytes of UTF-8)")
     if not value.isprintable() or value != value.strip():
         raise ScenarioError(f"{where}: {_describe(value)} has control characters or "
                             f"surrounding spaces (expected a printable name)")
@@ -506,6 +511,12 @@ class _Loader(yaml.SafeLoader):
         seen: dict[Any, Any] = {}
         for key_node, _ in node.value:
             key = self.construct_object(key_node, deep=deep)
+            try:
+                hash(key)
+            except TypeError:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"a key must be a name, not {type(key).__name__} "
+                    f"{_describe(key)}", key_node.start_mark) from None
             if key in seen:
                 raise yaml.constructor.ConstructorError(
                     None, None, f"key {key!r} appears twice in one mapping", key_node.start_mark)
@@ -515,10 +526,12 @@ class _Loader(yaml.SafeLoader):
 
 _FLOAT = re.compile(r"""^[-+]?(?:(?:[0-9][0-9_]*\.[0-9_]*|\.[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)?
                         |[0-9][0-9_]*[eE][-+]?[0-9]+)$""", re.X)
+_BASE_60 = re.compile(r"^[-+]?[0-9][0-9_]*(?::[0-5]?[0-9])+(?:\.[0-9_]*)?$")
 _Loader.yaml_implicit_resolvers = {k: list(v) for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()}
 for _first in "-+0123456789.":
-    _Loader.yaml_implicit_resolvers.setdefault(_first, []).insert(
-        0, ("tag:yaml.org,2002:float", _FLOAT))
+    resolvers = _Loader.yaml_implicit_resolvers.setdefault(_first, [])
+    resolvers.insert(0, ("tag:yaml.org,2002:float", _FLOAT))
+    resolvers.insert(0, ("tag:yaml.org,2002:str", _BASE_60))   # YAML 1.1 read 1:30 as 90
 
 
 def _expanded_size(node: yaml.Node, memo: dict[int, int], open_: set[int]) -> int:
@@ -552,6 +565,9 @@ def _load_yaml(text: str) -> Any:
             raise ScenarioError(f"aliases expand to more than {MAX_YAML_NODES} YAML nodes "
                                 f"(a scenario has a few hundred)")
         return loader.construct_document(node)
+    except RecursionError:
+        raise ScenarioError("nested deeper than marc reads (a scenario is a few levels "
+                            "deep)") from None
     finally:
         loader.dispose()
 
@@ -631,6 +647,8 @@ def _convert(tp: Any, value: Any, path: str, meta: dict) -> Any:
             raise ScenarioError(f"{path}: {_describe(value)} is not true or false")
         return value
     if tp is int:
+        if isinstance(value, float) and value.is_integer() and abs(value) <= 2.0**53:
+            value = int(value)                     # 1e2, 1.31072e5: integers in paper notation
         if isinstance(value, bool) or not isinstance(value, int):
             raise ScenarioError(f"{path}: {_describe(value)} is not an integer")
         _check(value, path, meta)
@@ -825,8 +843,26 @@ def _validate(sc: Scenario) -> None:
             _validate_marc(sc, c, f"controllers[{i}]")
 
 
+def _metric_missing(sc: Scenario, c: ControllerConfig, metric: str) -> str:
+    """Why ``metric`` cannot exist for controller ``c`` in ``sc`` ("" when it can)."""
+    adaptive = isinstance(c, MarcConfig) and c.adaptive
+    runs = [v.scenario for v in sc.variants] or [sc]
+    if metric.startswith(("estimates.", "estimate_error.")) or metric == "rls_update_share":
+        if not adaptive:
+            return "needs an adaptive controller (it has no estimator)"
+        if metric.endswith(".Fc") and not c.friction:
+            return "needs friction: true (Fc is not estimated)"
+    if metric == "recovery_time" and all(r.plant.load_change.time is None for r in runs):
+        return "needs a plant.load_change (there is nothing to recover from)"
+    if metric == "intersample_max_abs_error" and not all(r.analysis.record_substeps
+                                                       for r in runs):
+        return "needs analysis.record_substeps: true"
+    return ""
+
+
 def _validate_expectations(sc: Scenario) -> None:
     names = {c.name for c in sc.controllers}
+    controllers = {c.name: c for c in sc.controllers}
     variant_names = [v.name for v in sc.variants]
     for i, e in enumerate(sc.expect):
         for term in e.metric.split("/"):
@@ -840,6 +876,9 @@ def _validate_expectations(sc: Scenario) -> None:
             if m.group(2) not in CONTROLLER_METRICS:
                 raise ScenarioError(f"expect[{i}].metric: {m.group(2)!r} is not a metric (one "
                                     f"of {', '.join(sorted(CONTROLLER_METRICS))})")
+            why = _metric_missing(sc, controllers[m.group(1)], m.group(2))
+            if why:
+                raise ScenarioError(f"expect[{i}].metric: {term.strip()} {why}")
         if len(e.metric.split("/")) > 2:
             raise ScenarioError(f"expect[{i}].metric: {e.metric!r} has more than one '/'")
         if e.min is None and e.max is None and not e.trend:

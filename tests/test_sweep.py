@@ -170,7 +170,7 @@ def test_dask_scheduler_address(tmp_path):
 @pytest.mark.parametrize("name", ["", "a/b", "a\\\\b", "..", ".", "x" * 65, "a\\tb", " a"])
 def test_sweep_names_that_are_not_folder_names_are_refused(tmp_path, name):
     with pytest.raises(ScenarioError, match=r"^name: .* (is not a non-empty name|characters "
-                                            r"long|control characters|contains|is '\.')"):
+                                            r"long|bytes long|control characters|contains|is '\.')"):
         _sweep(tmp_path, f'name: "{name}"\n')
 
 

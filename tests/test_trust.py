@@ -133,7 +133,12 @@ def test_expectations_are_checked_at_load():
         make_scenario(controllers=ctl, expect=[{"metric": "PID.rmsd", "min": 2, "max": 1}])
     with pytest.raises(ScenarioError, match=r"^expect\[0\]\.metric: 'rmsdd' is not a metric"):
         make_scenario(controllers=ctl, expect=[{"metric": "PID.rmsdd", "max": 1}])
-    make_scenario(controllers=ctl, expect=[{"metric": "PID.estimate_error.J", "max": 1}])
+    with pytest.raises(ScenarioError, match=r"PID\.estimate_error\.J needs an adaptive"):
+        make_scenario(controllers=ctl, expect=[{"metric": "PID.estimate_error.J", "max": 1}])
+    with pytest.raises(ScenarioError, match=r"PID\.recovery_time needs a plant\.load_change"):
+        make_scenario(controllers=ctl, expect=[{"metric": "PID.recovery_time", "max": 1}])
+    make_scenario(controllers=[{"name": "A", "kind": "marc", "adaptive": True}],
+                  expect=[{"metric": "A.estimate_error.J", "max": 1}])
 
 
 def test_every_summary_metric_can_be_named_in_expect():
@@ -210,11 +215,11 @@ def test_a_rerun_replaces_the_folder_whole_without_stale_variants(tmp_path):
                     "variants: [{name: a, set: {}}, {name: b, set: {plant.coulomb: 0.0}}]\n")
     out = tmp_path / "out"
     assert _marc("run", str(spec), "--out", str(out)).returncode == 0
-    assert sorted(p.name for p in out.iterdir()) == ["a", "b", "summary.json"]
+    assert sorted(p.name for p in out.iterdir()) == [".marc-run", "a", "b", "summary.json"]
     spec.write_text(spec.read_text().replace("{name: b, set: {plant.coulomb: 0.0}}",
                                              "{name: c, set: {}}"))
     assert _marc("run", str(spec), "--out", str(out)).returncode == 0
-    assert sorted(p.name for p in out.iterdir()) == ["a", "c", "summary.json"]
+    assert sorted(p.name for p in out.iterdir()) == [".marc-run", "a", "c", "summary.json"]
 
 
 @pytest.mark.parametrize("where", ["file", "/proc/marc-x", "under-file"])
@@ -254,3 +259,64 @@ def test_a_run_beyond_the_size_limits_is_refused_with_its_estimate(tmp_path):
     with pytest.raises(ScenarioError, match="^duration: "):
         check_size(sc)
     check_size(load(PID_BENCH))
+
+
+def test_an_out_folder_that_is_not_a_run_folder_is_never_replaced(tmp_path):
+    """--out at a folder of the user's (notes, a thesis) is refused and loses nothing; so are
+    the current folder, a symbolic link and a folder inside a run folder."""
+    user = tmp_path / "userdir"
+    (user / "thesis").mkdir(parents=True)
+    (user / "notes.txt").write_text("precious")
+    r = _marc("run", PID_BENCH, "--out", str(user), "--set", "duration=0.4")
+    assert r.returncode == 1 and "is not a marc run folder" in r.stderr
+    assert (user / "notes.txt").read_text() == "precious" and (user / "thesis").is_dir()
+    good = tmp_path / "good"
+    assert _marc("run", PID_BENCH, "--out", str(good), "--set", "duration=0.4").returncode == 0
+    (tmp_path / "lnk").symlink_to(good)
+    for out, cause in ((str(good / "inner"), "is inside the run folder"),
+                       (str(tmp_path / "lnk"), "is a symbolic link"),
+                       (".", "cannot be a run folder")):
+        r = _marc("run", PID_BENCH, "--out", out, "--set", "duration=0.4", cwd=tmp_path)
+        assert r.returncode == 1 and cause in r.stderr, (out, r.stderr)
+        assert len(r.stderr.strip().splitlines()) == 1
+    assert (user / "notes.txt").read_text() == "precious"
+    assert _marc("run", PID_BENCH, "--out", str(good), "--set", "duration=0.4").returncode == 0
+
+
+@pytest.mark.parametrize("text, start", [
+    ("[1, 2]: 3\n", "a key must be a name"),
+    ("description: " + "[" * 600 + "]" * 600 + "\nname: a\ncontrollers: [{name: P}]\n",
+     "nested deeper than marc reads"),
+])
+def test_odd_yaml_keys_and_depth_are_one_line(tmp_path, text, start):
+    r = _cli(tmp_path, text)
+    _one_line_exit_2(r, str(tmp_path / "s.yaml"))
+    assert start in r.stderr
+
+
+def test_integers_in_paper_notation_and_no_base_60():
+    sc = make_scenario(plant={"substeps": parse_value("1e1"),
+                              "encoder": {"counts_per_rev": parse_value("1.31072e5")}})
+    assert sc.plant.substeps == 10 and sc.plant.encoder.counts_per_rev == 131072
+    assert parse_value("1:30") == "1:30"                  # YAML 1.1 read base 60: 90
+    with pytest.raises(ScenarioError, match="not an integer"):
+        make_scenario(plant={"substeps": 2.5})
+
+
+def test_long_unicode_names_are_refused_by_their_bytes():
+    with pytest.raises(ScenarioError, match="bytes of UTF-8"):
+        make_scenario(name="\U0001F600" * 60)
+
+
+def test_check_refuses_two_scenarios_of_one_name_into_one_out(tmp_path):
+    r = _marc("check", PID_BENCH, PID_BENCH, "--out", str(tmp_path / "o"))
+    assert r.returncode == 2 and "named by more than one scenario" in r.stderr
+
+
+def test_a_variant_whose_plant_cannot_be_built_is_found_before_anything_runs(tmp_path):
+    spec = tmp_path / "v.yaml"
+    spec.write_text("name: v\nduration: 0.4\ncontrollers: [{name: PID}]\n"
+                    "variants: [{name: a, set: {}}, {name: b, set: {plant.J: 1e-4}}]\n")
+    r = _marc("run", str(spec), "--out", str(tmp_path / "o"))
+    assert r.returncode == 2 and r.stderr.startswith("marc: error: variants[1] (b): plant.J")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["v.yaml"]
