@@ -302,8 +302,13 @@ def _run_with_view(scenario, out: Path, args: argparse.Namespace) -> int:
 
 def _cmd_view(args: argparse.Namespace) -> int:
     from marc.viewer import FPS, Viewer, load_run
-    if not (args.speed > 0 and args.speed < float("inf")):
-        print(f"marc: error: --speed: {args.speed} must be positive and finite", file=sys.stderr)
+    if not 1e-3 <= args.speed <= 1e3:
+        print(f"marc: error: --speed: {args.speed} is outside 0.001 .. 1000 (times real time)",
+              file=sys.stderr)
+        return EXIT_USAGE
+    if not 0.0 <= args.twist_gain <= 1e6:
+        print(f"marc: error: --twist-gain: {args.twist_gain} is outside 0 .. 1e6",
+              file=sys.stderr)
         return EXIT_USAGE
     try:
         log, title = load_run(args.run, speed=args.speed)

@@ -329,15 +329,22 @@ def plot_sweep(sweep, rows: list[dict[str, Any]], path: Path) -> Path:
     fig, subplots = plt.subplots(1, max(1, len(axes)), figsize=(4.2 * max(1, len(axes)), 3.8),
                                  squeeze=False)
     for ax, key in zip(subplots[0], axes or ["point"]):
+        values = [r.get(key) for r in rows] if key != "point" else [0.0]
+        numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
+        # a string or boolean axis (plant.kind: [bench, ideal]) is categorical, in file order
+        order = {v: i for i, v in enumerate(dict.fromkeys(map(str, values)))}
         for c in sweep.controllers:
             by_value: dict[float, list[float]] = {}
             for r in rows:
                 if r["controller"] == c and r.get(metric) is not None and not r.get("error"):
-                    by_value.setdefault(float(r[key]) if key != "point" else 0.0,
-                                        []).append(float(r[metric]))
+                    x = (0.0 if key == "point" else float(r[key]) if numeric
+                         else float(order[str(r[key])]))
+                    by_value.setdefault(x, []).append(float(r[metric]))
             xs = sorted(by_value)
             if xs:
                 ax.plot(xs, [np.mean(by_value[x]) for x in xs], "o-", ms=3, label=c)
+        if not numeric:
+            ax.set_xticks(list(order.values()), list(order))
         ax.set_xlabel(key)
         ax.set_ylabel(f"{metric} (mean)")
         ax.grid(alpha=0.3)

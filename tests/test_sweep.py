@@ -461,3 +461,12 @@ def test_workers_die_with_a_sigkilled_sweep(tmp_path):
     while any(_alive(w) for w in workers) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert _kill_left_behind(workers) == []
+
+
+def test_a_string_axis_sweeps_and_plots_as_categories(tmp_path):
+    """axes: {plant.kind: [bench, ideal]} runs and draws sweep.png with the values as ticks
+    (it raised 'could not convert string to float')."""
+    sweep = _sweep(tmp_path, "axes: {plant.kind: [bench, ideal]}\n")
+    rows = run_sweep(sweep, tmp_path / "out", workers=1, progress=False)
+    assert {r["plant.kind"] for r in rows} == {"bench", "ideal"} and not any(r["error"] for r in rows)
+    assert (tmp_path / "out" / "sweep.png").stat().st_size > 5_000
