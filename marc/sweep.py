@@ -761,6 +761,29 @@ class _LocalPool:
         self.pool.shutdown(wait=False, cancel_futures=True)
 
 
+def _connect(client_class: type, address: str, timeout: float) -> Any:
+    """``Client(address)`` with a deadline that also covers a server that accepts the TCP
+    connection and never answers (Dask's own timeout waits for it forever): the client is
+    made in a daemon thread, abandoned after ``timeout`` + 2 s."""
+    import threading
+    made: dict[str, Any] = {}
+
+    def target() -> None:
+        try:
+            made["client"] = client_class(address, timeout=timeout)
+        except BaseException as exc:              # noqa: BLE001 - handed to the caller
+            made["error"] = exc
+
+    thread = threading.Thread(target=target, name="marc-dask-connect", daemon=True)
+    thread.start()
+    thread.join(timeout + 2.0)
+    if "error" in made:
+        raise made["error"]
+    if "client" not in made:
+        raise TimeoutError(f"no answer from {address}")
+    return made["client"]
+
+
 class _DaskPool:
     """A Dask client, on a LocalCluster (``"local"``) or a scheduler's address."""
 
@@ -776,7 +799,7 @@ class _DaskPool:
                                             silence_logs=logging.CRITICAL)
                 self.client = Client(self.cluster, timeout=timeout)
             else:
-                self.client = Client(address, timeout=timeout)
+                self.client = _connect(Client, address, timeout)
         except Exception as exc:                      # noqa: BLE001 - reported in one line
             if self.cluster is not None:
                 self.cluster.close()
