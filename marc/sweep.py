@@ -51,6 +51,7 @@ from __future__ import annotations
 import contextlib
 import copy
 import dataclasses
+import functools
 import hashlib
 import itertools
 import json
@@ -223,6 +224,20 @@ class Sweep:
                      self.controllers, scenario)
 
 
+@functools.cache
+def _code_hash() -> str:
+    """SHA-256 of marc's own source and model files, so that an edited checkout (the version
+    unchanged) or an edited bench.xml does not reuse results."""
+    import marc
+    from marc.plant import model_path
+    root = Path(marc.__file__).parent
+    files = sorted(root.rglob("*.py")) + sorted(model_path("bench.xml").parent.glob("*.xml"))
+    digest = hashlib.sha256()
+    for f in files:
+        digest.update(f.name.encode() + b"\0" + f.read_bytes())
+    return digest.hexdigest()[:16]
+
+
 def point_identity(values: dict[str, Any], controllers: Iterable[str],
                    scenario: Scenario | dict[str, Any]) -> str:
     """Hash of everything that determines a point's result.
@@ -242,11 +257,13 @@ def point_identity(values: dict[str, Any], controllers: Iterable[str],
     str
         16 hex digits of the SHA-256 of a canonical JSON (sorted keys) of the values, the
         controller names, the scenario (``dataclasses.asdict``, without ``name`` and
-        ``description``) and the marc and MuJoCo versions.
+        ``description``), the marc and MuJoCo versions and a hash of marc's source and
+        model files.
     """
     data = dataclasses.asdict(scenario) if isinstance(scenario, Scenario) else scenario
     data = {k: v for k, v in data.items() if k not in ("name", "description")}
-    payload = {"marc": __version__, "mujoco": mujoco.__version__, "values": values,
+    payload = {"marc": __version__, "code": _code_hash(), "mujoco": mujoco.__version__,
+               "values": values,
                "controllers": list(controllers), "scenario": data,
                "valid": isinstance(scenario, Scenario)}
     try:
@@ -611,7 +628,22 @@ def run_point(point: Point) -> list[dict[str, Any]]:
 # The journal
 # --------------------------------------------------------------------------------------
 
-def read_journal(path: Path, note: Callable[[str], None]) -> tuple[dict[str, list[dict]], int | None]:
+def _row_ok(row: Any, required: Iterable[str]) -> bool:
+    """Whether a journaled row has the table's columns, each of its kind."""
+    if not isinstance(row, dict) or not isinstance(row.get("controller"), str):
+        return False
+    if any(k not in row for k in (*COLUMNS, *required)):
+        return False
+    for k in METRICS:
+        v = row[k]
+        if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float))
+                              or not math.isfinite(v)):
+            return False
+    return row["error"] is None or isinstance(row["error"], str)
+
+
+def read_journal(path: Path, note: Callable[[str], None],
+                 required: Iterable[str] = ()) -> tuple[dict[str, list[dict]], int | None]:
     """Finished points of earlier runs: id -> rows, skipping lines that are not records.
 
     Parameters
@@ -620,6 +652,10 @@ def read_journal(path: Path, note: Callable[[str], None]) -> tuple[dict[str, lis
         ``points.jsonl`` (need not exist).
     note : callable
         Receives one line about the skipped lines (a cut-off last line, a garbled line).
+    required : iterable of str
+        Columns every row must have besides :data:`COLUMNS` (the sweep's axes); a record
+        with a row that lacks a column or has a value of the wrong kind is skipped like a
+        garbled line, and its point runs again.
 
     Returns
     -------
@@ -641,6 +677,7 @@ def read_journal(path: Path, note: Callable[[str], None]) -> tuple[dict[str, lis
         return {}, None
     done: dict[str, list[dict]] = {}
     bad = []
+    required = tuple(required)
     lines = raw.split(b"\n")
     for number, line in enumerate(lines, 1):
         if not line.strip():
@@ -650,8 +687,8 @@ def read_journal(path: Path, note: Callable[[str], None]) -> tuple[dict[str, lis
         except ValueError:                            # JSON or UTF-8
             entry = None
         if not (isinstance(entry, dict) and isinstance(entry.get("point"), str)
-                and isinstance(entry.get("rows"), list)
-                and all(isinstance(r, dict) for r in entry["rows"])):
+                and isinstance(entry.get("rows"), list) and entry["rows"]
+                and all(_row_ok(r, required) for r in entry["rows"])):
             bad.append(number)
             continue
         done[entry["point"]] = entry["rows"]
@@ -911,7 +948,7 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, workers: int | None = None,
     out = Path(out_dir)
     points = sweep.points()
     journal = out / "points.jsonl"
-    journaled, resume_at = read_journal(journal, note)
+    journaled, resume_at = read_journal(journal, note, sweep.axis_names)
     current = {p.id for p in points}
     done = {pid: rows for pid, rows in journaled.items() if pid in current}
     stale = len(journaled) - len(done)

@@ -470,3 +470,32 @@ def test_a_string_axis_sweeps_and_plots_as_categories(tmp_path):
     rows = run_sweep(sweep, tmp_path / "out", workers=1, progress=False)
     assert {r["plant.kind"] for r in rows} == {"bench", "ideal"} and not any(r["error"] for r in rows)
     assert (tmp_path / "out" / "sweep.png").stat().st_size > 5_000
+
+
+def test_journal_rows_of_the_wrong_kind_rerun_their_point(tmp_path):
+    """A record whose rows lack a column, carry a string for a number, NaN, or no rows at
+    all is skipped with a note, and its point runs again (it gave KeyError and ArrowInvalid
+    tracebacks)."""
+    import json as _json
+    sweep = _sweep(tmp_path, "axes: {plant.coulomb: [0.0, 0.02]}\n")
+    out = tmp_path / "out"
+    run_sweep(sweep, out, workers=1, progress=False)
+    journal = out / "points.jsonl"
+    records = [_json.loads(line) for line in journal.read_text().splitlines()]
+    broken = [dict(records[0], rows=[{}]), dict(records[1], rows=[])]
+    for bad in ({"rmsd": "abc"}, {"rmsd": float("nan")}, {"controller": 5}):
+        broken.append(dict(records[0], rows=[dict(records[0]["rows"][0], **bad)]))
+    for record in broken:
+        journal.write_text(_json.dumps(record) + "\n")
+        notes = []
+        rows = run_sweep(sweep, out, workers=1, progress=False, note=notes.append)
+        assert len(rows) == 2 * len(sweep.controllers) and not any(r["error"] for r in rows)
+        assert any("not a whole record" in n for n in notes), (record, notes)
+
+
+def test_an_edit_of_marcs_code_or_model_reruns_the_points(tmp_path, monkeypatch):
+    import marc.sweep as sweep_module
+    sweep = _sweep(tmp_path, "axes: {plant.coulomb: [0.0]}\n")
+    before = {p.id for p in sweep.points()}
+    monkeypatch.setattr(sweep_module, "_code_hash", lambda: "edited")
+    assert {p.id for p in _sweep(tmp_path, "axes: {plant.coulomb: [0.0]}\n").points()} != before
