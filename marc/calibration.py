@@ -1,13 +1,14 @@
 """Calibrate a bench scenario to the paper's Table 3 (a calibration, not a prediction).
 
-The paper gives five numbers for its hardware (Table 3): the PID's RMSD, 0.0226 rad, and
-the RMSD of I, II, I-adaptive and II-adaptive relative to it, 0.717, 0.708, 0.473, 0.469.
-It does not give the true inertia, unbalance and friction of its bench, nor the timing of
-its S-curve. This module fits at most five such free parameters of a scenario to the five
+The paper gives five numbers for its hardware (Table 3): the PID's RMSD, 0.0226 rad, and the
+RMSD of I, II, I-adaptive and II-adaptive relative to it, 0.717, 0.708, 0.473, 0.469. It
+does not give the true inertia, unbalance and friction of its bench, nor the timing of its
+S-curve. This module fits at most five such free parameters of a scenario to the five
 numbers with :func:`scipy.optimize.least_squares` (trust region on the logarithms of the
-parameters, each number's residual divided by its tolerance), then reports the fit, the sensitivity of every number
-to every parameter (d ln number / d ln parameter, central differences) and what the five
-numbers cannot identify (the singular values of the scaled sensitivity matrix).
+parameters, each number's residual divided by its tolerance), then reports the fit, the
+sensitivity of every number to every parameter (d ln number / d ln parameter, central
+differences) and what the five numbers cannot identify (the singular values of the scaled
+sensitivity matrix).
 
 Usage::
 

@@ -37,8 +37,9 @@ def format_table(summary: dict[str, Any]) -> str:
     reference's first period) [rad], max |error| at the ticks and over every physics substep
     [rad], both RMSDs relative to PID (the first ``kind: pid`` controller, or the first
     controller) and the whole run's improvement over it in %, mean reversal peak [rad], RMS
-    coupling twist [rad] ("-" on the rigid ideal plant), final RLS estimates, wall time [s]. The first line states the plant: its
-    effective J, D, U, friction and the coupling's natural frequency.
+    coupling twist [rad] ("-" on the rigid ideal plant), final RLS estimates, wall time [s].
+    The first line states the plant: its effective J, D, U, friction and the coupling's
+    natural frequency.
 
     Parameters
     ----------

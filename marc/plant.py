@@ -660,7 +660,9 @@ class IdealPlant:
             if self._tau_c is None:
                 t0 = tm = t1 = target
             else:
-                t0, tm, t1 = tau, target + (tau - target) * fade[0], target + (tau - target) * fade[1]
+                t0 = tau
+                tm = target + (tau - target) * fade[0]
+                t1 = target + (tau - target) * fade[1]
             if om == 0.0 and sticks:
                 drive = t0 - U * sin(th) - A * sin(N * th)
                 if -p.breakaway <= drive <= p.breakaway:

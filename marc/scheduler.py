@@ -51,8 +51,8 @@ has blown up."""
 SIGNALS = ("theta_d", "omega_d", "alpha_d", "y", "theta1", "theta2", "coupling_torque", "u",
            "u_ff", "u_fb")
 """Signals of a chunk, each an array of shape (n,): reference [rad, rad/s, rad/s^2],
-encoder [rad], true angles of motor 1 and 2 [rad], the torque the coupling exerts on motor 1's side
-[N m], applied, feedforward and feedback torque [N m]."""
+encoder [rad], true angles of motor 1 and 2 [rad], the torque the coupling exerts on motor
+1's side [N m], applied, feedforward and feedback torque [N m]."""
 
 
 class Divergence(RuntimeError):
