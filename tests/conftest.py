@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import signal
 from pathlib import Path
 
 import numpy as np
@@ -10,6 +11,11 @@ import pytest
 
 from marc.control import Pid, PidController
 from marc.scenario import Scenario, from_dict
+
+# A test run started in the background by a non-interactive shell inherits SIGINT ignored,
+# and every marc it starts would too; the Ctrl-C tests need it delivered. A Python handler is
+# not inherited through exec, so the marc processes start with the default again.
+signal.signal(signal.SIGINT, signal.default_int_handler)
 
 REPO = Path(__file__).resolve().parent.parent
 SCENARIOS = sorted((REPO / "scenarios").glob("*.yaml"))
