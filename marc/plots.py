@@ -342,7 +342,8 @@ def plot_sweep(sweep, rows: list[dict[str, Any]], path: Path) -> Path:
                     by_value.setdefault(x, []).append(float(r[metric]))
             xs = sorted(by_value)
             if xs:
-                ax.plot(xs, [np.mean(by_value[x]) for x in xs], "o-", ms=3, label=c)
+                ax.plot(xs, [np.mean(by_value[x]) for x in xs], "o-" if numeric else "o",
+                        ms=3 if numeric else 5, label=c)      # categories are not joined
         if not numeric:
             ax.set_xticks(list(order.values()), list(order))
         ax.set_xlabel(key)
