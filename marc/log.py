@@ -17,7 +17,11 @@ topic                     fields
 ``/<name>/pe``            kappa (eq. 8), gate (eq. 18, 0/1), updated (0/1) (adaptive only)
 ``/<name>/substeps``      theta1 [rad] after each physics substep of the tick (array),
                           when ``analysis.record_substeps`` is on
+``/<name>/signals``       the controller's own ``signals`` (a user controller's), every
+                          tick; its schema names them
 ========================  ====================================================
+
+``u_ff`` and ``u_fb`` are null for a controller that does not report them.
 
 Every chunk the scheduler hands over (0.1 s of simulated time) is closed as an MCAP chunk
 and flushed to the file, so a run that dies keeps everything up to its last chunk. The
@@ -36,11 +40,14 @@ import struct
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Collection, Iterator, Mapping
+from typing import TYPE_CHECKING, Callable, Collection, Iterator, Mapping
 
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 from mcap.writer import CompressionType, Writer
+
+if TYPE_CHECKING:
+    from marc.scheduler import Chunk
 
 __all__ = ["GROUPS", "ESTIMATOR_GROUPS", "DIFFERENCE_FIELDS", "McapLog", "RunFileError", "Batch",
            "LogReader", "read_log", "read_summary"]
@@ -147,37 +154,58 @@ class McapLog:
                 f"/{controller}/{group}", "json", self._schemas[group])
         return self._channels[key]
 
-    def write(self, controller: str, k0: int, chunk: dict[str, np.ndarray]) -> None:
-        """Write ticks ``k0 ..`` of one controller and flush them to the file."""
-        n = len(chunk["theta1"])
-        cols = dict(chunk, error=chunk["theta_d"] - chunk["theta1"],
-                    twist=chunk["theta2"] - chunk["theta1"])
-        stamps = [round(k * self.Tu * 1e9) for k in range(k0, k0 + n)]
+    def _signals_channel(self, controller: str, names: Collection[str]) -> int:
+        key = (controller, "signals")
+        if key not in self._channels:
+            props = {f: {"type": ["number", "null"],
+                         "description": f"{controller}'s own signal {f}"} for f in names}
+            schema = self._writer.register_schema(
+                f"marc.signals.{controller}", "jsonschema",
+                json.dumps({"title": f"marc.signals.{controller}", "type": "object",
+                            "properties": props, "required": list(props)}).encode())
+            self._channels[key] = self._writer.register_channel(f"/{controller}/signals",
+                                                                "json", schema)
+        return self._channels[key]
+
+    def write(self, controller: str, chunk: Chunk) -> None:
+        """Write one chunk of ``controller``'s run and flush it to the file."""
+        k0 = chunk.k0
+        cols = {f: getattr(chunk, f) for f in ("theta_d", "omega_d", "alpha_d", "y", "theta1",
+                                                "theta2", "coupling_torque", "u", "u_ff", "u_fb")}
+        cols["error"] = chunk.theta_d - chunk.theta1
+        cols["twist"] = chunk.theta2 - chunk.theta1
+        stamps = [round(t * 1e9) for t in chunk.t.tolist()]
         for group, fields in GROUPS.items():
-            channel = self._channel(controller, group)
-            for seq, (stamp, data) in enumerate(zip(stamps, _rows(fields, [cols[f] for f in fields]))):
-                self._writer.add_message(channel, log_time=stamp, data=data, publish_time=stamp,
-                                         sequence=k0 + seq)
-        if "theta1_substeps" in chunk:
-            channel = self._channel(controller, "substeps")
-            for seq, (stamp, row) in enumerate(zip(stamps, chunk["theta1_substeps"].tolist())):
-                self._writer.add_message(channel, log_time=stamp, publish_time=stamp,
-                                         sequence=k0 + seq,
-                                         data=json.dumps({"theta1": row}).encode())
-        records = chunk.get("estimator") or []
-        if records:
-            table = np.array(records, dtype=float)      # k, J, D, U[, Fc], kappa, gate, updated
-            stamps = [round(k * self.Tu * 1e9) for k in table[:, 0].astype(int).tolist()]
-            n_est = table.shape[1] - 4
-            est_fields = ("J", "D", "U", "Fc")[:n_est]
-            for group, fields, columns in (("estimates", est_fields, range(1, 1 + n_est)),
-                                           ("pe", ESTIMATOR_GROUPS["pe"], range(1 + n_est, 4 + n_est))):
+            self._publish(self._channel(controller, group), k0, stamps,
+                          _rows(fields, [cols[f] for f in fields]))
+        if chunk.signals:
+            names = tuple(chunk.signals)
+            self._publish(self._signals_channel(controller, names), k0, stamps,
+                          _rows(names, [chunk.signals[f] for f in names]))
+        if chunk.theta1_substeps is not None:
+            self._publish(self._channel(controller, "substeps"), k0, stamps,
+                          [json.dumps({"theta1": row}).encode()
+                           for row in chunk.theta1_substeps.tolist()])
+        events = chunk.estimator
+        if events:
+            friction = events[0].record.Fc is not None
+            est_fields = ("J", "D", "U", "Fc") if friction else ("J", "D", "U")
+            ks = [e.k for e in events]
+            stamps = [round(e.t * 1e9) for e in events]
+            records = [e.record for e in events]
+            for group, fields in (("estimates", est_fields), ("pe", ESTIMATOR_GROUPS["pe"])):
+                columns = [np.array([float(getattr(r, f)) for r in records]) for f in fields]
                 channel = self._channel(controller, group)
-                rows = _rows(fields, [table[:, c] for c in columns])
-                for k, stamp, data in zip(table[:, 0].astype(int).tolist(), stamps, rows):
+                for k, stamp, data in zip(ks, stamps, _rows(fields, columns)):
                     self._writer.add_message(channel, log_time=stamp, data=data,
                                              publish_time=stamp, sequence=k)
         self._writer.flush()
+
+    def _publish(self, channel: int, k0: int, stamps: list[int], rows: list[bytes]) -> None:
+        """Add one message per tick from ``k0`` on (sequence = tick)."""
+        add = self._writer.add_message
+        for seq, (stamp, data) in enumerate(zip(stamps, rows), start=k0):
+            add(channel, log_time=stamp, data=data, publish_time=stamp, sequence=seq)
 
     def write_difference(self, controller: str, columns: dict[str, np.ndarray]) -> None:
         """Write a bench-minus-ideal trace (:data:`DIFFERENCE_FIELDS`) from tick 0."""
@@ -451,7 +479,7 @@ class LogReader:
         for cid, (times, starts, ends) in located.items():
             self._counts[cid] = self._counts.get(cid, 0) + len(times)
             controller, group = self._topics[cid]
-            known = group in _FIELDS or group == "substeps"
+            known = group in _FIELDS or group in ("substeps", "signals")
             if not known or (groups is not None and group not in groups):
                 continue
             t = times * 1e-9
@@ -568,6 +596,9 @@ class LogReader:
             rows = json.loads(b"[" + b",".join(parts) + b"]")
             if group == "substeps":
                 return {"theta1": np.array([r["theta1"] for r in rows], dtype=float)}
+            if group == "signals":
+                return {f: np.array([math.nan if r[f] is None else r[f] for r in rows],
+                                    dtype=float) for f in (fields or rows[0])}
             optional = _OPTIONAL.get(group, ())
             if fields is None:
                 fields = _FIELDS[group] + optional
@@ -603,7 +634,8 @@ def read_log(path: str | Path, groups: Groups | None = None,
         ``{controller: {field: ndarray}}``: ``t`` [s] and the per-tick fields of
         :data:`GROUPS`, truncated to the ticks every group has; ``theta1_substeps``, shape
         (n, substeps), when recorded; for adaptive controllers also ``t_estimator`` [s] and
-        the fields of :data:`ESTIMATOR_GROUPS`.
+        the fields of :data:`ESTIMATOR_GROUPS`; a controller's own signals as
+        ``signals.<name>``.
 
     Raises
     ------
@@ -634,6 +666,9 @@ def read_log(path: str | Path, groups: Groups | None = None,
         sub = joined.get((controller, "substeps"))
         if sub is not None:
             arrays["theta1_substeps"] = sub["theta1"][:n]
+        own = joined.get((controller, "signals"))
+        if own is not None:
+            arrays.update({f"signals.{f}": v[:n] for f, v in own.items() if f != "t"})
         est = [joined.get((controller, g)) for g in ESTIMATOR_GROUPS]
         if all(e is not None for e in est):
             m = min(len(e["t"]) for e in est)

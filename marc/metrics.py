@@ -32,11 +32,15 @@ tick of Tu; the encoder reading is logged beside it):
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from marc.scenario import Expectation, Scenario
+
+if TYPE_CHECKING:
+    from marc.control.interface import EstimatorRecord
+    from marc.scheduler import Chunk
 
 __all__ = ["ReversalWindows", "CouplingLoad", "EstimatorTrace", "Outcome", "evaluate",
            "check_expectations"]
@@ -55,20 +59,17 @@ class ReversalWindows:
         Reversal instants of the reference [s].
     window : float
         Window length after each reversal [s].
-    Tu : float
-        Tick period [s].
     """
 
     reversals: np.ndarray
     window: float
-    Tu: float
     _peaks: dict[str, np.ndarray] = field(default_factory=dict)
     _acc: dict[str, list[float]] = field(default_factory=dict)
 
-    def write(self, controller: str, k0: int, chunk: dict) -> None:
+    def write(self, controller: str, chunk: Chunk) -> None:
         """Accumulate the chunk's errors inside and outside the windows."""
-        e = np.abs(chunk["theta_d"] - chunk["theta1"])
-        t = self.Tu * np.arange(k0, k0 + len(e))
+        e = np.abs(chunk.theta_d - chunk.theta1)
+        t = chunk.t
         idx = np.searchsorted(self.reversals, t, side="right") - 1
         inside = (idx >= 0) & (t < self.reversals[np.maximum(idx, 0)] + self.window) \
             if len(self.reversals) else np.zeros(len(e), dtype=bool)
@@ -98,10 +99,10 @@ class CouplingLoad:
     def __init__(self) -> None:
         self._acc: dict[str, list[float]] = {}
 
-    def write(self, controller: str, k0: int, chunk: dict) -> None:
+    def write(self, controller: str, chunk: Chunk) -> None:
         """Accumulate the chunk's twist and coupling torque."""
-        twist = chunk["theta2"] - chunk["theta1"]
-        torque = chunk["coupling_torque"]
+        twist = chunk.theta2 - chunk.theta1
+        torque = chunk.coupling_torque
         acc = self._acc.setdefault(controller, [0, 0.0, 0.0, 0.0, 0.0])  # n, sq, max, sq, max
         acc[0] += len(twist)
         acc[1] += float(twist @ twist)
@@ -120,34 +121,35 @@ class CouplingLoad:
 
 
 class EstimatorTrace:
-    """RLS update share and the recovery after a load change; a scheduler sink.
+    """RLS update share, the recovery after a load change and the last estimate; a
+    scheduler sink.
 
     Parameters
     ----------
-    Tu : float
-        Tick period [s].
     change_time : float or None
         Time of the load change [s].
     after : tuple of 2 floats or None
         True J [kg m^2] and U [N m] after the change.
     """
 
-    def __init__(self, Tu: float, change_time: float | None,
-                 after: tuple[float, float] | None) -> None:
-        self.Tu, self.change_time, self.after = Tu, change_time, after
+    def __init__(self, change_time: float | None, after: tuple[float, float] | None) -> None:
+        self.change_time, self.after = change_time, after
         self._calls: dict[str, int] = {}
         self._updates: dict[str, int] = {}
         self._last_out: dict[str, float] = {}
+        self._last: dict[str, EstimatorRecord] = {}
 
-    def write(self, controller: str, k0: int, chunk: dict) -> None:
+    def write(self, controller: str, chunk: Chunk) -> None:
         """Count the chunk's estimator calls and updates; track the last time outside the
-        band after the change."""
-        for rec in chunk.get("estimator") or []:
+        band after the change; keep the last estimate."""
+        for event in chunk.estimator:
+            rec = event.record
             self._calls[controller] = self._calls.get(controller, 0) + 1
-            self._updates[controller] = self._updates.get(controller, 0) + bool(rec[-1])
-            t = rec[0] * self.Tu
+            self._updates[controller] = self._updates.get(controller, 0) + bool(rec.updated)
+            self._last[controller] = rec
+            t = event.t
             if self.change_time is not None and t >= self.change_time:
-                J, U = rec[1], rec[3]
+                J, U = rec.J, rec.U
                 J_true, U_true = self.after
                 inside = (abs(J - J_true) <= RECOVERY_BAND * J_true
                           and abs(U - U_true) <= RECOVERY_BAND * max(U_true, 1e-12))
@@ -164,6 +166,11 @@ class EstimatorTrace:
             if last_out < duration - 0.25:           # inside for (at least) the last 0.25 s
                 recovery = last_out - self.change_time
         return {"rls_update_share": share, "recovery_time": recovery}
+
+    def estimates(self, controller: str) -> dict[str, float] | None:
+        """The last estimate of ``controller`` (None without estimator calls)."""
+        rec = self._last.get(controller)
+        return rec.estimates if rec is not None else None
 
 
 @dataclass(frozen=True)

@@ -471,11 +471,10 @@ class BenchPlant:
     def step(self, u: float) -> float:
         """Hold total torque command ``u`` [N m] for Tu; return the command applied.
 
-        The command applied is ``u`` after the torque limit and, with a computation delay,
-        the previous tick's. With ``record_substeps`` set, the angle of motor 1 after each
+        ``u`` is within the torque limit (the scheduler saturates it, at +-:attr:`u_max`);
+        the command applied is ``u`` or, with a computation delay, the previous tick's. With ``record_substeps`` set, the angle of motor 1 after each
         physics step is kept in ``substep_theta`` (length ``substeps``).
         """
-        u = -self.u_max if u < -self.u_max else (self.u_max if u > self.u_max else u)
         if self._delay:
             u, self._pending = self._pending, u
         if self._change_at is not None and self.data.time >= self._change_at - 1e-12:
@@ -602,9 +601,8 @@ class IdealPlant:
         self.encoder.reset()
 
     def step(self, u: float) -> float:
-        """Hold total torque command ``u`` [N m] for Tu; return the command applied (after
-        the torque limit and the delay)."""
-        u = -self.u_max if u < -self.u_max else (self.u_max if u > self.u_max else u)
+        """Hold total torque command ``u`` [N m], within +-:attr:`u_max` (the scheduler
+        saturates it), for Tu; return the command applied (after the delay)."""
         if self._delay:
             u, self._pending = self._pending, u
         if self._change_at is not None and self.time >= self._change_at - 1e-12:

@@ -35,12 +35,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterator
 
-from marc.control import build_controller
+from marc.control import build_controller, context_for
+from marc.control.user import EntryError
 from marc.log import McapLog
 from marc.metrics import CouplingLoad, EstimatorTrace, ReversalWindows
 from marc.plant import PlantError, make_plant
 from marc.scenario import Scenario, ScenarioError
-from marc.scheduler import Divergence, simulate
+from marc.scheduler import Chunk, ControllerError, Divergence, simulate
 from marc.trajectory import SCurve
 
 __all__ = ["run", "run_study", "write_json_atomic", "with_plant", "staged", "RunFolderError",
@@ -182,10 +183,10 @@ class Progress:
         self._bar = tqdm(total=total, unit="tick", unit_scale=True, file=sys.stderr,
                          desc="simulating", leave=False, mininterval=0.5)
 
-    def write(self, controller: str, k0: int, chunk: dict) -> None:
+    def write(self, controller: str, chunk: Chunk) -> None:
         """Advance by the chunk's ticks."""
         self._bar.set_postfix_str(controller, refresh=False)
-        self._bar.update(len(chunk["theta1"]))
+        self._bar.update(len(chunk))
 
     def close(self) -> None:
         """Remove the bar."""
@@ -365,25 +366,26 @@ def run(scenario: Scenario, out_dir: str | Path | None = None,
                       metadata={"scenario": scenario.name, "plant": plant.kind,
                                 "Tu": repr(scenario.timing.Tu), "ticks": str(n_ticks)})
     reversals = trajectory.reversal_times(scenario.duration)
-    windows = ReversalWindows(reversals,
-                              scenario.analysis.reversal_window, scenario.timing.Tu)
+    windows = ReversalWindows(reversals, scenario.analysis.reversal_window)
     change = scenario.plant.load_change
     after = None
     if change.time is not None:
         after = (plant.params.J * change.J_factor, plant.params.U * change.U_factor)
-    trace = EstimatorTrace(scenario.timing.Tu, change.time, after)
+    trace = EstimatorTrace(change.time, after)
     coupling = CouplingLoad()
     sinks = (windows, trace, coupling) + ((log,) if log else ()) + tuple(extra_sinks)
     settle_tick = round(trajectory.period / scenario.timing.Tu)      # after the first period
     results: dict[str, Any] = {}
+    context = context_for(scenario, plant.u_max)
     try:
         for cfg in scenario.controllers:
-            controller = build_controller(cfg, scenario.nominal, scenario.timing, plant.u_max)
             try:
+                controller = build_controller(cfg)
                 stats = simulate(plant, controller, trajectory, scenario.timing, n_ticks,
-                                 sinks=sinks, record_substeps=scenario.analysis.record_substeps,
+                                 sinks, context=context, name=cfg.name,
+                                 record_substeps=scenario.analysis.record_substeps,
                                  settle_tick=settle_tick)
-            except (Divergence, PlantError) as exc:
+            except (Divergence, ControllerError, PlantError, EntryError) as exc:
                 results[cfg.name] = {"error": str(exc)}
                 continue
             inter = stats.intersample_max_abs_error
@@ -396,7 +398,7 @@ def run(scenario: Scenario, out_dir: str | Path | None = None,
                                  **coupling.summary(cfg.name),
                                  "saturation_share": stats.saturated_ticks / max(stats.ticks, 1),
                                  **trace.summary(cfg.name, scenario.duration),
-                                 **_estimate_summary(controller.estimates, plant.params),
+                                 **_estimate_summary(trace.estimates(cfg.name), plant.params),
                                  "wall_s": stats.wall_s, "ticks": stats.ticks}
     finally:
         if log is not None:

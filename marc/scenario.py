@@ -28,6 +28,9 @@ from typing import Any, Literal, Union
 
 import yaml
 
+from marc.control import user
+from marc.control.user import UserEntry
+
 __all__ = [
     "ScenarioError",
     "check_name",
@@ -418,8 +421,24 @@ class MarcConfig(PidConfig):
                            "Fc tanh(theta_d' / v_s) forward (adaptive only)", default=False)
 
 
-ControllerConfig = PidConfig | MarcConfig
-_CONTROLLER_KINDS: dict[str, type] = {"pid": PidConfig, "marc": MarcConfig}
+@dataclass(frozen=True, kw_only=True)
+class PythonConfig:
+    """A controller of your own (``kind: python``): ``Class(**params)``, then the public
+    interface of :mod:`marc.control.interface` (``reset(context)``, ``update(obs)``)."""
+
+    name: str = _spec("unique controller name, used in tables, logs and `expect`")
+    kind: Literal["python"] = _spec("controller kind", default="python")
+    entry: str = _spec("module:Class (importable) or path.py:Class (relative to the scenario "
+                       "file)")
+    params: dict[str, Any] = _spec("keyword arguments of the class's constructor",
+                                   factory=dict)
+    source: UserEntry | None = dataclasses.field(default=None, metadata={"internal": True})
+    """The resolved entry (its file's source), filled in at load."""
+
+
+ControllerConfig = PidConfig | MarcConfig | PythonConfig
+_CONTROLLER_KINDS: dict[str, type] = {"pid": PidConfig, "marc": MarcConfig,
+                                      "python": PythonConfig}
 
 
 @dataclass(frozen=True)
@@ -666,6 +685,16 @@ def _convert(tp: Any, value: Any, path: str, meta: dict) -> Any:
         if not isinstance(value, str):
             raise ScenarioError(f"{path}: {_describe(value)} is not a string")
         return value
+    if origin is dict:
+        if value is None:
+            return {}
+        if not isinstance(value, dict):
+            raise ScenarioError(f"{path}: {_describe(value)} is not a mapping")
+        for key in value:
+            if not isinstance(key, str) or not key.isidentifier():
+                raise ScenarioError(f"{path}: key {_describe(key)} is not a Python identifier "
+                                    f"(the keys are keyword arguments)")
+        return copy.deepcopy(value)
     raise TypeError(f"schema type {tp!r} at {path} is not supported")  # a bug in the schema
 
 
@@ -700,7 +729,7 @@ def _build(cls: type, data: Any, path: str) -> Any:
     if not isinstance(data, dict):
         raise ScenarioError(f"{path or 'scenario'}: {_describe(data)} is not a mapping")
     hints = _type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls)}
+    fields = {f.name: f for f in dataclasses.fields(cls) if not f.metadata.get("internal")}
     for key in data:
         if key not in fields:
             where = f"{path}.{key}" if path else str(key)
@@ -845,12 +874,15 @@ def _validate(sc: Scenario) -> None:
 
 def _metric_missing(sc: Scenario, c: ControllerConfig, metric: str) -> str:
     """Why ``metric`` cannot exist for controller ``c`` in ``sc`` ("" when it can)."""
-    adaptive = isinstance(c, MarcConfig) and c.adaptive
     runs = [v.scenario for v in sc.variants] or [sc]
     if metric.startswith(("estimates.", "estimate_error.")) or metric == "rls_update_share":
-        if not adaptive:
+        if isinstance(c, PythonConfig):
+            if c.source is not None and not callable(getattr(user.load_class(c.source),
+                                                             "estimate", None)):
+                return "needs an estimate(obs) hook (the class has none)"
+        elif not (isinstance(c, MarcConfig) and c.adaptive):
             return "needs an adaptive controller (it has no estimator)"
-        if metric.endswith(".Fc") and not c.friction:
+        elif metric.endswith(".Fc") and not c.friction:
             return "needs friction: true (Fc is not estimated)"
     if metric == "recovery_time" and all(r.plant.load_change.time is None for r in runs):
         return "needs a plant.load_change (there is nothing to recover from)"
@@ -930,13 +962,16 @@ def _validate_marc(sc: Scenario, c: MarcConfig, path: str) -> None:
                             f"of timing.Ty = {t.Ty:g} s")
 
 
-def from_dict(data: Any) -> Scenario:
+def from_dict(data: Any, base: str | Path | None = None) -> Scenario:
     """Build and validate a scenario from plain data (as read from YAML).
 
     Parameters
     ----------
     data : dict
         The scenario mapping.
+    base : str or Path, optional
+        Folder that a ``kind: python`` controller's relative ``entry`` path is relative to
+        (the scenario file's); the current folder when None.
 
     Returns
     -------
@@ -954,6 +989,7 @@ def from_dict(data: Any) -> Scenario:
     raw_variants = data.pop("variants", None) or []
     sc = _build(Scenario, data, "")
     _validate(sc)
+    sc = _resolve_user_controllers(sc, Path(base) if base is not None else None)
     if not isinstance(raw_variants, list):
         raise ScenarioError(f"variants: {_describe(raw_variants)} is not a list")
     variants = []
@@ -972,13 +1008,31 @@ def from_dict(data: Any) -> Scenario:
         for key, value in overrides.items():
             _apply_override(variant_data, str(key), copy.deepcopy(value))
         try:
-            variant_sc = from_dict(variant_data)
+            variant_sc = from_dict(variant_data, base)
         except ScenarioError as exc:
             raise ScenarioError(f"{where} ({name}): {exc}") from None
         variants.append(Variant(name, variant_sc))
     sc = dataclasses.replace(sc, variants=tuple(variants))
     _validate_expectations(sc)
     return sc
+
+
+def _resolve_user_controllers(sc: Scenario, base: Path | None) -> Scenario:
+    """Read each ``kind: python`` entry's source and construct it once with its params."""
+    controllers = list(sc.controllers)
+    for i, c in enumerate(controllers):
+        if not isinstance(c, PythonConfig):
+            continue
+        where = f"controllers[{i}]"
+        try:
+            entry = user.resolve(c.entry, base)
+            user.construct(entry, c.params)
+        except user.ParamsError as exc:
+            raise ScenarioError(f"{where}.params: {exc}") from None
+        except user.EntryError as exc:
+            raise ScenarioError(f"{where}.entry: {exc}") from None
+        controllers[i] = dataclasses.replace(c, source=entry)
+    return dataclasses.replace(sc, controllers=tuple(controllers))
 
 
 def parse_override(text: str) -> tuple[str, Any]:
@@ -1124,7 +1178,7 @@ def load(path: str | Path, overrides: list[str] | tuple[str, ...] = (),
         _apply_override(data, key, value)
     for key, value in (set_values or {}).items():
         _apply_override(data, str(key), copy.deepcopy(value))
-    return from_dict(data)
+    return from_dict(data, Path(path).parent)
 
 
 def schema_text() -> str:
@@ -1140,6 +1194,8 @@ def schema_text() -> str:
     def walk(cls: type, prefix: str) -> None:
         hints = typing.get_type_hints(cls)
         for f in dataclasses.fields(cls):
+            if f.metadata.get("internal"):
+                continue
             key = f"{prefix}{f.name}"
             tp = hints[f.name]
             if cls is Scenario and f.name == "variants":
@@ -1157,7 +1213,10 @@ def schema_text() -> str:
                 else:
                     walk(item, key + "[].")
                 continue
-            default = "required" if f.default is dataclasses.MISSING else repr(f.default)
+            default = ("required" if f.default is dataclasses.MISSING
+                       and f.default_factory is dataclasses.MISSING
+                       else repr(f.default if f.default is not dataclasses.MISSING
+                                 else f.default_factory()))
             tname = _type_name(tp)
             doc = f.metadata.get("doc", "")
             check = f.metadata.get("check", "")

@@ -5,37 +5,39 @@ stored here as integer tick counts of the base tick Tu):
 
     physics step = Tu / substeps  <  Tu  <=  Ty  <=  Tr  <=  T_rls
 
-Order of work within tick k (time t = k Tu), fixed:
+Order of work within tick k (time t = k Tu), fixed (see :mod:`marc.control.interface`):
 
 1. **sample**: every Ty, the encoder y[k] of motor 1 (offset 0);
-2. **estimator**: every T_rls, ``controller.estimate(x_d(t - delay))`` (offset 0, after the
-   sample; ``delay`` = the controller's ``estimate_delay`` ticks, the age of its regressor);
-3. **feedforward frame**: every Tr, ``controller.frame(x_d(t), x_d(t + Tr))`` (offset 0);
-4. **feedback**: ``controller.update(j, y, theta_d, fresh)`` -> torque command;
-5. **hold**: the plant holds the command (after its torque limits) for Tu;
+2. **estimator**: every T_rls, ``controller.estimate(obs)`` (offset 0, after the sample);
+3. **feedforward frame**: every Tr, ``controller.frame(obs)`` (offset 0);
+4. **control**: ``controller.update(obs)`` -> torque command;
+5. **hold**: the command, after the torque limit (applied here and nowhere else), is held
+   for Tu;
 6. **step**: the plant advances by Tu (``substeps`` physics steps).
 
-Signals are recorded at the start of each tick (the sample instant) into fixed-size chunks
-that are handed to the sinks (the MCAP log) and then reused, so a long run does not hold
-its history in memory. A chunk also carries, under ``"estimator"``, one record
-``(k, J, D, U[, Fc], kappa, gate, updated)`` per estimator call in it. No wall-clock time enters the loop; wall time is measured around it.
+Signals are recorded at the start of each tick (the sample instant) into fixed-size
+:class:`Chunk` records that are handed to the sinks (the MCAP log, the metrics) and then
+dropped, so a long run does not hold its history in memory. No wall-clock time enters the
+loop; wall time is measured around it.
 """
 
 from __future__ import annotations
 
 import math
+import operator
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
 
-from marc.control.base import Controller
-from marc.scenario import Timing
+from marc.control.interface import (Context, Controller, EstimatorRecord, Model, Observation,
+                                    Reference)
+from marc.scenario import Nominal, Timing
 from marc.trajectory import SCurve
 
-__all__ = ["Rates", "Divergence", "RunStats", "Sink", "simulate", "CHUNK_TICKS",
-           "DIVERGENCE_ANGLE", "TORQUE_BOUND", "SIGNALS"]
+__all__ = ["Rates", "Divergence", "ControllerError", "RunStats", "Chunk", "EstimatorEvent",
+           "Sink", "simulate", "CHUNK_TICKS", "DIVERGENCE_ANGLE", "TORQUE_BOUND", "SIGNALS"]
 
 CHUNK_TICKS = 250
 """Ticks per recorded chunk (0.1 s at Tu = 0.4 ms): the most a killed run can lose."""
@@ -48,15 +50,91 @@ TORQUE_BOUND = 1e9
 plant saturates any finite command at its limit, so this only catches a controller that
 has blown up."""
 
-SIGNALS = ("theta_d", "omega_d", "alpha_d", "y", "theta1", "theta2", "coupling_torque", "u",
-           "u_ff", "u_fb")
-"""Signals of a chunk, each an array of shape (n,): reference [rad, rad/s, rad/s^2],
-encoder [rad], true angles of motor 1 and 2 [rad], the torque the coupling exerts on motor
-1's side [N m], applied, feedforward and feedback torque [N m]."""
+SIGNALS = ("t", "theta_d", "omega_d", "alpha_d", "y", "theta1", "theta2", "coupling_torque",
+           "u", "u_ff", "u_fb")
+"""Per-tick signals of a :class:`Chunk`, each an array of shape (n,)."""
+
+REFERENCE_MARGIN = CHUNK_TICKS
+"""Ticks of reference computed beyond each side of a chunk, for ``obs.reference(n)``."""
 
 
 class Divergence(RuntimeError):
     """A run went unstable; the message names the time, the signal and its value."""
+
+
+class ControllerError(RuntimeError):
+    """A controller's hook raised or returned something that is not a torque; the message
+    names the time, the tick, the hook and the cause."""
+
+
+@dataclass(frozen=True, slots=True)
+class EstimatorEvent:
+    """One estimator call: when, and what the controller's ``estimate`` hook reported.
+
+    Attributes
+    ----------
+    k : int
+        Tick of the call.
+    t : float
+        Its time [s].
+    record : EstimatorRecord
+        The estimate and its gates after the call.
+    """
+
+    k: int
+    t: float
+    record: EstimatorRecord
+
+
+@dataclass
+class Chunk:
+    """Ticks ``k0 .. k0 + n - 1`` of one controller's run, as the sinks receive them.
+
+    Attributes
+    ----------
+    k0 : int
+        First tick.
+    t : ndarray
+        Time of each tick [s].
+    theta_d, omega_d, alpha_d : ndarray
+        Reference [rad], [rad/s], [rad/s^2].
+    y : ndarray
+        Encoder reading of motor 1 [rad].
+    theta1, theta2 : ndarray
+        True angles of motor 1 and 2 [rad].
+    coupling_torque : ndarray
+        Torque the coupling exerts on motor 1's side [N m].
+    u : ndarray
+        Torque applied (after the limit and the computation delay) [N m].
+    u_ff, u_fb : ndarray
+        Feedforward and feedback parts of the command [N m] (NaN when the controller does
+        not report them).
+    estimator : list of EstimatorEvent
+        The estimator calls in the chunk.
+    signals : dict of str to ndarray
+        The controller's own ``signals``, one value per tick.
+    theta1_substeps : ndarray, optional
+        Motor 1's angle after each physics substep, shape (n, substeps) [rad].
+    """
+
+    k0: int
+    t: np.ndarray
+    theta_d: np.ndarray
+    omega_d: np.ndarray
+    alpha_d: np.ndarray
+    y: np.ndarray
+    theta1: np.ndarray
+    theta2: np.ndarray
+    coupling_torque: np.ndarray
+    u: np.ndarray
+    u_ff: np.ndarray
+    u_fb: np.ndarray
+    estimator: list[EstimatorEvent] = field(default_factory=list)
+    signals: dict[str, np.ndarray] = field(default_factory=dict)
+    theta1_substeps: np.ndarray | None = None
+
+    def __len__(self) -> int:
+        return len(self.t)
 
 
 @dataclass(frozen=True)
@@ -136,24 +214,50 @@ class RunStats:
 class Sink(Protocol):
     """Receives recorded chunks; must not change them (publish only)."""
 
-    def write(self, controller: str, k0: int, chunk: dict) -> None:
-        """Take signals of ticks ``k0 .. k0 + n - 1`` (arrays of :data:`SIGNALS`) and the
-        chunk's estimator records (list under ``"estimator"``)."""
+    def write(self, controller: str, chunk: Chunk) -> None:
+        """Take the next chunk of ``controller``'s run."""
+
+
+def _torque(u: object, k: int, Tu: float) -> float:
+    """A hook's return value as a float torque, or :class:`ControllerError`."""
+    if isinstance(u, (int, float, np.integer, np.floating)) and not isinstance(u, (bool, np.bool_)):
+        return float(u)
+    if isinstance(u, np.ndarray) and u.shape in ((), (1,)) and u.dtype.kind in "fi":
+        return float(u.reshape(()))
+    text = repr(u)
+    text = text if len(text) <= 40 else text[:37] + "..."
+    raise ControllerError(f"t = {k * Tu:.4f} s (tick {k}): update() returned {text} "
+                          f"({type(u).__name__}), not a torque in N m")
+
+
+def _hook_failure(exc: Exception, hooks: dict, k: int, Tu: float) -> ControllerError | None:
+    """A :class:`ControllerError` when ``exc`` came out of one of the controller's hooks."""
+    tb = exc.__traceback__
+    called = tb.tb_next if tb is not None else None
+    code = called.tb_frame.f_code if called is not None else None
+    for name, hook in hooks.items():
+        if code is not None and getattr(hook, "__code__", None) is code:
+            text = " ".join(str(exc).split())
+            text = text if len(text) <= 200 else text[:197] + "..."
+            return ControllerError(f"t = {k * Tu:.4f} s (tick {k}): {name}() raised "
+                                   f"{type(exc).__name__}" + (f": {text}" if text else ""))
+    return None
 
 
 def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, n_ticks: int,
-             sinks: tuple[Sink, ...] = (), chunk_ticks: int = CHUNK_TICKS,
+             sinks: tuple[Sink, ...] = (), *, context: Context | None = None,
+             name: str = "controller", chunk_ticks: int = CHUNK_TICKS,
              record_substeps: bool = False, settle_tick: int = 0) -> RunStats:
     """Run one controller against one plant in the multirate loop.
 
-    The plant is reset to rest at theta_d(0); the controller is reset.
+    The plant is reset to rest at theta_d(0); the controller is reset with ``context``.
 
     Parameters
     ----------
-    plant : BenchPlant or IdealPlant
+    plant : marc.plant.Plant
         The plant (see :mod:`marc.plant`).
     controller : Controller
-        The controller.
+        The controller (see :mod:`marc.control.interface`).
     trajectory : SCurve
         Reference.
     timing : Timing
@@ -162,11 +266,16 @@ def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, 
         Number of ticks of Tu to run.
     sinks : tuple of Sink
         Receivers of the recorded chunks (e.g. the MCAP log).
+    context : Context, optional
+        Handed to ``controller.reset``; None: ``timing``, the default nominal model (Table
+        2), the plant's torque limit and seed 0.
+    name : str
+        The controller's name, for the sinks.
     chunk_ticks : int
         Ticks per chunk.
     record_substeps : bool
-        Also record motor 1's angle after every physics substep (chunk key
-        ``theta1_substeps``, shape (n, substeps)) and measure the inter-sample error.
+        Also record motor 1's angle after every physics substep
+        (:attr:`Chunk.theta1_substeps`) and measure the inter-sample error.
     settle_tick : int
         First tick of the settled window of :attr:`RunStats.settled_rmsd`.
 
@@ -181,6 +290,9 @@ def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, 
         If |theta| leaves :data:`DIVERGENCE_ANGLE`, or the torque command
         :data:`TORQUE_BOUND`, or either becomes non-finite; the message names the time, the
         signal and its value, and the chunk up to that tick is handed to the sinks first.
+    ControllerError
+        If a hook of the controller raised, ``update`` returned something that is not a
+        number, or ``estimate`` something that is not an EstimatorRecord or None.
     marc.plant.PlantError
         If MuJoCo raised a warning (checked after every chunk).
     """
@@ -189,13 +301,33 @@ def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, 
     stats = RunStats()
     theta_d0 = float(trajectory.sample(np.zeros(1))[0][0])
     plant.reset(theta_d0)
-    controller.reset()
-    update, step, sample, angles = controller.update, plant.step, plant.sample, plant.angles
-    frame = controller.frame if controller.uses_frame else None
-    estimate = controller.estimate if controller.uses_estimate else None
-    record = controller.estimator_record if estimate is not None else None
-    lb = controller.estimate_delay                 # look-back of the reference, in ticks
-    events: list[tuple] = []
+    if context is None:
+        n = Nominal()
+        context = Context(Tu=timing.Tu, Ty=timing.Ty, Tr=timing.Tr, T_rls=timing.T_rls,
+                          nominal=Model(n.J, n.D, n.U), torque_limit=plant.u_max, seed=0)
+    try:
+        controller.reset(context)
+    except Exception as exc:
+        text = " ".join(str(exc).split())[:200]
+        raise ControllerError(f"t = 0 s (tick 0): reset() raised {type(exc).__name__}"
+                              + (f": {text}" if text else "")) from None
+    u_max = context.torque_limit
+    update = controller.update
+    frame = getattr(controller, "frame", None)
+    estimate = getattr(controller, "estimate", None)
+    hooks = {n: h for n, h in (("update", update), ("frame", frame), ("estimate", estimate))
+             if h is not None}
+    split = hasattr(controller, "u_ff") and hasattr(controller, "u_fb")
+    names = tuple(getattr(controller, "signals", ()) or ())
+    own = operator.attrgetter(*names) if names else None
+    step, sample, angles = plant.step, plant.sample, plant.angles
+
+    def far(t: float) -> Reference:
+        ref = trajectory.sample(np.array([t]))
+        return Reference(float(ref[0][0]), float(ref[1][0]), float(ref[2][0]))
+
+    obs = Observation(Tu, far)
+    events: list[EstimatorEvent] = []
     bound = DIVERGENCE_ANGLE
     plant.record_substeps = record_substeps
     ns = plant.substeps
@@ -206,51 +338,80 @@ def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, 
            for name in ("y", "theta1", "theta2", "coupling_torque", "u", "u_ff", "u_fb")}
     b_y, b_th1, b_th2, b_tc = buf["y"], buf["theta1"], buf["theta2"], buf["coupling_torque"]
     b_u, b_uff, b_ufb = buf["u"], buf["u_ff"], buf["u_fb"]
+    b_own: list = []
     y = 0.0
+    margin = REFERENCE_MARGIN
     t_start = time.perf_counter()
     for k0 in range(0, n_ticks, chunk_ticks):
         n = min(chunk_ticks, n_ticks - k0)
-        # Reference for this chunk plus one frame of look-ahead, computed vectorized.
-        t = Tu * np.arange(k0 - lb, k0 + n + nr)
-        ref = trajectory.sample(t)
-        th_d, om_d, al_d = ref[0].tolist(), ref[1].tolist(), ref[2].tolist()
+        # Reference for this chunk plus a margin on each side, computed vectorized.
+        ref = trajectory.sample(Tu * np.arange(k0 - margin, k0 + n + margin))
+        th_d = ref[0].tolist()
+        obs._th, obs._om, obs._al = th_d, ref[1].tolist(), ref[2].tolist()
         events.clear()
-        j, completed = 0, False
+        b_own.clear()
+        j, k, completed = 0, k0, False
         try:
             for j in range(n):
                 k = k0 + j
+                i = j + margin                                 # index of tick k in the lists
+                obs.k, obs._i, obs.theta_d = k, i, th_d[i]
                 fresh = k % ny == 0
                 if fresh:                                                     # 1. sample
                     y, th1, th2, tc = sample()
+                    obs.y = y
                 else:
                     th1, th2, tc = angles()
+                obs.fresh = fresh
                 if estimate is not None and k % n_rls == 0:                   # 2. estimator
-                    estimate(th_d[j], om_d[j], al_d[j])        # index j is tick k - lb
-                    events.append((k, *record()))
-                i = j + lb                                     # index of tick k in the lists
-                jf = k % nr
-                if jf == 0 and frame is not None:                             # 3. frame
-                    frame(th_d[i], om_d[i], th_d[i + nr], om_d[i + nr])
+                    record = estimate(obs)
+                    if record is not None:
+                        if not isinstance(record, EstimatorRecord):
+                            raise ControllerError(
+                                f"t = {k * Tu:.4f} s (tick {k}): estimate() returned a "
+                                f"{type(record).__name__}, not an EstimatorRecord or None")
+                        events.append(EstimatorEvent(k, k * Tu, record))
+                if frame is not None and k % nr == 0:                         # 3. frame
+                    frame(obs)
                 if not -bound < th1 < bound:
                     raise Divergence(f"t = {k * Tu:.4f} s: theta1 = {th1!r} rad is beyond "
                                      f"+-{bound:g} rad (the loop is unstable)")
                 b_y[j], b_th1[j], b_th2[j], b_tc[j] = y, th1, th2, tc
-                u = update(jf, y, th_d[i], fresh)                             # 4. feedback
+                u = update(obs)                                               # 4. control
+                if type(u) is not float:
+                    u = _torque(u, k, Tu)
                 if not -TORQUE_BOUND < u < TORQUE_BOUND:
                     raise Divergence(f"t = {k * Tu:.4f} s: torque command u = {u!r} N m is "
                                      f"not finite or beyond +-{TORQUE_BOUND:g} N m")
-                b_u[j] = step(u)                                              # 5.-6. hold, step
-                b_uff[j], b_ufb[j] = controller.u_ff, controller.u_fb
+                u = -u_max if u < -u_max else (u_max if u > u_max else u)     # 5. hold
+                obs.u = u
+                b_u[j] = step(u)                                              # 6. step
+                if split:
+                    b_uff[j], b_ufb[j] = controller.u_ff, controller.u_fb
+                if own is not None:
+                    b_own.append(own(controller))
                 if b_sub is not None:
                     b_sub[j * ns:(j + 1) * ns] = substeps
             completed = True
+        except Exception as exc:
+            failure = _hook_failure(exc, hooks, k, Tu)
+            if failure is None:
+                raise
+            raise failure from None
         finally:
             done = n if completed else j      # ticks before the failing one are complete
             if done:
-                chunk = {"theta_d": ref[0][lb:lb + done], "omega_d": ref[1][lb:lb + done],
-                         "alpha_d": ref[2][lb:lb + done]}
-                chunk.update({name: np.array(values[:done]) for name, values in buf.items()})
-                chunk["estimator"] = [e for e in events if e[0] < k0 + done]
+                values = {name: np.array(v[:done]) for name, v in buf.items()}
+                if not split:
+                    values["u_ff"] = values["u_fb"] = np.full(done, math.nan)
+                chunk = Chunk(k0=k0, t=Tu * np.arange(k0, k0 + done),
+                              theta_d=ref[0][margin:margin + done],
+                              omega_d=ref[1][margin:margin + done],
+                              alpha_d=ref[2][margin:margin + done],
+                              estimator=[e for e in events if e.k < k0 + done], **values)
+                if own is not None:
+                    table = np.array(b_own[:done], dtype=float).reshape(done, len(names))
+                    chunk.signals = {s: table[:, c] for c, s in enumerate(names)}
                 if b_sub is not None:
                     sub = np.array(b_sub[:done * ns]).reshape(done, ns)
                     t_sub = Tu * (k0 + (np.arange(done * ns) + 1.0) / ns)
@@ -259,8 +420,8 @@ def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, 
                     stats.intersample_max_abs_error = (
                         peak if math.isnan(stats.intersample_max_abs_error)
                         else max(stats.intersample_max_abs_error, peak))
-                    chunk["theta1_substeps"] = sub
-                err = chunk["theta_d"] - chunk["theta1"]
+                    chunk.theta1_substeps = sub
+                err = chunk.theta_d - chunk.theta1
                 stats.ticks += done                 # blocks fired: multiples of their period
                 stats.samples = -(-stats.ticks // ny)
                 stats.frames = -(-stats.ticks // nr)
@@ -271,9 +432,9 @@ def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, 
                 stats.settled_sum_sq_error += float(settled @ settled)
                 stats.max_abs_error = max(stats.max_abs_error, float(np.max(np.abs(err))))
                 stats.saturated_ticks += int(np.count_nonzero(
-                    np.abs(chunk["u"]) >= plant.u_max * (1.0 - 1e-12)))
+                    np.abs(chunk.u) >= u_max * (1.0 - 1e-12)))
                 for sink in sinks:
-                    sink.write(controller.name, k0, chunk)
+                    sink.write(name, chunk)
             stats.wall_s = time.perf_counter() - t_start
         plant.check_warnings()
     return stats

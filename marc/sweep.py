@@ -216,7 +216,7 @@ class Sweep:
                 data["controllers"] = [c for c in data["controllers"]
                                        if isinstance(c, dict) and c.get("name") in self.controllers]
             data.pop("expect", None)
-            scenario = from_dict(data)
+            scenario = from_dict(data, Path(self.base).parent)
         except Exception as exc:                      # noqa: BLE001 - the point fails, not the sweep
             return Point(point_identity(values, self.controllers, data), values,
                          self.controllers, None, failure_text(exc))
@@ -515,7 +515,7 @@ def load_sweep(path: str | Path) -> Sweep:
     with_fixed = copy.deepcopy(base_data)
     for key, value in fixed.items():
         _apply_override(with_fixed, key, copy.deepcopy(value))
-    base_sc = from_dict(with_fixed)                  # the base must be valid on its own
+    base_sc = from_dict(with_fixed, Path(base).parent)   # the base must be valid on its own
     if base_sc.variants:
         raise ScenarioError(f"base: {base} has variants; a sweep's base must not")
     controllers = _controllers(data.get("controllers"),

@@ -29,6 +29,7 @@ import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -36,6 +37,9 @@ import numpy as np
 from marc import meshcat_server
 from marc.log import Pick, RunFileError, read_log, read_summary
 from marc.plant import model_path
+
+if TYPE_CHECKING:
+    from marc.scheduler import Chunk
 
 __all__ = ["SceneModel", "Viewer", "LiveView", "load_run", "frame_picker", "keyframes",
            "FPS", "MAX_FRAMES"]
@@ -516,13 +520,12 @@ class LiveView:
         self._last = -math.inf
         self.updates = 0
 
-    def write(self, controller: str, k0: int, chunk: dict) -> None:
+    def write(self, controller: str, chunk: Chunk) -> None:
         """Publish the chunk's last tick if the last update is older than 1 / rate."""
         now = time.monotonic()
         if now - self._last < self.period or controller not in self.viewer.controllers:
             return
         self._last = now
         self.updates += 1
-        last = (float(chunk["theta1"][-1]), float(chunk["theta2"][-1]),
-                float(chunk["theta_d"][-1]))
+        last = (float(chunk.theta1[-1]), float(chunk.theta2[-1]), float(chunk.theta_d[-1]))
         self.viewer.show({controller: last}, self.error_scale)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import math
 import signal
 from pathlib import Path
@@ -9,7 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from marc.control import Pid, PidController
+from marc.control import PidController, build_controller, context_for
+from marc.scheduler import Chunk, EstimatorEvent, simulate
+from marc.trajectory import SCurve
 from marc.scenario import Scenario, from_dict
 
 # A test run started in the background by a non-interactive shell inherits SIGINT ignored,
@@ -28,22 +31,37 @@ def make_scenario(**overrides) -> Scenario:
     return from_dict(data)
 
 
-def table2_pid(T: float = 4e-4, u_max: float = 30.54) -> PidController:
-    """PID placed at -10 pi rad/s on the Table 2 nominal model."""
-    return PidController("PID", Pid.from_poles(20e-4, 10e-3, 10 * math.pi, T, 1e-3, u_max))
+def simulate_scenario(sc: Scenario, plant, name: str | None = None, sinks: tuple = (),
+                      **kwargs):
+    """Run one controller of ``sc`` (the first, or ``name``) on ``plant`` as marc run does.
+
+    Returns the scheduler's RunStats and the controller."""
+    cfg = next(c for c in sc.controllers if name is None or c.name == name)
+    ctrl = build_controller(cfg)
+    stats = simulate(plant, ctrl, SCurve.from_config(sc.trajectory), sc.timing, sc.n_ticks,
+                     sinks, context=context_for(sc, plant.u_max), name=cfg.name, **kwargs)
+    return stats, ctrl
+
+
+def table2_pid() -> PidController:
+    """PID placed at -10 pi rad/s (on the default nominal model: Table 2's)."""
+    return PidController(pole=10 * math.pi)
 
 
 class Recorder:
     """A scheduler sink that keeps every chunk (tests only)."""
 
     def __init__(self) -> None:
-        self.chunks: dict[str, list[dict[str, np.ndarray]]] = {}
+        self.chunks: dict[str, list[Chunk]] = {}
 
-    def write(self, controller: str, k0: int, chunk: dict[str, np.ndarray]) -> None:
-        self.chunks.setdefault(controller, []).append({k: v.copy() for k, v in chunk.items()})
+    def write(self, controller: str, chunk: Chunk) -> None:
+        self.chunks.setdefault(controller, []).append(copy.deepcopy(chunk))
 
     def signal(self, controller: str, name: str) -> np.ndarray:
-        return np.concatenate([c[name] for c in self.chunks[controller]])
+        return np.concatenate([getattr(c, name) for c in self.chunks[controller]])
+
+    def events(self, controller: str) -> list[EstimatorEvent]:
+        return [e for c in self.chunks[controller] for e in c.estimator]
 
 
 @pytest.fixture

@@ -9,7 +9,7 @@ import copy
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from marc.control import build_controller
+from marc.control import build_controller, context_for
 from marc.plant import PlantError, make_plant
 from marc.scenario import ScenarioError, from_dict, load, parse_override
 from marc.scheduler import Divergence, simulate
@@ -93,9 +93,10 @@ def _exercise(data) -> None:
         return
     trajectory = SCurve.from_config(sc.trajectory)
     for cfg in sc.controllers:
-        ctrl = build_controller(cfg, sc.nominal, sc.timing, plant.u_max)
+        ctrl = build_controller(cfg)
         try:
-            simulate(plant, ctrl, trajectory, sc.timing, min(sc.n_ticks, 25))
+            simulate(plant, ctrl, trajectory, sc.timing, min(sc.n_ticks, 25),
+                     context=context_for(sc, plant.u_max))
         except (Divergence, PlantError) as exc:
             _check_one_line(exc)
 

@@ -286,7 +286,8 @@ def test_settled_rmsd_is_the_rms_after_the_first_period(recorder):
                        trajectory={"move_time": 0.5, "dwell": 0.25})
     summary = run(sc)["controllers"]["PID"]
     stats = simulate(IdealPlant(sc.plant, TU), table2_pid(), SCurve.from_config(sc.trajectory),
-                     sc.timing, sc.n_ticks, sinks=(recorder,), settle_tick=round(1.5 / TU))
+                     sc.timing, sc.n_ticks, sinks=(recorder,), name="PID",
+                     settle_tick=round(1.5 / TU))
     e = recorder.signal("PID", "theta_d") - recorder.signal("PID", "theta1")
     want = float(np.sqrt(np.mean(e[round(1.5 / TU):] ** 2)))
     assert stats.settled_rmsd == pytest.approx(want, rel=1e-12)
@@ -307,21 +308,23 @@ def test_max_rate_bounds_each_step_of_the_feedforward_model(max_rate):
     """With estimator.max_rate the model the feedforward uses moves by at most
     max_rate * T_rls * (initial value) per estimator call; without it the first RLS update
     jumps by more (so the bound is what holds the steps back)."""
-    from marc.control import build_controller
+    from marc.control import build_controller, context_for
     est = {} if max_rate is None else {"max_rate": max_rate}
     sc = make_scenario(duration=1.0, plant={"kind": "ideal", "J": 40e-4, "coulomb": 0.0},
                        controllers=[{"name": "Ia", "kind": "marc", "adaptive": True,
                                      "estimator": est}])
-    ctrl = build_controller(sc.controllers[0], sc.nominal, sc.timing, 30.0)
+    ctrl = build_controller(sc.controllers[0])
     models, estimate = [], ctrl.estimate
 
-    def spy(*args):
-        estimate(*args)
-        models.append((ctrl.J, ctrl.D, ctrl.U))
+    def spy(obs):
+        record = estimate(obs)
+        models.append(ctrl.model[:3])
+        return record
 
     ctrl.estimate = spy
-    simulate(IdealPlant(sc.plant, TU), ctrl, SCurve.from_config(sc.trajectory), sc.timing,
-             sc.n_ticks)
+    plant = IdealPlant(sc.plant, TU)
+    simulate(plant, ctrl, SCurve.from_config(sc.trajectory), sc.timing, sc.n_ticks,
+             context=context_for(sc, plant.u_max))
     steps = np.abs(np.diff(np.array(models), axis=0))
     bound = 5.0 * sc.timing.T_rls * np.array([20e-4, 10e-3, 10e-2])
     if max_rate is None:

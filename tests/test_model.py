@@ -145,11 +145,32 @@ def test_coulomb_friction_holds_a_static_load_without_creep():
     assert plant.angles()[0] < 0.5 - 1e-3
 
 
-def test_torque_limit_is_twice_the_motor_peak():
-    plant = BenchPlant(PlantConfig(), 4e-4)
-    assert plant.step(100.0) == pytest.approx(2 * 15.27)
-    assert plant.data.ctrl == pytest.approx([15.27, 15.27])
-    assert plant.step(-100.0) == pytest.approx(-2 * 15.27)
+class Bang:
+    """Commands +100 N m for 10 ticks, then -100 N m."""
+
+    def reset(self, context):
+        self.limit = context.torque_limit
+
+    def update(self, obs):
+        return 100.0 if obs.k < 10 else -100.0
+
+
+@pytest.mark.parametrize("kind", ["bench", "ideal"])
+def test_torque_limit_is_twice_the_motor_peak_and_applied_by_the_scheduler(kind, recorder):
+    """The scheduler saturates the command at the plant's limit, 2 x 15.27 N m, on both
+    plants (the one place a command is saturated); the bench splits it over two motors."""
+    from marc.plant import make_plant
+    from marc.scenario import Timing
+    from marc.scheduler import simulate
+    from marc.trajectory import SCurve
+    plant = make_plant(PlantConfig(kind=kind), 4e-4)
+    ctrl = Bang()
+    simulate(plant, ctrl, SCurve(), Timing(), 20, (recorder,), name="bang")
+    assert ctrl.limit == pytest.approx(2 * 15.27)
+    u = recorder.signal("bang", "u")
+    assert u[:10] == pytest.approx([2 * 15.27] * 10) and u[10:] == pytest.approx([-2 * 15.27] * 10)
+    if kind == "bench":
+        assert plant.data.ctrl == pytest.approx([-15.27, -15.27])
 
 
 def test_inertia_too_small_for_the_discs_is_a_clear_error():

@@ -53,7 +53,7 @@ def test_discrete_pid_loop_matches_continuous_time_design(recorder):
     plant = IdealPlant(PlantConfig(kind="ideal", coulomb=0.0,
                                    encoder=Encoder(counts_per_rev=0, noise=0.0)), 4e-4)
     stats = simulate(plant, table2_pid(), SCurve.from_config(TrajectoryConfig()), Timing(),
-                     10000, (recorder,))
+                     10000, (recorder,), name="PID")
     e = recorder.signal("PID", "theta_d") - recorder.signal("PID", "theta1")
     rmsd_ref = float(np.sqrt(np.mean(e_ref**2)))
     assert stats.rmsd == pytest.approx(rmsd_ref, rel=0.05)

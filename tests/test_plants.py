@@ -39,7 +39,8 @@ def test_ideal_plant_matches_converged_solution_with_held_torque():
 
 def _pid_run(plant, recorder, duration=4.0):
     tr = SCurve.from_config(TrajectoryConfig())
-    stats = simulate(plant, table2_pid(), tr, Timing(), round(duration / 4e-4), (recorder,))
+    stats = simulate(plant, table2_pid(), tr, Timing(), round(duration / 4e-4), (recorder,),
+                     name="PID")
     return stats, recorder.signal("PID", "theta1")
 
 

@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from conftest import make_scenario
-from marc.control import build_controller
+from conftest import make_scenario, simulate_scenario
 from marc.control.ptc import LiftedPtc, linear_part, zoh
 from marc.plant import IdealPlant
 from marc.scheduler import simulate
@@ -69,12 +68,7 @@ def _ideal(scenario_plant, controllers, duration=4.0, nominal=None):
 
 
 def _run(sc, recorder, name):
-    plant = IdealPlant(sc.plant, sc.timing.Tu)
-    cfg = next(c for c in sc.controllers if c.name == name)
-    ctrl = build_controller(cfg, sc.nominal, sc.timing, plant.u_max)
-    stats = simulate(plant, ctrl, SCurve.from_config(sc.trajectory), sc.timing, sc.n_ticks,
-                     (recorder,))
-    return stats, ctrl
+    return simulate_scenario(sc, IdealPlant(sc.plant, sc.timing.Tu), name, (recorder,))
 
 
 EXACT = {"kind": "ideal", "coulomb": 0.0, "encoder": {"counts_per_rev": 0, "noise": 0.0}}
@@ -124,11 +118,9 @@ def test_adaptive_algorithm_1_rediscretizes_only_after_rls_updates(recorder, mon
     monkeypatch.setattr(LiftedPtc, "set_model", counting)
     sc = _ideal(dict(EXACT, J=28e-4), [{"name": "Ia", "kind": "marc", "algorithm": 1,
                                         "adaptive": True}], duration=2.0)
-    plant = IdealPlant(sc.plant, sc.timing.Tu)
-    ctrl = build_controller(sc.controllers[0], sc.nominal, sc.timing, plant.u_max)
     calls.clear()
-    simulate(plant, ctrl, SCurve.from_config(sc.trajectory), sc.timing, sc.n_ticks, (recorder,))
-    updates = sum(1 for r in recorder.chunks["Ia"] for e in r["estimator"] if e[6])
+    simulate_scenario(sc, IdealPlant(sc.plant, sc.timing.Tu), sinks=(recorder,))
+    updates = sum(1 for e in recorder.events("Ia") if e.record.updated)
     assert 0 < updates and len(calls) == updates + 1            # + 1 at reset
 
 

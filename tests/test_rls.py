@@ -7,14 +7,12 @@ import math
 import numpy as np
 import pytest
 
-from conftest import make_scenario
-from marc.control import build_controller, rls_config
+from conftest import make_scenario, simulate_scenario
+from marc.control import rls_config
 from marc.control.rls import ConditionalRls, TriangularRegressor, min_eig_sym3
 from marc.plant import IdealPlant
 from marc.runner import run
 from marc.scenario import EstimatorConfig
-from marc.scheduler import simulate
-from marc.trajectory import SCurve
 
 OFF_NOMINAL = {"kind": "ideal", "J": 28e-4, "D": 14e-3, "U": 13e-2, "coulomb": 0.0}
 
@@ -66,30 +64,29 @@ def test_estimates_reach_the_true_values_within_2_percent(plant, forgetting):
 def _rls_run(est: dict, plant=OFF_NOMINAL, duration=4.0):
     sc = make_scenario(duration=duration, plant=plant, controllers=[
         {"name": "Ia", "kind": "marc", "algorithm": 1, "adaptive": True, "estimator": est}])
-    p = IdealPlant(sc.plant, sc.timing.Tu)
-    ctrl = build_controller(sc.controllers[0], sc.nominal, sc.timing, p.u_max)
-    return sc, ctrl, p
+    return sc, IdealPlant(sc.plant, sc.timing.Tu)
 
 
 def test_projection_keeps_estimates_in_bounds(recorder):
     """True J = 28e-4 with J_max = 24e-4 and U_max = 0.11: the estimates reach the bounds
     and never pass them."""
-    sc, ctrl, p = _rls_run({"J_max": 24e-4, "U_max": 0.11})
-    simulate(p, ctrl, SCurve.from_config(sc.trajectory), sc.timing, sc.n_ticks, (recorder,))
-    records = np.array([e for c in recorder.chunks["Ia"] for e in c["estimator"]])
-    assert np.all(records[:, 1] <= 24e-4) and np.all(records[:, 1] >= 2e-4)
-    assert np.all(records[:, 3] <= 0.11)
-    assert records[:, 1].max() == pytest.approx(24e-4) and records[:, 3].max() == pytest.approx(0.11)
+    sc, p = _rls_run({"J_max": 24e-4, "U_max": 0.11})
+    simulate_scenario(sc, p, sinks=(recorder,))
+    J = np.array([e.record.J for e in recorder.events("Ia")])
+    U = np.array([e.record.U for e in recorder.events("Ia")])
+    assert np.all(J <= 24e-4) and np.all(J >= 2e-4)
+    assert np.all(U <= 0.11)
+    assert J.max() == pytest.approx(24e-4) and U.max() == pytest.approx(0.11)
 
 
 @pytest.mark.parametrize("est", [{"theta_min": 10.0}, {"kappa_min": 1e9}])
 def test_no_update_when_a_pe_condition_fails(recorder, est):
-    sc, ctrl, p = _rls_run(est)
-    simulate(p, ctrl, SCurve.from_config(sc.trajectory), sc.timing, sc.n_ticks, (recorder,))
-    records = [e for c in recorder.chunks["Ia"] for e in c["estimator"]]
-    assert len(records) == 1000 and not any(e[6] for e in records)
-    assert ctrl.rls.estimate == [20e-4, 10e-3, 10e-2]
-    assert ctrl.rls.P == [[100.0, 0, 0], [0, 100.0, 0], [0, 0, 100.0]]
+    sc, p = _rls_run(est)
+    _, ctrl = simulate_scenario(sc, p, sinks=(recorder,))
+    records = recorder.events("Ia")
+    assert len(records) == 1000 and not any(e.record.updated for e in records)
+    assert ctrl.adaptive.rls.estimate == [20e-4, 10e-3, 10e-2]
+    assert ctrl.adaptive.rls.P == [[100.0, 0, 0], [0, 100.0, 0], [0, 0, 100.0]]
 
 
 def test_gate_18_follows_the_paper_thresholds():

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import make_scenario, table2_pid
-from marc.control.base import Controller
+from conftest import make_scenario, simulate_scenario, table2_pid
+from marc.control import EstimatorRecord
 from marc.plant import IdealPlant, make_plant
 from marc.runner import run
 from marc.scenario import PlantConfig, Timing, TrajectoryConfig
@@ -14,30 +14,28 @@ from marc.scheduler import Divergence, Rates, simulate
 from marc.trajectory import SCurve
 
 
-class Probe(Controller):
+class Probe:
     """Records every call the scheduler makes, with the tick it happened in."""
 
-    uses_frame = True
-    uses_estimate = True
-
     def __init__(self) -> None:
-        super().__init__("probe")
-        self.calls: list[tuple[str, int]] = []
-        self.k = 0
+        self.calls: list[tuple] = []
 
-    def estimate(self, theta_d, omega_d, alpha_d) -> None:
-        self.calls.append(("estimate", self.k))
+    def reset(self, context) -> None:
+        self.context = context
+        self.calls.clear()
 
-    def estimator_record(self):
-        return (0.0, 0.0, 0.0, 0.0, False, False)
+    def estimate(self, obs) -> EstimatorRecord:
+        self.calls.append(("estimate", obs.k))
+        return EstimatorRecord(0.0, 0.0, 0.0, 0.0, False, False)
 
-    def frame(self, theta_d0, omega_d0, theta_d1, omega_d1) -> None:
-        self.calls.append(("frame", self.k))
-        self.frame_args = (theta_d0, omega_d0, theta_d1, omega_d1)
+    def frame(self, obs) -> None:
+        self.calls.append(("frame", obs.k))
+        nr = round(self.context.Tr / self.context.Tu)
+        self.frame_args = (obs.theta_d, obs.omega_d, *obs.reference(nr)[:2])
 
-    def update(self, j, y, theta_d, fresh) -> float:
-        self.calls.append(("update", self.k, j, fresh))
-        self.k += 1
+    def update(self, obs) -> float:
+        self.calls.append(("update", obs.k, obs.k % round(self.context.Tr / self.context.Tu),
+                           obs.fresh))
         return 0.0
 
 
@@ -114,31 +112,27 @@ def test_unstable_loop_stops_with_time_signal_and_value(recorder):
     sc = make_scenario(plant={"kind": "ideal", "torque_limit": 1e9},
                        controllers=[{"name": "hot", "kind": "pid", "pole": 2e4}])
     plant = make_plant(sc.plant, sc.timing.Tu)
-    from marc.control import build_controller
-    ctrl = build_controller(sc.controllers[0], sc.nominal, sc.timing, plant.u_max)
     with pytest.raises(Divergence, match=r"t = \d+\.\d+ s: theta1 = "):
-        simulate(plant, ctrl, SCurve(), sc.timing, sc.n_ticks, (recorder,))
+        simulate_scenario(sc, plant, sinks=(recorder,))
     theta = recorder.signal("hot", "theta1")
     assert len(theta) > 0 and np.all(np.abs(theta) < 100.0)
 
 
-class NanController(Controller):
+class NanController:
     """Commands a NaN torque from t = 0.2 s on."""
 
-    def update(self, j, y, theta_d, fresh):
-        self.k = getattr(self, "k", 0) + 1
-        return float("nan") if self.k > 500 else 0.0
+    def reset(self, context):
+        pass
 
-    def reset(self):
-        super().reset()
-        self.k = 0
+    def update(self, obs):
+        return float("nan") if obs.k >= 500 else 0.0
 
 
 def test_non_finite_torque_stops_the_run_naming_time_and_signal(recorder):
-    ctrl = NanController("nan")
+    ctrl = NanController()
     plant = make_plant(make_scenario().plant, 4e-4)
     with pytest.raises(Divergence, match=r"^t = 0\.2000 s: torque command u = nan N m"):
-        simulate(plant, ctrl, SCurve(), Timing(), 2500, (recorder,))
+        simulate(plant, ctrl, SCurve(), Timing(), 2500, (recorder,), name="nan")
     assert len(recorder.signal("nan", "u")) == 500
 
 

@@ -6,6 +6,8 @@ import json
 import subprocess
 import sys
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -25,10 +27,10 @@ def test_reversal_windows_on_a_known_error():
     e = np.ones_like(t)
     e[(t >= 1.0) & (t < 1.25)] = 3.0
     e[(t >= 2.0) & (t < 2.1)] = 2.0
-    w = ReversalWindows(np.array([1.0, 2.0, 3.0]), 0.25, Tu)
+    w = ReversalWindows(np.array([1.0, 2.0, 3.0]), 0.25)
     for k0 in range(0, 400, 37):                              # chunking must not matter
         sl = slice(k0, min(k0 + 37, 400))
-        w.write("c", k0, {"theta_d": e[sl], "theta1": np.zeros(sl.stop - sl.start)})
+        w.write("c", SimpleNamespace(t=t[sl], theta_d=e[sl], theta1=np.zeros(sl.stop - sl.start)))
     s = w.summary("c")
     assert s["reversal_peaks"] == [3.0, 2.0, 1.0]
     assert s["reversal_peak"] == pytest.approx(2.0)

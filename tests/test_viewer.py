@@ -10,6 +10,7 @@ import shutil
 import signal
 import subprocess
 import sys
+from types import SimpleNamespace
 import time
 from pathlib import Path
 
@@ -83,11 +84,11 @@ def test_live_view_is_throttled(logged):
     log, _ = load_run(logged)
     viewer = Viewer(["PID"])
     try:
-        chunk = {k: log["PID"][k][:250] for k in ("theta1", "theta2", "theta_d")}
+        chunk = SimpleNamespace(**{k: log["PID"][k][:250] for k in ("theta1", "theta2", "theta_d")})
         eager, lazy = LiveView(viewer, rate=1e9), LiveView(viewer, rate=1e-6)
-        for k0 in range(0, 2500, 250):
-            eager.write("PID", k0, chunk)
-            lazy.write("PID", k0, chunk)
+        for _ in range(10):
+            eager.write("PID", chunk)
+            lazy.write("PID", chunk)
         assert eager.updates == 10 and lazy.updates == 1
     finally:
         viewer.close()

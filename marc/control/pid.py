@@ -19,9 +19,10 @@ would drive it further.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
-from marc.control.base import Controller
+from marc.control.interface import Context, Observation
 
 __all__ = ["pid_gains", "Pid", "PidController"]
 
@@ -116,28 +117,36 @@ class Pid:
         return u
 
 
-class PidController(Controller):
+class PidController:
     """PID feedback alone, on the error theta_d - y (``kind: pid``).
 
     Parameters
     ----------
-    name : str
-        Controller name.
-    pid : Pid
-        The feedback block, discretized at Ty.
+    pole : float
+        Triple closed-loop pole at -pole [rad/s], placed on the nominal model.
+    derivative_tau : float
+        Derivative filter time constant [s].
+
+    Attributes
+    ----------
+    u_ff, u_fb : float
+        Feedforward (always 0) and feedback torque of the last command [N m].
     """
 
-    def __init__(self, name: str, pid: Pid) -> None:
-        super().__init__(name)
-        self.pid = pid
+    def __init__(self, pole: float = 10 * math.pi, derivative_tau: float = 1e-3) -> None:
+        self.pole = pole
+        self.derivative_tau = derivative_tau
+        self.u_ff = self.u_fb = 0.0
 
-    def reset(self) -> None:
-        """Clear the PID state."""
-        super().reset()
-        self.pid.reset()
+    def reset(self, context: Context) -> None:
+        """Place the poles on the nominal model at Ty; clear the PID state."""
+        n = context.nominal
+        self.pid = Pid.from_poles(n.J, n.D, self.pole, context.Ty, self.derivative_tau,
+                                  context.torque_limit)
+        self.u_ff = self.u_fb = 0.0
 
-    def update(self, j: int, y: float, theta_d: float, fresh: bool) -> float:
+    def update(self, obs: Observation) -> float:
         """PID on a fresh sample, the held feedback otherwise [N m]."""
-        if fresh:
-            self.u_fb = self.pid.update(theta_d - y)
+        if obs.fresh:
+            self.u_fb = self.pid.update(obs.theta_d - obs.y)
         return self.u_fb

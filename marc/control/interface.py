@@ -1,0 +1,218 @@
+"""The public controller interface: what the scheduler gives a controller and asks of it.
+
+Every controller marc runs, the built-in ``kind: pid`` and ``kind: marc`` as well as a user's
+``kind: python``, is a class with this shape (a :class:`Controller`; no base class needed):
+
+.. code-block:: python
+
+    class MyController:
+        def __init__(self, **params): ...          # the scenario's `params`
+        def reset(self, context: Context) -> None: ...   # before each run
+        def update(self, obs: Observation) -> float: ... # every Tu: torque command [N m]
+
+and, optionally, these hooks (the scheduler looks for them once, before the run):
+
+``frame(obs) -> None``
+    every Tr, at the frame instant, before that tick's ``update`` (the feedforward frame of
+    the paper's PTC, eqs. 9-12);
+``estimate(obs) -> EstimatorRecord | None``
+    every T_rls, after the tick's sample and before ``frame``; a returned record is logged
+    on the ``estimates`` and ``pe`` channels, counted in ``rls_update_share``, and its last
+    J, D, U, Fc become ``estimates`` in summary.json;
+``signals : tuple of str``
+    names of float attributes read after every ``update`` and logged on the controller's
+    ``signals`` channel (for example ``("disturbance",)``);
+``u_ff, u_fb : float``
+    attributes read after every ``update``: the feedforward and feedback parts of the
+    command [N m], logged on the ``command`` channel (null in the log when absent).
+
+Order of work within tick k (t = k Tu), fixed: sample (every Ty), ``estimate`` (every
+T_rls), ``frame`` (every Tr), ``update``, then the scheduler applies the torque limit
+``context.torque_limit`` (the only place a command is saturated) and the plant holds the
+command for Tu. A command that is not a finite number stops the controller's run like a
+divergence does.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, NamedTuple, Protocol, runtime_checkable
+
+__all__ = ["Model", "Context", "Reference", "Observation", "EstimatorRecord", "Controller"]
+
+
+@dataclass(frozen=True)
+class Model:
+    """A model of eq. 2: J theta'' + D theta' + U sin(theta) = u.
+
+    Attributes
+    ----------
+    J : float
+        Inertia [kg m^2].
+    D : float
+        Viscous damping [N m s/rad].
+    U : float
+        Unbalance torque amplitude [N m].
+    """
+
+    J: float
+    D: float
+    U: float
+
+
+@dataclass(frozen=True)
+class Context:
+    """What a controller knows of the bench before a run (``reset(context)``).
+
+    Attributes
+    ----------
+    Tu : float
+        Control period: ``update`` is called every Tu [s].
+    Ty : float
+        Encoder sampling period [s] (Tu in the paper; y is held between samples).
+    Tr : float
+        Reference (feedforward frame) period: ``frame`` is called every Tr [s].
+    T_rls : float
+        Estimator period: ``estimate`` is called every T_rls [s].
+    nominal : Model
+        The design model of the scenario's ``nominal`` section.
+    torque_limit : float
+        Total torque the two motors can apply [N m]; commands are saturated at +-this.
+    seed : int
+        The scenario's seed (for a controller's own random numbers).
+    """
+
+    Tu: float
+    Ty: float
+    Tr: float
+    T_rls: float
+    nominal: Model
+    torque_limit: float
+    seed: int
+
+
+class Reference(NamedTuple):
+    """The desired motion at one instant.
+
+    Attributes
+    ----------
+    theta_d : float
+        Angle [rad].
+    omega_d : float
+        Velocity [rad/s].
+    alpha_d : float
+        Acceleration [rad/s^2].
+    """
+
+    theta_d: float
+    omega_d: float
+    alpha_d: float
+
+
+class Observation:
+    """What a controller sees at tick k; the scheduler reuses one object for every tick.
+
+    Attributes
+    ----------
+    k : int
+        Tick index (t = k Tu).
+    y : float
+        Latest encoder sample of motor 1 [rad] (held between samples when Ty > Tu).
+    fresh : bool
+        Whether ``y`` was sampled at this tick (every Ty).
+    theta_d : float
+        Desired angle at this tick [rad].
+    u : float
+        The previous tick's command after the torque limit [N m] (0 at k = 0); with a
+        computation delay the motor applies it one tick later.
+    """
+
+    __slots__ = ("k", "y", "fresh", "theta_d", "u", "_Tu", "_i", "_th", "_om", "_al", "_far")
+
+    def __init__(self, Tu: float, far: Callable[[float], Reference]) -> None:
+        self._Tu = Tu
+        self._far = far
+        self.k, self.y, self.fresh, self.theta_d, self.u = 0, 0.0, False, 0.0, 0.0
+        self._i = 0
+        self._th: list[float] = []
+        self._om: list[float] = []
+        self._al: list[float] = []
+
+    @property
+    def t(self) -> float:
+        """Time of this tick [s]."""
+        return self.k * self._Tu
+
+    @property
+    def omega_d(self) -> float:
+        """Desired velocity at this tick [rad/s]."""
+        return self._om[self._i]
+
+    @property
+    def alpha_d(self) -> float:
+        """Desired acceleration at this tick [rad/s^2]."""
+        return self._al[self._i]
+
+    def reference(self, n: int = 0) -> Reference:
+        """The desired motion ``n`` whole ticks from now (negative: in the past).
+
+        Parameters
+        ----------
+        n : int
+            Offset in ticks of Tu: the reference at t + n Tu.
+
+        Returns
+        -------
+        Reference
+        """
+        i = self._i + n
+        if 0 <= i < len(self._th):
+            return Reference(self._th[i], self._om[i], self._al[i])
+        return self._far((self.k + n) * self._Tu)
+
+
+@dataclass(frozen=True, slots=True)
+class EstimatorRecord:
+    """What an ``estimate`` hook reports: the estimate after the call and why it (not) moved.
+
+    Attributes
+    ----------
+    J, D, U : float
+        Estimate of eq. 2's parameters [kg m^2], [N m s/rad], [N m].
+    kappa : float
+        Excitation measure, e.g. the smallest eigenvalue of the PE matrix (eq. 8) [-].
+    gate : bool
+        Whether the trajectory condition allowed an update (eq. 18).
+    updated : bool
+        Whether this call changed the estimate.
+    Fc : float or None
+        Estimated Coulomb torque [N m], when estimated.
+    """
+
+    J: float
+    D: float
+    U: float
+    kappa: float
+    gate: bool
+    updated: bool
+    Fc: float | None = None
+
+    @property
+    def estimates(self) -> dict[str, float]:
+        """{J, D, U[, Fc]}, as summary.json's ``estimates``."""
+        out = {"J": self.J, "D": self.D, "U": self.U}
+        if self.Fc is not None:
+            out["Fc"] = self.Fc
+        return out
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """What the scheduler needs of a controller (the hooks above are optional)."""
+
+    def reset(self, context: Context) -> None:
+        """Prepare for a run: design from ``context`` and clear all state."""
+
+    def update(self, obs: Observation) -> float:
+        """Torque command for this tick [N m]."""
+

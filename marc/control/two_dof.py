@@ -1,0 +1,161 @@
+"""The MARC controller of Fig. 3 (``kind: marc``): feedforward (PTC + MNC, Algorithm I or
+II) plus PID feedback on the nominal output, optionally adaptive (the RLS updates the
+feedforward's model, eq. 12).
+
+This module only wires the blocks: :mod:`marc.control.feedforward` (PTC + MNC),
+:mod:`marc.control.pid` (feedback) and :mod:`marc.control.adaptive` (RLS). It implements the
+public interface of :mod:`marc.control.interface`, like a user's controller.
+
+Beyond the paper (``friction: true``): the RLS also estimates the Coulomb torque Fc and the
+feedforward adds Fc tanh(theta_d'[k] / v_s), Fc tanh(theta_d'[k+2] / v_s) to the frame.
+"""
+
+from __future__ import annotations
+
+import math
+
+from marc.control.adaptive import AdaptiveEstimator
+from marc.control.feedforward import AlgorithmI, AlgorithmII, coulomb_feedforward
+from marc.control.interface import Context, EstimatorRecord, Observation
+from marc.control.pid import Pid
+from marc.control.rls import RlsConfig, TriangularRegressor
+
+__all__ = ["MarcController", "rls_config", "KAPPA_MIN_DEFAULT"]
+
+KAPPA_MIN_DEFAULT = {3: 0.0, 4: 1e-5}
+"""Default PE threshold by number of parameters: the paper's kappa > 0 (eq. 8) for J, D, U;
+for the friction extension's 4x4 PE matrix (median kappa near 2e-4 along the paper's
+trajectory, where the 3x3 one has 2e-3; measured) 1e-5, without which Fc drifts."""
+
+
+def rls_config(est, friction: bool = False) -> RlsConfig:
+    """RLS settings from a :class:`marc.scenario.EstimatorConfig`.
+
+    Parameters
+    ----------
+    est : marc.scenario.EstimatorConfig
+        The ``estimator`` block of a marc controller.
+    friction : bool
+        Add the fourth parameter Fc.
+
+    Returns
+    -------
+    RlsConfig
+    """
+    names = ("J", "D", "U", "Fc") if friction else ("J", "D", "U")
+    return RlsConfig(forgetting=est.forgetting,
+                     lambdas=tuple(getattr(est, f"lambda_{n}") for n in names),
+                     lam=est.lambda_scalar, p0=tuple(getattr(est, f"p0_{n}") for n in names),
+                     inflation=est.inflation,
+                     lower=tuple(getattr(est, f"{n}_min") for n in names),
+                     upper=tuple(getattr(est, f"{n}_max") for n in names),
+                     kappa_min=(est.kappa_min if est.kappa_min is not None
+                                else KAPPA_MIN_DEFAULT[len(names)]),
+                     window=est.pe_window, theta_min=est.theta_min,
+                     omega_min=est.omega_min, alpha_min=est.alpha_min)
+
+
+class MarcController:
+    """Two-degree-of-freedom MARC controller of Fig. 3.
+
+    Parameters
+    ----------
+    algorithm : {1, 2}
+        MNC algorithm (Table 1).
+    pole : float
+        PID: triple closed-loop pole at -pole [rad/s], placed on the nominal model.
+    derivative_tau : float
+        PID: derivative filter time constant [s].
+    mnc_second_sample : {1, 2}
+        Algorithm I: tick offset of theta_d in the second MNC entry (eq. 13 as printed: 2).
+    estimator : marc.scenario.EstimatorConfig, optional
+        RLS settings; adaptive when given.
+    friction : bool
+        Also estimate and feed forward the Coulomb torque (adaptive only).
+
+    Attributes
+    ----------
+    u_ff, u_fb : float
+        Feedforward and feedback parts of the last command [N m].
+    """
+
+    def __init__(self, algorithm: int = 1, pole: float = 10 * math.pi,
+                 derivative_tau: float = 1e-3, mnc_second_sample: int = 2,
+                 estimator=None, friction: bool = False) -> None:
+        if algorithm not in (1, 2):
+            raise ValueError(f"algorithm must be 1 or 2, not {algorithm!r}")
+        self.algorithm = algorithm
+        self.pole = pole
+        self.derivative_tau = derivative_tau
+        self.mnc_second_sample = mnc_second_sample
+        self.estimator_config = estimator
+        self.friction = friction and estimator is not None
+        self.u_ff = self.u_fb = 0.0
+        if estimator is None:
+            self.estimate = None         # no estimator hook: the scheduler skips the call
+
+    def reset(self, context: Context) -> None:
+        """Design from the context: PID, feedforward at the nominal (or initial) model, RLS."""
+        n = context.nominal
+        self.pid = Pid.from_poles(n.J, n.D, self.pole, context.Ty, self.derivative_tau,
+                                  context.torque_limit)
+        self._nr = round(context.Tr / context.Tu)
+        self.feedforward = (AlgorithmI(context.Tu, self.mnc_second_sample)
+                            if self.algorithm == 1 else AlgorithmII(context.Tu))
+        self.adaptive: AdaptiveEstimator | None = None
+        self.model = (n.J, n.D, n.U, 0.0)
+        est = self.estimator_config
+        if est is not None:
+            Ty = context.Ty
+            initial = (n.J, n.D, n.U, 0.0) if self.friction else (n.J, n.D, n.U)
+            regressor = TriangularRegressor(round(est.span / Ty), Ty,
+                                            est.friction_velocity if self.friction else 0.0,
+                                            max(1, round(2e-3 / Ty)))
+            max_step = None if est.max_rate is None else est.max_rate * context.T_rls
+            self.adaptive = AdaptiveEstimator(rls_config(est, self.friction), initial,
+                                              regressor, max_step)
+            self.model = self.adaptive.model
+            self.v_s = est.friction_velocity
+        self.feedforward.set_model(*self.model[:3])
+        self._y_held: float | None = None
+        self.u_ff = self.u_fb = 0.0
+
+    def _push_held(self, u: float) -> None:
+        """Hand the RLS the previous tick's sample with the torque applied after it."""
+        if self._y_held is not None:
+            self.adaptive.push(self._y_held, u)
+            self._y_held = None
+
+    def estimate(self, obs: Observation) -> EstimatorRecord:
+        """RLS step on the window ending at the previous tick; refresh the model (eq. 12)."""
+        adaptive = self.adaptive
+        self._push_held(obs.u)
+        ref = obs.reference(-adaptive.delay)                 # the regressor's centre
+        if adaptive.step(ref.theta_d, ref.omega_d, ref.alpha_d):
+            self.model = adaptive.model
+            self.feedforward.set_model(*self.model[:3])
+        return adaptive.record()
+
+    def frame(self, obs: Observation) -> None:
+        """Feedforward and nominal outputs of the frame starting now (eqs. 11-17)."""
+        nr = self._nr
+        ahead = obs.reference(nr)
+        theta_mid = obs.reference(1).theta_d if self.mnc_second_sample == 1 else 0.0
+        ff = self.feedforward
+        ff.frame(obs.theta_d, obs.omega_d, ahead.theta_d, ahead.omega_d, theta_mid)
+        if self.friction:
+            Fc, v_s = self.model[3], self.v_s
+            ff.u[0] += coulomb_feedforward(Fc, obs.omega_d, v_s)
+            ff.u[1] += coulomb_feedforward(Fc, ahead.omega_d, v_s)
+
+    def update(self, obs: Observation) -> float:
+        """Feedforward of this tick of the frame plus PID on y0 - y [N m]."""
+        j = obs.k % self._nr
+        u_ff = self.feedforward.u[j]
+        self.u_ff = u_ff
+        if obs.fresh:
+            self.u_fb = self.pid.update(self.feedforward.y0[j] - obs.y, u_ff)
+        if self.adaptive is not None:
+            self._push_held(obs.u)
+            self._y_held = obs.y
+        return u_ff + self.u_fb

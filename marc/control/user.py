@@ -1,0 +1,223 @@
+"""A user's own controller (``kind: python``): find, load and construct the class that a
+scenario's ``entry`` names.
+
+``entry`` is ``module:Class`` (an importable module) or ``path.py:Class`` (a file, relative
+to the scenario file). A file's source is read once, when the scenario loads, and carried
+with the scenario: a sweep worker (a local process or a Dask worker on another machine)
+runs exactly the code that was loaded, and a sweep's point identity changes when the file
+does. The module is executed under a private name, so two files may both be ``ctrl.py``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import sys
+import types
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+__all__ = ["UserEntry", "EntryError", "ParamsError", "resolve", "load_class", "construct"]
+
+MAX_SOURCE_BYTES = 1 << 20
+"""Largest controller file read [bytes]."""
+
+
+class EntryError(ValueError):
+    """An entry that cannot be loaded or constructed; the message names the cause."""
+
+
+class ParamsError(EntryError):
+    """The class rejected the scenario's ``params``."""
+
+
+@dataclass(frozen=True)
+class UserEntry:
+    """A resolved ``entry``: where the class lives and, for a file, its source.
+
+    Attributes
+    ----------
+    entry : str
+        As written in the scenario.
+    cls : str
+        Class name (dotted for a nested class).
+    module : str
+        Importable module name ("" for a file).
+    path : str
+        Absolute path of the file ("" for a module).
+    source : str
+        The file's text at load ("" for a module).
+    digest : str
+        SHA-256 of ``source`` ("" for a module).
+    """
+
+    entry: str
+    cls: str
+    module: str = ""
+    path: str = ""
+    source: str = ""
+    digest: str = ""
+
+
+def resolve(entry: Any, base: Path | None) -> UserEntry:
+    """Parse ``entry`` and read a file entry's source.
+
+    Parameters
+    ----------
+    entry : str
+        ``module:Class`` or ``path.py:Class``.
+    base : Path, optional
+        Folder a relative path is relative to (the scenario file's); the current folder
+        when None.
+
+    Returns
+    -------
+    UserEntry
+
+    Raises
+    ------
+    EntryError
+        If the entry is malformed or the file cannot be read.
+    """
+    if not isinstance(entry, str) or ":" not in entry:
+        raise EntryError(f"{entry!r} is not module:Class or path.py:Class")
+    where, _, cls = entry.rpartition(":")
+    if not where or not cls or not all(part.isidentifier() for part in cls.split(".")):
+        raise EntryError(f"{entry!r} is not module:Class or path.py:Class")
+    if not (where.endswith(".py") or "/" in where or "\\" in where):
+        if not all(part.isidentifier() for part in where.split(".")):
+            raise EntryError(f"{where!r} is neither a module name nor a path ending in .py")
+        return UserEntry(entry=entry, cls=cls, module=where)
+    path = Path(where).expanduser()
+    if not path.is_absolute():
+        path = (base if base is not None else Path.cwd()) / path
+    path = Path(path.resolve())
+    try:
+        with open(path, "rb") as f:
+            raw = f.read(MAX_SOURCE_BYTES + 1)
+    except OSError as exc:
+        raise EntryError(f"{path}: cannot read ({exc.strerror})") from None
+    if len(raw) > MAX_SOURCE_BYTES:
+        raise EntryError(f"{path}: larger than {MAX_SOURCE_BYTES >> 20} MiB")
+    try:
+        source = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise EntryError(f"{path}: byte {exc.start} is not UTF-8 text") from None
+    return UserEntry(entry=entry, cls=cls, path=str(path), source=source,
+                     digest=hashlib.sha256(raw).hexdigest())
+
+
+_MODULES: dict[str, types.ModuleType] = {}
+"""Modules executed from file entries, by digest and path (each runs once per process)."""
+
+
+def _file_module(e: UserEntry) -> types.ModuleType:
+    key = f"{e.digest}:{e.path}"
+    if key in _MODULES:
+        return _MODULES[key]
+    name = f"marc_user_{Path(e.path).stem}_{e.digest[:12]}"
+    if not name.isidentifier():
+        name = f"marc_user_{e.digest[:16]}"
+    module = types.ModuleType(name)
+    module.__file__ = e.path
+    sys.modules[name] = module                      # dataclasses and pickle look it up
+    folder = str(Path(e.path).parent)
+    sys.path.insert(0, folder)                      # so it can import its neighbours
+    try:
+        exec(compile(e.source, e.path, "exec"), module.__dict__)
+    except BaseException as exc:
+        del sys.modules[name]
+        if isinstance(exc, (KeyboardInterrupt, SystemExit)):
+            raise
+        line = f" (line {exc.lineno})" if isinstance(exc, SyntaxError) else _line(exc, e.path)
+        raise EntryError(f"{e.path}: running it raised {type(exc).__name__}: {exc}{line}") from None
+    finally:
+        if folder in sys.path:
+            sys.path.remove(folder)
+    _MODULES[key] = module
+    return module
+
+
+def _line(exc: BaseException, path: str) -> str:
+    """`` (line N)`` of the deepest frame of ``exc`` in ``path``, or ""."""
+    tb, line = exc.__traceback__, 0
+    while tb is not None:
+        if tb.tb_frame.f_code.co_filename == path:
+            line = tb.tb_lineno
+        tb = tb.tb_next
+    return f" (line {line})" if line else ""
+
+
+def load_class(e: UserEntry) -> type:
+    """The class an entry names.
+
+    Parameters
+    ----------
+    e : UserEntry
+        A resolved entry.
+
+    Returns
+    -------
+    type
+
+    Raises
+    ------
+    EntryError
+        If the module cannot be imported or run, or has no such class.
+    """
+    if e.module:
+        try:
+            module = importlib.import_module(e.module)
+        except ImportError as exc:
+            raise EntryError(f"cannot import {e.module!r} ({exc})") from None
+        except Exception as exc:                    # noqa: BLE001 - the user's code failed
+            raise EntryError(f"importing {e.module!r} raised {type(exc).__name__}: {exc}") from None
+        where = e.module
+    else:
+        module = _file_module(e)
+        where = Path(e.path).name
+    obj: Any = module
+    for part in e.cls.split("."):
+        if not hasattr(obj, part):
+            classes = sorted(n for n, v in vars(module).items()
+                             if isinstance(v, type) and getattr(v, "__module__", "") == module.__name__)
+            raise EntryError(f"{where} has no class {e.cls!r} (it defines "
+                             f"{', '.join(classes) or 'no classes'})")
+        obj = getattr(obj, part)
+    if not isinstance(obj, type):
+        raise EntryError(f"{where}:{e.cls} is a {type(obj).__name__}, not a class")
+    for method in ("reset", "update"):
+        if not callable(getattr(obj, method, None)):
+            raise EntryError(f"{where}:{e.cls} has no {method}() method (a controller needs "
+                             f"reset(context) and update(obs))")
+    return obj
+
+
+def construct(e: UserEntry, params: dict[str, Any]) -> Any:
+    """``Class(**params)``.
+
+    Parameters
+    ----------
+    e : UserEntry
+        A resolved entry.
+    params : dict
+        Keyword arguments from the scenario.
+
+    Returns
+    -------
+    object
+        The controller.
+
+    Raises
+    ------
+    EntryError
+        If the class cannot be loaded; the constructor's own exception is re-raised as
+        :class:`ParamsError`.
+    """
+    cls = load_class(e)
+    try:
+        return cls(**params)
+    except Exception as exc:                        # noqa: BLE001 - the user's code failed
+        raise ParamsError(f"{e.cls}(**params) raised {type(exc).__name__}: {exc}") from None
+
