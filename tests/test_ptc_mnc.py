@@ -11,8 +11,6 @@ from scipy.linalg import expm
 from conftest import make_scenario, simulate_scenario
 from marc.control.ptc import LiftedPtc, linear_part, zoh
 from marc.plant import IdealPlant
-from marc.scheduler import simulate
-from marc.trajectory import SCurve
 
 
 def _zoh_reference(A, B, T):

@@ -10,6 +10,8 @@ import sys
 import pytest
 
 from conftest import REPO, SCENARIOS
+from marc.log import ESTIMATOR_GROUPS, GROUPS, read_log
+from marc.scenario import load
 
 # Every scenario's summary as v0.2.0 (commit 6a1d1a5) wrote it, before issue 12's refactor:
 # `marc check scenarios/*.yaml --out DIR`, each summary.json without its wall times.
@@ -36,8 +38,6 @@ def assert_same_numbers(before, after, where: str = "") -> None:
         assert abs(after - before) <= 1e-12 * abs(before) + 1e-15, f"{where}: {before!r} -> {after!r}"
     else:
         assert after == before, f"{where}: {before!r} -> {after!r}"
-from marc.log import ESTIMATOR_GROUPS, GROUPS, read_log
-from marc.scenario import load
 
 
 def test_there_are_scenarios():
