@@ -30,7 +30,7 @@ from typing import Any, Sequence
 import mujoco
 import numpy as np
 
-from marc.control import build_controller
+from marc.control import build_controller, context_for
 from marc.log import McapLog
 from marc.plant import BenchPlant, IdealPlant, PlantError
 from marc.scenario import Scenario, from_dict
@@ -79,12 +79,12 @@ def loop_cost(scenario: Scenario, plant, ticks: int, repeat: int,
     trajectory = SCurve.from_config(scenario.trajectory)
     best = float("inf")
     for i in range(repeat):
-        controller = build_controller(scenario.controllers[0], scenario.nominal,
-                                      scenario.timing, plant.u_max)
+        controller = build_controller(scenario.controllers[0])
         log = McapLog(log_dir / f"bench{i}.mcap", scenario.timing.Tu) if log_dir else None
         try:
             stats = simulate(plant, controller, trajectory, scenario.timing, ticks,
-                             sinks=(log,) if log else ())
+                             sinks=(log,) if log else (),
+                             context=context_for(scenario, plant.u_max))
         finally:
             if log:
                 log.close()
@@ -195,15 +195,15 @@ def long_run(duration: float, out_dir: Path) -> dict[str, Any]:
     import resource
     scenario = from_dict({**LONG_RUN, "duration": duration})
     plant = BenchPlant(scenario.plant, scenario.timing.Tu, scenario.seed)
-    controller = build_controller(scenario.controllers[0], scenario.nominal, scenario.timing,
-                                  plant.u_max)
-    rls, estimate = controller.rls, controller.estimate
-    cfg = rls.cfg
+    controller = build_controller(scenario.controllers[0])
+    estimate = controller.estimate
     watch = {"min_eig": float("inf"), "max_eig": 0.0, "symmetric": True, "in_bounds": True,
              "updates": 0, "calls": 0}
 
-    def watched(*args) -> None:
-        estimate(*args)
+    def watched(obs):
+        record = estimate(obs)
+        rls = controller.adaptive.rls                # built by reset(context)
+        cfg = rls.cfg
         P = np.array(rls.P)
         eig = np.linalg.eigvalsh(0.5 * (P + P.T))
         watch["min_eig"] = min(watch["min_eig"], float(eig[0]))
@@ -213,14 +213,16 @@ def long_run(duration: float, out_dir: Path) -> dict[str, Any]:
                                   zip(rls.estimate, cfg.lower, cfg.upper))
         watch["updates"] += rls.updated
         watch["calls"] += 1
+        return record
 
     controller.estimate = watched
     with McapLog(out_dir / "run.mcap", scenario.timing.Tu) as log:
         stats = simulate(plant, controller, SCurve.from_config(scenario.trajectory),
-                         scenario.timing, scenario.n_ticks, sinks=(log,), record_substeps=True)
+                         scenario.timing, scenario.n_ticks, sinks=(log,), record_substeps=True,
+                         context=context_for(scenario, plant.u_max))
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     return {"duration_s": duration, "wall_s": stats.wall_s, "peak_rss_mib": peak,
-            "rmsd": stats.rmsd, **watch, "estimates": dict(zip("JDU", rls.estimate)),
+            "rmsd": stats.rmsd, **watch, "estimates": dict(zip("JDU", controller.adaptive.rls.estimate)),
             "log_mib": (out_dir / "run.mcap").stat().st_size / 2**20}
 
 

@@ -67,7 +67,7 @@ class ControllerError(RuntimeError):
     names the time, the tick, the hook and the cause."""
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class EstimatorEvent:
     """One estimator call: when, and what the controller's ``estimate`` hook reported.
 

@@ -38,12 +38,16 @@ class AdaptiveEstimator:
     delay : int
         Ticks between the newest sample and the regressor's centre: the desired state
         :meth:`step` needs is that many ticks old.
+    push : callable
+        ``push(y, u)``: one tick's encoder sample and the torque applied after it [rad],
+        [N m].
     """
 
     def __init__(self, cfg: RlsConfig, initial: tuple[float, ...], regressor: TriangularRegressor,
                  max_step: float | None = None) -> None:
         self.rls = ConditionalRls(cfg, initial)
         self.regressor = regressor
+        self.push = regressor.push
         self.friction = self.rls.n == 4
         self.delay = regressor.M + 1
         self._max_delta = None
@@ -58,10 +62,6 @@ class AdaptiveEstimator:
         self.regressor.reset()
         est = self.rls.estimate                                     # the initial estimate
         self.model = (est[0], est[1], est[2], est[3] if self.friction else 0.0)
-
-    def push(self, y: float, u: float) -> None:
-        """Take one tick's encoder sample and the torque applied after it [rad], [N m]."""
-        self.regressor.push(y, u)
 
     def step(self, theta_d: float, omega_d: float, alpha_d: float) -> bool:
         """One estimator call: RLS on the window ending at the newest sample (eqs. 4-8, 18).

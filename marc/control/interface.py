@@ -109,6 +109,9 @@ class Reference(NamedTuple):
     alpha_d: float
 
 
+_new = tuple.__new__               # a NamedTuple without its Python-level __new__ (2x faster)
+
+
 class Observation:
     """What a controller sees at tick k; the scheduler reuses one object for every tick.
 
@@ -167,11 +170,11 @@ class Observation:
         """
         i = self._i + n
         if 0 <= i < len(self._th):
-            return Reference(self._th[i], self._om[i], self._al[i])
+            return _new(Reference, (self._th[i], self._om[i], self._al[i]))
         return self._far((self.k + n) * self._Tu)
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class EstimatorRecord:
     """What an ``estimate`` hook reports: the estimate after the call and why it (not) moved.
 

@@ -117,19 +117,19 @@ class MarcController:
             self.model = self.adaptive.model
             self.v_s = est.friction_velocity
         self.feedforward.set_model(*self.model[:3])
+        self._uff, self._y0 = self.feedforward.u, self.feedforward.y0   # updated in place
+        # The RLS gets each tick's sample with the torque applied after it, which the
+        # scheduler reports at the next tick (obs.u): the sample waits in _y_held until then.
+        self._push = self.adaptive.push if self.adaptive is not None else None
         self._y_held: float | None = None
         self.u_ff = self.u_fb = 0.0
-
-    def _push_held(self, u: float) -> None:
-        """Hand the RLS the previous tick's sample with the torque applied after it."""
-        if self._y_held is not None:
-            self.adaptive.push(self._y_held, u)
-            self._y_held = None
 
     def estimate(self, obs: Observation) -> EstimatorRecord:
         """RLS step on the window ending at the previous tick; refresh the model (eq. 12)."""
         adaptive = self.adaptive
-        self._push_held(obs.u)
+        if self._y_held is not None:
+            self._push(self._y_held, obs.u)
+            self._y_held = None
         ref = obs.reference(-adaptive.delay)                 # the regressor's centre
         if adaptive.step(ref.theta_d, ref.omega_d, ref.alpha_d):
             self.model = adaptive.model
@@ -151,11 +151,13 @@ class MarcController:
     def update(self, obs: Observation) -> float:
         """Feedforward of this tick of the frame plus PID on y0 - y [N m]."""
         j = obs.k % self._nr
-        u_ff = self.feedforward.u[j]
+        u_ff = self._uff[j]
         self.u_ff = u_ff
         if obs.fresh:
-            self.u_fb = self.pid.update(self.feedforward.y0[j] - obs.y, u_ff)
-        if self.adaptive is not None:
-            self._push_held(obs.u)
+            self.u_fb = self.pid.update(self._y0[j] - obs.y, u_ff)
+        push = self._push
+        if push is not None:
+            if self._y_held is not None:
+                push(self._y_held, obs.u)
             self._y_held = obs.y
         return u_ff + self.u_fb
