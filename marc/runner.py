@@ -33,7 +33,7 @@ import time
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any, Callable, Iterator
 
 from marc.control import build_controller, context_for
 from marc.control.user import EntryError
@@ -41,6 +41,7 @@ from marc.log import McapLog
 from marc.metrics import CouplingLoad, EstimatorTrace, ReversalWindows
 from marc.plant import PlantError, make_plant
 from marc.scenario import Scenario, ScenarioError
+from marc.summary import ControllerSummary, FailedController, RunSummary
 from marc.scheduler import Chunk, ControllerError, Divergence, simulate
 from marc.trajectory import SCurve
 
@@ -375,7 +376,7 @@ def run(scenario: Scenario, out_dir: str | Path | None = None,
     coupling = CouplingLoad()
     sinks = (windows, trace, coupling) + ((log,) if log else ()) + tuple(extra_sinks)
     settle_tick = round(trajectory.period / scenario.timing.Tu)      # after the first period
-    results: dict[str, Any] = {}
+    results: dict[str, ControllerSummary | FailedController] = {}
     context = context_for(scenario, plant.u_max)
     try:
         for cfg in scenario.controllers:
@@ -386,45 +387,40 @@ def run(scenario: Scenario, out_dir: str | Path | None = None,
                                  record_substeps=scenario.analysis.record_substeps,
                                  settle_tick=settle_tick)
             except (Divergence, ControllerError, PlantError, EntryError) as exc:
-                results[cfg.name] = {"error": str(exc)}
+                results[cfg.name] = FailedController(error=str(exc))
                 continue
             inter = stats.intersample_max_abs_error
             settled = stats.settled_rmsd
-            results[cfg.name] = {"rmsd": stats.rmsd,
-                                 "settled_rmsd": None if math.isnan(settled) else settled,
-                                 "max_abs_error": stats.max_abs_error,
-                                 "intersample_max_abs_error": None if math.isnan(inter) else inter,
-                                 **windows.summary(cfg.name),
-                                 **coupling.summary(cfg.name),
-                                 "saturation_share": stats.saturated_ticks / max(stats.ticks, 1),
-                                 **trace.summary(cfg.name, scenario.duration),
-                                 **_estimate_summary(trace.estimates(cfg.name), plant.params),
-                                 "wall_s": stats.wall_s, "ticks": stats.ticks}
+            results[cfg.name] = ControllerSummary(
+                rmsd=stats.rmsd, settled_rmsd=None if math.isnan(settled) else settled,
+                max_abs_error=stats.max_abs_error,
+                intersample_max_abs_error=None if math.isnan(inter) else inter,
+                **windows.summary(cfg.name), **coupling.summary(cfg.name),
+                saturation_share=stats.saturated_ticks / max(stats.ticks, 1),
+                **trace.summary(cfg.name, scenario.duration),
+                **_estimate_summary(trace.estimates(cfg.name), plant.params),
+                wall_s=stats.wall_s, ticks=stats.ticks)
     finally:
         if log is not None:
             log.close()
     pids = [c.name for c in scenario.controllers if c.kind == "pid"]
-    summary = {
-        "scenario": scenario.name,
-        "plant": plant.kind,
-        "ticks": n_ticks,
-        "wall_s": sum(r.get("wall_s", 0.0) for r in results.values()),
-        "duration": scenario.duration,
-        "seed": scenario.seed,
-        "plant_params": dataclasses.asdict(plant.params),     # at the end (after a load change)
-        "coupling_frequency_hz": plant.coupling_frequency,
-        "settle_time": settle_tick * scenario.timing.Tu,
-        "baseline": pids[0] if pids else scenario.controllers[0].name,
-        "reversals": reversals.tolist(),
-        "controllers": results,
-    }
+    summary = RunSummary(
+        scenario=scenario.name, plant=plant.kind, ticks=n_ticks,
+        wall_s=sum(getattr(r, "wall_s", 0.0) for r in results.values()),
+        duration=scenario.duration, seed=scenario.seed,
+        plant_params=dataclasses.asdict(plant.params),     # at the end (after a load change)
+        coupling_frequency_hz=plant.coupling_frequency,
+        settle_time=settle_tick * scenario.timing.Tu,
+        baseline=pids[0] if pids else scenario.controllers[0].name,
+        reversals=reversals.tolist(), controllers=results).to_json()
     if out is not None:
         write_json_atomic(out / "summary.json", summary)
     return summary
 
 
 def run_study(scenario: Scenario, out_dir: str | Path | None = None,
-              plant_kind: str | None = None, progress: bool = False) -> dict[str, Any]:
+              plant_kind: str | None = None, progress: bool = False,
+              sinks_for: Callable[[str], tuple] | None = None) -> dict[str, Any]:
     """Run a scenario, or each of its variants in turn, into a staged run folder.
 
     Parameters
@@ -439,6 +435,9 @@ def run_study(scenario: Scenario, out_dir: str | Path | None = None,
         Replaces ``plant.kind`` (of every variant).
     progress : bool
         Show a progress bar over the ticks on stderr.
+    sinks_for : callable, optional
+        ``sinks_for(variant)`` -> more sinks for that variant's run (``""`` without
+        variants), e.g. a recorder of the time series.
 
     Returns
     -------
@@ -459,22 +458,24 @@ def run_study(scenario: Scenario, out_dir: str | Path | None = None,
             raise PlantError(f"variants[{i}] ({v.name}): {exc}") from None
     bar = Progress(estimate(scenario).ticks) if progress else None
     sinks = (bar,) if bar is not None else ()
+    more = sinks_for or (lambda variant: ())
     try:
         if out_dir is None:
-            return _study(scenario, None, plant_kind, sinks)
+            return _study(scenario, None, plant_kind, sinks, more)
         with staged(out_dir) as stage:
-            return _study(scenario, stage, plant_kind, sinks)
+            return _study(scenario, stage, plant_kind, sinks, more)
     finally:
         if bar is not None:
             bar.close()
 
 
 def _study(scenario: Scenario, out: Path | None, plant_kind: str | None,
-           sinks: tuple) -> dict[str, Any]:
+           sinks: tuple, more: Callable[[str], tuple]) -> dict[str, Any]:
     if not scenario.variants:
-        return run(with_plant(scenario, plant_kind), out, extra_sinks=sinks)
+        return run(with_plant(scenario, plant_kind), out, extra_sinks=sinks + more(""))
     variants = {v.name: run(with_plant(v.scenario, plant_kind),
-                            out / v.name if out is not None else None, extra_sinks=sinks)
+                            out / v.name if out is not None else None,
+                            extra_sinks=sinks + more(v.name))
                 for v in scenario.variants}
     summary = {"scenario": scenario.name, "variants": variants}
     if out is not None:

@@ -309,7 +309,7 @@ def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, 
         controller.reset(context)
     except Exception as exc:
         text = " ".join(str(exc).split())[:200]
-        raise ControllerError(f"t = 0 s (tick 0): reset() raised {type(exc).__name__}"
+        raise ControllerError(f"t = 0.0000 s (tick 0): reset() raised {type(exc).__name__}"
                               + (f": {text}" if text else "")) from None
     u_max = context.torque_limit
     update = controller.update

@@ -130,8 +130,11 @@ def _file_module(e: UserEntry) -> types.ModuleType:
         del sys.modules[name]
         if isinstance(exc, (KeyboardInterrupt, SystemExit)):
             raise
-        line = f" (line {exc.lineno})" if isinstance(exc, SyntaxError) else _line(exc, e.path)
-        raise EntryError(f"{e.path}: running it raised {type(exc).__name__}: {exc}{line}") from None
+        if isinstance(exc, SyntaxError):
+            text = f"{exc.msg} (line {exc.lineno})"
+        else:
+            text = f"{' '.join(str(exc).split())}{_line(exc, e.path)}"
+        raise EntryError(f"{e.path}: running it raised {type(exc).__name__}: {text}") from None
     finally:
         if folder in sys.path:
             sys.path.remove(folder)
