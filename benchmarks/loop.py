@@ -1,7 +1,8 @@
 """Benchmark: cost per control tick of the closed loop as a ratio to a bare ``mj_step`` loop.
 
-``python -m marc.bench [--ticks N] [--repeat R]`` runs, in one process and on the same
-compiled model with the same substeps:
+``python benchmarks/loop.py [--ticks N] [--repeat R]`` (a script beside the package: it
+times the ``marc`` that is installed) runs, in one process and on the same compiled model
+with the same substeps:
 
 * **bare**: ``mujoco.mj_step(model, data, substeps)`` in a Python loop, constant control;
 * **loop**: :func:`marc.scheduler.simulate` with the controller against the bench, without
@@ -237,7 +238,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     int
         0.
     """
-    parser = argparse.ArgumentParser(prog="python -m marc.bench",
+    parser = argparse.ArgumentParser(prog="python benchmarks/loop.py",
                                      description=__doc__.split("\n")[0])
     parser.add_argument("--ticks", type=int, default=10000,
                         help="ticks per timed run (10000 = 4 s simulated)")
@@ -264,7 +265,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     if args.long is not None:
         for duration in args.long or [60.0, 600.0]:
-            out = subprocess.run([sys.executable, "-m", "marc.bench", "--long-child",
+            out = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--long-child",
                                   str(duration)], capture_output=True, text=True, check=True)
             r = json.loads(out.stdout.strip().splitlines()[-1])
             print(f"{duration:g} s simulated: {r['wall_s']:.1f} s wall, peak RSS "

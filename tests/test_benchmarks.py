@@ -1,0 +1,40 @@
+"""The timing benchmark beside the package, ``benchmarks/loop.py``, runs as a script against
+the installed marc, from any folder. Its timings are not checked here (they are measured,
+docs/performance.md); only that it runs and prints its table."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+from conftest import REPO
+
+LOOP = REPO / "benchmarks" / "loop.py"
+
+
+def _loop(*args: str, cwd) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, str(LOOP), *args], capture_output=True, text=True,
+                          cwd=cwd, timeout=300)
+
+
+def test_the_loop_benchmark_prints_a_row_per_controller_and_substeps(tmp_path):
+    r = _loop("--ticks", "20", "--repeat", "1", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[0].startswith("cost per control tick, best of 1 runs of 20 ticks (Tu = 0.4 ms")
+    assert lines[1].split() == ["controller", "substeps", "bare", "loop", "ratio", "target",
+                                "+MCAP", "ratio", "ideal"]
+    names = ["PID", "I", "II", "I-adaptive", "II-adaptive"]
+    assert [line.split()[:2] for line in lines[2:]] == [[n, s] for s in ("4", "1") for n in names]
+
+
+def test_the_long_run_starts_the_script_again_in_a_fresh_process(tmp_path):
+    r = _loop("--long", "0.1", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.startswith("0.1 s simulated: ") and "symmetric True" in r.stdout
+
+
+def test_the_loop_benchmark_rejects_zero_ticks(tmp_path):
+    r = _loop("--ticks", "0", cwd=tmp_path)
+    assert r.returncode == 2
+    assert r.stderr == "marc: error: --ticks 0 and --repeat 5 must be at least 1\n"
