@@ -258,14 +258,13 @@ def plot_budget(result: dict[str, Any], out: Path) -> list[Path]:
     list of Path
         The files written.
     """
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     import numpy as np
+    from matplotlib.figure import Figure
 
     cases = list(result["cases"])
     cs = result["controllers"]
-    fig, axes = plt.subplots(1, 2, figsize=(7.0, 3.6), sharey=True, constrained_layout=True)
+    fig = Figure(figsize=(7.0, 3.6), layout="constrained")
+    axes = fig.subplots(1, 2, sharey=True)
     y = np.arange(len(cases))
     h = 0.8 / len(cs)
     for ax, metric, label in ((axes[0], "rmsd", "RMSD [mrad]"),
@@ -286,7 +285,6 @@ def plot_budget(result: dict[str, Any], out: Path) -> list[Path]:
     paths = [out / "budget.png", out / "budget.svg"]
     for p in paths:
         fig.savefig(p, dpi=150)
-    plt.close(fig)
     return paths
 
 

@@ -1,4 +1,4 @@
-"""Figures of a run (matplotlib, Agg backend, PNG): the ones a person looks at first.
+"""Figures of a run (PNG): the ones a person looks at first.
 
 * ``errors.png``: tracking error theta_d - theta1 of every controller vs time, reversals
   marked (paper Figs. 7, 9, 10);
@@ -10,6 +10,10 @@
 Plotting only reads ``summary.json`` and the MCAP log; it never changes them. The log is
 streamed and each series decimated (:mod:`marc.decimate`): a 600 s run plots in bounded
 memory. On long runs the shaded spans of ``pe.png`` are drawn at bucket resolution.
+
+The figures are :class:`matplotlib.figure.Figure` objects saved directly, without pyplot:
+importing or using this module selects no backend, opens no window and leaves the
+program's own matplotlib backend alone.
 """
 
 from __future__ import annotations
@@ -17,14 +21,11 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
-import numpy as np  # noqa: E402
-
-from marc.decimate import MinMaxDecimator  # noqa: E402
-from marc.log import LogReader, RunFileError, read_summary  # noqa: E402
+from marc.decimate import MinMaxDecimator
+from marc.log import LogReader, RunFileError, read_summary
 
 __all__ = ["plot_run", "read_series", "plot_compare", "plot_study", "plot_sweep", "BUCKETS"]
 
@@ -47,10 +48,9 @@ def _reversals(summary: dict[str, Any], t_end: float) -> list[float]:
     return [t for t in summary.get("reversals", []) if t < t_end]
 
 
-def _save(fig, path: Path) -> Path:
+def _save(fig: Figure, path: Path) -> Path:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
 
 
@@ -64,7 +64,8 @@ def _label(summary: dict, name: str) -> str:
 
 
 def _errors(summary: dict, series: Series, out: Path) -> Path:
-    fig, ax = plt.subplots(figsize=(9, 4.5))
+    fig = Figure(figsize=(9, 4.5))
+    ax = fig.subplots()
     t_end = 0.0
     for name in summary["controllers"]:
         if "error" in series.get(name, {}):
@@ -86,7 +87,8 @@ def _estimates(summary: dict, series: Series, out: Path) -> Path | None:
     if not adaptive:
         return None
     names = [p for p in ("J", "D", "U", "Fc") if any(p in series[n] for n in adaptive)]
-    fig, axes = plt.subplots(len(names), 1, figsize=(9, 2.2 * len(names) + 0.6), sharex=True)
+    fig = Figure(figsize=(9, 2.2 * len(names) + 0.6))
+    axes = fig.subplots(len(names), 1, sharex=True)
     truth = summary["plant_params"]
     for ax, p in zip(np.atleast_1d(axes), names):
         for n in adaptive:
@@ -108,7 +110,8 @@ def _pe(summary: dict, series: Series, out: Path) -> Path | None:
     if not adaptive:
         return None
     a = series[adaptive[0]]
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
+    fig = Figure(figsize=(9, 5))
+    ax1, ax2 = fig.subplots(2, 1, sharex=True)
     t, theta_d = a["theta_d"]
     ax1.plot(t, np.degrees(theta_d), color="C0", label="θd")
     ax1.set_ylabel("desired angle θd [deg]")
@@ -251,7 +254,8 @@ def plot_study(summary: dict[str, Any], out: Path) -> Path:
     variants = list(summary["variants"])
     runs = summary["variants"]
     controllers = list(next(iter(runs.values()))["controllers"])
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    fig = Figure(figsize=(11, 4.2))
+    ax1, ax2 = fig.subplots(1, 2)
     x = np.arange(len(variants))
     for n in controllers:
         peaks = [runs[v]["controllers"][n].get("reversal_peak") for v in variants]
@@ -291,8 +295,8 @@ def plot_compare(bench: dict, ideal: dict, bench_log: dict, ideal_log: dict, out
     Path
     """
     names = [n for n in bench["controllers"] if n in bench_log and n in ideal_log]
-    fig, axes = plt.subplots(len(names), 1, figsize=(9, 2.3 * len(names) + 0.6), sharex=True,
-                             squeeze=False)
+    fig = Figure(figsize=(9, 2.3 * len(names) + 0.6))
+    axes = fig.subplots(len(names), 1, sharex=True, squeeze=False)
     for ax, n in zip(axes[:, 0], names):
         b, i = bench_log[n], ideal_log[n]
         m = min(len(b["t"]), len(i["t"]))
@@ -326,8 +330,8 @@ def plot_sweep(sweep, rows: list[dict[str, Any]], path: Path) -> Path:
     """
     axes = sweep.axis_names + (["seed"] if len(sweep.seeds) > 1 else [])
     metric = sweep.metric
-    fig, subplots = plt.subplots(1, max(1, len(axes)), figsize=(4.2 * max(1, len(axes)), 3.8),
-                                 squeeze=False)
+    fig = Figure(figsize=(4.2 * max(1, len(axes)), 3.8))
+    subplots = fig.subplots(1, max(1, len(axes)), squeeze=False)
     for ax, key in zip(subplots[0], axes or ["point"]):
         values = [r.get(key) for r in rows] if key != "point" else [0.0]
         numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
