@@ -99,6 +99,36 @@ def format_table(summary: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+_SET_HELP = ("override a scenario key by its dotted path, value parsed as YAML, e.g. --set "
+            "plant.coulomb=0.02 --set duration=2 --set controllers.PID.pole=40 (repeatable)")
+
+
+def _scenario_options(p: argparse.ArgumentParser, *, plant: bool, what: str,
+                      set_help: str = _SET_HELP) -> None:
+    """Add the options of a command that loads a scenario: ``--plant``, ``--force``, ``--set``.
+
+    They are the same options wherever they appear (one definition, one destination each).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The command's parser; the options come after its own, as its help lists them.
+    plant : bool
+        Whether the command takes ``--plant`` (``compare`` runs both plants).
+    what : str
+        What ``--force`` starts, for its help ("run", "comparison").
+    set_help : str
+        Help of ``--set``.
+    """
+    if plant:
+        p.add_argument("--plant", choices=("bench", "ideal"),
+                       help="override plant.kind: the MuJoCo bench or the ideal model of eq. 2")
+    p.add_argument("--force", action="store_true",
+                   help=f"start even a {what} estimated beyond 1e8 ticks or 10 GB of log")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help=set_help)
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="marc",
@@ -114,18 +144,7 @@ def _parser() -> argparse.ArgumentParser:
                "Units are SI (rad, s, N m); scenario keys: marc schema.\n"
                "Exit status: 0 fine, 1 a run failed or an expectation missed, 2 bad input.")
     parser.add_argument("--version", action="version", version=f"marc {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-
-    def scenario_options(p: argparse.ArgumentParser) -> None:
-        p.add_argument("--plant", choices=("bench", "ideal"),
-                       help="override plant.kind: the MuJoCo bench or the ideal model of eq. 2")
-        p.add_argument("--force", action="store_true",
-                       help="start even a run estimated beyond 1e8 ticks or 10 GB of log")
-        p.add_argument("--set", dest="overrides", action="append", default=[],
-                       metavar="KEY=VALUE",
-                       help="override a scenario key by its dotted path, value parsed as YAML, "
-                            "e.g. --set plant.coulomb=0.02 --set duration=2 "
-                            "--set controllers.PID.pole=40 (repeatable)")
+    sub = parser.add_subparsers(required=True, metavar="COMMAND")
 
     p_run = sub.add_parser("run", help="run every controller of a scenario, print the table, "
                                        "write summary.json and run.mcap",
@@ -141,7 +160,8 @@ def _parser() -> argparse.ArgumentParser:
     p_run.add_argument("--view", action="store_true",
                        help="show the run in meshcat while it computes (URL printed), then "
                             "replay it; in a terminal it serves until Ctrl-C")
-    scenario_options(p_run)
+    _scenario_options(p_run, plant=True, what="run")
+    p_run.set_defaults(func=_cmd_run)
 
     p_cmp = sub.add_parser("compare", help="run every controller on the bench and on the ideal "
                                            "model, side by side",
@@ -156,10 +176,9 @@ def _parser() -> argparse.ArgumentParser:
     p_cmp.add_argument("scenario", type=Path, help="scenario YAML file (without variants)")
     p_cmp.add_argument("--out", type=Path, metavar="DIR",
                        help="output folder (default: runs/<scenario name>-compare/)")
-    p_cmp.add_argument("--force", action="store_true",
-                       help="start even a comparison estimated beyond 1e8 ticks or 10 GB of log")
-    p_cmp.add_argument("--set", dest="overrides", action="append", default=[],
-                       metavar="KEY=VALUE", help="override a scenario key (as for run)")
+    _scenario_options(p_cmp, plant=False, what="comparison",
+                      set_help="override a scenario key (as for run)")
+    p_cmp.set_defaults(func=_cmd_compare)
 
     p_view = sub.add_parser("view", help="replay a run in meshcat, or write it as one HTML file",
                             description="Open a meshcat scene (URL printed; the server listens "
@@ -181,6 +200,7 @@ def _parser() -> argparse.ArgumentParser:
     p_view.add_argument("--host", choices=LOOPBACK, default=LOOPBACK[0],
                         help="loopback address the meshcat server listens on (default "
                              f"{LOOPBACK[0]}; nothing else is offered)")
+    p_view.set_defaults(func=_cmd_view)
 
     p_sweep = sub.add_parser("sweep", help="run a parameter sweep on every core or on Dask",
                              description="Run every point of SWEEP.yaml (grid axes, random "
@@ -204,12 +224,14 @@ def _parser() -> argparse.ArgumentParser:
                               "tcp://10.0.0.5:8786; exit 1 if it does not answer within "
                               "10 s), or 'local' for a LocalCluster of --workers processes "
                               "(needs marc[dask])")
+    p_sweep.set_defaults(func=_cmd_sweep)
 
     p_plot = sub.add_parser("plot", help="write the figures of a run folder",
                             description="Write errors.png, estimates.png and pe.png (and "
                                         "study.png for scenarios with variants) into RUN_DIR.")
     p_plot.add_argument("run_dir", type=Path, metavar="RUN_DIR",
                         help="folder written by marc run (summary.json, run.mcap)")
+    p_plot.set_defaults(func=_cmd_plot)
 
     p_check = sub.add_parser("check", help="run scenarios and check their expect blocks",
                              description="Run each SCENARIO and check its `expect` block; "
@@ -219,17 +241,21 @@ def _parser() -> argparse.ArgumentParser:
                               "runs")
     p_check.add_argument("--out", type=Path, metavar="DIR",
                          help="also write each run to DIR/<scenario name>/")
-    scenario_options(p_check)
+    _scenario_options(p_check, plant=True, what="run")
+    p_check.set_defaults(func=_cmd_check)
 
-    sub.add_parser("schema", help="print the scenario schema (keys, types, defaults, units)",
-                   description="Print every scenario key as a Markdown table: dotted key, type, "
-                               "default, SI unit, meaning, check and bounds.")
+    p_schema = sub.add_parser("schema",
+                              help="print the scenario schema (keys, types, defaults, units)",
+                              description="Print every scenario key as a Markdown table: "
+                                          "dotted key, type, default, SI unit, meaning, check "
+                                          "and bounds.")
+    p_schema.set_defaults(func=_cmd_schema)
     return parser
 
 
 def _load(path: Path, args: argparse.Namespace, runs: int = 1) -> Scenario:
     scenario = load(path, args.overrides)
-    if not getattr(args, "force", False):
+    if not args.force:
         check_size(scenario, runs)
     return scenario
 
@@ -430,6 +456,11 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return status
 
 
+def _cmd_schema(args: argparse.Namespace) -> int:
+    print(schema_text(), end="")
+    return EXIT_OK
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``marc`` command.
 
@@ -445,20 +476,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     args = _parser().parse_args(argv)
     try:
-        if args.command == "run":
-            return _cmd_run(args)
-        if args.command == "check":
-            return _cmd_check(args)
-        if args.command == "compare":
-            return _cmd_compare(args)
-        if args.command == "plot":
-            return _cmd_plot(args)
-        if args.command == "view":
-            return _cmd_view(args)
-        if args.command == "sweep":
-            return _cmd_sweep(args)
-        print(schema_text(), end="")
-        return EXIT_OK
+        return args.func(args)      # the command's _cmd_*, set by its subparser
     except (ScenarioError, PlantError) as exc:
         print(f"marc: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
