@@ -38,11 +38,28 @@ from marc.scenario import Scenario, from_dict
 from marc.scheduler import Divergence, simulate
 from marc.trajectory import SCurve
 
-__all__ = ["bare_step_cost", "loop_cost", "main"]
+__all__ = ["bare_step_cost", "loop_cost", "view_overhead", "sweep_throughput", "long_run",
+           "main"]
 
 
 def bare_step_cost(plant: BenchPlant, ticks: int, repeat: int) -> float:
-    """Seconds per tick of a bare ``mj_step(model, data, substeps)`` loop (best of repeats)."""
+    """Seconds per tick of a bare ``mj_step(model, data, substeps)`` loop (best of repeats).
+
+    Parameters
+    ----------
+    plant : BenchPlant
+        Supplies the compiled model, its data and the substeps per tick; reset before each
+        run, its control held at 0.01.
+    ticks : int
+        Ticks per run.
+    repeat : int
+        Runs; the fastest counts.
+
+    Returns
+    -------
+    float
+        Wall seconds per tick.
+    """
     m, d, n = plant.model, plant.data, plant.substeps
     best = float("inf")
     for _ in range(repeat):
@@ -236,7 +253,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     Returns
     -------
     int
-        0.
+        Exit status: 0; 2 if --ticks or --repeat is below 1 or the --plant scenario is not
+        valid; 1 if the plant cannot be built or the loop diverges.
     """
     parser = argparse.ArgumentParser(prog="python benchmarks/loop.py",
                                      description=__doc__.split("\n")[0])

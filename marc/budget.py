@@ -289,7 +289,18 @@ def plot_budget(result: dict[str, Any], out: Path) -> list[Path]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m marc.budget SCENARIO``: print the budget, write JSON and figures."""
+    """``python -m marc.budget SCENARIO``: print the budget, write JSON and figures.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        Arguments without the program name; ``sys.argv[1:]`` when None.
+
+    Returns
+    -------
+    int
+        Exit status: 0, 1 if a case failed or a file could not be written, 2 bad input.
+    """
     parser = argparse.ArgumentParser(prog="python -m marc.budget",
                                      description="Error budget: each bench effect alone.")
     parser.add_argument("scenario", type=Path, help="scenario YAML (scenarios/paper_hardware.yaml)")
