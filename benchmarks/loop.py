@@ -1,7 +1,8 @@
 """Benchmark: cost per control tick of the closed loop as a ratio to a bare ``mj_step`` loop.
 
-``python -m marc.bench [--ticks N] [--repeat R]`` runs, in one process and on the same
-compiled model with the same substeps:
+``python benchmarks/loop.py [--ticks N] [--repeat R]`` (a script beside the package: it
+times the ``marc`` that is installed) runs, in one process and on the same compiled model
+with the same substeps:
 
 * **bare**: ``mujoco.mj_step(model, data, substeps)`` in a Python loop, constant control;
 * **loop**: :func:`marc.scheduler.simulate` with the controller against the bench, without
@@ -37,11 +38,28 @@ from marc.scenario import Scenario, from_dict
 from marc.scheduler import Divergence, simulate
 from marc.trajectory import SCurve
 
-__all__ = ["bare_step_cost", "loop_cost", "main"]
+__all__ = ["bare_step_cost", "loop_cost", "view_overhead", "sweep_throughput", "long_run",
+           "main"]
 
 
 def bare_step_cost(plant: BenchPlant, ticks: int, repeat: int) -> float:
-    """Seconds per tick of a bare ``mj_step(model, data, substeps)`` loop (best of repeats)."""
+    """Seconds per tick of a bare ``mj_step(model, data, substeps)`` loop (best of repeats).
+
+    Parameters
+    ----------
+    plant : BenchPlant
+        Supplies the compiled model, its data and the substeps per tick; reset before each
+        run, its control held at 0.01.
+    ticks : int
+        Ticks per run.
+    repeat : int
+        Runs; the fastest counts.
+
+    Returns
+    -------
+    float
+        Wall seconds per tick.
+    """
     m, d, n = plant.model, plant.data, plant.substeps
     best = float("inf")
     for _ in range(repeat):
@@ -237,9 +255,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     Returns
     -------
     int
-        0.
+        Exit status: 0; 2 if --ticks or --repeat is below 1 or the --plant scenario is not
+        valid; 1 if the plant cannot be built or the loop diverges.
     """
-    parser = argparse.ArgumentParser(prog="python -m marc.bench",
+    parser = argparse.ArgumentParser(prog="python benchmarks/loop.py",
                                      description=__doc__.split("\n")[0])
     parser.add_argument("--ticks", type=int, default=10000,
                         help="ticks per timed run (10000 = 4 s simulated)")
@@ -266,7 +285,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     if args.long is not None:
         for duration in args.long or [60.0, 600.0]:
-            out = subprocess.run([sys.executable, "-m", "marc.bench", "--long-child",
+            out = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--long-child",
                                   str(duration)], capture_output=True, text=True, check=True)
             r = json.loads(out.stdout.strip().splitlines()[-1])
             print(f"{duration:g} s simulated: {r['wall_s']:.1f} s wall, peak RSS "
