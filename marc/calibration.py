@@ -75,7 +75,18 @@ class Parameter:
     offset: tuple[tuple[str, float], ...] = ()
 
     def overrides(self, value: float) -> dict[str, float]:
-        """Scenario overrides for one value."""
+        """Scenario overrides for one value.
+
+        Parameters
+        ----------
+        value : float
+            The parameter's value, in its unit.
+
+        Returns
+        -------
+        dict of str to float
+            Dotted key -> value.
+        """
         out = {key: factor * value for key, factor in self.keys}
         out.update({key: total - value for key, total in self.offset})
         return out

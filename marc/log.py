@@ -208,7 +208,15 @@ class McapLog:
             add(channel, log_time=stamp, data=data, publish_time=stamp, sequence=seq)
 
     def write_difference(self, controller: str, columns: dict[str, np.ndarray]) -> None:
-        """Write a bench-minus-ideal trace (:data:`DIFFERENCE_FIELDS`) from tick 0."""
+        """Write a bench-minus-ideal trace (:data:`DIFFERENCE_FIELDS`) from tick 0.
+
+        Parameters
+        ----------
+        controller : str
+            Controller name (the topic's first part).
+        columns : dict of str to ndarray
+            Each of :data:`DIFFERENCE_FIELDS`, one value per tick.
+        """
         channel = self._channel(controller, "bench_minus_ideal")
         cols = [columns[f] for f in DIFFERENCE_FIELDS]
         for k, data in enumerate(_rows(DIFFERENCE_FIELDS, cols)):

@@ -63,11 +63,19 @@ class ReversalWindows:
 
     reversals: np.ndarray
     window: float
-    _peaks: dict[str, np.ndarray] = field(default_factory=dict)
-    _acc: dict[str, list[float]] = field(default_factory=dict)
+    _peaks: dict[str, np.ndarray] = field(default_factory=dict, init=False)
+    _acc: dict[str, list[float]] = field(default_factory=dict, init=False)
 
     def write(self, controller: str, chunk: Chunk) -> None:
-        """Accumulate the chunk's errors inside and outside the windows."""
+        """Accumulate the chunk's errors inside and outside the windows.
+
+        Parameters
+        ----------
+        controller : str
+            Name of the controller the chunk belongs to.
+        chunk : marc.scheduler.Chunk
+            Its next ticks.
+        """
         e = np.abs(chunk.theta_d - chunk.theta1)
         t = chunk.t
         idx = np.searchsorted(self.reversals, t, side="right") - 1
@@ -84,7 +92,18 @@ class ReversalWindows:
         acc[1] += float(e @ e)
 
     def summary(self, controller: str) -> dict[str, Any]:
-        """The metrics of one controller (see the module docstring)."""
+        """The metrics of one controller (see the module docstring).
+
+        Parameters
+        ----------
+        controller : str
+            Controller name.
+
+        Returns
+        -------
+        dict
+            ``reversal_peaks``, ``reversal_peak``, ``reversal_share``, ``peak_ratio``.
+        """
         peaks = self._peaks.get(controller, np.zeros(0))
         sq_in, sq_all, max_in, max_out = self._acc.get(controller, [0.0, 0.0, 0.0, 0.0])
         return {"reversal_peaks": peaks.tolist(),
@@ -100,7 +119,15 @@ class CouplingLoad:
         self._acc: dict[str, list[float]] = {}
 
     def write(self, controller: str, chunk: Chunk) -> None:
-        """Accumulate the chunk's twist and coupling torque."""
+        """Accumulate the chunk's twist and coupling torque.
+
+        Parameters
+        ----------
+        controller : str
+            Name of the controller the chunk belongs to.
+        chunk : marc.scheduler.Chunk
+            Its next ticks.
+        """
         twist = chunk.theta2 - chunk.theta1
         torque = chunk.coupling_torque
         acc = self._acc.setdefault(controller, [0, 0.0, 0.0, 0.0, 0.0])  # n, sq, max, sq, max
@@ -141,7 +168,15 @@ class EstimatorTrace:
 
     def write(self, controller: str, chunk: Chunk) -> None:
         """Count the chunk's estimator calls and updates; track the last time outside the
-        band after the change; keep the last estimate."""
+        band after the change; keep the last estimate.
+
+        Parameters
+        ----------
+        controller : str
+            Name of the controller the chunk belongs to.
+        chunk : marc.scheduler.Chunk
+            Its next ticks.
+        """
         for event in chunk.estimator:
             rec = event.record
             self._calls[controller] = self._calls.get(controller, 0) + 1

@@ -185,7 +185,15 @@ class Progress:
                          desc="simulating", leave=False, mininterval=0.5)
 
     def write(self, controller: str, chunk: Chunk) -> None:
-        """Advance by the chunk's ticks."""
+        """Advance by the chunk's ticks.
+
+        Parameters
+        ----------
+        controller : str
+            Name of the controller the chunk belongs to.
+        chunk : marc.scheduler.Chunk
+            Its next ticks.
+        """
         self._bar.set_postfix_str(controller, refresh=False)
         self._bar.update(len(chunk))
 

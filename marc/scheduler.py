@@ -156,7 +156,17 @@ class Rates:
 
     @classmethod
     def from_timing(cls, timing: Timing) -> "Rates":
-        """Convert validated periods [s] to tick counts."""
+        """Convert validated periods [s] to tick counts.
+
+        Parameters
+        ----------
+        timing : Timing
+            Validated periods [s].
+
+        Returns
+        -------
+        Rates
+        """
         return cls(Tu=timing.Tu, ny=round(timing.Ty / timing.Tu),
                    nr=round(timing.Tr / timing.Tu), n_rls=round(timing.T_rls / timing.Tu))
 

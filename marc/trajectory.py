@@ -44,7 +44,17 @@ class SCurve:
 
     @classmethod
     def from_config(cls, cfg) -> "SCurve":
-        """Build from a :class:`marc.scenario.TrajectoryConfig` (degrees converted here)."""
+        """Build from a scenario's trajectory section (degrees converted here).
+
+        Parameters
+        ----------
+        cfg : marc.scenario.TrajectoryConfig
+            The ``trajectory`` section.
+
+        Returns
+        -------
+        SCurve
+        """
         return cls(start=math.radians(cfg.start_deg), amplitude=math.radians(cfg.amplitude_deg),
                    move_time=cfg.move_time, dwell=cfg.dwell)
 
@@ -57,6 +67,16 @@ class SCurve:
         """Instants in (0, t_end) where the motion restarts in the opposite direction [s].
 
         These are the starts of every move but the first: n (move_time + dwell), n >= 1.
+
+        Parameters
+        ----------
+        t_end : float
+            End of the run [s].
+
+        Returns
+        -------
+        ndarray
+            The instants [s], ascending.
         """
         step = self.move_time + self.dwell
         times = step * np.arange(1, math.ceil(t_end / step) + 1)

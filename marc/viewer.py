@@ -481,7 +481,19 @@ class Viewer:
         return scale
 
     def static_html(self, title: str, legend: str) -> str:
-        """The whole scene, with its animation, as one self-contained HTML page."""
+        """The whole scene, with its animation, as one self-contained HTML page.
+
+        Parameters
+        ----------
+        title : str
+            Page title.
+        legend : str
+            Text of the legend drawn over the scene (escaped here).
+
+        Returns
+        -------
+        str
+        """
         page = self.vis.static_html()
         overlay = (f'<div id="marc-legend" style="position:absolute;top:8px;left:8px;'
                    f'font:13px sans-serif;background:rgba(255,255,255,0.8);padding:6px 9px;'
@@ -521,7 +533,15 @@ class LiveView:
         self.updates = 0
 
     def write(self, controller: str, chunk: Chunk) -> None:
-        """Publish the chunk's last tick if the last update is older than 1 / rate."""
+        """Publish the chunk's last tick if the last update is older than 1 / rate.
+
+        Parameters
+        ----------
+        controller : str
+            Name of the controller the chunk belongs to.
+        chunk : marc.scheduler.Chunk
+            Its next ticks.
+        """
         now = time.monotonic()
         if now - self._last < self.period or controller not in self.viewer.controllers:
             return

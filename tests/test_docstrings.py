@@ -36,28 +36,9 @@ MODULES = [importlib.import_module(m.name)
            for m in pkgutil.walk_packages(marc.__path__, "marc.") if m.name != "marc.__main__"]
 MODULES.append(_by_path("benchmarks.loop", REPO / "benchmarks" / "loop.py"))
 
-KNOWN = {  # being rewritten in issue 12's controller refactor
-    "marc.calibration.Parameter.overrides": "no Parameters section for value",
-    "marc.control.base.Controller.__init__": "no Parameters section for name",
-    "marc.control.pid.PidController.update": "no Parameters section for j, y, theta_d, fresh",
-    "marc.control.marc.MarcController.frame":
-        "no Parameters section for theta_d0, omega_d0, theta_d1, omega_d1",
-    "marc.control.rls.TriangularRegressor.push": "no Parameters section for y, u",
-    "marc.log.McapLog.write_difference": "no Parameters section for controller, columns",
-    "marc.metrics.ReversalWindows.__init__": "Parameters: not documented: _peaks, _acc",
-    "marc.metrics.ReversalWindows.write": "no Parameters section for controller, k0, chunk",
-    "marc.metrics.ReversalWindows.summary": "no Parameters section for controller",
-    "marc.metrics.CouplingLoad.write": "no Parameters section for controller, k0, chunk",
-    "marc.metrics.EstimatorTrace.write": "no Parameters section for controller, k0, chunk",
-    "marc.runner.Progress.write": "no Parameters section for controller, k0, chunk",
-    "marc.scheduler.Rates.from_timing": "no Parameters section for timing",
-    "marc.trajectory.SCurve.from_config": "no Parameters section for cfg",
-    "marc.trajectory.SCurve.reversal_times": "no Parameters section for t_end",
-    "marc.viewer.Viewer.static_html": "no Parameters section for title, legend",
-    "marc.viewer.LiveView.write": "no Parameters section for controller, k0, chunk",
-}
-"""Docstrings in files this change does not own that the checks below flag, with what they
-flag; each is to be fixed there and its entry removed (an entry no longer flagged fails)."""
+KNOWN: dict[str, str] = {}
+"""Docstrings the checks below flag that are known and accepted, with what they flag (none:
+keep it so; an entry no longer flagged fails)."""
 
 
 def _public(module):

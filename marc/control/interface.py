@@ -214,8 +214,25 @@ class Controller(Protocol):
     """What the scheduler needs of a controller (the hooks above are optional)."""
 
     def reset(self, context: Context) -> None:
-        """Prepare for a run: design from ``context`` and clear all state."""
+        """Prepare for a run: design from ``context`` and clear all state.
+
+        Parameters
+        ----------
+        context : Context
+            Periods, nominal model, torque limit and seed of the run.
+        """
 
     def update(self, obs: Observation) -> float:
-        """Torque command for this tick [N m]."""
+        """Torque command for this tick.
+
+        Parameters
+        ----------
+        obs : Observation
+            This tick's sample and reference.
+
+        Returns
+        -------
+        float
+            Total torque [N m]; the scheduler applies the torque limit.
+        """
 

@@ -139,14 +139,31 @@ class PidController:
         self.u_ff = self.u_fb = 0.0
 
     def reset(self, context: Context) -> None:
-        """Place the poles on the nominal model at Ty; clear the PID state."""
+        """Place the poles on the nominal model at Ty; clear the PID state.
+
+        Parameters
+        ----------
+        context : Context
+            Periods, nominal model, torque limit and seed of the run.
+        """
         n = context.nominal
         self.pid = Pid.from_poles(n.J, n.D, self.pole, context.Ty, self.derivative_tau,
                                   context.torque_limit)
         self.u_ff = self.u_fb = 0.0
 
     def update(self, obs: Observation) -> float:
-        """PID on a fresh sample, the held feedback otherwise [N m]."""
+        """PID on a fresh sample, the held feedback otherwise.
+
+        Parameters
+        ----------
+        obs : Observation
+            This tick's sample and reference.
+
+        Returns
+        -------
+        float
+            Torque command [N m].
+        """
         if obs.fresh:
             self.u_fb = self.pid.update(obs.theta_d - obs.y)
         return self.u_fb

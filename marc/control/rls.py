@@ -113,7 +113,15 @@ class TriangularRegressor:
         self._u: deque[float] = deque(maxlen=2 * self.M + 1)
 
     def push(self, y: float, u: float) -> None:
-        """Add the sample of one tick and the torque held after it [rad], [N m]."""
+        """Add the sample of one tick and the torque held after it.
+
+        Parameters
+        ----------
+        y : float
+            Encoder sample [rad].
+        u : float
+            Torque held after it [N m].
+        """
         self._y.append(y)
         self._u.append(u)
 

@@ -95,7 +95,13 @@ class MarcController:
             self.estimate = None         # no estimator hook: the scheduler skips the call
 
     def reset(self, context: Context) -> None:
-        """Design from the context: PID, feedforward at the nominal (or initial) model, RLS."""
+        """Design from the context: PID, feedforward at the nominal (or initial) model, RLS.
+
+        Parameters
+        ----------
+        context : Context
+            Periods, nominal model, torque limit and seed of the run.
+        """
         n = context.nominal
         self.pid = Pid.from_poles(n.J, n.D, self.pole, context.Ty, self.derivative_tau,
                                   context.torque_limit)
@@ -125,7 +131,18 @@ class MarcController:
         self.u_ff = self.u_fb = 0.0
 
     def estimate(self, obs: Observation) -> EstimatorRecord:
-        """RLS step on the window ending at the previous tick; refresh the model (eq. 12)."""
+        """RLS step on the window ending at the previous tick; refresh the model (eq. 12).
+
+        Parameters
+        ----------
+        obs : Observation
+            This tick's sample and reference.
+
+        Returns
+        -------
+        EstimatorRecord
+            The estimate and its gates after the call.
+        """
         adaptive = self.adaptive
         if self._y_held is not None:
             self._push(self._y_held, obs.u)
@@ -137,7 +154,13 @@ class MarcController:
         return adaptive.record()
 
     def frame(self, obs: Observation) -> None:
-        """Feedforward and nominal outputs of the frame starting now (eqs. 11-17)."""
+        """Feedforward and nominal outputs of the frame starting now (eqs. 11-17).
+
+        Parameters
+        ----------
+        obs : Observation
+            This tick's sample and reference.
+        """
         nr = self._nr
         ahead = obs.reference(nr)
         theta_mid = obs.reference(1).theta_d if self.mnc_second_sample == 1 else 0.0
@@ -149,7 +172,18 @@ class MarcController:
             ff.u[1] += coulomb_feedforward(Fc, ahead.omega_d, v_s)
 
     def update(self, obs: Observation) -> float:
-        """Feedforward of this tick of the frame plus PID on y0 - y [N m]."""
+        """Feedforward of this tick of the frame plus PID on y0 - y.
+
+        Parameters
+        ----------
+        obs : Observation
+            This tick's sample and reference.
+
+        Returns
+        -------
+        float
+            Torque command [N m].
+        """
         j = obs.k % self._nr
         u_ff = self._uff[j]
         self.u_ff = u_ff
