@@ -133,7 +133,7 @@ def view_overhead(scenario_path: Path, repeat: int) -> tuple[float, float, int]:
     Returns
     -------
     without, with_view : float
-        Total loop wall time [s] (``summary["wall_s"]``, logging included).
+        Total loop wall time [s] (``RunSummary.wall_s``, logging included).
     updates : int
         Live updates sent in the run with the view.
     """
@@ -144,11 +144,11 @@ def view_overhead(scenario_path: Path, repeat: int) -> tuple[float, float, int]:
     viewer = Viewer([c.name for c in scenario.controllers])
     try:
         with tempfile.TemporaryDirectory() as tmp:
-            without = min(run(scenario, Path(tmp) / f"a{i}")["wall_s"] for i in range(repeat))
+            without = min(run(scenario, Path(tmp) / f"a{i}").wall_s for i in range(repeat))
             best, updates = float("inf"), 0
             for i in range(repeat):
                 live = LiveView(viewer)
-                wall = run(scenario, Path(tmp) / f"b{i}", extra_sinks=(live,))["wall_s"]
+                wall = run(scenario, Path(tmp) / f"b{i}", extra_sinks=(live,)).wall_s
                 if wall < best:
                     best, updates = wall, live.updates
     finally:

@@ -26,7 +26,7 @@ import numpy as np
 from marc.runner import run_study
 from marc.scenario import Scenario, load
 from marc.scheduler import SIGNALS, Chunk
-from marc.summary import ControllerSummary, FailedController, RunSummary, from_json
+from marc.summary import ControllerSummary, FailedController, RunSummary
 
 __all__ = ["load_scenario", "run", "RunResult", "ControllerResult"]
 
@@ -223,9 +223,8 @@ def run(scenario: Scenario | str | Path, plant: str | None = None,
         recorders[variant] = _Series()
         return (recorders[variant],)
 
-    data = run_study(scenario, out, plant, progress, sinks_for)
+    summary = run_study(scenario, out, plant, progress, sinks_for)
     folder = Path(out) if out is not None else None
-    summary = from_json(data)
     if isinstance(summary, RunSummary):
         return _result(summary, recorders[""], folder)
     variants = {name: _result(s, recorders[name], folder / name if folder else None)

@@ -32,6 +32,7 @@ from typing import Any, Callable, Sequence
 from marc.plant import PlantError
 from marc.runner import run, write_json_atomic
 from marc.scenario import Actuator, Coupling, PlantConfig, Scenario, ScenarioError, Side, load
+from marc.summary import FailedController
 
 __all__ = ["EFFECTS", "baseline_plant", "budget", "failed_cases", "format_budget", "plot_budget",
            "main"]
@@ -156,10 +157,10 @@ def budget(scenario: Scenario, controllers: Sequence[str] = ("PID", "I-adaptive"
         if progress is not None:
             progress(name)
         sc = dataclasses.replace(scenario, plant=plant, controllers=chosen, expect=())
-        summary = run(sc)["controllers"]
-        results[name] = {c: ({"error": summary[c]["error"]} if "error" in summary[c] else
-                             {"rmsd": summary[c]["rmsd"],
-                              "reversal_peak": summary[c]["reversal_peak"]})
+        summary = run(sc).controllers
+        results[name] = {c: ({"error": summary[c].error}
+                             if isinstance(summary[c], FailedController) else
+                             {"rmsd": summary[c].rmsd, "reversal_peak": summary[c].reversal_peak})
                          for c in controllers}
 
     def share(value: float | None, over: float | None, full: float | None,

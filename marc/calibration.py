@@ -111,7 +111,7 @@ def table3_numbers(summary: dict) -> dict[str, float]:
 
     Parameters
     ----------
-    summary : dict
+    summary : RunSummary
         A run summary with controllers PID, I, II, I-adaptive and II-adaptive.
 
     Returns
@@ -119,10 +119,10 @@ def table3_numbers(summary: dict) -> dict[str, float]:
     dict
         The keys of :data:`TABLE3`: PID RMSD [rad] and the four RMSD ratios to it [-].
     """
-    c = summary["controllers"]
+    c = summary.controllers
 
     def rmsd(name: str) -> float:
-        return c.get(name, {}).get("rmsd", math.nan)
+        return getattr(c.get(name), "rmsd", math.nan)
 
     pid = rmsd("PID")
     return {"PID.rmsd": pid, "I / PID": rmsd("I") / pid, "II / PID": rmsd("II") / pid,

@@ -24,13 +24,14 @@ from marc.plant import PlantError
 from marc.log import RunFileError
 from marc.runner import RunFolderError, check_size, estimate, run, run_study, staged, with_plant
 from marc.scenario import Scenario, ScenarioError, load, schema_text
+from marc.summary import ControllerSummary, FailedController, RunSummary, StudySummary
 
 __all__ = ["main", "format_table"]
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 
 
-def format_table(summary: dict[str, Any]) -> str:
+def format_table(summary: RunSummary) -> str:
     """Text table of a run, like the paper's Table 3.
 
     Columns: controller, RMSD over the whole run and over the settled window (after the
@@ -43,33 +44,35 @@ def format_table(summary: dict[str, Any]) -> str:
 
     Parameters
     ----------
-    summary : dict
+    summary : RunSummary
         As returned by :func:`marc.runner.run`.
 
     Returns
     -------
     str
     """
-    p = summary["plant_params"]
-    results = summary["controllers"]
-    base_name = summary.get("baseline") or next(iter(results))
-    base = results.get(base_name, {}).get("rmsd")
-    base_settled = results.get(base_name, {}).get("settled_rmsd")
+    p = summary.plant_params
+    results = summary.controllers
+    base_name = summary.baseline or next(iter(results))
+    base_result = results.get(base_name)
+    ok = isinstance(base_result, ControllerSummary)
+    base = base_result.rmsd if ok else None
+    base_settled = base_result.settled_rmsd if ok else None
     w = max(10, *(len(name) for name in results))
     friction = f"Coulomb = {p['coulomb']:.4g} N m"
     if p.get("breakaway", p["coulomb"]) > p["coulomb"]:
         friction += f", breakaway {p['breakaway']:.4g} N m"
-    hz = summary.get("coupling_frequency_hz")
+    hz = summary.coupling_frequency_hz
     mode = f", coupling mode {hz:.1f} Hz" if hz else ""
-    settle = summary.get("settle_time")
+    settle = summary.settle_time
     settled_text = ""
     if settle is not None:
-        settled_text = (f"; settled: t >= {settle:g} s" if summary["duration"] > settle else
+        settled_text = (f"; settled: t >= {settle:g} s" if summary.duration > settle else
                         f"; no settled window (the first period ends at {settle:g} s)")
-    lines = [f"scenario {summary['scenario']} on the {summary['plant']} plant: "
+    lines = [f"scenario {summary.scenario} on the {summary.plant} plant: "
              f"J = {p['J']:.4g} kg m^2, D = {p['D']:.4g} N m s/rad, U = {p['U']:.4g} N m, "
-             f"{friction}{mode}; {summary['ticks']} ticks of "
-             f"{summary['duration'] / summary['ticks'] * 1e3:g} ms" + settled_text,
+             f"{friction}{mode}; {summary.ticks} ticks of "
+             f"{summary.duration / summary.ticks * 1e3:g} ms" + settled_text,
              f"{'controller':<{w}} {'RMSD [rad]':>11} {'settled [rad]':>13} "
              f"{'max |e| [rad]':>13} {'inter-sample [rad]':>18} {'/' + base_name:>8} "
              f"{'settled/' + base_name:>11} {'improv.':>8} {'rev. peak [rad]':>15} "
@@ -79,23 +82,23 @@ def format_table(summary: dict[str, Any]) -> str:
     def num(value: Any) -> float:
         return nan if value is None else value
 
-    rigid = summary["plant"] == "ideal"
+    rigid = summary.plant == "ideal"
     for name, r in results.items():
-        if "error" in r:
-            lines.append(f"{name:<{w}} FAILED: {r['error']}")
+        if isinstance(r, FailedController):
+            lines.append(f"{name:<{w}} FAILED: {r.error}")
             continue
-        ratio = r["rmsd"] / base if base else nan
-        settled = r.get("settled_rmsd")
+        ratio = r.rmsd / base if base else nan
+        settled = r.settled_rmsd
         ratio_settled = settled / base_settled if settled is not None and base_settled else nan
-        est = r.get("estimates")
+        est = r.estimates
         est_text = (f"{est['J']:.3e} {est['D']:.3e} {est['U']:.3e}" if est else "-")
-        twist = "-" if rigid else f"{num(r.get('twist_rms')):.2e}"
-        lines.append(f"{name:<{w}} {r['rmsd']:>11.4e} {num(settled):>13.4e} "
-                     f"{r['max_abs_error']:>13.4e} "
-                     f"{num(r.get('intersample_max_abs_error')):>18.4e} "
+        twist = "-" if rigid else f"{num(r.twist_rms):.2e}"
+        lines.append(f"{name:<{w}} {r.rmsd:>11.4e} {num(settled):>13.4e} "
+                     f"{r.max_abs_error:>13.4e} "
+                     f"{num(r.intersample_max_abs_error):>18.4e} "
                      f"{ratio:>8.3g} {ratio_settled:>11.3g} {100 * (1 - ratio):>7.1f}% "
-                     f"{num(r.get('reversal_peak')):>15.4e} {twist:>15} "
-                     f"{est_text:<30} {r['wall_s']:>8.2f}")
+                     f"{num(r.reversal_peak):>15.4e} {twist:>15} "
+                     f"{est_text:<30} {r.wall_s:>8.2f}")
     return "\n".join(lines)
 
 
@@ -265,16 +268,14 @@ def _show_progress(scenario: Scenario) -> bool:
     return sys.stderr.isatty() and estimate(scenario).wall_s > 10.0
 
 
-def _print_study(summary: dict[str, Any]) -> list[str]:
+def _print_study(summary: RunSummary | StudySummary) -> list[str]:
     """Print the table of each variant; return the failed 'variant/controller' names."""
     failed = []
-    runs = summary["variants"] if "variants" in summary else {"": summary}
-    for variant, run_summary in runs.items():
+    for variant, run_summary in summary.runs().items():
         if variant:
             print(f"\n[variant {variant}]")
         print(format_table(run_summary))
-        failed += [f"{variant + '/' if variant else ''}{n}"
-                   for n, r in run_summary["controllers"].items() if "error" in r]
+        failed += [f"{variant + '/' if variant else ''}{n}" for n in run_summary.failed()]
     return failed
 
 
@@ -323,8 +324,7 @@ def _run_with_view(scenario, out: Path, args: argparse.Namespace) -> int:
         _serve(viewer)
     finally:
         viewer.close()
-    failed = [n for n, r in summary["controllers"].items() if "error" in r]
-    return EXIT_FAILED if failed else EXIT_OK
+    return EXIT_FAILED if summary.failed() else EXIT_OK
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
@@ -441,9 +441,8 @@ def _cmd_check(args: argparse.Namespace) -> int:
         out = args.out / scenario.name if args.out is not None else None
         summary = run_study(scenario, out, args.plant, progress=_show_progress(scenario))
         outcomes = check_expectations(scenario, summary)
-        runs = summary["variants"] if "variants" in summary else {"": summary}
-        failed = [(v, n, r["error"]) for v, s in runs.items()
-                  for n, r in s["controllers"].items() if "error" in r]
+        failed = [(v, n, error) for v, s in summary.runs().items()
+                  for n, error in s.failed().items()]
         for variant, name, error in failed:
             print(f"FAIL {path}: {variant + '/' if variant else ''}{name}: {error}")
         for o in outcomes:

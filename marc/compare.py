@@ -13,6 +13,7 @@ friction does: ideal minus frictionless ideal. Writes ``DIR/bench/``, ``DIR/idea
 from __future__ import annotations
 
 import dataclasses
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -20,15 +21,68 @@ from marc.log import McapLog, read_log
 from marc.plots import plot_compare
 from marc.runner import run, with_plant, write_json_atomic
 from marc.scenario import Scenario, ScenarioError
+from marc.summary import ControllerSummary, FailedController
 
-__all__ = ["compare", "format_compare", "failed_controllers", "RUNS"]
+__all__ = ["compare", "format_compare", "failed_controllers", "Comparison",
+           "ControllerComparison", "RUNS"]
 
 RUNS = ("bench", "ideal", "ideal_frictionless")
 """The three runs of a comparison, each a run folder under the comparison's folder."""
 
 
-def compare(scenario: Scenario, out_dir: str | Path) -> dict[str, Any]:
-    """Run the scenario on both plants and write the comparison.
+@dataclass
+class ControllerComparison:
+    """One controller on the three plants, and the differences [rad].
+
+    Attributes
+    ----------
+    bench, ideal, ideal_frictionless : ControllerSummary or FailedController
+        Its result on each plant.
+    rmsd_difference, max_abs_error_difference : float or None
+        Bench minus ideal (None when either run stopped).
+    friction_rmsd_difference : float or None
+        Ideal minus frictionless ideal: what friction adds (None when either run stopped).
+    """
+
+    bench: ControllerSummary | FailedController
+    ideal: ControllerSummary | FailedController
+    ideal_frictionless: ControllerSummary | FailedController
+    rmsd_difference: float | None = None
+    max_abs_error_difference: float | None = None
+    friction_rmsd_difference: float | None = None
+
+    def errors(self) -> list[str]:
+        """``"PLANT: ERROR"`` of each run that stopped."""
+        return [f"{kind}: {r.error}" for kind, r in zip(RUNS, (self.bench, self.ideal,
+                                                               self.ideal_frictionless))
+                if isinstance(r, FailedController)]
+
+
+@dataclass
+class Comparison:
+    """What ``compare.json`` holds.
+
+    Attributes
+    ----------
+    scenario : str
+        Scenario name.
+    controllers : dict of str to ControllerComparison
+        By name, in the scenario's order.
+    plant_params : dict of str to dict
+        Each run's effective plant parameters, by run (:data:`RUNS`).
+    """
+
+    scenario: str
+    controllers: dict[str, ControllerComparison]
+    plant_params: dict[str, dict[str, float]]
+
+    def to_json(self) -> dict[str, Any]:
+        """The JSON object of ``compare.json``."""
+        return dataclasses.asdict(self)
+
+
+def compare(scenario: Scenario, out_dir: str | Path) -> Comparison:
+    """Run the scenario on the three plants and write the comparison.
 
     Parameters
     ----------
@@ -39,11 +93,7 @@ def compare(scenario: Scenario, out_dir: str | Path) -> dict[str, Any]:
 
     Returns
     -------
-    dict
-        ``{"scenario", "controllers": {NAME: {"bench": {...}, "ideal": {...},
-        "ideal_frictionless": {...}, "rmsd_difference", "max_abs_error_difference",
-        "friction_rmsd_difference"}}, "plant_params": {...}}``, the differences being bench
-        minus ideal and ideal minus frictionless ideal [rad].
+    Comparison
 
     Raises
     ------
@@ -58,27 +108,26 @@ def compare(scenario: Scenario, out_dir: str | Path) -> dict[str, Any]:
     runs["ideal_frictionless"] = run(with_plant(_frictionless(scenario), "ideal"),
                                      out / "ideal_frictionless")
     logs = {kind: read_log(out / kind / "run.mcap") for kind in ("bench", "ideal")}
-    table: dict[str, Any] = {}
+    table: dict[str, ControllerComparison] = {}
     with McapLog(out / "compare.mcap", scenario.timing.Tu,
                  metadata={"scenario": scenario.name, "content": "bench minus ideal"}) as log:
-        for name in runs["bench"]["controllers"]:
-            b, i = runs["bench"]["controllers"][name], runs["ideal"]["controllers"][name]
-            f = runs["ideal_frictionless"]["controllers"][name]
-            entry: dict[str, Any] = {"bench": b, "ideal": i, "ideal_frictionless": f}
-            if "error" not in i and "error" not in f:
-                entry["friction_rmsd_difference"] = i["rmsd"] - f["rmsd"]
-            if "error" not in b and "error" not in i:
-                entry["rmsd_difference"] = b["rmsd"] - i["rmsd"]
-                entry["max_abs_error_difference"] = b["max_abs_error"] - i["max_abs_error"]
+        for name in runs["bench"].controllers:
+            b, i, f = (runs[kind].controllers[name] for kind in RUNS)
+            entry = ControllerComparison(b, i, f)
+            if isinstance(i, ControllerSummary) and isinstance(f, ControllerSummary):
+                entry.friction_rmsd_difference = i.rmsd - f.rmsd
+            if isinstance(b, ControllerSummary) and isinstance(i, ControllerSummary):
+                entry.rmsd_difference = b.rmsd - i.rmsd
+                entry.max_abs_error_difference = b.max_abs_error - i.max_abs_error
                 lb, li = logs["bench"][name], logs["ideal"][name]
                 m = min(len(lb["t"]), len(li["t"]))
                 log.write_difference(name, {f: lb[f][:m] - li[f][:m] for f in ("theta1", "error", "u")})
             table[name] = entry
-    summary = {"scenario": scenario.name, "controllers": table,
-               "plant_params": {k: r["plant_params"] for k, r in runs.items()}}
-    write_json_atomic(out / "compare.json", summary)
+    comparison = Comparison(scenario=scenario.name, controllers=table,
+                            plant_params={k: r.plant_params for k, r in runs.items()})
+    write_json_atomic(out / "compare.json", comparison.to_json())
     plot_compare(runs["bench"], runs["ideal"], logs["bench"], logs["ideal"], out)
-    return summary
+    return comparison
 
 
 def _frictionless(scenario: Scenario) -> Scenario:
@@ -90,55 +139,53 @@ def _frictionless(scenario: Scenario) -> Scenario:
         p, coulomb=0.0, breakaway=None, **sides))
 
 
-def failed_controllers(summary: dict[str, Any]) -> list[str]:
+def failed_controllers(comparison: Comparison) -> list[str]:
     """Names of the controllers whose run failed on any of the three plants.
 
     Parameters
     ----------
-    summary : dict
+    comparison : Comparison
         As returned by :func:`compare`.
 
     Returns
     -------
     list of str
     """
-    return [name for name, e in summary["controllers"].items()
-            if any("error" in e.get(kind, {}) for kind in RUNS)]
+    return [name for name, e in comparison.controllers.items() if e.errors()]
 
 
-def format_compare(summary: dict[str, Any]) -> str:
+def format_compare(comparison: Comparison) -> str:
     """Side-by-side table of a comparison.
 
     Parameters
     ----------
-    summary : dict
+    comparison : Comparison
         As returned by :func:`compare`.
 
     Returns
     -------
     str
     """
-    w = max(10, *(len(n) for n in summary["controllers"]))
-    lines = [f"scenario {summary['scenario']}: bench vs ideal (one rigid body with the same "
+    w = max(10, *(len(n) for n in comparison.controllers))
+    lines = [f"scenario {comparison.scenario}: bench vs ideal (one rigid body with the same "
              f"friction and actuator) and ideal without friction; errors in rad; difference = "
              f"bench - ideal, friction = ideal - no friction",
              f"{'controller':<{w}} {'RMSD bench':>11} {'RMSD ideal':>11} {'difference':>11} "
              f"{'no friction':>11} {'friction':>10} "
              f"{'max bench':>10} {'max ideal':>10}  final D estimate bench / ideal"]
-    for name, e in summary["controllers"].items():
-        errors = [f"{kind}: {e[kind]['error']}" for kind in RUNS if "error" in e.get(kind, {})]
+    for name, e in comparison.controllers.items():
+        errors = e.errors()
         if errors:
             lines.append(f"{name:<{w}} FAILED: " + "; ".join(errors))
             continue
-        b, i = e["bench"], e["ideal"]
+        b, i, f = e.bench, e.ideal, e.ideal_frictionless
         est = ""
-        if b.get("estimates") and i.get("estimates"):
-            est = (f"{b['estimates']['D']:.3e} / {i['estimates']['D']:.3e} "
-                   f"(J {b['estimates']['J']:.3e} / {i['estimates']['J']:.3e})")
-        f = e.get("ideal_frictionless", {})
-        lines.append(f"{name:<{w}} {b['rmsd']:>11.4e} {i['rmsd']:>11.4e} "
-                     f"{e['rmsd_difference']:>+11.3e} {f.get('rmsd', float('nan')):>11.4e} "
-                     f"{e.get('friction_rmsd_difference', float('nan')):>+10.3e} "
-                     f"{b['max_abs_error']:>10.3e} "
-                     f"{i['max_abs_error']:>10.3e}  {est}")
+        if b.estimates and i.estimates:
+            est = (f"{b.estimates['D']:.3e} / {i.estimates['D']:.3e} "
+                   f"(J {b.estimates['J']:.3e} / {i.estimates['J']:.3e})")
+        lines.append(f"{name:<{w}} {b.rmsd:>11.4e} {i.rmsd:>11.4e} "
+                     f"{e.rmsd_difference:>+11.3e} {f.rmsd:>11.4e} "
+                     f"{e.friction_rmsd_difference:>+10.3e} "
+                     f"{b.max_abs_error:>10.3e} "
+                     f"{i.max_abs_error:>10.3e}  {est}")
     return "\n".join(lines)

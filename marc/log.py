@@ -46,6 +46,8 @@ import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 from mcap.writer import CompressionType, Writer
 
+from marc.summary import RunSummary, StudySummary, from_json
+
 if TYPE_CHECKING:
     from marc.scheduler import Chunk
 
@@ -715,7 +717,7 @@ def _check_run(summary, path: Path, where: str = "") -> None:
         _check(params.get(key), (int, float), f"{where}plant_params.{key}", path, "a number")
 
 
-def read_summary(path: str | Path) -> dict:
+def read_summary(path: str | Path) -> RunSummary | StudySummary:
     """Read and check a run's ``summary.json`` (as written by :func:`marc.runner.run`).
 
     Parameters
@@ -725,8 +727,8 @@ def read_summary(path: str | Path) -> dict:
 
     Returns
     -------
-    dict
-        The summary: one run's, or ``{"scenario", "variants": {name: summary}}``.
+    RunSummary or StudySummary
+        The summary: one run's, or one per variant.
 
     Raises
     ------
@@ -756,4 +758,4 @@ def read_summary(path: str | Path) -> dict:
             _check_run(variant, path, f"variants.{name}.")
     else:
         _check_run(summary, path)
-    return summary
+    return from_json(summary)

@@ -31,12 +31,14 @@ tick of Tu; the encoder reading is logged beside it):
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from marc.scenario import Expectation, Scenario
+from marc.summary import ControllerSummary, FailedController, RunSummary, StudySummary
 
 if TYPE_CHECKING:
     from marc.control.interface import EstimatorRecord
@@ -44,6 +46,8 @@ if TYPE_CHECKING:
 
 __all__ = ["ReversalWindows", "CouplingLoad", "EstimatorTrace", "Outcome", "evaluate",
            "check_expectations"]
+
+_METRICS = frozenset(f.name for f in dataclasses.fields(ControllerSummary))
 
 RECOVERY_BAND = 0.05
 """Relative band around the new J and U that counts as recovered after a load change."""
@@ -230,14 +234,18 @@ class Outcome:
     detail: str
 
 
-def _lookup(summary: dict[str, Any], term: str) -> float:
+def _lookup(summary: RunSummary, term: str) -> float:
     name, _, path = term.strip().partition(".")
-    node: Any = summary["controllers"].get(name)
-    if node is None:
+    result = summary.controllers.get(name)
+    if result is None:
         raise KeyError(f"controller {name!r} has no result")
-    if "error" in node:
-        raise KeyError(f"controller {name!r} failed: {node['error']}")
-    for part in path.split("."):
+    if isinstance(result, FailedController):
+        raise KeyError(f"controller {name!r} failed: {result.error}")
+    metric, *keys = path.split(".")
+    if metric not in _METRICS:
+        raise KeyError(f"{term.strip()} is not in the summary")
+    node: Any = getattr(result, metric)
+    for part in keys:
         if not isinstance(node, dict) or part not in node:
             raise KeyError(f"{term.strip()} is not in the summary")
         node = node[part]
@@ -246,13 +254,13 @@ def _lookup(summary: dict[str, Any], term: str) -> float:
     return float(node)
 
 
-def evaluate(summary: dict[str, Any], metric: str) -> float:
+def evaluate(summary: RunSummary, metric: str) -> float:
     """Value of ``A.METRIC`` or ``A.METRIC / B.METRIC`` in a run summary.
 
     Parameters
     ----------
-    summary : dict
-        As written to ``summary.json``.
+    summary : RunSummary
+        One run's summary.
     metric : str
         The expression of an :class:`~marc.scenario.Expectation`.
 
@@ -272,12 +280,7 @@ def evaluate(summary: dict[str, Any], metric: str) -> float:
     return value
 
 
-def _summaries(summary: dict[str, Any]) -> dict[str, dict[str, Any]]:
-    """Variant name -> summary ({"": summary} for a scenario without variants)."""
-    return summary["variants"] if "variants" in summary else {"": summary}
-
-
-def check_expectations(scenario: Scenario, summary: dict[str, Any]) -> list[Outcome]:
+def check_expectations(scenario: Scenario, summary: RunSummary | StudySummary) -> list[Outcome]:
     """Check every expectation of a scenario against a run summary.
 
     Bounds must hold in every variant (or in the expectation's ``variant``); a ``trend``
@@ -287,15 +290,15 @@ def check_expectations(scenario: Scenario, summary: dict[str, Any]) -> list[Outc
     ----------
     scenario : Scenario
         The scenario, with its ``expect`` block.
-    summary : dict
-        The run's summary (with ``variants`` when the scenario has variants).
+    summary : RunSummary or StudySummary
+        The run's summary (one per variant when the scenario has variants).
 
     Returns
     -------
     list of Outcome
         One per expectation, in order.
     """
-    runs = _summaries(summary)
+    runs = summary.runs()
     outcomes = []
     for e in scenario.expect:
         selected = {e.variant: runs[e.variant]} if e.variant else runs

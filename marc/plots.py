@@ -26,6 +26,7 @@ from matplotlib.figure import Figure
 
 from marc.decimate import MinMaxDecimator
 from marc.log import LogReader, RunFileError, read_summary
+from marc.summary import RunSummary, StudySummary
 
 __all__ = ["plot_run", "read_series", "plot_compare", "plot_study", "plot_sweep", "BUCKETS"]
 
@@ -44,8 +45,8 @@ Series = dict[str, dict[str, tuple[np.ndarray, np.ndarray]]]
 """controller -> field -> (t [s], values), decimated."""
 
 
-def _reversals(summary: dict[str, Any], t_end: float) -> list[float]:
-    return [t for t in summary.get("reversals", []) if t < t_end]
+def _reversals(summary: RunSummary, t_end: float) -> list[float]:
+    return [t for t in summary.reversals or [] if t < t_end]
 
 
 def _save(fig: Figure, path: Path) -> Path:
@@ -54,20 +55,24 @@ def _save(fig: Figure, path: Path) -> Path:
     return path
 
 
-def _adaptive(summary: dict, series: Series) -> list[str]:
-    return [n for n, r in summary["controllers"].items()
-            if r.get("estimates") and "J" in series.get(n, {})]
+def _estimated(summary: RunSummary) -> list[str]:
+    """Controllers with final estimates (an estimator)."""
+    return [n for n, r in summary.controllers.items() if getattr(r, "estimates", None)]
 
 
-def _label(summary: dict, name: str) -> str:
-    return name + (" (failed)" if "error" in summary["controllers"][name] else "")
+def _adaptive(summary: RunSummary, series: Series) -> list[str]:
+    return [n for n in _estimated(summary) if "J" in series.get(n, {})]
 
 
-def _errors(summary: dict, series: Series, out: Path) -> Path:
+def _label(summary: RunSummary, name: str) -> str:
+    return name + (" (failed)" if name in summary.failed() else "")
+
+
+def _errors(summary: RunSummary, series: Series, out: Path) -> Path:
     fig = Figure(figsize=(9, 4.5))
     ax = fig.subplots()
     t_end = 0.0
-    for name in summary["controllers"]:
+    for name in summary.controllers:
         if "error" in series.get(name, {}):
             t, e = series[name]["error"]
             ax.plot(t, 1e3 * e, lw=0.9, label=_label(summary, name))
@@ -76,20 +81,20 @@ def _errors(summary: dict, series: Series, out: Path) -> Path:
         ax.axvline(t, color="0.6", ls=":", lw=0.8, label="velocity reversal" if i == 0 else None)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("tracking error θd − θ [mrad]")
-    ax.set_title(f"{summary['scenario']}: tracking error on the {summary['plant']} plant")
+    ax.set_title(f"{summary.scenario}: tracking error on the {summary.plant} plant")
     ax.grid(alpha=0.3)
     ax.legend(loc="upper right", fontsize=8, ncol=2)
     return _save(fig, out / "errors.png")
 
 
-def _estimates(summary: dict, series: Series, out: Path) -> Path | None:
+def _estimates(summary: RunSummary, series: Series, out: Path) -> Path | None:
     adaptive = _adaptive(summary, series)
     if not adaptive:
         return None
     names = [p for p in ("J", "D", "U", "Fc") if any(p in series[n] for n in adaptive)]
     fig = Figure(figsize=(9, 2.2 * len(names) + 0.6))
     axes = fig.subplots(len(names), 1, sharex=True)
-    truth = summary["plant_params"]
+    truth = summary.plant_params
     for ax, p in zip(np.atleast_1d(axes), names):
         for n in adaptive:
             if p in series[n]:
@@ -99,12 +104,12 @@ def _estimates(summary: dict, series: Series, out: Path) -> Path | None:
         ax.grid(alpha=0.3)
         ax.legend(loc="best", fontsize=7)
     np.atleast_1d(axes)[-1].set_xlabel("time [s]")
-    fig.suptitle(f"{summary['scenario']}: RLS estimates on the {summary['plant']} plant "
+    fig.suptitle(f"{summary.scenario}: RLS estimates on the {summary.plant} plant "
                  f"(true values dashed)")
     return _save(fig, out / "estimates.png")
 
 
-def _pe(summary: dict, series: Series, out: Path) -> Path | None:
+def _pe(summary: RunSummary, series: Series, out: Path) -> Path | None:
     adaptive = [n for n in _adaptive(summary, series)
                 if {"theta_d", "kappa", "gate", "updated"} <= set(series[n])]
     if not adaptive:
@@ -128,12 +133,12 @@ def _pe(summary: dict, series: Series, out: Path) -> Path | None:
     ax2.set_xlabel("time [s]")
     ax2.grid(alpha=0.3, which="both")
     ax2.legend(loc="upper right", fontsize=8)
-    fig.suptitle(f"{summary['scenario']}: desired trajectory, PE index and update gate "
+    fig.suptitle(f"{summary.scenario}: desired trajectory, PE index and update gate "
                  f"({adaptive[0]})")
     return _save(fig, out / "pe.png")
 
 
-def read_series(path: str | Path, summary: dict[str, Any], buckets: int = BUCKETS) -> Series:
+def read_series(path: str | Path, summary: RunSummary, buckets: int = BUCKETS) -> Series:
     """Stream the signals the run figures show from a log, decimated.
 
     Reads the tracking error of every controller, and for the adaptive ones (those with
@@ -144,7 +149,7 @@ def read_series(path: str | Path, summary: dict[str, Any], buckets: int = BUCKET
     ----------
     path : str or Path
         The run's ``run.mcap``.
-    summary : dict
+    summary : RunSummary
         Its summary (one run, not variants).
     buckets : int
         Time buckets per series (:class:`marc.decimate.MinMaxDecimator`).
@@ -163,8 +168,8 @@ def read_series(path: str | Path, summary: dict[str, Any], buckets: int = BUCKET
     OSError
         If the log cannot be read.
     """
-    results = summary["controllers"]
-    adaptive = [n for n, r in results.items() if r.get("estimates")]
+    results = summary.controllers
+    adaptive = _estimated(summary)
     wanted = {"reference": set(adaptive[:1]), "estimates": set(adaptive), "pe": set(adaptive),
               "measurement": set(results)}
 
@@ -180,11 +185,8 @@ def read_series(path: str | Path, summary: dict[str, Any], buckets: int = BUCKET
             decimators[key].add(batch.t, values)
     plotted = {c for (c, f), d in decimators.items() if f == "error" and d.count >= 2}
     if not plotted:
-        failed = [(n, r["error"]) for n, r in results.items() if "error" in r]
-        why = (f"; {failed[0][0]} failed: {failed[0][1]}"
-               + (f" (and {len(failed) - 1} more)" if len(failed) > 1 else "")) if failed else ""
         raise RunFileError(f"{path}: nothing to plot: no controller of the summary has two "
-                           f"logged ticks{why}")
+                           f"logged ticks{summary.failure_note()}")
     series: Series = {}
     for (controller, field), d in decimators.items():
         if controller in plotted:
@@ -222,9 +224,9 @@ def plot_run(run_dir: str | Path, buckets: int = BUCKETS) -> list[Path]:
     """
     run_dir = Path(run_dir)
     summary = read_summary(run_dir / "summary.json")
-    if "variants" in summary:
+    if isinstance(summary, StudySummary):
         written = []
-        for name in summary["variants"]:
+        for name in summary.variants:
             written += plot_run(run_dir / name, buckets)
         return written + [plot_study(summary, run_dir)]
     mcap = run_dir / "run.mcap"
@@ -237,13 +239,13 @@ def plot_run(run_dir: str | Path, buckets: int = BUCKETS) -> list[Path]:
     return [f for f in figures if f is not None]
 
 
-def plot_study(summary: dict[str, Any], out: Path) -> Path:
+def plot_study(summary: StudySummary, out: Path) -> Path:
     """Friction-peak and bias metrics of every controller vs variant (``study.png``).
 
     Parameters
     ----------
-    summary : dict
-        Summary with ``variants``.
+    summary : StudySummary
+        Summary with variants.
     out : Path
         Folder to write into.
 
@@ -251,16 +253,17 @@ def plot_study(summary: dict[str, Any], out: Path) -> Path:
     -------
     Path
     """
-    variants = list(summary["variants"])
-    runs = summary["variants"]
-    controllers = list(next(iter(runs.values()))["controllers"])
+    variants = list(summary.variants)
+    runs = summary.variants
+    controllers = list(next(iter(runs.values())).controllers)
     fig = Figure(figsize=(11, 4.2))
     ax1, ax2 = fig.subplots(1, 2)
     x = np.arange(len(variants))
     for n in controllers:
-        peaks = [runs[v]["controllers"][n].get("reversal_peak") for v in variants]
+        peaks = [getattr(runs[v].controllers[n], "reversal_peak", None) for v in variants]
         ax1.plot(x, [1e3 * p if p is not None else np.nan for p in peaks], "o-", label=n)
-        bias = [(runs[v]["controllers"][n].get("estimate_error") or {}).get("D") for v in variants]
+        bias = [(getattr(runs[v].controllers[n], "estimate_error", None) or {}).get("D")
+                for v in variants]
         if any(b is not None for b in bias):
             ax2.plot(x, [100 * b if b is not None else np.nan for b in bias], "o-", label=n)
     for ax in (ax1, ax2):
@@ -274,16 +277,17 @@ def plot_study(summary: dict[str, Any], out: Path) -> Path:
     ax2.set_title("RLS bias of D")
     if ax2.lines:
         ax2.legend(fontsize=8)
-    fig.suptitle(f"{summary['scenario']}: metrics by variant")
+    fig.suptitle(f"{summary.scenario}: metrics by variant")
     return _save(fig, out / "study.png")
 
 
-def plot_compare(bench: dict, ideal: dict, bench_log: dict, ideal_log: dict, out: Path) -> Path:
+def plot_compare(bench: RunSummary, ideal: RunSummary, bench_log: dict, ideal_log: dict,
+                 out: Path) -> Path:
     """Bench vs ideal tracking error and bench-minus-ideal difference (``compare.png``).
 
     Parameters
     ----------
-    bench, ideal : dict
+    bench, ideal : RunSummary
         Summaries of the two runs.
     bench_log, ideal_log : dict
         Their logs as read by :func:`marc.log.read_log`.
@@ -294,7 +298,7 @@ def plot_compare(bench: dict, ideal: dict, bench_log: dict, ideal_log: dict, out
     -------
     Path
     """
-    names = [n for n in bench["controllers"] if n in bench_log and n in ideal_log]
+    names = [n for n in bench.controllers if n in bench_log and n in ideal_log]
     fig = Figure(figsize=(9, 2.3 * len(names) + 0.6))
     axes = fig.subplots(len(names), 1, sharex=True, squeeze=False)
     for ax, n in zip(axes[:, 0], names):
@@ -308,7 +312,7 @@ def plot_compare(bench: dict, ideal: dict, bench_log: dict, ideal_log: dict, out
         ax.grid(alpha=0.3)
         ax.legend(loc="upper right", fontsize=7, ncol=3)
     axes[-1, 0].set_xlabel("time [s]")
-    fig.suptitle(f"{bench['scenario']}: MuJoCo bench against the ideal model")
+    fig.suptitle(f"{bench.scenario}: MuJoCo bench against the ideal model")
     return _save(fig, out / "compare.png")
 
 

@@ -41,7 +41,7 @@ from marc.log import McapLog
 from marc.metrics import CouplingLoad, EstimatorTrace, ReversalWindows
 from marc.plant import PlantError, make_plant
 from marc.scenario import Scenario, ScenarioError
-from marc.summary import ControllerSummary, FailedController, RunSummary
+from marc.summary import ControllerSummary, FailedController, RunSummary, StudySummary
 from marc.scheduler import Chunk, ControllerError, Divergence, simulate
 from marc.trajectory import SCurve
 
@@ -337,7 +337,7 @@ def _estimate_summary(estimates: dict[str, float] | None, params) -> dict[str, A
 
 
 def run(scenario: Scenario, out_dir: str | Path | None = None,
-        extra_sinks: tuple = (), plant=None) -> dict[str, Any]:
+        extra_sinks: tuple = (), plant=None) -> RunSummary:
     """Run every controller of a scenario on its plant.
 
     Parameters
@@ -354,10 +354,10 @@ def run(scenario: Scenario, out_dir: str | Path | None = None,
 
     Returns
     -------
-    dict
-        The summary (as written to ``summary.json``): scenario, plant, ticks, wall_s,
-        plant_params (the true J, D, U, Coulomb torque) and per controller the metrics of
-        :mod:`marc.metrics`, or ``error`` (a message naming the time) for a run that failed.
+    RunSummary
+        What ``summary.json`` holds: the plant's effective parameters and per controller
+        the metrics of :mod:`marc.metrics`, or the error (naming the time) of a run that
+        stopped.
 
     Raises
     ------
@@ -420,15 +420,16 @@ def run(scenario: Scenario, out_dir: str | Path | None = None,
         coupling_frequency_hz=plant.coupling_frequency,
         settle_time=settle_tick * scenario.timing.Tu,
         baseline=pids[0] if pids else scenario.controllers[0].name,
-        reversals=reversals.tolist(), controllers=results).to_json()
+        reversals=reversals.tolist(), controllers=results)
     if out is not None:
-        write_json_atomic(out / "summary.json", summary)
+        write_json_atomic(out / "summary.json", summary.to_json())
     return summary
 
 
 def run_study(scenario: Scenario, out_dir: str | Path | None = None,
               plant_kind: str | None = None, progress: bool = False,
-              sinks_for: Callable[[str], tuple] | None = None) -> dict[str, Any]:
+              sinks_for: Callable[[str], tuple] | None = None
+              ) -> RunSummary | StudySummary:
     """Run a scenario, or each of its variants in turn, into a staged run folder.
 
     Parameters
@@ -449,8 +450,8 @@ def run_study(scenario: Scenario, out_dir: str | Path | None = None,
 
     Returns
     -------
-    dict
-        :func:`run`'s summary, or ``{"scenario", "variants": {name: summary}}``.
+    RunSummary or StudySummary
+        :func:`run`'s summary, or one per variant.
 
     Raises
     ------
@@ -478,14 +479,14 @@ def run_study(scenario: Scenario, out_dir: str | Path | None = None,
 
 
 def _study(scenario: Scenario, out: Path | None, plant_kind: str | None,
-           sinks: tuple, more: Callable[[str], tuple]) -> dict[str, Any]:
+           sinks: tuple, more: Callable[[str], tuple]) -> RunSummary | StudySummary:
     if not scenario.variants:
         return run(with_plant(scenario, plant_kind), out, extra_sinks=sinks + more(""))
     variants = {v.name: run(with_plant(v.scenario, plant_kind),
                             out / v.name if out is not None else None,
                             extra_sinks=sinks + more(v.name))
                 for v in scenario.variants}
-    summary = {"scenario": scenario.name, "variants": variants}
+    summary = StudySummary(scenario=scenario.name, variants=variants)
     if out is not None:
-        write_json_atomic(out / "summary.json", summary)
+        write_json_atomic(out / "summary.json", summary.to_json())
     return summary

@@ -149,6 +149,23 @@ class RunSummary:
         """The JSON object of ``summary.json`` (keys in this record's order)."""
         return dataclasses.asdict(self)
 
+    def runs(self) -> dict[str, "RunSummary"]:
+        """``{"": self}``: the runs of this summary, as for a study (variant -> run)."""
+        return {"": self}
+
+    def failed(self) -> dict[str, str]:
+        """Name -> error of the controllers whose run stopped."""
+        return {n: c.error for n, c in self.controllers.items()
+                if isinstance(c, FailedController)}
+
+    def failure_note(self) -> str:
+        """``"; NAME failed: ERROR (and N more)"`` for a message, or "" when none failed."""
+        failed = list(self.failed().items())
+        if not failed:
+            return ""
+        more = f" (and {len(failed) - 1} more)" if len(failed) > 1 else ""
+        return f"; {failed[0][0]} failed: {failed[0][1]}{more}"
+
 
 @dataclass
 class StudySummary:
@@ -168,6 +185,10 @@ class StudySummary:
     def to_json(self) -> dict[str, Any]:
         """The JSON object of ``summary.json``."""
         return dataclasses.asdict(self)
+
+    def runs(self) -> dict[str, RunSummary]:
+        """Variant name -> its run."""
+        return self.variants
 
 
 def _controller(data: dict[str, Any]) -> ControllerSummary | FailedController:

@@ -70,6 +70,7 @@ import numpy as np
 
 from marc import __version__
 from marc.plant import BenchPlant, PlantError, make_plant
+from marc.summary import FailedController
 from marc.scenario import Scenario, ScenarioError, check_name, from_dict, read_yaml_mapping
 from marc.scenario import _apply_override  # the one override rule of --set and variants
 
@@ -613,12 +614,14 @@ def run_point(point: Point) -> list[dict[str, Any]]:
         return _error_rows(point, failure_text(exc))
     rows = []
     base = {**point.values, "point": point.id}
-    for name, r in summary["controllers"].items():
-        row = {**base, "controller": name, "error": r.get("error", "")}
-        if "error" not in r:
-            est = r.get("estimates") or {}
-            row.update({k: r[k] for k in ("rmsd", "max_abs_error", "intersample_max_abs_error",
-                                          "reversal_peak", "wall_s")})
+    for name, r in summary.controllers.items():
+        failed = isinstance(r, FailedController)
+        row = {**base, "controller": name, "error": r.error if failed else ""}
+        if not failed:
+            est = r.estimates or {}
+            row.update({k: getattr(r, k) for k in ("rmsd", "max_abs_error",
+                                                    "intersample_max_abs_error",
+                                                    "reversal_peak", "wall_s")})
             row.update({f"{p}_estimate": est.get(p) for p in ("J", "D", "U", "Fc")})
         rows.append(row)
     return rows

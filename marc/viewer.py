@@ -37,6 +37,7 @@ import numpy as np
 from marc import meshcat_server
 from marc.log import Pick, RunFileError, read_log, read_summary
 from marc.plant import model_path
+from marc.summary import RunSummary
 
 if TYPE_CHECKING:
     from marc.scheduler import Chunk
@@ -297,14 +298,11 @@ def load_run(path: str | Path, speed: float | None = None, fps: int = FPS
         why = ""
         if (folder / "summary.json").is_file():
             try:
-                failed = [(n, r["error"]) for n, r in
-                          read_summary(folder / "summary.json")["controllers"].items()
-                          if "error" in r]
-            except (RunFileError, OSError, KeyError):
-                failed = []
-            if failed:
-                why = (f"; {failed[0][0]} failed: {failed[0][1]}"
-                       + (f" (and {len(failed) - 1} more)" if len(failed) > 1 else ""))
+                summary = read_summary(folder / "summary.json")
+            except (RunFileError, OSError):
+                summary = None
+            if isinstance(summary, RunSummary):
+                why = summary.failure_note()
         raise RunFileError(f"{mcap}: nothing to show: no controller has a logged tick{why}")
     return log, folder.name
 

@@ -67,3 +67,30 @@ class Recorder:
 @pytest.fixture
 def recorder() -> Recorder:
     return Recorder()
+
+
+@pytest.fixture(scope="session", autouse=True)
+def every_summary_matches_the_schema(tmp_path_factory):
+    """After the suite: every summary.json it wrote (under pytest's temporary folders) that
+    marc's reader accepts is valid against marc/summary.schema.json. (Files the tests break
+    on purpose are what the reader refuses; those are left out.)"""
+    yield
+    import json
+
+    import jsonschema
+
+    from marc.log import RunFileError, read_summary
+    from marc.summary import schema
+    validator = jsonschema.Draft202012Validator(schema())
+    checked, invalid = 0, []
+    for path in tmp_path_factory.getbasetemp().rglob("summary.json"):
+        try:
+            read_summary(path)
+        except (RunFileError, OSError, KeyError, TypeError, ValueError):
+            continue
+        checked += 1
+        errors = sorted(validator.iter_errors(json.loads(path.read_text())), key=str)
+        if errors:
+            invalid.append(f"{path}: {errors[0].message} at {list(errors[0].absolute_path)}")
+    assert not invalid, "\n".join(invalid[:5])
+    assert checked > 0

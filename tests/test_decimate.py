@@ -83,5 +83,5 @@ def test_the_figures_read_decimated_series_with_exact_extremes(tmp_path):
         for t, y in series[name].values():
             assert 2 <= len(t) <= 100
         t, e = series[name]["error"]
-        assert np.max(np.abs(e)) == summary["controllers"][name]["max_abs_error"]
+        assert np.max(np.abs(e)) == summary.controllers[name].max_abs_error
         assert t[0] == 0.0 and t[-1] == pytest.approx(2.0 - 4e-4, abs=1e-12)

@@ -43,9 +43,9 @@ def test_load_change_jumps_j_and_u_at_its_time_and_reset_undoes_it(kind):
 
 def test_saturation_share_counts_ticks_at_the_limit():
     sc = make_scenario(duration=2.0, plant={"torque_limit": 0.052})
-    r = run(sc)["controllers"]["PID"]
-    assert 0.05 < r["saturation_share"] < 0.5
-    assert run(make_scenario(duration=2.0))["controllers"]["PID"]["saturation_share"] == 0.0
+    r = run(sc).controllers["PID"]
+    assert 0.05 < r.saturation_share < 0.5
+    assert run(make_scenario(duration=2.0)).controllers["PID"].saturation_share == 0.0
 
 
 def test_summary_is_written_atomically(tmp_path):

@@ -117,7 +117,7 @@ def test_ideal_plant_with_friction_differs_from_without():
     errors = []
     for coulomb in (0.0, 0.03):
         sc = make_scenario(duration=2.0, plant={"kind": "ideal", "coulomb": coulomb})
-        errors.append(run(sc)["controllers"]["PID"]["rmsd"])
+        errors.append(run(sc).controllers["PID"].rmsd)
     assert errors[1] > 1.2 * errors[0]
 
 
@@ -256,8 +256,8 @@ def test_paper_hardware_coupling_torque_is_the_two_inertia_balance(paper_hardwar
         assert rms(tc) > 1e-3
         assert rms(hand) == pytest.approx(rms(tc), rel=0.10)
         assert rms(hand - tc) < 0.10 * rms(tc)
-        assert summary["controllers"][name]["twist_rms"] > 1e-6
-        assert summary["controllers"][name]["coupling_torque_rms"] > 1e-3
+        assert summary.controllers[name].twist_rms > 1e-6
+        assert summary.controllers[name].coupling_torque_rms > 1e-3
 
 
 def test_paper_hardware_has_four_error_peaks_per_period_at_the_direction_changes(paper_hardware):
@@ -284,15 +284,15 @@ def test_settled_rmsd_is_the_rms_after_the_first_period(recorder):
     """summary settled_rmsd = RMS of theta_d - theta1 from t = 2 (move_time + dwell) on."""
     sc = make_scenario(duration=3.0, plant={"kind": "ideal"},
                        trajectory={"move_time": 0.5, "dwell": 0.25})
-    summary = run(sc)["controllers"]["PID"]
+    summary = run(sc).controllers["PID"]
     stats = simulate(IdealPlant(sc.plant, TU), table2_pid(), SCurve.from_config(sc.trajectory),
                      sc.timing, sc.n_ticks, sinks=(recorder,), name="PID",
                      settle_tick=round(1.5 / TU))
     e = recorder.signal("PID", "theta_d") - recorder.signal("PID", "theta1")
     want = float(np.sqrt(np.mean(e[round(1.5 / TU):] ** 2)))
     assert stats.settled_rmsd == pytest.approx(want, rel=1e-12)
-    assert summary["settled_rmsd"] == pytest.approx(want, rel=1e-12)
-    assert summary["settled_rmsd"] != pytest.approx(summary["rmsd"], rel=1e-3)
+    assert summary.settled_rmsd == pytest.approx(want, rel=1e-12)
+    assert summary.settled_rmsd != pytest.approx(summary.rmsd, rel=1e-3)
 
 
 def test_the_default_pe_condition_is_the_papers_kappa_above_zero():
@@ -343,9 +343,12 @@ def test_calibration_parameters_and_numbers():
     assert friction.overrides(0.04) == {"plant.coulomb": 0.04,
                                         "plant.breakaway": pytest.approx(0.05)}
     assert len(FREE) <= 5
-    summary = {"controllers": {"PID": {"rmsd": 0.02}, "I": {"rmsd": 0.014},
-                               "II": {"rmsd": 0.016}, "I-adaptive": {"rmsd": 0.01},
-                               "II-adaptive": {"error": "diverged"}}}
+    from types import SimpleNamespace
+    from marc.summary import FailedController
+    summary = SimpleNamespace(controllers={
+        **{n: SimpleNamespace(rmsd=v) for n, v in (("PID", 0.02), ("I", 0.014), ("II", 0.016),
+                                                    ("I-adaptive", 0.01))},
+        "II-adaptive": FailedController(error="diverged")})
     numbers = table3_numbers(summary)
     assert numbers["I / PID"] == pytest.approx(0.7) and math.isnan(numbers["II-adaptive / PID"])
     assert np.all(_residuals(numbers) == 1e3)            # a failed controller: far off
@@ -362,9 +365,9 @@ def test_error_budget_cases_and_shares(tmp_path):
     result = budget(sc, ("PID",))
     assert list(result["cases"]) == ["none", *(e.name for e in EFFECTS), "all"]
     pid = dataclasses.replace(sc, controllers=sc.controllers[:1], expect=())
-    assert result["cases"]["all"]["PID"]["rmsd"] == run(pid)["controllers"]["PID"]["rmsd"]
+    assert result["cases"]["all"]["PID"]["rmsd"] == run(pid).controllers["PID"].rmsd
     none = dataclasses.replace(pid, plant=baseline_plant(sc.plant))
-    assert result["cases"]["none"]["PID"]["rmsd"] == run(none)["controllers"]["PID"]["rmsd"]
+    assert result["cases"]["none"]["PID"]["rmsd"] == run(none).controllers["PID"].rmsd
     r = {k: v["PID"]["rmsd"] for k, v in result["cases"].items()}
     share = result["shares"]["Coulomb friction"]["PID"]["rmsd"]
     assert share == pytest.approx((r["Coulomb friction"] ** 2 - r["none"] ** 2)

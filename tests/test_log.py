@@ -24,7 +24,7 @@ from marc.runner import run
 def logged_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("run")
     sc = make_scenario(duration=0.4, controllers=[{"name": "A"}, {"name": "B", "pole": 40.0}])
-    return out, run(sc, out)
+    return out, run(sc, out).to_json()
 
 
 def test_channels_schemas_and_time_stamps(logged_run):

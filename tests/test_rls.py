@@ -56,8 +56,8 @@ def test_estimates_reach_the_true_values_within_2_percent(plant, forgetting):
     sc = make_scenario(plant=plant, controllers=[
         {"name": "Ia", "kind": "marc", "algorithm": 1, "adaptive": True,
          "estimator": {"forgetting": forgetting}}])
-    r = run(sc)["controllers"]["Ia"]
-    for name, err in r["estimate_error"].items():
+    r = run(sc).controllers["Ia"]
+    for name, err in r.estimate_error.items():
         assert abs(err) < 0.02, (name, err)
 
 

@@ -38,7 +38,7 @@ def all_diverged(tmp_path_factory) -> Path:
                                 controllers=[{"name": "I", "kind": "marc", "algorithm": 1},
                                              {"name": "II", "kind": "marc", "algorithm": 2}]),
                   out)
-    assert all(r["error"].startswith("t = 0.0000 s") for r in summary["controllers"].values())
+    assert all(r.error.startswith("t = 0.0000 s") for r in summary.controllers.values())
     return out
 
 

@@ -95,7 +95,7 @@ def test_rates_are_integer_tick_counts():
 def test_same_scenario_and_seed_give_identical_summaries():
     sc = make_scenario(duration=1.0, seed=7,
                        plant={"encoder": {"counts_per_rev": 4096, "noise": 1e-4}})
-    a, b = run(sc), run(sc)
+    a, b = run(sc).to_json(), run(sc).to_json()
     for s in (a, b):
         s.pop("wall_s")
         for r in s["controllers"].values():
@@ -103,7 +103,7 @@ def test_same_scenario_and_seed_give_identical_summaries():
     assert a == b
     c = run(make_scenario(duration=1.0, seed=8,
                           plant={"encoder": {"counts_per_rev": 4096, "noise": 1e-4}}))
-    assert c["controllers"]["PID"]["rmsd"] != a["controllers"]["PID"]["rmsd"]
+    assert c.controllers["PID"].rmsd != a["controllers"]["PID"]["rmsd"]
 
 
 def test_unstable_loop_stops_with_time_signal_and_value(recorder):

@@ -45,20 +45,20 @@ def test_intersample_error_covers_every_substep(tmp_path):
     the at-sample maximum."""
     sc = make_scenario(duration=1.0, controllers=[{"name": "PID"}])
     summary = run(sc, tmp_path)
-    r = summary["controllers"]["PID"]
+    r = summary.controllers["PID"]
     log = read_log(tmp_path / "run.mcap")["PID"]
     from marc.trajectory import SCurve
     sub = log["theta1_substeps"]
     t_sub = 4e-4 * (np.arange(sub.size) + 1.0) / sub.shape[1]
     e = SCurve.from_config(sc.trajectory).sample(t_sub)[0] - sub.ravel()
-    assert r["intersample_max_abs_error"] == pytest.approx(np.max(np.abs(e)), rel=1e-12)
-    assert r["intersample_max_abs_error"] >= r["max_abs_error"] * (1 - 1e-12)
+    assert r.intersample_max_abs_error == pytest.approx(np.max(np.abs(e)), rel=1e-12)
+    assert r.intersample_max_abs_error >= r.max_abs_error * (1 - 1e-12)
     assert sub.shape == (2500, 4)
 
 
 def test_intersample_error_is_null_when_substeps_are_not_recorded():
     sc = make_scenario(duration=0.2, analysis={"record_substeps": False})
-    assert run(sc)["controllers"]["PID"]["intersample_max_abs_error"] is None
+    assert run(sc).controllers["PID"].intersample_max_abs_error is None
 
 
 def _variant_scenario(expect):
@@ -77,7 +77,7 @@ def test_variants_run_in_turn_and_trends_are_checked(tmp_path):
                             {"metric": "PID.rmsd", "trend": "increasing"},
                             {"metric": "PID.rmsd", "variant": "fast", "max": 1.0}])
     summary = run_study(sc, tmp_path)
-    assert set(summary["variants"]) == {"slow", "fast"}
+    assert set(summary.variants) == {"slow", "fast"}
     assert (tmp_path / "slow" / "run.mcap").exists() and (tmp_path / "fast" / "summary.json").exists()
     ok = [o.ok for o in check_expectations(sc, summary)]
     assert ok == [True, False, True]
@@ -97,15 +97,16 @@ def test_compare_writes_bench_minus_ideal(tmp_path):
     assert len(msgs) == 1000
     k = 700
     assert msgs[k][1]["error"] == pytest.approx(bench["PID"]["error"][k] - ideal["PID"]["error"][k])
-    assert summary["controllers"]["PID"]["rmsd_difference"] == pytest.approx(
-        summary["controllers"]["PID"]["bench"]["rmsd"] - summary["controllers"]["PID"]["ideal"]["rmsd"])
+    pid = summary.controllers["PID"]
+    assert pid.rmsd_difference == pytest.approx(pid.bench.rmsd - pid.ideal.rmsd)
     # the ideal plant keeps the friction; the frictionless ideal run separates it
-    assert summary["plant_params"]["ideal"]["coulomb"] == pytest.approx(0.02)
-    assert summary["plant_params"]["ideal_frictionless"]["coulomb"] == 0.0
-    pid = summary["controllers"]["PID"]
-    assert pid["friction_rmsd_difference"] == pytest.approx(
-        pid["ideal"]["rmsd"] - pid["ideal_frictionless"]["rmsd"])
-    assert pid["friction_rmsd_difference"] > 0.0
+    assert summary.plant_params["ideal"]["coulomb"] == pytest.approx(0.02)
+    assert summary.plant_params["ideal_frictionless"]["coulomb"] == 0.0
+    assert pid.friction_rmsd_difference == pytest.approx(
+        pid.ideal.rmsd - pid.ideal_frictionless.rmsd)
+    assert pid.friction_rmsd_difference > 0.0
+    written = json.loads((tmp_path / "compare.json").read_text())
+    assert written["controllers"]["PID"]["rmsd_difference"] == pid.rmsd_difference
     assert (tmp_path / "compare.png").stat().st_size > 10_000
 
 

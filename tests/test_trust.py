@@ -145,7 +145,7 @@ def test_every_summary_metric_can_be_named_in_expect():
     """CONTROLLER_METRICS is the set of numbers in a controller's summary entry."""
     sc = make_scenario(duration=0.4, controllers=[
         {"name": "A", "kind": "marc", "adaptive": True, "friction": True}])
-    entry = run(sc)["controllers"]["A"]
+    entry = run(sc).to_json()["controllers"]["A"]
     found = set()
     for key, value in entry.items():
         if isinstance(value, dict):
