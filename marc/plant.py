@@ -11,13 +11,8 @@ F_i(v) : friction of side i at velocity v (Stribeck law),
 
 Eq. 2 (one rigid body, no friction):  J theta'' + D theta' + U sin(theta) = u
 
-Both plants have the same small interface, used by :mod:`marc.scheduler`:
-
-``reset(theta0)``, ``step(u) -> torque command applied``, ``measure() -> encoder angle``,
-``angles() -> (theta1, theta2, coupling torque)``, ``sample() -> (encoder, theta1, theta2,
-coupling torque)``, ``params`` (the effective J, D, U and friction), ``coupling_frequency``
-and ``record_substeps`` / ``substep_theta`` (motor 1's angle after each physics step).
-Neither knows about controllers.
+Both plants satisfy :class:`Plant`, the interface :mod:`marc.scheduler` uses; neither knows
+about controllers.
 
 What happens between the command and the motion, in order (each off by default):
 computation delay (``plant.actuator.delay_samples``: u[k] is applied at tick k + 1), the
@@ -33,14 +28,15 @@ import math
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+from typing import Protocol, runtime_checkable
 
 import mujoco
 import numpy as np
 
 from marc.scenario import PlantConfig, SideParams
 
-__all__ = ["PlantError", "PlantParams", "Encoder", "BenchPlant", "IdealPlant", "make_plant",
-           "model_path"]
+__all__ = ["Plant", "PlantError", "PlantParams", "Encoder", "BenchPlant", "IdealPlant",
+           "make_plant", "model_path"]
 
 _NOISE_BLOCK = 4096
 
@@ -72,6 +68,54 @@ class PlantParams:
     U: float
     coulomb: float
     breakaway: float
+
+
+@runtime_checkable
+class Plant(Protocol):
+    """What the scheduler needs of a plant (both :class:`BenchPlant` and :class:`IdealPlant`).
+
+    The two sampling methods return plain tuples, not records: they run every tick.
+
+    Attributes
+    ----------
+    kind : str
+        ``bench`` or ``ideal``.
+    u_max : float
+        Total torque limit [N m]; the scheduler saturates commands at +-this.
+    substeps : int
+        Physics steps per Tu.
+    params : PlantParams
+        The effective J, D, U and friction as eq. 2 sees them (after a load change).
+    coupling_frequency : float or None
+        The coupling's mode [Hz] (None: rigid).
+    record_substeps : bool
+        Keep motor 1's angle after every physics step in ``substep_theta``.
+    substep_theta : list of float
+        Those angles for the last tick [rad] (length ``substeps``).
+    """
+
+    kind: str
+    u_max: float
+    substeps: int
+    params: PlantParams
+    coupling_frequency: float | None
+    record_substeps: bool
+    substep_theta: list[float]
+
+    def reset(self, theta0: float = 0.0) -> None:
+        """Rest at ``theta0`` [rad], time 0, the encoder and the drives cleared."""
+
+    def step(self, u: float) -> float:
+        """Hold ``u`` [N m] (within +-u_max) for Tu; return the torque command applied."""
+
+    def sample(self) -> tuple[float, float, float, float]:
+        """Encoder reading [rad], theta1, theta2 [rad] and coupling torque [N m]."""
+
+    def angles(self) -> tuple[float, float, float]:
+        """theta1, theta2 [rad] and coupling torque [N m], without sampling the encoder."""
+
+    def check_warnings(self) -> None:
+        """Raise :class:`PlantError` if the simulation went bad since the last call."""
 
 
 def model_path(name: str = "bench.xml") -> Path:
@@ -709,7 +753,7 @@ class IdealPlant:
         """The ideal plant raises no warnings; present for the common interface."""
 
 
-def make_plant(cfg: PlantConfig, Tu: float, seed: int = 0) -> BenchPlant | IdealPlant:
+def make_plant(cfg: PlantConfig, Tu: float, seed: int = 0) -> Plant:
     """Build the plant named by ``cfg.kind``.
 
     Parameters

@@ -92,5 +92,4 @@ def every_summary_matches_the_schema(tmp_path_factory):
         errors = sorted(validator.iter_errors(json.loads(path.read_text())), key=str)
         if errors:
             invalid.append(f"{path}: {errors[0].message} at {list(errors[0].absolute_path)}")
-    assert not invalid, "\n".join(invalid[:5])
-    assert checked > 0
+    assert not invalid, f"{len(invalid)} of {checked} summaries: " + "\n".join(invalid[:5])

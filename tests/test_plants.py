@@ -86,3 +86,15 @@ def test_coulomb_friction_raises_error_with_peaks_after_reversals(recorder):
     for t_rev in (1.0, 2.0, 3.0):
         after_reversal |= (t >= t_rev) & (t < t_rev + 0.3)
     assert np.max(extra[after_reversal]) > 2 * np.max(extra[~after_reversal & (t > 0.3)])
+
+
+def test_both_plants_satisfy_the_plant_protocol():
+    from marc.plant import Plant, make_plant
+    for kind in ("bench", "ideal"):
+        plant = make_plant(PlantConfig(kind=kind), 4e-4)
+        assert isinstance(plant, Plant) and plant.kind == kind
+        for name in Plant.__annotations__:
+            assert hasattr(plant, name), (kind, name)
+        plant.reset(0.3)
+        y, th1, th2, tc = plant.sample()
+        assert th1 == pytest.approx(0.3) and isinstance(plant.step(0.0), float)

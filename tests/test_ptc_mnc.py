@@ -136,3 +136,55 @@ def test_linearized_zoh_matches_the_matrix_exponential(J, D, U):
         got = lin.at(w)
         assert np.allclose(np.reshape(got[:4], (2, 2)), Ad_ref, rtol=1e-13, atol=1e-16)
         assert np.allclose(got[4:], Bd_ref, rtol=1e-13, atol=1e-20)
+
+
+# --- the MNC of eqs. 13 and 16 as pure functions, and the two feedforward parts alone ---
+
+def test_mnc_eq13_is_the_unbalance_at_the_two_angles():
+    from marc.control.feedforward import mnc_eq13
+    for U, a, b in ((0.1, 0.3, 0.7), (0.12, -1.2, 2.5), (0.0, 1.0, 2.0)):
+        assert mnc_eq13(U, a, b) == (U * math.sin(a), U * math.sin(b))
+
+
+def test_mnc_eq16_plus_the_linearized_term_is_the_whole_unbalance():
+    """Eq. 16 splits U sin(theta_o + delta) into U sin(theta_o) cos(delta), fed forward by
+    the MNC, and U cos(theta_o) sin(delta), which the PTC's model linearized at theta_o
+    carries (as U cos(theta_o) delta to first order): the two add up to the unbalance."""
+    from marc.control.feedforward import mnc_eq16
+    rng = np.random.default_rng(3)
+    for U, th, d in rng.uniform([0.01, -3, -0.1], [0.2, 3, 0.1], size=(200, 3)):
+        first, second = mnc_eq16(U, th, d)
+        assert first == U * math.sin(th)
+        assert second + U * math.cos(th) * math.sin(d) == pytest.approx(
+            U * math.sin(th + d), abs=1e-16)
+        assert mnc_eq16(U, th, 0.0)[1] == first             # no motion: the static unbalance
+
+
+def test_algorithms_i_and_ii_agree_without_unbalance():
+    """With U = 0 both feedforward parts are PTC on the same linear model: the same
+    torques and nominal outputs (Algorithm II's frame model is then eq. 3 at every angle)."""
+    from marc.control.feedforward import AlgorithmI, AlgorithmII
+    a, b = AlgorithmI(4e-4), AlgorithmII(4e-4)
+    for ff in (a, b):
+        ff.set_model(20e-4, 10e-3, 0.0)
+    for th0, om0, th1, om1 in ((0.1, 0.5, 0.1006, 0.52), (-0.4, -1.0, -0.4008, -1.01)):
+        a.frame(th0, om0, th1, om1, 0.0)
+        b.frame(th0, om0, th1, om1, 0.0)
+        assert a.u == pytest.approx(b.u, rel=1e-9) and a.y0 == pytest.approx(b.y0, rel=1e-12)
+
+
+def test_algorithm_i_frame_drives_the_zoh_model_to_the_next_state():
+    """Eq. 11 on eq. 3's ZOH: the two torques of a frame (minus the MNC) take the state from
+    x_d[i] to x_d[i+1] exactly (scipy's expm as the oracle)."""
+    from marc.control.feedforward import AlgorithmI
+    J, D, U, T = 20e-4, 10e-3, 0.1, 4e-4
+    ff = AlgorithmI(T)
+    ff.set_model(J, D, U)
+    x0, x1 = np.array([0.2, 0.8]), np.array([0.2007, 0.85])
+    ff.frame(x0[0], x0[1], x1[0], x1[1], 0.0)
+    Ac, Bc = np.array([[0.0, 1.0], [0.0, -D / J]]), np.array([0.0, 1.0 / J])
+    M = expm(np.block([[Ac, Bc[:, None]], [np.zeros((1, 3))]]) * T)
+    Ad, Bd = M[:2, :2], M[:2, 2]
+    u_ptc = [ff.u[0] - U * math.sin(x0[0]), ff.u[1] - U * math.sin(x1[0])]
+    x = Ad @ (Ad @ x0 + Bd * u_ptc[0]) + Bd * u_ptc[1]
+    assert x == pytest.approx(x1, rel=1e-10, abs=1e-12)
