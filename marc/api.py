@@ -25,7 +25,7 @@ import numpy as np
 
 from marc.runner import run_study
 from marc.scenario import Scenario, load
-from marc.scheduler import SIGNALS, Chunk
+from marc.scheduler import SIGNALS, Chunk, Series
 from marc.summary import ControllerSummary, FailedController, RunSummary
 
 __all__ = ["load_scenario", "run", "RunResult", "ControllerResult"]
@@ -56,14 +56,16 @@ def load_scenario(path: str | Path, overrides: dict[str, Any] | None = None) -> 
     return load(path, set_values=overrides)
 
 
-@dataclass
-class ControllerResult:
+@dataclass(kw_only=True)
+class ControllerResult(Series):
     """One controller's run: its metrics as attributes and its time series as arrays.
 
     Every metric of summary.json is an attribute (``rmsd``, ``max_abs_error``,
     ``estimates``, ...; see :class:`marc.summary.ControllerSummary`); for a run that
     stopped they raise AttributeError naming the cause, and the series end at the tick
-    before it.
+    before it. The time series are those of :class:`marc.scheduler.Series` (``t``,
+    ``theta_d``, ``omega_d``, ``alpha_d``, ``y``, ``theta1``, ``theta2``,
+    ``coupling_torque``, ``u``, ``u_ff``, ``u_fb``), and:
 
     Attributes
     ----------
@@ -73,19 +75,6 @@ class ControllerResult:
         Why the run stopped (None when it completed).
     metrics : ControllerSummary or None
         The metrics (None when the run stopped).
-    t : ndarray
-        Time of each tick [s].
-    theta_d, omega_d, alpha_d : ndarray
-        Reference [rad], [rad/s], [rad/s^2].
-    y : ndarray
-        Encoder reading of motor 1 [rad].
-    theta1, theta2 : ndarray
-        True angles of motor 1 and 2 [rad].
-    coupling_torque : ndarray
-        Torque through the coupling on motor 1's side [N m].
-    u, u_ff, u_fb : ndarray
-        Applied torque and its feedforward and feedback parts [N m] (NaN when the
-        controller does not report the parts).
     signals : dict of str to ndarray
         The controller's own ``signals``.
     estimator : dict of str to ndarray
@@ -96,17 +85,6 @@ class ControllerResult:
     name: str
     error: str | None
     metrics: ControllerSummary | None
-    t: np.ndarray
-    theta_d: np.ndarray
-    omega_d: np.ndarray
-    alpha_d: np.ndarray
-    y: np.ndarray
-    theta1: np.ndarray
-    theta2: np.ndarray
-    coupling_torque: np.ndarray
-    u: np.ndarray
-    u_ff: np.ndarray
-    u_fb: np.ndarray
     signals: dict[str, np.ndarray] = field(default_factory=dict)
     estimator: dict[str, np.ndarray] = field(default_factory=dict)
 

@@ -23,6 +23,7 @@ loop; wall time is measured around it.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import operator
 import time
@@ -37,7 +38,8 @@ from marc.scenario import Nominal, Timing
 from marc.trajectory import SCurve
 
 __all__ = ["Rates", "Divergence", "ControllerError", "RunStats", "Chunk", "EstimatorEvent",
-           "Sink", "simulate", "CHUNK_TICKS", "DIVERGENCE_ANGLE", "TORQUE_BOUND", "SIGNALS"]
+           "Series", "Sink", "simulate", "CHUNK_TICKS", "DIVERGENCE_ANGLE", "TORQUE_BOUND",
+           "SIGNALS"]
 
 CHUNK_TICKS = 250
 """Ticks per recorded chunk (0.1 s at Tu = 0.4 ms): the most a killed run can lose."""
@@ -50,9 +52,7 @@ TORQUE_BOUND = 1e9
 plant saturates any finite command at its limit, so this only catches a controller that
 has blown up."""
 
-SIGNALS = ("t", "theta_d", "omega_d", "alpha_d", "y", "theta1", "theta2", "coupling_torque",
-           "u", "u_ff", "u_fb")
-"""Per-tick signals of a :class:`Chunk`, each an array of shape (n,)."""
+
 
 REFERENCE_MARGIN = CHUNK_TICKS
 """Ticks of reference computed beyond each side of a chunk, for ``obs.reference(n)``."""
@@ -86,14 +86,12 @@ class EstimatorEvent:
     record: EstimatorRecord
 
 
-@dataclass
-class Chunk:
-    """Ticks ``k0 .. k0 + n - 1`` of one controller's run, as the sinks receive them.
+@dataclass(kw_only=True)
+class Series:
+    """The per-tick signals of a run (or of a part of it), one array each.
 
     Attributes
     ----------
-    k0 : int
-        First tick.
     t : ndarray
         Time of each tick [s].
     theta_d, omega_d, alpha_d : ndarray
@@ -109,15 +107,8 @@ class Chunk:
     u_ff, u_fb : ndarray
         Feedforward and feedback parts of the command [N m] (NaN when the controller does
         not report them).
-    estimator : list of EstimatorEvent
-        The estimator calls in the chunk.
-    signals : dict of str to ndarray
-        The controller's own ``signals``, one value per tick.
-    theta1_substeps : ndarray, optional
-        Motor 1's angle after each physics substep, shape (n, substeps) [rad].
     """
 
-    k0: int
     t: np.ndarray
     theta_d: np.ndarray
     omega_d: np.ndarray
@@ -129,12 +120,36 @@ class Chunk:
     u: np.ndarray
     u_ff: np.ndarray
     u_fb: np.ndarray
+
+
+@dataclass(kw_only=True)
+class Chunk(Series):
+    """Ticks ``k0 .. k0 + n - 1`` of one controller's run, as the sinks receive them: the
+    :class:`Series` of those ticks, and
+
+    Attributes
+    ----------
+    k0 : int
+        First tick.
+    estimator : list of EstimatorEvent
+        The estimator calls in the chunk.
+    signals : dict of str to ndarray
+        The controller's own ``signals``, one value per tick.
+    theta1_substeps : ndarray, optional
+        Motor 1's angle after each physics substep, shape (n, substeps) [rad].
+    """
+
+    k0: int
     estimator: list[EstimatorEvent] = field(default_factory=list)
     signals: dict[str, np.ndarray] = field(default_factory=dict)
     theta1_substeps: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.t)
+
+
+SIGNALS = tuple(f.name for f in dataclasses.fields(Series))
+"""Names of the per-tick signals (:class:`Series`), each an array of shape (n,)."""
 
 
 @dataclass(frozen=True)
