@@ -203,3 +203,15 @@ def test_a_builtin_loaded_as_a_user_controller_gives_the_same_numbers(builtin, e
     a, b = result.controllers["builtin"], result.controllers["user"]
     assert a.rmsd == b.rmsd and a.max_abs_error == b.max_abs_error
     assert np.array_equal(a.u, b.u) and np.array_equal(a.u_ff, b.u_ff)
+
+
+def test_compare_and_view_take_it_too(outside, tmp_path):
+    r = _marc("compare", outside / "s.yaml", "--set", "duration=0.4", "--out", tmp_path / "c")
+    assert r.returncode == 0, r.stderr
+    assert any(line.startswith("Mine ") for line in r.stdout.splitlines())
+    compared = json.loads((tmp_path / "c" / "compare.json").read_text())
+    assert compared["controllers"]["Mine"]["rmsd_difference"] is not None
+    page = tmp_path / "v.html"
+    r = _marc("view", tmp_path / "c" / "bench", "--html", page)
+    assert r.returncode == 0, r.stderr
+    assert page.stat().st_size > 100_000 and "Mine" in page.read_text()
