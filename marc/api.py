@@ -53,6 +53,10 @@ def load_scenario(path: str | Path, overrides: dict[str, Any] | None = None) -> 
     marc.scenario.ScenarioError
         Naming the field, the value and what was expected.
     """
+    from marc.scenario import ScenarioError
+    if overrides is not None and not isinstance(overrides, dict):
+        raise ScenarioError(f"overrides: a {type(overrides).__name__} is not a mapping of "
+                            f"dotted keys to values")
     return load(path, set_values=overrides)
 
 
@@ -195,6 +199,8 @@ def run(scenario: Scenario | str | Path, plant: str | None = None,
         scenario = load_scenario(scenario)
     if plant not in (None, "bench", "ideal"):
         raise ScenarioError(f"plant: {plant!r} is not one of bench, ideal")
+    if out is not None and not isinstance(out, (str, Path)):
+        raise ScenarioError(f"out: {out!r} is not a folder path")
     recorders: dict[str, _Series] = {}
 
     def sinks_for(variant: str) -> tuple:

@@ -79,8 +79,10 @@ def format_table(summary: RunSummary) -> str:
              f"{'twist rms [rad]':>15} {'J, D, U estimates':<30} {'wall [s]':>8}"]
     nan = float("nan")
 
-    def num(value: Any) -> float:
-        return nan if value is None else value
+    def cell(value: float | None, spec: str) -> str:
+        """``value`` formatted, or "-" where the metric does not exist (null)."""
+        width = spec.lstrip(">").split(".")[0]
+        return f"{'-':>{width}}" if value is None or value != value else f"{value:{spec}}"
 
     rigid = summary.plant == "ideal"
     for name, r in results.items():
@@ -92,12 +94,13 @@ def format_table(summary: RunSummary) -> str:
         ratio_settled = settled / base_settled if settled is not None and base_settled else nan
         est = r.estimates
         est_text = (f"{est['J']:.3e} {est['D']:.3e} {est['U']:.3e}" if est else "-")
-        twist = "-" if rigid else f"{num(r.twist_rms):.2e}"
-        lines.append(f"{name:<{w}} {r.rmsd:>11.4e} {num(settled):>13.4e} "
+        twist = "-" if rigid else cell(r.twist_rms, ".2e")
+        lines.append(f"{name:<{w}} {r.rmsd:>11.4e} {cell(settled, '>13.4e')} "
                      f"{r.max_abs_error:>13.4e} "
-                     f"{num(r.intersample_max_abs_error):>18.4e} "
-                     f"{ratio:>8.3g} {ratio_settled:>11.3g} {100 * (1 - ratio):>7.1f}% "
-                     f"{num(r.reversal_peak):>15.4e} {twist:>15} "
+                     f"{cell(r.intersample_max_abs_error, '>18.4e')} "
+                     f"{cell(ratio, '>8.3g')} {cell(ratio_settled, '>11.3g')} "
+                     f"{cell(100 * (1 - ratio), '>7.1f')}% "
+                     f"{cell(r.reversal_peak, '>15.4e')} {twist:>15} "
                      f"{est_text:<30} {r.wall_s:>8.2f}")
     return "\n".join(lines)
 

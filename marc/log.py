@@ -196,7 +196,8 @@ class McapLog:
             stamps = [round(e.t * 1e9) for e in events]
             records = [e.record for e in events]
             for group, fields in (("estimates", est_fields), ("pe", ESTIMATOR_GROUPS["pe"])):
-                columns = [np.array([float(getattr(r, f)) for r in records]) for f in fields]
+                columns = [np.array([math.nan if getattr(r, f) is None else float(getattr(r, f))
+                                     for r in records]) for f in fields]
                 channel = self._channel(controller, group)
                 for k, stamp, data in zip(ks, stamps, _rows(fields, columns)):
                     self._writer.add_message(channel, log_time=stamp, data=data,

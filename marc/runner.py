@@ -301,6 +301,17 @@ def with_plant(scenario: Scenario, kind: str | None) -> Scenario:
     return dataclasses.replace(scenario, plant=dataclasses.replace(scenario.plant, kind=kind))
 
 
+def _finite(data: Any) -> Any:
+    """``data`` with every NaN and infinity as None (JSON has neither)."""
+    if isinstance(data, float):
+        return data if math.isfinite(data) else None
+    if isinstance(data, dict):
+        return {k: _finite(v) for k, v in data.items()}
+    if isinstance(data, (list, tuple)):
+        return [_finite(v) for v in data]
+    return data
+
+
 def write_json_atomic(path: Path, data: Any) -> None:
     """Write JSON to ``path`` through a temporary file and a rename: never half a file.
 
@@ -309,7 +320,7 @@ def write_json_atomic(path: Path, data: Any) -> None:
     path : Path
         Destination.
     data : Any
-        JSON-serializable data.
+        JSON-serializable data; NaN and infinities are written as null.
     """
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
@@ -318,7 +329,7 @@ def write_json_atomic(path: Path, data: Any) -> None:
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)              # mkstemp makes 0600; use the usual mode
         with os.fdopen(fd, "w") as f:
-            json.dump(data, f, indent=2, sort_keys=False)
+            json.dump(_finite(data), f, indent=2, sort_keys=False)
             f.write("\n")
         os.replace(tmp, path)
     except BaseException:

@@ -1025,8 +1025,7 @@ def _resolve_user_controllers(sc: Scenario, base: Path | None) -> Scenario:
             continue
         where = f"controllers[{i}]"
         try:
-            entry = user.resolve(c.entry, base)
-            user.construct(entry, c.params)
+            entry = user.load(c.entry, base, c.params)
         except user.ParamsError as exc:
             raise ScenarioError(f"{where}.params: {exc}") from None
         except user.EntryError as exc:

@@ -34,6 +34,7 @@ import numpy as np
 
 from marc.control.interface import (Context, Controller, EstimatorRecord, Model, Observation,
                                     Reference)
+from marc.plant import PlantError
 from marc.scenario import Nominal, Timing
 from marc.trajectory import SCurve
 
@@ -243,30 +244,118 @@ class Sink(Protocol):
         """Take the next chunk of ``controller``'s run."""
 
 
+def _is_number(value: object) -> bool:
+    """Whether ``value`` is a real number (an int, float or NumPy scalar or 0-d array, not
+    a bool)."""
+    if isinstance(value, np.ndarray):
+        return value.shape == () and value.dtype.kind in "fiu"
+    return (isinstance(value, (int, float, np.integer, np.floating))
+            and not isinstance(value, (bool, np.bool_)))
+
+
+def _fits(value: object) -> bool:
+    """Whether a number converts to a float (a huge int does not)."""
+    try:
+        float(value)
+    except (OverflowError, TypeError, ValueError):
+        return False
+    return True
+
+
+def _short(value: object) -> str:
+    try:
+        text = repr(value)
+    except Exception:                                # noqa: BLE001 - a user's broken __repr__
+        text = "?"
+    return f"{text if len(text) <= 40 else text[:37] + '...'} ({type(value).__name__})"
+
+
 def _torque(u: object, k: int, Tu: float) -> float:
     """A hook's return value as a float torque, or :class:`ControllerError`."""
-    if isinstance(u, (int, float, np.integer, np.floating)) and not isinstance(u, (bool, np.bool_)):
-        return float(u)
-    if isinstance(u, np.ndarray) and u.shape in ((), (1,)) and u.dtype.kind in "fi":
-        return float(u.reshape(()))
-    text = repr(u)
-    text = text if len(text) <= 40 else text[:37] + "..."
-    raise ControllerError(f"t = {k * Tu:.4f} s (tick {k}): update() returned {text} "
-                          f"({type(u).__name__}), not a torque in N m")
+    if _is_number(u):
+        try:
+            return float(u)
+        except (OverflowError, TypeError, ValueError):
+            pass
+    raise ControllerError(f"t = {k * Tu:.4f} s (tick {k}): update() returned {_short(u)}, "
+                          f"not a torque in N m")
 
 
-def _hook_failure(exc: Exception, hooks: dict, k: int, Tu: float) -> ControllerError | None:
-    """A :class:`ControllerError` when ``exc`` came out of one of the controller's hooks."""
+def _record(record: object, k: int, Tu: float) -> EstimatorRecord:
+    """An ``estimate`` hook's return value checked field by field, or ControllerError."""
+    where = f"t = {k * Tu:.4f} s (tick {k}): estimate() returned"
+    if not isinstance(record, EstimatorRecord):
+        raise ControllerError(f"{where} {_short(record)}, not an EstimatorRecord or None")
+    for name in ("J", "D", "U", "kappa", "Fc"):
+        value = getattr(record, name)
+        if not (_is_number(value) and _fits(value) or (name == "Fc" and value is None)):
+            raise ControllerError(f"{where} a record whose {name} is {_short(value)}, not a "
+                                  f"number")
+    for name in ("gate", "updated"):
+        if not isinstance(getattr(record, name), (bool, np.bool_)):
+            raise ControllerError(f"{where} a record whose {name} is "
+                                  f"{_short(getattr(record, name))}, not true or false")
+    return record
+
+
+def _signal_names(controller: object) -> tuple[str, ...]:
+    """The controller's ``signals``, checked after ``reset``: names of number attributes."""
+    names = getattr(controller, "signals", ()) or ()
+    if isinstance(names, str) or not all(isinstance(n, str) for n in names):
+        raise ControllerError(f"t = 0.0000 s (tick 0): signals is {_short(names)}, not a "
+                              f"tuple of attribute names")
+    for n in names:
+        if not hasattr(controller, n):
+            raise ControllerError(f"t = 0.0000 s (tick 0): signals names {n!r}, an attribute "
+                                  f"the controller does not have after reset()")
+        if not _is_number(getattr(controller, n)):
+            raise ControllerError(f"t = 0.0000 s (tick 0): signals names {n!r}, which after "
+                                  f"reset() is {_short(getattr(controller, n))}, not a number")
+    return tuple(names)
+
+
+def _signal_table(rows: list, names: tuple[str, ...], k0: int, Tu: float) -> np.ndarray:
+    """The chunk's own signals as an (n, len(names)) array, or ControllerError naming the
+    first value that is not a number."""
+    if len(names) == 1:
+        if set(map(type, rows)) <= {float}:                  # the usual case, at C speed
+            return np.array(rows, dtype=float).reshape(len(rows), 1)
+        rows = [(v,) for v in rows]
+    for j, row in enumerate(rows):
+        for name, value in zip(names, row):
+            if type(value) is not float and not (_is_number(value) and _fits(value)):
+                k = k0 + j
+                raise ControllerError(f"t = {k * Tu:.4f} s (tick {k}): {name} is "
+                                      f"{_short(value)}, not a number")
+    return np.array(rows, dtype=float).reshape(len(rows), len(names))
+
+
+def _text(exc: BaseException) -> str:
+    """``exc``'s message on one line, at most 200 characters (even if its __str__ fails)."""
+    try:
+        text = " ".join(str(exc).split())
+    except Exception:                                # noqa: BLE001 - a user's broken __str__
+        text = "(its message cannot be shown)"
+    return text if len(text) <= 200 else text[:197] + "..."
+
+
+def _controller_failure(exc: BaseException, hooks: dict, marc_code: set, k: int,
+                        Tu: float) -> ControllerError | None:
+    """A :class:`ControllerError` for an exception the loop met in the controller's code
+    (a hook, a property or value it handed over); None for marc's own (the plant's, the
+    reference's), which must propagate."""
+    if isinstance(exc, (KeyboardInterrupt, Divergence, ControllerError, PlantError)):
+        return None
     tb = exc.__traceback__
     called = tb.tb_next if tb is not None else None
     code = called.tb_frame.f_code if called is not None else None
-    for name, hook in hooks.items():
-        if code is not None and getattr(hook, "__code__", None) is code:
-            text = " ".join(str(exc).split())
-            text = text if len(text) <= 200 else text[:197] + "..."
-            return ControllerError(f"t = {k * Tu:.4f} s (tick {k}): {name}() raised "
-                                   f"{type(exc).__name__}" + (f": {text}" if text else ""))
-    return None
+    if code in marc_code:
+        return None
+    where = next((f"{name}() raised " for name, hook in hooks.items()
+                  if code is not None and getattr(hook, "__code__", None) is code), "")
+    text = _text(exc)
+    return ControllerError(f"t = {k * Tu:.4f} s (tick {k}): {where}{type(exc).__name__}"
+                           + (f": {text}" if text else ""))
 
 
 def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, n_ticks: int,
@@ -332,8 +421,10 @@ def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, 
                           nominal=Model(n.J, n.D, n.U), torque_limit=plant.u_max, seed=0)
     try:
         controller.reset(context)
-    except Exception as exc:
-        text = " ".join(str(exc).split())[:200]
+    except (KeyboardInterrupt, PlantError):
+        raise
+    except BaseException as exc:
+        text = _text(exc)
         raise ControllerError(f"t = 0.0000 s (tick 0): reset() raised {type(exc).__name__}"
                               + (f": {text}" if text else "")) from None
     u_max = context.torque_limit
@@ -342,8 +433,13 @@ def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, 
     estimate = getattr(controller, "estimate", None)
     hooks = {n: h for n, h in (("update", update), ("frame", frame), ("estimate", estimate))
              if h is not None}
+    marc_code = {getattr(f, "__code__", None) for f in (plant.step, plant.sample, plant.angles,
+                                                         trajectory.sample)} - {None}
     split = hasattr(controller, "u_ff") and hasattr(controller, "u_fb")
-    names = tuple(getattr(controller, "signals", ()) or ())
+    for hook, fn in (("update", update), ("frame", frame), ("estimate", estimate)):
+        if fn is not None and not callable(fn):
+            raise ControllerError(f"t = 0.0000 s (tick 0): {hook} is {_short(fn)}, not a method")
+    names = _signal_names(controller)
     own = operator.attrgetter(*names) if names else None
     step, sample, angles = plant.step, plant.sample, plant.angles
 
@@ -391,11 +487,7 @@ def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, 
                 if estimate is not None and k % n_rls == 0:                   # 2. estimator
                     record = estimate(obs)
                     if record is not None:
-                        if not isinstance(record, EstimatorRecord):
-                            raise ControllerError(
-                                f"t = {k * Tu:.4f} s (tick {k}): estimate() returned a "
-                                f"{type(record).__name__}, not an EstimatorRecord or None")
-                        events.append(EstimatorEvent(k, k * Tu, record))
+                        events.append(EstimatorEvent(k, k * Tu, _record(record, k, Tu)))
                 if frame is not None and k % nr == 0:                         # 3. frame
                     frame(obs)
                 if not -bound < th1 < bound:
@@ -418,16 +510,20 @@ def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, 
                 if b_sub is not None:
                     b_sub[j * ns:(j + 1) * ns] = substeps
             completed = True
-        except Exception as exc:
-            failure = _hook_failure(exc, hooks, k, Tu)
+        except BaseException as exc:
+            failure = _controller_failure(exc, hooks, marc_code, k, Tu)
             if failure is None:
                 raise
             raise failure from None
         finally:
             done = n if completed else j      # ticks before the failing one are complete
             if done:
-                values = {name: np.array(v[:done]) for name, v in buf.items()}
-                if not split:
+                values = {name: np.array(v[:done]) for name, v in buf.items()
+                          if split or name not in ("u_ff", "u_fb")}
+                if split:
+                    for part in ("u_ff", "u_fb"):
+                        values[part] = _signal_table(buf[part][:done], (part,), k0, Tu)[:, 0]
+                else:
                     values["u_ff"] = values["u_fb"] = np.full(done, math.nan)
                 chunk = Chunk(k0=k0, t=Tu * np.arange(k0, k0 + done),
                               theta_d=ref[0][margin:margin + done],
@@ -435,7 +531,7 @@ def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, 
                               alpha_d=ref[2][margin:margin + done],
                               estimator=[e for e in events if e.k < k0 + done], **values)
                 if own is not None:
-                    table = np.array(b_own[:done], dtype=float).reshape(done, len(names))
+                    table = _signal_table(b_own[:done], names, k0, Tu)
                     chunk.signals = {s: table[:, c] for c, s in enumerate(names)}
                 if b_sub is not None:
                     sub = np.array(b_sub[:done * ns]).reshape(done, ns)

@@ -215,3 +215,113 @@ def test_compare_and_view_take_it_too(outside, tmp_path):
     r = _marc("view", tmp_path / "c" / "bench", "--html", page)
     assert r.returncode == 0, r.stderr
     assert page.stat().st_size > 100_000 and "Mine" in page.read_text()
+
+
+HOSTILE = '''\
+import sys
+
+from marc import EstimatorRecord
+
+CALLS = []
+
+
+class Exits:
+    def reset(self, context):
+        pass
+
+    def update(self, obs):
+        if obs.k == 7:
+            sys.exit(0)
+        return 0.0
+
+
+class Huge:
+    def reset(self, context):
+        pass
+
+    def update(self, obs):
+        return 10**400
+
+
+class MissingSignal:
+    signals = ("nope",)
+
+    def reset(self, context):
+        pass
+
+    def update(self, obs):
+        return 0.0
+
+
+class BadPart:
+    u_fb = 0.0
+
+    def reset(self, context):
+        self.u_ff = "a"
+
+    def update(self, obs):
+        return 0.0
+
+
+class BadRecord:
+    def reset(self, context):
+        pass
+
+    def update(self, obs):
+        return 0.0
+
+    def estimate(self, obs):
+        return EstimatorRecord("a", 0.0, 0.0, 0.0, False, False)
+
+
+class Counting:
+    """Module-level state: each run must start from a freshly executed module."""
+
+    def reset(self, context):
+        CALLS.append(1)
+        self.gain = 5.0 * len(CALLS)
+
+    def update(self, obs):
+        return self.gain * (obs.theta_d - obs.y)
+'''
+
+
+def test_hostile_controllers_fail_alone_with_one_line(tmp_path):
+    """sys.exit in a hook, a torque too large for a float, a signal it does not have, a
+    command part or an estimate that is not a number: each stops only its own run."""
+    (tmp_path / "h.py").write_text(HOSTILE)
+    names = ["Exits", "Huge", "MissingSignal", "BadPart", "BadRecord"]
+    (tmp_path / "h.yaml").write_text(
+        "name: h\nduration: 0.2\ncontrollers:\n"
+        + "".join(f'  - {{name: {n}, kind: python, entry: "h.py:{n}"}}\n' for n in names)
+        + "  - {name: PID}\n")
+    r = _marc("run", tmp_path / "h.yaml", "--out", tmp_path / "o")
+    assert r.returncode == 1 and "Traceback" not in r.stderr, r.stderr
+    lines = {line.split()[0]: line for line in r.stdout.splitlines()[2:-1]}
+    assert "(tick 7): update() raised SystemExit" in lines["Exits"]
+    assert "(tick 0): update() returned 1000" in lines["Huge"]
+    assert "signals names 'nope', an attribute the controller does not have" in lines["MissingSignal"]
+    assert "u_ff is 'a' (str), not a number" in lines["BadPart"]
+    assert "estimate() returned a record whose J is 'a' (str), not a number" in lines["BadRecord"]
+    assert "FAILED" not in lines["PID"]
+
+
+def test_module_state_does_not_leak_between_runs(tmp_path):
+    """The entry file runs afresh for every run, so a module-level counter cannot make two
+    identical controllers (or two runs) differ."""
+    import marc
+    (tmp_path / "h.py").write_text(HOSTILE)
+    (tmp_path / "c.yaml").write_text(
+        "name: c\nduration: 0.2\ncontrollers:\n"
+        '  - {name: A, kind: python, entry: "h.py:Counting"}\n'
+        '  - {name: B, kind: python, entry: "h.py:Counting"}\n')
+    sc = marc.load_scenario(tmp_path / "c.yaml")
+    first, second = marc.run(sc), marc.run(sc)
+    assert first.controllers["A"].rmsd == first.controllers["B"].rmsd == second.controllers["A"].rmsd
+
+
+def test_sys_exit_at_import_is_an_entry_error(outside):
+    (outside / "exits.py").write_text("import sys\nsys.exit(0)\n")
+    r = _marc("run", outside / "s.yaml", "--set", 'controllers.Mine.entry="exits.py:C"')
+    assert r.returncode == 2
+    assert "controllers[1].entry:" in r.stderr and "SystemExit" in r.stderr

@@ -159,6 +159,8 @@ class Observation:
     def reference(self, n: int = 0) -> Reference:
         """The desired motion ``n`` whole ticks from now (negative: in the past).
 
+        The reference is periodic, so before t = 0 it is the previous period's.
+
         Parameters
         ----------
         n : int

@@ -4,12 +4,18 @@ scenario's ``entry`` names.
 ``entry`` is ``module:Class`` (an importable module) or ``path.py:Class`` (a file, relative
 to the scenario file). A file's source is read once, when the scenario loads, and carried
 with the scenario: a sweep worker (a local process or a Dask worker on another machine)
-runs exactly the code that was loaded, and a sweep's point identity changes when the file
-does. The module is executed under a private name, so two files may both be ``ctrl.py``.
+runs exactly the code that was loaded. The module is executed under a private name, so two
+entry files may both be ``ctrl.py``.
+
+Modules the entry imports from its own folder ("neighbours") are imported normally: they
+are not carried (a worker on another machine needs them on its path), and two entries'
+neighbours of the same name are one module. Their content, and a module entry's file, enter
+:attr:`UserEntry.digest`, so a sweep re-runs its points when any of them changes.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import importlib
 import sys
@@ -18,7 +24,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-__all__ = ["UserEntry", "EntryError", "ParamsError", "resolve", "load_class", "construct"]
+__all__ = ["UserEntry", "EntryError", "ParamsError", "resolve", "load", "load_class",
+           "construct"]
 
 MAX_SOURCE_BYTES = 1 << 20
 """Largest controller file read [bytes]."""
@@ -49,7 +56,8 @@ class UserEntry:
     source : str
         The file's text at load ("" for a module).
     digest : str
-        SHA-256 of ``source`` ("" for a module).
+        SHA-256 of ``source`` and of the neighbour modules it imported at load (for a
+        module entry: of the module's file, "" if it has none).
     """
 
     entry: str
@@ -98,24 +106,21 @@ def resolve(entry: Any, base: Path | None) -> UserEntry:
             raw = f.read(MAX_SOURCE_BYTES + 1)
     except OSError as exc:
         raise EntryError(f"{path}: cannot read ({exc.strerror})") from None
+    except ValueError as exc:                       # a NUL in the path
+        raise EntryError(f"{where!r}: not a usable path ({exc})") from None
     if len(raw) > MAX_SOURCE_BYTES:
         raise EntryError(f"{path}: larger than {MAX_SOURCE_BYTES >> 20} MiB")
     try:
-        source = raw.decode("utf-8")
+        source = raw.decode("utf-8-sig")               # a byte-order mark is allowed
     except UnicodeDecodeError as exc:
         raise EntryError(f"{path}: byte {exc.start} is not UTF-8 text") from None
     return UserEntry(entry=entry, cls=cls, path=str(path), source=source,
                      digest=hashlib.sha256(raw).hexdigest())
 
 
-_MODULES: dict[str, types.ModuleType] = {}
-"""Modules executed from file entries, by digest and path (each runs once per process)."""
-
-
 def _file_module(e: UserEntry) -> types.ModuleType:
+    """Execute an entry file afresh (module-level state does not outlive a run)."""
     key = f"{e.digest}:{e.path}"
-    if key in _MODULES:
-        return _MODULES[key]
     name = f"marc_user_{Path(e.path).stem}_{e.digest[:12]}"
     if not name.isidentifier():
         name = f"marc_user_{e.digest[:16]}"
@@ -124,22 +129,71 @@ def _file_module(e: UserEntry) -> types.ModuleType:
     sys.modules[name] = module                      # dataclasses and pickle look it up
     folder = str(Path(e.path).parent)
     sys.path.insert(0, folder)                      # so it can import its neighbours
+    before = set(sys.modules)
     try:
         exec(compile(e.source, e.path, "exec"), module.__dict__)
     except BaseException as exc:
         del sys.modules[name]
-        if isinstance(exc, (KeyboardInterrupt, SystemExit)):
+        if isinstance(exc, KeyboardInterrupt):
             raise
         if isinstance(exc, SyntaxError):
-            text = f"{exc.msg} (line {exc.lineno})"
+            text = exc.msg + (f" (line {exc.lineno})" if exc.lineno else "")
         else:
             text = f"{' '.join(str(exc).split())}{_line(exc, e.path)}"
         raise EntryError(f"{e.path}: running it raised {type(exc).__name__}: {text}") from None
     finally:
         if folder in sys.path:
             sys.path.remove(folder)
-    _MODULES[key] = module
+    _NEIGHBOURS.setdefault(key, sorted(
+        str(Path(f).resolve()) for m in set(sys.modules) - before
+        if (f := getattr(sys.modules[m], "__file__", None)) and Path(f).resolve().parent
+        == Path(folder)))
     return module
+
+
+_NEIGHBOURS: dict[str, list[str]] = {}
+"""Files of the modules each entry file imported from its own folder at its first run, by
+digest and path."""
+
+
+def load(entry: Any, base: Path | None, params: dict[str, Any]) -> UserEntry:
+    """Resolve an entry, construct it once with ``params``, and digest what it runs.
+
+    Parameters
+    ----------
+    entry : str
+        ``module:Class`` or ``path.py:Class``.
+    base : Path, optional
+        Folder a relative path is relative to (the current folder when None).
+    params : dict
+        Keyword arguments of the constructor.
+
+    Returns
+    -------
+    UserEntry
+        With a digest of the source and the neighbour modules it imported (a module
+        entry: of its file).
+
+    Raises
+    ------
+    EntryError
+        If the entry cannot be resolved or loaded; :class:`ParamsError` if the constructor
+        rejects ``params``.
+    """
+    e = resolve(entry, base)
+    construct(e, params)
+    digest = hashlib.sha256(e.digest.encode())
+    if e.module:
+        path = getattr(sys.modules.get(e.module), "__file__", None)
+        files = [path] if path else []
+    else:
+        files = _NEIGHBOURS.get(f"{e.digest}:{e.path}", [])
+    for f in files:
+        try:
+            digest.update(f.encode() + b"\0" + Path(f).read_bytes())
+        except OSError:
+            continue
+    return dataclasses.replace(e, digest=digest.hexdigest()) if files else e
 
 
 def _line(exc: BaseException, path: str) -> str:
@@ -173,26 +227,41 @@ def load_class(e: UserEntry) -> type:
         try:
             module = importlib.import_module(e.module)
         except ImportError as exc:
-            raise EntryError(f"cannot import {e.module!r} ({exc})") from None
-        except Exception as exc:                    # noqa: BLE001 - the user's code failed
+            hint = (f"; for the file {e.module}.py, write {e.module}.py:{e.cls}"
+                    if "." not in e.module else "")
+            raise EntryError(f"cannot import {e.module!r} ({exc}){hint}") from None
+        except KeyboardInterrupt:
+            raise
+        except BaseException as exc:                # noqa: BLE001 - the user's code failed
             raise EntryError(f"importing {e.module!r} raised {type(exc).__name__}: {exc}") from None
         where = e.module
     else:
         module = _file_module(e)
         where = Path(e.path).name
+    try:
+        return _find_class(module, e.cls, where)
+    except EntryError:
+        raise
+    except Exception as exc:                        # noqa: BLE001 - e.g. a metaclass that raises
+        raise EntryError(f"{where}:{e.cls}: looking it up raised {type(exc).__name__}: "
+                         f"{exc}") from None
+
+
+def _find_class(module: types.ModuleType, cls: str, where: str) -> type:
+    """The (dotted) class ``cls`` in ``module``, with the controller's two methods."""
     obj: Any = module
-    for part in e.cls.split("."):
+    for part in cls.split("."):
         if not hasattr(obj, part):
             classes = sorted(n for n, v in vars(module).items()
                              if isinstance(v, type) and getattr(v, "__module__", "") == module.__name__)
-            raise EntryError(f"{where} has no class {e.cls!r} (it defines "
+            raise EntryError(f"{where} has no class {cls!r} (it defines "
                              f"{', '.join(classes) or 'no classes'})")
         obj = getattr(obj, part)
     if not isinstance(obj, type):
-        raise EntryError(f"{where}:{e.cls} is a {type(obj).__name__}, not a class")
+        raise EntryError(f"{where}:{cls} is a {type(obj).__name__}, not a class")
     for method in ("reset", "update"):
         if not callable(getattr(obj, method, None)):
-            raise EntryError(f"{where}:{e.cls} has no {method}() method (a controller needs "
+            raise EntryError(f"{where}:{cls} has no {method}() method (a controller needs "
                              f"reset(context) and update(obs))")
     return obj
 
@@ -221,6 +290,8 @@ def construct(e: UserEntry, params: dict[str, Any]) -> Any:
     cls = load_class(e)
     try:
         return cls(**params)
-    except Exception as exc:                        # noqa: BLE001 - the user's code failed
+    except KeyboardInterrupt:
+        raise
+    except BaseException as exc:                    # noqa: BLE001 - the user's code failed
         raise ParamsError(f"{e.cls}(**params) raised {type(exc).__name__}: {exc}") from None
 
