@@ -11,25 +11,29 @@ names the dotted path of the field, the value and what was expected, e.g.::
 Units are SI (angles in rad, periods in s) unless the key says otherwise (``amplitude_deg``).
 Numbers may be written as the paper writes them (``20e-4``): YAML 1.1 would read that as a
 string; this loader reads it as a float, in files and in ``--set`` values.
+
+Reading YAML, building the dataclasses from it with those messages, ``--set`` overrides and
+the schema table are the generic machinery of :mod:`marc.typed_yaml`; this module holds the
+schema and the checks across fields.
 """
 
 from __future__ import annotations
 
 import copy
 import dataclasses
-import functools
 import math
 import re
-import types
-import typing
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal, Union
+from typing import Annotated, Any, Literal
 
-import yaml
-
+from marc import typed_yaml
 from marc.control import user
 from marc.control.user import UserEntry
+from marc.typed_yaml import (MAX_FILE_BYTES, MAX_YAML_NODES, Check,  # noqa: F401 - re-exported
+                             InputError, TaggedUnion, apply_override, build, describe, mapping,
+                             parse_override, parse_value, read_yaml_mapping)
+from marc.typed_yaml import spec as _spec
 
 __all__ = [
     "ScenarioError",
@@ -72,8 +76,10 @@ MAX_ANGLE_DEG = 3600.0
 beyond a tilting table and well inside the scheduler's divergence bound of 100 rad."""
 
 
-class ScenarioError(ValueError):
-    """A scenario that does not match the schema; the message is one line."""
+ScenarioError = InputError
+"""A scenario (or sweep file) that does not match the schema; the message is one line. The
+same class as :class:`marc.typed_yaml.InputError`, which the generic loader raises, so that
+``except ScenarioError`` catches a file that cannot be read as well as a wrong field."""
 
 
 MAX_NAME = 64
@@ -108,50 +114,31 @@ def check_name(value: Any, where: str, forbidden: str = "") -> str:
         without surrounding spaces, path separators or ``..``.
     """
     if not isinstance(value, str) or not value:
-        raise ScenarioError(f"{where}: {_describe(value)} is not a non-empty name")
+        raise ScenarioError(f"{where}: {describe(value)} is not a non-empty name")
     if len(value) > MAX_NAME or len(value.encode("utf-8")) > MAX_NAME_BYTES:
-        raise ScenarioError(f"{where}: {_describe(value)} is {len(value)} characters, "
+        raise ScenarioError(f"{where}: {describe(value)} is {len(value)} characters, "
                             f"{len(value.encode('utf-8'))} bytes long (at most {MAX_NAME} "
                             f"characters and {MAX_NAME_BYTES} bytes of UTF-8)")
     if not value.isprintable() or value != value.strip():
-        raise ScenarioError(f"{where}: {_describe(value)} has control characters or "
+        raise ScenarioError(f"{where}: {describe(value)} has control characters or "
                             f"surrounding spaces (expected a printable name)")
     for c in "/\\":
         if c in value:
-            raise ScenarioError(f"{where}: {_describe(value)} contains {c!r} (a name becomes a "
+            raise ScenarioError(f"{where}: {describe(value)} contains {c!r} (a name becomes a "
                                 f"folder: no path separators)")
     if ".." in value or value == ".":
-        raise ScenarioError(f"{where}: {_describe(value)} is '.' or contains '..' (a name "
+        raise ScenarioError(f"{where}: {describe(value)} is '.' or contains '..' (a name "
                             f"becomes a folder inside the output folder)")
     for c in forbidden:
         if c in value:
-            raise ScenarioError(f"{where}: {_describe(value)} contains {c!r} (it separates the "
+            raise ScenarioError(f"{where}: {describe(value)} contains {c!r} (it separates the "
                                 f"controller from the metric in expect)")
     return value
 
 
-def _spec(doc: str, unit: str = "", check: str = "", default: Any = dataclasses.MISSING,
-          factory: Any = dataclasses.MISSING, bounds: tuple[float, float] | None = None) -> Any:
-    """Declare a schema field with its documentation, unit and value check.
-
-    Parameters
-    ----------
-    doc : str
-        One-line description for ``marc schema``.
-    unit : str
-        SI unit shown in docs and error messages ("" for dimensionless).
-    check : {"", "positive", "nonnegative", "fraction", "factor", "angle"}
-        Value constraint applied on load.
-    default, factory
-        As for :func:`dataclasses.field`.
-    bounds : tuple of 2 floats, optional
-        Inclusive range of a number beyond which it is physically absurd or numerically
-        unsafe (shown by ``marc schema``).
-    """
-    meta = {"doc": doc, "unit": unit, "check": check, "bounds": bounds}
-    if factory is not dataclasses.MISSING:
-        return field(default_factory=factory, metadata=meta)
-    return field(default=default, metadata=meta)
+_ANGLE = Check("angle", lambda v: "" if abs(v) <= MAX_ANGLE_DEG else
+               f"is beyond +-{MAX_ANGLE_DEG:g} deg (ten turns; a table tilts by less than one)")
+"""The check of an angle in degrees: at most :data:`MAX_ANGLE_DEG` either way."""
 
 
 @dataclass(frozen=True)
@@ -335,8 +322,8 @@ class TrajectoryConfig:
 
     profile: Literal["quintic"] = _spec("move profile: quintic minimum-jerk S-curve",
                                         default="quintic")
-    start_deg: float = _spec("start (and return) angle", "deg", "angle", 0.0)
-    amplitude_deg: float = _spec("signed travel of each move", "deg", "angle", 90.0)
+    start_deg: float = _spec("start (and return) angle", "deg", _ANGLE, 0.0)
+    amplitude_deg: float = _spec("signed travel of each move", "deg", _ANGLE, 90.0)
     move_time: float = _spec("duration of one move", "s", "positive", 1.0)
     dwell: float = _spec("rest at each end of a move", "s", "nonnegative", 0.0)
 
@@ -421,6 +408,12 @@ class MarcConfig(PidConfig):
                            "Fc tanh(theta_d' / v_s) forward (adaptive only)", default=False)
 
 
+def _keyword_arguments(value: Any, path: str) -> dict[str, Any]:
+    """A mapping (None: empty) whose keys are Python identifiers, copied."""
+    return copy.deepcopy(mapping(value, path, lambda k: isinstance(k, str) and k.isidentifier(),
+                                 "a Python identifier (the keys are keyword arguments)"))
+
+
 @dataclass(frozen=True, kw_only=True)
 class PythonConfig:
     """A controller of your own (``kind: python``): ``Class(**params)``, then the public
@@ -431,14 +424,15 @@ class PythonConfig:
     entry: str = _spec("module:Class (importable) or path.py:Class (relative to the scenario "
                        "file)")
     params: dict[str, Any] = _spec("keyword arguments of the class's constructor",
-                                   factory=dict)
+                                   factory=dict, convert=_keyword_arguments)
     source: UserEntry | None = dataclasses.field(default=None, metadata={"internal": True})
     """The resolved entry (its file's source), filled in at load."""
 
 
 ControllerConfig = PidConfig | MarcConfig | PythonConfig
-_CONTROLLER_KINDS: dict[str, type] = {"pid": PidConfig, "marc": MarcConfig,
-                                      "python": PythonConfig}
+
+_Controller = Annotated[ControllerConfig, TaggedUnion("kind", default="pid")]
+"""A controller as read: its ``kind`` (pid when left out) says which of the three it is."""
 
 
 @dataclass(frozen=True)
@@ -494,264 +488,19 @@ class Scenario:
     plant: PlantConfig = _spec("true plant", factory=PlantConfig)
     nominal: Nominal = _spec("design model of the controllers", factory=Nominal)
     trajectory: TrajectoryConfig = _spec("reference trajectory", factory=TrajectoryConfig)
-    controllers: tuple[ControllerConfig, ...] = _spec("controllers, each run in turn",
-                                                      factory=tuple)
+    controllers: tuple[_Controller, ...] = _spec("controllers, each run in turn",
+                                                 factory=tuple)
     analysis: AnalysisConfig = _spec("metrics computed from the traces", factory=AnalysisConfig)
     expect: tuple[Expectation, ...] = _spec("claimed outcome", factory=tuple)
     variants: tuple[Variant, ...] = _spec(
         "variants of the scenario, each {name, set: {dotted.key: value}} run in turn; "
-        "`expect` then holds per variant and `trend` compares them", factory=tuple)
+        "`expect` then holds per variant and `trend` compares them", factory=tuple,
+        caller=True)                                  # from_dict builds each variant
 
     @property
     def n_ticks(self) -> int:
         """Number of control ticks (of Tu) in one controller's run."""
         return round(self.duration / self.timing.Tu)
-
-
-# --------------------------------------------------------------------------------------
-# YAML with paper-style numbers
-# --------------------------------------------------------------------------------------
-
-MAX_FILE_BYTES = 1 << 20
-"""Largest scenario or sweep file read [bytes] (1 MiB; the shipped ones are under 4 KiB)."""
-
-MAX_YAML_NODES = 100_000
-"""Most YAML nodes a document may expand to, aliases counted at every use: a few kilobytes
-of nested aliases ("billion laughs") would otherwise expand to gigabytes."""
-
-
-class _Loader(yaml.SafeLoader):
-    """SafeLoader that reads every decimal notation of a paper or a Python literal as a
-    float (``20e-4``, ``1.5e3``, ``1.5E+3``, ``.5``; YAML 1.1 reads the first two as
-    strings) and refuses a key that appears twice in one mapping."""
-
-    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
-        """A mapping whose keys are unique (YAML says they must be; PyYAML keeps the last)."""
-        seen: dict[Any, Any] = {}
-        for key_node, _ in node.value:
-            key = self.construct_object(key_node, deep=deep)
-            try:
-                hash(key)
-            except TypeError:
-                raise yaml.constructor.ConstructorError(
-                    None, None, f"a key must be a name, not {type(key).__name__} "
-                    f"{_describe(key)}", key_node.start_mark) from None
-            if key in seen:
-                raise yaml.constructor.ConstructorError(
-                    None, None, f"key {key!r} appears twice in one mapping", key_node.start_mark)
-            seen[key] = key_node
-        return super().construct_mapping(node, deep=deep)
-
-
-_FLOAT = re.compile(r"""^[-+]?(?:(?:[0-9][0-9_]*\.[0-9_]*|\.[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)?
-                        |[0-9][0-9_]*[eE][-+]?[0-9]+)$""", re.X)
-_BASE_60 = re.compile(r"^[-+]?[0-9][0-9_]*(?::[0-5]?[0-9])+(?:\.[0-9_]*)?$")
-_Loader.yaml_implicit_resolvers = {k: list(v) for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()}
-for _first in "-+0123456789.":
-    resolvers = _Loader.yaml_implicit_resolvers.setdefault(_first, [])
-    resolvers.insert(0, ("tag:yaml.org,2002:float", _FLOAT))
-    resolvers.insert(0, ("tag:yaml.org,2002:str", _BASE_60))   # YAML 1.1 read 1:30 as 90
-
-
-def _expanded_size(node: yaml.Node, memo: dict[int, int], open_: set[int]) -> int:
-    """Nodes of ``node`` with every alias expanded (memoized, so linear in the file)."""
-    key = id(node)
-    if key in memo:
-        return memo[key]
-    if key in open_:
-        raise ScenarioError("an alias refers to the node that contains it (a recursive "
-                            "structure is not a scenario)")
-    open_.add(key)
-    size = 1
-    if isinstance(node, yaml.SequenceNode):
-        size += sum(_expanded_size(n, memo, open_) for n in node.value)
-    elif isinstance(node, yaml.MappingNode):
-        size += sum(_expanded_size(k, memo, open_) + _expanded_size(v, memo, open_)
-                    for k, v in node.value)
-    open_.discard(key)
-    memo[key] = min(size, MAX_YAML_NODES + 1)
-    return memo[key]
-
-
-def _load_yaml(text: str) -> Any:
-    """Parse YAML with :class:`_Loader`, refusing more than :data:`MAX_YAML_NODES` nodes."""
-    loader = _Loader(text)
-    try:
-        node = loader.get_single_node()
-        if node is None:
-            return None
-        if _expanded_size(node, {}, set()) > MAX_YAML_NODES:
-            raise ScenarioError(f"aliases expand to more than {MAX_YAML_NODES} YAML nodes "
-                                f"(a scenario has a few hundred)")
-        return loader.construct_document(node)
-    except RecursionError:
-        raise ScenarioError("nested deeper than marc reads (a scenario is a few levels "
-                            "deep)") from None
-    finally:
-        loader.dispose()
-
-
-def parse_value(text: str, where: str = "value") -> Any:
-    """Parse one YAML scalar or flow value the way scenario files are read.
-
-    Parameters
-    ----------
-    text : str
-        YAML text, e.g. ``"20e-4"`` or ``"[1, 2]"``.
-    where : str
-        Name used in the error message.
-
-    Returns
-    -------
-    Any
-        The parsed value.
-
-    Raises
-    ------
-    ScenarioError
-        If the text is not valid YAML.
-    """
-    try:
-        return _load_yaml(text)
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f"{where}: {text!r} is not valid YAML ({_one_line(exc)})") from None
-    except ScenarioError as exc:
-        raise ScenarioError(f"{where}: {exc}") from None
-
-
-def _one_line(exc: Exception) -> str:
-    return " ".join(str(exc).split())
-
-
-# --------------------------------------------------------------------------------------
-# Building dataclasses from plain data, with errors that name the path
-# --------------------------------------------------------------------------------------
-
-def _describe(value: Any) -> str:
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
-
-
-def _with_unit(value: Any, unit: str) -> str:
-    return f"{_describe(value)} {unit}" if unit and isinstance(value, (int, float)) else _describe(value)
-
-
-def _convert(tp: Any, value: Any, path: str, meta: dict) -> Any:
-    if tp == ControllerConfig:
-        return _build_controller(value, path)
-    origin = typing.get_origin(tp)
-    unit = meta.get("unit", "")
-    if origin in (Union, types.UnionType):
-        args = typing.get_args(tp)
-        if value is None and type(None) in args:
-            return None
-        (inner,) = [a for a in args if a is not type(None)]
-        return _convert(inner, value, path, meta)
-    if origin is Literal:
-        choices = typing.get_args(tp)
-        if isinstance(value, bool) or not any(value == c and type(value) is type(c)
-                                              for c in choices):
-            raise ScenarioError(f"{path}: {_describe(value)} is not one of "
-                                f"{', '.join(map(str, choices))}")
-        return value
-    if origin is tuple:
-        item_tp = typing.get_args(tp)[0]
-        if not isinstance(value, list):
-            raise ScenarioError(f"{path}: {_describe(value)} is not a list")
-        return tuple(_convert(item_tp, v, f"{path}[{i}]", {}) for i, v in enumerate(value))
-    if dataclasses.is_dataclass(tp):
-        return _build(tp, value, path)
-    if tp is bool:
-        if not isinstance(value, bool):
-            raise ScenarioError(f"{path}: {_describe(value)} is not true or false")
-        return value
-    if tp is int:
-        if isinstance(value, float) and value.is_integer() and abs(value) <= 2.0**53:
-            value = int(value)                     # 1e2, 1.31072e5: integers in paper notation
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ScenarioError(f"{path}: {_describe(value)} is not an integer")
-        _check(value, path, meta)
-        return value
-    if tp is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ScenarioError(f"{path}: {_describe(value)} is not a number"
-                                + (f" in {unit}" if unit else ""))
-        value = float(value)
-        if not math.isfinite(value):
-            raise ScenarioError(f"{path}: {value} is not a finite number")
-        _check(value, path, meta)
-        return value
-    if tp is str:
-        if not isinstance(value, str):
-            raise ScenarioError(f"{path}: {_describe(value)} is not a string")
-        return value
-    if origin is dict:
-        if value is None:
-            return {}
-        if not isinstance(value, dict):
-            raise ScenarioError(f"{path}: {_describe(value)} is not a mapping")
-        for key in value:
-            if not isinstance(key, str) or not key.isidentifier():
-                raise ScenarioError(f"{path}: key {_describe(key)} is not a Python identifier "
-                                    f"(the keys are keyword arguments)")
-        return copy.deepcopy(value)
-    raise TypeError(f"schema type {tp!r} at {path} is not supported")  # a bug in the schema
-
-
-def _check(value: float, path: str, meta: dict) -> None:
-    check, unit = meta.get("check", ""), meta.get("unit", "")
-    if check == "positive" and not value > 0:
-        raise ScenarioError(f"{path}: {_with_unit(value, unit)} must be positive")
-    if check == "nonnegative" and not value >= 0:
-        raise ScenarioError(f"{path}: {_with_unit(value, unit)} must be zero or positive")
-    if check == "fraction" and not 0 < value < 1:
-        raise ScenarioError(f"{path}: {_describe(value)} must be strictly between 0 and 1")
-    if check == "factor" and not 0 < value <= 1:
-        raise ScenarioError(f"{path}: {_describe(value)} must be in (0, 1]")
-    bounds = meta.get("bounds")
-    if bounds is not None and not bounds[0] <= value <= bounds[1]:
-        raise ScenarioError(f"{path}: {_with_unit(value, unit)} is outside {bounds[0]:g} .. "
-                            f"{bounds[1]:g}{' ' + unit if unit else ''}")
-    if check == "angle" and not abs(value) <= MAX_ANGLE_DEG:
-        raise ScenarioError(f"{path}: {_with_unit(value, unit)} is beyond +-{MAX_ANGLE_DEG:g} deg "
-                            f"(ten turns; a table tilts by less than one)")
-
-
-@functools.cache
-def _type_hints(cls: type) -> dict[str, Any]:
-    """``typing.get_type_hints`` of a schema class, once (it is half of the build time)."""
-    return typing.get_type_hints(cls)
-
-
-def _build(cls: type, data: Any, path: str) -> Any:
-    if data is None:
-        data = {}
-    if not isinstance(data, dict):
-        raise ScenarioError(f"{path or 'scenario'}: {_describe(data)} is not a mapping")
-    hints = _type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls) if not f.metadata.get("internal")}
-    for key in data:
-        if key not in fields:
-            where = f"{path}.{key}" if path else str(key)
-            raise ScenarioError(f"{where}: unknown key (expected one of {', '.join(fields)})")
-    kwargs = {}
-    for name, f in fields.items():
-        where = f"{path}.{name}" if path else name
-        if name in data:
-            kwargs[name] = _convert(hints[name], data[name], where, dict(f.metadata))
-        elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
-            raise ScenarioError(f"{where}: missing (required: {f.metadata.get('doc', '')})")
-    return cls(**kwargs)
-
-
-def _build_controller(data: Any, path: str) -> ControllerConfig:
-    if not isinstance(data, dict):
-        raise ScenarioError(f"{path}: {_describe(data)} is not a mapping")
-    kind = data.get("kind", "pid")
-    if not isinstance(kind, str) or kind not in _CONTROLLER_KINDS:
-        raise ScenarioError(f"{path}.kind: {_describe(kind)} is not one of "
-                            f"{', '.join(_CONTROLLER_KINDS)}")
-    return _build(_CONTROLLER_KINDS[kind], data, path)
 
 
 _METRIC_TERM = re.compile(r"^\s*([^./\s]+)\.([A-Za-z_][A-Za-z0-9_.]*)\s*$")
@@ -984,29 +733,29 @@ def from_dict(data: Any, base: str | Path | None = None) -> Scenario:
         Naming the field, the value and what was expected.
     """
     if not isinstance(data, dict):
-        raise ScenarioError(f"scenario: {_describe(data)} is not a mapping")
+        raise ScenarioError(f"scenario: {describe(data)} is not a mapping")
     data = dict(data)
     raw_variants = data.pop("variants", None) or []
-    sc = _build(Scenario, data, "")
+    sc = build(Scenario, data)
     _validate(sc)
     sc = _resolve_user_controllers(sc, Path(base) if base is not None else None)
     if not isinstance(raw_variants, list):
-        raise ScenarioError(f"variants: {_describe(raw_variants)} is not a list")
+        raise ScenarioError(f"variants: {describe(raw_variants)} is not a list")
     variants = []
     for i, v in enumerate(raw_variants):
         where = f"variants[{i}]"
         if not isinstance(v, dict) or set(v) - {"name", "set"} or "name" not in v:
-            raise ScenarioError(f"{where}: {_describe(v)} is not {{name: ..., set: {{...}}}}")
+            raise ScenarioError(f"{where}: {describe(v)} is not {{name: ..., set: {{...}}}}")
         name, overrides = v["name"], v.get("set") or {}
         check_name(name, f"{where}.name")
         if name in {w.name for w in variants}:
             raise ScenarioError(f"{where}.name: {name!r} is used twice (names must be unique)")
         if not isinstance(overrides, dict):
-            raise ScenarioError(f"{where}.set: {_describe(overrides)} is not a mapping")
+            raise ScenarioError(f"{where}.set: {describe(overrides)} is not a mapping")
         variant_data = copy.deepcopy(data)
         variant_data.pop("expect", None)             # the expectations belong to the parent
         for key, value in overrides.items():
-            _apply_override(variant_data, str(key), copy.deepcopy(value))
+            apply_override(variant_data, str(key), copy.deepcopy(value))
         try:
             variant_sc = from_dict(variant_data, base)
         except ScenarioError as exc:
@@ -1033,119 +782,6 @@ def _resolve_user_controllers(sc: Scenario, base: Path | None) -> Scenario:
             raise ScenarioError(f"{where}.entry: {exc}") from None
         controllers[i] = dataclasses.replace(c, source=entry)
     return dataclasses.replace(sc, controllers=tuple(controllers))
-
-
-def parse_override(text: str) -> tuple[str, Any]:
-    """Split a ``dotted.key=value`` override and parse its value as YAML.
-
-    Parameters
-    ----------
-    text : str
-        For example ``"plant.coulomb=0.02"``.
-
-    Returns
-    -------
-    tuple of (str, Any)
-        The dotted key and the parsed value.
-
-    Raises
-    ------
-    ScenarioError
-        If there is no ``=`` or the value is not valid YAML.
-    """
-    key, sep, raw = text.partition("=")
-    key = key.strip()
-    if not sep or not key:
-        raise ScenarioError(f"--set: {text!r} is not dotted.key=value")
-    return key, parse_value(raw, where=key)
-
-
-def _apply_override(data: dict, key: str, value: Any) -> None:
-    parts = key.split(".")
-    node: Any = data
-    for depth, part in enumerate(parts):
-        where = ".".join(parts[: depth + 1])
-        last = depth == len(parts) - 1
-        if isinstance(node, list):
-            idx = _list_index(node, part, where)
-            if last:
-                node[idx] = value
-            else:
-                node = node[idx]
-            continue
-        if not isinstance(node, dict):
-            raise ScenarioError(f"--set {key}: {'.'.join(parts[:depth])} is not a mapping")
-        if last:
-            if isinstance(value, dict) and isinstance(node.get(part), dict):
-                _merge(node[part], value)          # a mapping merges: the other keys stay
-            else:
-                node[part] = value
-        else:
-            if node.get(part) is None:
-                node[part] = {}
-            node = node[part]
-
-
-def _merge(node: dict, value: dict) -> None:
-    """Merge ``value`` into ``node`` key by key, mappings recursively."""
-    for key, item in value.items():
-        if isinstance(item, dict) and isinstance(node.get(key), dict):
-            _merge(node[key], item)
-        else:
-            node[key] = item
-
-
-def _list_index(node: list, part: str, where: str) -> int:
-    if part.isdigit() and int(part) < len(node):
-        return int(part)
-    for i, item in enumerate(node):
-        if isinstance(item, dict) and item.get("name") == part:
-            return i
-    raise ScenarioError(f"--set {where}: no list item with index or name {part!r}")
-
-
-def read_yaml_mapping(path: str | Path) -> dict:
-    """Read a YAML file whose top level is a mapping, with paper-style numbers.
-
-    Parameters
-    ----------
-    path : str or Path
-        The file.
-
-    Returns
-    -------
-    dict
-        Its contents (empty for an empty file).
-
-    Raises
-    ------
-    ScenarioError
-        If the file cannot be read, is not UTF-8, is not valid YAML or is not a mapping.
-    """
-    path = Path(path)
-    try:
-        with open(path, "rb") as f:
-            raw = f.read(MAX_FILE_BYTES + 1)
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read ({exc.strerror})") from None
-    if len(raw) > MAX_FILE_BYTES:
-        raise ScenarioError(f"{path}: larger than {MAX_FILE_BYTES >> 20} MiB (a scenario is a "
-                            f"few kilobytes of YAML)")
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ScenarioError(f"{path}: byte {exc.start} is not UTF-8 text") from None
-    try:
-        data = _load_yaml(text)
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f"{path}: not valid YAML ({_one_line(exc)})") from None
-    except ScenarioError as exc:
-        raise ScenarioError(f"{path}: {exc}") from None
-    if data is None:
-        data = {}
-    if not isinstance(data, dict):
-        raise ScenarioError(f"{path}: the top level is not a mapping")
-    return data
 
 
 def load(path: str | Path, overrides: list[str] | tuple[str, ...] = (),
@@ -1175,9 +811,9 @@ def load(path: str | Path, overrides: list[str] | tuple[str, ...] = (),
     data = read_yaml_mapping(path)
     for text_override in overrides:
         key, value = parse_override(text_override)
-        _apply_override(data, key, value)
+        apply_override(data, key, value)
     for key, value in (set_values or {}).items():
-        _apply_override(data, str(key), copy.deepcopy(value))
+        apply_override(data, str(key), copy.deepcopy(value))
     return from_dict(data, Path(path).parent)
 
 
@@ -1189,51 +825,4 @@ def schema_text() -> str:
     str
         One row per dotted key: type, default, unit, check and description.
     """
-    rows = ["| key | type | default | unit | description |", "|---|---|---|---|---|"]
-
-    def walk(cls: type, prefix: str) -> None:
-        hints = typing.get_type_hints(cls)
-        for f in dataclasses.fields(cls):
-            if f.metadata.get("internal"):
-                continue
-            key = f"{prefix}{f.name}"
-            tp = hints[f.name]
-            if cls is Scenario and f.name == "variants":
-                rows.append(f"| `variants` | list | [] | | {f.metadata['doc']} |")
-                continue
-            if dataclasses.is_dataclass(tp):
-                walk(tp, key + ".")
-                continue
-            if typing.get_origin(tp) is tuple:
-                item = typing.get_args(tp)[0]
-                rows.append(f"| `{key}` | list | [] | | {f.metadata['doc']} |")
-                if item == ControllerConfig:
-                    for kind, kind_cls in _CONTROLLER_KINDS.items():
-                        walk(kind_cls, f"{key}[kind={kind}].")
-                else:
-                    walk(item, key + "[].")
-                continue
-            default = ("required" if f.default is dataclasses.MISSING
-                       and f.default_factory is dataclasses.MISSING
-                       else repr(f.default if f.default is not dataclasses.MISSING
-                                 else f.default_factory()))
-            tname = _type_name(tp)
-            doc = f.metadata.get("doc", "")
-            check = f.metadata.get("check", "")
-            if check:
-                doc += f" ({check})"
-            if f.metadata.get("bounds"):
-                lo, hi = f.metadata["bounds"]
-                doc += f" ({lo:g} .. {hi:g})"
-            rows.append(f"| `{key}` | {tname} | {default} | {f.metadata.get('unit', '')} | {doc} |")
-
-    walk(Scenario, "")
-    return "\n".join(rows) + "\n"
-
-
-def _type_name(tp: Any) -> str:
-    if typing.get_origin(tp) is Literal:
-        return " \\| ".join(map(str, typing.get_args(tp)))
-    if typing.get_origin(tp) in (Union, types.UnionType):
-        return _type_name([a for a in typing.get_args(tp) if a is not type(None)][0]) + " or null"
-    return getattr(tp, "__name__", str(tp))
+    return typed_yaml.schema_text(Scenario)

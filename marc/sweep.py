@@ -71,7 +71,7 @@ import numpy as np
 from marc import __version__
 from marc.plant import BenchPlant, PlantError, make_plant
 from marc.scenario import Scenario, ScenarioError, check_name, from_dict, read_yaml_mapping
-from marc.scenario import _apply_override  # the one override rule of --set and variants
+from marc.typed_yaml import apply_override  # the one override rule of --set and variants
 
 __all__ = ["Sweep", "Point", "SweepExecutorError", "load_sweep", "point_identity",
            "run_point", "run_sweep", "check_workers", "failure_text",
@@ -209,7 +209,7 @@ class Sweep:
         data = copy.deepcopy(self.base_data)
         try:
             for key, value in {**self.fixed, **values}.items():
-                _apply_override(data, str(key), copy.deepcopy(value))
+                apply_override(data, str(key), copy.deepcopy(value))
             if isinstance(data.get("controllers"), list):
                 # only the chosen controllers are built and run; the base's expectations
                 # name the others and belong to the base
@@ -514,7 +514,7 @@ def load_sweep(path: str | Path) -> Sweep:
     base_data = read_yaml_mapping(base)
     with_fixed = copy.deepcopy(base_data)
     for key, value in fixed.items():
-        _apply_override(with_fixed, key, copy.deepcopy(value))
+        apply_override(with_fixed, key, copy.deepcopy(value))
     base_sc = from_dict(with_fixed, Path(base).parent)   # the base must be valid on its own
     if base_sc.variants:
         raise ScenarioError(f"base: {base} has variants; a sweep's base must not")
