@@ -70,8 +70,9 @@ import numpy as np
 
 from marc import __version__
 from marc.plant import BenchPlant, PlantError, make_plant
-from marc.scenario import Scenario, ScenarioError, check_name, from_dict, read_yaml_mapping
-from marc.typed_yaml import apply_override  # the one override rule of --set and variants
+from marc.scenario import Scenario, ScenarioError, check_name, from_dict
+from marc.typed_yaml import (Check, apply_override, build, convert, describe, mapping,
+                             read_yaml_mapping, spec)
 
 __all__ = ["Sweep", "Point", "SweepExecutorError", "load_sweep", "point_identity",
            "run_point", "run_sweep", "check_workers", "failure_text",
@@ -295,45 +296,31 @@ def failure_text(exc: BaseException) -> str:
 # --------------------------------------------------------------------------------------
 # Loading and validating a sweep file
 # --------------------------------------------------------------------------------------
-
-_KEYS = ("name", "description", "base", "set", "controllers", "axes", "random", "seeds",
-         "metric")
-_RANDOM_KEYS = ("samples", "seed", "ranges")
-
-
-def _describe(value: Any) -> str:
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
-
+# The file is described by the dataclasses below and built by the generic loader
+# (marc.typed_yaml), which names the field of every error; a form no type expresses (an
+# axis is a list or a range, seeds a count or a list) has a converter of its own.
 
 def _is_int(value: Any) -> bool:
     return isinstance(value, int) and not isinstance(value, bool)
 
 
-def _number(value: Any, where: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ScenarioError(f"{where}: {_describe(value)} is not a finite number")
-    return float(value)
+_COUNT = Check("count", lambda v: "is not a positive integer" if v < 1 else
+               f"is more than the {MAX_POINTS} points a sweep may have" if v > MAX_POINTS
+               else "")
+"""A count of points: a positive integer, at most :data:`MAX_POINTS`."""
 
 
-def _count(value: Any, where: str) -> int:
-    """A positive integer, at most MAX_POINTS."""
-    if not _is_int(value) or value < 1:
-        raise ScenarioError(f"{where}: {_describe(value)} is not a positive integer")
-    if value > MAX_POINTS:
-        raise ScenarioError(f"{where}: {value} is more than the {MAX_POINTS} points a sweep "
-                            f"may have")
-    return value
+def _dotted(value: Any, path: str, of: str) -> dict:
+    """A mapping (None: empty) whose keys are dotted keys of the scenario."""
+    return mapping(value, path, lambda k: isinstance(k, str) and bool(k.strip()),
+                   "a dotted key", of)
 
 
-def _mapping(value: Any, where: str, what: str) -> dict:
-    if value is None:
-        return {}
-    if not isinstance(value, dict):
-        raise ScenarioError(f"{where}: {_describe(value)} is not a mapping of {what}")
-    for key in value:
-        if not isinstance(key, str) or not key.strip():
-            raise ScenarioError(f"{where}: key {_describe(key)} is not a dotted key")
+def _base(value: Any, path: str) -> str:
+    """``base``: a non-empty path."""
+    if not isinstance(value, str) or not value.strip():
+        raise ScenarioError(f"{path}: {describe(value)} is not a non-empty string (the base "
+                            f"scenario file, relative to the sweep file)")
     return value
 
 
@@ -346,114 +333,165 @@ def _axis_values(values: list, where: str) -> list:
         if isinstance(v, bool):
             kinds.add("bool")
         elif isinstance(v, (int, float)):
-            _number(v, where)
+            convert(float, v, where)                  # finite (the value itself is kept)
             kinds.add("number")
         elif isinstance(v, str):
             kinds.add("string")
         else:
-            raise ScenarioError(f"{where}: {_describe(v)} is not a number, a string or "
+            raise ScenarioError(f"{where}: {describe(v)} is not a number, a string or "
                                 f"true/false (an axis value is one table cell)")
     if len(kinds) > 1:
-        raise ScenarioError(f"{where}: {_describe(values)} mixes {' and '.join(sorted(kinds))} "
+        raise ScenarioError(f"{where}: {describe(values)} mixes {' and '.join(sorted(kinds))} "
                             f"values (expected one kind per axis)")
     seen: list = []
     for v in values:
         if v in seen:
-            raise ScenarioError(f"{where}: {_describe(v)} is given twice (each point once)")
+            raise ScenarioError(f"{where}: {describe(v)} is given twice (each point once)")
         seen.append(v)
     return list(values)
 
 
-def _axes(spec: Any) -> list[tuple[str, list]]:
-    axes = []
-    for key, values in _mapping(spec, "axes", "dotted keys to lists or ranges").items():
-        where = f"axes.{key}"
-        if isinstance(values, list):
-            axes.append((key, _axis_values(values, where)))
-        elif isinstance(values, dict):
-            for k in values:
-                if k not in ("start", "stop", "num"):
-                    raise ScenarioError(f"{where}.{k}: unknown key (expected start, stop, num)")
-            for k in ("start", "stop", "num"):
-                if k not in values:
-                    raise ScenarioError(f"{where}.{k}: missing (a range is {{start, stop, num}})")
-            num = _count(values["num"], f"{where}.num")
-            line = np.linspace(_number(values["start"], f"{where}.start"),
-                               _number(values["stop"], f"{where}.stop"), num).tolist()
-            axes.append((key, _axis_values(line, where)))
-        else:
-            raise ScenarioError(f"{where}: {_describe(values)} is not a list of values or "
+@dataclass(frozen=True)
+class _Range:
+    """An axis written as a range: ``num`` values from ``start`` to ``stop``, both included."""
+
+    start: float = spec("first value of the range")
+    stop: float = spec("last value of the range")
+    num: int = spec("number of values of the range, both ends included", check=_COUNT)
+
+
+def _axes(value: Any, path: str) -> dict[str, list]:
+    """``axes``: dotted keys to a list of values or a range {start, stop, num}."""
+    axes = {}
+    for key, axis in _dotted(value, path, "dotted keys to lists or ranges").items():
+        where = f"{path}.{key}"
+        if isinstance(axis, dict):
+            r = build(_Range, axis, where)
+            axis = np.linspace(r.start, r.stop, r.num).tolist()
+        elif not isinstance(axis, list):
+            raise ScenarioError(f"{where}: {describe(axis)} is not a list of values or "
                                 f"{{start, stop, num}}")
+        axes[key] = _axis_values(axis, where)
     return axes
 
 
-def _random(spec: Any) -> tuple[list[tuple[str, float, float]], int, int]:
-    if spec is None:
-        spec = {}
-    if not isinstance(spec, dict):
-        raise ScenarioError(f"random: {_describe(spec)} is not a mapping {{samples, seed, "
-                            f"ranges}}")
-    for key in spec:
-        if key not in _RANDOM_KEYS:
-            raise ScenarioError(f"random.{key}: unknown key (expected one of "
-                                f"{', '.join(_RANDOM_KEYS)})")
-    ranges = []
-    for key, bounds in _mapping(spec.get("ranges"), "random.ranges",
-                                "dotted keys to [low, high]").items():
+def _ranges(value: Any, path: str) -> dict[str, tuple[float, float]]:
+    """``random.ranges``: dotted keys to [low, high], low below high."""
+    ranges = {}
+    for key, bounds in _dotted(value, path, "dotted keys to [low, high]").items():
+        where = f"{path}.{key}"
         if not (isinstance(bounds, list) and len(bounds) == 2):
-            raise ScenarioError(f"random.ranges.{key}: {_describe(bounds)} is not [low, high]")
-        lo, hi = (_number(b, f"random.ranges.{key}") for b in bounds)
+            raise ScenarioError(f"{where}: {describe(bounds)} is not [low, high]")
+        lo, hi = (convert(float, b, where) for b in bounds)
         if not lo < hi:
-            raise ScenarioError(f"random.ranges.{key}: {lo:g} is not below {hi:g}")
-        ranges.append((key, lo, hi))
-    if ranges:
-        if "samples" not in spec:
-            raise ScenarioError("random.samples: missing (required with random.ranges)")
-        samples = _count(spec["samples"], "random.samples")
-    else:
-        samples = spec.get("samples", 1)
-        if not (_is_int(samples) and samples == 1):
-            raise ScenarioError(f"random.samples: {_describe(samples)} without random.ranges "
-                                f"(every sample would be the same point; expected 1)")
-    seed = spec.get("seed", 0)
-    if not _is_int(seed) or seed < 0:
-        raise ScenarioError(f"random.seed: {_describe(seed)} is not a non-negative integer")
-    return ranges, samples, seed
+            raise ScenarioError(f"{where}: {lo:g} is not below {hi:g}")
+        ranges[key] = (lo, hi)
+    return ranges
 
 
-def _seeds(spec: Any) -> list[int]:
+def _seed(value: Any, path: str) -> int:
+    """A seed: a non-negative integer, as written (``2.0`` is not one)."""
+    if not _is_int(value) or value < 0:
+        raise ScenarioError(f"{path}: {describe(value)} is not a non-negative integer")
+    return value
+
+
+@dataclass(frozen=True)
+class _Random:
+    """``random``: uniform random samples of the ``ranges`` at every grid point."""
+
+    samples: int | None = spec("random samples per grid point (required with ranges)",
+                               check=_COUNT, default=None)
+    seed: int = spec("seed of the random samples", default=0, convert=_seed)
+    ranges: dict[str, tuple[float, float]] = spec("dotted keys to [low, high], sampled "
+                                                  "uniformly", factory=dict, convert=_ranges)
+
+    def per_point(self) -> int:
+        """Random samples per grid point: ``samples`` with ranges, 1 without.
+
+        Returns
+        -------
+        int
+
+        Raises
+        ------
+        ScenarioError
+            If ``samples`` is missing with ranges, or is not 1 without.
+        """
+        if self.ranges:
+            if self.samples is None:
+                raise ScenarioError("random.samples: missing (required with random.ranges)")
+            return self.samples
+        if self.samples not in (None, 1):
+            raise ScenarioError(f"random.samples: {describe(self.samples)} without "
+                                f"random.ranges (every sample would be the same point; "
+                                f"expected 1)")
+        return 1
+
+
+def _seeds(value: Any, path: str) -> list[int]:
+    """``seeds``: a count n (seeds 0 .. n-1) or a list of distinct non-negative integers."""
     expected = "a count or a list of distinct non-negative integers"
-    if _is_int(spec):
-        if spec < 1:
-            raise ScenarioError(f"seeds: {spec} is not {expected}")
-        return list(range(_count(spec, "seeds")))
-    if not isinstance(spec, list) or not spec:
-        raise ScenarioError(f"seeds: {_describe(spec)} is not {expected}")
-    for s in spec:
+    if _is_int(value):
+        if value < 1:
+            raise ScenarioError(f"{path}: {value} is not {expected}")
+        _COUNT.apply(value, path)
+        return list(range(value))
+    if not isinstance(value, list) or not value:
+        raise ScenarioError(f"{path}: {describe(value)} is not {expected}")
+    for s in value:
         if not _is_int(s) or s < 0:
-            raise ScenarioError(f"seeds: {_describe(s)} is not a non-negative integer "
+            raise ScenarioError(f"{path}: {describe(s)} is not a non-negative integer "
                                 f"(expected {expected})")
-    if len(set(spec)) != len(spec):
-        raise ScenarioError(f"seeds: {_describe(spec)} gives a seed twice (expected {expected})")
-    if len(spec) > MAX_POINTS:
-        raise ScenarioError(f"seeds: {len(spec)} seeds are more than the {MAX_POINTS} points "
+    if len(set(value)) != len(value):
+        raise ScenarioError(f"{path}: {describe(value)} gives a seed twice (expected {expected})")
+    if len(value) > MAX_POINTS:
+        raise ScenarioError(f"{path}: {len(value)} seeds are more than the {MAX_POINTS} points "
                             f"a sweep may have")
-    return list(spec)
+    return list(value)
 
 
-def _controllers(spec: Any, names: tuple[str, ...]) -> tuple[str, ...]:
-    if spec is None:
+def _metric(value: Any, path: str) -> str:
+    """``metric``: one of :data:`METRICS`."""
+    if not isinstance(value, str) or value not in METRICS:
+        raise ScenarioError(f"{path}: {describe(value)} is not a column of the table "
+                            f"(expected one of {', '.join(METRICS)})")
+    return value
+
+
+@dataclass(frozen=True, kw_only=True)
+class _SweepFile:
+    """A sweep file as written (its format is in the module docstring)."""
+
+    name: str = spec("the sweep's name", convert=check_name)
+    description: str = spec("what the sweep shows", default="")
+    base: str = spec("the base scenario file, relative to the sweep file", convert=_base)
+    set: dict[str, Any] = spec("overrides of the base at every point", factory=dict,
+                               convert=functools.partial(_dotted, of="dotted keys to values"))
+    controllers: Any = spec("names of the base's controllers run at each point (null: all); "
+                            "checked against the base by _controllers", default=None)
+    axes: dict[str, list] = spec("the grid: the Cartesian product of the axes", factory=dict,
+                                 convert=_axes)
+    random: _Random = spec("uniform random samples", factory=_Random)
+    seeds: list[int] = spec("values of the scenario's seed", factory=lambda: [0],
+                            convert=_seeds)
+    metric: str = spec("metric plotted in sweep.png", default="rmsd", convert=_metric)
+
+
+def _controllers(value: Any, names: tuple[str, ...]) -> tuple[str, ...]:
+    """``controllers`` against the base's controller ``names``: in the base's order."""
+    if value is None:
         return names
-    if not isinstance(spec, list) or not spec or not all(isinstance(c, str) for c in spec):
-        raise ScenarioError(f"controllers: {_describe(spec)} is not a non-empty list of "
+    if not isinstance(value, list) or not value or not all(isinstance(c, str) for c in value):
+        raise ScenarioError(f"controllers: {describe(value)} is not a non-empty list of "
                             f"controller names of the base ({', '.join(names)})")
-    unknown = [c for c in spec if c not in names]
+    unknown = [c for c in value if c not in names]
     if unknown:
         raise ScenarioError(f"controllers: {', '.join(unknown)} not in the base "
                             f"scenario ({', '.join(names)})")
-    if len(set(spec)) != len(spec):
-        raise ScenarioError(f"controllers: {_describe(spec)} names a controller twice")
-    return tuple(n for n in names if n in spec)
+    if len(set(value)) != len(value):
+        raise ScenarioError(f"controllers: {describe(value)} names a controller twice")
+    return tuple(n for n in names if n in value)
 
 
 def load_sweep(path: str | Path) -> Sweep:
@@ -476,27 +514,10 @@ def load_sweep(path: str | Path) -> Sweep:
         is valid (the first point's message).
     """
     path = Path(path)
-    data = read_yaml_mapping(path)
-    for key in data:
-        if key not in _KEYS:
-            raise ScenarioError(f"{key}: unknown key (expected one of {', '.join(_KEYS)})")
-    if "name" not in data:
-        raise ScenarioError("name: missing (required: the sweep's name)")
-    name = check_name(data["name"], "name")
-    if not isinstance(data.get("description", ""), str):
-        raise ScenarioError(f"description: {_describe(data['description'])} is not a string")
-    if not isinstance(data.get("base"), str) or not data["base"].strip():
-        raise ScenarioError(f"base: {_describe(data.get('base'))} is not a non-empty string "
-                            f"(the base scenario file, relative to the sweep file)")
-    base = (path.parent / data["base"]).resolve()
-    fixed = _mapping(data.get("set"), "set", "dotted keys to values")
-    axes = _axes(data.get("axes"))
-    ranges, samples, random_seed = _random(data.get("random"))
-    seeds = _seeds(data.get("seeds", [0]))
-    metric = data.get("metric", "rmsd")
-    if not isinstance(metric, str) or metric not in METRICS:
-        raise ScenarioError(f"metric: {_describe(metric)} is not a column of the table "
-                            f"(expected one of {', '.join(METRICS)})")
+    file = build(_SweepFile, read_yaml_mapping(path))
+    axes = list(file.axes.items())
+    ranges = [(key, lo, hi) for key, (lo, hi) in file.random.ranges.items()]
+    samples, seeds = file.random.per_point(), file.seeds
     keys = [k for k, _ in axes] + [k for k, _, _ in ranges]
     for key in keys:
         if key == "seed":
@@ -511,18 +532,18 @@ def load_sweep(path: str | Path) -> Sweep:
                     f"{len(seeds)} seed{'s' if len(seeds) > 1 else ''}"])
         raise ScenarioError(f"axes: {' x '.join(parts)} = {size} points is more than the "
                             f"{MAX_POINTS} a sweep may have")
+    base = (path.parent / file.base).resolve()
     base_data = read_yaml_mapping(base)
     with_fixed = copy.deepcopy(base_data)
-    for key, value in fixed.items():
+    for key, value in file.set.items():
         apply_override(with_fixed, key, copy.deepcopy(value))
     base_sc = from_dict(with_fixed, Path(base).parent)   # the base must be valid on its own
     if base_sc.variants:
         raise ScenarioError(f"base: {base} has variants; a sweep's base must not")
-    controllers = _controllers(data.get("controllers"),
-                               tuple(c.name for c in base_sc.controllers))
-    sweep = Sweep(name=name, base=base, fixed=fixed, axes=axes, random_ranges=ranges,
-                  samples=samples, random_seed=random_seed, seeds=seeds,
-                  controllers=controllers, metric=metric, base_data=base_data)
+    controllers = _controllers(file.controllers, tuple(c.name for c in base_sc.controllers))
+    sweep = Sweep(name=file.name, base=base, fixed=file.set, axes=axes, random_ranges=ranges,
+                  samples=samples, random_seed=file.random.seed, seeds=seeds,
+                  controllers=controllers, metric=file.metric, base_data=base_data)
     points = sweep.points()
     if all(p.scenario is None for p in points):
         raise ScenarioError(points[0].error)         # nothing would run: bad input
