@@ -13,7 +13,7 @@ import os
 import sys
 import time
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Sequence
 
 from marc import __version__
 from marc.compare import compare, failed_controllers, format_compare

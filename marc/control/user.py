@@ -24,6 +24,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from marc.typed_yaml import InputError, read_text
+
 __all__ = ["UserEntry", "EntryError", "ParamsError", "resolve", "load", "load_class",
            "construct"]
 
@@ -100,22 +102,13 @@ def resolve(entry: Any, base: Path | None) -> UserEntry:
     path = Path(where).expanduser()
     if not path.is_absolute():
         path = (base if base is not None else Path.cwd()) / path
-    path = Path(path.resolve())
     try:
-        with open(path, "rb") as f:
-            raw = f.read(MAX_SOURCE_BYTES + 1)
-    except OSError as exc:
-        raise EntryError(f"{path}: cannot read ({exc.strerror})") from None
-    except ValueError as exc:                       # a NUL in the path
-        raise EntryError(f"{where!r}: not a usable path ({exc})") from None
-    if len(raw) > MAX_SOURCE_BYTES:
-        raise EntryError(f"{path}: larger than {MAX_SOURCE_BYTES >> 20} MiB")
-    try:
-        source = raw.decode("utf-8-sig")               # a byte-order mark is allowed
-    except UnicodeDecodeError as exc:
-        raise EntryError(f"{path}: byte {exc.start} is not UTF-8 text") from None
+        path = Path(path.resolve())
+        source = read_text(path, MAX_SOURCE_BYTES)
+    except (InputError, ValueError) as exc:
+        raise EntryError(str(exc)) from None
     return UserEntry(entry=entry, cls=cls, path=str(path), source=source,
-                     digest=hashlib.sha256(raw).hexdigest())
+                     digest=hashlib.sha256(source.encode()).hexdigest())
 
 
 def _file_module(e: UserEntry) -> types.ModuleType:
