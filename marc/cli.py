@@ -229,7 +229,7 @@ def _parser() -> argparse.ArgumentParser:
                          help="send the runs to a Dask scheduler at ADDRESS (e.g. "
                               "tcp://10.0.0.5:8786; exit 1 if it does not answer within "
                               "10 s), or 'local' for a LocalCluster of --workers processes "
-                              "(needs marc[dask])")
+                              "(needs Dask: pip install '.[dask]' in marc's checkout)")
     p_sweep.set_defaults(func=_cmd_sweep)
 
     p_plot = sub.add_parser("plot", help="write the figures of a run folder",
@@ -387,8 +387,9 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         try:
             import dask.distributed  # noqa: F401
         except ImportError:
-            raise ScenarioError("--dask: dask.distributed is not installed "
-                                "(pip install 'marc[dask]')") from None
+            raise ScenarioError("--dask: dask.distributed is not installed (in marc's "
+                                "checkout: pip install '.[dask]', or pip install "
+                                "'dask[distributed]')") from None
     out = args.out if args.out is not None else Path("runs") / sweep.name
     print(f"sweep {sweep.name}: {sweep.size} points x {len(sweep.controllers)} controllers "
           f"-> {out}", flush=True)
