@@ -294,10 +294,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _serve(viewer) -> None:
-    """Keep the meshcat server up until Ctrl-C when a person is watching (a terminal)."""
-    if not sys.stdout.isatty():
-        return
-    print(f"serving the replay at {viewer.url}; press Ctrl-C to stop")
+    """Serve the replay until Ctrl-C (or SIGTERM, SIGHUP: they end marc and the server with
+    it), whether or not stdout is a terminal; the URL alone on its line."""
+    print(f"serving the replay (Ctrl-C stops it) at\n{viewer.url}", flush=True)
     try:
         while True:
             time.sleep(3600)
@@ -313,7 +312,7 @@ def _run_with_view(scenario, out: Path, args: argparse.Namespace) -> int:
     scenario = with_plant(scenario, args.plant)
     viewer = Viewer([c.name for c in scenario.controllers])
     try:
-        print(f"live view at {viewer.url}")
+        print(f"live view at:\n{viewer.url}", flush=True)
         live = LiveView(viewer)
         with staged(out) as stage:
             summary = run(scenario, stage, extra_sinks=(live,))
@@ -328,7 +327,7 @@ def _run_with_view(scenario, out: Path, args: argparse.Namespace) -> int:
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
-    from marc.viewer import FPS, Viewer, load_run
+    from marc.viewer import FPS, StudyFolderError, Viewer, colours, load_run
     if not 1e-3 <= args.speed <= 1e3:
         print(f"marc: error: --speed: {args.speed} is outside 0.001 .. 1000 (times real time)",
               file=sys.stderr)
@@ -344,18 +343,24 @@ def _cmd_view(args: argparse.Namespace) -> int:
             raise
         print(f"marc: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    except StudyFolderError as exc:
+        print(f"marc: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
     names = args.controller or list(log)
     missing = [n for n in names if n not in log]
     if missing:
         print(f"marc: error: --controller: {', '.join(missing)} not in the log "
               f"(it has {', '.join(log)})", file=sys.stderr)
         return EXIT_USAGE
-    viewer = Viewer(names, twist_gain=args.twist_gain, host=args.host)
+    viewer = Viewer(names, twist_gain=args.twist_gain, host=args.host, colour=colours(list(log)))
     try:
-        scale = viewer.animate({n: log[n] for n in names}, speed=args.speed)
-        legend = (f"{title}, from the left: " + ", ".join(names) + "\n"
-                  + "ghost: desired angle; red bar: |error|, "
-                  + (f"{0.01 / scale * 1e3:.3g} mrad per cm" if scale > 0 else "zero throughout")
+        viewer.animate({n: log[n] for n in names}, speed=args.speed)
+        peak = viewer.peak_error
+        legend = (f"{title}: " + ", ".join(names) + " (named on their benches, coloured as "
+                  + "in errors.png)\n"
+                  + "ghost: desired angle; bar: |error| (value on the label), "
+                  + (f"full sleeve: {peak * 1e3:.3g} mrad, the run's largest" if peak > 0
+                     else "zero throughout")
                   + (f"\ntwist x{args.twist_gain:g}" if args.twist_gain != 1 else "")
                   + (f"\nkeyframes every {viewer.keyframe_period:.3g} s of the run (a long "
                      f"run: interpolated between)"
@@ -367,9 +372,6 @@ def _cmd_view(args: argparse.Namespace) -> int:
             args.html.write_text(viewer.static_html(f"marc: {title}", legend))
             print(f"wrote {args.html}")
         else:
-            print(f"replay at {viewer.url}")
-            if not sys.stdout.isatty():
-                print("(not a terminal: exiting; use --html FILE to keep the replay)")
             _serve(viewer)
     finally:
         viewer.close()

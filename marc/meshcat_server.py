@@ -20,6 +20,9 @@ uses meshcat's own :class:`ZMQWebSocketBridge` with
 
 The server prints ``zmq_url=...`` and ``web_url=...`` on stdout, as meshcat's does, then
 nothing more on stdout.
+
+The page it serves is meshcat's with :data:`LABELS` added, as :meth:`marc.viewer.Viewer.static_html`
+adds it to the self-contained page: the name of each controller on its bench, as text.
 """
 
 from __future__ import annotations
@@ -36,10 +39,61 @@ import threading
 import time
 from typing import Sequence
 
-__all__ = ["LOOPBACK", "ServerProcess", "start", "main"]
+__all__ = ["LOOPBACK", "LABELS", "with_labels", "ServerProcess", "start", "main"]
 
 LOOPBACK = ("127.0.0.1", "::1")
 """The addresses the web server may listen on."""
+
+LABELS = """<style>
+.marc-label {position:absolute; transform:translate(-50%, 0); pointer-events:none;
+  font:13px sans-serif; white-space:nowrap; background:rgba(255,255,255,0.85);
+  border-left:6px solid; border-radius:3px; padding:2px 6px}
+</style>
+<script>
+// marc: a text label on each bench (a child of /meshcat/marc with the property marc_colour),
+// kept at the bench's marc_label_at point as the camera moves, with |error| of its bar.
+(function () {
+  var point = new MeshCat.THREE.Vector3(), labels = {};
+  function place() {
+    requestAnimationFrame(place);
+    var top = viewer.scene_tree.children["meshcat"];
+    var root = top && top.children["marc"];
+    if (!root) return;
+    var scale = root.object.marc_error_scale, canvas = viewer.renderer.domElement;
+    root.object.updateMatrixWorld(true);
+    for (var name in root.children) {
+      var bench = root.children[name].object, bar = root.children[name].children["error"];
+      if (bench.marc_colour === undefined) continue;
+      var label = labels[name];
+      if (!label) {
+        label = labels[name] = document.createElement("div");
+        label.className = "marc-label";
+        label.style.borderColor = bench.marc_colour;
+        label.appendChild(document.createElement("b")).textContent = name;
+        label.appendChild(document.createElement("span"));
+        document.body.appendChild(label);
+      }
+      if (scale > 0 && bar) {
+        label.lastChild.textContent = "  |e| " + (1e3 * bar.object.scale.z / scale).toFixed(2) + " mrad";
+      }
+      point.fromArray(bench.marc_label_at).applyMatrix4(bench.matrixWorld).project(viewer.camera);
+      label.style.left = ((point.x + 1) / 2 * canvas.clientWidth) + "px";
+      label.style.top = ((1 - point.y) / 2 * canvas.clientHeight) + "px";
+      label.style.display = point.z < 1 && bench.visible ? "" : "none";
+    }
+  }
+  requestAnimationFrame(place);
+})();
+</script>
+"""
+"""HTML added at the end of meshcat's page: a label per bench (controller name, its colour,
+the error its bar shows), placed where the camera sees the bench, moving with it."""
+
+
+def with_labels(page: str) -> str:
+    """A meshcat page ``page`` with :data:`LABELS` before its closing ``</body>``."""
+    head, body_end, tail = page.rpartition("</body>")
+    return head + LABELS + body_end + tail
 
 _PR_SET_PDEATHSIG = 1               # from <linux/prctl.h>
 _START_TIMEOUT = 60.0               # [s] for the server to print its URLs
@@ -163,8 +217,15 @@ def _die_with_parent(parent_pid: int) -> None:
 def _bridge(host: str):
     """meshcat's ZMQ-websocket bridge with the web server on ``host`` only."""
     import tornado.ioloop
+    import tornado.web
     from meshcat.servers import zmqserver as z
     from meshcat.servers.tree import SceneTree
+
+    class Page(tornado.web.RequestHandler):
+        def get(self) -> None:                              # meshcat's page with LABELS
+            with open(os.path.join(z.VIEWER_ROOT, z.VIEWER_HTML)) as f:
+                self.write(with_labels(f.read()))
+            self.set_header("Cache-Control", "no-store")
 
     class LoopbackBridge(z.ZMQWebSocketBridge):
         # The body of ZMQWebSocketBridge.__init__ (meshcat 0.3.2) without certificates and
@@ -181,6 +242,13 @@ def _bridge(host: str):
             shown = f"[{host}]" if ":" in host else host
             self.web_url = f"http://{shown}:{self.fileserver_port}/static/"
             self.tree = SceneTree()
+
+        def make_app(self) -> tornado.web.Application:
+            return tornado.web.Application([
+                (r"/static/(?:index\.html)?", Page),
+                (r"/static/(.*)", z.StaticFileHandlerNoCache,
+                 {"path": z.VIEWER_ROOT, "default_filename": z.VIEWER_HTML}),
+                (r"/", z.WebSocketHandler, {"bridge": self})])
 
     return LoopbackBridge()
 

@@ -6,12 +6,19 @@ world pose from ``mj_kinematics`` at the logged joint angles. Changing the MJCF 
 viewer. Per controller the scene shows:
 
 * the bench at the logged angles of motor 1 and motor 2 (the coupling twist
-  theta2 - theta1 optionally exaggerated by ``twist_gain``);
+  theta2 - theta1 optionally exaggerated by ``twist_gain``), standing on a tile of the
+  controller's colour (:func:`colours`: those of ``errors.png``);
 * a translucent ghost of disc 1 at the desired angle theta_d;
-* a red bar above the bench whose height is |theta_d - theta1| (scale in the legend).
+* a gauge on the bench, above the coupling: a bar of the controller's colour whose height
+  is |theta_d - theta1|, in a translucent sleeve as high as the largest error of the run;
+* a text label with the controller's name and the error its bar shows, in front of the
+  bench (:data:`marc.meshcat_server.LABELS`: HTML placed by the page where the camera sees
+  the bench, so it is text in the page, and moves with the bench when the view turns).
 
-Several controllers stand side by side along y. The viewer only reads the log; it never
-changes a run.
+The benches stand in rows of at most :data:`ROW_LENGTH` across the view, the rows one
+behind the other (:func:`layout`), all at the same distance from the camera in a row; the
+camera looks at them from the front right, 30 degrees above, just far enough to fit them
+all in a window of 4:3 or wider. The viewer only reads the log; it never changes a run.
 
 meshcat 0.3.2 notes: its ``transformations`` helpers fail under NumPy 2 for lists, float32
 and int arrays, so poses are converted here (MuJoCo's ``mju_mat2Quat``) and animation tracks
@@ -37,20 +44,77 @@ import numpy as np
 from marc import meshcat_server
 from marc.log import Pick, RunFileError, read_log, read_summary
 from marc.plant import model_path
-from marc.summary import RunSummary
+from marc.summary import RunSummary, StudySummary
 
 if TYPE_CHECKING:
     from marc.scheduler import Chunk
 
-__all__ = ["SceneModel", "Viewer", "LiveView", "load_run", "frame_picker", "keyframes",
-           "FPS", "MAX_FRAMES"]
+__all__ = ["SceneModel", "Viewer", "LiveView", "StudyFolderError", "load_run", "frame_picker",
+           "keyframes", "layout", "colours", "FPS", "MAX_FRAMES", "SPACING", "ROW_LENGTH"]
 
-SPACING = 0.4
-"""Distance between the benches of two controllers along y [m]."""
+SPACING = 0.45
+"""Distance between neighbouring benches of a row, across the view [m]."""
+
+ROW_SPACING = 0.8
+"""Distance between two rows of benches, along the view [m]."""
+
+ROW_LENGTH = 4
+"""Benches in a row at most: 5 controllers stand 3 + 2, 8 stand 4 + 4."""
+
+CYCLE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
+         "#7f7f7f", "#bcbd22", "#17becf")
+"""matplotlib's default colour cycle, the one the figures (``errors.png``) draw lines in."""
 
 _GHOST_OPACITY = 0.35
 _BAR_HEIGHT = 0.15        # bar length for the largest error of the run [m]
-_BAR_POS = np.array([0.0, 0.0, 0.32])
+_BAR_POS = np.array([0.0, 0.0, 0.17])   # the bar grows up from here, above the hub [m]
+_TILE = (0.44, 0.14)      # the coloured tile a bench stands on, x by y [m]
+_AZIMUTH = math.radians(-37.0)   # of the camera, seen from the benches (0: along +x)
+_ELEVATION = math.radians(30.0)
+_FOV = 20.0               # vertical field of view [degrees]
+_ASPECT = 4 / 3           # narrowest window the camera fits the benches into
+
+
+def _directions() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Unit vectors from the benches to the camera, to the right of the view and up it."""
+    ca, sa, ce, se = (math.cos(_AZIMUTH), math.sin(_AZIMUTH), math.cos(_ELEVATION),
+                      math.sin(_ELEVATION))
+    back = np.array([ce * ca, ce * sa, se])
+    right = np.array([-sa, ca, 0.0])
+    return back, right, np.cross(right, -back)
+
+
+def layout(n: int) -> np.ndarray:
+    """Where the benches of ``n`` controllers stand: rows across the view.
+
+    Parameters
+    ----------
+    n : int
+        Number of benches.
+
+    Returns
+    -------
+    ndarray
+        (n, 3) positions [m], in reading order: the first row (the farthest from the
+        camera) left to right, then the next; rows of at most :data:`ROW_LENGTH`, as even
+        as can be, :data:`SPACING` apart across the view and :data:`ROW_SPACING` along it,
+        centred on the origin.
+    """
+    back, right, _ = _directions()
+    along = -np.array([back[0], back[1], 0.0]) / math.hypot(back[0], back[1])
+    rows = max(1, math.ceil(n / ROW_LENGTH))
+    places = []
+    for row in range(rows):
+        in_row = n // rows + (row < n % rows)          # the first rows take the remainder
+        places += [(col - (in_row - 1) / 2) * SPACING * right
+                   + ((rows - 1) / 2 - row) * ROW_SPACING * along for col in range(in_row)]
+    return np.array(places).reshape(n, 3)
+
+
+def colours(names: list[str]) -> dict[str, str]:
+    """The colour of each controller of ``names``: :data:`CYCLE` in their order, as the
+    figures colour the lines of a run's controllers (give every controller of the run)."""
+    return {name: CYCLE[i % len(CYCLE)] for i, name in enumerate(names)}
 
 
 def _meshcat():
@@ -250,6 +314,36 @@ def keyframes(times: dict[str, np.ndarray], period: float, max_frames: int = MAX
     return stride, frames
 
 
+class StudyFolderError(Exception):
+    """A folder of a scenario with variants, not of one run: the message names the variants
+    and how to view one.
+
+    Parameters
+    ----------
+    folder : Path
+        The study's folder.
+    summary : StudySummary
+        Its ``summary.json``.
+    """
+
+    def __init__(self, folder: Path, summary: StudySummary) -> None:
+        self.variants = list(summary.variants)
+        first = folder / self.variants[0] if self.variants else folder / "VARIANT"
+        super().__init__(
+            f"{folder}: the study {summary.scenario} has {len(self.variants)} variants, a run "
+            f"folder each ({', '.join(self.variants)}); view one: marc view {first}")
+
+
+def _refuse_a_study(folder: Path) -> None:
+    """Raise :class:`StudyFolderError` if ``folder`` holds a study's ``summary.json``."""
+    try:
+        summary = read_summary(folder / "summary.json")
+    except (RunFileError, OSError):
+        return                                          # not a readable study: not one
+    if isinstance(summary, StudySummary):
+        raise StudyFolderError(folder, summary)
+
+
 def load_run(path: str | Path, speed: float | None = None, fps: int = FPS
              ) -> tuple[dict[str, dict[str, np.ndarray]], str]:
     """Read the log of a run folder or an ``.mcap`` file for a replay.
@@ -277,6 +371,8 @@ def load_run(path: str | Path, speed: float | None = None, fps: int = FPS
     ------
     FileNotFoundError
         If there is no log there.
+    StudyFolderError
+        If ``path`` is the folder of a scenario with variants (one run folder each).
     marc.log.RunFileError
         If the log is empty, not MCAP or corrupt, or has no complete tick (with the first
         failure the run's ``summary.json`` records, when there is one).
@@ -285,6 +381,7 @@ def load_run(path: str | Path, speed: float | None = None, fps: int = FPS
     folder = path if path.is_dir() else path.parent
     mcap = path / "run.mcap" if path.is_dir() else path
     if not mcap.is_file():
+        _refuse_a_study(folder)
         if (folder / "summary.json").is_file():
             raise RunFileError(f"{mcap}: missing, though {folder / 'summary.json'} is there "
                                f"(the run's log was moved or deleted)")
@@ -307,6 +404,42 @@ def load_run(path: str | Path, speed: float | None = None, fps: int = FPS
     return log, folder.name
 
 
+def _fit(points: np.ndarray) -> tuple[np.ndarray, float]:
+    """Where the camera looks and how far from there it stands to see all ``points``.
+
+    The camera looks along -back (:func:`_directions`) at the target, from ``d`` away; a
+    point at q from the target appears at ``x = q.right / (d - q.back)``,
+    ``y = q.up / (d - q.back)`` (tangents of its angles from the view's axis). ``d`` is the
+    smallest distance that keeps every point within 90 % of the half-width of a window of
+    :data:`_ASPECT` and of its half-height, less the top 15 % (the legend's place); the
+    target moves until the picture is centred in that room (near points look larger, so
+    the middle of the points is not the middle of their picture).
+    """
+    back, right, up = _directions()
+    tan_v = math.tan(math.radians(_FOV) / 2)
+    half_width, top, bottom = 0.9 * tan_v * _ASPECT, 0.75 * tan_v, 0.9 * tan_v
+    axes = np.stack([right, up, back])
+    flat = points @ axes.T
+    target = (flat.min(axis=0) + flat.max(axis=0)) / 2 @ axes
+    for _ in range(5):
+        q = points - target
+        u = q @ up
+        d = float(np.max(q @ back + np.maximum(np.abs(q @ right) / half_width,
+                                               np.where(u > 0, u / top, -u / bottom))))
+        depth = d - q @ back
+        x, y = (q @ right) / depth, u / depth
+        target = target + d * ((x.min() + x.max()) / 2 * right
+                               + ((y.min() + y.max()) - (top - bottom)) / 2 * up)
+    return target, d
+
+
+def _label_at() -> np.ndarray:
+    """Where a bench's label hangs, in the bench's frame: on the floor in front of it."""
+    back, _, _ = _directions()
+    front = np.array([back[0], back[1], 0.0]) / math.hypot(back[0], back[1])
+    return 0.22 * front
+
+
 def _window(server: meshcat_server.ServerProcess):
     """A meshcat window on a running server: one ZMQ connection (``ViewerWindow`` given a
     URL opens two and leaks the first, and prints)."""
@@ -327,13 +460,16 @@ class Viewer:
     Parameters
     ----------
     controllers : list of str
-        Names, one bench each, side by side along y.
+        Names, one bench each, placed by :func:`layout` in this order.
     scene : SceneModel, optional
         Geometry source (the packaged scene by default).
     twist_gain : float
         Exaggeration of the coupling twist theta2 - theta1 in the picture.
     host : str
         Loopback address the web server listens on: ``127.0.0.1`` or ``::1``.
+    colour : dict of str to str, optional
+        Colour ``#rrggbb`` of each controller's tile, gauge and label; :func:`colours` of
+        ``controllers`` by default.
 
     Raises
     ------
@@ -342,13 +478,19 @@ class Viewer:
     """
 
     def __init__(self, controllers: list[str], scene: SceneModel | None = None,
-                 twist_gain: float = 1.0, host: str = "127.0.0.1") -> None:
+                 twist_gain: float = 1.0, host: str = "127.0.0.1",
+                 colour: dict[str, str] | None = None) -> None:
         meshcat, g = _meshcat()
         self.scene = scene or SceneModel()
         self.controllers = list(controllers)
+        self.colour = colour or colours(self.controllers)
         self.twist_gain = twist_gain
         self.keyframe_period = 0.0
         """Simulated time between keyframes of the last :meth:`animate` [s]."""
+        self.peak_error = 0.0
+        """Largest |error| of the last :meth:`animate`'s keyframes, the gauges' sleeves'
+        height [rad]."""
+        self._error_scale: float | None = None
         self.server = meshcat_server.start(host)
         atexit.register(self.server.stop)
         try:
@@ -361,30 +503,31 @@ class Viewer:
         self.vis["/Background"].set_property("bottom_color", [0.55, 0.6, 0.7])
         self.vis["/Grid"].set_property("visible", False)
         self.vis["/Axes"].set_property("visible", False)
-        # Camera in world coordinates (z up); meshcat's camera frame is y-up: (x, z, -y).
-        reach = 0.45 + 0.15 * len(self.controllers)
-        eye = np.array([0.8, -0.6, 0.3]) * reach
-        self.vis["/Cameras/default"].set_transform(_matrix([0.0, 0.0, 0.12], [0, 0, 0, 1]))
-        self.vis["/Cameras/default/rotated/<object>"].set_property(
-            "position", [float(eye[0]), float(eye[2]), float(-eye[1])])
-        for row, name in enumerate(self.controllers):
-            self._add_bench(name, row, g)
+        places = layout(len(self.controllers))
+        self._add_floor(places, g)
+        for name, place in zip(self.controllers, places):
+            self._add_bench(name, place, g)
+        self._aim(places)
         self.show({n: (0.0, 0.0, 0.0) for n in self.controllers})
 
-    def _offset(self, row: int) -> np.ndarray:
-        return np.array([0.0, SPACING * (row - (len(self.controllers) - 1) / 2), 0.0])
-
-    def _add_bench(self, name: str, row: int, g) -> None:
-        root = self.vis["marc"][name]
-        root.set_transform(_matrix(self._offset(row), [0, 0, 0, 1]))
+    def _add_floor(self, places: np.ndarray, g) -> None:
+        """The scene's floor, once for all benches, wide enough for every one of them."""
+        reach = float(np.max(np.abs(places[:, :2]), initial=0.0))
         for geom in self.scene.geoms:
-            shape, rgba = self.scene.geometry(geom, extent=SPACING * len(self.controllers))
-            if geom.world:                                  # the floor: once, for all benches
-                if row == 0:
-                    node = self.vis["marc"]["world"][geom.name]
-                    node.set_object(shape, g.MeshLambertMaterial(color=_hex(rgba)))
-                    node.set_transform(geom.local)
+            if geom.world:
+                shape, rgba = self.scene.geometry(geom, extent=2 * reach + 1.0)
+                node = self.vis["marc"]["world"][geom.name]
+                node.set_object(shape, g.MeshLambertMaterial(color=_hex(rgba)))
+                node.set_transform(geom.local)
+
+    def _add_bench(self, name: str, place: np.ndarray, g) -> None:
+        root = self.vis["marc"][name]
+        root.set_transform(_matrix(place, [0, 0, 0, 1]))
+        colour = int(self.colour[name][1:], 16)
+        for geom in self.scene.geoms:
+            if geom.world:
                 continue
+            shape, rgba = self.scene.geometry(geom)
             node = root["bench"][geom.group][geom.name]
             node.set_object(shape, g.MeshLambertMaterial(color=_hex(rgba)))
             node.set_transform(geom.local)
@@ -393,7 +536,33 @@ class Viewer:
                 ghost.set_object(shape, g.MeshLambertMaterial(color=0x2e86de,
                                                               opacity=_GHOST_OPACITY))
                 ghost.set_transform(geom.local)
-        root["error"].set_object(g.Box([0.02, 0.02, 1.0]), g.MeshLambertMaterial(color=0xd62728))
+        root["tile"].set_object(g.Box([_TILE[0], _TILE[1], 0.004]),
+                                g.MeshLambertMaterial(color=colour, opacity=0.6))
+        root["tile"].set_transform(_matrix([0.0, 0.0, 0.002], [0, 0, 0, 1]))
+        root["sleeve"].set_object(g.Box([0.026, 0.026, _BAR_HEIGHT]),
+                                  g.MeshLambertMaterial(color=colour, opacity=0.25))
+        root["sleeve"].set_transform(_matrix([0.0, 0.0, _BAR_POS[2] + _BAR_HEIGHT / 2],
+                                             [0, 0, 0, 1]))
+        root["error"].set_object(g.Box([0.02, 0.02, 1.0]), g.MeshLambertMaterial(color=colour))
+        # Read by the page's labels (marc.meshcat_server.LABELS).
+        root.set_property("marc_colour", self.colour[name])
+        root.set_property("marc_label_at", [float(v) for v in _label_at()])
+
+    def _aim(self, places: np.ndarray) -> None:
+        """Point the camera at the benches from :data:`_AZIMUTH`, :data:`_ELEVATION`, just
+        far enough that every bench, gauge and label is in the view."""
+        corners = np.array([[x, y, z] for x in (-_TILE[0] / 2, _TILE[0] / 2)
+                            for y in (-_TILE[1] / 2, _TILE[1] / 2)
+                            for z in (0.0, _BAR_POS[2] + _BAR_HEIGHT)] + [_label_at()])
+        points = (places[:, None, :] + corners[None]).reshape(-1, 3) if len(places) else corners
+        target, d = _fit(points)
+        # The camera orbits the origin (three.js's OrbitControls look at the origin of the
+        # world, not of the camera's parent frame): the benches move there instead.
+        self.vis["marc"].set_transform(_matrix(-target, [0, 0, 0, 1]))
+        eye = d * _directions()[0]       # meshcat's camera frame is y-up: (x, z, -y)
+        camera = self.vis["/Cameras/default/rotated/<object>"]
+        camera.set_property("position", [float(eye[0]), float(eye[2]), float(-eye[1])])
+        camera.set_property("fov", _FOV)
 
     def _frame_values(self, theta1: float, theta2: float, theta_d: float, error_scale: float):
         bench = self.scene.poses(theta1, theta1 + self.twist_gain * (theta2 - theta1))
@@ -411,6 +580,7 @@ class Viewer:
         error_scale : float
             Bar height per rad of error [m/rad].
         """
+        self._set_error_scale(error_scale)
         for name, (theta1, theta2, theta_d) in state.items():
             bench, ghost, bar = self._frame_values(theta1, theta2, theta_d, error_scale)
             root = self.vis["marc"][name]
@@ -457,6 +627,7 @@ class Viewer:
         self.keyframe_period = stride * period
         peak = max((float(np.max(np.abs(log[n]["error"][k]))) for n, (_, k) in frames.items()),
                    default=0.0)
+        self.peak_error = peak
         scale = _BAR_HEIGHT / peak if peak > 0 else 0.0
         anim = ma.Animation(default_framerate=fps)
         for name, (js, ks) in frames.items():
@@ -476,7 +647,15 @@ class Viewer:
                                             [float(v) for v in _BAR_POS + [0, 0, bar / 2]])
                     f["error"].set_property("scale", "vector3", [1.0, 1.0, float(bar)])
         self.vis.set_animation(anim, play=True, repetitions=1000)
+        self._set_error_scale(scale)
         return scale
+
+    def _set_error_scale(self, scale: float) -> None:
+        """Tell the page's labels the bar height per rad [m/rad] (once per change: the
+        server keeps every property set, for the page it serves)."""
+        if scale != self._error_scale:
+            self._error_scale = scale
+            self.vis["marc"].set_property("marc_error_scale", float(scale))
 
     def static_html(self, title: str, legend: str) -> str:
         """The whole scene, with its animation, as one self-contained HTML page.
@@ -492,10 +671,11 @@ class Viewer:
         -------
         str
         """
-        page = self.vis.static_html()
+        page = meshcat_server.with_labels(self.vis.static_html())
         overlay = (f'<div id="marc-legend" style="position:absolute;top:8px;left:8px;'
                    f'font:13px sans-serif;background:rgba(255,255,255,0.8);padding:6px 9px;'
-                   f'border-radius:4px;white-space:pre">{html.escape(legend)}</div>')
+                   f'border-radius:4px;white-space:pre-wrap;max-width:calc(100vw - 300px)">'
+                   f'{html.escape(legend)}</div>')                # 300 px: meshcat's controls
         page = page.replace("<title>MeshCat</title>", f"<title>{html.escape(title)}</title>", 1)
         return page.replace('<div id="meshcat-pane">', overlay + '<div id="meshcat-pane">', 1)
 

@@ -3,6 +3,7 @@ real browser rendering the shared HTML."""
 
 from __future__ import annotations
 
+import html
 import os
 import re
 import select
@@ -10,6 +11,7 @@ import shutil
 import signal
 import subprocess
 import sys
+from html.parser import HTMLParser
 from types import SimpleNamespace
 import time
 from pathlib import Path
@@ -95,16 +97,31 @@ def test_live_view_is_throttled(logged):
     assert viewer.server.proc.poll() is not None                  # server stopped
 
 
+def _chromium() -> str:
+    """The headless browser: Chromium, which .ci/run installs (Debian package chromium). On
+    a machine without it the browser tests skip, saying so; in CI (CI set) they fail."""
+    found = shutil.which("chromium") or shutil.which("chromium-browser")
+    if not found:
+        assert not os.environ.get("CI"), "Chromium is needed: .ci/run installs the package"
+        pytest.skip("no Chromium on this machine (apt-get install chromium; .ci/run does)")
+    return found
+
+
+def _browse(page, tmp_path, *what: str) -> subprocess.CompletedProcess:
+    """Open ``page`` (a file or URL) in headless Chromium 1000 x 700, let its scripts run
+    for 2.5 s of virtual time, then do ``what`` (--screenshot=PNG or --dump-dom)."""
+    url = page.as_uri() if isinstance(page, Path) else page
+    return subprocess.run([_chromium(), "--headless", "--no-sandbox", "--disable-gpu",
+                           "--disable-background-networking", "--no-first-run",
+                           "--disable-component-update", "--disable-sync",
+                           f"--user-data-dir={tmp_path / 'chromium-profile'}",
+                           "--window-size=1000,700", "--virtual-time-budget=2500", *what, url],
+                          capture_output=True, text=True, timeout=120, check=True)
+
+
 def _screenshot(html_path, png_path, tmp_path) -> np.ndarray:
     from PIL import Image
-    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
-    assert chromium, "Chromium is needed for this test: .ci/run installs the Debian package"
-    subprocess.run([chromium, "--headless", "--no-sandbox", "--disable-gpu",
-                    "--disable-background-networking", "--no-first-run",
-                    "--disable-component-update", "--disable-sync",
-                    f"--user-data-dir={tmp_path / 'chromium-profile'}", "--window-size=1000,700",
-                    "--virtual-time-budget=1500", f"--screenshot={png_path}",
-                    html_path.as_uri()], capture_output=True, timeout=120, check=True)
+    _browse(html_path, tmp_path, f"--screenshot={png_path}")
     return np.asarray(Image.open(png_path).convert("RGB")).astype(int)
 
 
@@ -131,6 +148,134 @@ def test_shared_html_renders_the_bench_in_a_real_browser(logged, tmp_path):
     finally:
         empty.close()
     assert _disc_pixels(_screenshot(tmp_path / "empty.html", tmp_path / "empty.png", tmp_path)) < 20
+
+
+# --- Many controllers: a grid the camera fits, each bench named on the page (issue 13) --
+
+FIVE = ["PID", "I", "II", "I-adaptive", "PID <fast> & co"]
+
+
+@pytest.fixture(scope="module")
+def five(tmp_path_factory):
+    out = tmp_path_factory.mktemp("five")
+    run(make_scenario(duration=0.6, controllers=[
+        {"name": "PID", "kind": "pid"}, {"name": "I", "kind": "marc", "algorithm": 1},
+        {"name": "II", "kind": "marc", "algorithm": 2},
+        {"name": "I-adaptive", "kind": "marc", "algorithm": 1, "adaptive": True},
+        {"name": "PID <fast> & co", "kind": "pid", "pole": 60}]), out)
+    return out
+
+
+class _Labels(HTMLParser):
+    """The bench labels of a page's DOM: [(text, style)] of each ``div.marc-label``."""
+
+    def __init__(self, dom: str) -> None:
+        super().__init__()
+        self.found: list[list[str]] = []
+        self._depth = 0
+        self.feed(dom)
+
+    def handle_starttag(self, tag, attrs):
+        attrs = dict(attrs)
+        if self._depth:
+            self._depth += 1
+        elif tag == "div" and attrs.get("class") == "marc-label":
+            self._depth = 1
+            self.found.append(["", attrs.get("style", "")])
+
+    def handle_endtag(self, tag):
+        if self._depth:
+            self._depth -= 1
+
+    def handle_data(self, data):
+        if self._depth:
+            self.found[-1][0] += data
+
+
+def test_layout_rows_and_the_camera_fit():
+    """At most ROW_LENGTH benches a row, as even as can be, never closer than SPACING; the
+    camera sees every corner of every bench, gauge and label of 1 to 12 controllers."""
+    from marc.viewer import _ASPECT, _FOV, ROW_LENGTH, SPACING, _directions, _fit, layout
+    back, right, up = _directions()
+    for n in range(1, 13):
+        places = layout(n)
+        rows = np.unique(np.round(places @ back, 6))
+        per_row = [int(np.sum(np.isclose(places @ back, r))) for r in rows]
+        assert max(per_row) <= ROW_LENGTH and max(per_row) - min(per_row) <= 1, (n, per_row)
+        gaps = np.linalg.norm(places[:, None] - places[None], axis=-1) + np.eye(n) * 9
+        assert gaps.min() >= SPACING - 1e-9
+        points = (places[:, None] + np.array([[x, y, z] for x in (-0.22, 0.22)
+                                              for y in (-0.07, 0.07) for z in (0, 0.32)])
+                  ).reshape(-1, 3)
+        target, d = _fit(points)
+        q = points - target
+        tan_v = np.tan(np.radians(_FOV) / 2)
+        x, y = (q @ right) / (d - q @ back), (q @ up) / (d - q @ back)
+        assert np.all(np.abs(x) <= tan_v * _ASPECT) and np.all(np.abs(y) <= tan_v), n
+
+
+@pytest.mark.browser
+def test_five_controllers_are_named_on_their_benches_in_a_browser(five, tmp_path):
+    """Headless Chromium runs the page's scripts: each controller's name is text of a
+    label, in its colour, placed inside the window at a place of its own; the legend
+    names them all as well (the page read without scripts)."""
+    page = tmp_path / "five.html"
+    r = subprocess.run([sys.executable, "-m", "marc", "view", str(five), "--html", str(page)],
+                       capture_output=True, text=True, cwd=REPO, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert "http" not in r.stdout                  # no URL of a server that is about to go
+    text = page.read_text()
+    assert all(html.escape(n) in text for n in FIVE)               # the legend
+    labels = _Labels(_browse(page, tmp_path, "--dump-dom").stdout).found
+    names = [t.split("  |e| ")[0] for t, _ in labels]
+    assert sorted(names) == sorted(FIVE), labels
+    places = set()
+    for label, style in labels:
+        assert re.search(r"\|e\| \d+\.\d\d mrad$", label), label       # its bar's error
+        assert "display: none" not in style and "border-color: rgb(" in style, style
+        left, top = (float(re.search(rf"{k}: ([\d.]+)px", style).group(1)) for k in ("left", "top"))
+        assert 0 < left < 1000 and 0 < top < 700, (label, style)
+        places.add((round(left), round(top)))
+    assert len(places) == len(FIVE)
+    colours = {re.search(r"border-color: (rgb\([^)]*\))", style).group(1) for _, style in labels}
+    assert len(colours) == len(FIVE)
+
+
+def test_the_served_page_has_the_labels_too(five):
+    """The page the live server sends (marc view RUN, marc run --view) carries the same
+    label script as the HTML file."""
+    import urllib.request
+    from marc.meshcat_server import LABELS
+    view = _Serving(five)
+    try:
+        for path in ("", "index.html"):
+            with urllib.request.urlopen(view.url + path, timeout=30) as reply:
+                assert LABELS in reply.read().decode()
+        with urllib.request.urlopen(view.url + "main.min.js", timeout=30) as reply:
+            assert reply.status == 200                                 # meshcat's files
+    finally:
+        view.close()
+
+
+def test_view_of_a_study_lists_its_variants(tmp_path):
+    """A folder of a scenario with variants holds one run per variant: marc view says which
+    and how to view one (exit 2, bad input, as for a folder that is not a run), and that
+    command works."""
+    from marc.runner import run_study
+    study = tmp_path / "study"
+    run_study(make_scenario(duration=0.2, variants=[
+        {"name": "dry", "set": {"plant.coulomb": 0.0}},
+        {"name": "sticky", "set": {"plant.coulomb": 0.02}}]), study)
+    for target in (study, study / "run.mcap"):
+        r = subprocess.run([sys.executable, "-m", "marc", "view", str(target)],
+                           capture_output=True, text=True, cwd=REPO, timeout=300)
+        assert r.returncode == 2 and len(r.stderr.splitlines()) == 1, r.stderr
+        assert "2 variants" in r.stderr and "(dry, sticky)" in r.stderr, r.stderr
+        assert r.stderr.rstrip().endswith(f"view one: marc view {study / 'dry'}"), r.stderr
+    r = subprocess.run([sys.executable, "-m", "marc", "view", str(study / "dry"), "--html",
+                        str(tmp_path / "dry.html")], capture_output=True, text=True, cwd=REPO,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr
 
 
 # --- The meshcat server: loopback only, and gone with marc (issue 11) -------------------
@@ -187,32 +332,49 @@ def _alive(pid: int) -> bool:
 
 
 class _Serving:
-    """``marc view RUN`` in a pseudo-terminal, so it serves until it is stopped."""
+    """``marc view RUN`` with stdout a pipe, not a terminal: it serves until stopped all the
+    same, and prints the URL alone on the line after "serving the replay"."""
 
     def __init__(self, run_dir, *args: str) -> None:
-        import pty
-        master, slave = pty.openpty()
         self.proc = subprocess.Popen([sys.executable, "-m", "marc", "view", str(run_dir), *args],
-                                     stdin=subprocess.DEVNULL, stdout=slave,
+                                     stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                                      stderr=subprocess.PIPE, cwd=REPO)
-        os.close(slave)
-        self.master = master
         text, deadline = b"", time.monotonic() + 120
-        while b"press Ctrl-C" not in text:
+        fd = self.proc.stdout.fileno()
+        while not re.search(rb"serving the replay .*\n.*\n", text):
             assert time.monotonic() < deadline and self.proc.poll() is None, \
                 (text, self.proc.poll())
-            ready, _, _ = select.select([master], [], [], 1.0)
+            ready, _, _ = select.select([fd], [], [], 1.0)
             if ready:
-                text += os.read(master, 4096)
-        self.url = re.search(rb"serving the replay at (\S+)", text).group(1).decode()
+                text += os.read(fd, 4096)
+        self.lines = text.decode().splitlines()
+        self.url = self.lines[-1]
         self.server = _children(self.proc.pid)
 
     def close(self) -> None:
         if self.proc.poll() is None:
             self.proc.kill()
         self.proc.wait()
+        self.proc.stdout.close()
         self.proc.stderr.close()
-        os.close(self.master)
+
+
+def test_view_serves_without_a_terminal_with_the_url_alone_on_its_line(logged):
+    """Not a terminal (a pipe, as under nohup or a script): it serves until stopped, the
+    URL alone on its line, nothing after it; the page answers; SIGTERM ends it."""
+    import urllib.request
+    view = _Serving(logged)
+    try:
+        assert view.lines[-2] == "serving the replay (Ctrl-C stops it) at"
+        assert re.fullmatch(r"http://127\.0\.0\.1:\d+/static/", view.url), view.url
+        time.sleep(1.0)
+        assert view.proc.poll() is None                               # still serving
+        with urllib.request.urlopen(view.url, timeout=30) as reply:
+            assert reply.status == 200
+        view.proc.send_signal(signal.SIGTERM)
+        view.proc.wait(timeout=30)
+    finally:
+        view.close()
 
 
 @pytest.mark.parametrize("host", ["127.0.0.1", "::1"])
