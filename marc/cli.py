@@ -13,7 +13,7 @@ import os
 import sys
 import time
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 from marc import __version__
 from marc.compare import compare, failed_controllers, format_compare
@@ -22,7 +22,8 @@ from marc.metrics import check_expectations
 from marc.plots import plot_run
 from marc.plant import PlantError
 from marc.log import RunFileError
-from marc.runner import RunFolderError, check_size, estimate, run, run_study, staged, with_plant
+from marc.runner import (Progress, RunFolderError, check_size, estimate, run, run_study,
+                         staged, with_plant)
 from marc.scenario import Scenario, ScenarioError, load, schema_text
 from marc.summary import ControllerSummary, FailedController, RunSummary, StudySummary
 
@@ -268,6 +269,51 @@ def _show_progress(scenario: Scenario) -> bool:
     return sys.stderr.isatty() and estimate(scenario).wall_s > 10.0
 
 
+def _bar(scenarios: Sequence[Scenario], runs: int = 1) -> Progress | None:
+    """A progress bar with an ETA on stderr over the ticks of ``scenarios`` (each run
+    ``runs`` times), when stderr is a terminal; None otherwise."""
+    if not sys.stderr.isatty():
+        return None
+    return Progress(sum(estimate(s, runs).ticks for s in scenarios))
+
+
+class _Labelled:
+    """A sink advancing a progress bar by each chunk, with ``label: controller`` beside it.
+
+    Parameters
+    ----------
+    bar : Progress
+        The bar.
+    label : str
+        What runs (a scenario, a variant, a plant).
+    """
+
+    def __init__(self, bar: Progress, label: str) -> None:
+        self.bar = bar
+        self.label = label
+
+    def write(self, controller: str, chunk) -> None:
+        """Advance the bar by the chunk's ticks.
+
+        Parameters
+        ----------
+        controller : str
+            Name of the controller the chunk belongs to.
+        chunk : marc.scheduler.Chunk
+            Its next ticks.
+        """
+        self.bar.write(f"{self.label}: {controller}", chunk)
+
+
+def _bar_sinks(bar: Progress | None, label: str, sep: str) -> Callable[[str], tuple] | None:
+    """The ``sinks_for`` of :func:`marc.runner.run_study` and :func:`marc.compare.compare`
+    that advances ``bar`` under ``label`` + ``sep`` + the variant or plant; None without a
+    bar."""
+    if bar is None:
+        return None
+    return lambda part: (_Labelled(bar, label + (sep + part if part else "")),)
+
+
 def _print_study(summary: RunSummary | StudySummary) -> list[str]:
     """Print the table of each variant; return the failed 'variant/controller' names."""
     failed = []
@@ -414,8 +460,13 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 def _cmd_compare(args: argparse.Namespace) -> int:
     scenario = _load(args.scenario, args, runs=3)           # bench, ideal, frictionless
     out = args.out if args.out is not None else Path("runs") / f"{scenario.name}-compare"
-    with staged(out) as stage:
-        summary = compare(scenario, stage)
+    bar = _bar([scenario], runs=3)
+    try:
+        with staged(out) as stage:
+            summary = compare(scenario, stage, _bar_sinks(bar, scenario.name, " on "))
+    finally:
+        if bar is not None:
+            bar.close()
     print(format_compare(summary))
     print(f"wrote {out / 'compare.json'}, {out / 'compare.mcap'}, {out / 'compare.png'}")
     return EXIT_FAILED if failed_controllers(summary) else EXIT_OK
@@ -439,12 +490,28 @@ def _cmd_check(args: argparse.Namespace) -> int:
         raise ScenarioError(f"name: {', '.join(twice)} named by more than one scenario; with "
                             f"--out each writes DIR/<name>/, so one would replace another")
     status = EXIT_OK
-    for path, scenario in zip(args.scenarios, scenarios):
-        out = args.out / scenario.name if args.out is not None else None
-        summary = run_study(scenario, out, args.plant, progress=_show_progress(scenario))
-        outcomes = check_expectations(scenario, summary)
-        failed = [(v, n, error) for v, s in summary.runs().items()
-                  for n, error in s.failed().items()]
+    bar = _bar(scenarios)
+    try:
+        for i, (path, scenario) in enumerate(zip(args.scenarios, scenarios), 1):
+            out = args.out / scenario.name if args.out is not None else None
+            summary = run_study(scenario, out, args.plant, sinks_for=_bar_sinks(
+                bar, f"[{i}/{len(scenarios)}] {scenario.name}", "/"))
+            if not _print_check(path, scenario, summary):
+                status = EXIT_FAILED
+    finally:
+        if bar is not None:
+            bar.close()
+    return status
+
+
+def _print_check(path: Path, scenario: Scenario, summary: RunSummary | StudySummary) -> bool:
+    """Print the failed runs and the expectations of a checked scenario (above the progress
+    bar, if one shows); whether all ran and all were met."""
+    from tqdm import tqdm
+    outcomes = check_expectations(scenario, summary)
+    failed = [(v, n, error) for v, s in summary.runs().items()
+              for n, error in s.failed().items()]
+    with tqdm.external_write_mode():
         for variant, name, error in failed:
             print(f"FAIL {path}: {variant + '/' if variant else ''}{name}: {error}")
         for o in outcomes:
@@ -452,9 +519,8 @@ def _cmd_check(args: argparse.Namespace) -> int:
                   + (f"  [{o.expectation.why}]" if o.expectation.why else ""))
         if not outcomes:
             print(f"note {path}: no expectations to check")
-        if failed or not all(o.ok for o in outcomes):
-            status = EXIT_FAILED
-    return status
+        sys.stdout.flush()
+    return not failed and all(o.ok for o in outcomes)
 
 
 def _cmd_schema(args: argparse.Namespace) -> int:

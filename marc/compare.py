@@ -15,7 +15,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 from marc.log import McapLog, read_log
 from marc.plots import plot_compare
@@ -81,7 +81,8 @@ class Comparison:
         return dataclasses.asdict(self)
 
 
-def compare(scenario: Scenario, out_dir: str | Path) -> Comparison:
+def compare(scenario: Scenario, out_dir: str | Path,
+            sinks_for: Callable[[str], tuple] | None = None) -> Comparison:
     """Run the scenario on the three plants and write the comparison.
 
     Parameters
@@ -90,6 +91,9 @@ def compare(scenario: Scenario, out_dir: str | Path) -> Comparison:
         A scenario without variants.
     out_dir : str or Path
         Output folder.
+    sinks_for : callable, optional
+        ``sinks_for(run)`` -> more sinks for the run on that plant (one of :data:`RUNS`),
+        e.g. a progress bar.
 
     Returns
     -------
@@ -104,9 +108,12 @@ def compare(scenario: Scenario, out_dir: str | Path) -> Comparison:
         raise ScenarioError("variants: marc compare runs one scenario; pick a variant's values "
                             "with --set (e.g. --set plant.coulomb=0.02)")
     out = Path(out_dir)
-    runs = {kind: run(with_plant(scenario, kind), out / kind) for kind in ("bench", "ideal")}
+    more = sinks_for or (lambda kind: ())
+    runs = {kind: run(with_plant(scenario, kind), out / kind, extra_sinks=more(kind))
+            for kind in ("bench", "ideal")}
     runs["ideal_frictionless"] = run(with_plant(_frictionless(scenario), "ideal"),
-                                     out / "ideal_frictionless")
+                                     out / "ideal_frictionless",
+                                     extra_sinks=more("ideal_frictionless"))
     logs = {kind: read_log(out / kind / "run.mcap") for kind in ("bench", "ideal")}
     table: dict[str, ControllerComparison] = {}
     with McapLog(out / "compare.mcap", scenario.timing.Tu,
