@@ -14,6 +14,9 @@ same loop on the ideal plant. Each timing is the best of ``--repeat`` runs (the 
 disturbed by the rest of the machine); ratios compare the same model and substeps.
 Targets: PID loop <= 1.5x bare at the default substeps and <= 2.0x at 1 substep (issue 2);
 adaptive Algorithm II <= 2.0x at the default substeps and <= 3.0x at 1 (issue 6).
+
+On a terminal every mode but ``--view`` shows its progress on stderr: the row being timed
+(of how many, with an ETA), the sweep's points, the long run's ticks.
 """
 
 from __future__ import annotations
@@ -30,10 +33,12 @@ from typing import Any, Sequence
 
 import mujoco
 import numpy as np
+from tqdm import tqdm
 
 from marc.control import build_controller, context_for
 from marc.log import McapLog
 from marc.plant import BenchPlant, IdealPlant, PlantError
+from marc.runner import Progress
 from marc.scenario import Scenario, from_dict
 from marc.scheduler import Divergence, simulate
 from marc.trajectory import SCurve
@@ -156,7 +161,8 @@ def view_overhead(scenario_path: Path, repeat: int) -> tuple[float, float, int]:
     return without, best, updates
 
 
-def sweep_throughput(sweep_path: Path, workers: tuple[int, ...] = (1, 2)) -> dict[int, float]:
+def sweep_throughput(sweep_path: Path, workers: tuple[int, ...] = (1, 2),
+                     progress: bool = False) -> dict[int, float]:
     """Points per second of a sweep with each number of local workers.
 
     Parameters
@@ -165,6 +171,8 @@ def sweep_throughput(sweep_path: Path, workers: tuple[int, ...] = (1, 2)) -> dic
         Sweep file.
     workers : tuple of int
         Worker counts to time.
+    progress : bool
+        Say on stderr which worker count runs, and show the sweep's progress bar.
 
     Returns
     -------
@@ -177,8 +185,10 @@ def sweep_throughput(sweep_path: Path, workers: tuple[int, ...] = (1, 2)) -> dic
     rates = {}
     with tempfile.TemporaryDirectory() as tmp:
         for w in workers:
+            if progress:
+                print(f"{sweep_path}: {n} points with {w} worker(s)", file=sys.stderr)
             start = time.perf_counter()
-            run_sweep(sweep, Path(tmp) / f"w{w}", workers=w, progress=False)
+            run_sweep(sweep, Path(tmp) / f"w{w}", workers=w, progress=progress)
             rates[w] = n / (time.perf_counter() - start)
     return rates
 
@@ -193,7 +203,7 @@ LONG_RUN = {
 move (PE fails there), encoder noise, logged to MCAP as any run."""
 
 
-def long_run(duration: float, out_dir: Path) -> dict[str, Any]:
+def long_run(duration: float, out_dir: Path, progress: bool = False) -> dict[str, Any]:
     """Run :data:`LONG_RUN` for ``duration`` [s] and watch the RLS covariance throughout.
 
     Parameters
@@ -202,6 +212,8 @@ def long_run(duration: float, out_dir: Path) -> dict[str, Any]:
         Simulated time [s].
     out_dir : Path
         Where the MCAP log goes.
+    progress : bool
+        Show a progress bar over the ticks, with an ETA, on stderr.
 
     Returns
     -------
@@ -234,10 +246,17 @@ def long_run(duration: float, out_dir: Path) -> dict[str, Any]:
         return record
 
     controller.estimate = watched
-    with McapLog(out_dir / "run.mcap", scenario.timing.Tu) as log:
-        stats = simulate(plant, controller, SCurve.from_config(scenario.trajectory),
-                         scenario.timing, scenario.n_ticks, sinks=(log,), record_substeps=True,
-                         context=context_for(scenario, plant.u_max))
+    bar = Progress(scenario.n_ticks) if progress else None
+    try:
+        with McapLog(out_dir / "run.mcap", scenario.timing.Tu) as log:
+            stats = simulate(plant, controller, SCurve.from_config(scenario.trajectory),
+                             scenario.timing, scenario.n_ticks,
+                             sinks=(log,) + ((bar,) if bar else ()), record_substeps=True,
+                             context=context_for(scenario, plant.u_max),
+                             name=scenario.controllers[0].name)
+    finally:
+        if bar is not None:
+            bar.close()
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     return {"duration_s": duration, "wall_s": stats.wall_s, "peak_rss_mib": peak,
             "rmsd": stats.rmsd, **watch, "estimates": dict(zip("JDU", controller.adaptive.rls.estimate)),
@@ -279,14 +298,18 @@ def main(argv: Sequence[str] | None = None) -> int:
                              "of the default bench")
     parser.add_argument("--long-child", type=float, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    progress = sys.stderr.isatty()
     if args.long_child is not None:
         with tempfile.TemporaryDirectory() as tmp:
-            print(json.dumps(long_run(args.long_child, Path(tmp))))
+            print(json.dumps(long_run(args.long_child, Path(tmp), progress)))
         return 0
     if args.long is not None:
         for duration in args.long or [60.0, 600.0]:
+            if progress:
+                print(f"long run: {duration:g} s simulated, in a fresh process", file=sys.stderr)
+            # The child's stderr is this one's: its progress bar, or why it failed.
             out = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--long-child",
-                                  str(duration)], capture_output=True, text=True, check=True)
+                                  str(duration)], stdout=subprocess.PIPE, text=True, check=True)
             r = json.loads(out.stdout.strip().splitlines()[-1])
             print(f"{duration:g} s simulated: {r['wall_s']:.1f} s wall, peak RSS "
                   f"{r['peak_rss_mib']:.0f} MiB, log {r['log_mib']:.0f} MiB, RMSD "
@@ -296,7 +319,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                   + ", ".join(f"{k} {v:.4g}" for k, v in r["estimates"].items()))
         return 0
     if args.throughput is not None:
-        rates = sweep_throughput(args.throughput)
+        rates = sweep_throughput(args.throughput, progress=progress)
         for w, rate in rates.items():
             print(f"{args.throughput}: {w} worker(s): {rate:.2f} points/s")
         print(f"speed-up with 2 workers: {rates[2] / rates[1]:.2f}x (target >= 1.7x)")
@@ -328,28 +351,37 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"{'controller':<12} {'substeps':>8} {'bare':>9} {'loop':>9} {'ratio':>6} "
           f"{'target':>13} {'+MCAP':>9} {'ratio':>6} {'ideal':>9}")
     try:
-        _timing_rows(base, args, targets_apply=args.plant is None)
+        _timing_rows(base, args, targets_apply=args.plant is None, progress=progress)
     except (PlantError, Divergence) as exc:
         print(f"marc: error: {exc}", file=sys.stderr)
         return 1
     return 0
 
 
-def _timing_rows(base: Scenario, args: argparse.Namespace, targets_apply: bool) -> None:
-    """Print the cost rows at the scenario's substeps and at 1 (when that is valid)."""
+def _timing_rows(base: Scenario, args: argparse.Namespace, targets_apply: bool,
+                 progress: bool) -> None:
+    """Print the cost rows at the scenario's substeps and at 1 (when that is valid), with a
+    progress bar over the rows on stderr when ``progress``."""
     from marc.scenario import ScenarioError, validate
-    with tempfile.TemporaryDirectory() as tmp:
-        for substeps, column in ((base.plant.substeps, 0), (1, 1)):
-            plant_cfg = dataclasses.replace(base.plant, substeps=substeps)
-            try:
-                validate(dataclasses.replace(base, plant=plant_cfg))
-            except ScenarioError as exc:
-                print(f"(no rows at {substeps} substep(s): {exc})")
-                continue
+    plants = []
+    for substeps, column in ((base.plant.substeps, 0), (1, 1)):
+        plant_cfg = dataclasses.replace(base.plant, substeps=substeps)
+        try:
+            validate(dataclasses.replace(base, plant=plant_cfg))
+        except ScenarioError as exc:
+            print(f"(no rows at {substeps} substep(s): {exc})")
+            continue
+        plants.append((substeps, column, plant_cfg))
+    with tempfile.TemporaryDirectory() as tmp, \
+            tqdm(total=len(plants) * len(base.controllers), desc="timing", unit="row",
+                 file=sys.stderr, disable=not progress, leave=False) as bar:
+        for substeps, column, plant_cfg in plants:
             bench = BenchPlant(plant_cfg, base.timing.Tu)
             ideal = IdealPlant(plant_cfg, base.timing.Tu)
+            bar.set_postfix_str(f"bare mj_step, {substeps} substep(s)")
             bare = bare_step_cost(bench, args.ticks, args.repeat)
             for cfg, (_, *targets) in zip(base.controllers, CONTROLLERS):
+                bar.set_postfix_str(f"{cfg.name}, {substeps} substep(s)")
                 target = targets[column] if targets_apply else None
                 scenario = dataclasses.replace(base, plant=plant_cfg, controllers=(cfg,))
                 loop = loop_cost(scenario, bench, args.ticks, args.repeat)
@@ -358,9 +390,11 @@ def _timing_rows(base: Scenario, args: argparse.Namespace, targets_apply: bool) 
                 target_text = f"{target:.1f}x" if target else "-"
                 if target and loop / bare > target:
                     target_text += " MISSED"
-                print(f"{cfg.name:<12} {substeps:>8} {bare * 1e6:>6.2f} us {loop * 1e6:>6.2f} us "
-                      f"{loop / bare:>5.2f}x {target_text:>13} {logged * 1e6:>6.2f} us "
-                      f"{logged / bare:>5.2f}x {on_ideal * 1e6:>6.2f} us")
+                bar.write(f"{cfg.name:<12} {substeps:>8} {bare * 1e6:>6.2f} us "
+                          f"{loop * 1e6:>6.2f} us {loop / bare:>5.2f}x {target_text:>13} "
+                          f"{logged * 1e6:>6.2f} us {logged / bare:>5.2f}x "
+                          f"{on_ideal * 1e6:>6.2f} us", file=sys.stdout)
+                bar.update()
 
 
 if __name__ == "__main__":  # pragma: no cover
