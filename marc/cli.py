@@ -163,7 +163,7 @@ def _parser() -> argparse.ArgumentParser:
                             "study.png for variants) into DIR")
     p_run.add_argument("--view", action="store_true",
                        help="show the run in meshcat while it computes (URL printed), then "
-                            "replay it; in a terminal it serves until Ctrl-C")
+                            "serve its replay until Ctrl-C")
     _scenario_options(p_run, plant=True, what="run")
     p_run.set_defaults(func=_cmd_run)
 
@@ -185,16 +185,21 @@ def _parser() -> argparse.ArgumentParser:
     p_cmp.set_defaults(func=_cmd_compare)
 
     p_view = sub.add_parser("view", help="replay a run in meshcat, or write it as one HTML file",
-                            description="Open a meshcat scene (URL printed; the server listens "
-                                        "on 127.0.0.1 only) and replay a run: both rotors at "
-                                        "their logged angles, the desired angle as a "
-                                        "translucent ghost disc, the tracking error as a red "
-                                        "bar, a time slider under Open Controls > Animations. "
-                                        "Serves until Ctrl-C, or writes --html FILE and exits.")
+                            description="Open a meshcat scene (the server listens on "
+                                        "127.0.0.1 only) and replay a run: a bench per "
+                                        "controller, in rows facing the camera, each with a "
+                                        "label naming it, both rotors at their logged angles, "
+                                        "the desired angle as a translucent ghost disc, the "
+                                        "tracking error as a gauge in the controller's colour, "
+                                        "a time slider under Open Controls > Animations. "
+                                        "Serves until Ctrl-C, terminal or not (the URL alone "
+                                        "on the last line), or writes --html FILE and exits. "
+                                        "A folder of a scenario with variants: lists them "
+                                        "(exit 2); view one as RUN_DIR/<variant>.")
     p_view.add_argument("run", type=Path, metavar="RUN_DIR|RUN.mcap",
                         help="folder written by marc run, or its run.mcap")
     p_view.add_argument("--controller", action="append", default=[], metavar="NAME",
-                        help="show this controller (repeatable; default: all, side by side)")
+                        help="show this controller (repeatable; default: all)")
     p_view.add_argument("--speed", type=float, default=1.0,
                         help="simulated seconds per second of replay (default 1)")
     p_view.add_argument("--twist-gain", type=float, default=1.0, metavar="G",

@@ -539,11 +539,11 @@ class Viewer:
         root["tile"].set_object(g.Box([_TILE[0], _TILE[1], 0.004]),
                                 g.MeshLambertMaterial(color=colour, opacity=0.6))
         root["tile"].set_transform(_matrix([0.0, 0.0, 0.002], [0, 0, 0, 1]))
-        root["sleeve"].set_object(g.Box([0.026, 0.026, _BAR_HEIGHT]),
+        root["sleeve"].set_object(g.Box([0.036, 0.036, _BAR_HEIGHT]),
                                   g.MeshLambertMaterial(color=colour, opacity=0.25))
         root["sleeve"].set_transform(_matrix([0.0, 0.0, _BAR_POS[2] + _BAR_HEIGHT / 2],
                                              [0, 0, 0, 1]))
-        root["error"].set_object(g.Box([0.02, 0.02, 1.0]), g.MeshLambertMaterial(color=colour))
+        root["error"].set_object(g.Box([0.03, 0.03, 1.0]), g.MeshLambertMaterial(color=colour))
         # Read by the page's labels (marc.meshcat_server.LABELS).
         root.set_property("marc_colour", self.colour[name])
         root.set_property("marc_label_at", [float(v) for v in _label_at()])
