@@ -363,7 +363,7 @@ def _run_with_view(scenario, out: Path, args: argparse.Namespace) -> int:
     scenario = with_plant(scenario, args.plant)
     viewer = Viewer([c.name for c in scenario.controllers])
     try:
-        print(f"live view at:\n{viewer.url}", flush=True)
+        print(f"live view at\n{viewer.url}", flush=True)
         live = LiveView(viewer)
         with staged(out) as stage:
             summary = run(scenario, stage, extra_sinks=(live,))
