@@ -13,7 +13,7 @@ import os
 import sys
 import time
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Sequence
 
 from marc import __version__
 from marc.compare import compare, failed_controllers, format_compare
@@ -22,7 +22,8 @@ from marc.metrics import check_expectations
 from marc.plots import plot_run
 from marc.plant import PlantError
 from marc.log import RunFileError
-from marc.runner import RunFolderError, check_size, estimate, run, run_study, staged, with_plant
+from marc.runner import (Progress, RunFolderError, check_size, estimate, run, run_study,
+                         staged, with_plant)
 from marc.scenario import Scenario, ScenarioError, load, schema_text
 from marc.summary import ControllerSummary, FailedController, RunSummary, StudySummary
 
@@ -165,7 +166,7 @@ def _parser() -> argparse.ArgumentParser:
                             "study.png for variants) into DIR")
     p_run.add_argument("--view", action="store_true",
                        help="show the run in meshcat while it computes (URL printed), then "
-                            "replay it; in a terminal it serves until Ctrl-C")
+                            "serve its replay until Ctrl-C")
     _scenario_options(p_run, plant=True, what="run")
     p_run.set_defaults(func=_cmd_run)
 
@@ -187,16 +188,21 @@ def _parser() -> argparse.ArgumentParser:
     p_cmp.set_defaults(func=_cmd_compare)
 
     p_view = sub.add_parser("view", help="replay a run in meshcat, or write it as one HTML file",
-                            description="Open a meshcat scene (URL printed; the server listens "
-                                        "on 127.0.0.1 only) and replay a run: both rotors at "
-                                        "their logged angles, the desired angle as a "
-                                        "translucent ghost disc, the tracking error as a red "
-                                        "bar, a time slider under Open Controls > Animations. "
-                                        "Serves until Ctrl-C, or writes --html FILE and exits.")
+                            description="Open a meshcat scene (the server listens on "
+                                        "127.0.0.1 only) and replay a run: a bench per "
+                                        "controller, in rows facing the camera, each with a "
+                                        "label naming it, both rotors at their logged angles, "
+                                        "the desired angle as a translucent ghost disc, the "
+                                        "tracking error as a gauge in the controller's colour, "
+                                        "a time slider under Open Controls > Animations. "
+                                        "Serves until Ctrl-C, terminal or not (the URL alone "
+                                        "on the last line), or writes --html FILE and exits. "
+                                        "A folder of a scenario with variants: lists them "
+                                        "(exit 2); view one as RUN_DIR/<variant>.")
     p_view.add_argument("run", type=Path, metavar="RUN_DIR|RUN.mcap",
                         help="folder written by marc run, or its run.mcap")
     p_view.add_argument("--controller", action="append", default=[], metavar="NAME",
-                        help="show this controller (repeatable; default: all, side by side)")
+                        help="show this controller (repeatable; default: all)")
     p_view.add_argument("--speed", type=float, default=1.0,
                         help="simulated seconds per second of replay (default 1)")
     p_view.add_argument("--twist-gain", type=float, default=1.0, metavar="G",
@@ -271,6 +277,51 @@ def _show_progress(scenario: Scenario) -> bool:
     return sys.stderr.isatty() and estimate(scenario).wall_s > 10.0
 
 
+def _bar(scenarios: Sequence[Scenario], runs: int = 1) -> Progress | None:
+    """A progress bar with an ETA on stderr over the ticks of ``scenarios`` (each run
+    ``runs`` times), when stderr is a terminal; None otherwise."""
+    if not sys.stderr.isatty():
+        return None
+    return Progress(sum(estimate(s, runs).ticks for s in scenarios))
+
+
+class _Labelled:
+    """A sink advancing a progress bar by each chunk, with ``label: controller`` beside it.
+
+    Parameters
+    ----------
+    bar : Progress
+        The bar.
+    label : str
+        What runs (a scenario, a variant, a plant).
+    """
+
+    def __init__(self, bar: Progress, label: str) -> None:
+        self.bar = bar
+        self.label = label
+
+    def write(self, controller: str, chunk) -> None:
+        """Advance the bar by the chunk's ticks.
+
+        Parameters
+        ----------
+        controller : str
+            Name of the controller the chunk belongs to.
+        chunk : marc.scheduler.Chunk
+            Its next ticks.
+        """
+        self.bar.write(f"{self.label}: {controller}", chunk)
+
+
+def _bar_sinks(bar: Progress | None, label: str, sep: str) -> Callable[[str], tuple] | None:
+    """The ``sinks_for`` of :func:`marc.runner.run_study` and :func:`marc.compare.compare`
+    that advances ``bar`` under ``label`` + ``sep`` + the variant or plant; None without a
+    bar."""
+    if bar is None:
+        return None
+    return lambda part: (_Labelled(bar, label + (sep + part if part else "")),)
+
+
 def _print_study(summary: RunSummary | StudySummary) -> list[str]:
     """Print the table of each variant; return the failed 'variant/controller' names."""
     failed = []
@@ -297,10 +348,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _serve(viewer) -> None:
-    """Keep the meshcat server up until Ctrl-C when a person is watching (a terminal)."""
-    if not sys.stdout.isatty():
-        return
-    print(f"serving the replay at {viewer.url}; press Ctrl-C to stop")
+    """Serve the replay until Ctrl-C (or SIGTERM, SIGHUP: they end marc and the server with
+    it), whether or not stdout is a terminal; the URL alone on its line."""
+    print(f"serving the replay (Ctrl-C stops it) at\n{viewer.url}", flush=True)
     try:
         while True:
             time.sleep(3600)
@@ -316,7 +366,7 @@ def _run_with_view(scenario, out: Path, args: argparse.Namespace) -> int:
     scenario = with_plant(scenario, args.plant)
     viewer = Viewer([c.name for c in scenario.controllers])
     try:
-        print(f"live view at {viewer.url}")
+        print(f"live view at\n{viewer.url}", flush=True)
         live = LiveView(viewer)
         with staged(out) as stage:
             summary = run(scenario, stage, extra_sinks=(live,))
@@ -331,7 +381,7 @@ def _run_with_view(scenario, out: Path, args: argparse.Namespace) -> int:
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
-    from marc.viewer import FPS, Viewer, load_run
+    from marc.viewer import FPS, StudyFolderError, Viewer, colours, load_run
     if not 1e-3 <= args.speed <= 1e3:
         print(f"marc: error: --speed: {args.speed} is outside 0.001 .. 1000 (times real time)",
               file=sys.stderr)
@@ -347,18 +397,24 @@ def _cmd_view(args: argparse.Namespace) -> int:
             raise
         print(f"marc: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    except StudyFolderError as exc:
+        print(f"marc: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
     names = args.controller or list(log)
     missing = [n for n in names if n not in log]
     if missing:
         print(f"marc: error: --controller: {', '.join(missing)} not in the log "
               f"(it has {', '.join(log)})", file=sys.stderr)
         return EXIT_USAGE
-    viewer = Viewer(names, twist_gain=args.twist_gain, host=args.host)
+    viewer = Viewer(names, twist_gain=args.twist_gain, host=args.host, colour=colours(list(log)))
     try:
-        scale = viewer.animate({n: log[n] for n in names}, speed=args.speed)
-        legend = (f"{title}, from the left: " + ", ".join(names) + "\n"
-                  + "ghost: desired angle; red bar: |error|, "
-                  + (f"{0.01 / scale * 1e3:.3g} mrad per cm" if scale > 0 else "zero throughout")
+        viewer.animate({n: log[n] for n in names}, speed=args.speed)
+        peak = viewer.peak_error
+        legend = (f"{title}: " + ", ".join(names) + " (named on their benches, coloured as "
+                  + "in errors.png)\n"
+                  + "ghost: desired angle; bar: |error| (value on the label), "
+                  + (f"full sleeve: {peak * 1e3:.3g} mrad, the run's largest" if peak > 0
+                     else "zero throughout")
                   + (f"\ntwist x{args.twist_gain:g}" if args.twist_gain != 1 else "")
                   + (f"\nkeyframes every {viewer.keyframe_period:.3g} s of the run (a long "
                      f"run: interpolated between)"
@@ -370,9 +426,6 @@ def _cmd_view(args: argparse.Namespace) -> int:
             args.html.write_text(viewer.static_html(f"marc: {title}", legend))
             print(f"wrote {args.html}")
         else:
-            print(f"replay at {viewer.url}")
-            if not sys.stdout.isatty():
-                print("(not a terminal: exiting; use --html FILE to keep the replay)")
             _serve(viewer)
     finally:
         viewer.close()
@@ -416,8 +469,13 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 def _cmd_compare(args: argparse.Namespace) -> int:
     scenario = _load(args.scenario, args, runs=3)           # bench, ideal, frictionless
     out = args.out if args.out is not None else Path("runs") / f"{scenario.name}-compare"
-    with staged(out) as stage:
-        summary = compare(scenario, stage)
+    bar = _bar([scenario], runs=3)
+    try:
+        with staged(out) as stage:
+            summary = compare(scenario, stage, _bar_sinks(bar, scenario.name, " on "))
+    finally:
+        if bar is not None:
+            bar.close()
     print(format_compare(summary))
     print(f"wrote {out / 'compare.json'}, {out / 'compare.mcap'}, {out / 'compare.png'}")
     return EXIT_FAILED if failed_controllers(summary) else EXIT_OK
@@ -441,12 +499,28 @@ def _cmd_check(args: argparse.Namespace) -> int:
         raise ScenarioError(f"name: {', '.join(twice)} named by more than one scenario; with "
                             f"--out each writes DIR/<name>/, so one would replace another")
     status = EXIT_OK
-    for path, scenario in zip(args.scenarios, scenarios):
-        out = args.out / scenario.name if args.out is not None else None
-        summary = run_study(scenario, out, args.plant, progress=_show_progress(scenario))
-        outcomes = check_expectations(scenario, summary)
-        failed = [(v, n, error) for v, s in summary.runs().items()
-                  for n, error in s.failed().items()]
+    bar = _bar(scenarios)
+    try:
+        for i, (path, scenario) in enumerate(zip(args.scenarios, scenarios), 1):
+            out = args.out / scenario.name if args.out is not None else None
+            summary = run_study(scenario, out, args.plant, sinks_for=_bar_sinks(
+                bar, f"[{i}/{len(scenarios)}] {scenario.name}", "/"))
+            if not _print_check(path, scenario, summary):
+                status = EXIT_FAILED
+    finally:
+        if bar is not None:
+            bar.close()
+    return status
+
+
+def _print_check(path: Path, scenario: Scenario, summary: RunSummary | StudySummary) -> bool:
+    """Print the failed runs and the expectations of a checked scenario (above the progress
+    bar, if one shows); whether all ran and all were met."""
+    from tqdm import tqdm
+    outcomes = check_expectations(scenario, summary)
+    failed = [(v, n, error) for v, s in summary.runs().items()
+              for n, error in s.failed().items()]
+    with tqdm.external_write_mode():
         for variant, name, error in failed:
             print(f"FAIL {path}: {variant + '/' if variant else ''}{name}: {error}")
         for o in outcomes:
@@ -454,9 +528,8 @@ def _cmd_check(args: argparse.Namespace) -> int:
                   + (f"  [{o.expectation.why}]" if o.expectation.why else ""))
         if not outcomes:
             print(f"note {path}: no expectations to check")
-        if failed or not all(o.ok for o in outcomes):
-            status = EXIT_FAILED
-    return status
+        sys.stdout.flush()
+    return not failed and all(o.ok for o in outcomes)
 
 
 def _cmd_schema(args: argparse.Namespace) -> int:
