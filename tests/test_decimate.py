@@ -76,12 +76,14 @@ def test_the_figures_read_decimated_series_with_exact_extremes(tmp_path):
     summary = run(make_scenario(duration=2.0, controllers=[{"name": "PID"},
                                                            {"name": "Ia", "kind": "marc",
                                                             "adaptive": True}]), tmp_path)
-    series = read_series(tmp_path / "run.mcap", summary, buckets=25)
+    read = read_series(tmp_path / "run.mcap", summary, buckets=25)
+    series = read.signals
     assert set(series["PID"]) == {"error"}                    # nothing it does not draw
-    assert set(series["Ia"]) == {"error", "theta_d", "J", "D", "U", "kappa", "gate", "updated"}
+    assert set(series["Ia"]) == {"error", "J", "D", "U", "kappa", "held", "updated"}
+    assert set(read.reference) == {"theta_d", "omega_d", "alpha_d"}
+    for t, y in [*read.reference.values(), *series["PID"].values(), *series["Ia"].values()]:
+        assert 2 <= len(t) <= 100
     for name in ("PID", "Ia"):
-        for t, y in series[name].values():
-            assert 2 <= len(t) <= 100
         t, e = series[name]["error"]
         assert np.max(np.abs(e)) == summary.controllers[name].max_abs_error
         assert t[0] == 0.0 and t[-1] == pytest.approx(2.0 - 4e-4, abs=1e-12)

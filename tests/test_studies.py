@@ -115,13 +115,15 @@ def test_plots_are_written_for_runs_and_studies(tmp_path):
                                                   {"name": "Ia", "kind": "marc", "adaptive": True}])
     run(sc, tmp_path)
     written = {p.name for p in plot_run(tmp_path)}
-    assert written == {"errors.png", "estimates.png", "pe.png"}
+    assert written == {f"{f}.{x}" for f in ("trajectory", "errors", "errors_adaptive",
+                                            "estimates", "pe") for x in ("png", "svg")}
     for name in written:
         data = (tmp_path / name).read_bytes()
-        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
+        assert len(data) > 10_000
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" if name.endswith(".png") else b"<svg" in data[:200]
     study = tmp_path / "study"
     run_study(_variant_scenario([]), study)
-    assert {p.name for p in plot_run(study)} >= {"study.png", "errors.png"}
+    assert {p.name for p in plot_run(study)} >= {"study.png", "study.svg", "errors.png"}
 
 
 def test_cli_plot_and_compare(tmp_path):

@@ -1,0 +1,463 @@
+"""The figures of one run: the analogues of the paper's Figs. 6, 9, 10 and 11.
+
+=====================  ==================================================================
+file (PNG and SVG)     what it shows
+=====================  ==================================================================
+``trajectory``         the desired trajectory theta_d and its velocity and acceleration
+                       (Fig. 6)
+``errors``             the tracking error of each controller without an estimator against
+                       the baseline (PID), one panel each (Fig. 9)
+``errors_adaptive``    the same for the controllers with an estimator (Fig. 10)
+``estimates``          the RLS estimates against the plant's values, one column per
+                       adaptive controller, with the spans where (18) held and where the
+                       RLS updated (Fig. 11)
+``pe``                 theta_d and the PE index kappa of every adaptive controller with
+                       the same spans and the kappa threshold as far as the log shows it
+                       (Fig. 6)
+=====================  ==================================================================
+
+A run without adaptive controllers has no ``errors_adaptive``, ``estimates`` or ``pe``. Every
+controller keeps its style (:func:`marc.plots.style.controller_styles`) in every figure,
+the two error figures share their y limits, and every time axis marks the velocity
+reversals of the reference.
+
+Plotting only reads ``summary.json`` and the MCAP log; it never changes them. The log is
+streamed and each series decimated (:mod:`marc.decimate`): a 600 s run plots in bounded
+memory. On long runs the shaded spans are drawn at bucket resolution.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.ticker import MaxNLocator
+
+from marc.decimate import MinMaxDecimator
+from marc.log import LogReader, RunFileError, read_summary
+from marc.plots.style import (BANDS, BUCKETS, COLUMN_WIDTH, ERROR, ESTIMATES, FONT, SMALL,
+                              TIME, TRUTH, LineStyle, Quantity, band_handles,
+                              controller_styles, legend, mark_reversals, panel_letter, save,
+                              shade, tidy)
+from marc.plots.study import plot_study
+from marc.summary import RunSummary, StudySummary
+
+__all__ = ["RunSeries", "read_series", "run_figures", "plot_run", "KAPPA_DECADES"]
+
+_READ = {"measurement": ("error",), "reference": ("theta_d", "omega_d", "alpha_d"),
+         "estimates": tuple(ESTIMATES), "pe": ("kappa", "gate", "updated")}
+
+_TRUE = {"J": "J", "D": "D", "U": "U", "Fc": "coulomb"}
+"""Estimate -> the plant parameter of the summary it estimates."""
+
+_REFERENCE = {"theta_d": Quantity(r"$\theta_d$", 1.0, "rad"),
+              "omega_d": Quantity(r"$\dot{\theta}_d$", 1.0, "rad/s"),
+              "alpha_d": Quantity(r"$\ddot{\theta}_d$", 1.0, "rad/s$^2$")}
+
+_KAPPA = Quantity(r"$\kappa$ (eq. 8)", 1.0, "")
+
+KAPPA_DECADES = 1e-7
+"""The kappa axis of ``pe`` spans at most this ratio below its top: the first calls, while
+the PE window fills, have kappa down to 1e-12 and would squeeze the rest."""
+
+Series = dict[str, dict[str, tuple[np.ndarray, np.ndarray]]]
+"""controller -> field -> (t [s], values), decimated."""
+
+
+@dataclass
+class RunSeries:
+    """The decimated signals the run figures draw.
+
+    Attributes
+    ----------
+    signals : dict
+        controller -> field -> (t [s], values): ``error`` [rad] of every controller with
+        two logged ticks; for the adaptive ones the estimates (``J``, ``D``, ``U``, ``Fc``),
+        ``kappa`` and the disjoint 0/1 flags ``held`` ((18) held, no update) and
+        ``updated``, at the estimator's calls.
+    reference : dict
+        ``theta_d`` [rad], ``omega_d`` [rad/s], ``alpha_d`` [rad/s^2] -> (t [s], values),
+        of one controller that ran to the end (the reference is the same for all).
+    kappa_refused : dict of str to float
+        Adaptive controller -> the largest kappa of a call where (18) held and the RLS did
+        not update: its threshold kappa_min is at least this.
+    kappa_updated : dict of str to float
+        Adaptive controller -> the smallest kappa of an update: kappa_min is below it.
+    """
+
+    signals: Series
+    reference: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    kappa_refused: dict[str, float] = field(default_factory=dict)
+    kappa_updated: dict[str, float] = field(default_factory=dict)
+
+
+def _estimated(summary: RunSummary) -> list[str]:
+    """Controllers with final estimates (an estimator)."""
+    return [n for n, r in summary.controllers.items() if getattr(r, "estimates", None)]
+
+
+def _reference_source(summary: RunSummary) -> str:
+    """The controller whose reference is read: the first that did not stop, else the first."""
+    failed = summary.failed()
+    return next((n for n in summary.controllers if n not in failed),
+                next(iter(summary.controllers)))
+
+
+def _extreme(into: dict[str, float], key: str, values: np.ndarray, largest: bool) -> None:
+    """Keep in ``into[key]`` the largest (smallest) finite value seen so far."""
+    values = values[np.isfinite(values)]
+    if values.size:
+        v = float(values.max() if largest else values.min())
+        into[key] = v if key not in into else (max if largest else min)(into[key], v)
+
+
+def read_series(path: str | Path, summary: RunSummary, buckets: int = BUCKETS) -> RunSeries:
+    """Stream the signals the run figures show from a log, decimated.
+
+    Reads the tracking error of every controller, the reference of one, and for the
+    adaptive ones (those with estimates in the summary) the RLS estimates and the PE
+    index and gate, bracketing each one's kappa threshold on the way. Memory stays bounded
+    whatever the run's length.
+
+    Parameters
+    ----------
+    path : str or Path
+        The run's ``run.mcap``.
+    summary : RunSummary
+        Its summary (one run, not variants).
+    buckets : int
+        Time buckets per series (:class:`marc.decimate.MinMaxDecimator`).
+
+    Returns
+    -------
+    RunSeries
+        At most 4 * ``buckets`` points a series, for the controllers of the summary that
+        have at least two logged ticks.
+
+    Raises
+    ------
+    marc.log.RunFileError
+        If the log is empty, not MCAP or corrupt, or no controller has two logged ticks
+        (the message gives the first controller's failure from the summary).
+    OSError
+        If the log cannot be read.
+    """
+    adaptive = _estimated(summary)
+    wanted = {"reference": {_reference_source(summary)}, "estimates": set(adaptive),
+              "pe": set(adaptive), "measurement": set(summary.controllers)}
+
+    def pick(controller: str, group: str, t: np.ndarray) -> np.ndarray:
+        return np.full(len(t), controller in wanted[group])
+
+    decimators: dict[tuple[str, str], MinMaxDecimator] = {}
+    out = RunSeries(signals={})
+    for batch in LogReader(path).batches(_READ, pick):
+        values = batch.values
+        if batch.group == "pe":
+            gate, updated, kappa = values["gate"] > 0.5, values["updated"] > 0.5, values["kappa"]
+            _extreme(out.kappa_refused, batch.controller, kappa[gate & ~updated], True)
+            _extreme(out.kappa_updated, batch.controller, kappa[updated], False)
+            values = {"kappa": kappa, "held": (gate & ~updated).astype(float),
+                      "updated": updated.astype(float)}
+        for name, v in values.items():
+            key = (batch.controller, name)
+            if key not in decimators:
+                decimators[key] = MinMaxDecimator(buckets)
+            decimators[key].add(batch.t, v)
+    plotted = {c for (c, f), d in decimators.items() if f == "error" and d.count >= 2}
+    if not plotted:
+        raise RunFileError(f"{path}: nothing to plot: no controller of the summary has two "
+                           f"logged ticks{summary.failure_note()}")
+    for (controller, name), d in decimators.items():
+        if name in _REFERENCE:
+            if d.count >= 2:
+                out.reference[name] = d.result()
+        elif controller in plotted:
+            out.signals.setdefault(controller, {})[name] = d.result()
+    return out
+
+
+# --------------------------------------------------------------------------------------
+# Figure parts
+# --------------------------------------------------------------------------------------
+
+def _time_figure(summary: RunSummary, rows: int, what: str, row_height: float = 1.05
+                 ) -> tuple[Figure, list[Axes]]:
+    """A one-column figure of ``rows`` panels over the run's time, reversals marked."""
+    fig = Figure(figsize=(COLUMN_WIDTH, 0.95 + row_height * rows), layout="constrained")
+    axes = list(np.atleast_1d(fig.subplots(rows, 1, sharex=True)))
+    for ax in axes:
+        tidy(ax)
+        mark_reversals(ax, summary.reversals or [])
+    axes[0].set_xlim(0.0, summary.duration)
+    axes[-1].set_xlabel(TIME.label, fontsize=FONT)
+    _title(fig, what, summary)
+    return fig, axes
+
+
+def _title(fig: Figure, what: str, summary: RunSummary) -> None:
+    fig.suptitle(f"{what}\n{summary.scenario}, {summary.plant} plant", fontsize=FONT)
+
+
+def _digits(x: float, significant: int = 3) -> str:
+    """``x`` with ``significant`` digits, trailing zeros kept (3.90, 22.6, 123)."""
+    magnitude = math.floor(math.log10(abs(x))) if x else 0
+    return f"{x:.{max(0, significant - 1 - magnitude)}f}"
+
+
+def _controller_entry(summary: RunSummary, name: str, style: LineStyle) -> tuple[Line2D, str]:
+    r = summary.controllers[name]
+    failed = name in summary.failed()
+    note = " (failed)" if failed else f": RMSD {_digits(ERROR.scale * r.rmsd)} {ERROR.unit}"
+    return Line2D([], [], **style.line()), name + note
+
+
+def _reference_panel(ax: Axes, reference: dict[str, tuple[np.ndarray, np.ndarray]],
+                     name: str) -> None:
+    """One reference signal; theta_d gets a second axis in degrees."""
+    q = _REFERENCE[name]
+    t, v = reference[name]
+    ax.plot(t, q.scale * v, color="0.15", linewidth=1.0, label=name)
+    ax.set_ylabel(q.label, fontsize=FONT)
+    if name == "theta_d":
+        deg = ax.secondary_yaxis("right", functions=(np.degrees, np.radians))
+        deg.set_ylabel("[deg]", fontsize=FONT)
+        deg.tick_params(labelsize=SMALL, width=0.6, length=2.5)
+        deg.yaxis.set_major_locator(MaxNLocator(nbins=4, steps=[1, 1.5, 3, 4.5, 9, 10]))
+
+
+def _estimator_bands(ax: Axes, signals: dict[str, tuple[np.ndarray, np.ndarray]]) -> set[str]:
+    """Shade one controller's estimator spans; the kinds shown."""
+    return {kind for kind in BANDS if kind in signals and shade(ax, *signals[kind], kind)}
+
+
+# --------------------------------------------------------------------------------------
+# The figures
+# --------------------------------------------------------------------------------------
+
+def _trajectory(summary: RunSummary, series: RunSeries) -> Figure | None:
+    names = [n for n in _REFERENCE if n in series.reference]
+    if not names:
+        return None
+    fig, axes = _time_figure(summary, len(names), "Desired trajectory (cf. paper Fig. 6)",
+                             row_height=0.95)
+    for ax, name in zip(axes, names):
+        _reference_panel(ax, series.reference, name)
+    legend(fig, band_handles(), ncol=1)
+    return fig
+
+
+def _error_limits(summary: RunSummary, series: RunSeries) -> tuple[float, float]:
+    """Common y limits of the two error figures [mrad]: those of the controllers that ran to
+    the end (a diverged one leaves the axes rather than squeeze the others), else of all."""
+    failed = summary.failed()
+    kept = ([s for n, s in series.signals.items() if n not in failed]
+            or list(series.signals.values()))
+    values = np.concatenate([ERROR.scale * s["error"][1] for s in kept])
+    lo, hi = float(values.min()), float(values.max())
+    pad = 0.05 * (hi - lo or 1.0)
+    return lo - pad, hi + pad
+
+
+def _errors(summary: RunSummary, series: RunSeries, styles: dict[str, LineStyle],
+            names: list[str], what: str, ylim: tuple[float, float]) -> Figure | None:
+    """The baseline against each of ``names``, one panel each (the baseline alone when it is
+    the only one of them)."""
+    base = summary.baseline if summary.baseline in series.signals else None
+    others = [n for n in names if n != base]
+    panels = [[base, n] if base else [n] for n in others] or ([[base]] if base in names else [])
+    if not panels:
+        return None
+    fig, axes = _time_figure(summary, len(panels), what)
+    for i, (ax, panel) in enumerate(zip(axes, panels)):
+        for z, n in enumerate(panel):
+            t, e = series.signals[n]["error"]
+            ax.plot(t, ERROR.scale * e, zorder=2 + z, label=n, **styles[n].line())
+        ax.set_ylim(*ylim)
+        ax.set_ylabel(ERROR.label, fontsize=FONT)
+        ax.set_title(f"{panel_letter(i)} {' against '.join(panel[::-1])}", fontsize=FONT,
+                     loc="left", pad=2)
+    shown = list(dict.fromkeys(n for panel in panels for n in panel))
+    legend(fig, [_controller_entry(summary, n, styles[n]) for n in shown]
+            + band_handles())
+    return fig
+
+
+def _estimates(summary: RunSummary, series: RunSeries,
+               styles: dict[str, LineStyle]) -> Figure | None:
+    adaptive = [n for n in _estimated(summary) if "J" in series.signals.get(n, {})]
+    if not adaptive:
+        return None
+    params = [p for p in ESTIMATES if any(p in series.signals[n] for n in adaptive)]
+    fig = Figure(figsize=(max(COLUMN_WIDTH, 1.75 * len(adaptive)), 1.25 + 0.95 * len(params)),
+                 layout="constrained")
+    axes = fig.subplots(len(params), len(adaptive), sharex=True, sharey="row", squeeze=False)
+    shown: set[str] = set()
+    for j, name in enumerate(adaptive):
+        signals = series.signals[name]
+        for i, p in enumerate(params):
+            ax, q = axes[i, j], ESTIMATES[p]
+            tidy(ax)
+            shown |= _estimator_bands(ax, signals)
+            mark_reversals(ax, summary.reversals or [])
+            ax.axhline(q.scale * summary.plant_params[_TRUE[p]], zorder=2, **TRUTH)
+            if p in signals:
+                t, v = signals[p]
+                ax.plot(t, q.scale * v, zorder=3, label=name, **styles[name].line())
+            else:
+                ax.text(0.5, 0.5, "not estimated", transform=ax.transAxes, ha="center",
+                        va="center", fontsize=SMALL, color="0.4")
+        axes[0, j].set_title(name, fontsize=FONT, pad=2)
+        axes[-1, j].set_xlabel(TIME.label, fontsize=FONT)
+    for i, p in enumerate(params):
+        axes[i, 0].set_ylabel(ESTIMATES[p].label, fontsize=FONT)
+    axes[0, 0].set_xlim(0.0, summary.duration)
+    _title(fig, "RLS estimates (cf. paper Fig. 11)", summary)
+    legend(fig, [(Line2D([], [], **styles[n].line()), n) for n in adaptive]
+            + [(Line2D([], [], **TRUTH), "plant's value")] + band_handles(shown))
+    return fig
+
+
+def _sci(x: float) -> str:
+    """``x`` in mathtext, ``m \\times 10^{e}`` (without the dollars)."""
+    mantissa, exponent = f"{x:.1e}".split("e")
+    return rf"{mantissa} \times 10^{{{int(exponent)}}}"
+
+
+_REFUSED = {"color": "#B2182B", "linestyle": "-", "linewidth": 0.8, "label": "_kappa_refused"}
+_UPDATED = {"color": "#B2182B", "linestyle": (0, (1.0, 1.0)), "linewidth": 0.8,
+            "label": "_kappa_updated"}
+
+
+def _threshold(ax: Axes, refused: float | None, updated: float | None) -> str:
+    """Draw the kappa_min bracket the log shows (the largest kappa refused under (18) and
+    the smallest one updated) and write it as a short note."""
+    lower = refused is not None and refused > 0
+    if lower:
+        ax.axhline(refused, zorder=2, **_REFUSED)
+    if updated is not None:
+        ax.axhline(updated, zorder=2, **_UPDATED)
+    bounds = ([_sci(refused), r"\leq"] if lower else []) + [r"\kappa_{min}"] \
+        + (["<", _sci(updated)] if updated is not None else [])
+    return f"${' '.join(bounds)}$" if len(bounds) > 1 else "no update"
+
+
+def _pe(summary: RunSummary, series: RunSeries, styles: dict[str, LineStyle]) -> Figure | None:
+    adaptive = [n for n in _estimated(summary) if "kappa" in series.signals.get(n, {})]
+    if not adaptive:
+        return None
+    top = ["theta_d"] if "theta_d" in series.reference else []
+    fig, axes = _time_figure(summary, len(top) + len(adaptive),
+                             "Trajectory, PE index and RLS updates (cf. paper Fig. 6)",
+                             row_height=0.95)
+    if top:
+        _reference_panel(axes[0], series.reference, "theta_d")
+    kappa_axes = axes[len(top):]
+    shown: set[str] = set()
+    drawn: list[float] = []
+    for i, (ax, name) in enumerate(zip(kappa_axes, adaptive)):
+        signals = series.signals[name]
+        if ax is not kappa_axes[0]:
+            ax.sharey(kappa_axes[0])
+        shown |= _estimator_bands(ax, signals)
+        t, kappa = signals["kappa"]
+        positive = kappa > 0                                  # a log axis cannot draw 0
+        ax.plot(t[positive], kappa[positive], zorder=3, label=name, **styles[name].line())
+        ax.set_yscale("log")
+        ax.set_ylabel(_KAPPA.label, fontsize=FONT)
+        refused, updated = series.kappa_refused.get(name), series.kappa_updated.get(name)
+        note = _threshold(ax, refused, updated)
+        ax.set_title(f"{panel_letter(i)} {name}: {note}", fontsize=FONT, loc="left", pad=2)
+        drawn += [*kappa[positive], *(v for v in (refused, updated) if v is not None and v > 0)]
+    if drawn:
+        top_kappa = 3.0 * max(drawn)
+        kappa_axes[0].set_ylim(max(min(drawn) / 3.0, top_kappa * KAPPA_DECADES), top_kappa)
+    entries = [(Line2D([], [], **styles[n].line()), rf"$\kappa$ of {n}") for n in adaptive]
+    if any(v > 0 for v in series.kappa_refused.values()):
+        entries.append((Line2D([], [], **_REFUSED),
+                        r"largest $\kappa$ refused under (18) ($\kappa_{min}$ at or above)"))
+    if series.kappa_updated:
+        entries.append((Line2D([], [], **_UPDATED),
+                        r"smallest $\kappa$ of an update ($\kappa_{min}$ below)"))
+    legend(fig, entries + band_handles(shown))
+    return fig
+
+
+def run_figures(summary: RunSummary, series: RunSeries) -> dict[str, Figure]:
+    """Build the figures of one run (the table of the module), not yet saved.
+
+    Parameters
+    ----------
+    summary : RunSummary
+        The run's summary.
+    series : RunSeries
+        Its signals, as :func:`read_series` gives them.
+
+    Returns
+    -------
+    dict of str to matplotlib.figure.Figure
+        File stem -> figure, for the figures the run has.
+    """
+    styles = controller_styles(summary.controllers)
+    estimated = set(_estimated(summary))
+    plotted = [n for n in summary.controllers if n in series.signals]
+    ylim = _error_limits(summary, series)
+    figures = {
+        "trajectory": _trajectory(summary, series),
+        "errors": _errors(summary, series, styles, [n for n in plotted if n not in estimated],
+                          "Tracking error without adaptation (cf. paper Fig. 9)", ylim),
+        "errors_adaptive": _errors(summary, series, styles,
+                                   [n for n in plotted if n in estimated],
+                                   "Tracking error with adaptation (cf. paper Fig. 10)", ylim),
+        "estimates": _estimates(summary, series, styles),
+        "pe": _pe(summary, series, styles),
+    }
+    return {stem: fig for stem, fig in figures.items() if fig is not None}
+
+
+def plot_run(run_dir: str | Path, buckets: int = BUCKETS) -> list[Path]:
+    """Make the figures of one run (or of every variant and the study) in its folder.
+
+    The log is streamed and every series decimated to at most 4 * ``buckets`` points
+    (first, min, max and last of each time bucket), so a long run takes time in
+    proportion to its log and bounded memory.
+
+    Parameters
+    ----------
+    run_dir : str or Path
+        Folder with ``summary.json`` and ``run.mcap`` (as written by ``marc run``).
+    buckets : int
+        Time buckets per series.
+
+    Returns
+    -------
+    list of Path
+        The files written, each figure as PNG then SVG.
+
+    Raises
+    ------
+    marc.log.RunFileError
+        If ``summary.json`` or the log is unusable (not JSON or not a summary, empty, not
+        MCAP, corrupt), or no controller has two logged ticks to draw; nothing is written.
+    OSError
+        If a file cannot be read (``FileNotFoundError`` for a missing ``summary.json`` or
+        ``run.mcap``) or a figure cannot be written.
+    """
+    run_dir = Path(run_dir)
+    summary = read_summary(run_dir / "summary.json")
+    if isinstance(summary, StudySummary):
+        written = []
+        for name in summary.variants:
+            written += plot_run(run_dir / name, buckets)
+        return written + plot_study(summary, run_dir)
+    mcap = run_dir / "run.mcap"
+    if not mcap.exists():
+        raise RunFileError(f"{mcap}: missing, though {run_dir / 'summary.json'} is there "
+                           f"(the run's log was moved or deleted)")
+    figures = run_figures(summary, read_series(mcap, summary, buckets))
+    return [p for stem, fig in figures.items() for p in save(fig, run_dir / stem)]

@@ -1,0 +1,434 @@
+"""The look every marc figure shares: a fixed style per controller, print sizes, units, files.
+
+* :func:`controller_styles`: one colour and line style per controller, the same in every
+  figure (PID always black and solid); a controller of any other name gets a style from a
+  hash of its name, so it looks the same in every run that has it.
+* Sizes for print at one column (:data:`COLUMN_WIDTH`, fonts of :data:`FONT` and
+  :data:`SMALL` pt); :func:`tidy` applies them to an axes.
+* Units: :func:`schema_unit` looks a dotted scenario key's unit up in the schema
+  (:mod:`marc.scenario`'s field metadata), :func:`math_unit` typesets one, and
+  :class:`Quantity` is a plotted quantity's symbol, display scale and unit.
+* :func:`save` writes a figure as PNG and as SVG.
+
+Only :class:`matplotlib.figure.Figure` objects are used (no pyplot, no backend chosen).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+import types
+import typing
+import zlib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
+from matplotlib.textpath import TextPath
+
+from marc import scenario as _schema
+
+__all__ = ["LineStyle", "Quantity", "controller_styles", "KNOWN_STYLES", "schema_unit",
+           "math_unit", "log_scale", "tidy", "legend", "panel_letter", "mark_reversals",
+           "shade", "band_handles", "save", "BUCKETS", "COLUMN_WIDTH", "DOUBLE_WIDTH", "FONT",
+           "SMALL", "DPI", "LOG_RATIO", "BANDS", "REVERSAL", "TRUTH", "ERROR", "TIME",
+           "ESTIMATES"]
+
+COLUMN_WIDTH = 3.5
+"""Width of a one-column figure [in] (a two-column paper's column)."""
+
+DOUBLE_WIDTH = 7.16
+"""Width of a figure across both columns [in]."""
+
+FONT = 8.0
+"""Font size of labels and titles [pt]: readable printed at :data:`COLUMN_WIDTH`."""
+
+SMALL = 7.0
+"""Font size of tick labels and legends [pt]."""
+
+DPI = 300
+"""Resolution of the PNG files [dots per inch]: print quality at the figure's size."""
+
+BUCKETS = 2000
+"""Time buckets per series in the time figures: about two per pixel column of a
+:data:`COLUMN_WIDTH` figure at :data:`DPI`. Each keeps its first, min, max and last sample
+(:mod:`marc.decimate`)."""
+
+LOG_RATIO = 10.0
+"""A numeric axis whose positive values span at least this ratio (a decade) is drawn on a
+log scale."""
+
+
+@dataclass(frozen=True)
+class LineStyle:
+    """How one controller's curves are drawn.
+
+    Attributes
+    ----------
+    color : str
+        Matplotlib colour.
+    linestyle : str or tuple
+        Matplotlib line style (``"-"`` or an ``(offset, dashes)`` tuple).
+    marker : str
+        Marker of its points in the study and sweep figures.
+    """
+
+    color: str
+    linestyle: str | tuple[float, tuple[float, ...]]
+    marker: str
+
+    def line(self, width: float = 1.0) -> dict[str, Any]:
+        """Keyword arguments of ``Axes.plot`` for a line of this style.
+
+        Parameters
+        ----------
+        width : float
+            Line width [pt].
+
+        Returns
+        -------
+        dict
+        """
+        return {"color": self.color, "linestyle": self.linestyle, "linewidth": width}
+
+    def points(self, joined: bool) -> dict[str, Any]:
+        """Keyword arguments of ``Axes.plot`` for markers, joined by a line or not.
+
+        Parameters
+        ----------
+        joined : bool
+            Whether a line joins the markers (values of one numeric axis).
+
+        Returns
+        -------
+        dict
+        """
+        return {"color": self.color, "marker": self.marker, "markersize": 3.5,
+                "linestyle": self.linestyle if joined else "none", "linewidth": 1.0}
+
+
+_DASHED = (0, (5.0, 2.0))
+_DASH_DOT = (0, (5.0, 1.5, 1.5, 1.5))
+_LONG_DASH = (0, (8.0, 2.0))
+_DASH_DOT_DOT = (0, (4.0, 1.2, 1.2, 1.2, 1.2, 1.2))
+
+KNOWN_STYLES: dict[str, LineStyle] = {
+    "PID": LineStyle("#000000", "-", "o"),
+    "I": LineStyle("#0072B2", _DASHED, "s"),
+    "II": LineStyle("#D55E00", _DASH_DOT, "D"),
+    "I-adaptive": LineStyle("#009E73", _LONG_DASH, "^"),
+    "II-adaptive": LineStyle("#CC79A7", _DASH_DOT_DOT, "v"),
+}
+"""The paper's five controllers (Table 3), by name: the colour-blind-safe Okabe-Ito colours."""
+
+_OTHER_COLORS = ("#E69F00", "#332288", "#999933", "#882255")
+_OTHER_LINES = ("-", (0, (3.0, 1.2)), (0, (7.0, 1.5, 1.5, 1.5)))
+_OTHER_MARKERS = ("X", "P", "h", "d", "p", "*")
+_OTHER = [LineStyle(c, ls, _OTHER_MARKERS[i % len(_OTHER_MARKERS)])
+          for i, (ls, c) in enumerate((ls, c) for ls in _OTHER_LINES for c in _OTHER_COLORS)]
+
+
+def controller_styles(names: Iterable[str]) -> dict[str, LineStyle]:
+    """The style of every controller of a run, fixed by name.
+
+    The names of :data:`KNOWN_STYLES` have theirs; any other name takes the style its
+    CRC-32 picks from 12 others (no grey, dotted or red line: those mark reversals, true
+    values and thresholds), or the next one whose colour no other controller of the run
+    has. So a controller looks the same in every figure of a run, and in every run unless
+    its colour collides with another's.
+
+    Parameters
+    ----------
+    names : iterable of str
+        Controller names.
+
+    Returns
+    -------
+    dict of str to LineStyle
+        In the order of ``names``.
+    """
+    names = list(dict.fromkeys(names))
+    out = {n: KNOWN_STYLES[n] for n in names if n in KNOWN_STYLES}
+    colors = {s.color for s in out.values()}
+    for name in sorted(n for n in names if n not in KNOWN_STYLES):
+        start = zlib.crc32(name.encode("utf-8")) % len(_OTHER)
+        order = [_OTHER[(start + i) % len(_OTHER)] for i in range(len(_OTHER))]
+        taken = set(out.values())
+        out[name] = next((s for s in order if s.color not in colors),
+                         next((s for s in order if s not in taken), order[0]))
+        colors.add(out[name].color)
+    return {n: out[n] for n in names}
+
+
+@dataclass(frozen=True)
+class Quantity:
+    """A plotted quantity: its symbol, the scale it is drawn at and the unit of that scale.
+
+    Attributes
+    ----------
+    symbol : str
+        Mathtext or text (``r"$\\theta_d - \\theta$"``).
+    scale : float
+        Factor from the SI value to the drawn one (1e3 for rad to mrad).
+    unit : str
+        Unit of the drawn value, mathtext allowed ("" for dimensionless).
+    """
+
+    symbol: str
+    scale: float
+    unit: str
+
+    @property
+    def label(self) -> str:
+        """``"symbol [unit]"`` (``[-]`` when dimensionless)."""
+        return f"{self.symbol} [{self.unit or '-'}]"
+
+
+ERROR = Quantity(r"$\theta_d - \theta$", 1e3, "mrad")
+"""The tracking error of motor 1."""
+
+TIME = Quantity("$t$", 1.0, "s")
+"""Simulated time."""
+
+ESTIMATES: dict[str, Quantity] = {
+    "J": Quantity(r"$\hat{J}$", 1e3, "g m$^2$"),
+    "D": Quantity(r"$\hat{D}$", 1e3, "mN m s/rad"),
+    "U": Quantity(r"$\hat{U}$", 1.0, "N m"),
+    "Fc": Quantity(r"$\hat{F}_c$", 1e3, "mN m"),
+}
+"""The RLS estimates, by the summary's name of the parameter."""
+
+
+_EXPONENT = re.compile(r"\^(-?\d+)")
+
+
+def math_unit(unit: str) -> str:
+    """A schema unit typeset with mathtext exponents (``kg m^2`` -> ``kg m$^{2}$``).
+
+    Parameters
+    ----------
+    unit : str
+        A unit as the schema writes it ("" or "-" for dimensionless).
+
+    Returns
+    -------
+    str
+        "" for a dimensionless unit.
+    """
+    return "" if unit in ("", "-") else _EXPONENT.sub(r"$^{\1}$", unit)
+
+
+def _dataclass_of(tp: Any) -> list[type]:
+    """The schema classes a field of type ``tp`` holds (the non-None member of an Optional,
+    every controller class for a controller)."""
+    if typing.get_origin(tp) in (typing.Union, types.UnionType):
+        return [c for a in typing.get_args(tp) if a is not type(None) for c in _dataclass_of(a)]
+    return [tp] if dataclasses.is_dataclass(tp) else []
+
+
+def schema_unit(key: str) -> str | None:
+    """The unit of a dotted scenario key, from the schema's field metadata.
+
+    ``controllers.NAME.KEY`` (or ``controllers.INDEX.KEY``) looks ``KEY`` up in the
+    controller kinds, the first that has it.
+
+    Parameters
+    ----------
+    key : str
+        Dotted key as ``--set`` and sweep axes write it, e.g. ``plant.coupling.stiffness``.
+
+    Returns
+    -------
+    str or None
+        The unit ("" for a dimensionless number), or None if the key is not a field of the
+        schema.
+    """
+    classes: list[type] = [_schema.Scenario]
+    parts = key.split(".")
+    i = 0
+    while i < len(parts):
+        found = None
+        for cls in classes:
+            fields = {f.name: f for f in dataclasses.fields(cls)}
+            if parts[i] in fields:
+                found = fields[parts[i]], typing.get_type_hints(cls)[parts[i]]
+                break
+        if found is None:
+            return None
+        f, tp = found
+        if i == len(parts) - 1:
+            return f.metadata.get("unit", "")
+        if typing.get_origin(tp) is tuple:               # controllers: skip the name or index
+            tp = typing.get_args(tp)[0]
+            i += 1
+        classes = _dataclass_of(tp)
+        i += 1
+    return None
+
+
+def log_scale(values: Iterable[float]) -> bool:
+    """Whether values are drawn on a log axis: all positive and spanning :data:`LOG_RATIO`.
+
+    Parameters
+    ----------
+    values : iterable of float
+        The finite values of the axis.
+
+    Returns
+    -------
+    bool
+    """
+    v = np.asarray([x for x in values if np.isfinite(x)], dtype=float)
+    return v.size > 1 and bool(np.all(v > 0)) and v.max() / v.min() >= LOG_RATIO
+
+
+def tidy(ax: Axes) -> None:
+    """Print sizes and a light grid on one axes.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        The axes.
+    """
+    ax.tick_params(labelsize=SMALL, width=0.6, length=2.5)
+    ax.grid(alpha=0.3, linewidth=0.5)
+    for spine in ax.spines.values():
+        spine.set_linewidth(0.6)
+
+
+REVERSAL = {"color": "0.45", "linestyle": (0, (1.0, 1.5)), "linewidth": 0.7, "label": "_reversal"}
+"""How velocity reversals of the reference are marked (vertical lines; the label, hidden
+from legends, tells them from data)."""
+
+TRUTH = {"color": "0.35", "linestyle": (0, (3.0, 1.5)), "linewidth": 0.9, "label": "_truth"}
+"""How a true value is drawn (horizontal lines)."""
+
+BANDS = {"held": ("#F0E442", 0.55, "(18) holds, no update"),
+         "updated": ("#56B4E9", 0.35, "(18) holds, RLS updated")}
+"""Shaded spans of the estimator's calls: flag -> (colour, alpha, legend label). The two are
+disjoint (an update needs (18)), so no span shows a colour the legend lacks."""
+
+
+def panel_letter(i: int) -> str:
+    """``(a)``, ``(b)``, ... for the i-th panel of a figure (from 0).
+
+    Parameters
+    ----------
+    i : int
+        Panel index.
+
+    Returns
+    -------
+    str
+    """
+    return f"({chr(ord('a') + i)})"
+
+
+def mark_reversals(ax: Axes, times: Iterable[float]) -> None:
+    """Vertical lines at the velocity reversals of the reference.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        The axes (time on x [s]).
+    times : iterable of float
+        Reversal instants [s].
+    """
+    for t in times:
+        ax.axvline(t, zorder=1, **REVERSAL)
+
+
+def shade(ax: Axes, t: np.ndarray, flag: np.ndarray, kind: str) -> bool:
+    """Shade the spans where a 0/1 flag of the estimator is 1, over the axes' height.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        The axes (time on x [s]).
+    t : ndarray, shape (n,)
+        Times of the estimator's calls [s].
+    flag : ndarray, shape (n,)
+        The flag at those calls.
+    kind : {"held", "updated"}
+        Which of :data:`BANDS`.
+
+    Returns
+    -------
+    bool
+        Whether any span was shaded.
+    """
+    color, alpha, _ = BANDS[kind]
+    on = flag > 0.5
+    ax.fill_between(t, 0, 1, where=on, step="post", color=color, alpha=alpha,
+                    linewidth=0, transform=ax.get_xaxis_transform(), zorder=0)
+    return bool(on.any())
+
+
+def band_handles(shown: Iterable[str] = ()) -> list[tuple[Any, str]]:
+    """Legend handles and labels of the estimator bands shown, then of the reversal lines.
+
+    Parameters
+    ----------
+    shown : iterable of str
+        Kinds of :data:`BANDS` drawn somewhere in the figure (as :func:`shade` reports).
+
+    Returns
+    -------
+    list of (artist, str)
+    """
+    shown = set(shown)
+    out: list[tuple[Any, str]] = [(Patch(color=color, alpha=alpha, linewidth=0), label)
+                                  for kind, (color, alpha, label) in BANDS.items()
+                                  if kind in shown]
+    return out + [(Line2D([], [], **REVERSAL), r"reversal of $\dot\theta_d$")]
+
+
+def legend(fig: Figure, entries: list[tuple[Any, str]], ncol: int = 3) -> None:
+    """One legend for the whole figure, below the panels (never over a curve), in as many
+    columns (up to ``ncol``) as the figure's width holds.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        A figure with ``layout="constrained"``.
+    entries : list of (artist, str)
+        Handles and labels (none: no legend).
+    ncol : int
+        Most columns.
+    """
+    if not entries:
+        return
+    handles, labels = zip(*entries)
+    text = max(TextPath((0, 0), label, size=SMALL).get_extents().width for label in labels)
+    column = (text + 3.4 * SMALL) / 72.0       # text, handle (2.2 em) and pads (1.2 em) [in]
+    fits = int((fig.get_figwidth() - 0.2) // (column + SMALL / 72.0))
+    fig.legend(handles, labels, loc="outside lower center", fontsize=SMALL, frameon=False,
+               ncol=max(1, min(ncol, len(entries), fits)), handlelength=2.2,
+               columnspacing=1.0)
+
+
+def save(fig: Figure, stem: Path) -> list[Path]:
+    """Write a figure as ``stem.png`` and ``stem.svg`` (no date inside: the same figure
+    gives the same files).
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    stem : Path
+        Path without suffix.
+
+    Returns
+    -------
+    list of Path
+        The PNG, then the SVG.
+    """
+    paths = [stem.with_suffix(".png"), stem.with_suffix(".svg")]
+    fig.savefig(paths[0], dpi=DPI, metadata={"Software": None})
+    fig.savefig(paths[1], metadata={"Date": None, "Creator": None})
+    return paths
