@@ -13,7 +13,8 @@ import pytest
 from conftest import REPO
 from marc.plots import (compare_figure, controller_styles, plot_run, read_series, run_figures,
                         schema_unit, study_figure, sweep_figure)
-from marc.plots.style import KNOWN_STYLES, log_scale, math_unit
+from marc.plots.style import (KNOWN_STYLES, MAX_REVERSALS, band_handles, log_scale,
+                              mark_reversals, math_unit, shade)
 from marc.plots.study import SWEEP_METRICS, variant_axis
 from marc.runner import run
 from marc.scenario import from_dict
@@ -188,6 +189,22 @@ def test_a_run_without_adaptive_controllers_has_no_fig_10_or_11(tmp_path):
     figures = run_figures(summary, read_series(tmp_path / "run.mcap", summary))
     assert list(figures) == ["trajectory", "errors"]
     assert [_data_lines(ax) for ax in figures["errors"].axes] == [["PID", "I"]]
+
+
+def test_spans_hold_each_call_until_the_next_and_long_runs_skip_the_reversals():
+    from matplotlib.figure import Figure
+    ax = Figure().subplots()
+    t = np.array([0.0, 0.1, 0.2, 0.3, 0.4])
+    assert shade(ax, t, np.array([0, 1, 1, 0, 1]), "updated")
+    assert not shade(ax, t, np.zeros(5), "held")
+    (bars,) = ax.collections
+    spans = [(p.vertices[:, 0].min(), p.vertices[:, 0].max()) for p in bars.get_paths()]
+    assert np.allclose(spans, [(0.1, 0.3), (0.4, 0.5)])
+    assert [label for _, label in band_handles(["updated"], [1.0])] == [
+        "(18) holds, RLS updated", r"reversal of $\dot\theta_d$"]
+    many = np.arange(1.0, MAX_REVERSALS + 2)
+    mark_reversals(ax, many)
+    assert not ax.get_lines() and len(band_handles(reversals=many)) == 0
 
 
 # --------------------------------------------------------------------------------------

@@ -193,7 +193,7 @@ def _time_figure(summary: RunSummary, rows: int, what: str, row_height: float = 
     axes = list(np.atleast_1d(fig.subplots(rows, 1, sharex=True)))
     for ax in axes:
         tidy(ax)
-        mark_reversals(ax, summary.reversals or [])
+        mark_reversals(ax, summary.reversals)
     axes[0].set_xlim(0.0, summary.duration)
     axes[-1].set_xlabel(TIME.label, fontsize=FONT)
     _title(fig, what, summary)
@@ -248,7 +248,7 @@ def _trajectory(summary: RunSummary, series: RunSeries) -> Figure | None:
                              row_height=0.95)
     for ax, name in zip(axes, names):
         _reference_panel(ax, series.reference, name)
-    legend(fig, band_handles(), ncol=1)
+    legend(fig, band_handles(reversals=summary.reversals), ncol=1)
     return fig
 
 
@@ -284,7 +284,7 @@ def _errors(summary: RunSummary, series: RunSeries, styles: dict[str, LineStyle]
                      loc="left", pad=2)
     shown = list(dict.fromkeys(n for panel in panels for n in panel))
     legend(fig, [_controller_entry(summary, n, styles[n]) for n in shown]
-            + band_handles())
+            + band_handles(reversals=summary.reversals))
     return fig
 
 
@@ -304,7 +304,7 @@ def _estimates(summary: RunSummary, series: RunSeries,
             ax, q = axes[i, j], ESTIMATES[p]
             tidy(ax)
             shown |= _estimator_bands(ax, signals)
-            mark_reversals(ax, summary.reversals or [])
+            mark_reversals(ax, summary.reversals)
             ax.axhline(q.scale * summary.plant_params[_TRUE[p]], zorder=2, **TRUTH)
             if p in signals:
                 t, v = signals[p]
@@ -319,13 +319,15 @@ def _estimates(summary: RunSummary, series: RunSeries,
     axes[0, 0].set_xlim(0.0, summary.duration)
     _title(fig, "RLS estimates (cf. paper Fig. 11)", summary)
     legend(fig, [(Line2D([], [], **styles[n].line()), n) for n in adaptive]
-            + [(Line2D([], [], **TRUTH), "plant's value")] + band_handles(shown))
+            + [(Line2D([], [], **TRUTH), "plant's value")]
+           + band_handles(shown, summary.reversals))
     return fig
 
 
-def _sci(x: float) -> str:
-    """``x`` in mathtext, ``m \\times 10^{e}`` (without the dollars)."""
-    mantissa, exponent = f"{x:.1e}".split("e")
+def _sci(x: float, digits: int = 2) -> str:
+    """``x`` in mathtext, ``m \\times 10^{e}`` with ``digits`` significant digits (without
+    the dollars)."""
+    mantissa, exponent = f"{x:.{digits - 1}e}".split("e")
     return rf"{mantissa} \times 10^{{{int(exponent)}}}"
 
 
@@ -336,14 +338,17 @@ _UPDATED = {"color": "#B2182B", "linestyle": (0, (1.0, 1.0)), "linewidth": 0.8,
 
 def _threshold(ax: Axes, refused: float | None, updated: float | None) -> str:
     """Draw the kappa_min bracket the log shows (the largest kappa refused under (18) and
-    the smallest one updated) and write it as a short note."""
+    the smallest one updated) and write it as a short note, with the digits that tell the
+    two bounds apart."""
     lower = refused is not None and refused > 0
     if lower:
         ax.axhline(refused, zorder=2, **_REFUSED)
     if updated is not None:
         ax.axhline(updated, zorder=2, **_UPDATED)
-    bounds = ([_sci(refused), r"\leq"] if lower else []) + [r"\kappa_{min}"] \
-        + (["<", _sci(updated)] if updated is not None else [])
+    digits = next((d for d in range(2, 6) if not lower or updated is None
+                   or _sci(refused, d) != _sci(updated, d)), 6)
+    bounds = ([_sci(refused, digits), r"\leq"] if lower else []) + [r"\kappa_{min}"] \
+        + (["<", _sci(updated, digits)] if updated is not None else [])
     return f"${' '.join(bounds)}$" if len(bounds) > 1 else "no update"
 
 
@@ -384,7 +389,7 @@ def _pe(summary: RunSummary, series: RunSeries, styles: dict[str, LineStyle]) ->
     if series.kappa_updated:
         entries.append((Line2D([], [], **_UPDATED),
                         r"smallest $\kappa$ of an update ($\kappa_{min}$ below)"))
-    legend(fig, entries + band_handles(shown))
+    legend(fig, entries + band_handles(shown, summary.reversals))
     return fig
 
 

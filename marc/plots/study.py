@@ -360,7 +360,7 @@ def compare_figure(bench: RunSummary, ideal: RunSummary, bench_log: dict,
         left, right = axes[i]
         for ax in (left, right):
             tidy(ax)
-            mark_reversals(ax, bench.reversals or [])
+            mark_reversals(ax, bench.reversals)
         left.plot(*_decimated(t, ERROR.scale * b["error"][:m]), zorder=2, label="bench",
                   **{**styles[n].line(1.6), "linestyle": "-"})
         left.plot(*_decimated(t, ERROR.scale * d["error"][:m]), zorder=3, **_IDEAL)
@@ -379,7 +379,7 @@ def compare_figure(bench: RunSummary, ideal: RunSummary, bench_log: dict,
                  f"body, the same friction and drives)", fontsize=FONT)
     legend(fig, [(Line2D([], [], color="0.55", linewidth=1.6),
                    "bench (the controller's colour)"), (Line2D([], [], **_IDEAL), "ideal")]
-            + band_handles(), ncol=3)
+            + band_handles(reversals=bench.reversals), ncol=3)
     return fig
 
 

@@ -36,8 +36,8 @@ from marc import scenario as _schema
 __all__ = ["LineStyle", "Quantity", "controller_styles", "KNOWN_STYLES", "schema_unit",
            "math_unit", "log_scale", "tidy", "legend", "panel_letter", "mark_reversals",
            "shade", "band_handles", "save", "BUCKETS", "COLUMN_WIDTH", "DOUBLE_WIDTH", "FONT",
-           "SMALL", "DPI", "LOG_RATIO", "BANDS", "REVERSAL", "TRUTH", "ERROR", "TIME",
-           "ESTIMATES"]
+           "SMALL", "DPI", "LOG_RATIO", "MAX_REVERSALS", "BANDS", "REVERSAL", "TRUTH", "ERROR",
+           "TIME", "ESTIMATES"]
 
 COLUMN_WIDTH = 3.5
 """Width of a one-column figure [in] (a two-column paper's column)."""
@@ -329,29 +329,42 @@ def panel_letter(i: int) -> str:
     return f"({chr(ord('a') + i)})"
 
 
-def mark_reversals(ax: Axes, times: Iterable[float]) -> None:
-    """Vertical lines at the velocity reversals of the reference.
+MAX_REVERSALS = 50
+"""Most velocity reversals marked in one figure: more (a long run) would grey the panels."""
+
+
+def _marked(times: Iterable[float] | None) -> list[float]:
+    """The reversals a figure marks: all of them, or none beyond :data:`MAX_REVERSALS`."""
+    times = [] if times is None else list(times)
+    return times if len(times) <= MAX_REVERSALS else []
+
+
+def mark_reversals(ax: Axes, times: Iterable[float] | None) -> None:
+    """Vertical lines at the velocity reversals of the reference (none beyond
+    :data:`MAX_REVERSALS`).
 
     Parameters
     ----------
     ax : matplotlib.axes.Axes
         The axes (time on x [s]).
-    times : iterable of float
-        Reversal instants [s].
+    times : iterable of float or None
+        Reversal instants [s] (None: an older summary without them).
     """
-    for t in times:
+    for t in _marked(times):
         ax.axvline(t, zorder=1, **REVERSAL)
 
 
 def shade(ax: Axes, t: np.ndarray, flag: np.ndarray, kind: str) -> bool:
     """Shade the spans where a 0/1 flag of the estimator is 1, over the axes' height.
 
+    Each call's flag holds until the next call (the last one for as long as the one before).
+
     Parameters
     ----------
     ax : matplotlib.axes.Axes
         The axes (time on x [s]).
     t : ndarray, shape (n,)
-        Times of the estimator's calls [s].
+        Times of the estimator's calls [s], increasing.
     flag : ndarray, shape (n,)
         The flag at those calls.
     kind : {"held", "updated"}
@@ -362,20 +375,28 @@ def shade(ax: Axes, t: np.ndarray, flag: np.ndarray, kind: str) -> bool:
     bool
         Whether any span was shaded.
     """
+    edges = np.diff(np.r_[0, (flag > 0.5).astype(np.int8), 0])
+    starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    if not starts.size:
+        return False
+    until = np.r_[t[1:], 2 * t[-1] - t[-2] if len(t) > 1 else t[-1]]
     color, alpha, _ = BANDS[kind]
-    on = flag > 0.5
-    ax.fill_between(t, 0, 1, where=on, step="post", color=color, alpha=alpha,
-                    linewidth=0, transform=ax.get_xaxis_transform(), zorder=0)
-    return bool(on.any())
+    ax.broken_barh([(t[a], until[b - 1] - t[a]) for a, b in zip(starts, stops)], (0, 1),
+                   transform=ax.get_xaxis_transform(), facecolors=color, alpha=alpha,
+                   linewidth=0, zorder=0)
+    return True
 
 
-def band_handles(shown: Iterable[str] = ()) -> list[tuple[Any, str]]:
-    """Legend handles and labels of the estimator bands shown, then of the reversal lines.
+def band_handles(shown: Iterable[str] = (),
+                 reversals: Iterable[float] | None = ()) -> list[tuple[Any, str]]:
+    """Legend handles and labels of the estimator bands and the reversal lines drawn.
 
     Parameters
     ----------
     shown : iterable of str
         Kinds of :data:`BANDS` drawn somewhere in the figure (as :func:`shade` reports).
+    reversals : iterable of float or None
+        The reversals given to :func:`mark_reversals` [s].
 
     Returns
     -------
@@ -385,7 +406,9 @@ def band_handles(shown: Iterable[str] = ()) -> list[tuple[Any, str]]:
     out: list[tuple[Any, str]] = [(Patch(color=color, alpha=alpha, linewidth=0), label)
                                   for kind, (color, alpha, label) in BANDS.items()
                                   if kind in shown]
-    return out + [(Line2D([], [], **REVERSAL), r"reversal of $\dot\theta_d$")]
+    if _marked(reversals):
+        out.append((Line2D([], [], **REVERSAL), r"reversal of $\dot\theta_d$"))
+    return out
 
 
 def legend(fig: Figure, entries: list[tuple[Any, str]], ncol: int = 3) -> None:
