@@ -311,7 +311,8 @@ def _estimates(summary: RunSummary, series: RunSeries,
                 ax.plot(t, q.scale * v, zorder=3, label=name, **styles[name].line())
             else:
                 ax.text(0.5, 0.5, "not estimated", transform=ax.transAxes, ha="center",
-                        va="center", fontsize=SMALL, color="0.4")
+                        va="center", fontsize=SMALL, color="0.4",
+                        bbox={"facecolor": "white", "edgecolor": "none", "pad": 1.0})
         axes[0, j].set_title(name, fontsize=FONT, pad=2)
         axes[-1, j].set_xlabel(TIME.label, fontsize=FONT)
     for i, p in enumerate(params):

@@ -305,8 +305,9 @@ REVERSAL = {"color": "0.45", "linestyle": (0, (1.0, 1.5)), "linewidth": 0.7, "la
 """How velocity reversals of the reference are marked (vertical lines; the label, hidden
 from legends, tells them from data)."""
 
-TRUTH = {"color": "0.35", "linestyle": (0, (3.0, 1.5)), "linewidth": 0.9, "label": "_truth"}
-"""How a true value is drawn (horizontal lines)."""
+TRUTH = {"color": "0.72", "linestyle": "-", "linewidth": 2.2, "label": "_truth"}
+"""How a true value is drawn: a broad light line under the estimate, which stays visible
+whatever its own style when the two agree."""
 
 BANDS = {"held": ("#F0E442", 0.55, "(18) holds, no update"),
          "updated": ("#56B4E9", 0.35, "(18) holds, RLS updated")}
