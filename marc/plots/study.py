@@ -251,13 +251,12 @@ def sweep_figure(sweep, rows: list[dict[str, Any]]) -> Figure:
         numeric = key is not None and all(_is_number(v) for v in values)
         order = {v: j for j, v in enumerate(dict.fromkeys(map(str, values)))}
         joined = numeric and key not in random_keys
+
+        def x_of(r: dict[str, Any]) -> float:
+            return float(r[key]) if numeric else order[str(r.get(key, "every point"))]
+
         for j, c in enumerate(sweep.controllers):
-            if numeric:
-                stats = _seed_spread([r for r in ok if r["controller"] == c],
-                                     lambda r: float(r[key]), metric)
-            else:
-                stats = _seed_spread([r for r in ok if r["controller"] == c],
-                                     lambda r: order[str(r.get(key, "every point"))], metric)
+            stats = _seed_spread([r for r in ok if r["controller"] == c], x_of, metric)
             xs = sorted(stats)
             if not xs:
                 continue
