@@ -88,11 +88,16 @@ class RunFolderError(Exception):
 def _is_run_folder(path: Path) -> bool:
     """Whether ``path`` is a folder marc may replace: empty, or a run folder of marc."""
     names = {p.name for p in path.iterdir()}
+    figures = {f"{stem}.{ext}" for stem in _FIGURES for ext in ("png", "svg")}
     return (not names or RUN_MARKER in names
             or bool(names & {"summary.json", "compare.json"}) and names <= {
-                "summary.json", "compare.json", "run.mcap", "compare.mcap", "errors.png",
-                "estimates.png", "pe.png", "study.png", "compare.png", "bench", "ideal",
-                "ideal_frictionless"} | {p.name for p in path.iterdir() if p.is_dir()})
+                "summary.json", "compare.json", "run.mcap", "compare.mcap", "bench", "ideal",
+                "ideal_frictionless"} | figures | {p.name for p in path.iterdir() if p.is_dir()})
+
+
+_FIGURES = ("trajectory", "errors", "errors_adaptive", "estimates", "pe", "study", "compare",
+            "sweep")
+"""Figures marc writes into a run folder (as PNG and SVG)."""
 
 
 @dataclass(frozen=True)
@@ -337,6 +342,14 @@ def write_json_atomic(path: Path, data: Any) -> None:
         raise
 
 
+def _kappa_min(controller: object) -> float | None:
+    """The controller's PE threshold (its optional ``kappa_min`` attribute) if a number."""
+    value = getattr(controller, "kappa_min", None)
+    if isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value):
+        return float(value)
+    return None
+
+
 def _estimate_summary(estimates: dict[str, float] | None, params) -> dict[str, Any]:
     """Final estimates and their relative errors against the plant's effective values."""
     if estimates is None:
@@ -417,6 +430,7 @@ def run(scenario: Scenario, out_dir: str | Path | None = None,
                 **windows.summary(cfg.name), **coupling.summary(cfg.name),
                 saturation_share=stats.saturated_ticks / max(stats.ticks, 1),
                 **trace.summary(cfg.name, scenario.duration),
+                kappa_min=_kappa_min(controller) if trace.estimates(cfg.name) else None,
                 **_estimate_summary(trace.estimates(cfg.name), plant.params),
                 wall_s=stats.wall_s, ticks=stats.ticks)
     finally:

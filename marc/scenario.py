@@ -509,6 +509,7 @@ CONTROLLER_METRICS = frozenset({
     "rmsd", "settled_rmsd", "max_abs_error", "intersample_max_abs_error", "reversal_peak",
     "reversal_share", "peak_ratio", "saturation_share", "rls_update_share", "recovery_time",
     "twist_rms", "twist_max", "coupling_torque_rms", "coupling_torque_max", "wall_s", "ticks",
+    "kappa_min",
     *(f"{group}.{p}" for group in ("estimates", "estimate_error") for p in ("J", "D", "U", "Fc")),
 })
 """The metrics an ``expect`` may name (the numbers of a controller's entry in summary.json,
@@ -624,7 +625,8 @@ def _validate(sc: Scenario) -> None:
 def _metric_missing(sc: Scenario, c: ControllerConfig, metric: str) -> str:
     """Why ``metric`` cannot exist for controller ``c`` in ``sc`` ("" when it can)."""
     runs = [v.scenario for v in sc.variants] or [sc]
-    if metric.startswith(("estimates.", "estimate_error.")) or metric == "rls_update_share":
+    if metric.startswith(("estimates.", "estimate_error.")) or metric in ("rls_update_share",
+                                                                          "kappa_min"):
         if isinstance(c, PythonConfig):
             if c.source is not None and not callable(getattr(user.load_class(c.source),
                                                              "estimate", None)):

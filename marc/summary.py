@@ -54,6 +54,9 @@ class ControllerSummary:
         Share of ticks at the torque limit [-].
     rls_update_share : float or None
         Share of estimator calls that updated the estimate (None without an estimator).
+    kappa_min : float or None
+        The PE threshold of eq. 8 the estimator used, an update needing kappa above it
+        (None without an estimator, or a user's controller that does not say).
     recovery_time : float or None
         Time after a load change until J and U stay within 5 % [s].
     estimates : dict of str to float, or None
@@ -80,6 +83,7 @@ class ControllerSummary:
     coupling_torque_max: float | None
     saturation_share: float
     rls_update_share: float | None
+    kappa_min: float | None
     recovery_time: float | None
     estimates: dict[str, float] | None
     estimate_error: dict[str, float | None] | None

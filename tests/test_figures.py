@@ -151,6 +151,8 @@ def test_estimates_have_a_column_per_adaptive_controller_and_the_truth(table3):
 
 
 def test_pe_shows_every_adaptive_controller_and_its_kappa_threshold(table3):
+    """The summary carries each estimator's kappa_min: 0 (the paper's kappa > 0) is said in
+    the panel's title, 1e-2 is drawn as a line at 1e-2."""
     _, _, figures = table3
     fig = figures["pe"]
     main = fig.axes
@@ -159,18 +161,32 @@ def test_pe_shows_every_adaptive_controller_and_its_kappa_threshold(table3):
     assert all(ax.get_yscale() == "log" for ax in kappa)
     assert kappa[0].get_ylim() == kappa[1].get_ylim()
     assert [ax.get_ylabel() for ax in kappa] == [r"$\kappa$ (eq. 8) [-]"] * 2
-    # I-adaptive (kappa_min 0) refused no call with kappa > 0; II-adaptive (1e-2) did:
-    # its threshold lies between the largest kappa refused and the smallest updated.
     first, second = (ax.get_title(loc="left") for ax in kappa)
-    assert first.startswith("(a) I-adaptive: $\\kappa_{min} <")
-    assert second.startswith("(b) II-adaptive: $") and r"\leq \kappa_{min} <" in second
+    assert first == r"(a) I-adaptive: $\kappa_{min} = 0$: any $\kappa > 0$ may update"
+    assert second == r"(b) II-adaptive: $\kappa_{min} = 1.0 \times 10^{-2}$"
     lines = {line.get_label(): line.get_ydata()[0] for line in kappa[1].get_lines()
              if line.get_label().startswith("_kappa")}
-    assert lines["_kappa_refused"] <= 1e-2 < lines["_kappa_updated"]
-    assert "_kappa_refused" not in {line.get_label() for line in kappa[0].get_lines()}
+    assert lines == {"_kappa_min": 1e-2}
     labels = _legend_labels(fig)
     assert labels[:2] == [r"$\kappa$ of I-adaptive", r"$\kappa$ of II-adaptive"]
+    assert r"threshold $\kappa_{min}$ (eq. 8)" in labels
     assert "(18) holds, no update" in labels and "(18) holds, RLS updated" in labels
+
+
+def test_pe_brackets_a_threshold_the_summary_does_not_give(table3):
+    """Without kappa_min (a summary written before it, or a user's estimator that does not
+    say) the threshold lies between the largest kappa refused under (18) and the smallest
+    updated, as the log shows them."""
+    out, summary, _ = table3
+    unknown = dataclasses.replace(summary, controllers={
+        n: dataclasses.replace(c, kappa_min=None) for n, c in summary.controllers.items()})
+    fig = run_figures(unknown, read_series(out / "run.mcap", unknown))["pe"]
+    first, second = (ax.get_title(loc="left") for ax in fig.axes[1:])
+    assert first.startswith("(a) I-adaptive: $\\kappa_{min} <")
+    assert second.startswith("(b) II-adaptive: $") and r"\leq \kappa_{min} <" in second
+    lines = {line.get_label(): line.get_ydata()[0] for line in fig.axes[2].get_lines()
+             if line.get_label().startswith("_kappa")}
+    assert lines["_kappa_refused"] <= 1e-2 < lines["_kappa_updated"]
 
 
 def test_plot_run_writes_png_and_svg_of_each_figure(table3):

@@ -24,7 +24,10 @@ and, optionally, these hooks (the scheduler looks for them once, before the run)
     ``signals`` channel (for example ``("disturbance",)``);
 ``u_ff, u_fb : float``
     attributes read after every ``update``: the feedforward and feedback parts of the
-    command [N m], logged on the ``command`` channel (null in the log when absent).
+    command [N m], logged on the ``command`` channel (null in the log when absent);
+``kappa_min : float``
+    read after the run: the excitation threshold an ``estimate`` hook applies, for
+    summary.json and the ``pe`` figure.
 
 Order of work within tick k (t = k Tu), fixed: sample (every Ty), ``estimate`` (every
 T_rls), ``frame`` (every Tr), ``update``, then the scheduler applies the torque limit

@@ -130,6 +130,11 @@ class MarcController:
         self._y_held: float | None = None
         self.u_ff = self.u_fb = 0.0
 
+    @property
+    def kappa_min(self) -> float | None:
+        """The PE threshold of eq. 8 the RLS uses (None when not adaptive)."""
+        return self.adaptive.rls.cfg.kappa_min if self.adaptive is not None else None
+
     def estimate(self, obs: Observation) -> EstimatorRecord:
         """RLS step on the window ending at the previous tick; refresh the model (eq. 12).
 

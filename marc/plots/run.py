@@ -332,15 +332,23 @@ def _sci(x: float, digits: int = 2) -> str:
     return rf"{mantissa} \times 10^{{{int(exponent)}}}"
 
 
+_KAPPA_MIN = {"color": "#B2182B", "linestyle": "--", "linewidth": 1.0, "label": "_kappa_min"}
 _REFUSED = {"color": "#B2182B", "linestyle": "-", "linewidth": 0.8, "label": "_kappa_refused"}
 _UPDATED = {"color": "#B2182B", "linestyle": (0, (1.0, 1.0)), "linewidth": 0.8,
             "label": "_kappa_updated"}
 
 
-def _threshold(ax: Axes, refused: float | None, updated: float | None) -> str:
-    """Draw the kappa_min bracket the log shows (the largest kappa refused under (18) and
-    the smallest one updated) and write it as a short note, with the digits that tell the
-    two bounds apart."""
+def _threshold(ax: Axes, kappa_min: float | None, refused: float | None,
+               updated: float | None) -> str:
+    """Draw the threshold kappa_min of eq. 8 when the summary has it (a line when it is
+    above 0), or else the bracket the log shows (the largest kappa refused under (18) and
+    the smallest one updated); return a short note, with the digits that tell the two
+    bounds apart."""
+    if kappa_min is not None:
+        if kappa_min > 0:
+            ax.axhline(kappa_min, zorder=2, **_KAPPA_MIN)
+            return rf"$\kappa_{{min}} = {_sci(kappa_min, 2)}$"
+        return r"$\kappa_{min} = 0$: any $\kappa > 0$ may update"
     lower = refused is not None and refused > 0
     if lower:
         ax.axhline(refused, zorder=2, **_REFUSED)
@@ -366,6 +374,8 @@ def _pe(summary: RunSummary, series: RunSeries, styles: dict[str, LineStyle]) ->
     kappa_axes = axes[len(top):]
     shown: set[str] = set()
     drawn: list[float] = []
+    known: list[float] = []                 # thresholds from the summary
+    bracket: list[float] = []               # bounds on unknown thresholds, from the log
     for i, (ax, name) in enumerate(zip(kappa_axes, adaptive)):
         signals = series.signals[name]
         if ax is not kappa_axes[0]:
@@ -376,18 +386,27 @@ def _pe(summary: RunSummary, series: RunSeries, styles: dict[str, LineStyle]) ->
         ax.plot(t[positive], kappa[positive], zorder=3, label=name, **styles[name].line())
         ax.set_yscale("log")
         ax.set_ylabel(_KAPPA.label, fontsize=FONT)
-        refused, updated = series.kappa_refused.get(name), series.kappa_updated.get(name)
-        note = _threshold(ax, refused, updated)
+        kappa_min = getattr(summary.controllers[name], "kappa_min", None)
+        if kappa_min is None:
+            refused, updated = series.kappa_refused.get(name), series.kappa_updated.get(name)
+        else:
+            refused = updated = None
+            known.append(kappa_min)
+        note = _threshold(ax, kappa_min, refused, updated)
         ax.set_title(f"{panel_letter(i)} {name}: {note}", fontsize=FONT, loc="left", pad=2)
-        drawn += [*kappa[positive], *(v for v in (refused, updated) if v is not None and v > 0)]
+        bracket += [v for v in (refused, updated) if v is not None]
+        drawn += [*kappa[positive], *(v for v in (refused, updated, kappa_min)
+                                      if v is not None and v > 0)]
     if drawn:
         top_kappa = 3.0 * max(drawn)
         kappa_axes[0].set_ylim(max(min(drawn) / 3.0, top_kappa * KAPPA_DECADES), top_kappa)
     entries = [(Line2D([], [], **styles[n].line()), rf"$\kappa$ of {n}") for n in adaptive]
-    if any(v > 0 for v in series.kappa_refused.values()):
+    if any(v > 0 for v in known):
+        entries.append((Line2D([], [], **_KAPPA_MIN), r"threshold $\kappa_{min}$ (eq. 8)"))
+    if bracket and any(v > 0 for v in series.kappa_refused.values()):
         entries.append((Line2D([], [], **_REFUSED),
                         r"largest $\kappa$ refused under (18) ($\kappa_{min}$ at or above)"))
-    if series.kappa_updated:
+    if bracket and series.kappa_updated:
         entries.append((Line2D([], [], **_UPDATED),
                         r"smallest $\kappa$ of an update ($\kappa_{min}$ below)"))
     legend(fig, entries + band_handles(shown, summary.reversals))
