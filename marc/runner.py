@@ -511,7 +511,8 @@ def _study(scenario: Scenario, out: Path | None, plant_kind: str | None,
                             out / v.name if out is not None else None,
                             extra_sinks=sinks + more(v.name))
                 for v in scenario.variants}
-    summary = StudySummary(scenario=scenario.name, variants=variants)
+    summary = StudySummary(scenario=scenario.name, variants=variants,
+                           sets={v.name: v.overrides for v in scenario.variants})
     if out is not None:
         write_json_atomic(out / "summary.json", summary.to_json())
     return summary

@@ -23,7 +23,7 @@ import copy
 import dataclasses
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -449,10 +449,12 @@ class AnalysisConfig:
 
 @dataclass(frozen=True)
 class Variant:
-    """One variant of a scenario: its name and the fully validated scenario it gives."""
+    """One variant of a scenario: its name, its ``set`` (dotted key -> value) and the fully
+    validated scenario it gives."""
 
     name: str
     scenario: "Scenario"
+    overrides: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -762,7 +764,7 @@ def from_dict(data: Any, base: str | Path | None = None) -> Scenario:
             variant_sc = from_dict(variant_data, base)
         except ScenarioError as exc:
             raise ScenarioError(f"{where} ({name}): {exc}") from None
-        variants.append(Variant(name, variant_sc))
+        variants.append(Variant(name, variant_sc, copy.deepcopy(overrides)))
     sc = dataclasses.replace(sc, variants=tuple(variants))
     _validate_expectations(sc)
     return sc

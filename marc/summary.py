@@ -181,10 +181,13 @@ class StudySummary:
         Scenario name.
     variants : dict of str to RunSummary
         By variant name, in the scenario's order.
+    sets : dict of str to dict
+        Each variant's ``set``: dotted key -> value (empty in summaries written before it).
     """
 
     scenario: str
     variants: dict[str, RunSummary]
+    sets: dict[str, dict[str, Any]] = dataclasses.field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
         """The JSON object of ``summary.json``."""
@@ -223,7 +226,8 @@ def from_json(data: dict[str, Any]) -> RunSummary | StudySummary:
     """
     if "variants" in data:
         return StudySummary(scenario=data["scenario"],
-                            variants={n: _run(v) for n, v in data["variants"].items()})
+                            variants={n: _run(v) for n, v in data["variants"].items()},
+                            sets=data.get("sets") or {})
     return _run(data)
 
 

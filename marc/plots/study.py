@@ -91,10 +91,11 @@ def _dodge(i: int, n: int) -> float:
 def variant_axis(summary: StudySummary) -> tuple[Quantity, list[float]] | None:
     """The number the variants change, as far as their summaries show it.
 
-    The summary does not keep the variants' ``set``; what it keeps is each variant's
-    effective plant (``plant_params``). When exactly one of those differs between the
-    variants (the breakaway torque not counted where it follows the Coulomb torque, as it
-    does when left null), that parameter is the axis.
+    When every variant's ``set`` (kept in the summary) changes the same one key to a
+    number, that key and its unit are the axis. Summaries written before the sets were
+    kept fall back to the variants' effective plant (``plant_params``): when exactly one
+    of those differs (the breakaway torque not counted where it follows the Coulomb
+    torque, as it does when left null), that parameter is the axis.
 
     Parameters
     ----------
@@ -107,6 +108,13 @@ def variant_axis(summary: StudySummary) -> tuple[Quantity, list[float]] | None:
         The axis (``plant.KEY`` and its unit) and each variant's value, in the variants'
         order; None when no single plant parameter tells the variants apart.
     """
+    sets = [summary.sets.get(name, {}) for name in summary.variants]
+    keys = {key for s in sets for key in s}
+    if len(keys) == 1 and all(len(s) == 1 for s in sets):
+        (key,) = keys
+        values = [s[key] for s in sets]
+        if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+            return _axis_quantity(key), [float(v) for v in values]
     runs = list(summary.variants.values())
     varying = [k for k in runs[0].plant_params
                if len({r.plant_params.get(k) for r in runs}) > 1]
