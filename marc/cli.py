@@ -448,7 +448,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
           f"-> {out}", flush=True)
     start = time.perf_counter()
     try:
-        rows = run_sweep(sweep, out, workers=workers, dask=args.dask)
+        rows = run_sweep(sweep, out, workers=workers, dask=args.dask,
+                         progress=sys.stderr.isatty())
     except KeyboardInterrupt:
         print(f"interrupted: finished points are in {out / 'points.jsonl'}; run the same "
               f"command again to resume", file=sys.stderr)

@@ -39,6 +39,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import mujoco
+from matplotlib.colors import to_hex
 import numpy as np
 
 from marc import meshcat_server
@@ -60,10 +61,6 @@ ROW_SPACING = 0.8
 
 ROW_LENGTH = 4
 """Benches in a row at most: 5 controllers stand 3 + 2, 8 stand 4 + 4."""
-
-CYCLE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
-         "#7f7f7f", "#bcbd22", "#17becf")
-"""matplotlib's default colour cycle, the one the figures (``errors.png``) draw lines in."""
 
 _GHOST_OPACITY = 0.35
 _BAR_HEIGHT = 0.15        # bar length for the largest error of the run [m]
@@ -112,9 +109,10 @@ def layout(n: int) -> np.ndarray:
 
 
 def colours(names: list[str]) -> dict[str, str]:
-    """The colour of each controller of ``names``: :data:`CYCLE` in their order, as the
-    figures colour the lines of a run's controllers (give every controller of the run)."""
-    return {name: CYCLE[i % len(CYCLE)] for i, name in enumerate(names)}
+    """The colour of each controller of ``names``, the one its lines have in the figures
+    (:func:`marc.plots.style.controller_styles`; give every controller of the run)."""
+    from marc.plots.style import controller_styles
+    return {name: to_hex(style.color) for name, style in controller_styles(names).items()}
 
 
 def _meshcat():

@@ -95,3 +95,14 @@ def test_the_loop_benchmark_names_the_row_it_times(tmp_path):
     assert status == 0, terminal
     assert "long run: 0.1 s simulated, in a fresh process" in terminal
     assert "simulating" in terminal and out.startswith("0.1 s simulated: ")
+
+
+def test_sweep_shows_its_bar_on_a_terminal_only(tmp_path):
+    scenario = _scenario(tmp_path, "base")
+    (tmp_path / "sw.yaml").write_text(f"name: sw\nbase: {scenario}\nset: {{duration: 0.2}}\n"
+                                      "axes: {plant.coulomb: [0.0, 0.01]}\n")
+    status, out, terminal = _with_terminal_stderr(
+        sys.executable, "-m", "marc", "sweep", str(tmp_path / "sw.yaml"), "--out",
+        str(tmp_path / "o"), "--workers", "1")
+    assert status == 0 and "2/2" in terminal and "point" in terminal, terminal
+    assert "8 rows (0 failed)" in out

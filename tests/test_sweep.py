@@ -149,7 +149,8 @@ def test_cli_sweep(tmp_path):
                         "--out", str(tmp_path / "o"), "--workers", "2"],
                        capture_output=True, text=True, cwd=REPO, timeout=600)
     assert r.returncode == 0, r.stderr
-    assert "4 rows (0 failed)" in r.stdout and "2/2" in r.stderr       # tqdm's bar on stderr
+    assert "4 rows (0 failed)" in r.stdout
+    assert "\r" not in r.stderr and "point/s" not in r.stderr   # no bar on a stderr that is a file
     r = subprocess.run([sys.executable, "-m", "marc", "sweep", str(tmp_path / "sweep.yaml"),
                         "--workers", "0"], capture_output=True, text=True, cwd=REPO, timeout=600)
     assert r.returncode == 2 and "--workers: 0 must be at least 1" in r.stderr

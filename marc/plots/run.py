@@ -28,6 +28,7 @@ memory. On long runs the shaded spans are drawn at bucket resolution.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -43,7 +44,7 @@ from marc.log import LogReader, RunFileError, read_summary
 from marc.plots.style import (BANDS, BUCKETS, COLUMN_WIDTH, ERROR, ESTIMATES, FONT, SMALL,
                               TIME, TRUTH, LineStyle, Quantity, band_handles,
                               controller_styles, legend, mark_reversals, panel_letter, save,
-                              shade, tidy)
+                              set_log, shade, tidy)
 from marc.plots.study import plot_study
 from marc.summary import RunSummary, StudySummary
 
@@ -382,9 +383,9 @@ def _pe(summary: RunSummary, series: RunSeries, styles: dict[str, LineStyle]) ->
             ax.sharey(kappa_axes[0])
         shown |= _estimator_bands(ax, signals)
         t, kappa = signals["kappa"]
-        positive = kappa > 0                                  # a log axis cannot draw 0
-        ax.plot(t[positive], kappa[positive], zorder=3, label=name, **styles[name].line())
-        ax.set_yscale("log")
+        positive = kappa > 0              # a log axis cannot draw 0: it goes on the floor below
+        ax.plot(t, kappa, zorder=3, label=name, **styles[name].line())
+        set_log(ax, "y")
         ax.set_ylabel(_KAPPA.label, fontsize=FONT)
         kappa_min = getattr(summary.controllers[name], "kappa_min", None)
         if kappa_min is None:
@@ -399,7 +400,15 @@ def _pe(summary: RunSummary, series: RunSeries, styles: dict[str, LineStyle]) ->
                                       if v is not None and v > 0)]
     if drawn:
         top_kappa = 3.0 * max(drawn)
-        kappa_axes[0].set_ylim(max(min(drawn) / 3.0, top_kappa * KAPPA_DECADES), top_kappa)
+        floor = max(min(drawn) / 3.0, top_kappa * KAPPA_DECADES)
+        kappa_axes[0].set_ylim(floor, top_kappa)
+        for ax in kappa_axes:                  # what lies below the floor rides on it
+            for line in ax.get_lines():
+                if not line.get_label().startswith("_"):
+                    line.set_ydata(np.maximum(line.get_ydata(), floor))
+        kappa_axes[-1].annotate(r"$\kappa$ below the axis drawn on it", xy=(1.0, 0.0),
+                                xycoords="axes fraction", ha="right", va="bottom",
+                                fontsize=SMALL, color="0.4")
     entries = [(Line2D([], [], **styles[n].line()), rf"$\kappa$ of {n}") for n in adaptive]
     if any(v > 0 for v in known):
         entries.append((Line2D([], [], **_KAPPA_MIN), r"threshold $\kappa_{min}$ (eq. 8)"))
@@ -477,9 +486,17 @@ def plot_run(run_dir: str | Path, buckets: int = BUCKETS) -> list[Path]:
     summary = read_summary(run_dir / "summary.json")
     if isinstance(summary, StudySummary):
         written = []
-        for name in summary.variants:
-            written += plot_run(run_dir / name, buckets)
+        for name, variant in summary.variants.items():
+            values = ", ".join(f"{k} = {v}" for k, v in summary.sets.get(name, {}).items())
+            titled = dataclasses.replace(variant, scenario=f"{summary.scenario} [{name}"
+                                         + (f": {values}]" if values else "]"))
+            written += _plot_one(run_dir / name, titled, buckets)
         return written + plot_study(summary, run_dir)
+    return _plot_one(run_dir, summary, buckets)
+
+
+def _plot_one(run_dir: Path, summary: RunSummary, buckets: int) -> list[Path]:
+    """The figures of one run folder (not a study's)."""
     mcap = run_dir / "run.mcap"
     if not mcap.exists():
         raise RunFileError(f"{mcap}: missing, though {run_dir / 'summary.json'} is there "

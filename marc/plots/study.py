@@ -29,6 +29,7 @@ from marc.decimate import decimate
 from marc.plots.style import (BUCKETS, COLUMN_WIDTH, DOUBLE_WIDTH, ERROR, ESTIMATES, FONT,
                               SMALL, TIME, LineStyle, Quantity, band_handles,
                               controller_styles, legend, log_scale, mark_reversals, math_unit,
+                              set_log,
                               panel_letter, save, schema_unit, tidy)
 from marc.summary import RunSummary, StudySummary
 
@@ -168,7 +169,7 @@ def study_figure(summary: StudySummary) -> Figure:
     if axis:
         bias_ax.set_xlabel(axis[0].label, fontsize=FONT)
         if log_scale(x):
-            bias_ax.set_xscale("log")
+            set_log(bias_ax, "x")
     else:
         _categories(bias_ax, list(summary.variants))
         bias_ax.set_xlabel("variant", fontsize=FONT)
@@ -278,7 +279,7 @@ def sweep_figure(sweep, rows: list[dict[str, Any]]) -> Figure:
         if numeric:
             ax.set_xlabel(_axis_quantity(key).label, fontsize=FONT)
             if log_scale(float(v) for v in values):
-                ax.set_xscale("log")
+                set_log(ax, "x")
         else:
             _categories(ax, list(order))
             ax.set_xlabel(key or "", fontsize=FONT)
@@ -292,7 +293,7 @@ def sweep_figure(sweep, rows: list[dict[str, Any]]) -> Figure:
     for ax in axes[len(keys):]:
         ax.set_visible(False)
     if log_scale(plotted):
-        axes[0].set_yscale("log")
+        set_log(axes[0], "y")
     n_fail = sum(1 for r in rows if r.get("error"))
     seeds = f"the {len(sweep.seeds)} seeds" if spread else "seed " + str(sweep.seeds[0])
     fig.suptitle(f"sweep {sweep.name}: {len(rows)} rows, {n_fail} failed\n"

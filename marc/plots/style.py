@@ -30,6 +30,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 from matplotlib.textpath import TextPath
+from matplotlib.ticker import NullFormatter
 
 from marc import scenario as _schema
 
@@ -285,6 +286,21 @@ def log_scale(values: Iterable[float]) -> bool:
     """
     v = np.asarray([x for x in values if np.isfinite(x)], dtype=float)
     return v.size > 1 and bool(np.all(v > 0)) and v.max() / v.min() >= LOG_RATIO
+
+
+def set_log(ax: Axes, axis: str) -> None:
+    """A log scale on ``axis`` ("x" or "y") with labels at the decades only (the 2, 3, 5
+    ... ticks in between are unlabelled: at print size their labels overlap).
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        The axes.
+    axis : {"x", "y"}
+        Which axis.
+    """
+    getattr(ax, f"set_{axis}scale")("log")
+    getattr(ax, f"{axis}axis").set_minor_formatter(NullFormatter())
 
 
 def tidy(ax: Axes) -> None:
