@@ -9,7 +9,7 @@ uses meshcat's own :class:`ZMQWebSocketBridge` with
 
 * the web server bound to the one loopback address asked for (``127.0.0.1`` or ``::1``),
   and the ZMQ socket the viewer talks to on ``127.0.0.1``, nothing else;
-* death with its parent on Linux: ``prctl(PR_SET_PDEATHSIG, SIGKILL)`` (through ctypes,
+* death with its parent on Linux: ``prctl(PR_SET_PDEATHSIG, SIGKILL)`` (:mod:`marc.process`,
   first thing in the child), so the kernel kills the server when the process that started
   it dies, on any signal including SIGKILL. A parent that died before the ``prctl`` call is
   caught by comparing ``getppid()`` with the pid it passed. The signal is sent when the
@@ -28,16 +28,16 @@ adds it to the self-contained page: the name of each controller on its bench, as
 from __future__ import annotations
 
 import argparse
-import ctypes
 import os
 import select
-import signal
 import subprocess
 import sys
 import tempfile
 import threading
 import time
 from typing import Sequence
+
+from marc.process import die_with_parent
 
 __all__ = ["LOOPBACK", "LABELS", "with_labels", "ServerProcess", "start", "main"]
 
@@ -95,7 +95,6 @@ def with_labels(page: str) -> str:
     head, body_end, tail = page.rpartition("</body>")
     return head + LABELS + body_end + tail
 
-_PR_SET_PDEATHSIG = 1               # from <linux/prctl.h>
 _START_TIMEOUT = 60.0               # [s] for the server to print its URLs
 
 
@@ -196,22 +195,12 @@ def start(host: str = "127.0.0.1", timeout: float = _START_TIMEOUT) -> ServerPro
 
 def _die_with_parent(parent_pid: int) -> None:
     """Arrange to die when the parent does (see the module docstring)."""
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        prctl = libc.prctl
-    except (OSError, AttributeError):
-        prctl = None
-    if prctl is not None and sys.platform.startswith("linux"):
-        if prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) != 0:
-            raise OSError(ctypes.get_errno(), "prctl(PR_SET_PDEATHSIG) failed")
-    else:
+    if not die_with_parent(parent_pid):
         def watch() -> None:
             while sys.stdin.buffer.read(4096):
                 pass
             os._exit(0)                                  # the parent's end is closed
         threading.Thread(target=watch, daemon=True).start()
-    if os.getppid() != parent_pid:                       # it died before prctl
-        os._exit(0)
 
 
 def _bridge(host: str):

@@ -70,6 +70,7 @@ import numpy as np
 
 from marc import __version__
 from marc.plant import BenchPlant, PlantError, make_plant
+from marc.process import die_with_parent
 from marc.scenario import Scenario, ScenarioError, check_name, from_dict
 from marc.summary import FailedController
 from marc.typed_yaml import (Check, apply_override, build, convert, describe, mapping,
@@ -736,24 +737,15 @@ def read_journal(path: Path, note: Callable[[str], None],
 # Executors: local processes or Dask
 # --------------------------------------------------------------------------------------
 
-_PR_SET_PDEATHSIG = 1                                 # <linux/prctl.h>
-
-
 def _worker_init(parent: int) -> None:
     """Tie a local worker to the sweep process: die with it, leave Ctrl-C to it."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)     # the parent stops the sweep
-    if sys.platform.startswith("linux"):
-        import ctypes
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
-    else:                                             # pragma: no cover - not Linux
+    if not die_with_parent(parent):                   # pragma: no cover - not Linux
         def watch() -> None:
             while os.getppid() == parent:
                 threading.Event().wait(0.5)
             os._exit(1)
         threading.Thread(target=watch, daemon=True).start()
-    if os.getppid() != parent:                        # the parent died before prctl
-        os._exit(1)
 
 
 @contextlib.contextmanager

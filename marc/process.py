@@ -1,0 +1,78 @@
+"""Child processes that never outlive marc: sweep workers, the meshcat server and
+external controllers.
+
+On Linux a child asks the kernel for SIGKILL when its parent dies (``PR_SET_PDEATHSIG``),
+and exits at once if the parent died before it asked. The signal is kept across ``exec``,
+so it also covers a program that :mod:`marc.control.external` starts. The kernel sends it
+when the *thread* that started the child ends, so start children from a thread that lives
+as long as they should (marc's main thread, a sweep worker's).
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import signal
+import sys
+from typing import Callable
+
+__all__ = ["die_with_parent", "child_dies_with_parent", "PR_SET_PDEATHSIG"]
+
+PR_SET_PDEATHSIG = 1
+"""The ``prctl`` option of ``<linux/prctl.h>``."""
+
+
+@functools.cache
+def _prctl() -> Callable[..., int] | None:
+    """libc's ``prctl``, loaded once in the parent (None off Linux)."""
+    if not sys.platform.startswith("linux"):
+        return None
+    import ctypes
+    return ctypes.CDLL(None, use_errno=True).prctl
+
+
+def die_with_parent(parent: int) -> bool:
+    """Tie the calling process to ``parent``: SIGKILL when it dies (Linux).
+
+    Parameters
+    ----------
+    parent : int
+        Process id of the parent, read before the fork; if the process's parent is no
+        longer it (it died before this call), the process exits with status 1 at once.
+
+    Returns
+    -------
+    bool
+        True on Linux; False elsewhere, where nothing was done (the caller watches the
+        parent another way).
+
+    Raises
+    ------
+    OSError
+        If ``prctl`` fails.
+    """
+    prctl = _prctl()
+    if prctl is not None and prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) != 0:
+        import ctypes
+        raise OSError(ctypes.get_errno(), "prctl(PR_SET_PDEATHSIG) failed")
+    if os.getppid() != parent:
+        os._exit(1)
+    return prctl is not None
+
+
+def child_dies_with_parent() -> Callable[[], None]:
+    """A ``preexec_fn`` for :class:`subprocess.Popen` that calls :func:`die_with_parent`.
+
+    libc is loaded here, in the parent, so the child between fork and exec only makes the
+    system call.
+
+    Returns
+    -------
+    callable
+    """
+    _prctl()
+    parent = os.getpid()
+
+    def preexec() -> None:
+        die_with_parent(parent)
+    return preexec
