@@ -36,6 +36,7 @@ from pathlib import Path
 from typing import Any, Callable, Iterator
 
 from marc.control import build_controller, context_for
+from marc.control.external import ProgramError
 from marc.control.user import EntryError
 from marc.log import McapLog
 from marc.metrics import CouplingLoad, EstimatorTrace, ReversalWindows
@@ -413,12 +414,12 @@ def run(scenario: Scenario, out_dir: str | Path | None = None,
     try:
         for cfg in scenario.controllers:
             try:
-                controller = build_controller(cfg)
+                controller = build_controller(cfg, out)
                 stats = simulate(plant, controller, trajectory, scenario.timing, n_ticks,
                                  sinks, context=context, name=cfg.name,
                                  record_substeps=scenario.analysis.record_substeps,
                                  settle_tick=settle_tick)
-            except (Divergence, ControllerError, PlantError, EntryError) as exc:
+            except (Divergence, ControllerError, PlantError, EntryError, ProgramError) as exc:
                 results[cfg.name] = FailedController(error=str(exc))
                 continue
             inter = stats.intersample_max_abs_error

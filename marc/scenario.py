@@ -28,7 +28,8 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 from marc import typed_yaml
-from marc.control import user
+from marc.control import external, user
+from marc.control.external import Program
 from marc.control.user import UserEntry
 from marc.typed_yaml import (MAX_FILE_BYTES, MAX_YAML_NODES, Check,  # noqa: F401 - re-exported
                              InputError, TaggedUnion, apply_override, build, describe, mapping,
@@ -52,6 +53,8 @@ __all__ = [
     "PidConfig",
     "EstimatorConfig",
     "MarcConfig",
+    "PythonConfig",
+    "ExternalConfig",
     "ControllerConfig",
     "AnalysisConfig",
     "Expectation",
@@ -429,10 +432,37 @@ class PythonConfig:
     """The resolved entry (its file's source), filled in at load."""
 
 
-ControllerConfig = PidConfig | MarcConfig | PythonConfig
+def _command(value: Any, path: str) -> tuple[str, ...]:
+    """A non-empty list of strings, the first non-empty, none with a NUL (argv)."""
+    if (not isinstance(value, (list, tuple)) or not value
+            or not all(isinstance(v, str) and "\0" not in v for v in value) or not value[0]):
+        raise ScenarioError(f"{path}: {describe(value)} is not a list of strings, the program "
+                            f"and its arguments (e.g. [./build/pid_ctrl, --pole, '31.4'])")
+    return tuple(value)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ExternalConfig:
+    """A program of your own in the loop (``kind: external``, software in the loop): marc
+    starts ``command`` and exchanges the binary messages of ``docs/sil.md`` with it over
+    its stdin and stdout every Ty (:mod:`marc.control.external`)."""
+
+    name: str = _spec("unique controller name, used in tables, logs and `expect`")
+    kind: Literal["external"] = _spec("controller kind", default="external")
+    command: tuple[str, ...] = _spec("the program and its arguments; a first item with a / is "
+                                     "relative to the scenario file, a bare name is looked "
+                                     "up in PATH; it runs in the scenario file's folder",
+                                     convert=_command)
+    timeout: float = _spec("longest wait for the program's hello, each of its answers and "
+                           "its exit at the end", "s", "positive", 1.0, bounds=(1e-3, 3600.0))
+    program: Program | None = dataclasses.field(default=None, metadata={"internal": True})
+    """The resolved command (absolute executable, folder, digest), filled in at load."""
+
+
+ControllerConfig = PidConfig | MarcConfig | PythonConfig | ExternalConfig
 
 _Controller = Annotated[ControllerConfig, TaggedUnion("kind", default="pid")]
-"""A controller as read: its ``kind`` (pid when left out) says which of the three it is."""
+"""A controller as read: its ``kind`` (pid when left out) says which of the four it is."""
 
 
 @dataclass(frozen=True)
@@ -771,12 +801,19 @@ def from_dict(data: Any, base: str | Path | None = None) -> Scenario:
 
 
 def _resolve_user_controllers(sc: Scenario, base: Path | None) -> Scenario:
-    """Read each ``kind: python`` entry's source and construct it once with its params."""
+    """Read each ``kind: python`` entry's source and construct it once with its params;
+    find each ``kind: external`` command's executable."""
     controllers = list(sc.controllers)
     for i, c in enumerate(controllers):
+        where = f"controllers[{i}]"
+        if isinstance(c, ExternalConfig):
+            try:
+                controllers[i] = dataclasses.replace(c, program=external.resolve(c.command, base))
+            except external.ProgramError as exc:
+                raise ScenarioError(f"{where}.command: {exc}") from None
+            continue
         if not isinstance(c, PythonConfig):
             continue
-        where = f"controllers[{i}]"
         try:
             entry = user.load(c.entry, base, c.params)
         except user.ParamsError as exc:

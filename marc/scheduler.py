@@ -364,7 +364,9 @@ def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, 
              record_substeps: bool = False, settle_tick: int = 0) -> RunStats:
     """Run one controller against one plant in the multirate loop.
 
-    The plant is reset to rest at theta_d(0); the controller is reset with ``context``.
+    The plant is reset to rest at theta_d(0); the controller is reset with ``context``
+    (its ``trajectory`` set to ``trajectory``), and closed after the run if it has a
+    ``close`` method.
 
     Parameters
     ----------
@@ -406,28 +408,58 @@ def simulate(plant, controller: Controller, trajectory: SCurve, timing: Timing, 
         signal and its value, and the chunk up to that tick is handed to the sinks first.
     ControllerError
         If a hook of the controller raised, ``update`` returned something that is not a
-        number, or ``estimate`` something that is not an EstimatorRecord or None.
+        number, or ``estimate`` something that is not an EstimatorRecord or None; or if
+        its ``close`` raised after the last tick (after a run that stopped, ``close`` is
+        called and what it raises is ignored).
     marc.plant.PlantError
         If MuJoCo raised a warning (checked after every chunk).
     """
-    rates = Rates.from_timing(timing)
-    Tu, ny, nr, n_rls = rates.Tu, rates.ny, rates.nr, rates.n_rls
-    stats = RunStats()
     theta_d0 = float(trajectory.sample(np.zeros(1))[0][0])
     plant.reset(theta_d0)
     if context is None:
         n = Nominal()
         context = Context(Tu=timing.Tu, Ty=timing.Ty, Tr=timing.Tr, T_rls=timing.T_rls,
                           nominal=Model(n.J, n.D, n.U), torque_limit=plant.u_max, seed=0)
+    context = dataclasses.replace(context, trajectory=trajectory)
+    close = getattr(controller, "close", None)
     try:
-        controller.reset(context)
-    except (KeyboardInterrupt, PlantError):
+        try:
+            controller.reset(context)
+        except (KeyboardInterrupt, PlantError, ControllerError):
+            raise
+        except BaseException as exc:
+            text = _text(exc)
+            raise ControllerError(f"t = 0.0000 s (tick 0): reset() raised "
+                                  f"{type(exc).__name__}" + (f": {text}" if text else "")) from None
+        stats = _loop(plant, controller, trajectory, Rates.from_timing(timing), n_ticks,
+                      sinks, context.torque_limit, name, chunk_ticks, record_substeps,
+                      settle_tick)
+    except BaseException:
+        if callable(close):
+            try:
+                close()
+            except Exception:                    # noqa: BLE001 - the run's own failure counts
+                pass
         raise
-    except BaseException as exc:
-        text = _text(exc)
-        raise ControllerError(f"t = 0.0000 s (tick 0): reset() raised {type(exc).__name__}"
-                              + (f": {text}" if text else "")) from None
-    u_max = context.torque_limit
+    if callable(close):
+        try:
+            close()
+        except (KeyboardInterrupt, ControllerError):
+            raise
+        except BaseException as exc:
+            text = _text(exc)
+            raise ControllerError(f"t = {n_ticks * timing.Tu:.4f} s (tick {n_ticks}): after "
+                                  f"the last tick, close() raised {type(exc).__name__}"
+                                  + (f": {text}" if text else "")) from None
+    return stats
+
+
+def _loop(plant, controller: Controller, trajectory: SCurve, rates: Rates, n_ticks: int,
+          sinks: tuple[Sink, ...], u_max: float, name: str, chunk_ticks: int,
+          record_substeps: bool, settle_tick: int) -> RunStats:
+    """The ticks of :func:`simulate` after ``reset``."""
+    Tu, ny, nr, n_rls = rates.Tu, rates.ny, rates.nr, rates.n_rls
+    stats = RunStats()
     update = controller.update
     frame = getattr(controller, "frame", None)
     estimate = getattr(controller, "estimate", None)

@@ -1,27 +1,37 @@
 """Controller blocks (pure NumPy/Python, no MuJoCo) and the controllers the scheduler
 drives, all behind the public interface of :mod:`marc.control.interface`."""
 
+from pathlib import Path
+
 from marc.control.interface import Context, Controller, EstimatorRecord, Model, Observation, Reference
 from marc.control.pid import Pid, PidController, pid_gains
 from marc.control.two_dof import MarcController, rls_config
-from marc.control import user
+from marc.control import external, user
 
 __all__ = ["Context", "Controller", "EstimatorRecord", "Model", "Observation", "Reference",
            "Pid", "PidController", "MarcController", "pid_gains", "build_controller",
            "rls_config", "context_for"]
 
 
-def build_controller(cfg):
+def build_controller(cfg, folder: Path | None = None):
     """Construct the controller a scenario entry describes (before :meth:`reset`).
 
     Parameters
     ----------
-    cfg : marc.scenario.PidConfig, MarcConfig or PythonConfig
+    cfg : marc.scenario.PidConfig, MarcConfig, PythonConfig or ExternalConfig
         The controller's entry in ``controllers``.
+    folder : Path, optional
+        The run folder: an external program's stderr goes to ``<folder>/<name>.stderr``
+        (None: to a temporary file).
 
     Returns
     -------
     Controller
+
+    Raises
+    ------
+    marc.control.external.ProgramError
+        If an external command not resolved at load cannot be found.
     """
     if cfg.kind == "pid":
         return PidController(pole=cfg.pole, derivative_tau=cfg.derivative_tau)
@@ -33,6 +43,10 @@ def build_controller(cfg):
                               friction=cfg.friction)
     if cfg.kind == "python":
         return user.construct(cfg.source, cfg.params)
+    if cfg.kind == "external":
+        program = cfg.program if cfg.program is not None else external.resolve(cfg.command, None)
+        return external.ExternalController(
+            program, cfg.timeout, None if folder is None else Path(folder) / f"{cfg.name}.stderr")
     raise ValueError(f"unknown controller kind {cfg.kind!r}")  # the schema rejects it first
 
 

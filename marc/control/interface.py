@@ -27,7 +27,11 @@ and, optionally, these hooks (the scheduler looks for them once, before the run)
     command [N m], logged on the ``command`` channel (null in the log when absent);
 ``kappa_min : float``
     read after the run: the excitation threshold an ``estimate`` hook applies, for
-    summary.json and the ``pe`` figure.
+    summary.json and the ``pe`` figure;
+``close() -> None``
+    once after the run, whether it finished or stopped: release what ``reset`` acquired
+    (the program of a ``kind: external`` controller). After a finished run an exception
+    from it stops the run like a hook's; after a stopped one it is ignored.
 
 Order of work within tick k (t = k Tu), fixed: sample (every Ty), ``estimate`` (every
 T_rls), ``frame`` (every Tr), ``update``, then the scheduler applies the torque limit
@@ -39,7 +43,10 @@ divergence does.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, NamedTuple, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Callable, NamedTuple, Protocol, runtime_checkable
+
+if TYPE_CHECKING:                       # import marc stays free of NumPy
+    from marc.trajectory import SCurve
 
 __all__ = ["Model", "Context", "Reference", "Observation", "EstimatorRecord", "Controller"]
 
@@ -83,6 +90,10 @@ class Context:
         Total torque the two motors can apply [N m]; commands are saturated at +-this.
     seed : int
         The scenario's seed (for a controller's own random numbers).
+    trajectory : SCurve or None
+        The reference of the run, set by the scheduler: a controller in marc's process
+        reads it through ``obs.reference(n)``; an external program gets its parameters in
+        the hello, to evaluate the reference ahead of the tick itself.
     """
 
     Tu: float
@@ -92,6 +103,7 @@ class Context:
     nominal: Model
     torque_limit: float
     seed: int
+    trajectory: "SCurve | None" = None
 
 
 class Reference(NamedTuple):

@@ -1,0 +1,413 @@
+"""A program in the loop (``kind: external``, software in the loop): marc starts a command
+and exchanges fixed-size binary messages with it over its stdin and stdout, in lockstep.
+
+The protocol, ``marc-sil/1``, is specified in ``docs/sil.md`` (enough to write a client from
+it alone); in short:
+
+* **hello**: marc writes one line of JSON (the :class:`~marc.control.interface.Context`
+  and the trajectory's parameters); the program answers one line of JSON with
+  ``"protocol": "marc-sil/1"`` and its ``"name"``;
+* **every Ty** (each fresh sample): marc writes :data:`MESSAGE` (48 bytes: uint64 k,
+  float64 t, y, theta_d, omega_d, alpha_d, little-endian), the program answers
+  :data:`ANSWER` (8 bytes: float64 u, the total torque [N m]); u is held between samples;
+* **bye**: marc closes the program's stdin and waits for it to exit (status 0).
+
+A failure (no answer within ``timeout``, a short read, a non-finite torque, a program that
+dies or answers a bad hello) kills the program and stops the run with a
+:class:`~marc.scheduler.ControllerError` naming the tick, the time and the cause, plus the
+last line the program wrote to stderr. The program dies with marc (``PR_SET_PDEATHSIG`` on
+Linux, :mod:`marc.process`; elsewhere it reads end of file on stdin), runs in its own
+process group (a terminal's Ctrl-C goes to marc, which ends it) and writes its stderr into
+a file: ``<run folder>/<controller>.stderr`` when the run has a folder, a temporary file
+otherwise.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import json
+import math
+import os
+import select
+import shutil
+import signal
+import struct
+import subprocess
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO, Sequence
+
+from marc.control.interface import Context, Observation
+from marc.process import child_dies_with_parent
+
+__all__ = ["PROTOCOL", "MESSAGE", "ANSWER", "Program", "ProgramError", "resolve",
+           "ExternalController"]
+
+PROTOCOL = "marc-sil/1"
+"""The protocol's name, in both hellos."""
+
+MESSAGE = struct.Struct("<Q5d")
+"""marc -> program every Ty: k, t [s], y [rad], theta_d [rad], omega_d [rad/s],
+alpha_d [rad/s^2] (48 bytes)."""
+
+ANSWER = struct.Struct("<d")
+"""program -> marc every Ty: u, the total torque command [N m] (8 bytes)."""
+
+MAX_HELLO = 1 << 16
+"""Longest hello line the program may answer [bytes]."""
+
+STDERR_TAIL = 4096
+"""Bytes at the end of the program's stderr searched for its last line (failures)."""
+
+
+class ProgramError(ValueError):
+    """A command that cannot be run (missing, not executable); the message names it."""
+
+
+@dataclass(frozen=True)
+class Program:
+    """A resolved ``command``: what marc executes, where, and a digest of it.
+
+    Attributes
+    ----------
+    argv : tuple of str
+        The command with its first item an absolute path.
+    cwd : str
+        Folder the program runs in (the scenario file's).
+    digest : str
+        SHA-256 of the executable and of every argument that names a file in ``cwd``
+        (a script, a parameter file), so that a sweep re-runs its points when one changes.
+    """
+
+    argv: tuple[str, ...]
+    cwd: str
+    digest: str
+
+
+def resolve(command: Sequence[str], base: Path | None) -> Program:
+    """Find the executable of ``command`` and digest it.
+
+    Parameters
+    ----------
+    command : sequence of str
+        The program and its arguments; a first item with a ``/`` is a path relative to
+        ``base``, a bare name is looked up in ``PATH``.
+    base : Path, optional
+        The scenario file's folder (the current folder when None); the program runs there.
+
+    Returns
+    -------
+    Program
+
+    Raises
+    ------
+    ProgramError
+        If the executable does not exist, is not a file or is not executable.
+    """
+    cwd = Path(base if base is not None else Path.cwd()).resolve()
+    first = command[0]
+    if "/" in first:
+        path = (cwd / Path(first).expanduser()).resolve()
+        if not path.exists():
+            raise ProgramError(f"{first}: no such file ({path}; build it first)")
+        if not path.is_file() or not os.access(path, os.X_OK):
+            raise ProgramError(f"{first}: {path} is not an executable file")
+    else:
+        found = shutil.which(first)
+        if found is None:
+            raise ProgramError(f"{first}: not found in PATH (write ./{first} for a file in "
+                               f"the scenario's folder)")
+        path = Path(found).resolve()
+    digest = hashlib.sha256()
+    for i, item in enumerate((str(path), *command[1:])):
+        f = cwd / item
+        try:
+            if f.is_file():
+                st = f.stat()
+                digest.update(f"{i}\0".encode() + _file_digest(str(f.resolve()), st.st_mtime_ns,
+                                                               st.st_size))
+        except (OSError, ValueError):                 # unreadable, or a NUL in an argument
+            continue
+    return Program(argv=(str(path), *command[1:]), cwd=str(cwd), digest=digest.hexdigest())
+
+
+@functools.lru_cache(maxsize=256)
+def _file_digest(path: str, mtime_ns: int, size: int) -> bytes:
+    """SHA-256 of a file, cached by its modification time and size (a sweep resolves the
+    same command at every point)."""
+    with open(path, "rb") as f:
+        return hashlib.file_digest(f, "sha256").digest()
+
+
+def _where(k: int, Tu: float) -> str:
+    return f"t = {k * Tu:.4f} s (tick {k})"
+
+
+def _status(code: int) -> str:
+    """How a process ended, from its return code."""
+    if code < 0:
+        try:
+            return f"was killed by signal {-code} ({signal.Signals(-code).name})"
+        except ValueError:
+            return f"was killed by signal {-code}"
+    return f"exited with status {code}"
+
+
+class ExternalController:
+    """A program that computes the torque, in lockstep over its stdin and stdout.
+
+    Parameters
+    ----------
+    program : Program
+        The resolved command.
+    timeout : float
+        Longest wait for each answer: the hello's, each tick's, and the exit at the end [s].
+    stderr : Path, optional
+        File the program's stderr is appended to; None: a temporary file (read only for
+        the failure messages).
+
+    Attributes
+    ----------
+    name : str
+        The name the program gave in its hello ("" before the first ``reset``).
+    """
+
+    def __init__(self, program: Program, timeout: float = 1.0, stderr: Path | None = None) -> None:
+        self.program = program
+        self.timeout = timeout
+        self.stderr = stderr
+        self.name = ""
+        self._proc: subprocess.Popen | None = None
+        self._err: IO[bytes] | None = None
+        self._u = 0.0
+        self._k = 0
+        self._Tu = 0.0
+        self._stderr_tail = ""
+
+    # -- the run ---------------------------------------------------------------------
+
+    def reset(self, context: Context) -> None:
+        """Start the program and exchange the hellos.
+
+        Parameters
+        ----------
+        context : Context
+            Periods, nominal model, torque limit, seed and trajectory of the run; sent in
+            the hello.
+
+        Raises
+        ------
+        marc.scheduler.ControllerError
+            If the program cannot start or its hello is bad (it is killed).
+        """
+        self._stop()                                   # a run that was not closed
+        self._Tu, self._k, self._u = context.Tu, 0, 0.0
+        self._err = (open(self.stderr, "ab+") if self.stderr is not None
+                     else tempfile.TemporaryFile())
+        try:
+            self._proc = subprocess.Popen(
+                self.program.argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                stderr=self._err, cwd=self.program.cwd, bufsize=0, close_fds=True,
+                process_group=0, preexec_fn=child_dies_with_parent())
+        except (OSError, subprocess.SubprocessError) as exc:
+            self._stop()
+            raise self._error(0, f"cannot start {self.program.argv[0]} ({exc})") from None
+        self._w = self._proc.stdin.fileno()
+        self._r = self._proc.stdout.fileno()
+        os.set_blocking(self._w, False)               # a full pipe is a timeout, not a hang
+        self._readable = select.poll()
+        self._readable.register(self._r, select.POLLIN)
+        self._ms = self.timeout * 1e3
+        self._pack, self._unpack = MESSAGE.pack, ANSWER.unpack
+        self._hello(context)
+
+    def update(self, obs: Observation) -> float:
+        """The program's torque for a fresh sample; the held torque otherwise.
+
+        Parameters
+        ----------
+        obs : Observation
+            This tick's sample and reference.
+
+        Returns
+        -------
+        float
+            Torque command [N m].
+
+        Raises
+        ------
+        marc.scheduler.ControllerError
+            No answer within ``timeout``, a short read, a non-finite torque or a program
+            that died (it is killed).
+        """
+        if obs.fresh:
+            k = self._k = obs.k
+            try:
+                os.write(self._w, self._pack(k, obs.t, obs.y, obs.theta_d, obs.omega_d,
+                                             obs.alpha_d))
+            except BlockingIOError:
+                self._write_slow(k, self._pack(k, obs.t, obs.y, obs.theta_d, obs.omega_d,
+                                               obs.alpha_d))
+            except BrokenPipeError:
+                raise self._died(k, "before reading its message") from None
+            if not self._readable.poll(self._ms):
+                raise self._fail(k, f"no answer within {self.timeout:g} s")
+            data = os.read(self._r, 8)
+            if len(data) != 8:
+                data = self._read_rest(k, data)
+            u = self._unpack(data)[0]
+            if not math.isfinite(u):
+                raise self._fail(k, f"the program answered u = {u!r}, not a finite torque")
+            self._u = u
+        return self._u
+
+    def close(self) -> None:
+        """Bye: close the program's stdin and wait for it to exit.
+
+        Raises
+        ------
+        marc.scheduler.ControllerError
+            If it does not exit within ``timeout`` (it is killed) or exits with a status
+            other than 0.
+        """
+        proc = self._proc
+        if proc is None:
+            return
+        proc.stdin.close()
+        try:
+            code = proc.wait(self.timeout)
+        except subprocess.TimeoutExpired:
+            raise self._fail(self._k, f"after the last message the program did not exit "
+                                      f"within {self.timeout:g} s of marc closing its stdin"
+                             ) from None
+        if code != 0:
+            raise self._fail(self._k, f"after the last message the program {_status(code)}")
+        self._stop()
+
+    # -- the hello -------------------------------------------------------------------
+
+    def _hello(self, context: Context) -> None:
+        n, tr = context.nominal, context.trajectory
+        hello = {"protocol": PROTOCOL, "Tu": context.Tu, "Ty": context.Ty, "Tr": context.Tr,
+                 "T_rls": context.T_rls, "nominal": {"J": n.J, "D": n.D, "U": n.U},
+                 "torque_limit": context.torque_limit, "seed": context.seed}
+        if tr is not None:
+            hello["trajectory"] = {"profile": "quintic", "start": tr.start,
+                                   "amplitude": tr.amplitude, "move_time": tr.move_time,
+                                   "dwell": tr.dwell}
+        line = (json.dumps(hello, allow_nan=False) + "\n").encode()
+        deadline = time.monotonic() + self.timeout
+        while line:
+            try:
+                line = line[os.write(self._w, line):]
+            except BlockingIOError:
+                self._wait(self._w, select.POLLOUT, deadline, 0, "reading the hello")
+            except BrokenPipeError:
+                raise self._died(0, "before reading the hello", "bad hello: ") from None
+        got = b""
+        while not got.endswith(b"\n"):
+            self._wait(self._r, select.POLLIN, deadline, 0, "answering the hello",
+                       "bad hello: ")
+            chunk = os.read(self._r, MAX_HELLO)
+            if not chunk:
+                raise self._died(0, f"after {len(got)} bytes of its hello", "bad hello: ")
+            got += chunk
+            if len(got) > MAX_HELLO or b"\n" in got[:-1]:
+                raise self._fail(0, "bad hello: " + (
+                    f"longer than {MAX_HELLO} bytes" if len(got) > MAX_HELLO else
+                    "bytes after the hello's line (answer only after each message)"))
+        try:
+            answer = json.loads(got)
+        except ValueError:
+            raise self._fail(0, f"bad hello: {got[:80]!r} is not one line of JSON") from None
+        if not isinstance(answer, dict) or answer.get("protocol") != PROTOCOL:
+            raise self._fail(0, f"bad hello: {got[:80]!r} does not say \"protocol\": "
+                                f"\"{PROTOCOL}\"")
+        if not isinstance(answer.get("name"), str):
+            raise self._fail(0, f"bad hello: {got[:80]!r} has no \"name\" string")
+        self.name = answer["name"]
+
+    # -- the slow and the failing paths ----------------------------------------------
+
+    def _wait(self, fd: int, event: int, deadline: float, k: int, doing: str,
+              prefix: str = "") -> None:
+        """Wait for ``fd`` to be ready until ``deadline``, or fail (the program is killed)."""
+        poller = select.poll()
+        poller.register(fd, event)
+        left = deadline - time.monotonic()
+        if left <= 0 or not poller.poll(left * 1e3):
+            raise self._fail(k, f"{prefix}no answer within {self.timeout:g} s (the program "
+                                f"was not {doing})")
+
+    def _write_slow(self, k: int, data: bytes) -> None:
+        """Write a message into a full pipe (the program stopped reading)."""
+        self._wait(self._w, select.POLLOUT, time.monotonic() + self.timeout, k,
+                   "reading its messages")
+        try:
+            os.write(self._w, data)
+        except BrokenPipeError:
+            raise self._died(k, "before reading its message") from None
+
+    def _read_rest(self, k: int, data: bytes) -> bytes:
+        """The rest of a torque that came in pieces, or fail at end of file."""
+        if not data:
+            raise self._died(k, "instead of answering")
+        deadline = time.monotonic() + self.timeout
+        while len(data) < 8:
+            self._wait(self._r, select.POLLIN, deadline, k, "answering",
+                       f"short read ({len(data)} of 8 bytes): ")
+            chunk = os.read(self._r, 8 - len(data))
+            if not chunk:
+                raise self._died(k, f"after {len(data)} of the 8 bytes of its answer",
+                                 "short read: ")
+            data += chunk
+        return data
+
+    def _died(self, k: int, when: str, prefix: str = "") -> Exception:
+        """The error of a program that closed its end of a pipe: it ended, or only closed
+        its stdout (then it is killed)."""
+        try:
+            code = self._proc.wait(self.timeout)
+            what = f"the program {_status(code)} {when}"
+        except subprocess.TimeoutExpired:
+            what = f"the program closed its stdout {when}"
+        return self._fail(k, prefix + what)
+
+    def _fail(self, k: int, cause: str) -> Exception:
+        """Kill the program; the one-line error naming the tick, the cause and its stderr."""
+        self._stop()
+        return self._error(k, cause)
+
+    def _error(self, k: int, cause: str) -> Exception:
+        from marc.scheduler import ControllerError          # the scheduler imports marc.control
+        tail = self._stderr_tail
+        return ControllerError(f"{_where(k, self._Tu)}: {cause}"
+                               + (f"; its stderr ends: {tail!r}" if tail else ""))
+
+    def _stop(self) -> None:
+        """Kill the program (if it runs) and close the pipes and the stderr file."""
+        proc, self._proc = self._proc, None
+        if proc is not None:
+            if proc.poll() is None:
+                proc.kill()
+            proc.wait()
+            for pipe in (proc.stdin, proc.stdout):
+                pipe.close()
+        self._stderr_tail = self._tail()
+        if self._err is not None:
+            self._err.close()
+            self._err = None
+
+    def _tail(self) -> str:
+        """The last line the program wrote to stderr, at most 200 characters."""
+        if self._err is None:
+            return ""
+        fd = self._err.fileno()
+        size = os.fstat(fd).st_size
+        text = os.pread(fd, STDERR_TAIL, max(0, size - STDERR_TAIL)).decode("utf-8", "replace")
+        lines = [line.strip() for line in text.splitlines() if line.strip()]
+        last = lines[-1] if lines else ""
+        return last if len(last) <= 200 else last[:197] + "..."
