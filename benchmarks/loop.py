@@ -15,6 +15,11 @@ disturbed by the rest of the machine); ratios compare the same model and substep
 Targets: PID loop <= 1.5x bare at the default substeps and <= 2.0x at 1 substep (issue 2);
 adaptive Algorithm II <= 2.0x at the default substeps and <= 3.0x at 1 (issue 6).
 
+``--sil PROGRAM`` times instead the in-process PID against PROGRAM, a marc-sil/1 PID run
+as ``kind: external`` (``examples/sil/build/pid_ctrl``), on the bench and the ideal plant:
+the difference is the cost of the round trip through the pipes (target: at most 20 us per
+tick, issue 15).
+
 On a terminal every mode but ``--view`` shows its progress on stderr: the row being timed
 (of how many, with an ETA), the sweep's points, the long run's ticks.
 """
@@ -44,7 +49,7 @@ from marc.scheduler import Divergence, simulate
 from marc.trajectory import SCurve
 
 __all__ = ["bare_step_cost", "loop_cost", "view_overhead", "sweep_throughput", "long_run",
-           "main"]
+           "sil_overhead", "main"]
 
 
 def bare_step_cost(plant: BenchPlant, ticks: int, repeat: int) -> float:
@@ -193,6 +198,41 @@ def sweep_throughput(sweep_path: Path, workers: tuple[int, ...] = (1, 2),
     return rates
 
 
+def sil_overhead(program: Path, ticks: int, repeat: int,
+                 progress: bool = False) -> list[tuple[str, int, float, float]]:
+    """Seconds per tick of the PID in marc's process and of ``program`` in the loop.
+
+    Parameters
+    ----------
+    program : Path
+        A marc-sil/1 program computing marc's PID (``examples/sil/build/pid_ctrl``).
+    ticks : int
+        Ticks per run.
+    repeat : int
+        Runs of each; the fastest counts.
+    progress : bool
+        Show the rows being timed on stderr.
+
+    Returns
+    -------
+    list of (plant, substeps, in_process, external)
+        Per plant kind and substeps, the wall seconds per tick of the two loops.
+    """
+    base = from_dict({"name": "sil", "controllers": [
+        {"name": "PID", "kind": "pid"},
+        {"name": "C-PID", "kind": "external", "command": [str(Path(program).resolve())]}]})
+    rows = []
+    cases = [(kind, n) for n in (base.plant.substeps, 1) for kind in ("bench", "ideal")]
+    for kind, n in tqdm(cases, desc="timing", unit="row", file=sys.stderr,
+                        disable=not progress, leave=False):
+        plant_cfg = dataclasses.replace(base.plant, substeps=n)
+        plant = (BenchPlant if kind == "bench" else IdealPlant)(plant_cfg, base.timing.Tu)
+        cost = [loop_cost(dataclasses.replace(base, plant=plant_cfg, controllers=(cfg,)), plant,
+                          ticks, repeat) for cfg in base.controllers]
+        rows.append((kind, n, *cost))
+    return rows
+
+
 LONG_RUN = {
     "name": "long_run", "seed": 1,
     "plant": {"kind": "bench", "coulomb": 0.005, "encoder": {"noise": 1e-5}},
@@ -296,6 +336,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="time the loop on SCENARIO's plant (e.g. scenarios/"
                              "paper_hardware.yaml: friction law, cogging and drives) instead "
                              "of the default bench")
+    parser.add_argument("--sil", type=Path, metavar="PROGRAM",
+                        help="instead: the in-process PID against PROGRAM, a marc-sil/1 PID "
+                             "(examples/sil/build/pid_ctrl: make -C examples/sil)")
     parser.add_argument("--long-child", type=float, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     progress = sys.stderr.isatty()
@@ -323,6 +366,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         for w, rate in rates.items():
             print(f"{args.throughput}: {w} worker(s): {rate:.2f} points/s")
         print(f"speed-up with 2 workers: {rates[2] / rates[1]:.2f}x (target >= 1.7x)")
+        return 0
+    if args.sil is not None:
+        print(f"cost per control tick, best of {args.repeat} runs of {args.ticks} ticks: PID "
+              f"in marc's process against {args.sil} through the pipes (marc-sil/1)")
+        print(f"{'plant':<6} {'substeps':>8} {'in-process':>11} {'external':>11} "
+              f"{'overhead':>11} {'target':>9}")
+        for kind, n, inside, outside in sil_overhead(args.sil, args.ticks, args.repeat,
+                                                     progress):
+            extra = (outside - inside) * 1e6
+            print(f"{kind:<6} {n:>8} {inside * 1e6:>8.2f} us {outside * 1e6:>8.2f} us "
+                  f"{extra:>8.2f} us {'<= 20 us' + (' MISSED' if extra > 20 else ''):>9}")
         return 0
     if args.view is not None:
         without, with_view, updates = view_overhead(args.view, args.repeat)

@@ -1,5 +1,5 @@
 """Child processes that never outlive marc: sweep workers, the meshcat server and
-external controllers.
+external controllers; and the CPU an external controller runs on.
 
 On Linux a child asks the kernel for SIGKILL when its parent dies (``PR_SET_PDEATHSIG``),
 and exits at once if the parent died before it asked. The signal is kept across ``exec``,
@@ -16,19 +16,37 @@ import signal
 import sys
 from typing import Callable
 
-__all__ = ["die_with_parent", "child_dies_with_parent", "PR_SET_PDEATHSIG"]
+__all__ = ["die_with_parent", "child_setup", "current_cpu", "PR_SET_PDEATHSIG"]
 
 PR_SET_PDEATHSIG = 1
 """The ``prctl`` option of ``<linux/prctl.h>``."""
 
 
 @functools.cache
-def _prctl() -> Callable[..., int] | None:
-    """libc's ``prctl``, loaded once in the parent (None off Linux)."""
+def _libc():
+    """libc, loaded once (None off Linux)."""
     if not sys.platform.startswith("linux"):
         return None
     import ctypes
-    return ctypes.CDLL(None, use_errno=True).prctl
+    return ctypes.CDLL(None, use_errno=True)
+
+
+def _prctl() -> Callable[..., int] | None:
+    """libc's ``prctl`` (None off Linux)."""
+    libc = _libc()
+    return libc.prctl if libc is not None else None
+
+
+def current_cpu() -> int | None:
+    """The CPU the calling thread runs on now (``sched_getcpu``; None off Linux).
+
+    Returns
+    -------
+    int or None
+    """
+    libc = _libc()
+    cpu = libc.sched_getcpu() if libc is not None else -1
+    return cpu if cpu >= 0 else None
 
 
 def die_with_parent(parent: int) -> bool:
@@ -60,19 +78,32 @@ def die_with_parent(parent: int) -> bool:
     return prctl is not None
 
 
-def child_dies_with_parent() -> Callable[[], None]:
-    """A ``preexec_fn`` for :class:`subprocess.Popen` that calls :func:`die_with_parent`.
+def child_setup(cpu: int | None = None) -> Callable[[], None]:
+    """A ``preexec_fn`` for :class:`subprocess.Popen`: :func:`die_with_parent`, and run on
+    ``cpu`` only.
 
     libc is loaded here, in the parent, so the child between fork and exec only makes the
-    system call.
+    system calls.
+
+    Parameters
+    ----------
+    cpu : int, optional
+        The one CPU the child may run on (its affinity; None: the parent's). A CPU that
+        cannot be set is left alone: the affinity only saves time.
 
     Returns
     -------
     callable
     """
-    _prctl()
+    _libc()
     parent = os.getpid()
+    pin = cpu is not None and hasattr(os, "sched_setaffinity")
 
     def preexec() -> None:
         die_with_parent(parent)
+        if pin:
+            try:
+                os.sched_setaffinity(0, {cpu})
+            except OSError:
+                pass
     return preexec

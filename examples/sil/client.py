@@ -1,7 +1,11 @@
 """A marc-sil/1 client in a few lines of Python (docs/sil.md): PD on the encoder plus the
 nominal unbalance torque fed forward, the sketch of README's "Your own controller" over
 the pipe. Only the standard library; run by marc as ["python3", "client.py"]."""
-import json, math, os, struct, sys
+import json
+import math
+import os
+import struct
+import sys
 
 hello = json.loads(sys.stdin.buffer.readline())          # marc's hello: one line of JSON
 n, w = hello["nominal"], 10 * math.pi

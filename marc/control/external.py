@@ -20,6 +20,12 @@ Linux, :mod:`marc.process`; elsewhere it reads end of file on stdin), runs in it
 process group (a terminal's Ctrl-C goes to marc, which ends it) and writes its stderr into
 a file: ``<run folder>/<controller>.stderr`` when the run has a folder, a temporary file
 otherwise.
+
+The program starts on the CPU marc's thread runs on, and only there (its affinity): in
+lockstep the two never compute at the same time, and waking a process that sleeps on
+another core costs about 35 us each way on a virtual machine (70 us of overhead per tick
+measured on this project's, 4 us on one core; docs/performance.md). A program that wants
+more cores sets its own affinity.
 """
 
 from __future__ import annotations
@@ -41,7 +47,7 @@ from pathlib import Path
 from typing import IO, Sequence
 
 from marc.control.interface import Context, Observation
-from marc.process import child_dies_with_parent
+from marc.process import child_setup, current_cpu
 
 __all__ = ["PROTOCOL", "MESSAGE", "ANSWER", "Program", "ProgramError", "resolve",
            "ExternalController"]
@@ -211,7 +217,7 @@ class ExternalController:
             self._proc = subprocess.Popen(
                 self.program.argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                 stderr=self._err, cwd=self.program.cwd, bufsize=0, close_fds=True,
-                process_group=0, preexec_fn=child_dies_with_parent())
+                process_group=0, preexec_fn=child_setup(current_cpu()))
         except (OSError, subprocess.SubprocessError) as exc:
             self._stop()
             raise self._error(0, f"cannot start {self.program.argv[0]} ({exc})") from None
