@@ -704,7 +704,7 @@ def schema_text(root: type) -> str:
         for f in _fields(cls).values():
             key = f"{prefix}{f.name}"
             tp = hints[f.name]
-            if typing.get_origin(tp) is tuple:
+            if typing.get_origin(tp) is tuple and _holds_records(tp):
                 rows.append(f"| `{key}` | list | [] | | {f.metadata['doc']} |")
                 if not f.metadata.get("caller"):
                     for tag, item_cls in _list_items(typing.get_args(tp)[0]):
@@ -713,10 +713,11 @@ def schema_text(root: type) -> str:
             if dataclasses.is_dataclass(tp):
                 walk(tp, key + ".")
                 continue
-            default = ("required" if f.default is dataclasses.MISSING
-                       and f.default_factory is dataclasses.MISSING
-                       else repr(f.default if f.default is not dataclasses.MISSING
-                                 else f.default_factory()))
+            value = (f.default if f.default is not dataclasses.MISSING
+                     else f.default_factory() if f.default_factory is not dataclasses.MISSING
+                     else dataclasses.MISSING)
+            default = ("required" if value is dataclasses.MISSING
+                       else repr(list(value) if isinstance(value, tuple) else value))
             doc = f.metadata.get("doc", "")
             if f.metadata.get("check") is not None:
                 doc += f" ({f.metadata['check'].name})"
@@ -730,6 +731,13 @@ def schema_text(root: type) -> str:
     return "\n".join(rows) + "\n"
 
 
+def _holds_records(tp: Any) -> bool:
+    """Whether a ``tuple[X, ...]`` field is a list of mappings (dataclasses, tagged
+    unions) rather than of plain values."""
+    item = typing.get_args(tp)[0]
+    return typing.get_origin(item) is Annotated or dataclasses.is_dataclass(item)
+
+
 def _list_items(item: Any) -> list[tuple[str, type]]:
     """(tag, dataclass) of a list's items: ``kind=tag`` per member of a tagged union."""
     if typing.get_origin(item) is Annotated:
@@ -740,6 +748,8 @@ def _list_items(item: Any) -> list[tuple[str, type]]:
 
 
 def _type_name(tp: Any) -> str:
+    if typing.get_origin(tp) is tuple:
+        return f"list of {_type_name(typing.get_args(tp)[0])}"
     if typing.get_origin(tp) is Literal:
         return " \\| ".join(map(str, typing.get_args(tp)))
     if typing.get_origin(tp) in (Union, types.UnionType):

@@ -59,7 +59,7 @@ def test_overrides_reach_nested_keys_and_list_items_by_name_or_index(tmp_path):
     ("duration=1e12", r"^duration: 1e\+12 s is 2\.5e\+15 ticks of Tu = 0\.0004 s; at most 1e\+09"),
     ("controllers=[]", r"^controllers: the list is empty"),
     ("controllers=[{name: A}, {name: A}]", r"^controllers\[1\]\.name: 'A' is used twice"),
-    ("controllers.0.kind=lqr", r"^controllers\[0\]\.kind: 'lqr' is not one of pid, marc, python$"),
+    ("controllers.0.kind=lqr", r"^controllers\[0\]\.kind: 'lqr' is not one of pid, marc, python, external$"),
     ("controllers.0.pole=0", r"^controllers\[0\]\.pole: 0\.0 rad/s must be positive$"),
     ("plant.motor1_share=1", r"^plant\.motor1_share: 1\.0 must be strictly between 0 and 1$"),
     ("plant.coupling.stiffness=1e9",
@@ -110,7 +110,8 @@ def test_schema_lists_every_key():
     text = schema_text()
     for key in ("timing.Tu", "plant.coupling.stiffness", "plant.encoder.counts_per_rev",
                 "nominal.U", "trajectory.amplitude_deg", "controllers[kind=pid].pole",
-                "controllers[kind=marc].estimator.kappa_min", "expect[].metric"):
+                "controllers[kind=marc].estimator.kappa_min", "controllers[kind=external].command",
+                "expect[].metric"):
         assert f"`{key}`" in text
 
 

@@ -410,3 +410,15 @@ def test_the_python_client_is_a_few_lines():
     assert len(code) <= 20
     assert "import marc" not in text and "from marc" not in text
     assert struct.calcsize("<Q5d") == 48
+
+
+def test_the_benchmark_times_the_round_trip(built, tmp_path):
+    r = subprocess.run([sys.executable, str(REPO / "benchmarks" / "loop.py"), "--sil",
+                        str(built / "build" / "pid_ctrl"), "--ticks", "20", "--repeat", "1"],
+                       capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[1].split() == ["plant", "substeps", "in-process", "external", "overhead",
+                                "target"]
+    assert [line.split()[:2] for line in lines[2:]] == [["bench", "4"], ["ideal", "4"],
+                                                        ["bench", "1"], ["ideal", "1"]]

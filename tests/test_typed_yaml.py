@@ -119,7 +119,7 @@ def test_schema_table_walks_lists_and_tagged_unions():
         "| `vehicles[kind=car].wheels[].spokes` | int | 32 |  | spokes (even) |",
         "| `vehicles[kind=boat].kind` | boat | 'boat' |  | vehicle kind |",
         "| `vehicles[kind=boat].sail` | bool | False |  | has a sail |",
-        "| `notes` | list | [] | | filled in by the caller |",
+        "| `notes` | list of str | [] |  | filled in by the caller |",
         "| `size` | int or null | None |  | how many (nonnegative) |",
     ]
 
