@@ -188,10 +188,14 @@ class ExternalController:
         self.name = ""
         self._proc: subprocess.Popen | None = None
         self._err: IO[bytes] | None = None
-        self._u = 0.0
-        self._k = 0
+        self._u = 0.0                                  # the torque held between samples
+        self._k = 0                                    # the tick of the last message
         self._Tu = 0.0
         self._stderr_tail = ""
+        self._w = self._r = -1                         # the pipes' file descriptors
+        self._readable = None                          # poll() of the program's stdout
+        self._ms = timeout * 1e3
+        self._pack, self._unpack = MESSAGE.pack, ANSWER.unpack
 
     # -- the run ---------------------------------------------------------------------
 
@@ -226,8 +230,6 @@ class ExternalController:
         os.set_blocking(self._w, False)               # a full pipe is a timeout, not a hang
         self._readable = select.poll()
         self._readable.register(self._r, select.POLLIN)
-        self._ms = self.timeout * 1e3
-        self._pack, self._unpack = MESSAGE.pack, ANSWER.unpack
         self._hello(context)
 
     def update(self, obs: Observation) -> float:
@@ -251,12 +253,11 @@ class ExternalController:
         """
         if obs.fresh:
             k = self._k = obs.k
+            message = self._pack(k, obs.t, obs.y, obs.theta_d, obs.omega_d, obs.alpha_d)
             try:
-                os.write(self._w, self._pack(k, obs.t, obs.y, obs.theta_d, obs.omega_d,
-                                             obs.alpha_d))
+                os.write(self._w, message)
             except BlockingIOError:
-                self._write_slow(k, self._pack(k, obs.t, obs.y, obs.theta_d, obs.omega_d,
-                                               obs.alpha_d))
+                self._write_slow(k, message)
             except BrokenPipeError:
                 raise self._died(k, "before reading its message") from None
             if not self._readable.poll(self._ms):

@@ -1,7 +1,8 @@
 """The public controller interface: what the scheduler gives a controller and asks of it.
 
 Every controller marc runs, the built-in ``kind: pid`` and ``kind: marc`` as well as a user's
-``kind: python``, is a class with this shape (a :class:`Controller`; no base class needed):
+``kind: python`` and the program of a ``kind: external`` (:mod:`marc.control.external`), is
+a class with this shape (a :class:`Controller`; no base class needed):
 
 .. code-block:: python
 
