@@ -1,50 +1,68 @@
 """MCAP run log: publish-only writer and a reader that survives a run cut short.
 
-One file per run. Per controller three channels, JSON messages with JSON Schemas whose
-descriptions carry the units, ``log_time`` = simulated time in ns (so Foxglove plots
-against simulated time):
+One file per run, written by the Foxglove SDK (``foxglove-sdk``). Per controller one message
+per tick on ``/<name>/tick``, stamped with ``log_time`` = simulated time in ns (so Foxglove
+plots against simulated time), and the estimator's calls on ``/<name>/estimator``. Messages
+are protobuf (proto3) whose schemas (FileDescriptorSets built with ``protobuf``) carry the
+units as field comments:
 
-========================  ====================================================
-topic                     fields
-========================  ====================================================
-``/<name>/reference``     theta_d [rad], omega_d [rad/s], alpha_d [rad/s^2]
-``/<name>/measurement``   y (encoder) [rad], theta1, theta2 (true) [rad],
-                          error = theta_d - theta1 [rad], twist = theta2 - theta1
-                          [rad], coupling_torque [N m] (older logs have the first
-                          four; the reader derives twist and gives NaN torque)
-``/<name>/command``       u (applied) [N m], u_ff [N m], u_fb [N m]
-``/<name>/estimates``     J [kg m^2], D [N m s/rad], U [N m] (adaptive only, every T_rls)
-``/<name>/pe``            kappa (eq. 8), gate (eq. 18, 0/1), updated (0/1) (adaptive only)
-``/<name>/substeps``      theta1 [rad] after each physics substep of the tick (array),
-                          when ``analysis.record_substeps`` is on
-``/<name>/signals``       the controller's own ``signals`` (a user controller's), every
-                          tick; its schema names them
-========================  ====================================================
+============================  ==================================================
+topic and message             fields
+============================  ==================================================
+``/<name>/tick``              theta_d [rad], omega_d [rad/s], alpha_d [rad/s^2];
+``marc.Tick``                 y (encoder) [rad], theta1, theta2 (true) [rad],
+                              error = theta_d - theta1 [rad], twist = theta2 - theta1
+                              [rad], coupling_torque [N m]; u (applied), u_ff, u_fb
+                              [N m] (NaN for a controller that does not report them);
+                              theta1_substeps [rad] after each physics substep of the
+                              tick, when ``analysis.record_substeps`` is on
+``/<name>/estimator``         J [kg m^2], D [N m s/rad], U [N m], Fc [N m] (with friction
+``marc.Estimator``            estimation only), kappa (eq. 8), gate (eq. 18), updated
+                              (adaptive only, every T_rls)
+``/<name>/signals``           the controller's own ``signals`` (a user controller's), every
+``marc.Signals``              tick; its schema names them
+============================  ==================================================
 
-``u_ff`` and ``u_fb`` are null for a controller that does not report them.
+Numbers are single precision (``float``, 7 significant digits: an angle of 1.6 rad to
+1.2e-7 rad, 400 times finer than a count of the 17-bit encoder), a controller's own signals
+double precision (marc does not know their scale); ``summary.json``'s metrics are computed
+in the loop from the double-precision signals, not from the log. Every message of a channel
+has the same fields in the same order (marc writes each field, zeros and NaN included), so
+the writer encodes a chunk of them with one NumPy record array and the reader decodes them
+the same way.
 
 Every chunk the scheduler hands over (0.1 s of simulated time) is closed as an MCAP chunk
 and flushed to the file, so a run that dies keeps everything up to its last chunk. The
 reader (:class:`LogReader`, :func:`read_log`) streams the file's records, decodes only the
 channels and fields asked for, reads a file cut short up to its last complete chunk, and
-refuses a corrupt one (chunk and summary CRCs, message counts against the summary).
+refuses a corrupt one (chunk and summary CRCs, message counts against the summary). It also
+reads the logs of marc 0.3 and earlier: JSON messages on the channels ``reference``
+(theta_d, omega_d, alpha_d), ``measurement`` (y, theta1, theta2, error, and from 0.2 on
+twist and coupling_torque), ``command`` (u, u_ff, u_fb), ``substeps`` (theta1),
+``estimates`` (J, D, U, Fc), ``pe`` (kappa, gate, updated) and ``signals``, in double
+precision.
 """
 
 from __future__ import annotations
 
+import errno
 import json
 import math
 import os
 import re
+import shutil
 import struct
 import zlib
+from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable, Collection, Iterator, Mapping
+from typing import TYPE_CHECKING, Callable, Collection, Iterator, Mapping, Sequence
 
+import foxglove
 import numpy as np
+from foxglove.mcap import MCAPCompression, MCAPWriteOptions
+from google.protobuf import descriptor_pb2
 from numpy.lib.stride_tricks import sliding_window_view
-from mcap.writer import CompressionType, Writer
 
 from marc.summary import RunSummary, StudySummary, from_json
 
@@ -64,20 +82,23 @@ _UNITS = {"theta_d": ("rad", "desired angle"), "omega_d": ("rad/s", "desired vel
                                      "k twist + c twist'"),
           "u": ("N m", "total torque command applied (after the limit and the computation delay)"),
           "u_ff": ("N m", "feedforward torque"), "u_fb": ("N m", "feedback torque"),
+          "theta1_substeps": ("rad", "true angle of motor 1 after each physics substep of the "
+                                     "tick"),
           "J": ("kg m^2", "RLS estimate of the inertia"),
           "D": ("N m s/rad", "RLS estimate of the damping"),
           "U": ("N m", "RLS estimate of the unbalance torque"),
           "Fc": ("N m", "RLS estimate of the Coulomb torque (friction: true only)"),
           "kappa": ("-", "smallest eigenvalue of the PE matrix (eq. 8)"),
-          "gate": ("-", "1 when the trajectory condition (18) holds"),
-          "updated": ("-", "1 when the RLS updated the estimate")}
+          "gate": ("-", "true when the trajectory condition (18) holds"),
+          "updated": ("-", "true when the RLS updated the estimate")}
 
 GROUPS: dict[str, tuple[str, ...]] = {
     "reference": ("theta_d", "omega_d", "alpha_d"),
     "measurement": ("y", "theta1", "theta2", "error", "twist", "coupling_torque"),
     "command": ("u", "u_ff", "u_fb"),
 }
-"""Channel group -> fields of the per-tick channels, in message order."""
+"""Group -> per-tick fields, in message order (the reader's groups; in marc 0.3 and earlier
+logs, one channel each)."""
 
 DIFFERENCE_FIELDS = ("theta1", "error", "u")
 """Fields of ``/<name>/bench_minus_ideal`` in the log ``marc compare`` writes."""
@@ -86,38 +107,109 @@ ESTIMATOR_GROUPS: dict[str, tuple[str, ...]] = {
     "estimates": ("J", "D", "U"),
     "pe": ("kappa", "gate", "updated"),
 }
-"""Channel group -> fields of the channels written at every estimator call (T_rls)."""
+"""Group -> fields written at every estimator call (T_rls), besides the optional Fc."""
+
+_T = descriptor_pb2.FieldDescriptorProto
+_WIRE = {_T.TYPE_FLOAT: (5, "<f4"), _T.TYPE_DOUBLE: (1, "<f8"), _T.TYPE_BOOL: (0, "u1")}
+"""Protobuf field type -> (wire type, NumPy type of its value)."""
+
+_MESSAGES: dict[str, tuple[str, tuple[tuple[str, int], ...]]] = {
+    "tick": ("Tick", tuple((f, _T.TYPE_FLOAT) for g in GROUPS.values() for f in g)
+             + (("theta1_substeps", -_T.TYPE_FLOAT),)),
+    "estimator": ("Estimator", tuple((f, _T.TYPE_FLOAT) for f in ("J", "D", "U", "Fc", "kappa"))
+                  + (("gate", _T.TYPE_BOOL), ("updated", _T.TYPE_BOOL))),
+    "bench_minus_ideal": ("Difference", tuple((f, _T.TYPE_FLOAT) for f in DIFFERENCE_FIELDS)),
+}
+"""Channel -> (message name, fields in number order from 1 as (name, type); a negative type
+is a packed repeated field)."""
+
+_PRESENCE = ("Fc",)
+"""Fields declared ``optional`` (explicit presence): absent, not 0, when not estimated."""
 
 
-_SUBSTEP_SCHEMA = json.dumps({
-    "title": "marc.substeps", "type": "object", "required": ["theta1"],
-    "properties": {"theta1": {"type": "array", "items": {"type": "number"},
-                              "description": "true angle of motor 1 after each physics "
-                                             "substep of this tick [rad]"}}}).encode()
+def _descriptor(name: str, fields: Sequence[tuple[str, int]], comments: Mapping[str, str]
+                ) -> bytes:
+    """The serialized FileDescriptorSet of the proto3 message ``marc.<name>``.
+
+    Parameters
+    ----------
+    name : str
+        Message name.
+    fields : sequence of (str, int)
+        Field names and types (negative: packed repeated), numbered from 1; those of
+        :data:`_PRESENCE` proto3 ``optional``.
+    comments : mapping of str to str
+        Field -> comment (its unit), in the descriptor's source info.
+    """
+    file = descriptor_pb2.FileDescriptorProto(name=f"marc/{name}.proto", package="marc",
+                                              syntax="proto3")
+    message = file.message_type.add(name=name)
+    for i, (field, kind) in enumerate(fields):
+        added = message.field.add(name=field, number=i + 1, type=abs(kind),
+                                  label=_T.LABEL_REPEATED if kind < 0 else _T.LABEL_OPTIONAL)
+        if field in _PRESENCE:             # proto3 optional: a synthetic oneof of its own
+            added.proto3_optional = True
+            added.oneof_index = len(message.oneof_decl)
+            message.oneof_decl.add(name=f"_{field}")
+        if field in comments:
+            # path: FileDescriptorProto.message_type (4) 0, DescriptorProto.field (2) i
+            file.source_code_info.location.add(path=[4, 0, 2, i], span=[0, 0, 0],
+                                               leading_comments=f" {comments[field]}\n")
+    return descriptor_pb2.FileDescriptorSet(file=[file]).SerializeToString()
 
 
-def _schema(group: str) -> bytes:
-    if group == "bench_minus_ideal":
-        props = {f: {"type": "number",
-                     "description": f"bench minus ideal: {_UNITS[f][1]} [{_UNITS[f][0]}]"}
-                 for f in DIFFERENCE_FIELDS}
-        return json.dumps({"title": "marc.bench_minus_ideal", "type": "object",
-                           "properties": props, "required": list(props)}).encode()
-    fields = GROUPS.get(group) or ESTIMATOR_GROUPS[group]
-    optional = ("Fc",) if group == "estimates" else ()
-    props = {f: {"type": "number", "description": f"{_UNITS[f][1]} [{_UNITS[f][0]}]"}
-             for f in (*fields, *optional)}
-    return json.dumps({"title": f"marc.{group}", "type": "object", "properties": props,
-                       "required": list(fields)}).encode()
+def _varint(value: int) -> bytes:
+    out = bytearray()
+    while True:
+        out.append(value & 0x7F | (0x80 if value > 0x7F else 0))
+        value >>= 7
+        if not value:
+            return bytes(out)
 
 
-def _rows(fields: tuple[str, ...], columns: list[np.ndarray]) -> list[bytes]:
-    """JSON objects of one row each; non-finite numbers become null (JSON has no NaN)."""
-    if all(np.isfinite(c).all() for c in columns):
-        template = "{" + ",".join(f'"{f}":%r' for f in fields) + "}"
-        return [(template % row).encode() for row in zip(*(c.tolist() for c in columns))]
-    return [json.dumps({f: (v if math.isfinite(v) else None) for f, v in zip(fields, row)}).encode()
-            for row in zip(*(c.tolist() for c in columns))]
+class _Encoder:
+    """Protobuf messages of one channel, a chunk at a time, as one NumPy record array: each
+    field its tag (and length) bytes and its value, at a fixed offset.
+
+    Parameters
+    ----------
+    fields : sequence of (str, int)
+        As :data:`_MESSAGES`: names and protobuf types, numbered from 1.
+    present : collection of str
+        The fields the messages carry (the others are left out, as proto3 allows).
+    repeat : int
+        Values of the packed repeated field per message.
+    """
+
+    def __init__(self, fields: Sequence[tuple[str, int]], present: Collection[str],
+                 repeat: int = 0) -> None:
+        parts, heads = [], {}
+        for number, (name, kind) in enumerate(fields, start=1):
+            if name not in present:
+                continue
+            wire, value = _WIRE[abs(kind)]
+            size = np.dtype(value).itemsize * repeat
+            head = (_varint(number << 3 | (2 if kind < 0 else wire))
+                    + (_varint(size) if kind < 0 else b""))
+            heads[f"{name}."] = np.frombuffer(head, dtype=np.uint8)
+            parts += [(f"{name}.", "u1", (len(head),)),
+                      (name, value, (repeat,)) if kind < 0 else (name, value)]
+        self.dtype = np.dtype(parts)
+        self._template = np.zeros(1, self.dtype)
+        for key, head in heads.items():
+            self._template[key] = head
+
+    def encode(self, columns: Mapping[str, np.ndarray], n: int) -> list[bytes]:
+        """One message per row: ``columns`` gives every present field, ``n`` rows."""
+        rows = np.repeat(self._template, n)
+        for name, values in columns.items():
+            rows[name] = values
+        data, size = rows.tobytes(), self.dtype.itemsize
+        return [data[i:i + size] for i in range(0, len(data), size)]
+
+
+_DRAIN = deque(maxlen=0).extend
+"""Consume an iterator at C speed (the log calls of a chunk)."""
 
 
 class McapLog:
@@ -137,78 +229,82 @@ class McapLog:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.Tu = Tu
-        self._file = open(self.path, "wb")
-        self._writer = Writer(self._file, compression=CompressionType.ZSTD)
-        self._writer.start(profile="", library="marc")
-        self._schemas = {g: self._writer.register_schema(f"marc.{g}", "jsonschema", _schema(g))
-                         for g in (*GROUPS, *ESTIMATOR_GROUPS, "bench_minus_ideal")}
-        self._schemas["substeps"] = self._writer.register_schema("marc.substeps", "jsonschema",
-                                                                 _SUBSTEP_SCHEMA)
-        self._channels: dict[tuple[str, str], int] = {}
-        if metadata:
-            self._writer.add_metadata("marc", metadata)
-        self._writer.flush()
+        # A context of its own: its channels log to this file only. One thread (no zstd
+        # workers): the log shares the core with the loop and the chunks are small.
+        self._context = foxglove.Context()
+        self._writer = foxglove.open_mcap(
+            self.path, allow_overwrite=True, context=self._context,
+            writer_options=MCAPWriteOptions(compression=MCAPCompression.Zstd,
+                                            compression_threads=0))
+        self._channels: dict[tuple[str, str], tuple[Callable, _Encoder]] = {}
+        self._failed = self._closed = False
+        try:
+            if metadata:
+                self._sdk(self._writer.write_metadata, "marc", metadata)
+            self._sdk(self._writer.flush)
+        except OSError:
+            self.close()
+            raise
 
-    def _channel(self, controller: str, group: str) -> int:
-        key = (controller, group)
+    def _channel(self, controller: str, kind: str, present: Collection[str], repeat: int = 0,
+                 fields: Sequence[tuple[str, int]] | None = None) -> tuple[Callable, _Encoder]:
+        """The log call and the encoder of ``/<controller>/<kind>``, made on first use."""
+        key = (controller, kind)
         if key not in self._channels:
-            self._channels[key] = self._writer.register_channel(
-                f"/{controller}/{group}", "json", self._schemas[group])
+            name, declared = ("Signals", fields) if fields is not None else _MESSAGES[kind]
+            units = {f: f"{_UNITS[f][1]} [{_UNITS[f][0]}]" for f, _ in declared if f in _UNITS}
+            if kind == "bench_minus_ideal":
+                units = {f: f"bench minus ideal: {u}" for f, u in units.items()}
+            schema = foxglove.Schema(name=f"marc.{name}", encoding="protobuf",
+                                     data=_descriptor(name, declared, units))
+            channel = foxglove.Channel(f"/{controller}/{kind}", schema=schema,
+                                       message_encoding="protobuf", context=self._context)
+            # The SDK's own call, without the wrapper's checks (a quarter of its cost).
+            self._channels[key] = (channel.base.log, _Encoder(declared, present, repeat))
         return self._channels[key]
 
-    def _signals_channel(self, controller: str, names: Collection[str]) -> int:
-        key = (controller, "signals")
-        if key not in self._channels:
-            props = {f: {"type": ["number", "null"],
-                         "description": f"{controller}'s own signal {f}"} for f in names}
-            schema = self._writer.register_schema(
-                f"marc.signals.{controller}", "jsonschema",
-                json.dumps({"title": f"marc.signals.{controller}", "type": "object",
-                            "properties": props, "required": list(props)}).encode())
-            self._channels[key] = self._writer.register_channel(f"/{controller}/signals",
-                                                                "json", schema)
-        return self._channels[key]
+    def _publish(self, channel: tuple[Callable, _Encoder], times: np.ndarray,
+                 columns: Mapping[str, np.ndarray]) -> None:
+        """One message per time ``times`` [s] from ``columns``."""
+        log, encoder = channel
+        stamps = np.round(times * 1e9).astype(np.int64).tolist()
+        _DRAIN(map(log, encoder.encode(columns, len(stamps)), stamps))
 
     def write(self, controller: str, chunk: Chunk) -> None:
-        """Write one chunk of ``controller``'s run and flush it to the file."""
-        k0 = chunk.k0
+        """Write one chunk of ``controller``'s run and flush it to the file.
+
+        Parameters
+        ----------
+        controller : str
+            Controller name (the topic's first part).
+        chunk : marc.scheduler.Chunk
+            Its next ticks.
+        """
         cols = {f: getattr(chunk, f) for f in ("theta_d", "omega_d", "alpha_d", "y", "theta1",
                                                 "theta2", "coupling_torque", "u", "u_ff", "u_fb")}
         cols["error"] = chunk.theta_d - chunk.theta1
         cols["twist"] = chunk.theta2 - chunk.theta1
-        stamps = [round(t * 1e9) for t in chunk.t.tolist()]
-        for group, fields in GROUPS.items():
-            self._publish(self._channel(controller, group), k0, stamps,
-                          _rows(fields, [cols[f] for f in fields]))
+        sub = chunk.theta1_substeps
+        if sub is not None:
+            cols["theta1_substeps"] = sub
+        self._publish(self._channel(controller, "tick", cols,
+                                    sub.shape[1] if sub is not None else 0), chunk.t, cols)
         if chunk.signals:
             names = tuple(chunk.signals)
-            self._publish(self._signals_channel(controller, names), k0, stamps,
-                          _rows(names, [chunk.signals[f] for f in names]))
-        if chunk.theta1_substeps is not None:
-            self._publish(self._channel(controller, "substeps"), k0, stamps,
-                          [json.dumps({"theta1": row}).encode()
-                           for row in chunk.theta1_substeps.tolist()])
+            self._publish(self._channel(controller, "signals", names,
+                                        fields=[(f, _T.TYPE_DOUBLE) for f in names]),
+                          chunk.t, chunk.signals)
         events = chunk.estimator
         if events:
-            friction = events[0].record.Fc is not None
-            est_fields = ("J", "D", "U", "Fc") if friction else ("J", "D", "U")
-            ks = [e.k for e in events]
-            stamps = [round(e.t * 1e9) for e in events]
             records = [e.record for e in events]
-            for group, fields in (("estimates", est_fields), ("pe", ESTIMATOR_GROUPS["pe"])):
-                columns = [np.array([math.nan if getattr(r, f) is None else float(getattr(r, f))
-                                     for r in records]) for f in fields]
-                channel = self._channel(controller, group)
-                for k, stamp, data in zip(ks, stamps, _rows(fields, columns)):
-                    self._writer.add_message(channel, log_time=stamp, data=data,
-                                             publish_time=stamp, sequence=k)
-        self._writer.flush()
-
-    def _publish(self, channel: int, k0: int, stamps: list[int], rows: list[bytes]) -> None:
-        """Add one message per tick from ``k0`` on (sequence = tick)."""
-        add = self._writer.add_message
-        for seq, (stamp, data) in enumerate(zip(stamps, rows), start=k0):
-            add(channel, log_time=stamp, data=data, publish_time=stamp, sequence=seq)
+            fields = ("J", "D", "U", "kappa", "gate", "updated")
+            if records[0].Fc is not None:
+                fields += ("Fc",)
+            columns = {f: np.array([getattr(r, f) for r in records], dtype=float)
+                       for f in fields}
+            self._publish(self._channel(controller, "estimator", fields),
+                          np.array([e.t for e in events]), columns)
+        self._sdk(self._writer.flush)
 
     def write_difference(self, controller: str, columns: dict[str, np.ndarray]) -> None:
         """Write a bench-minus-ideal trace (:data:`DIFFERENCE_FIELDS`) from tick 0.
@@ -220,19 +316,36 @@ class McapLog:
         columns : dict of str to ndarray
             Each of :data:`DIFFERENCE_FIELDS`, one value per tick.
         """
-        channel = self._channel(controller, "bench_minus_ideal")
-        cols = [columns[f] for f in DIFFERENCE_FIELDS]
-        for k, data in enumerate(_rows(DIFFERENCE_FIELDS, cols)):
-            stamp = round(k * self.Tu * 1e9)
-            self._writer.add_message(channel, log_time=stamp, data=data, publish_time=stamp,
-                                     sequence=k)
-        self._writer.flush()
+        n = len(columns[DIFFERENCE_FIELDS[0]])
+        self._publish(self._channel(controller, "bench_minus_ideal", DIFFERENCE_FIELDS),
+                      self.Tu * np.arange(n), columns)
+        self._sdk(self._writer.flush)
+
+    def _sdk(self, call: Callable, *args) -> None:
+        """``call(*args)`` of the SDK's writer; its error (a FoxgloveError, a RuntimeError) as
+        the OSError of a failed write, naming the file and the free space there (the SDK does
+        not pass the system's cause on)."""
+        try:
+            call(*args)
+        except RuntimeError as exc:
+            self._failed = True
+            free = shutil.disk_usage(self.path.parent).free
+            raise OSError(errno.EIO, f"the log cannot be written ({exc}; {free / 1e6:.0f} MB "
+                                     f"free on its file system)", str(self.path)) from None
 
     def close(self) -> None:
-        """Write the summary and footer and close the file."""
-        if not self._file.closed:
-            self._writer.finish()
-            self._file.close()
+        """Write the summary and footer and close the file (once; after a failed write,
+        without raising again)."""
+        if self._closed:
+            return
+        self._closed = True
+        if self._failed:
+            try:
+                self._writer.close()
+            except RuntimeError:                     # the same failure, raised already
+                pass
+        else:
+            self._sdk(self._writer.close)
 
     def __enter__(self) -> "McapLog":
         return self
@@ -246,14 +359,16 @@ class McapLog:
 # controllers is 30 million messages, which took minutes and gigabytes. This reader walks
 # the file's records itself (the MCAP spec, https://mcap.dev/spec): it finds the messages
 # of the channels it is asked for through the message index that follows each chunk (one
-# NumPy gather per chunk, checked against the records it points at) and decodes only those,
-# in one ``json.loads`` per channel and chunk. Corruption is detected, never read through:
-# each chunk's CRC, the summary's CRC, and the per-channel message counts of the summary's
-# statistics against the messages found.
+# NumPy gather per chunk, checked against the records it points at) and decodes only those:
+# marc's protobuf messages, all of one length per channel, as one NumPy record array per
+# channel and chunk (their layout taken from the first and checked on every one), the JSON
+# of older logs in one ``json.loads`` per channel and chunk. Corruption is detected, never
+# read through: each chunk's CRC, the summary's CRC, and the per-channel message counts of
+# the summary's statistics against the messages found.
 
 _MAGIC = b"\x89MCAP0\r\n"
-_FOOTER, _CHANNEL, _MESSAGE, _CHUNK, _MESSAGE_INDEX, _STATISTICS, _DATA_END = (
-    0x02, 0x04, 0x05, 0x06, 0x07, 0x0B, 0x0F)
+_FOOTER, _SCHEMA, _CHANNEL, _MESSAGE, _CHUNK, _MESSAGE_INDEX, _STATISTICS, _DATA_END = (
+    0x02, 0x03, 0x04, 0x05, 0x06, 0x07, 0x0B, 0x0F)
 _FOOTER_SIZE = 1 + 8 + 20                   # opcode, length, summary_start, offset, crc
 _MESSAGE_HEADER = 1 + 8 + 2 + 4 + 8 + 8     # opcode, length, channel, sequence, 2 times
 _MAX_CHUNK = 1 << 30                        # bound on a chunk's uncompressed size [bytes]
@@ -263,6 +378,15 @@ _FIELDS: dict[str, tuple[str, ...]] = {**GROUPS, **ESTIMATOR_GROUPS,
 _OPTIONAL = {"estimates": ("Fc",), "measurement": ("twist", "coupling_torque")}
 """Fields a message may lack: Fc without friction estimation, the coupling fields in logs
 written before they were added."""
+
+_SPLIT: dict[str, dict[str, dict[str, str]]] = {
+    "tick": {**{g: {f: f for f in fields} for g, fields in GROUPS.items()},
+             "substeps": {"theta1": "theta1_substeps"}},
+    "estimator": {"estimates": {f: f for f in ("J", "D", "U", "Fc")},
+                  "pe": {f: f for f in ESTIMATOR_GROUPS["pe"]}},
+}
+"""Protobuf channel -> the reader's groups it holds -> field -> message field (the groups
+of marc 0.3's channels); the other channels are one group each, of their own fields."""
 
 
 class RunFileError(Exception):
@@ -283,8 +407,9 @@ class Batch:
     controller : str
         Controller name (the topic's first part).
     group : str
-        Channel group: a key of :data:`GROUPS` or :data:`ESTIMATOR_GROUPS`, ``substeps``
-        or ``bench_minus_ideal``.
+        Group: a key of :data:`GROUPS` or :data:`ESTIMATOR_GROUPS`, ``substeps``,
+        ``signals`` or ``bench_minus_ideal`` (the channel of a marc 0.3 log; of a newer
+        one, a part of ``tick`` or ``estimator``).
     t : ndarray, shape (n,)
         Log times [s] (simulated time).
     values : dict of str to ndarray
@@ -349,6 +474,9 @@ class LogReader:
         self.size = 0
         self._topics: dict[int, tuple[str, str]] = {}
         self._counts: dict[int, int] = {}
+        self._schemas: dict[int, tuple[str, str, bytes]] = {}
+        self._protobuf: dict[int, int] = {}              # channel -> its schema, if protobuf
+        self._fields: dict[int, dict[int, tuple[str, int, bool]]] = {}
         self._zstd = None
 
     def _error(self, cause: str, offset: int | None = None) -> RunFileError:
@@ -462,6 +590,8 @@ class LogReader:
                     return
             elif op == _CHANNEL:
                 self._channel(body, 0, pos)
+            elif op == _SCHEMA:
+                self._schema(body, 0, pos)
             elif op == _MESSAGE:
                 raise self._error("a message outside a chunk: not a log written by marc", pos)
             pos += 9 + length
@@ -474,12 +604,43 @@ class LogReader:
 
     def _channel(self, buf: bytes, at: int, offset: int) -> None:
         try:
-            cid, _, n = struct.unpack_from("<HHI", buf, at)
-            topic = bytes(buf[at + 8:at + 8 + n]).decode("utf-8")
+            cid, sid = struct.unpack_from("<HH", buf, at)
+            topic, at = _string(buf, at + 4)
+            encoding, _ = _string(buf, at)
         except (struct.error, UnicodeDecodeError):
             raise self._error("a channel record is corrupt", offset) from None
         controller, _, group = topic[1:].rpartition("/")
         self._topics[cid] = (controller, group)
+        if encoding == "protobuf":
+            self._protobuf[cid] = sid
+
+    def _schema(self, buf: bytes, at: int, offset: int) -> None:
+        try:
+            (sid,) = struct.unpack_from("<H", buf, at)
+            name, at = _string(buf, at + 2)
+            encoding, at = _string(buf, at)
+            (n,) = struct.unpack_from("<I", buf, at)
+        except (struct.error, UnicodeDecodeError):
+            raise self._error("a schema record is corrupt", offset) from None
+        self._schemas[sid] = (name, encoding, bytes(buf[at + 4:at + 4 + n]))
+
+    def _message_fields(self, cid: int, offset: int) -> dict[int, tuple[str, int, bool]]:
+        """Field number -> (name, protobuf type, repeated) of a protobuf channel's message,
+        from its schema's FileDescriptorSet."""
+        sid = self._protobuf[cid]
+        if sid not in self._fields:
+            name, encoding, data = self._schemas.get(sid, ("", "", b""))
+            topic = "/".join(("",) + self._topics[cid])
+            try:
+                files = descriptor_pb2.FileDescriptorSet.FromString(data).file
+                message = next(m for f in files for m in f.message_type
+                               if f"{f.package}.{m.name}".lstrip(".") == name)
+            except Exception:      # protobuf's DecodeError, or no such message: not marc's
+                raise self._error(f"{topic}: its schema {name!r} is not a protobuf message "
+                                  f"marc wrote", offset) from None
+            self._fields[sid] = {f.number: (f.name, f.type, f.label == _T.LABEL_REPEATED)
+                                 for f in message.field}
+        return self._fields[sid]
 
     def _chunk(self, offset: int, body: bytes, indexes: dict[int, bytes], groups, pick
                ) -> Iterator[Batch]:
@@ -490,6 +651,10 @@ class LogReader:
         for cid, (times, starts, ends) in located.items():
             self._counts[cid] = self._counts.get(cid, 0) + len(times)
             controller, group = self._topics[cid]
+            if cid in self._protobuf:
+                yield from self._protobuf_batches(buf, cid, times, starts, ends, groups, pick,
+                                                  offset)
+                continue
             known = group in _FIELDS or group in ("substeps", "signals")
             if not known or (groups is not None and group not in groups):
                 continue
@@ -501,6 +666,65 @@ class LogReader:
                 fields = groups.get(group) if isinstance(groups, Mapping) else None
                 yield Batch(controller, group, t,
                             self._decode(buf, group, starts, ends, fields, offset))
+
+    def _protobuf_batches(self, buf: bytes, cid: int, times: np.ndarray, starts: np.ndarray,
+                          ends: np.ndarray, groups, pick, offset: int) -> Iterator[Batch]:
+        """The reader's groups in one protobuf channel's messages of a chunk."""
+        controller, channel = self._topics[cid]
+        if channel in _SPLIT:
+            parts = _SPLIT[channel]
+        elif channel in ("signals", "bench_minus_ideal"):
+            parts = {channel: None}                      # every field of the message
+        else:
+            return
+        wanted = [g for g in parts if groups is None or g in groups]
+        if not wanted or not len(times):
+            return
+        rows = self._records(buf, cid, starts, ends, offset)
+        names = [n for n in rows.dtype.names if not n.endswith(".")]
+        t = times * 1e-9
+        for group in wanted:
+            fields = parts[group] or {n: n for n in names}
+            if not any(m in names for m in fields.values()):
+                continue                                 # e.g. substeps, not recorded
+            asked = groups.get(group) if isinstance(groups, Mapping) else None
+            if asked is not None:
+                missing = [f for f in asked if fields.get(f) not in names
+                           and f not in _OPTIONAL.get(group, ())]
+                if missing:
+                    raise self._error(f"a {channel} message marc cannot decode (no field "
+                                      f"{missing[0]!r})", offset)
+                fields = {f: fields[f] for f in asked if fields.get(f) in names}
+            keep = (np.asarray(pick(controller, group, t), dtype=bool) if pick is not None
+                    else slice(None))
+            picked = rows[keep]
+            if len(picked):
+                yield Batch(controller, group, t[keep],
+                            {f: picked[m].astype(float) for f, m in fields.items()
+                             if m in names})
+
+    def _records(self, buf: bytes, cid: int, starts: np.ndarray, ends: np.ndarray,
+                 offset: int) -> np.ndarray:
+        """A channel's messages in a chunk as one record array of their fields (and the tag
+        bytes, named ``field.``), when they share the layout of the first; else
+        RunFileError."""
+        fields = self._message_fields(cid, offset)
+        dtype = _layout(bytes(buf[starts[0]:ends[0]]), fields)
+        size = dtype.itemsize if dtype is not None else -1
+        rows = None
+        if dtype is not None and ((ends - starts) == size).all():
+            data = np.frombuffer(buf, dtype=np.uint8)
+            rows = data[starts[:, None] + np.arange(size)].view(dtype)[:, 0]
+            heads = [n for n in dtype.names if n.endswith(".")]
+            bools = [n for n in dtype.names if not n.endswith(".") and dtype[n] == np.uint8]
+            if not (all((rows[n] == rows[n][0]).all() for n in heads)
+                    and all((rows[n] <= 1).all() for n in bools)):
+                rows = None
+        if rows is None:
+            topic = "/".join(("",) + self._topics[cid])
+            raise self._error(f"{topic}: messages marc cannot decode (not all in the layout "
+                              f"marc writes)", offset)
+        return rows
 
     def _decompress(self, offset: int, body: bytes) -> bytes:
         try:
@@ -586,6 +810,8 @@ class LogReader:
                     ends.append(pos + 9 + length)
                 elif op == _CHANNEL:
                     self._channel(buf, pos + 9, offset)
+                elif op == _SCHEMA:
+                    self._schema(buf, pos + 9, offset)
                 pos += 9 + length
         except struct.error:
             raise self._error("a record inside a chunk is cut: the file is corrupt", offset) \
@@ -620,6 +846,53 @@ class LogReader:
                 else f"no field {exc}"
             raise self._error(f"a {group} message marc cannot decode ({detail})",
                               offset) from None
+
+
+def _string(buf: bytes, at: int) -> tuple[str, int]:
+    """An MCAP string (uint32 length, UTF-8) at ``at``, and the offset after it."""
+    (n,) = struct.unpack_from("<I", buf, at)
+    text = bytes(buf[at + 4:at + 4 + n])
+    if len(text) != n:
+        raise struct.error("string past the end of the record")
+    return text.decode("utf-8"), at + 4 + n
+
+
+def _layout(message: bytes, fields: Mapping[int, tuple[str, int, bool]]) -> np.dtype | None:
+    """The record layout of a protobuf message as marc writes it: each field once, its tag
+    (and for a packed repeated field its length) then its value; None for any other."""
+    parts, pos = [], 0
+    try:
+        while pos < len(message):
+            tag, at = _read_varint(message, pos)
+            name, kind, repeated = fields[tag >> 3]
+            wire, value = _WIRE[kind]
+            if repeated:
+                size, at = _read_varint(message, at)
+                count, rest = divmod(size, np.dtype(value).itemsize)
+                if tag & 7 != 2 or rest:
+                    return None
+                parts += [(f"{name}.", "u1", (at - pos,)), (name, value, (count,))]
+                pos = at + size
+            else:
+                if tag & 7 != wire:
+                    return None
+                parts += [(f"{name}.", "u1", (at - pos,)), (name, value)]
+                pos = at + np.dtype(value).itemsize
+        return np.dtype(parts) if parts and pos == len(message) else None
+    except (KeyError, IndexError, ValueError):       # unknown field or type, cut, repeated
+        return None
+
+
+def _read_varint(data: bytes, pos: int) -> tuple[int, int]:
+    """A protobuf varint at ``pos`` and the offset after it (IndexError past the end)."""
+    value = shift = 0
+    while True:
+        byte = data[pos]
+        value |= (byte & 0x7F) << shift
+        pos += 1
+        if byte < 0x80:
+            return value, pos
+        shift += 7
 
 
 def read_log(path: str | Path, groups: Groups | None = None,

@@ -69,7 +69,8 @@ def test_bad_parameters():
 
 def test_the_figures_read_decimated_series_with_exact_extremes(tmp_path):
     """read_series (what plot_run draws) on a 2 s run with 25 buckets: at most 100 points a
-    series, and the largest |error| is the summary's max_abs_error, exactly."""
+    series, and the largest |error| is the summary's max_abs_error, exactly (as logged: in
+    single precision)."""
     from conftest import make_scenario
     from marc.plots import read_series
     from marc.runner import run
@@ -83,5 +84,5 @@ def test_the_figures_read_decimated_series_with_exact_extremes(tmp_path):
         for t, y in series[name].values():
             assert 2 <= len(t) <= 100
         t, e = series[name]["error"]
-        assert np.max(np.abs(e)) == summary.controllers[name].max_abs_error
+        assert np.max(np.abs(e)) == np.float32(summary.controllers[name].max_abs_error)
         assert t[0] == 0.0 and t[-1] == pytest.approx(2.0 - 4e-4, abs=1e-12)

@@ -1,9 +1,12 @@
-"""MCAP logs: channels and schemas, and readability after a crash or a truncation."""
+"""MCAP logs: channels and schemas, decoding as Foxglove decodes them, the logs of marc 0.3,
+and readability after a crash or a truncation."""
 
 from __future__ import annotations
 
 import json
+import math
 import os
+import shutil
 import signal
 import struct
 import subprocess
@@ -12,12 +15,22 @@ import time
 
 import numpy as np
 import pytest
+from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from mcap.exceptions import McapError
 from mcap.reader import NonSeekingReader, make_reader
+from mcap_protobuf.decoder import DecoderFactory
 
-from conftest import make_scenario
-from marc.log import GROUPS, read_log
+from conftest import REPO, make_scenario, simulate_scenario
+from marc.control import PidController
+from marc.log import GROUPS, McapLog, read_log
+from marc.plant import make_plant
 from marc.runner import run
+from marc.scheduler import simulate
+from marc.trajectory import SCurve
+
+OLD_RUN = REPO / "tests" / "data" / "run_v0.3.0"
+"""A run written by marc 0.3.0 (JSON messages, a channel per group): PID, adaptive
+Algorithm II with friction estimation and a user controller with two signals, 0.04 s."""
 
 
 @pytest.fixture(scope="module")
@@ -28,35 +41,43 @@ def logged_run(tmp_path_factory):
 
 
 def test_channels_schemas_and_time_stamps(logged_run):
+    """One protobuf channel per controller, a message per tick stamped with simulated time;
+    every schema field has its unit; message indexes (for Foxglove's indexed reader)."""
     out, summary = logged_run
     with open(out / "run.mcap", "rb") as f:
         reader = make_reader(f)
         s = reader.get_summary()
-        topics = sorted(c.topic for c in s.channels.values())
-        assert topics == sorted(f"/{n}/{g}" for n in ("A", "B") for g in (*GROUPS, "substeps"))
+        assert sorted(c.topic for c in s.channels.values()) == ["/A/tick", "/B/tick"]
         for ch in s.channels.values():
-            assert ch.message_encoding == "json"
+            assert ch.message_encoding == "protobuf"
             schema = s.schemas[ch.schema_id]
-            assert schema.encoding == "jsonschema"
-            props = json.loads(schema.data)["properties"]
-            assert all("[" in p["description"] for p in props.values())      # units
+            assert (schema.name, schema.encoding) == ("marc.Tick", "protobuf")
+            file, = descriptor_pb2.FileDescriptorSet.FromString(schema.data).file
+            fields = [f.name for f in file.message_type[0].field]
+            assert fields == [*(f for g in GROUPS.values() for f in g), "theta1_substeps"]
+            comments = [loc.leading_comments for loc in file.source_code_info.location]
+            assert len(comments) == len(fields) and all("[" in c for c in comments)   # units
         substeps = read_log(out / "run.mcap")["A"]["theta1_substeps"]
         assert substeps.shape == (1000, 4)
-        counts = s.statistics.channel_message_counts
-        assert set(counts.values()) == {summary["ticks"]} == {1000}
-        stamps = [m.log_time for _, ch, m in reader.iter_messages(topics=["/A/command"])]
+        assert set(s.statistics.channel_message_counts.values()) == {summary["ticks"]} == {1000}
+        assert all(c.message_index_offsets for c in s.chunk_indexes)
+        stamps = [m.log_time for _, ch, m in reader.iter_messages(topics=["/A/tick"])]
     assert stamps[:3] == [0, 400_000, 800_000]                # simulated time in ns
     assert stamps[-1] == 999 * 400_000
 
 
 def test_reader_returns_signals_that_reproduce_the_summary(logged_run):
+    """Single precision: the logged error gives the summary's RMSD and maximum to 1e-7, the
+    logged angles the error to their rounding (1.2e-7 rad)."""
     out, summary = logged_run
     log = read_log(out / "run.mcap")
     for name in ("A", "B"):
-        e = log[name]["theta_d"] - log[name]["theta1"]
-        assert np.array_equal(e, log[name]["error"])
+        e = log[name]["error"]
         assert np.sqrt(np.mean(e**2)) == pytest.approx(summary["controllers"][name]["rmsd"],
-                                                       rel=1e-12)
+                                                       rel=1e-7)
+        assert np.max(np.abs(e)) == pytest.approx(summary["controllers"][name]["max_abs_error"],
+                                                  rel=1e-7)
+        assert np.allclose(log[name]["theta_d"] - log[name]["theta1"], e, rtol=0, atol=2.4e-7)
 
 
 def test_truncated_file_reads_up_to_the_last_complete_chunk(logged_run, tmp_path):
@@ -90,7 +111,7 @@ def test_sigkilled_run_leaves_a_readable_log(tmp_path):
         return found[0] if found else None
 
     while time.monotonic() < deadline and (partial_log() is None
-                                           or partial_log().stat().st_size < 300_000):
+                                           or partial_log().stat().st_size < 100_000):
         time.sleep(0.05)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait(timeout=30)
@@ -108,33 +129,88 @@ def test_sigkilled_run_leaves_a_readable_log(tmp_path):
                 count += 1
         except Exception:                       # the cut-off record at the end
             pass
-    assert count >= 3 * n
+    assert count >= n
 
 
-def _mcap_arrays(path) -> dict:
-    """Every message through mcap's own reader (an independent decoder): topic -> (times
-    [ns], list of dicts)."""
+def _decoded(path) -> dict:
+    """Every message decoded from its channel's schema alone, as Foxglove does (protobuf
+    message classes built from the FileDescriptorSet; JSON parsed): topic -> (log times [ns],
+    messages as dicts of field -> value)."""
     out: dict = {}
+    factory = DecoderFactory()
     with open(path, "rb") as f:
-        for _, channel, message in make_reader(f).iter_messages(log_time_order=False):
+        for schema, channel, message in make_reader(f).iter_messages(log_time_order=False):
+            if channel.message_encoding == "json":
+                row = json.loads(message.data)
+            else:                       # every field, defaults too; an optional one if set
+                decoded = factory.decoder_for(channel.message_encoding, schema)(message.data)
+                row = {f.name: list(getattr(decoded, f.name)) if f.is_repeated
+                       else getattr(decoded, f.name) for f in decoded.DESCRIPTOR.fields
+                       if not f.has_presence or f.is_repeated or decoded.HasField(f.name)}
             times, rows = out.setdefault(channel.topic, ([], []))
             times.append(message.log_time)
-            rows.append(json.loads(message.data))
+            rows.append(row)
     return out
 
 
-def test_reader_agrees_with_mcaps_reader(logged_run):
-    """Every field of every channel read_log returns equals what mcap's reader decodes."""
-    out, _ = logged_run
-    log, ref = read_log(out / "run.mcap"), _mcap_arrays(out / "run.mcap")
-    for name in ("A", "B"):
-        for group, fields in GROUPS.items():
-            times, rows = ref[f"/{name}/{group}"]
-            assert np.array_equal(log[name]["t"], np.array(times) * 1e-9)
-            for f in fields:
-                assert np.array_equal(log[name][f], [r[f] for r in rows]), (name, f)
-        assert np.array_equal(log[name]["theta1_substeps"],
-                              [r["theta1"] for r in ref[f"/{name}/substeps"][1]])
+class _Logged(PidController):
+    """PID with two signals of its own (one an integer count), for the signals channel."""
+
+    signals = ("last_error", "calls")
+
+    def reset(self, context):
+        super().reset(context)
+        self.last_error, self.calls = 0.0, 0
+
+    def update(self, obs):
+        self.last_error, self.calls = obs.theta_d - obs.y, self.calls + 1
+        return super().update(obs)
+
+
+@pytest.fixture(scope="module")
+def every_channel(tmp_path_factory):
+    """A log with every channel kind: ticks with substeps, an adaptive controller's
+    estimator with friction estimation, a controller's own signals; and read_log of it."""
+    path = tmp_path_factory.mktemp("every") / "run.mcap"
+    sc = make_scenario(duration=0.3, plant={"coulomb": 0.006},
+                       controllers=[{"name": "IIa", "kind": "marc", "algorithm": 2,
+                                     "adaptive": True, "friction": True}])
+    plant = make_plant(sc.plant, sc.timing.Tu, sc.seed)
+    with McapLog(path, sc.timing.Tu) as log:
+        simulate_scenario(sc, plant, sinks=(log,), record_substeps=True)
+        simulate(plant, _Logged(), SCurve.from_config(sc.trajectory), sc.timing, sc.n_ticks,
+                 (log,), name="Mine", record_substeps=True)
+    return path, read_log(path)
+
+
+def test_the_schemas_describe_the_messages_as_foxglove_decodes_them(every_channel):
+    """Decoded from nothing but each channel's schema (protobuf's own parser, as Foxglove
+    builds message types from the FileDescriptorSet), every message of every channel has
+    every field marc writes, and the values read_log returns; log times are the ticks'."""
+    path, log = every_channel
+    ref = _decoded(path)
+    assert sorted(ref) == ["/IIa/estimator", "/IIa/tick", "/Mine/signals", "/Mine/tick"]
+    tick_fields = [*(f for g in GROUPS.values() for f in g), "theta1_substeps"]
+    for name in ("IIa", "Mine"):
+        times, rows = ref[f"/{name}/tick"]
+        assert np.array_equal(log[name]["t"], np.array(times) * 1e-9)
+        assert times == [round(k * 4e-4 * 1e9) for k in range(750)]
+        for f in tick_fields:
+            assert all(f in r for r in rows), f          # zeros and NaN written, not left out
+            key = "theta1_substeps" if f == "theta1_substeps" else f
+            assert np.array_equal(log[name][key], [r[f] for r in rows], equal_nan=True), f
+    assert (log["Mine"]["u_ff"] == 0).all() and np.isfinite(log["IIa"]["u_ff"]).all()
+    times, rows = ref["/IIa/estimator"]
+    assert np.array_equal(log["IIa"]["t_estimator"], np.array(times) * 1e-9)
+    for f in ("J", "D", "U", "Fc", "kappa", "gate", "updated"):
+        assert np.array_equal(log["IIa"][f], [float(r[f]) for r in rows]), f
+    assert {r["gate"] for r in rows} <= {True, False} and len(rows) == 75
+    times, rows = ref["/Mine/signals"]
+    for f in ("last_error", "calls"):                    # double precision: exact
+        assert np.array_equal(log["Mine"][f"signals.{f}"], [r[f] for r in rows]), f
+    assert np.array_equal(log["Mine"]["signals.calls"], np.arange(1, 751))
+    assert np.allclose(log["Mine"]["signals.last_error"],
+                       log["Mine"]["theta_d"] - log["Mine"]["y"], rtol=0, atol=2.4e-7)
 
 
 def test_reader_reads_only_the_fields_and_ticks_asked_for(logged_run):
@@ -247,3 +323,101 @@ def test_a_log_written_before_the_coupling_fields_reads(tmp_path):
     assert len(log["t"]) == 300
     assert np.allclose(log["twist"], 1e-6, atol=1e-12)
     assert "coupling_torque" not in log or np.isnan(log["coupling_torque"]).all()
+
+
+def test_a_log_of_marc_0_3_reads_as_before():
+    """A run logged by marc 0.3.0 (JSON, a channel per group): read_log returns exactly what
+    mcap's reader decodes, every field of every channel, and checks it against the summary."""
+    from marc.log import ESTIMATOR_GROUPS, LogReader
+    path = OLD_RUN / "run.mcap"
+    log, ref = read_log(path), _decoded(path)
+    assert sorted(log) == ["IIa", "Mine", "PID"]
+    for name in log:
+        for group, fields in GROUPS.items():
+            times, rows = ref[f"/{name}/{group}"]
+            assert np.array_equal(log[name]["t"], np.array(times) * 1e-9)
+            for f in fields:
+                assert np.array_equal(log[name][f], [math.nan if r[f] is None else r[f]
+                                                     for r in rows], equal_nan=True), (name, f)
+        assert np.array_equal(log[name]["theta1_substeps"],
+                              [r["theta1"] for r in ref[f"/{name}/substeps"][1]])
+    for group, fields in ESTIMATOR_GROUPS.items():
+        times, rows = ref[f"/IIa/{group}"]
+        assert np.array_equal(log["IIa"]["t_estimator"], np.array(times) * 1e-9)
+        for f in fields + (("Fc",) if group == "estimates" else ()):
+            assert np.array_equal(log["IIa"][f], [r[f] for r in rows]), f
+    for f in ("e", "de"):
+        assert np.array_equal(log["Mine"][f"signals.{f}"],
+                              [r[f] for r in ref["/Mine/signals"][1]])
+    reader = LogReader(path)
+    assert sum(1 for _ in reader.batches()) > 0 and reader.complete
+
+
+def test_plot_and_view_read_a_run_of_marc_0_3(tmp_path):
+    """`marc plot` and `marc view --html` on the run folder of marc 0.3.0."""
+    folder = tmp_path / "old"
+    shutil.copytree(OLD_RUN, folder)
+    marc = [sys.executable, "-m", "marc"]
+    r = subprocess.run([*marc, "plot", str(folder)], capture_output=True, text=True, cwd=REPO,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert {"errors.png", "estimates.png", "pe.png"} <= {p.name for p in folder.iterdir()}
+    r = subprocess.run([*marc, "view", str(folder), "--html", str(tmp_path / "old.html")],
+                       capture_output=True, text=True, cwd=REPO, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "old.html").stat().st_size > 10_000
+
+
+def test_a_protobuf_log_in_another_layout_is_refused(tmp_path):
+    """Messages of marc's schema encoded by protobuf itself, which leaves zeros out, are not
+    in the one layout marc writes and reads: the reader says so, naming the channel."""
+    from mcap.writer import Writer
+    from marc.log import RunFileError, _MESSAGES, _descriptor
+    data = _descriptor("Tick", _MESSAGES["tick"][1], {})
+    file, = descriptor_pb2.FileDescriptorSet.FromString(data).file
+    pool = descriptor_pool.DescriptorPool()
+    pool.Add(file)
+    Tick = message_factory.GetMessageClass(pool.FindMessageTypeByName("marc.Tick"))
+    path = tmp_path / "other.mcap"
+    with open(path, "wb") as f:
+        w = Writer(f)
+        w.start(profile="", library="other")
+        channel = w.register_channel("/PID/tick", "protobuf",
+                                     w.register_schema("marc.Tick", "protobuf", data))
+        for k in range(10):
+            msg = Tick(theta_d=0.1 * k, theta1=0.1 * k, u=1.0).SerializeToString()
+            w.add_message(channel, log_time=k * 400_000, publish_time=k * 400_000, data=msg)
+        w.finish()
+    with pytest.raises(RunFileError, match="/PID/tick: messages marc cannot decode"):
+        read_log(path)
+
+
+def test_a_failed_write_is_one_os_error(tmp_path):
+    """The file stops taking data, at the start (a full device, /dev/full) or after 20 kB (a
+    file size limit): one OSError naming the file (EIO: the SDK does not pass the system's
+    cause on), nothing else printed, and closing does not raise again."""
+    script = f"""
+import errno, resource, signal, sys
+sys.path.insert(0, {str(REPO / "tests")!r})
+from conftest import make_scenario, simulate_scenario
+from marc.log import McapLog
+from marc.plant import make_plant
+sc = make_scenario(duration=0.4)
+plant = make_plant(sc.plant, sc.timing.Tu, sc.seed)
+try:
+    McapLog("/dev/full", sc.timing.Tu, metadata={{"scenario": "full"}})
+except OSError as exc:
+    print(exc.errno == errno.EIO, exc.filename, "cannot be written" in exc.strerror)
+signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+resource.setrlimit(resource.RLIMIT_FSIZE, (20_000, 20_000))
+try:
+    with McapLog({str(tmp_path / "big.mcap")!r}, sc.timing.Tu) as log:
+        simulate_scenario(sc, plant, sinks=(log,))
+except OSError as exc:
+    print(exc.errno == errno.EIO, exc.filename, "MB free on its file system" in exc.strerror)
+"""
+    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                       cwd=REPO, timeout=300)
+    assert r.returncode == 0 and r.stderr == "", r.stderr[-2000:]
+    assert r.stdout.splitlines() == ["True /dev/full True",
+                                     f"True {tmp_path / 'big.mcap'} True"]

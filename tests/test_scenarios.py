@@ -8,9 +8,10 @@ import subprocess
 import sys
 
 import pytest
+from mcap.reader import make_reader
 
 from conftest import REPO, SCENARIOS
-from marc.log import ESTIMATOR_GROUPS, GROUPS, read_log
+from marc.log import read_log
 from marc.scenario import load
 
 # Every scenario's summary as v0.2.0 (commit 6a1d1a5) wrote it, before issue 12's refactor:
@@ -54,7 +55,7 @@ def test_scenario_passes_marc_check_and_logs_the_stated_shape(path, tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     assert "MISS" not in r.stdout and "ok  " in r.stdout
     scenario = load(path)
-    stated = re.search(r"# MCAP[^:]*: (\d+) channels .* x (\d+) messages", path.read_text())
+    stated = re.search(r"# MCAP[^:]*: (\d+) channels? .* x (\d+) messages", path.read_text())
     assert stated, "the scenario's header comment states the MCAP shape"
     n_channels, n_messages = int(stated.group(1)), int(stated.group(2))
     runs = ([(v.scenario, tmp_path / scenario.name / v.name) for v in scenario.variants]
@@ -65,9 +66,14 @@ def test_scenario_passes_marc_check_and_logs_the_stated_shape(path, tmp_path):
         assert_same_numbers(BEFORE[key], summary, key)
         log = read_log(folder / "run.mcap")
         adaptive = [c for c in sc.controllers if getattr(c, "adaptive", False)]
-        per_controller = len(GROUPS) + (1 if sc.analysis.record_substeps else 0)
-        assert n_channels == (per_controller * len(sc.controllers)
-                              + len(ESTIMATOR_GROUPS) * len(adaptive))
+        with open(folder / "run.mcap", "rb") as f:
+            channels = make_reader(f).get_summary().channels.values()
+        assert sorted(c.topic for c in channels) == sorted(
+            [f"/{c.name}/tick" for c in sc.controllers]
+            + [f"/{c.name}/estimator" for c in adaptive])
+        assert n_channels == len(sc.controllers) + len(adaptive)
+        assert all(len(log[c.name]["theta1_substeps"]) == sc.n_ticks for c in sc.controllers
+                   if sc.analysis.record_substeps)
         for c in sc.controllers:
             assert len(log[c.name]["t"]) == n_messages == summary["ticks"] == sc.n_ticks
         for c in adaptive:                              # estimator channels at every T_rls

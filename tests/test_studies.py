@@ -41,8 +41,8 @@ def test_reversal_windows_on_a_known_error():
 
 
 def test_intersample_error_covers_every_substep(tmp_path):
-    """The inter-sample maximum equals the maximum over the logged substeps and is at least
-    the at-sample maximum."""
+    """The inter-sample maximum equals the maximum over the logged substeps (to their single
+    precision) and is at least the at-sample maximum."""
     sc = make_scenario(duration=1.0, controllers=[{"name": "PID"}])
     summary = run(sc, tmp_path)
     r = summary.controllers["PID"]
@@ -51,7 +51,7 @@ def test_intersample_error_covers_every_substep(tmp_path):
     sub = log["theta1_substeps"]
     t_sub = 4e-4 * (np.arange(sub.size) + 1.0) / sub.shape[1]
     e = SCurve.from_config(sc.trajectory).sample(t_sub)[0] - sub.ravel()
-    assert r.intersample_max_abs_error == pytest.approx(np.max(np.abs(e)), rel=1e-12)
+    assert r.intersample_max_abs_error == pytest.approx(np.max(np.abs(e)), abs=1.2e-7)
     assert r.intersample_max_abs_error >= r.max_abs_error * (1 - 1e-12)
     assert sub.shape == (2500, 4)
 
@@ -91,12 +91,13 @@ def test_compare_writes_bench_minus_ideal(tmp_path):
     bench = read_log(tmp_path / "bench" / "run.mcap")
     ideal = read_log(tmp_path / "ideal" / "run.mcap")
     import mcap.reader
+    from mcap_protobuf.decoder import DecoderFactory
     with open(tmp_path / "compare.mcap", "rb") as f:
-        msgs = [(ch.topic, json.loads(m.data)) for _, ch, m in
-                mcap.reader.make_reader(f).iter_messages(topics=["/PID/bench_minus_ideal"])]
+        reader = mcap.reader.make_reader(f, decoder_factories=[DecoderFactory()])
+        msgs = [m for _, _, _, m in reader.iter_decoded_messages(topics=["/PID/bench_minus_ideal"])]
     assert len(msgs) == 1000
     k = 700
-    assert msgs[k][1]["error"] == pytest.approx(bench["PID"]["error"][k] - ideal["PID"]["error"][k])
+    assert msgs[k].error == pytest.approx(bench["PID"]["error"][k] - ideal["PID"]["error"][k])
     pid = summary.controllers["PID"]
     assert pid.rmsd_difference == pytest.approx(pid.bench.rmsd - pid.ideal.rmsd)
     # the ideal plant keeps the friction; the frictionless ideal run separates it

@@ -92,8 +92,8 @@ def test_run_writes_summary_log_and_plots(outside, tmp_path):
     assert 0 < mine["rmsd"] < 0.1 and mine["ticks"] == 2500
     log = read_log(out / "run.mcap")
     assert len(log["Mine"]["t"]) == 2500
-    e = log["Mine"]["theta_d"] - log["Mine"]["y"]
-    assert np.array_equal(log["Mine"]["signals.e"], e)            # its own signal, logged
+    e = log["Mine"]["theta_d"] - log["Mine"]["y"]                 # single precision
+    assert np.allclose(log["Mine"]["signals.e"], e, rtol=0, atol=2.4e-7)   # its own, logged
     assert np.all(np.isnan(log["Mine"]["u_ff"]))                   # it reports no split
     assert (out / "errors.png").stat().st_size > 10_000
 
