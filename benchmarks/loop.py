@@ -7,13 +7,20 @@ with the same substeps:
 * **bare**: ``mujoco.mj_step(model, data, substeps)`` in a Python loop, constant control;
 * **loop**: :func:`marc.scheduler.simulate` with the controller against the bench, without
   sinks (sample, PID, hold, step and chunk recording included);
-* **loop + log**: the same with the MCAP log as sink, for information;
 
 for PID and every MARC variant, at the scenario default substeps and at 1 substep, and the
-same loop on the ideal plant. Each timing is the best of ``--repeat`` runs (the least
-disturbed by the rest of the machine); ratios compare the same model and substeps.
-Targets: PID loop <= 1.5x bare at the default substeps and <= 2.0x at 1 substep (issue 2);
-adaptive Algorithm II <= 2.0x at the default substeps and <= 3.0x at 1 (issue 6).
+same loop on the ideal plant. Targets: PID loop <= 1.5x bare at the default substeps and
+<= 2.0x at 1 substep (issue 2); adaptive Algorithm II <= 2.0x at the default substeps and
+<= 3.0x at 1 (issue 6). Then, end to end, what ``marc run`` costs:
+
+* **marc run**: :func:`marc.runner.run` into a run folder, the loop with the metrics and the
+  MCAP log as sinks (``wall_s`` of its summary), against the same loop without sinks,
+  recording the substeps as ``marc run`` does, and the log's size per simulated second.
+  Targets (issue 14): <= 1.3x at the default substeps, <= 1.5x at 1 substep; <= 100 kB
+  per simulated second.
+
+Each timing is the best of ``--repeat`` runs (the least disturbed by the rest of the
+machine), the two of a ratio taken in turns; ratios compare the same model and substeps.
 """
 
 from __future__ import annotations
@@ -38,8 +45,8 @@ from marc.scenario import Scenario, from_dict
 from marc.scheduler import Divergence, simulate
 from marc.trajectory import SCurve
 
-__all__ = ["bare_step_cost", "loop_cost", "view_overhead", "sweep_throughput", "long_run",
-           "main"]
+__all__ = ["bare_step_cost", "loop_cost", "run_cost", "view_overhead", "sweep_throughput",
+           "long_run", "main"]
 
 
 def bare_step_cost(plant: BenchPlant, ticks: int, repeat: int) -> float:
@@ -73,8 +80,9 @@ def bare_step_cost(plant: BenchPlant, ticks: int, repeat: int) -> float:
 
 
 def loop_cost(scenario: Scenario, plant, ticks: int, repeat: int,
-              log_dir: Path | None = None) -> float:
-    """Seconds per tick of the closed loop of the scenario's first controller (best of repeats).
+              record_substeps: bool = False) -> float:
+    """Seconds per tick of the closed loop of the scenario's first controller, without sinks
+    (best of repeats).
 
     Parameters
     ----------
@@ -86,8 +94,8 @@ def loop_cost(scenario: Scenario, plant, ticks: int, repeat: int,
         Ticks per run.
     repeat : int
         Runs; the fastest counts.
-    log_dir : Path, optional
-        If given, every run also writes an MCAP log there.
+    record_substeps : bool
+        Record the angle after every physics substep (as ``marc run`` does by default).
 
     Returns
     -------
@@ -96,18 +104,50 @@ def loop_cost(scenario: Scenario, plant, ticks: int, repeat: int,
     """
     trajectory = SCurve.from_config(scenario.trajectory)
     best = float("inf")
-    for i in range(repeat):
-        controller = build_controller(scenario.controllers[0])
-        log = McapLog(log_dir / f"bench{i}.mcap", scenario.timing.Tu) if log_dir else None
-        try:
-            stats = simulate(plant, controller, trajectory, scenario.timing, ticks,
-                             sinks=(log,) if log else (),
-                             context=context_for(scenario, plant.u_max))
-        finally:
-            if log:
-                log.close()
+    for _ in range(repeat):
+        stats = simulate(plant, build_controller(scenario.controllers[0]), trajectory,
+                         scenario.timing, ticks, context=context_for(scenario, plant.u_max),
+                         record_substeps=record_substeps)
         best = min(best, stats.wall_s / ticks)
     return best
+
+
+def run_cost(scenario: Scenario, plant, ticks: int, repeat: int, out: Path
+             ) -> tuple[float, float, float]:
+    """End to end: ``marc run`` of the scenario's first controller against the same loop
+    without sinks, taken in turns (best of repeats each).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario (its first controller and ``analysis``; run for ``ticks``).
+    plant : BenchPlant or IdealPlant
+        The plant to run against (built for the scenario's plant section).
+    ticks : int
+        Ticks per run.
+    repeat : int
+        Runs of each; the fastest counts.
+    out : Path
+        Folder for the run folders.
+
+    Returns
+    -------
+    loop, logged : float
+        Wall seconds per tick of the loop without sinks (recording the substeps when the
+        scenario does) and of :func:`marc.runner.run` with its metrics and MCAP log (the
+        summary's ``wall_s``).
+    log_bytes : float
+        Size of the MCAP log per simulated second [bytes/s].
+    """
+    from marc.runner import run
+    scenario = dataclasses.replace(scenario, controllers=scenario.controllers[:1],
+                                   duration=ticks * scenario.timing.Tu)
+    record = scenario.analysis.record_substeps
+    loop = logged = float("inf")
+    for i in range(repeat):
+        loop = min(loop, loop_cost(scenario, plant, ticks, 1, record_substeps=record))
+        logged = min(logged, run(scenario, out / f"run{i}", plant=plant).wall_s / ticks)
+    return loop, logged, (out / "run0" / "run.mcap").stat().st_size / scenario.duration
 
 
 CONTROLLERS = (
@@ -326,41 +366,80 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"(Tu = {base.timing.Tu * 1e3:g} ms, {what}; "
           f"ratio = loop / bare mj_step loop of the same model and substeps)")
     print(f"{'controller':<12} {'substeps':>8} {'bare':>9} {'loop':>9} {'ratio':>6} "
-          f"{'target':>13} {'+MCAP':>9} {'ratio':>6} {'ideal':>9}")
+          f"{'target':>13} {'ideal':>9}")
     try:
         _timing_rows(base, args, targets_apply=args.plant is None)
+        print(f"\nend to end: marc run (loop, metrics and MCAP log: the summary's wall_s) "
+              f"against the same loop without sinks, recording the substeps; best of "
+              f"{args.repeat} runs each, in turns")
+        print(f"{'controller':<12} {'substeps':>8} {'loop':>9} {'marc run':>9} {'ratio':>6} "
+              f"{'target':>13} {'log kB/s':>9} {'target':>13}")
+        _run_rows(base, args, targets_apply=args.plant is None)
     except (PlantError, Divergence) as exc:
         print(f"marc: error: {exc}", file=sys.stderr)
         return 1
     return 0
 
 
-def _timing_rows(base: Scenario, args: argparse.Namespace, targets_apply: bool) -> None:
-    """Print the cost rows at the scenario's substeps and at 1 (when that is valid)."""
+def _substeps(base: Scenario):
+    """(substeps, column of the targets, plant section) at the scenario's substeps and at 1,
+    when valid; a note for the others."""
     from marc.scenario import ScenarioError, validate
+    for substeps, column in ((base.plant.substeps, 0), (1, 1)):
+        plant_cfg = dataclasses.replace(base.plant, substeps=substeps)
+        try:
+            validate(dataclasses.replace(base, plant=plant_cfg))
+        except ScenarioError as exc:
+            print(f"(no rows at {substeps} substep(s): {exc})")
+            continue
+        yield substeps, column, plant_cfg
+
+
+def _target(value: float, target: float | None, unit: str = "x") -> str:
+    """The target as shown, MISSED when ``value`` is above it."""
+    if not target:
+        return "-"
+    return f"{target:.1f}{unit}" + (" MISSED" if value > target else "")
+
+
+def _timing_rows(base: Scenario, args: argparse.Namespace, targets_apply: bool) -> None:
+    """Print the loop's cost rows at the scenario's substeps and at 1 (when that is valid)."""
+    for substeps, column, plant_cfg in _substeps(base):
+        bench = BenchPlant(plant_cfg, base.timing.Tu)
+        ideal = IdealPlant(plant_cfg, base.timing.Tu)
+        bare = bare_step_cost(bench, args.ticks, args.repeat)
+        for cfg, (_, *targets) in zip(base.controllers, CONTROLLERS):
+            scenario = dataclasses.replace(base, plant=plant_cfg, controllers=(cfg,))
+            loop = loop_cost(scenario, bench, args.ticks, args.repeat)
+            on_ideal = loop_cost(scenario, ideal, args.ticks, args.repeat)
+            target = _target(loop / bare, targets[column] if targets_apply else None)
+            print(f"{cfg.name:<12} {substeps:>8} {bare * 1e6:>6.2f} us {loop * 1e6:>6.2f} us "
+                  f"{loop / bare:>5.2f}x {target:>13} {on_ideal * 1e6:>6.2f} us")
+
+
+RUN_TARGETS = (1.3, 1.5)
+"""Most ``marc run`` may cost against the loop without sinks, at the default substeps and at
+1 (issue 14)."""
+
+LOG_TARGET = 100e3
+"""Most log bytes per simulated second and controller (issue 14)."""
+
+
+def _run_rows(base: Scenario, args: argparse.Namespace, targets_apply: bool) -> None:
+    """Print the end-to-end rows at the scenario's substeps and at 1 (when that is valid)."""
     with tempfile.TemporaryDirectory() as tmp:
-        for substeps, column in ((base.plant.substeps, 0), (1, 1)):
-            plant_cfg = dataclasses.replace(base.plant, substeps=substeps)
-            try:
-                validate(dataclasses.replace(base, plant=plant_cfg))
-            except ScenarioError as exc:
-                print(f"(no rows at {substeps} substep(s): {exc})")
-                continue
+        for substeps, column, plant_cfg in _substeps(base):
             bench = BenchPlant(plant_cfg, base.timing.Tu)
-            ideal = IdealPlant(plant_cfg, base.timing.Tu)
-            bare = bare_step_cost(bench, args.ticks, args.repeat)
-            for cfg, (_, *targets) in zip(base.controllers, CONTROLLERS):
-                target = targets[column] if targets_apply else None
+            for cfg in base.controllers:
                 scenario = dataclasses.replace(base, plant=plant_cfg, controllers=(cfg,))
-                loop = loop_cost(scenario, bench, args.ticks, args.repeat)
-                logged = loop_cost(scenario, bench, args.ticks, min(args.repeat, 2), Path(tmp))
-                on_ideal = loop_cost(scenario, ideal, args.ticks, args.repeat)
-                target_text = f"{target:.1f}x" if target else "-"
-                if target and loop / bare > target:
-                    target_text += " MISSED"
-                print(f"{cfg.name:<12} {substeps:>8} {bare * 1e6:>6.2f} us {loop * 1e6:>6.2f} us "
-                      f"{loop / bare:>5.2f}x {target_text:>13} {logged * 1e6:>6.2f} us "
-                      f"{logged / bare:>5.2f}x {on_ideal * 1e6:>6.2f} us")
+                out = Path(tmp) / f"{cfg.name}-{substeps}"
+                loop, logged, size = run_cost(scenario, bench, args.ticks, args.repeat, out)
+                target = _target(logged / loop, RUN_TARGETS[column] if targets_apply else None)
+                size_target = _target(size / 1e3, LOG_TARGET / 1e3 if targets_apply else None,
+                                      unit="")
+                print(f"{cfg.name:<12} {substeps:>8} {loop * 1e6:>6.2f} us "
+                      f"{logged * 1e6:>6.2f} us {logged / loop:>5.2f}x {target:>13} "
+                      f"{size / 1e3:>9.0f} {size_target:>13}")
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -23,9 +23,16 @@ def test_the_loop_benchmark_prints_a_row_per_controller_and_substeps(tmp_path):
     lines = r.stdout.splitlines()
     assert lines[0].startswith("cost per control tick, best of 1 runs of 20 ticks (Tu = 0.4 ms")
     assert lines[1].split() == ["controller", "substeps", "bare", "loop", "ratio", "target",
-                                "+MCAP", "ratio", "ideal"]
+                                "ideal"]
     names = ["PID", "I", "II", "I-adaptive", "II-adaptive"]
-    assert [line.split()[:2] for line in lines[2:]] == [[n, s] for s in ("4", "1") for n in names]
+    rows = [[n, s] for s in ("4", "1") for n in names]
+    assert [line.split()[:2] for line in lines[2:12]] == rows
+    assert lines[12] == "" and lines[13].startswith("end to end: marc run (loop, metrics and MCAP")
+    assert lines[14].split() == ["controller", "substeps", "loop", "marc", "run", "ratio",
+                                 "target", "log", "kB/s", "target"]
+    assert [line.split()[:2] for line in lines[15:]] == rows
+    for line in lines[15:]:                     # the targets: 1.3x and 1.5x, 100 kB/s
+        assert ("1.3x" if line.split()[1] == "4" else "1.5x") in line and "100.0" in line
 
 
 def test_the_long_run_starts_the_script_again_in_a_fresh_process(tmp_path):
