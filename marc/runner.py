@@ -50,8 +50,8 @@ __all__ = ["run", "run_study", "write_json_atomic", "with_plant", "staged", "Run
            "MAX_LOG_BYTES"]
 
 MAX_RUN_TICKS = 1e8
-"""Most ticks (all controllers and variants) a run starts without ``--force`` (about 1.4 h
-of wall time at 50 us per tick)."""
+"""Most ticks (all controllers and variants) a run starts without ``--force`` (about 0.6 h
+of wall time at the 20 us a logged tick costs at 4 substeps)."""
 
 MAX_LOG_BYTES = 10e9
 """Largest estimated MCAP log a run starts without ``--force`` [bytes]."""
@@ -59,16 +59,16 @@ MAX_LOG_BYTES = 10e9
 MAX_WALL_S = 4 * 3600.0
 """Longest estimated wall time a run starts without ``--force`` [s]."""
 
-LOG_BYTES_PER_TICK = 150.0
-"""Measured MCAP bytes per controller and tick without the substeps (table3_bench: 240 B
-with its 4 substeps recorded)."""
+LOG_BYTES_PER_TICK = 75.0
+"""Measured MCAP bytes per controller and tick without the substeps (table3_bench: 74 B,
+89 B with its 4 substeps recorded)."""
 
-LOG_BYTES_PER_SUBSTEP = 25.0
+LOG_BYTES_PER_SUBSTEP = 4.0
 """Measured MCAP bytes per recorded physics substep."""
 
-WALL_PER_TICK = 35e-6
+WALL_PER_TICK = 10e-6
 """Measured wall time per controller and tick of a logged run on this machine, besides
-the physics [s]."""
+the physics [s] (adaptive Algorithm II; PID about 4 us)."""
 
 WALL_PER_SUBSTEP = 4e-6
 """Measured wall time per physics substep (MuJoCo, 2 bodies) [s]; 1000 substeps per tick
