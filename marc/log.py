@@ -21,6 +21,8 @@ topic and message             fields
                               (adaptive only, every T_rls)
 ``/<name>/signals``           the controller's own ``signals`` (a user controller's), every
 ``marc.Signals``              tick; its schema names them
+``/<name>/bench_minus_ideal`` theta1, error, u: bench minus ideal, every tick (the log
+``marc.Difference``           ``marc compare`` writes)
 ============================  ==================================================
 
 Numbers are single precision (``float``, 7 significant digits: an angle of 1.6 rad to
