@@ -23,7 +23,7 @@ import copy
 import dataclasses
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -449,10 +449,12 @@ class AnalysisConfig:
 
 @dataclass(frozen=True)
 class Variant:
-    """One variant of a scenario: its name and the fully validated scenario it gives."""
+    """One variant of a scenario: its name, its ``set`` (dotted key -> value) and the fully
+    validated scenario it gives."""
 
     name: str
     scenario: "Scenario"
+    overrides: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -509,6 +511,7 @@ CONTROLLER_METRICS = frozenset({
     "rmsd", "settled_rmsd", "max_abs_error", "intersample_max_abs_error", "reversal_peak",
     "reversal_share", "peak_ratio", "saturation_share", "rls_update_share", "recovery_time",
     "twist_rms", "twist_max", "coupling_torque_rms", "coupling_torque_max", "wall_s", "ticks",
+    "kappa_min",
     *(f"{group}.{p}" for group in ("estimates", "estimate_error") for p in ("J", "D", "U", "Fc")),
 })
 """The metrics an ``expect`` may name (the numbers of a controller's entry in summary.json,
@@ -624,7 +627,8 @@ def _validate(sc: Scenario) -> None:
 def _metric_missing(sc: Scenario, c: ControllerConfig, metric: str) -> str:
     """Why ``metric`` cannot exist for controller ``c`` in ``sc`` ("" when it can)."""
     runs = [v.scenario for v in sc.variants] or [sc]
-    if metric.startswith(("estimates.", "estimate_error.")) or metric == "rls_update_share":
+    if metric.startswith(("estimates.", "estimate_error.")) or metric in ("rls_update_share",
+                                                                          "kappa_min"):
         if isinstance(c, PythonConfig):
             if c.source is not None and not callable(getattr(user.load_class(c.source),
                                                              "estimate", None)):
@@ -760,7 +764,7 @@ def from_dict(data: Any, base: str | Path | None = None) -> Scenario:
             variant_sc = from_dict(variant_data, base)
         except ScenarioError as exc:
             raise ScenarioError(f"{where} ({name}): {exc}") from None
-        variants.append(Variant(name, variant_sc))
+        variants.append(Variant(name, variant_sc, copy.deepcopy(overrides)))
     sc = dataclasses.replace(sc, variants=tuple(variants))
     _validate_expectations(sc)
     return sc

@@ -11,7 +11,9 @@ import signal
 import struct
 import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -353,19 +355,21 @@ def test_a_log_of_marc_0_3_reads_as_before():
     assert sum(1 for _ in reader.batches()) > 0 and reader.complete
 
 
-def test_plot_and_view_read_a_run_of_marc_0_3(tmp_path):
-    """`marc plot` and `marc view --html` on the run folder of marc 0.3.0."""
-    folder = tmp_path / "old"
-    shutil.copytree(OLD_RUN, folder)
+def test_plot_and_view_read_a_run_of_marc_0_3():
+    """`marc plot` and `marc view --html` on the run folder of marc 0.3.0 (copied outside
+    pytest's folders: its summary is 0.3.0's, not the schema's of today)."""
     marc = [sys.executable, "-m", "marc"]
-    r = subprocess.run([*marc, "plot", str(folder)], capture_output=True, text=True, cwd=REPO,
-                       timeout=300)
-    assert r.returncode == 0, r.stderr
-    assert {"errors.png", "estimates.png", "pe.png"} <= {p.name for p in folder.iterdir()}
-    r = subprocess.run([*marc, "view", str(folder), "--html", str(tmp_path / "old.html")],
-                       capture_output=True, text=True, cwd=REPO, timeout=300)
-    assert r.returncode == 0, r.stderr
-    assert (tmp_path / "old.html").stat().st_size > 10_000
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp) / "old"
+        shutil.copytree(OLD_RUN, folder)
+        r = subprocess.run([*marc, "plot", str(folder)], capture_output=True, text=True,
+                           cwd=REPO, timeout=300)
+        assert r.returncode == 0, r.stderr
+        assert {"errors.png", "estimates.png", "pe.png"} <= {p.name for p in folder.iterdir()}
+        r = subprocess.run([*marc, "view", str(folder), "--html", str(Path(tmp) / "old.html")],
+                           capture_output=True, text=True, cwd=REPO, timeout=300)
+        assert r.returncode == 0, r.stderr
+        assert (Path(tmp) / "old.html").stat().st_size > 10_000
 
 
 def test_a_protobuf_log_in_another_layout_is_refused(tmp_path):
