@@ -180,8 +180,9 @@ def test_the_hello_and_the_messages_are_as_documented(faulty, tmp_path):
     for r in rows:
         k = int(r[0])
         assert float(r[1]) == k * 4e-4
-        assert [float(v) for v in r[2:]] == [log[f][k] for f in ("y", "theta_d", "omega_d",
-                                                                  "alpha_d")]
+        # the program got the doubles; the log keeps them in single precision
+        assert [float(np.float32(v)) for v in r[2:]] == [
+            log[f][k] for f in ("y", "theta_d", "omega_d", "alpha_d")]
     assert np.all(log["u"][1:3] == log["u"][0])                 # held between samples
 
 
