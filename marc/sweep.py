@@ -611,7 +611,8 @@ def _plant(scenario: Scenario) -> Any:
 
 def _error_rows(point: Point, message: str) -> list[dict[str, Any]]:
     base = {**point.values, "point": point.id}
-    return [{**base, "controller": c, "error": message} for c in point.controllers]
+    return [{**base, "controller": c, **dict.fromkeys(METRICS), "error": message}
+            for c in point.controllers]
 
 
 def run_point(point: Point) -> list[dict[str, Any]]:
@@ -638,7 +639,8 @@ def run_point(point: Point) -> list[dict[str, Any]]:
     base = {**point.values, "point": point.id}
     for name, r in summary.controllers.items():
         failed = isinstance(r, FailedController)
-        row = {**base, "controller": name, "error": r.error if failed else ""}
+        row = {**base, "controller": name, **dict.fromkeys(METRICS),
+               "error": r.error if failed else ""}
         if not failed:
             est = r.estimates or {}
             row.update({k: getattr(r, k) for k in ("rmsd", "max_abs_error",

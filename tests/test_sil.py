@@ -50,6 +50,10 @@ answer = {"hello-json": b"not json\\n", "hello-protocol": b'{"protocol": "marc-s
           "hello-name": b'{"protocol": "marc-sil/1"}\\n'}.get(
     mode, b'{"protocol": "marc-sil/1", "name": "faulty"}\\n')
 os.write(1, answer)
+if mode == "grandchild":                  # a child in its process group, left running
+    import subprocess
+    child = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(120)"])
+    open(sys.argv[3], "w").write(str(child.pid))
 if mode == "orphan":                      # ignores marc's end: only PDEATHSIG ends it
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     open(sys.argv[3], "w").write(str(os.getpid()))
@@ -74,6 +78,8 @@ while len(msg := sys.stdin.buffer.read(48)) == 48:
         if mode == "exit":
             sys.exit(3)
     os.write(1, struct.pack("<d", 0.5 * (theta_d - y)))
+    if mode == "sixteen":
+        os.write(1, struct.pack("<d", 0.0))           # a second answer: out of step
 if mode == "linger":
     time.sleep(60)
 sys.exit(4 if mode == "status" else 0)
@@ -228,6 +234,8 @@ FAILURES = [
                    r"exit within 0.5 s of marc closing its stdin"),
     ("status", -1, r"t = 0.1996 s \(tick 499\): after the last message the program exited "
                    r"with status 4"),
+    ("sixteen", -1, r"t = 0.1996 s \(tick 499\): the program wrote \d+ bytes beyond its "
+                    r"answers \(each answer is 8 bytes: one float64\)"),
 ]
 """Mode of the faulty program, the tick it fails at, and the start of the line (then its
 stderr's last line, ``faulty MODE`` unless the pattern ends with ``$``)."""
@@ -423,3 +431,26 @@ def test_the_benchmark_times_the_round_trip(built, tmp_path):
                                 "target"]
     assert [line.split()[:2] for line in lines[2:]] == [["bench", "4"], ["ideal", "4"],
                                                         ["bench", "1"], ["ideal", "1"]]
+
+
+def test_children_the_program_leaves_in_its_group_end_with_it(faulty, tmp_path):
+    """A child the program starts (in the program's own process group) is killed at the
+    end of the run, not left to PID 1."""
+    pid_file = tmp_path / "child.pid"
+    sc = _scenario(faulty, {"name": "X", "kind": "external", "timeout": 0.5,
+                            "command": [sys.executable, "faulty.py", "grandchild", "-1",
+                                        str(pid_file)]})
+    summary = run(sc, tmp_path / "o")
+    assert summary.controllers["X"].ticks == 500
+    child = int(pid_file.read_text())
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline:
+        try:
+            state = Path(f"/proc/{child}/stat").read_text().split()[2]
+        except OSError:
+            break
+        if state == "Z":
+            break
+        time.sleep(0.05)
+    else:
+        pytest.fail(f"the program's child {child} outlived the run")

@@ -500,3 +500,18 @@ def test_an_edit_of_marcs_code_or_model_reruns_the_points(tmp_path, monkeypatch)
     before = {p.id for p in sweep.points()}
     monkeypatch.setattr(sweep_module, "_code_hash", lambda: "edited")
     assert {p.id for p in _sweep(tmp_path, "axes: {plant.coulomb: [0.0]}\n").points()} != before
+
+
+def test_points_with_a_failed_controller_are_journaled_whole_and_resume(tmp_path):
+    """A controller that diverges at a point is a result: its row (metrics null, the error)
+    is a whole journal record, so a rerun finds the point done instead of running it again."""
+    base = ("name: b\nduration: 0.2\nplant: {kind: ideal, torque_limit: 1e9}\n"
+            "controllers: [{name: PID}, {name: hot, kind: pid, pole: 2e4}]\n")
+    sweep = _sweep(tmp_path, "axes: {plant.coulomb: [0.0, 0.01]}\n", base=base)
+    notes: list[str] = []
+    first = run_sweep(sweep, tmp_path / "o", workers=1, progress=False, note=notes.append)
+    assert sum(1 for r in first if r["error"]) == 2
+    again = run_sweep(sweep, tmp_path / "o", workers=1, progress=False, note=notes.append,
+                      on_point=lambda i: pytest.fail("a done point ran again"))
+    assert _table(again) == _table(first)
+    assert not any("not a whole record" in n for n in notes), notes

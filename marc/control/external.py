@@ -152,6 +152,19 @@ def _where(k: int, Tu: float) -> str:
     return f"t = {k * Tu:.4f} s (tick {k})"
 
 
+def _pending(fd: int) -> int:
+    """Bytes waiting unread on ``fd``, read without blocking (a child of the program may
+    still hold the pipe open)."""
+    os.set_blocking(fd, False)
+    count = 0
+    try:
+        while chunk := os.read(fd, 1 << 16):
+            count += len(chunk)
+    except BlockingIOError:
+        pass
+    return count
+
+
 def _status(code: int) -> str:
     """How a process ended, from its return code."""
     if code < 0:
@@ -292,6 +305,10 @@ class ExternalController:
                              ) from None
         if code != 0:
             raise self._fail(self._k, f"after the last message the program {_status(code)}")
+        extra = _pending(proc.stdout.fileno())
+        if extra:
+            raise self._fail(self._k, f"the program wrote {extra} bytes beyond its answers "
+                                      f"(each answer is 8 bytes: one float64)")
         self._stop()
 
     # -- the hello -------------------------------------------------------------------
@@ -401,6 +418,10 @@ class ExternalController:
             if proc.poll() is None:
                 proc.kill()
             proc.wait()
+            try:                                    # children it left in its process group
+                os.killpg(proc.pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
             for pipe in (proc.stdin, proc.stdout):
                 pipe.close()
         self._stderr_tail = self._tail()
