@@ -283,6 +283,10 @@ def _torque(u: object, k: int, Tu: float) -> float:
 
 def _record(record: object, k: int, Tu: float) -> EstimatorRecord:
     """An ``estimate`` hook's return value checked field by field, or ControllerError."""
+    if (type(record) is EstimatorRecord and type(record.J) is type(record.D) is type(record.U)
+            is type(record.kappa) is float and (record.Fc is None or type(record.Fc) is float)
+            and type(record.gate) is type(record.updated) is bool):
+        return record                           # the usual case, checked cheaply
     where = f"t = {k * Tu:.4f} s (tick {k}): estimate() returned"
     if not isinstance(record, EstimatorRecord):
         raise ControllerError(f"{where} {_short(record)}, not an EstimatorRecord or None")
