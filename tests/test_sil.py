@@ -454,3 +454,13 @@ def test_children_the_program_leaves_in_its_group_end_with_it(faulty, tmp_path):
         time.sleep(0.05)
     else:
         pytest.fail(f"the program's child {child} outlived the run")
+
+
+def test_marc_is_held_on_the_programs_cpu_only_while_it_runs(faulty, tmp_path):
+    """marc's thread shares the program's one CPU for the run (a round trip across cores
+    costs tens of microseconds) and gets its own affinity back afterwards, also after a
+    failure."""
+    before = os.sched_getaffinity(0)
+    run(_scenario(faulty, _faulty("record", name="X"), _faulty("nan", 50, name="Y")),
+        tmp_path / "o")
+    assert os.sched_getaffinity(0) == before

@@ -209,8 +209,24 @@ class ExternalController:
         self._readable = None                          # poll() of the program's stdout
         self._ms = timeout * 1e3
         self._pack, self._unpack = MESSAGE.pack, ANSWER.unpack
+        self._affinity: set[int] | None = None          # marc's own, while it is pinned
 
     # -- the run ---------------------------------------------------------------------
+
+    def _pin(self) -> int | None:
+        """The CPU marc runs on now, for the program; marc's thread stays on it too until
+        the program ends (the two alternate in lockstep, and a wake-up across cores costs
+        tens of microseconds on this kind of VM). None where affinities cannot be set."""
+        cpu = current_cpu()
+        if cpu is None or not hasattr(os, "sched_setaffinity"):
+            return None
+        try:
+            affinity = os.sched_getaffinity(0)
+            os.sched_setaffinity(0, {cpu})
+        except OSError:
+            return cpu
+        self._affinity = affinity
+        return cpu
 
     def reset(self, context: Context) -> None:
         """Start the program and exchange the hellos.
@@ -234,7 +250,7 @@ class ExternalController:
             self._proc = subprocess.Popen(
                 self.program.argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                 stderr=self._err, cwd=self.program.cwd, bufsize=0, close_fds=True,
-                process_group=0, preexec_fn=child_setup(current_cpu()))
+                process_group=0, preexec_fn=child_setup(self._pin()))
         except (OSError, subprocess.SubprocessError) as exc:
             self._stop()
             raise self._error(0, f"cannot start {self.program.argv[0]} ({exc})") from None
@@ -424,6 +440,9 @@ class ExternalController:
                 pass
             for pipe in (proc.stdin, proc.stdout):
                 pipe.close()
+        if self._affinity is not None:                 # marc may use every CPU again
+            os.sched_setaffinity(0, self._affinity)
+            self._affinity = None
         self._stderr_tail = self._tail()
         if self._err is not None:
             self._err.close()
