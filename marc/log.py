@@ -1,46 +1,54 @@
 """MCAP run log: publish-only writer and a reader that survives a run cut short.
 
-One file per run, written by the Foxglove SDK (``foxglove-sdk``). Per controller one message
-per tick on ``/<name>/tick``, stamped with ``log_time`` = simulated time in ns (so Foxglove
-plots against simulated time), and the estimator's calls on ``/<name>/estimator``. Messages
-are protobuf (proto3) whose schemas (FileDescriptorSets built with ``protobuf``) carry the
-units as field comments:
+One file per run, written by the Foxglove SDK (``foxglove-sdk``). Per controller and chunk of
+the run (0.1 s of simulated time, 250 ticks at Tu = 0.4 ms) one message on
+``/<name>/ticks``: a packed array per signal, one value per tick, and ``t_ns``, the
+simulated time of each tick [ns]; the message's ``log_time`` is that of its first tick. The
+estimator's calls of the chunk go to one message on ``/<name>/estimator`` the same way.
+Messages are protobuf (proto3) whose schemas (FileDescriptorSets built with ``protobuf``)
+carry the units as field comments. In Foxglove, a Plot panel with the x-axis set to a
+message path (an XY plot over the whole log) plots ``/<name>/ticks.error`` against
+``/<name>/ticks.t_ns``.
 
 ============================  ==================================================
-topic and message             fields
+topic and message             fields (each an array, ``t_ns`` [ns] first)
 ============================  ==================================================
-``/<name>/tick``              theta_d [rad], omega_d [rad/s], alpha_d [rad/s^2];
-``marc.Tick``                 y (encoder) [rad], theta1, theta2 (true) [rad],
+``/<name>/ticks``             theta_d [rad], omega_d [rad/s], alpha_d [rad/s^2];
+``marc.Ticks``                y (encoder) [rad], theta1, theta2 (true) [rad],
                               error = theta_d - theta1 [rad], twist = theta2 - theta1
                               [rad], coupling_torque [N m]; u (applied), u_ff, u_fb
                               [N m] (NaN for a controller that does not report them);
-                              theta1_substeps [rad] after each physics substep of the
-                              tick, when ``analysis.record_substeps`` is on
+                              theta1_substep_1 .. _<substeps> [rad] after each physics
+                              substep of the tick, when ``analysis.record_substeps`` is on
 ``/<name>/estimator``         J [kg m^2], D [N m s/rad], U [N m], Fc [N m] (with friction
-``marc.Estimator``            estimation only), kappa (eq. 8), gate (eq. 18), updated
-                              (adaptive only, every T_rls)
+``marc.Estimator``            estimation only, else empty), kappa (eq. 8), gate (eq. 18),
+                              updated (adaptive only, every T_rls)
 ``/<name>/signals``           the controller's own ``signals`` (a user controller's), every
 ``marc.Signals``              tick; its schema names them
 ``/<name>/bench_minus_ideal`` theta1, error, u: bench minus ideal, every tick (the log
 ``marc.Difference``           ``marc compare`` writes)
 ============================  ==================================================
 
-Numbers are single precision (``float``, 7 significant digits: an angle of 1.6 rad to
-1.2e-7 rad, 400 times finer than a count of the 17-bit encoder), a controller's own signals
-double precision (marc does not know their scale); ``summary.json``'s metrics are computed
-in the loop from the double-precision signals, not from the log. Every message of a channel
-has the same fields in the same order (marc writes each field, zeros and NaN included), so
-the writer encodes a chunk of them with one NumPy record array and the reader decodes them
-the same way.
+Numbers are doubles rounded to 21 significant bits (:data:`SIGNIFICANT_BITS`; 6 decimal
+digits: an angle of 1.6 rad to 7.6e-7 rad, 1/64 of a count of the 17-bit encoder; an error
+of 1e-9 rad to 5e-16 rad) and written as 0 below 2**-50 (:data:`FLOOR`, roundoff); a
+controller's own signals unrounded (marc does not know what they hold). The rounding leaves
+the low 32 bits of every double zero, and one array per signal puts each tick's value beside
+the last: zstd then keeps about 2.3 bytes of a value (3.6 of a single-precision float in a
+message per tick). ``summary.json``'s metrics are computed in the loop from the unrounded
+signals, not from the log.
 
 Every chunk the scheduler hands over (0.1 s of simulated time) is closed as an MCAP chunk
 and flushed to the file, so a run that dies keeps everything up to its last chunk. The
 reader (:class:`LogReader`, :func:`read_log`) streams the file's records, decodes only the
 channels and fields asked for, reads a file cut short up to its last complete chunk, and
-refuses a corrupt one (chunk and summary CRCs, message counts against the summary). It also
-reads the logs of marc 0.3 and earlier: JSON messages on the channels ``reference``
-(theta_d, omega_d, alpha_d), ``measurement`` (y, theta1, theta2, error, and from 0.2 on
-twist and coupling_torque), ``command`` (u, u_ff, u_fb), ``substeps`` (theta1),
+refuses a corrupt one (chunk and summary CRCs, message counts against the summary).
+
+It also reads the logs written before: a protobuf message per tick on ``/<name>/tick``
+(``marc.Tick``, single precision, theta1_substeps a packed field) and per call on
+``/<name>/estimator``; and those of marc 0.3.0 and earlier, JSON messages on the channels
+``reference`` (theta_d, omega_d, alpha_d), ``measurement`` (y, theta1, theta2, error, and
+from 0.2 on twist and coupling_torque), ``command`` (u, u_ff, u_fb), ``substeps`` (theta1),
 ``estimates`` (J, D, U, Fc), ``pe`` (kappa, gate, updated) and ``signals``, in double
 precision.
 """
@@ -55,7 +63,6 @@ import re
 import shutil
 import struct
 import zlib
-from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Callable, Collection, Iterator, Mapping, Sequence
@@ -66,6 +73,7 @@ from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 from google.protobuf import descriptor_pb2
 from numpy.lib.stride_tricks import sliding_window_view
 
+from marc.control.interface import LOG_TIME
 from marc.summary import RunSummary, StudySummary, from_json
 
 if TYPE_CHECKING:
@@ -115,31 +123,50 @@ _T = descriptor_pb2.FieldDescriptorProto
 _WIRE = {_T.TYPE_FLOAT: (5, "<f4"), _T.TYPE_DOUBLE: (1, "<f8"), _T.TYPE_BOOL: (0, "u1")}
 """Protobuf field type -> (wire type, NumPy type of its value)."""
 
-_MESSAGES: dict[str, tuple[str, tuple[tuple[str, int], ...]]] = {
-    "tick": ("Tick", tuple((f, _T.TYPE_FLOAT) for g in GROUPS.values() for f in g)
-             + (("theta1_substeps", -_T.TYPE_FLOAT),)),
-    "estimator": ("Estimator", tuple((f, _T.TYPE_FLOAT) for f in ("J", "D", "U", "Fc", "kappa"))
-                  + (("gate", _T.TYPE_BOOL), ("updated", _T.TYPE_BOOL))),
-    "bench_minus_ideal": ("Difference", tuple((f, _T.TYPE_FLOAT) for f in DIFFERENCE_FIELDS)),
-}
-"""Channel -> (message name, fields in number order from 1 as (name, type); a negative type
-is a packed repeated field)."""
+TIME = LOG_TIME
+"""The time field of every message: each tick's (or estimator call's) simulated time [ns]."""
 
-_PRESENCE = ("Fc",)
-"""Fields declared ``optional`` (explicit presence): absent, not 0, when not estimated."""
+SIGNIFICANT_BITS = 21
+"""Significant bits kept of each of marc's own signals (a double's 53): a relative error of at
+most 2**-21 = 4.8e-7, an angle of 1.6 rad to 7.6e-7 rad (1/64 of a count of the 17-bit
+encoder). The low 32 bits of every double are then zero, which zstd packs."""
+
+FLOOR = 2.0**-50
+"""Values of marc's own signals smaller in magnitude than this (8.9e-16 in their SI unit) are
+written as 0: roundoff, such as the coupling torque of a symmetric bench whose coupling does
+not twist (1e-17 N m), which would otherwise cost as much as a signal."""
+
+_KEEP = np.uint64(~((1 << (52 - SIGNIFICANT_BITS + 1)) - 1) & (2**64 - 1))
+_HALF = np.uint64(1 << (52 - SIGNIFICANT_BITS))
+
+_MESSAGES: dict[str, tuple[str, tuple[str, ...], tuple[str, ...]]] = {
+    "ticks": ("Ticks", tuple(f for g in GROUPS.values() for f in g), ()),
+    "estimator": ("Estimator", ("J", "D", "U", "Fc", "kappa"), ("gate", "updated")),
+    "bench_minus_ideal": ("Difference", DIFFERENCE_FIELDS, ()),
+}
+"""Channel -> (message name, its rounded double fields, its bool fields), after ``t_ns``; the
+ticks message also has ``theta1_substep_1`` .. ``_<substeps>`` when substeps are recorded."""
+
+
+def _rounded(x: np.ndarray) -> np.ndarray:
+    """``x`` rounded to :data:`SIGNIFICANT_BITS` significant bits, to nearest, and 0 below
+    :data:`FLOOR` (NaN kept)."""
+    x = np.ascontiguousarray(x, dtype="<f8")
+    out = ((x.view(np.uint64) + _HALF) & _KEEP).view("<f8")
+    return np.where(np.isnan(out), x, np.where(np.abs(x) < FLOOR, 0.0, out))
 
 
 def _descriptor(name: str, fields: Sequence[tuple[str, int]], comments: Mapping[str, str]
                 ) -> bytes:
-    """The serialized FileDescriptorSet of the proto3 message ``marc.<name>``.
+    """The serialized FileDescriptorSet of the proto3 message ``marc.<name>``, whose fields
+    are all repeated (packed) scalars.
 
     Parameters
     ----------
     name : str
         Message name.
     fields : sequence of (str, int)
-        Field names and types (negative: packed repeated), numbered from 1; those of
-        :data:`_PRESENCE` proto3 ``optional``.
+        Field names and protobuf types, numbered from 1.
     comments : mapping of str to str
         Field -> comment (its unit), in the descriptor's source info.
     """
@@ -147,12 +174,7 @@ def _descriptor(name: str, fields: Sequence[tuple[str, int]], comments: Mapping[
                                               syntax="proto3")
     message = file.message_type.add(name=name)
     for i, (field, kind) in enumerate(fields):
-        added = message.field.add(name=field, number=i + 1, type=abs(kind),
-                                  label=_T.LABEL_REPEATED if kind < 0 else _T.LABEL_OPTIONAL)
-        if field in _PRESENCE:             # proto3 optional: a synthetic oneof of its own
-            added.proto3_optional = True
-            added.oneof_index = len(message.oneof_decl)
-            message.oneof_decl.add(name=f"_{field}")
+        message.field.add(name=field, number=i + 1, type=kind, label=_T.LABEL_REPEATED)
         if field in comments:
             # path: FileDescriptorProto.message_type (4) 0, DescriptorProto.field (2) i
             file.source_code_info.location.add(path=[4, 0, 2, i], span=[0, 0, 0],
@@ -169,49 +191,21 @@ def _varint(value: int) -> bytes:
             return bytes(out)
 
 
-class _Encoder:
-    """Protobuf messages of one channel, a chunk at a time, as one NumPy record array: each
-    field its tag (and length) bytes and its value, at a fixed offset.
+@dataclass
+class _Channel:
+    """A channel of the log: the SDK's log call, and the fields of its message in number
+    order (from 1) with their NumPy types."""
 
-    Parameters
-    ----------
-    fields : sequence of (str, int)
-        As :data:`_MESSAGES`: names and protobuf types, numbered from 1.
-    present : collection of str
-        The fields the messages carry (the others are left out, as proto3 allows).
-    repeat : int
-        Values of the packed repeated field per message.
-    """
+    log: Callable
+    fields: tuple[tuple[str, str], ...]
 
-    def __init__(self, fields: Sequence[tuple[str, int]], present: Collection[str],
-                 repeat: int = 0) -> None:
-        parts, heads = [], {}
-        for number, (name, kind) in enumerate(fields, start=1):
-            if name not in present:
-                continue
-            wire, value = _WIRE[abs(kind)]
-            size = np.dtype(value).itemsize * repeat
-            head = (_varint(number << 3 | (2 if kind < 0 else wire))
-                    + (_varint(size) if kind < 0 else b""))
-            heads[f"{name}."] = np.frombuffer(head, dtype=np.uint8)
-            parts += [(f"{name}.", "u1", (len(head),)),
-                      (name, value, (repeat,)) if kind < 0 else (name, value)]
-        self.dtype = np.dtype(parts)
-        self._template = np.zeros(1, self.dtype)
-        for key, head in heads.items():
-            self._template[key] = head
-
-    def encode(self, columns: Mapping[str, np.ndarray], n: int) -> list[bytes]:
-        """One message per row: ``columns`` gives every present field, ``n`` rows."""
-        rows = np.repeat(self._template, n)
-        for name, values in columns.items():
-            rows[name] = values
-        data, size = rows.tobytes(), self.dtype.itemsize
-        return [data[i:i + size] for i in range(0, len(data), size)]
-
-
-_DRAIN = deque(maxlen=0).extend
-"""Consume an iterator at C speed (the log calls of a chunk)."""
+    def message(self, columns: Mapping[str, np.ndarray]) -> bytes:
+        """The protobuf message of ``columns`` (every field, one packed array each)."""
+        parts = []
+        for number, (name, dtype) in enumerate(self.fields, start=1):
+            data = np.ascontiguousarray(columns[name], dtype=dtype).tobytes()
+            parts += [_varint(number << 3 | 2), _varint(len(data)), data]
+        return b"".join(parts)
 
 
 class McapLog:
@@ -238,7 +232,7 @@ class McapLog:
             self.path, allow_overwrite=True, context=self._context,
             writer_options=MCAPWriteOptions(compression=MCAPCompression.Zstd,
                                             compression_threads=0))
-        self._channels: dict[tuple[str, str], tuple[Callable, _Encoder]] = {}
+        self._channels: dict[tuple[str, str], _Channel] = {}
         self._failed = self._closed = False
         try:
             if metadata:
@@ -248,29 +242,43 @@ class McapLog:
             self.close()
             raise
 
-    def _channel(self, controller: str, kind: str, present: Collection[str], repeat: int = 0,
-                 fields: Sequence[tuple[str, int]] | None = None) -> tuple[Callable, _Encoder]:
-        """The log call and the encoder of ``/<controller>/<kind>``, made on first use."""
+    def _channel(self, controller: str, kind: str, extra: Sequence[str] = (),
+                 own: Sequence[str] | None = None) -> _Channel:
+        """``/<controller>/<kind>``, made on first use: :data:`TIME`, then the fields of
+        :data:`_MESSAGES` (or a controller's ``own`` signals, unrounded), then ``extra``
+        double fields."""
         key = (controller, kind)
         if key not in self._channels:
-            name, declared = ("Signals", fields) if fields is not None else _MESSAGES[kind]
+            if own is not None:
+                name, doubles, bools = "Signals", tuple(own), ()
+            else:
+                name, doubles, bools = _MESSAGES[kind]
+            declared = ([(TIME, _T.TYPE_DOUBLE)] + [(f, _T.TYPE_DOUBLE) for f in doubles]
+                        + [(f, _T.TYPE_BOOL) for f in bools]
+                        + [(f, _T.TYPE_DOUBLE) for f in extra])
             units = {f: f"{_UNITS[f][1]} [{_UNITS[f][0]}]" for f, _ in declared if f in _UNITS}
+            units[TIME] = ("simulated time of each tick [ns] (the message's log time is its "
+                           "first)" if kind != "estimator" else
+                           "simulated time of each estimator call [ns]")
+            for i, f in enumerate(extra, start=1):
+                units[f] = (f"true angle of motor 1 after physics substep {i} of the tick "
+                            f"[rad]")
             if kind == "bench_minus_ideal":
-                units = {f: f"bench minus ideal: {u}" for f, u in units.items()}
+                units.update({f: f"bench minus ideal: {units[f]}" for f in DIFFERENCE_FIELDS})
             schema = foxglove.Schema(name=f"marc.{name}", encoding="protobuf",
                                      data=_descriptor(name, declared, units))
             channel = foxglove.Channel(f"/{controller}/{kind}", schema=schema,
                                        message_encoding="protobuf", context=self._context)
-            # The SDK's own call, without the wrapper's checks (a quarter of its cost).
-            self._channels[key] = (channel.base.log, _Encoder(declared, present, repeat))
+            self._channels[key] = _Channel(
+                channel.base.log,      # the SDK's own call, without the wrapper's checks
+                tuple((f, "u1" if t == _T.TYPE_BOOL else "<f8") for f, t in declared))
         return self._channels[key]
 
-    def _publish(self, channel: tuple[Callable, _Encoder], times: np.ndarray,
+    def _publish(self, channel: _Channel, times: np.ndarray,
                  columns: Mapping[str, np.ndarray]) -> None:
-        """One message per time ``times`` [s] from ``columns``."""
-        log, encoder = channel
-        stamps = np.round(times * 1e9).astype(np.int64).tolist()
-        _DRAIN(map(log, encoder.encode(columns, len(stamps)), stamps))
+        """One message of ``columns`` at ``times`` [s], logged at the first."""
+        stamps = np.round(times * 1e9)
+        channel.log(channel.message({TIME: stamps, **columns}), int(stamps[0]))
 
     def write(self, controller: str, chunk: Chunk) -> None:
         """Write one chunk of ``controller``'s run and flush it to the file.
@@ -282,33 +290,37 @@ class McapLog:
         chunk : marc.scheduler.Chunk
             Its next ticks.
         """
-        cols = {f: getattr(chunk, f) for f in ("theta_d", "omega_d", "alpha_d", "y", "theta1",
-                                                "theta2", "coupling_torque", "u", "u_ff", "u_fb")}
-        cols["error"] = chunk.theta_d - chunk.theta1
-        cols["twist"] = chunk.theta2 - chunk.theta1
+        cols = {f: _rounded(getattr(chunk, f)) for f in (
+            "theta_d", "omega_d", "alpha_d", "y", "theta1", "theta2", "coupling_torque", "u",
+            "u_ff", "u_fb")}
+        cols["error"] = _rounded(chunk.theta_d - chunk.theta1)
+        cols["twist"] = _rounded(chunk.theta2 - chunk.theta1)
         sub = chunk.theta1_substeps
+        extra = []
         if sub is not None:
-            cols["theta1_substeps"] = sub
-        self._publish(self._channel(controller, "tick", cols,
-                                    sub.shape[1] if sub is not None else 0), chunk.t, cols)
+            # One field per substep: the last one repeats theta1 of the next tick, which zstd
+            # finds as one match; each plots against t_ns in Foxglove.
+            extra = [f"theta1_substep_{j + 1}" for j in range(sub.shape[1])]
+            cols.update({f: _rounded(sub[:, j]) for j, f in enumerate(extra)})
+        self._publish(self._channel(controller, "ticks", extra), chunk.t, cols)
         if chunk.signals:
-            names = tuple(chunk.signals)
-            self._publish(self._channel(controller, "signals", names,
-                                        fields=[(f, _T.TYPE_DOUBLE) for f in names]),
+            self._publish(self._channel(controller, "signals", own=tuple(chunk.signals)),
                           chunk.t, chunk.signals)
         events = chunk.estimator
         if events:
             records = [e.record for e in events]
-            fields = ("J", "D", "U", "kappa", "gate", "updated")
-            if records[0].Fc is not None:
-                fields += ("Fc",)
             columns = {f: np.array([getattr(r, f) for r in records], dtype=float)
-                       for f in fields}
-            self._publish(self._channel(controller, "estimator", fields),
+                       for f in ("J", "D", "U", "kappa", "gate", "updated")}
+            columns = {f: v if f in ("gate", "updated") else _rounded(v)
+                       for f, v in columns.items()}
+            columns["Fc"] = (_rounded(np.array([r.Fc for r in records], dtype=float))
+                             if records[0].Fc is not None else np.zeros(0))
+            self._publish(self._channel(controller, "estimator"),
                           np.array([e.t for e in events]), columns)
         self._sdk(self._writer.flush)
 
-    def write_difference(self, controller: str, columns: dict[str, np.ndarray]) -> None:
+    def write_difference(self, controller: str, columns: dict[str, np.ndarray],
+                         chunk_ticks: int = 250) -> None:
         """Write a bench-minus-ideal trace (:data:`DIFFERENCE_FIELDS`) from tick 0.
 
         Parameters
@@ -317,11 +329,16 @@ class McapLog:
             Controller name (the topic's first part).
         columns : dict of str to ndarray
             Each of :data:`DIFFERENCE_FIELDS`, one value per tick.
+        chunk_ticks : int
+            Ticks per message.
         """
         n = len(columns[DIFFERENCE_FIELDS[0]])
-        self._publish(self._channel(controller, "bench_minus_ideal", DIFFERENCE_FIELDS),
-                      self.Tu * np.arange(n), columns)
-        self._sdk(self._writer.flush)
+        channel = self._channel(controller, "bench_minus_ideal")
+        for k0 in range(0, n, chunk_ticks):
+            part = slice(k0, k0 + chunk_ticks)
+            self._publish(channel, self.Tu * np.arange(k0, min(n, k0 + chunk_ticks)),
+                          {f: _rounded(columns[f][part]) for f in DIFFERENCE_FIELDS})
+            self._sdk(self._writer.flush)
 
     def _sdk(self, call: Callable, *args) -> None:
         """``call(*args)`` of the SDK's writer; its error (a FoxgloveError, a RuntimeError) as
@@ -381,9 +398,11 @@ _OPTIONAL = {"estimates": ("Fc",), "measurement": ("twist", "coupling_torque")}
 """Fields a message may lack: Fc without friction estimation, the coupling fields in logs
 written before they were added."""
 
+_TICK_GROUPS = {**{g: {f: f for f in fields} for g, fields in GROUPS.items()},
+                "substeps": {"theta1": "theta1_substeps"}}
 _SPLIT: dict[str, dict[str, dict[str, str]]] = {
-    "tick": {**{g: {f: f for f in fields} for g, fields in GROUPS.items()},
-             "substeps": {"theta1": "theta1_substeps"}},
+    "ticks": _TICK_GROUPS,
+    "tick": _TICK_GROUPS,                   # a message per tick (marc 0.3, after its JSON)
     "estimator": {"estimates": {f: f for f in ("J", "D", "U", "Fc")},
                   "pe": {f: f for f in ESTIMATOR_GROUPS["pe"]}},
 }
@@ -682,9 +701,14 @@ class LogReader:
         wanted = [g for g in parts if groups is None or g in groups]
         if not wanted or not len(times):
             return
-        rows = self._records(buf, cid, starts, ends, offset)
-        names = [n for n in rows.dtype.names if not n.endswith(".")]
-        t = times * 1e-9
+        fields = self._message_fields(cid, offset)
+        if any(name == TIME and repeated for name, _, repeated in fields.values()):
+            t, values = self._columns(buf, cid, starts, ends, offset)
+        else:                                  # a message per tick (marc 0.3, after its JSON)
+            rows = self._records(buf, cid, starts, ends, offset)
+            t = times * 1e-9
+            values = {n: rows[n] for n in rows.dtype.names if not n.endswith(".")}
+        names = list(values)
         for group in wanted:
             fields = parts[group] or {n: n for n in names}
             if not any(m in names for m in fields.values()):
@@ -699,11 +723,41 @@ class LogReader:
                 fields = {f: fields[f] for f in asked if fields.get(f) in names}
             keep = (np.asarray(pick(controller, group, t), dtype=bool) if pick is not None
                     else slice(None))
-            picked = rows[keep]
-            if len(picked):
-                yield Batch(controller, group, t[keep],
-                            {f: picked[m].astype(float) for f, m in fields.items()
+            tk = t[keep]
+            if len(tk):
+                yield Batch(controller, group, tk,
+                            {f: values[m][keep].astype(float) for f, m in fields.items()
                              if m in names})
+
+    def _columns(self, buf: bytes, cid: int, starts: np.ndarray, ends: np.ndarray,
+                 offset: int) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """Times [s] and field -> values of a channel's messages in a chunk, each message a
+        packed array per field as marc writes them (the substeps stacked as
+        ``theta1_substeps``, shape (n, substeps)); RunFileError for anything else."""
+        fields = self._message_fields(cid, offset)
+        topic = "/".join(("",) + self._topics[cid])
+        found: dict[str, list[np.ndarray]] = {}
+        for a, b in zip(starts.tolist(), ends.tolist()):
+            message = _packed_fields(bytes(buf[a:b]), fields)
+            n = len(message.get(TIME, ())) if message is not None else 0
+            if not n or any(
+                    len(v) not in (n, 0) or len(v) == 0 and f != "Fc" for f, v in message.items()):
+                raise self._error(f"{topic}: a message marc cannot decode (not all fields "
+                                  f"packed arrays of one length)", offset)
+            if found and sorted(message) != sorted(found):
+                raise self._error(f"{topic}: messages with different fields in one chunk",
+                                  offset)
+            for f, v in message.items():
+                found.setdefault(f, []).append(v)
+        values = {f: np.concatenate(v) for f, v in found.items()}
+        t = values.pop(TIME) * 1e-9
+        if "Fc" in values and not len(values["Fc"]):
+            del values["Fc"]                                # not estimated
+        sub = sorted((int(f.rpartition("_")[2]), f) for f in values
+                     if f.startswith("theta1_substep_"))
+        if sub:
+            values["theta1_substeps"] = np.stack([values.pop(f) for _, f in sub], axis=1)
+        return t, values
 
     def _records(self, buf: bytes, cid: int, starts: np.ndarray, ends: np.ndarray,
                  offset: int) -> np.ndarray:
@@ -883,6 +937,34 @@ def _layout(message: bytes, fields: Mapping[int, tuple[str, int, bool]]) -> np.d
         return np.dtype(parts) if parts and pos == len(message) else None
     except (KeyError, IndexError, ValueError):       # unknown field or type, cut, repeated
         return None
+
+
+def _packed_fields(message: bytes, fields: Mapping[int, tuple[str, int, bool]]
+                   ) -> dict[str, np.ndarray] | None:
+    """Field -> values of a protobuf message whose fields are each one packed array of
+    doubles or bools (0 or 1), as marc writes them; None for any other message."""
+    out: dict[str, np.ndarray] = {}
+    pos = 0
+    try:
+        while pos < len(message):
+            tag, pos = _read_varint(message, pos)
+            name, kind, repeated = fields[tag >> 3]
+            size, pos = _read_varint(message, pos)
+            if tag & 7 != 2 or not repeated or name in out or pos + size > len(message):
+                return None
+            data = message[pos:pos + size]
+            pos += size
+            if kind == _T.TYPE_DOUBLE and size % 8 == 0:
+                out[name] = np.frombuffer(data, dtype="<f8")
+            elif kind == _T.TYPE_BOOL:
+                out[name] = np.frombuffer(data, dtype=np.uint8)
+                if (out[name] > 1).any():               # a varint other than 0 or 1
+                    return None
+            else:
+                return None
+    except (KeyError, IndexError):                  # unknown field, cut varint
+        return None
+    return out
 
 
 def _read_varint(data: bytes, pos: int) -> tuple[int, int]:

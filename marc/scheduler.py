@@ -32,8 +32,8 @@ from typing import Protocol
 
 import numpy as np
 
-from marc.control.interface import (Context, Controller, EstimatorRecord, Model, Observation,
-                                    Reference)
+from marc.control.interface import (LOG_TIME, Context, Controller, EstimatorRecord, Model,
+                                    Observation, Reference)
 from marc.plant import PlantError
 from marc.scenario import Nominal, Timing
 from marc.trajectory import SCurve
@@ -309,6 +309,9 @@ def _signal_names(controller: object) -> tuple[str, ...]:
         raise ControllerError(f"t = 0.0000 s (tick 0): signals is {_short(names)}, not a "
                               f"tuple of attribute names")
     for n in names:
+        if n == LOG_TIME:
+            raise ControllerError(f"t = 0.0000 s (tick 0): signals names {n!r}, the name the "
+                                  f"log gives simulated time; rename that signal")
         if not hasattr(controller, n):
             raise ControllerError(f"t = 0.0000 s (tick 0): signals names {n!r}, an attribute "
                                   f"the controller does not have after reset()")

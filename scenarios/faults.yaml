@@ -13,7 +13,7 @@
 # The adaptive controllers here keep the stricter PE threshold kappa_min = 1e-3 (marc's
 # default before it followed the paper's kappa > 0): with kappa > 0 the 12-bit noisy encoder
 # lets the noise into the RLS and I-adaptive ends 2.2x worse than PID (measured), against 0.35x.
-# MCAP (per variant): 5 channels (a tick channel per controller, an estimator channel per adaptive one) x 15000 messages.
+# MCAP (per variant): 5 channels (a ticks channel per controller, an estimator channel per adaptive one) x 60 messages (0.1 s each, 250 ticks).
 name: faults
 description: Encoder noise and quantization, torque saturation, load change, encoder dropout, dwell.
 duration: 6.0

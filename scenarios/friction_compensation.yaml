@@ -11,7 +11,7 @@
 #
 # The 4x4 PE matrix is less excited than the 3x3 one (median kappa 2e-4 instead of 2e-3),
 # so the default PE threshold is 1e-5 with friction; at 1e-3 Fc stayed 35 % low and drifted.
-# MCAP: 7 channels (a tick channel per controller, an estimator channel per adaptive one) x 10000 messages.
+# MCAP: 7 channels (a ticks channel per controller, an estimator channel per adaptive one) x 40 messages (0.1 s each, 250 ticks).
 name: friction_compensation
 description: Fourth RLS parameter Fc and friction feedforward - D bias removed, reversal peaks cut.
 duration: 4.0

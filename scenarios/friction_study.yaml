@@ -12,7 +12,7 @@
 #   I-adaptive-scalar D   -0.1    +21.3   +42.8   +85.4  +128.9
 #
 # J is biased downwards as well (-1 % to -6 %), U stays within 0.1 %.
-# MCAP (per variant): 6 channels (a tick channel per controller, an estimator channel per adaptive one) x 10000 messages.
+# MCAP (per variant): 6 channels (a ticks channel per controller, an estimator channel per adaptive one) x 40 messages (0.1 s each, 250 ticks).
 name: friction_study
 description: Coulomb friction swept on the bench - reversal peaks grow, the RLS reads friction as damping.
 duration: 4.0

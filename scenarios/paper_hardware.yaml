@@ -5,7 +5,7 @@
 # Everything else not in Table 2 is fixed at a value plausible for this hardware; each is in
 # models/README.md with its reason. docs/hardware.md has the fit, the sensitivities and the
 # error budget (one effect at a time).
-# MCAP: 7 channels (a tick channel per controller, an estimator channel per adaptive one) x 10000 messages.
+# MCAP: 7 channels (a ticks channel per controller, an estimator channel per adaptive one) x 40 messages (0.1 s each, 250 ticks).
 name: paper_hardware
 description: Table 3 on a bench calibrated to the paper's hardware - PID, I, II, I-adaptive, II-adaptive.
 duration: 4.0

@@ -2,7 +2,7 @@
 # compliant coupling (201 Hz), Coulomb friction 0.01 N m in the bearings, a 17-bit encoder.
 # True plant = nominal = Table 2, so what differs from pid_ideal.yaml is friction, compliance
 # and quantization: friction adds error peaks just after each velocity reversal.
-# MCAP: 1 channel (/PID/tick: reference, measurement, command and substeps) x 10000 messages.
+# MCAP: 1 channel (/PID/ticks: reference, measurement, command and substeps) x 40 messages (0.1 s each, 250 ticks).
 name: pid_bench
 description: PID by pole placement on the MuJoCo bench with Coulomb friction, paper section 5 set-up.
 duration: 4.0

@@ -1,7 +1,7 @@
 # PID alone on the ideal model of eq. 2 (paper section 4.1): true plant = nominal = Table 2,
 # no friction, no noise. The error comes only from the reference's acceleration and the
 # unbalance torque U sin(theta), which PID feedback alone must reject.
-# MCAP: 1 channel (/PID/tick: reference, measurement, command and substeps) x 10000 messages.
+# MCAP: 1 channel (/PID/ticks: reference, measurement, command and substeps) x 40 messages (0.1 s each, 250 ticks).
 name: pid_ideal
 description: PID by pole placement (triple pole at -10 pi rad/s) on the ideal model, paper section 4.1.
 duration: 4.0

@@ -3,7 +3,7 @@
 # Measured final errors (J, D, U), with the paper's PE condition kappa > 0: per_parameter
 # -0.18 %, +0.03 %, -0.07 %; scalar (eq. 6, lambda = 0.995) -0.30 %, -0.19 %, -0.03 %
 # (with kappa > 1e-3: -0.4, -0.1, -0.1 % and -1.0, -0.4, -0.2 %).
-# MCAP: 7 channels (a tick channel per controller, an estimator channel per adaptive one) x 10000 messages.
+# MCAP: 7 channels (a ticks channel per controller, an estimator channel per adaptive one) x 40 messages (0.1 s each, 250 ticks).
 name: rls_ideal
 description: Conditional RLS recovers J, D, U on the ideal model without friction, per-parameter and scalar forgetting.
 duration: 4.0

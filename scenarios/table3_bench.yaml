@@ -15,7 +15,7 @@
 # calibrated to the absolute numbers as well (docs/hardware.md).
 # Friction biases the RLS damping estimate upwards (D +17 % measured), as on the hardware
 # (paper Fig. 11: friction cannot be modelled by phi = [y'', y', sin y]).
-# MCAP: 7 channels (a tick channel per controller, an estimator channel per adaptive one) x 10000 messages.
+# MCAP: 7 channels (a ticks channel per controller, an estimator channel per adaptive one) x 40 messages (0.1 s each, 250 ticks).
 name: table3_bench
 description: Paper Table 3 analogue - PID, I, II, I-adaptive, II-adaptive on the MuJoCo bench with friction and an off-nominal plant.
 duration: 4.0

@@ -3,7 +3,7 @@
 # Measured: PID 1.9e-3 rad, I 1.5e-9 rad, II 1.3e-9 rad RMSD. Both algorithms are exact to
 # numerical noise: Algorithm II's linearization error is O(delta theta^3) ~ 1e-9 over one
 # 0.8 ms frame, so the periodic error the paper saw for II (Fig. 7) does not appear here.
-# MCAP: 3 channels (a tick channel per controller) x 10000 messages.
+# MCAP: 3 channels (a ticks channel per controller) x 40 messages (0.1 s each, 250 ticks).
 name: table3_ideal
 description: Paper section 4 - PID, Algorithm I and Algorithm II on the ideal model, true = nominal.
 duration: 4.0

@@ -72,6 +72,7 @@ def test_the_figures_read_decimated_series_with_exact_extremes(tmp_path):
     series, and the largest |error| is the summary's max_abs_error, exactly (as logged: in
     single precision)."""
     from conftest import make_scenario
+    from marc.log import _rounded
     from marc.plots import read_series
     from marc.runner import run
     summary = run(make_scenario(duration=2.0, controllers=[{"name": "PID"},
@@ -86,5 +87,6 @@ def test_the_figures_read_decimated_series_with_exact_extremes(tmp_path):
         assert 2 <= len(t) <= 100
     for name in ("PID", "Ia"):
         t, e = series[name]["error"]
-        assert np.max(np.abs(e)) == np.float32(summary.controllers[name].max_abs_error)
+        logged = _rounded(np.array([summary.controllers[name].max_abs_error]))[0]
+        assert np.max(np.abs(e)) == logged                 # as the log rounds it
         assert t[0] == 0.0 and t[-1] == pytest.approx(2.0 - 4e-4, abs=1e-12)

@@ -217,29 +217,31 @@ def test_cogging_is_a_generalized_force_of_both_motors():
 
 @pytest.fixture(scope="module")
 def paper_hardware(tmp_path_factory):
-    """scenarios/paper_hardware.yaml run once with its log."""
-    from conftest import REPO
+    """scenarios/paper_hardware.yaml run once: its scenario, summary, log and the loop's own
+    (unrounded) chunks."""
+    from conftest import REPO, Recorder
     from marc.log import read_log
     from marc.scenario import load
     out = tmp_path_factory.mktemp("paper_hardware")
     scenario = load(REPO / "scenarios" / "paper_hardware.yaml")
-    summary = run(scenario, out)
-    return scenario, summary, read_log(out / "run.mcap")
+    chunks = Recorder()
+    summary = run(scenario, out, extra_sinks=(chunks,))
+    return scenario, summary, read_log(out / "run.mcap"), chunks
 
 
 def test_paper_hardware_coupling_torque_is_the_two_inertia_balance(paper_hardware):
     """Side 1 of a two-inertia drive: the coupling supplies what motor 1's torque does not,
     tau_c = J1 theta1'' + D1 theta1' + U1 sin(theta1) + F1(theta1') + cogging - g1 u / 2
-    (u through the 1 kHz current loop). From the logged true angle and command, while
-    moving (|theta1'| > 0.2 rad/s: stuck friction is not a function of the motion), the
-    RMS of this hand calculation and of the logged coupling torque agree within 10 %, and
-    the twist is non-zero."""
-    scenario, summary, log = paper_hardware
+    (u through the 1 kHz current loop). From the loop's true angle and command (not the
+    log's: differentiated twice, its rounding to 21 significant bits, up to 4.8e-7 rad, is
+    rad/s^2 of noise), while moving (|theta1'| > 0.2 rad/s: stuck friction is not a function of the
+    motion), the RMS of this hand calculation and of the coupling torque agree within
+    10 %, and the twist is non-zero."""
+    scenario, summary, _, chunks = paper_hardware
     s1, _ = scenario.plant.sides()
     act = scenario.plant.actuator
     for name in ("PID", "I-adaptive"):
-        rec = log[name]
-        th, u, tc = rec["theta1"], rec["u"], rec["coupling_torque"]
+        th, u, tc = (chunks.signal(name, f) for f in ("theta1", "u", "coupling_torque"))
         om = np.gradient(th, TU)
         al = np.gradient(om, TU)
         lag = math.exp(-TU * 2 * math.pi * act.current_loop_hz)
@@ -266,7 +268,7 @@ def test_paper_hardware_has_four_error_peaks_per_period_at_the_direction_changes
     a move, starting at a direction change, and each 2 s period has four of them (for
     I-adaptive the settled second period: in the first the estimate is still moving)."""
     from scipy.signal import find_peaks
-    scenario, summary, log = paper_hardware
+    scenario, summary, log, _ = paper_hardware
     tr = scenario.trajectory
     period = 2 * (tr.move_time + tr.dwell)
     for name in ("PID", "I-adaptive"):

@@ -33,6 +33,8 @@ from marc.trajectory import SCurve
 OLD_RUN = REPO / "tests" / "data" / "run_v0.3.0"
 """A run written by marc 0.3.0 (JSON messages, a channel per group): PID, adaptive
 Algorithm II with friction estimation and a user controller with two signals, 0.04 s."""
+TICK_RUN = REPO / "tests" / "data" / "run_tick_protobuf"
+"""The same run written in the protobuf format of a message per tick (commit 43cf66d)."""
 
 
 @pytest.fixture(scope="module")
@@ -43,43 +45,83 @@ def logged_run(tmp_path_factory):
 
 
 def test_channels_schemas_and_time_stamps(logged_run):
-    """One protobuf channel per controller, a message per tick stamped with simulated time;
-    every schema field has its unit; message indexes (for Foxglove's indexed reader)."""
+    """One protobuf channel per controller, a message per 0.1 s chunk stamped with the
+    simulated time of its first tick, every tick's time in it; every schema field has its
+    unit; message indexes (for Foxglove's indexed reader)."""
     out, summary = logged_run
     with open(out / "run.mcap", "rb") as f:
         reader = make_reader(f)
         s = reader.get_summary()
-        assert sorted(c.topic for c in s.channels.values()) == ["/A/tick", "/B/tick"]
+        assert sorted(c.topic for c in s.channels.values()) == ["/A/ticks", "/B/ticks"]
         for ch in s.channels.values():
             assert ch.message_encoding == "protobuf"
             schema = s.schemas[ch.schema_id]
-            assert (schema.name, schema.encoding) == ("marc.Tick", "protobuf")
+            assert (schema.name, schema.encoding) == ("marc.Ticks", "protobuf")
             file, = descriptor_pb2.FileDescriptorSet.FromString(schema.data).file
             fields = [f.name for f in file.message_type[0].field]
-            assert fields == [*(f for g in GROUPS.values() for f in g), "theta1_substeps"]
+            assert fields == ["t_ns", *(f for g in GROUPS.values() for f in g),
+                              *(f"theta1_substep_{j}" for j in (1, 2, 3, 4))]
+            assert all(f.label == f.LABEL_REPEATED for f in file.message_type[0].field)
             comments = [loc.leading_comments for loc in file.source_code_info.location]
             assert len(comments) == len(fields) and all("[" in c for c in comments)   # units
         substeps = read_log(out / "run.mcap")["A"]["theta1_substeps"]
         assert substeps.shape == (1000, 4)
-        assert set(s.statistics.channel_message_counts.values()) == {summary["ticks"]} == {1000}
+        assert summary["ticks"] == 1000
+        assert set(s.statistics.channel_message_counts.values()) == {4}      # 4 x 250 ticks
         assert all(c.message_index_offsets for c in s.chunk_indexes)
-        stamps = [m.log_time for _, ch, m in reader.iter_messages(topics=["/A/tick"])]
-    assert stamps[:3] == [0, 400_000, 800_000]                # simulated time in ns
-    assert stamps[-1] == 999 * 400_000
+        stamps = [m.log_time for _, ch, m in reader.iter_messages(topics=["/A/ticks"])]
+    assert stamps == [0, 100_000_000, 200_000_000, 300_000_000]     # simulated time [ns]
+    ticks = _decoded(out / "run.mcap")["/A/ticks"]
+    assert ticks["t_ns"].tolist() == [round(k * 4e-4 * 1e9) for k in range(1000)]
 
 
 def test_reader_returns_signals_that_reproduce_the_summary(logged_run):
-    """Single precision: the logged error gives the summary's RMSD and maximum to 1e-7, the
-    logged angles the error to their rounding (1.2e-7 rad)."""
+    """21 significant bits: the logged error gives the summary's RMSD and maximum to
+    2**-21 = 4.8e-7, the logged angles (at most pi/2) the error to their rounding,
+    2 * pi/2 * 2**-21 = 1.5e-6 rad."""
     out, summary = logged_run
     log = read_log(out / "run.mcap")
     for name in ("A", "B"):
         e = log[name]["error"]
         assert np.sqrt(np.mean(e**2)) == pytest.approx(summary["controllers"][name]["rmsd"],
-                                                       rel=1e-7)
+                                                       rel=4.8e-7)
         assert np.max(np.abs(e)) == pytest.approx(summary["controllers"][name]["max_abs_error"],
-                                                  rel=1e-7)
-        assert np.allclose(log[name]["theta_d"] - log[name]["theta1"], e, rtol=0, atol=2.4e-7)
+                                                  rel=4.8e-7)
+        assert np.allclose(log[name]["theta_d"] - log[name]["theta1"], e, rtol=0, atol=1.5e-6)
+
+
+def test_values_are_rounded_to_21_significant_bits():
+    """Against an independent rounding (frexp, an integer mantissa of 21 bits): the nearest
+    value, its low 32 bits zero; NaN and infinities kept; 0 below 2**-50
+    (roundoff)."""
+    from marc.log import FLOOR, SIGNIFICANT_BITS, _rounded
+    rng = np.random.default_rng(5)
+    x = rng.standard_normal(20000) * 10.0 ** rng.integers(-12, 6, 20000)
+    got = _rounded(x)
+    for v, r in zip(x[:2000], got[:2000]):
+        m, e = math.frexp(v)
+        assert r == (math.ldexp(round(m * 2**SIGNIFICANT_BITS), e - SIGNIFICANT_BITS)
+                     if abs(v) >= 2.0**-50 else 0.0)
+    assert (got.view(np.uint64) & np.uint64(0xFFFFFFFF) == 0).all()
+    kept = np.abs(x) >= FLOOR
+    assert 0 < (~kept).sum() < 100 and (got[~kept] == 0).all()
+    assert (np.abs(got - x)[kept] <= np.abs(x[kept]) * 2.0**-SIGNIFICANT_BITS).all()
+    special = np.array([np.nan, np.inf, -np.inf, 0.0, -0.0, 1.0, 1e-15, 3e-17, -5e-324])
+    out = _rounded(special)
+    assert np.isnan(out[0]) and out[1:3].tolist() == [np.inf, -np.inf]
+    assert out[3:7].tolist() == [0.0, 0.0, 1.0, _rounded(np.array([1e-15]))[0]] and out[6] > 0
+    assert out[7:].tolist() == [0.0, 0.0] and FLOOR == 2.0**-50
+
+
+def test_a_log_is_at_most_100_kB_per_simulated_second(tmp_path):
+    """Issue 14's target on its hardest case: adaptive Algorithm II on the default bench,
+    4 substeps recorded, every signal, at full tick rate (the default 4 s)."""
+    sc = make_scenario(controllers=[{"name": "IIa", "kind": "marc", "algorithm": 2,
+                                     "adaptive": True}])
+    run(sc, tmp_path / "r")
+    size = (tmp_path / "r" / "run.mcap").stat().st_size
+    assert sc.analysis.record_substeps and sc.plant.substeps == 4
+    assert size / sc.duration <= 100e3, size
 
 
 def test_truncated_file_reads_up_to_the_last_complete_chunk(logged_run, tmp_path):
@@ -87,13 +129,14 @@ def test_truncated_file_reads_up_to_the_last_complete_chunk(logged_run, tmp_path
     out, _ = logged_run
     data = (out / "run.mcap").read_bytes()
     cut = tmp_path / "cut.mcap"
-    cut.write_bytes(data[: int(len(data) * 0.6)])
+    start, length = _chunks(out / "run.mcap")[6]              # B's third of four chunks
+    cut.write_bytes(data[: start + length // 2])
     with open(cut, "rb") as f, pytest.raises((McapError, EOFError, ValueError, struct.error)):
         make_reader(f).get_summary()
     log = read_log(cut)
     assert len(log["A"]["t"]) == 1000                        # A ran first, B was cut
     t = log["B"]["t"]
-    assert 0 < len(t) < 1000 and len(t) % 250 == 0          # whole 0.1 s chunks
+    assert len(t) == 500                                     # whole 0.1 s chunks
     assert np.allclose(np.diff(t), 4e-4)
 
 
@@ -131,13 +174,13 @@ def test_sigkilled_run_leaves_a_readable_log(tmp_path):
                 count += 1
         except Exception:                       # the cut-off record at the end
             pass
-    assert count >= n
+    assert count * 250 >= n                     # a message per 0.1 s chunk
 
 
-def _decoded(path) -> dict:
+def _messages(path) -> dict:
     """Every message decoded from its channel's schema alone, as Foxglove does (protobuf
     message classes built from the FileDescriptorSet; JSON parsed): topic -> (log times [ns],
-    messages as dicts of field -> value)."""
+    messages as dicts of field -> value, a list for a repeated field)."""
     out: dict = {}
     factory = DecoderFactory()
     with open(path, "rb") as f:
@@ -152,6 +195,19 @@ def _decoded(path) -> dict:
             times, rows = out.setdefault(channel.topic, ([], []))
             times.append(message.log_time)
             rows.append(row)
+    return out
+
+
+def _decoded(path) -> dict:
+    """The messages of a log in marc's format (a packed array per field, a message per
+    chunk), decoded by protobuf from the schemas alone: topic -> field -> the arrays of all
+    its messages joined, and ``log_time`` -> each message's log time [ns]."""
+    out = {}
+    for topic, (times, rows) in _messages(path).items():
+        fields = {f: np.concatenate([np.asarray(r[f], dtype=float) for r in rows])
+                  for f in rows[0]}
+        assert all(len(r[f]) == len(r["t_ns"]) or f == "Fc" for r in rows for f in r), topic
+        out[topic] = {"log_time": np.array(times), **fields}
     return out
 
 
@@ -188,31 +244,33 @@ def every_channel(tmp_path_factory):
 def test_the_schemas_describe_the_messages_as_foxglove_decodes_them(every_channel):
     """Decoded from nothing but each channel's schema (protobuf's own parser, as Foxglove
     builds message types from the FileDescriptorSet), every message of every channel has
-    every field marc writes, and the values read_log returns; log times are the ticks'."""
+    every field marc writes, one value per tick, and the values read_log returns; each
+    message's log time is the time of its first tick."""
     path, log = every_channel
     ref = _decoded(path)
-    assert sorted(ref) == ["/IIa/estimator", "/IIa/tick", "/Mine/signals", "/Mine/tick"]
-    tick_fields = [*(f for g in GROUPS.values() for f in g), "theta1_substeps"]
+    assert sorted(ref) == ["/IIa/estimator", "/IIa/ticks", "/Mine/signals", "/Mine/ticks"]
     for name in ("IIa", "Mine"):
-        times, rows = ref[f"/{name}/tick"]
-        assert np.array_equal(log[name]["t"], np.array(times) * 1e-9)
-        assert times == [round(k * 4e-4 * 1e9) for k in range(750)]
-        for f in tick_fields:
-            assert all(f in r for r in rows), f          # zeros and NaN written, not left out
-            key = "theta1_substeps" if f == "theta1_substeps" else f
-            assert np.array_equal(log[name][key], [r[f] for r in rows], equal_nan=True), f
+        ticks = ref[f"/{name}/ticks"]
+        assert np.array_equal(log[name]["t"], ticks["t_ns"] * 1e-9)
+        assert ticks["t_ns"].tolist() == [round(k * 4e-4 * 1e9) for k in range(750)]
+        assert ticks["log_time"].tolist() == [0, 100_000_000, 200_000_000]
+        for f in (f for g in GROUPS.values() for f in g):      # zeros and NaN written too
+            assert np.array_equal(log[name][f], ticks[f], equal_nan=True), f
+        substeps = np.stack([ticks[f"theta1_substep_{j}"] for j in (1, 2, 3, 4)], axis=1)
+        assert np.array_equal(log[name]["theta1_substeps"], substeps)
+        assert np.array_equal(substeps[:-1, -1], log[name]["theta1"][1:])   # zstd's match
     assert (log["Mine"]["u_ff"] == 0).all() and np.isfinite(log["IIa"]["u_ff"]).all()
-    times, rows = ref["/IIa/estimator"]
-    assert np.array_equal(log["IIa"]["t_estimator"], np.array(times) * 1e-9)
+    est = ref["/IIa/estimator"]
+    assert np.array_equal(log["IIa"]["t_estimator"], est["t_ns"] * 1e-9)
     for f in ("J", "D", "U", "Fc", "kappa", "gate", "updated"):
-        assert np.array_equal(log["IIa"][f], [float(r[f]) for r in rows]), f
-    assert {r["gate"] for r in rows} <= {True, False} and len(rows) == 75
-    times, rows = ref["/Mine/signals"]
-    for f in ("last_error", "calls"):                    # double precision: exact
-        assert np.array_equal(log["Mine"][f"signals.{f}"], [r[f] for r in rows]), f
+        assert np.array_equal(log["IIa"][f], est[f]), f
+    assert set(est["gate"]) <= {0.0, 1.0} and len(est["t_ns"]) == 75
+    own = ref["/Mine/signals"]
+    for f in ("last_error", "calls"):                    # unrounded: exact
+        assert np.array_equal(log["Mine"][f"signals.{f}"], own[f]), f
     assert np.array_equal(log["Mine"]["signals.calls"], np.arange(1, 751))
     assert np.allclose(log["Mine"]["signals.last_error"],
-                       log["Mine"]["theta_d"] - log["Mine"]["y"], rtol=0, atol=2.4e-7)
+                       log["Mine"]["theta_d"] - log["Mine"]["y"], rtol=0, atol=1.5e-6)
 
 
 def test_reader_reads_only_the_fields_and_ticks_asked_for(logged_run):
@@ -332,7 +390,7 @@ def test_a_log_of_marc_0_3_reads_as_before():
     mcap's reader decodes, every field of every channel, and checks it against the summary."""
     from marc.log import ESTIMATOR_GROUPS, LogReader
     path = OLD_RUN / "run.mcap"
-    log, ref = read_log(path), _decoded(path)
+    log, ref = read_log(path), _messages(path)
     assert sorted(log) == ["IIa", "Mine", "PID"]
     for name in log:
         for group, fields in GROUPS.items():
@@ -355,45 +413,94 @@ def test_a_log_of_marc_0_3_reads_as_before():
     assert sum(1 for _ in reader.batches()) > 0 and reader.complete
 
 
-def test_plot_and_view_read_a_run_of_marc_0_3():
-    """`marc plot` and `marc view --html` on the run folder of marc 0.3.0 (copied outside
-    pytest's folders: its summary is 0.3.0's, not the schema's of today)."""
+def test_a_log_of_a_message_per_tick_reads_as_before():
+    """A run logged in the protobuf format of a message per tick (single precision, commit
+    43cf66d): read_log returns exactly what protobuf decodes from the schemas, every field of
+    every message, and reads it as it did when it was written."""
+    from marc.log import ESTIMATOR_GROUPS, LogReader
+    path = TICK_RUN / "run.mcap"
+    log, ref = read_log(path), _messages(path)
+    assert sorted(ref) == ["/IIa/estimator", "/IIa/tick", "/Mine/signals", "/Mine/tick",
+                           "/PID/tick"]
+    for name in log:
+        times, rows = ref[f"/{name}/tick"]
+        assert np.array_equal(log[name]["t"], np.array(times) * 1e-9) and len(times) == 100
+        for f in (f for g in GROUPS.values() for f in g):
+            assert np.array_equal(log[name][f], [r[f] for r in rows], equal_nan=True), f
+        assert np.array_equal(log[name]["theta1_substeps"], [r["theta1_substeps"] for r in rows])
+    times, rows = ref["/IIa/estimator"]
+    assert np.array_equal(log["IIa"]["t_estimator"], np.array(times) * 1e-9)
+    for f in (*ESTIMATOR_GROUPS["estimates"], "Fc", *ESTIMATOR_GROUPS["pe"]):
+        assert np.array_equal(log["IIa"][f], [float(r[f]) for r in rows]), f
+    for f in ("e", "de"):
+        assert np.array_equal(log["Mine"][f"signals.{f}"],
+                              [r[f] for r in ref["/Mine/signals"][1]])
+    reader = LogReader(path)
+    assert sum(1 for _ in reader.batches()) > 0 and reader.complete
+
+
+@pytest.mark.parametrize("folder", [OLD_RUN, TICK_RUN], ids=["json", "tick"])
+def test_plot_and_view_read_runs_in_earlier_formats(folder):
+    """`marc plot` and `marc view --html` on the run folders of marc 0.3.0 and of a message
+    per tick (copied outside pytest's folders: their summaries are of their time, not the
+    schema's of today)."""
     marc = [sys.executable, "-m", "marc"]
     with tempfile.TemporaryDirectory() as tmp:
-        folder = Path(tmp) / "old"
-        shutil.copytree(OLD_RUN, folder)
-        r = subprocess.run([*marc, "plot", str(folder)], capture_output=True, text=True,
+        old = Path(tmp) / "old"
+        shutil.copytree(folder, old)
+        r = subprocess.run([*marc, "plot", str(old)], capture_output=True, text=True,
                            cwd=REPO, timeout=300)
         assert r.returncode == 0, r.stderr
-        assert {"errors.png", "estimates.png", "pe.png"} <= {p.name for p in folder.iterdir()}
-        r = subprocess.run([*marc, "view", str(folder), "--html", str(Path(tmp) / "old.html")],
+        assert {"errors.png", "estimates.png", "pe.png"} <= {p.name for p in old.iterdir()}
+        r = subprocess.run([*marc, "view", str(old), "--html", str(Path(tmp) / "old.html")],
                            capture_output=True, text=True, cwd=REPO, timeout=300)
         assert r.returncode == 0, r.stderr
         assert (Path(tmp) / "old.html").stat().st_size > 10_000
 
 
-def test_a_protobuf_log_in_another_layout_is_refused(tmp_path):
-    """Messages of marc's schema encoded by protobuf itself, which leaves zeros out, are not
-    in the one layout marc writes and reads: the reader says so, naming the channel."""
-    from mcap.writer import Writer
-    from marc.log import RunFileError, _MESSAGES, _descriptor
-    data = _descriptor("Tick", _MESSAGES["tick"][1], {})
-    file, = descriptor_pb2.FileDescriptorSet.FromString(data).file
+def _schema_of(path, topic):
+    """(name, FileDescriptorSet bytes, message class) of a topic's schema in a log."""
+    with open(path, "rb") as f:
+        s = make_reader(f).get_summary()
+    schema = next(s.schemas[c.schema_id] for c in s.channels.values() if c.topic == topic)
+    file, = descriptor_pb2.FileDescriptorSet.FromString(schema.data).file
     pool = descriptor_pool.DescriptorPool()
     pool.Add(file)
-    Tick = message_factory.GetMessageClass(pool.FindMessageTypeByName("marc.Tick"))
-    path = tmp_path / "other.mcap"
+    return schema.name, schema.data, message_factory.GetMessageClass(
+        pool.FindMessageTypeByName(schema.name))
+
+
+def _write_log(path, topic, schema, messages):
+    from mcap.writer import Writer
+    name, data, _ = schema
     with open(path, "wb") as f:
         w = Writer(f)
         w.start(profile="", library="other")
-        channel = w.register_channel("/PID/tick", "protobuf",
-                                     w.register_schema("marc.Tick", "protobuf", data))
-        for k in range(10):
-            msg = Tick(theta_d=0.1 * k, theta1=0.1 * k, u=1.0).SerializeToString()
-            w.add_message(channel, log_time=k * 400_000, publish_time=k * 400_000, data=msg)
+        channel = w.register_channel(topic, "protobuf", w.register_schema(name, "protobuf", data))
+        for k, msg in enumerate(messages):
+            w.add_message(channel, log_time=k * 400_000, publish_time=k * 400_000,
+                          data=msg.SerializeToString())
         w.finish()
+
+
+def test_protobuf_logs_in_another_layout_are_refused(tmp_path, logged_run):
+    """Messages of marc's schemas that marc does not write are refused, naming the channel:
+    a message per tick encoded by protobuf itself (which leaves zeros out), and a message
+    of a chunk whose arrays differ in length."""
+    from marc.log import RunFileError
+    tick = _schema_of(TICK_RUN / "run.mcap", "/PID/tick")
+    _write_log(tmp_path / "a.mcap", "/PID/tick", tick,
+               [tick[2](theta_d=0.1 * k, theta1=0.1 * k, u=1.0) for k in range(10)])
     with pytest.raises(RunFileError, match="/PID/tick: messages marc cannot decode"):
-        read_log(path)
+        read_log(tmp_path / "a.mcap")
+    ticks = _schema_of(logged_run[0] / "run.mcap", "/A/ticks")
+    _write_log(tmp_path / "b.mcap", "/PID/ticks", ticks,
+               [ticks[2](t_ns=[0.0, 4e5, 8e5], theta_d=[0.0, 0.1])])
+    with pytest.raises(RunFileError, match="/PID/ticks: a message marc cannot decode"):
+        read_log(tmp_path / "b.mcap")
+    whole = ticks[2](**{f.name: [0.0, 1.0] for f in ticks[2].DESCRIPTOR.fields})
+    _write_log(tmp_path / "c.mcap", "/PID/ticks", ticks, [whole])       # what marc writes
+    assert read_log(tmp_path / "c.mcap")["PID"]["theta1_substeps"].shape == (2, 4)
 
 
 def test_a_failed_write_is_one_os_error(tmp_path):

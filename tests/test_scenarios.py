@@ -49,15 +49,17 @@ def test_there_are_scenarios():
 
 @pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.name)
 def test_scenario_passes_marc_check_and_logs_the_stated_shape(path, tmp_path):
-    """`marc check` exits 0; the MCAP has the channels x messages its header comment states."""
+    """`marc check` exits 0; the MCAP has the channels x messages (of so many ticks) its
+    header comment states, every tick of the run in them."""
     r = subprocess.run([sys.executable, "-m", "marc", "check", str(path), "--out", str(tmp_path)],
                        capture_output=True, text=True, timeout=600, cwd=REPO)
     assert r.returncode == 0, r.stdout + r.stderr
     assert "MISS" not in r.stdout and "ok  " in r.stdout
     scenario = load(path)
-    stated = re.search(r"# MCAP[^:]*: (\d+) channels? .* x (\d+) messages", path.read_text())
+    stated = re.search(r"# MCAP[^:]*: (\d+) channels? .* x (\d+) messages \(0.1 s each, "
+                       r"(\d+) ticks\)", path.read_text())
     assert stated, "the scenario's header comment states the MCAP shape"
-    n_channels, n_messages = int(stated.group(1)), int(stated.group(2))
+    n_channels, n_messages, per_message = map(int, stated.groups())
     runs = ([(v.scenario, tmp_path / scenario.name / v.name) for v in scenario.variants]
             or [(scenario, tmp_path / scenario.name)])
     for sc, folder in runs:
@@ -67,14 +69,17 @@ def test_scenario_passes_marc_check_and_logs_the_stated_shape(path, tmp_path):
         log = read_log(folder / "run.mcap")
         adaptive = [c for c in sc.controllers if getattr(c, "adaptive", False)]
         with open(folder / "run.mcap", "rb") as f:
-            channels = make_reader(f).get_summary().channels.values()
+            s = make_reader(f).get_summary()
+        channels = s.channels.values()
         assert sorted(c.topic for c in channels) == sorted(
-            [f"/{c.name}/tick" for c in sc.controllers]
+            [f"/{c.name}/ticks" for c in sc.controllers]
             + [f"/{c.name}/estimator" for c in adaptive])
+        assert set(s.statistics.channel_message_counts.values()) == {n_messages}
         assert n_channels == len(sc.controllers) + len(adaptive)
         assert all(len(log[c.name]["theta1_substeps"]) == sc.n_ticks for c in sc.controllers
                    if sc.analysis.record_substeps)
         for c in sc.controllers:
-            assert len(log[c.name]["t"]) == n_messages == summary["ticks"] == sc.n_ticks
+            assert (len(log[c.name]["t"]) == n_messages * per_message == summary["ticks"]
+                    == sc.n_ticks)
         for c in adaptive:                              # estimator channels at every T_rls
             assert len(log[c.name]["t_estimator"]) == round(sc.duration / sc.timing.T_rls)

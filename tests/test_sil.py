@@ -23,7 +23,7 @@ import pytest
 from conftest import REPO
 from marc.control import Context, Model, Observation
 from marc.control.external import MESSAGE, ExternalController, resolve
-from marc.log import read_log
+from marc.log import _rounded, read_log
 from marc.runner import run
 from marc.scenario import ScenarioError, from_dict, load
 from marc.scheduler import ControllerError
@@ -186,8 +186,8 @@ def test_the_hello_and_the_messages_are_as_documented(faulty, tmp_path):
     for r in rows:
         k = int(r[0])
         assert float(r[1]) == k * 4e-4
-        # the program got the doubles; the log keeps them in single precision
-        assert [float(np.float32(v)) for v in r[2:]] == [
+        # the program got the doubles; the log keeps them to 21 significant bits
+        assert _rounded(np.array([float(v) for v in r[2:]])).tolist() == [
             log[f][k] for f in ("y", "theta_d", "omega_d", "alpha_d")]
     assert np.all(log["u"][1:3] == log["u"][0])                 # held between samples
 

@@ -95,9 +95,11 @@ def test_compare_writes_bench_minus_ideal(tmp_path):
     with open(tmp_path / "compare.mcap", "rb") as f:
         reader = mcap.reader.make_reader(f, decoder_factories=[DecoderFactory()])
         msgs = [m for _, _, _, m in reader.iter_decoded_messages(topics=["/PID/bench_minus_ideal"])]
-    assert len(msgs) == 1000
-    k = 700
-    assert msgs[k].error == pytest.approx(bench["PID"]["error"][k] - ideal["PID"]["error"][k])
+    assert len(msgs) == 4                                   # 0.1 s each
+    error = np.concatenate([m.error for m in msgs])
+    assert np.concatenate([m.t_ns for m in msgs]).tolist() == [k * 400_000 for k in range(1000)]
+    assert error[700] == pytest.approx(bench["PID"]["error"][700] - ideal["PID"]["error"][700],
+                                       rel=1e-6)
     pid = summary.controllers["PID"]
     assert pid.rmsd_difference == pytest.approx(pid.bench.rmsd - pid.ideal.rmsd)
     # the ideal plant keeps the friction; the frictionless ideal run separates it

@@ -92,8 +92,8 @@ def test_run_writes_summary_log_and_plots(outside, tmp_path):
     assert 0 < mine["rmsd"] < 0.1 and mine["ticks"] == 2500
     log = read_log(out / "run.mcap")
     assert len(log["Mine"]["t"]) == 2500
-    e = log["Mine"]["theta_d"] - log["Mine"]["y"]                 # single precision
-    assert np.allclose(log["Mine"]["signals.e"], e, rtol=0, atol=2.4e-7)   # its own, logged
+    e = log["Mine"]["theta_d"] - log["Mine"]["y"]    # each to 2**-21 of < 2 rad: 4.8e-7
+    assert np.allclose(log["Mine"]["signals.e"], e, rtol=0, atol=9.6e-7)   # its own, logged
     assert np.all(np.isnan(log["Mine"]["u_ff"]))                   # it reports no split
     assert (out / "errors.png").stat().st_size > 10_000
 
@@ -253,6 +253,17 @@ class MissingSignal:
         return 0.0
 
 
+class TimeSignal:
+    signals = ("t_ns",)
+    t_ns = 0.0
+
+    def reset(self, context):
+        pass
+
+    def update(self, obs):
+        return 0.0
+
+
 class BadPart:
     u_fb = 0.0
 
@@ -288,9 +299,10 @@ class Counting:
 
 def test_hostile_controllers_fail_alone_with_one_line(tmp_path):
     """sys.exit in a hook, a torque too large for a float, a signal it does not have, a
-    command part or an estimate that is not a number: each stops only its own run."""
+    command part or an estimate that is not a number, a signal named as the log's time:
+    each stops only its own run."""
     (tmp_path / "h.py").write_text(HOSTILE)
-    names = ["Exits", "Huge", "MissingSignal", "BadPart", "BadRecord"]
+    names = ["Exits", "Huge", "MissingSignal", "TimeSignal", "BadPart", "BadRecord"]
     (tmp_path / "h.yaml").write_text(
         "name: h\nduration: 0.2\ncontrollers:\n"
         + "".join(f'  - {{name: {n}, kind: python, entry: "h.py:{n}"}}\n' for n in names)
@@ -301,6 +313,7 @@ def test_hostile_controllers_fail_alone_with_one_line(tmp_path):
     assert "(tick 7): update() raised SystemExit" in lines["Exits"]
     assert "(tick 0): update() returned 1000" in lines["Huge"]
     assert "signals names 'nope', an attribute the controller does not have" in lines["MissingSignal"]
+    assert "signals names 't_ns', the name the log gives simulated time" in lines["TimeSignal"]
     assert "u_ff is 'a' (str), not a number" in lines["BadPart"]
     assert "estimate() returned a record whose J is 'a' (str), not a number" in lines["BadRecord"]
     assert "FAILED" not in lines["PID"]

@@ -18,14 +18,15 @@ and, optionally, these hooks (the scheduler looks for them once, before the run)
     the paper's PTC, eqs. 9-12);
 ``estimate(obs) -> EstimatorRecord | None``
     every T_rls, after the tick's sample and before ``frame``; a returned record is logged
-    on the ``estimates`` and ``pe`` channels, counted in ``rls_update_share``, and its last
-    J, D, U, Fc become ``estimates`` in summary.json;
+    on the controller's ``estimator`` channel, counted in ``rls_update_share``, and its
+    last J, D, U, Fc become ``estimates`` in summary.json;
 ``signals : tuple of str``
     names of float attributes read after every ``update`` and logged on the controller's
-    ``signals`` channel (for example ``("disturbance",)``);
+    ``signals`` channel (for example ``("disturbance",)``); any name but
+    :data:`LOG_TIME`;
 ``u_ff, u_fb : float``
     attributes read after every ``update``: the feedforward and feedback parts of the
-    command [N m], logged on the ``command`` channel (null in the log when absent);
+    command [N m], logged on the ``ticks`` channel (NaN in the log when absent);
 ``kappa_min : float``
     read after the run: the excitation threshold an ``estimate`` hook applies, for
     summary.json and the ``pe`` figure;
@@ -49,7 +50,11 @@ from typing import TYPE_CHECKING, Callable, NamedTuple, Protocol, runtime_checka
 if TYPE_CHECKING:                       # import marc stays free of NumPy
     from marc.trajectory import SCurve
 
-__all__ = ["Model", "Context", "Reference", "Observation", "EstimatorRecord", "Controller"]
+__all__ = ["Model", "Context", "Reference", "Observation", "EstimatorRecord", "Controller",
+           "LOG_TIME"]
+
+LOG_TIME = "t_ns"
+"""The field of every log message that holds simulated time [ns]: not a ``signals`` name."""
 
 
 @dataclass(frozen=True)
