@@ -290,18 +290,20 @@ class McapLog:
         chunk : marc.scheduler.Chunk
             Its next ticks.
         """
-        cols = {f: _rounded(getattr(chunk, f)) for f in (
-            "theta_d", "omega_d", "alpha_d", "y", "theta1", "theta2", "coupling_torque", "u",
-            "u_ff", "u_fb")}
-        cols["error"] = _rounded(chunk.theta_d - chunk.theta1)
-        cols["twist"] = _rounded(chunk.theta2 - chunk.theta1)
         sub = chunk.theta1_substeps
-        extra = []
+        # One field per substep: the last one repeats theta1 of the next tick, which zstd
+        # finds as one match; each plots against t_ns in Foxglove.
+        extra = [f"theta1_substep_{j + 1}" for j in range(sub.shape[1])] if sub is not None \
+            else []
+        signals = _MESSAGES["ticks"][1]
+        derived = {"error": chunk.theta_d - chunk.theta1, "twist": chunk.theta2 - chunk.theta1}
+        table = np.empty((len(signals) + len(extra), len(chunk)))
+        for i, f in enumerate(signals):
+            table[i] = derived[f] if f in derived else getattr(chunk, f)
         if sub is not None:
-            # One field per substep: the last one repeats theta1 of the next tick, which zstd
-            # finds as one match; each plots against t_ns in Foxglove.
-            extra = [f"theta1_substep_{j + 1}" for j in range(sub.shape[1])]
-            cols.update({f: _rounded(sub[:, j]) for j, f in enumerate(extra)})
+            table[len(signals):] = sub.T
+        names = signals + tuple(extra)
+        cols = dict(zip(names, _rounded(table)))            # rounded at once: 0.1 us a tick
         self._publish(self._channel(controller, "ticks", extra), chunk.t, cols)
         if chunk.signals:
             self._publish(self._channel(controller, "signals", own=tuple(chunk.signals)),

@@ -45,3 +45,21 @@ def test_the_loop_benchmark_rejects_zero_ticks(tmp_path):
     r = _loop("--ticks", "0", cwd=tmp_path)
     assert r.returncode == 2
     assert r.stderr == "marc: error: --ticks 0 and --repeat 5 must be at least 1\n"
+
+
+def test_python_m_marc_bench_runs_the_benchmark_from_the_repository(tmp_path):
+    """`python -m marc.bench` in the repository's folder is benchmarks/loop.py with the same
+    arguments and exit status; without the script beside the package it says where it is."""
+    r = subprocess.run([sys.executable, "-m", "marc.bench", "--ticks", "0"],
+                       capture_output=True, text=True, cwd=REPO, timeout=300)
+    assert r.returncode == 2 and "--ticks 0" in r.stderr, r.stderr
+    r = subprocess.run([sys.executable, "-m", "marc.bench", "--help"],
+                       capture_output=True, text=True, cwd=REPO, timeout=300)
+    assert r.returncode == 0 and "--throughput" in r.stdout
+    script = ("import sys, marc.bench as b; from pathlib import Path; "
+              "b.SCRIPT = Path('/nowhere/loop.py'); sys.exit(b.main())")
+    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                       cwd=tmp_path, timeout=300)
+    assert r.returncode == 2 and r.stdout == ""
+    assert r.stderr.startswith("marc: error: the benchmark is benchmarks/loop.py of marc's "
+                               "repository") and r.stderr.count("\n") == 1
