@@ -27,6 +27,10 @@ as ``kind: external`` (``examples/sil/build/pid_ctrl``), on the bench and the id
 the difference is the cost of the round trip through the pipes (target: at most 20 us per
 tick, issue 15).
 
+``--layouts`` compresses instead the chunks of adaptive Algorithm II on the default bench
+(4 substeps, ``--ticks``) in the layouts docs/performance.md compares, with zstd as the log
+does: bytes a tick of the 16 per-tick signals, and the log file marc writes of the same run.
+
 On a terminal every mode but ``--view`` shows its progress on stderr: the row being timed
 (of how many, with an ETA), the sweep's points, the long run's ticks.
 """
@@ -48,7 +52,7 @@ import numpy as np
 from tqdm import tqdm
 
 from marc.control import build_controller, context_for
-from marc.log import McapLog
+from marc.log import FLOOR, GROUPS, SIGNIFICANT_BITS, McapLog, _rounded
 from marc.plant import BenchPlant, IdealPlant, PlantError
 from marc.runner import Progress
 from marc.scenario import Scenario, from_dict
@@ -56,7 +60,7 @@ from marc.scheduler import Divergence, simulate
 from marc.trajectory import SCurve
 
 __all__ = ["bare_step_cost", "loop_cost", "run_cost", "view_overhead", "sweep_throughput",
-           "long_run", "sil_overhead", "main"]
+           "long_run", "sil_overhead", "log_layouts", "main"]
 
 
 def bare_step_cost(plant: BenchPlant, ticks: int, repeat: int) -> float:
@@ -343,6 +347,68 @@ def long_run(duration: float, out_dir: Path, progress: bool = False) -> dict[str
             "log_mib": (out_dir / "run.mcap").stat().st_size / 2**20}
 
 
+class _Chunks:
+    """A sink that keeps the chunks of a run (the loop's own, unrounded signals)."""
+
+    def __init__(self) -> None:
+        self.chunks: list = []
+
+    def write(self, controller: str, chunk) -> None:
+        self.chunks.append(chunk)
+
+
+def log_layouts(ticks: int) -> list[tuple[str, float]]:
+    """Bytes a tick, after zstd at level 3 per chunk, of the per-tick signals of adaptive
+    Algorithm II on the default bench at 4 substeps, in several layouts.
+
+    Parameters
+    ----------
+    ticks : int
+        Ticks of the run.
+
+    Returns
+    -------
+    list of (str, float)
+        Layout and its bytes a tick; the last, the log marc writes of the same run
+        (``t_ns``, the estimator's message and MCAP's records included).
+    """
+    import zstandard
+    scenario = from_dict({"name": "layouts", "duration": ticks * 4e-4, "controllers": [
+        {"name": "IIa", "kind": "marc", "algorithm": 2, "adaptive": True}]})
+    plant = BenchPlant(scenario.plant, scenario.timing.Tu, scenario.seed)
+    kept = _Chunks()
+    with tempfile.TemporaryDirectory() as tmp:
+        with McapLog(Path(tmp) / "run.mcap", scenario.timing.Tu) as log:
+            simulate(plant, build_controller(scenario.controllers[0]),
+                     SCurve.from_config(scenario.trajectory), scenario.timing,
+                     scenario.n_ticks, (kept, log), record_substeps=True,
+                     context=context_for(scenario, plant.u_max), name="IIa")
+        file_size = (Path(tmp) / "run.mcap").stat().st_size
+
+    def columns(chunk) -> list[np.ndarray]:
+        derived = {"error": chunk.theta_d - chunk.theta1, "twist": chunk.theta2 - chunk.theta1}
+        return ([derived[f] if f in derived else getattr(chunk, f)
+                 for g in GROUPS.values() for f in g] + list(chunk.theta1_substeps.T))
+
+    layouts = {
+        "float32, an array per signal": lambda c: c.astype("<f4"),
+        "doubles holding the float32 values": lambda c: c.astype("<f4").astype("<f8"),
+        f"doubles to {SIGNIFICANT_BITS} significant bits": lambda c: _rounded(c, floor=0.0),
+        f"the same, 0 below 2^{np.log2(FLOOR):.0f} (the log's values)": _rounded,
+        f"16 significant bits, 0 below 2^{np.log2(FLOOR):.0f}": lambda c: _rounded(c, bits=16),
+    }
+    out = []
+    for level, names in ((3, list(layouts)), (6, [list(layouts)[3]])):
+        zstd = zstandard.ZstdCompressor(level=level)
+        for name in names:
+            size = sum(len(zstd.compress(b"".join(layouts[name](v).tobytes()
+                                                    for v in columns(c))))
+                       for c in kept.chunks)
+            out.append((name + (f", zstd level {level}" if level != 3 else ""), size / ticks))
+    out.append(("the log file marc writes (t_ns, estimator, MCAP records)", file_size / ticks))
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Print the benchmark table; see the module docstring.
 
@@ -379,6 +445,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--sil", type=Path, metavar="PROGRAM",
                         help="instead: the in-process PID against PROGRAM, a marc-sil/1 PID "
                              "(examples/sil/build/pid_ctrl: make -C examples/sil)")
+    parser.add_argument("--layouts", action="store_true",
+                        help="instead: bytes a tick of the log's signals in the layouts "
+                             "docs/performance.md compares (II-adaptive, 4 substeps)")
     parser.add_argument("--long-child", type=float, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     progress = sys.stderr.isatty()
@@ -428,6 +497,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"marc: error: --ticks {args.ticks} and --repeat {args.repeat} must be at least 1",
               file=sys.stderr)
         return 2
+    if args.layouts:
+        print(f"bytes a tick after zstd, {args.ticks} ticks of II-adaptive on the default "
+              f"bench, 4 substeps recorded (16 values a tick; 40 bytes = 100 kB/s)")
+        for name, size in log_layouts(args.ticks):
+            print(f"{name:<62} {size:6.1f} B {size * 2.5:6.1f} kB/s")
+        return 0
     base = from_dict({"name": "bench", "controllers": [c for c, _, _ in CONTROLLERS]})
     what = f"bench with Coulomb {base.plant.coulomb:g} N m"
     if args.plant is not None:

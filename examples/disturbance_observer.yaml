@@ -3,7 +3,7 @@
 # PID, on the set-up of scenarios/pid_bench.yaml: the MuJoCo bench with Coulomb friction
 # 0.01 N m, a compliant coupling, a 17-bit encoder; true plant = nominal.
 #   marc check examples/disturbance_observer.yaml
-# MCAP: 3 channels (/<name>/tick for both, /DOB/signals) x 10000 messages.
+# MCAP: 3 channels (/<name>/ticks for both, /DOB/signals) x 40 messages (0.1 s each, 250 ticks).
 name: disturbance_observer
 description: Disturbance observer plus inverse-model feedforward and PID, against PID, on the pid_bench set-up.
 duration: 4.0

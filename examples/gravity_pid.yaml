@@ -3,7 +3,7 @@
 # scenarios/pid_bench.yaml: the MuJoCo bench with Coulomb friction 0.01 N m, a compliant
 # coupling, a 17-bit encoder; true plant = nominal.
 #   marc check examples/gravity_pid.yaml
-# MCAP: 3 channels (/<name>/tick for both, /GravityPid/signals) x 10000 messages.
+# MCAP: 3 channels (/<name>/ticks for both, /GravityPid/signals) x 40 messages (0.1 s each, 250 ticks).
 name: gravity_pid
 description: PID with the nominal unbalance torque fed forward, against PID, on the pid_bench set-up.
 duration: 4.0

@@ -12,7 +12,7 @@ types are also here: :class:`Context`, :class:`Observation`, :class:`Reference`,
 :class:`Model`, :class:`EstimatorRecord`.
 """
 
-__version__ = "0.3.0"
+__version__ = "0.4.0"
 
 from marc.control.interface import (Context, Controller, EstimatorRecord, Model,  # noqa: E402
                                     Observation, Reference)

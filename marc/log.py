@@ -44,13 +44,13 @@ reader (:class:`LogReader`, :func:`read_log`) streams the file's records, decode
 channels and fields asked for, reads a file cut short up to its last complete chunk, and
 refuses a corrupt one (chunk and summary CRCs, message counts against the summary).
 
-It also reads the logs written before: a protobuf message per tick on ``/<name>/tick``
+It also reads the logs of marc 0.3: a protobuf message per tick on ``/<name>/tick``
 (``marc.Tick``, single precision, theta1_substeps a packed field) and per call on
-``/<name>/estimator``; and those of marc 0.3.0 and earlier, JSON messages on the channels
-``reference`` (theta_d, omega_d, alpha_d), ``measurement`` (y, theta1, theta2, error, and
-from 0.2 on twist and coupling_torque), ``command`` (u, u_ff, u_fb), ``substeps`` (theta1),
-``estimates`` (J, D, U, Fc), ``pe`` (kappa, gate, updated) and ``signals``, in double
-precision.
+``/<name>/estimator`` (at its end); and those of marc 0.3.0 and earlier, JSON messages on
+the channels ``reference`` (theta_d, omega_d, alpha_d), ``measurement`` (y, theta1, theta2,
+error, and from 0.2 on twist and coupling_torque), ``command`` (u, u_ff, u_fb),
+``substeps`` (theta1), ``estimates`` (J, D, U, Fc), ``pe`` (kappa, gate, updated) and
+``signals``, in double precision.
 """
 
 from __future__ import annotations
@@ -136,8 +136,6 @@ FLOOR = 2.0**-50
 written as 0: roundoff, such as the coupling torque of a symmetric bench whose coupling does
 not twist (1e-17 N m), which would otherwise cost as much as a signal."""
 
-_KEEP = np.uint64(~((1 << (52 - SIGNIFICANT_BITS + 1)) - 1) & (2**64 - 1))
-_HALF = np.uint64(1 << (52 - SIGNIFICANT_BITS))
 
 _MESSAGES: dict[str, tuple[str, tuple[str, ...], tuple[str, ...]]] = {
     "ticks": ("Ticks", tuple(f for g in GROUPS.values() for f in g), ()),
@@ -148,12 +146,14 @@ _MESSAGES: dict[str, tuple[str, tuple[str, ...], tuple[str, ...]]] = {
 ticks message also has ``theta1_substep_1`` .. ``_<substeps>`` when substeps are recorded."""
 
 
-def _rounded(x: np.ndarray) -> np.ndarray:
-    """``x`` rounded to :data:`SIGNIFICANT_BITS` significant bits, to nearest, and 0 below
-    :data:`FLOOR` (NaN kept)."""
+def _rounded(x: np.ndarray, bits: int = SIGNIFICANT_BITS, floor: float = FLOOR) -> np.ndarray:
+    """``x`` rounded to ``bits`` significant bits (of a double's 53), to nearest, and 0
+    below ``floor`` (NaN kept)."""
     x = np.ascontiguousarray(x, dtype="<f8")
-    out = ((x.view(np.uint64) + _HALF) & _KEEP).view("<f8")
-    return np.where(np.isnan(out), x, np.where(np.abs(x) < FLOOR, 0.0, out))
+    drop = 53 - bits                                   # low mantissa bits cleared
+    half, keep = np.uint64(1 << (drop - 1)), np.uint64((2**64 - 1) ^ ((1 << drop) - 1))
+    out = ((x.view(np.uint64) + half) & keep).view("<f8")
+    return np.where(np.isnan(out), x, np.where(np.abs(x) < floor, 0.0, out))
 
 
 def _descriptor(name: str, fields: Sequence[tuple[str, int]], comments: Mapping[str, str]

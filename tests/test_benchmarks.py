@@ -63,3 +63,18 @@ def test_python_m_marc_bench_runs_the_benchmark_from_the_repository(tmp_path):
     assert r.returncode == 2 and r.stdout == ""
     assert r.stderr.startswith("marc: error: the benchmark is benchmarks/loop.py of marc's "
                                "repository") and r.stderr.count("\n") == 1
+
+
+def test_the_layouts_mode_compares_the_log_encodings(tmp_path):
+    """`--layouts`: a line per layout, bytes a tick and kB/s; the rounded doubles are
+    smaller than float32, and the log file, which holds them and more, larger still."""
+    r = _loop("--layouts", "--ticks", "1000", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[0].startswith("bytes a tick after zstd, 1000 ticks of II-adaptive")
+    sizes = {line[:62].strip(): float(line[62:].split()[0]) for line in lines[1:]}
+    assert len(sizes) == 7
+    assert (sizes["the same, 0 below 2^-50 (the log's values)"]
+            < sizes["doubles to 21 significant bits"] < sizes["float32, an array per signal"])
+    assert (sizes["the log file marc writes (t_ns, estimator, MCAP records)"]
+            > sizes["the same, 0 below 2^-50 (the log's values)"])

@@ -69,8 +69,8 @@ def test_bad_parameters():
 
 def test_the_figures_read_decimated_series_with_exact_extremes(tmp_path):
     """read_series (what plot_run draws) on a 2 s run with 25 buckets: at most 100 points a
-    series, and the largest |error| is the summary's max_abs_error, exactly (as logged: in
-    single precision)."""
+    series, and the largest |error| is the summary's max_abs_error, exactly (as logged: to
+    21 significant bits)."""
     from conftest import make_scenario
     from marc.log import _rounded
     from marc.plots import read_series
