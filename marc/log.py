@@ -7,8 +7,8 @@ simulated time of each tick [ns]; the message's ``log_time`` is that of its firs
 estimator's calls of the chunk go to one message on ``/<name>/estimator`` the same way.
 Messages are protobuf (proto3) whose schemas (FileDescriptorSets built with ``protobuf``)
 carry the units as field comments. In Foxglove, a Plot panel with the x-axis set to a
-message path (an XY plot over the whole log) plots ``/<name>/ticks.error`` against
-``/<name>/ticks.t_ns``.
+message path (an XY plot over the whole log) plots ``/<name>/ticks.error[:]`` against
+``/<name>/ticks.t_ns[:]``.
 
 ============================  ==================================================
 topic and message             fields (each an array, ``t_ns`` [ns] first)
@@ -92,8 +92,6 @@ _UNITS = {"theta_d": ("rad", "desired angle"), "omega_d": ("rad/s", "desired vel
                                      "k twist + c twist'"),
           "u": ("N m", "total torque command applied (after the limit and the computation delay)"),
           "u_ff": ("N m", "feedforward torque"), "u_fb": ("N m", "feedback torque"),
-          "theta1_substeps": ("rad", "true angle of motor 1 after each physics substep of the "
-                                     "tick"),
           "J": ("kg m^2", "RLS estimate of the inertia"),
           "D": ("N m s/rad", "RLS estimate of the damping"),
           "U": ("N m", "RLS estimate of the unbalance torque"),
