@@ -394,7 +394,7 @@ def log_layouts(ticks: int) -> list[tuple[str, float]]:
         "float32, an array per signal": lambda c: c.astype("<f4"),
         "doubles holding the float32 values": lambda c: c.astype("<f4").astype("<f8"),
         f"doubles to {SIGNIFICANT_BITS} significant bits": lambda c: _rounded(c, floor=0.0),
-        f"the same, 0 below 2^{np.log2(FLOOR):.0f} (the log's values)": _rounded,
+        f"{SIGNIFICANT_BITS} bits, 0 below 2^{np.log2(FLOOR):.0f} (the log's values)": _rounded,
         f"16 significant bits, 0 below 2^{np.log2(FLOOR):.0f}": lambda c: _rounded(c, bits=16),
     }
     out = []
@@ -404,7 +404,8 @@ def log_layouts(ticks: int) -> list[tuple[str, float]]:
             size = sum(len(zstd.compress(b"".join(layouts[name](v).tobytes()
                                                     for v in columns(c))))
                        for c in kept.chunks)
-            out.append((name + (f", zstd level {level}" if level != 3 else ""), size / ticks))
+            out.append((name if level == 3 else f"{SIGNIFICANT_BITS} bits, 0 below "
+                        f"2^{np.log2(FLOOR):.0f}, zstd level {level}", size / ticks))
     out.append(("the log file marc writes (t_ns, estimator, MCAP records)", file_size / ticks))
     return out
 
@@ -559,7 +560,7 @@ def _target(value: float, target: float | None, unit: str = "x") -> str:
     """The target as shown, MISSED when ``value`` is above it."""
     if not target:
         return "-"
-    return f"{target:.1f}{unit}" + (" MISSED" if value > target else "")
+    return f"{target:.{0 if target >= 10 else 1}f}{unit}" + (" MISSED" if value > target else "")
 
 
 def _timing_rows(base: Scenario, args: argparse.Namespace, targets_apply: bool,

@@ -32,7 +32,8 @@ def test_the_loop_benchmark_prints_a_row_per_controller_and_substeps(tmp_path):
                                  "target", "log", "kB/s", "target"]
     assert [line.split()[:2] for line in lines[15:]] == rows
     for line in lines[15:]:                     # the targets: 1.3x and 1.5x, 100 kB/s
-        assert ("1.3x" if line.split()[1] == "4" else "1.5x") in line and "100.0" in line
+        assert ("1.3x" if line.split()[1] == "4" else "1.5x") in line
+        assert line.split()[-1] == "100" or line.split()[-2:] == ["100", "MISSED"]
 
 
 def test_the_long_run_starts_the_script_again_in_a_fresh_process(tmp_path):
@@ -74,7 +75,7 @@ def test_the_layouts_mode_compares_the_log_encodings(tmp_path):
     assert lines[0].startswith("bytes a tick after zstd, 1000 ticks of II-adaptive")
     sizes = {line[:62].strip(): float(line[62:].split()[0]) for line in lines[1:]}
     assert len(sizes) == 7
-    assert (sizes["the same, 0 below 2^-50 (the log's values)"]
+    assert (sizes["21 bits, 0 below 2^-50 (the log's values)"]
             < sizes["doubles to 21 significant bits"] < sizes["float32, an array per signal"])
     assert (sizes["the log file marc writes (t_ns, estimator, MCAP records)"]
-            > sizes["the same, 0 below 2^-50 (the log's values)"])
+            > sizes["21 bits, 0 below 2^-50 (the log's values)"])
