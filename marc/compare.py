@@ -15,13 +15,18 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
+
+import numpy as np
 
 from marc.log import McapLog, read_log
 from marc.plots import plot_compare
 from marc.runner import run, with_plant, write_json_atomic
 from marc.scenario import Scenario, ScenarioError
 from marc.summary import ControllerSummary, FailedController
+
+if TYPE_CHECKING:
+    from marc.scheduler import Chunk
 
 __all__ = ["compare", "format_compare", "failed_controllers", "Comparison",
            "ControllerComparison", "RUNS"]
@@ -109,7 +114,9 @@ def compare(scenario: Scenario, out_dir: str | Path,
                             "with --set (e.g. --set plant.coulomb=0.02)")
     out = Path(out_dir)
     more = sinks_for or (lambda kind: ())
-    runs = {kind: run(with_plant(scenario, kind), out / kind, extra_sinks=more(kind))
+    kept = {kind: _Kept() for kind in ("bench", "ideal")}
+    runs = {kind: run(with_plant(scenario, kind), out / kind,
+                      extra_sinks=tuple(more(kind)) + (kept[kind],))
             for kind in ("bench", "ideal")}
     runs["ideal_frictionless"] = run(with_plant(_frictionless(scenario), "ideal"),
                                      out / "ideal_frictionless",
@@ -126,15 +133,34 @@ def compare(scenario: Scenario, out_dir: str | Path,
             if isinstance(b, ControllerSummary) and isinstance(i, ControllerSummary):
                 entry.rmsd_difference = b.rmsd - i.rmsd
                 entry.max_abs_error_difference = b.max_abs_error - i.max_abs_error
-                lb, li = logs["bench"][name], logs["ideal"][name]
-                m = min(len(lb["t"]), len(li["t"]))
-                log.write_difference(name, {f: lb[f][:m] - li[f][:m] for f in ("theta1", "error", "u")})
+                lb, li = kept["bench"].signals(name), kept["ideal"].signals(name)
+                m = min(len(lb["u"]), len(li["u"]))
+                log.write_difference(name, {f: lb[f][:m] - li[f][:m] for f in lb})
             table[name] = entry
     comparison = Comparison(scenario=scenario.name, controllers=table,
                             plant_params={k: r.plant_params for k, r in runs.items()})
     write_json_atomic(out / "compare.json", comparison.to_json())
     plot_compare(runs["bench"], runs["ideal"], logs["bench"], logs["ideal"], out)
     return comparison
+
+
+class _Kept:
+    """A sink that keeps theta1, error and u of every controller unrounded (the log rounds
+    them to 21 significant bits, too coarse for the difference of two angles of 1.6 rad that
+    differ by micro-radians)."""
+
+    def __init__(self) -> None:
+        self._chunks: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
+
+    def write(self, controller: str, chunk: Chunk) -> None:
+        self._chunks.setdefault(controller, []).append(
+            (chunk.theta1.copy(), chunk.theta_d - chunk.theta1, chunk.u.copy()))
+
+    def signals(self, controller: str) -> dict[str, np.ndarray]:
+        """Field of :data:`marc.log.DIFFERENCE_FIELDS` -> its values over the run."""
+        parts = list(zip(*self._chunks.get(controller, []))) or [(), (), ()]
+        return {f: np.concatenate(p) if p else np.zeros(0)
+                for f, p in zip(("theta1", "error", "u"), parts)}
 
 
 def _frictionless(scenario: Scenario) -> Scenario:

@@ -1,7 +1,7 @@
 """MCAP run log: publish-only writer and a reader that survives a run cut short.
 
 One file per run, written by the Foxglove SDK (``foxglove-sdk``). Per controller and chunk of
-the run (0.1 s of simulated time, 250 ticks at Tu = 0.4 ms) one message on
+the run (250 ticks: 0.1 s of simulated time at the default Tu = 0.4 ms) one message on
 ``/<name>/ticks``: a packed array per signal, one value per tick, and ``t_ns``, the
 simulated time of each tick [ns]; the message's ``log_time`` is that of its first tick. The
 estimator's calls of the chunk go to one message on ``/<name>/estimator`` the same way.
@@ -38,7 +38,7 @@ the last: zstd then keeps about 2.3 bytes of a value (3.6 of a single-precision 
 message per tick). ``summary.json``'s metrics are computed in the loop from the unrounded
 signals, not from the log.
 
-Every chunk the scheduler hands over (0.1 s of simulated time) is closed as an MCAP chunk
+Every chunk the scheduler hands over (250 ticks, 0.1 s at Tu = 0.4 ms) is closed as an MCAP chunk
 and flushed to the file, so a run that dies keeps everything up to its last chunk. The
 reader (:class:`LogReader`, :func:`read_log`) streams the file's records, decodes only the
 channels and fields asked for, reads a file cut short up to its last complete chunk, and
@@ -151,6 +151,7 @@ def _rounded(x: np.ndarray, bits: int = SIGNIFICANT_BITS, floor: float = FLOOR) 
     drop = 53 - bits                                   # low mantissa bits cleared
     half, keep = np.uint64(1 << (drop - 1)), np.uint64((2**64 - 1) ^ ((1 << drop) - 1))
     out = ((x.view(np.uint64) + half) & keep).view("<f8")
+    out = np.where(np.isinf(out), x, out)              # NaN, inf, and the largest doubles
     return np.where(np.isnan(out), x, np.where(np.abs(x) < floor, 0.0, out))
 
 
@@ -313,8 +314,9 @@ class McapLog:
                        for f in ("J", "D", "U", "kappa", "gate", "updated")}
             columns = {f: v if f in ("gate", "updated") else _rounded(v)
                        for f, v in columns.items()}
-            columns["Fc"] = (_rounded(np.array([r.Fc for r in records], dtype=float))
-                             if records[0].Fc is not None else np.zeros(0))
+            fc = [math.nan if r.Fc is None else r.Fc for r in records]
+            columns["Fc"] = _rounded(np.array(fc)) if any(r.Fc is not None for r in records) \
+                else np.zeros(0)                            # NaN: a record without Fc
             self._publish(self._channel(controller, "estimator"),
                           np.array([e.t for e in events]), columns)
         self._sdk(self._writer.flush)
@@ -666,6 +668,16 @@ class LogReader:
     def _chunk(self, offset: int, body: bytes, indexes: dict[int, bytes], groups, pick
                ) -> Iterator[Batch]:
         buf = self._decompress(offset, body)
+        try:
+            batches = list(self._chunk_batches(offset, buf, indexes, groups, pick))
+        except (OverflowError, TypeError, ValueError, IndexError, KeyError,
+                struct.error) as exc:         # a record the checks above did not catch
+            raise self._error(f"a chunk holds records marc cannot decode ({type(exc).__name__}"
+                              f"): the file is corrupt", offset) from None
+        yield from batches
+
+    def _chunk_batches(self, offset: int, buf: bytes, indexes: dict[int, bytes], groups,
+                       pick) -> Iterator[Batch]:
         located = self._indexed(buf, indexes) if indexes else None
         if located is None:
             located = self._walk(buf, offset)
@@ -703,7 +715,7 @@ class LogReader:
             return
         fields = self._message_fields(cid, offset)
         if any(name == TIME and repeated for name, _, repeated in fields.values()):
-            t, values = self._columns(buf, cid, starts, ends, offset)
+            t, values = self._columns(buf, cid, starts, ends, offset, channel == "ticks")
         else:                                  # a message per tick (marc 0.3, after its JSON)
             rows = self._records(buf, cid, starts, ends, offset)
             t = times * 1e-9
@@ -730,10 +742,11 @@ class LogReader:
                              if m in names})
 
     def _columns(self, buf: bytes, cid: int, starts: np.ndarray, ends: np.ndarray,
-                 offset: int) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+                 offset: int, ticks: bool) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """Times [s] and field -> values of a channel's messages in a chunk, each message a
-        packed array per field as marc writes them (the substeps stacked as
-        ``theta1_substeps``, shape (n, substeps)); RunFileError for anything else."""
+        packed array per field as marc writes them (in the ``ticks`` channel the substeps
+        stacked as ``theta1_substeps``, shape (n, substeps); Fc left out when it holds no
+        estimate); RunFileError for anything else."""
         fields = self._message_fields(cid, offset)
         topic = "/".join(("",) + self._topics[cid])
         found: dict[str, list[np.ndarray]] = {}
@@ -751,10 +764,10 @@ class LogReader:
                 found.setdefault(f, []).append(v)
         values = {f: np.concatenate(v) for f, v in found.items()}
         t = values.pop(TIME) * 1e-9
-        if "Fc" in values and not len(values["Fc"]):
+        if "Fc" in values and np.isnan(values["Fc"]).all():
             del values["Fc"]                                # not estimated
         sub = sorted((int(f.rpartition("_")[2]), f) for f in values
-                     if f.startswith("theta1_substep_"))
+                     if ticks and re.fullmatch(r"theta1_substep_\d+", f))
         if sub:
             values["theta1_substeps"] = np.stack([values.pop(f) for _, f in sub], axis=1)
         return t, values
@@ -828,9 +841,10 @@ class LogReader:
         channel_of = np.repeat(np.fromiter(indexes, dtype=np.uint16, count=len(indexes)),
                                [len(v) // 16 for v in indexes.values()])
         order = np.argsort(pairs[:, 1], kind="stable")
-        offs = pairs[order, 1].astype(np.int64)
+        offs = pairs[order, 1]
         if len(offs) == 0 or offs[0] != 0 or offs[-1] > len(buf) - _MESSAGE_HEADER:
-            return None
+            return None                        # compared unsigned: a flipped top bit too
+        offs = offs.astype(np.int64)
         head = sliding_window_view(np.frombuffer(buf, dtype=np.uint8), _MESSAGE_HEADER)[offs]
         ends = offs + 9 + head[:, 1:9].copy().view("<u8")[:, 0].astype(np.int64)
         cid = head[:, 9:11].copy().view("<u2")[:, 0]
@@ -1014,37 +1028,40 @@ def read_log(path: str | Path, groups: Groups | None = None,
     """
     parts: dict[tuple[str, str], dict[str, list[np.ndarray]]] = {}
     for batch in LogReader(path).batches(groups, pick):
-        rec = parts.setdefault((batch.controller, batch.group), {})
-        rec.setdefault("t", []).append(batch.t)
-        for f, v in batch.values.items():
-            rec.setdefault(f, []).append(v)
-    joined = {key: {f: np.concatenate(v) for f, v in rec.items()} for key, rec in parts.items()}
+        times, fields = parts.setdefault((batch.controller, batch.group), ([], {}))
+        before = sum(map(len, times))
+        for f, v in batch.values.items():         # a field from a later batch on: NaN before
+            fields.setdefault(f, [np.full(before, math.nan)] if before else []).append(v)
+        for f, v in fields.items():
+            if f not in batch.values:             # e.g. Fc in a chunk without estimates of it
+                v.append(np.full(len(batch.t), math.nan))
+        times.append(batch.t)
+    joined = {key: (np.concatenate(times), {f: np.concatenate(v) for f, v in fields.items()})
+              for key, (times, fields) in parts.items()}
+    none = (np.zeros(0), {})
     tick_groups = [g for g in GROUPS if groups is None or g in groups]
     out: dict[str, dict[str, np.ndarray]] = {}
     for controller in dict.fromkeys(c for c, g in joined if g in GROUPS):
-        recs = [joined.get((controller, g), {}) for g in tick_groups]
-        n = min(len(r.get("t", ())) for r in recs)
-        arrays = {"t": recs[0]["t"][:n] if n else np.zeros(0)}
-        for g, r in zip(tick_groups, recs):
+        recs = [joined.get((controller, g), none) for g in tick_groups]
+        n = min(len(t) for t, _ in recs)
+        arrays = {"t": recs[0][0][:n]}
+        for g, (_, r) in zip(tick_groups, recs):
             for f in GROUPS[g]:
                 if f in r or not n:
                     arrays[f] = r[f][:n] if n else np.zeros(0)
         if "twist" not in arrays and "theta1" in arrays and "theta2" in arrays:
             arrays["twist"] = arrays["theta2"] - arrays["theta1"]      # an older log
-        sub = joined.get((controller, "substeps"))
-        if sub is not None:
-            arrays["theta1_substeps"] = sub["theta1"][:n]
-        own = joined.get((controller, "signals"))
-        if own is not None:
-            arrays.update({f"signals.{f}": v[:n] for f, v in own.items() if f != "t"})
+        if (controller, "substeps") in joined:
+            arrays["theta1_substeps"] = joined[(controller, "substeps")][1]["theta1"][:n]
+        if (controller, "signals") in joined:
+            arrays.update({f"signals.{f}": v[:n]
+                           for f, v in joined[(controller, "signals")][1].items()})
         est = [joined.get((controller, g)) for g in ESTIMATOR_GROUPS]
         if all(e is not None for e in est):
-            m = min(len(e["t"]) for e in est)
-            arrays["t_estimator"] = est[0]["t"][:m]
-            for e in est:
-                for f, v in e.items():
-                    if f != "t":
-                        arrays[f] = v[:m]
+            m = min(len(t) for t, _ in est)
+            arrays["t_estimator"] = est[0][0][:m]
+            for _, e in est:
+                arrays.update({f: v[:m] for f, v in e.items()})
         out[controller] = arrays
     return out
 

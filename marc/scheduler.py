@@ -26,6 +26,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import operator
+import re
 import time
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -302,13 +303,26 @@ def _record(record: object, k: int, Tu: float) -> EstimatorRecord:
     return record
 
 
+_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+"""A signal's name: a protobuf field name (the log's ``marc.Signals`` schema names them)."""
+
+
 def _signal_names(controller: object) -> tuple[str, ...]:
     """The controller's ``signals``, checked after ``reset``: names of number attributes."""
     names = getattr(controller, "signals", ()) or ()
-    if isinstance(names, str) or not all(isinstance(n, str) for n in names):
+    try:
+        listed = tuple(names) if not isinstance(names, str) else None
+    except TypeError:                                # not iterable
+        listed = None
+    if listed is None or not all(isinstance(n, str) for n in listed):
         raise ControllerError(f"t = 0.0000 s (tick 0): signals is {_short(names)}, not a "
                               f"tuple of attribute names")
+    names = listed
     for n in names:
+        if not _NAME.fullmatch(n):
+            raise ControllerError(f"t = 0.0000 s (tick 0): signals names {n!r}, not a name "
+                                  f"the log's schema can carry (ASCII letters, digits and _, "
+                                  f"not starting with a digit)")
         if n == LOG_TIME:
             raise ControllerError(f"t = 0.0000 s (tick 0): signals names {n!r}, the name the "
                                   f"log gives simulated time; rename that signal")

@@ -108,6 +108,7 @@ def test_values_are_rounded_to_21_significant_bits():
     assert (np.abs(got - x)[kept] <= np.abs(x[kept]) * 2.0**-SIGNIFICANT_BITS).all()
     special = np.array([np.nan, np.inf, -np.inf, 0.0, -0.0, 1.0, 1e-15, 3e-17, -5e-324])
     out = _rounded(special)
+    assert _rounded(np.array([1.7976931348623157e308]))[0] == 1.7976931348623157e308
     assert np.isnan(out[0]) and out[1:3].tolist() == [np.inf, -np.inf]
     assert out[3:7].tolist() == [0.0, 0.0, 1.0, _rounded(np.array([1e-15]))[0]] and out[6] > 0
     assert out[7:].tolist() == [0.0, 0.0] and FLOOR == 2.0**-50
@@ -271,6 +272,44 @@ def test_the_schemas_describe_the_messages_as_foxglove_decodes_them(every_channe
     assert np.array_equal(log["Mine"]["signals.calls"], np.arange(1, 751))
     assert np.allclose(log["Mine"]["signals.last_error"],
                        log["Mine"]["theta_d"] - log["Mine"]["y"], rtol=0, atol=1.5e-6)
+
+
+class _Named(PidController):
+    """PID with signals named like the reader's own keys, given as a generator, and an
+    estimator whose records carry Fc only from t = 0.1 s on."""
+
+    def reset(self, context):
+        super().reset(context)
+        self.signals = (n for n in ("t", "theta1_substep_x", "theta1_substep_2"))
+        self.t = self.theta1_substep_x = self.theta1_substep_2 = 0.0
+
+    def update(self, obs):
+        self.t, self.theta1_substep_x, self.theta1_substep_2 = obs.t, 1.0, 2.0
+        return super().update(obs)
+
+    def estimate(self, obs):
+        from marc.control import EstimatorRecord
+        return EstimatorRecord(1.0, 2.0, 3.0, 0.5, True, True,
+                               Fc=obs.t if obs.t >= 0.1 else None)
+
+
+def test_signals_named_as_the_readers_keys_and_a_late_fc_read_back(tmp_path):
+    """Signals t and theta1_substep_* are the controller's own, not times or substeps; Fc
+    absent from the first chunk's records reads as NaN there, aligned with t_estimator."""
+    sc = make_scenario(duration=0.3)
+    plant = make_plant(sc.plant, sc.timing.Tu, sc.seed)
+    with McapLog(tmp_path / "run.mcap", sc.timing.Tu) as log:
+        simulate(plant, _Named(), SCurve.from_config(sc.trajectory), sc.timing, sc.n_ticks,
+                 (log,), name="N", record_substeps=True)
+    got = read_log(tmp_path / "run.mcap")["N"]
+    assert np.allclose(got["signals.t"], got["t"], rtol=0, atol=1e-12)
+    assert (got["signals.theta1_substep_x"] == 1.0).all()
+    assert (got["signals.theta1_substep_2"] == 2.0).all()
+    assert got["theta1_substeps"].shape == (750, 4)
+    t, fc = got["t_estimator"], got["Fc"]
+    assert len(fc) == len(t) == 75
+    assert np.isnan(fc[t < 0.1 - 1e-9]).all()
+    assert np.allclose(fc[t >= 0.1], t[t >= 0.1], rtol=5e-7)
 
 
 def test_reader_reads_only_the_fields_and_ticks_asked_for(logged_run):

@@ -98,8 +98,15 @@ def test_compare_writes_bench_minus_ideal(tmp_path):
     assert len(msgs) == 4                                   # 0.1 s each
     error = np.concatenate([m.error for m in msgs])
     assert np.concatenate([m.t_ns for m in msgs]).tolist() == [k * 400_000 for k in range(1000)]
+    # to the logged errors' rounding (each error of a few mrad to 2**-21 of itself)
     assert error[700] == pytest.approx(bench["PID"]["error"][700] - ideal["PID"]["error"][700],
-                                       rel=1e-6)
+                                       rel=0, abs=5e-9)
+    # theta1 differs by micro-radians between the plants: written from the unrounded angles
+    # (each logged angle is rounded by up to 7.6e-7 rad), it is minus the difference of the
+    # errors (the same theta_d) to the rounding of each
+    theta1 = np.concatenate([m.theta1 for m in msgs])
+    assert np.abs(theta1).max() > 1e-7
+    assert np.allclose(theta1, -error, rtol=2e-6, atol=1e-14)
     pid = summary.controllers["PID"]
     assert pid.rmsd_difference == pytest.approx(pid.bench.rmsd - pid.ideal.rmsd)
     # the ideal plant keeps the friction; the frictionless ideal run separates it

@@ -264,6 +264,16 @@ class TimeSignal:
         return 0.0
 
 
+class OddSignal:
+    signals = ("a b",)
+
+    def reset(self, context):
+        setattr(self, "a b", 0.0)
+
+    def update(self, obs):
+        return 0.0
+
+
 class BadPart:
     u_fb = 0.0
 
@@ -302,7 +312,8 @@ def test_hostile_controllers_fail_alone_with_one_line(tmp_path):
     command part or an estimate that is not a number, a signal named as the log's time:
     each stops only its own run."""
     (tmp_path / "h.py").write_text(HOSTILE)
-    names = ["Exits", "Huge", "MissingSignal", "TimeSignal", "BadPart", "BadRecord"]
+    names = ["Exits", "Huge", "MissingSignal", "TimeSignal", "OddSignal", "BadPart",
+             "BadRecord"]
     (tmp_path / "h.yaml").write_text(
         "name: h\nduration: 0.2\ncontrollers:\n"
         + "".join(f'  - {{name: {n}, kind: python, entry: "h.py:{n}"}}\n' for n in names)
@@ -314,6 +325,7 @@ def test_hostile_controllers_fail_alone_with_one_line(tmp_path):
     assert "(tick 0): update() returned 1000" in lines["Huge"]
     assert "signals names 'nope', an attribute the controller does not have" in lines["MissingSignal"]
     assert "signals names 't_ns', the name the log gives simulated time" in lines["TimeSignal"]
+    assert "signals names 'a b', not a name the log's schema can carry" in lines["OddSignal"]
     assert "u_ff is 'a' (str), not a number" in lines["BadPart"]
     assert "estimate() returned a record whose J is 'a' (str), not a number" in lines["BadRecord"]
     assert "FAILED" not in lines["PID"]

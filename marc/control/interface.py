@@ -22,8 +22,8 @@ and, optionally, these hooks (the scheduler looks for them once, before the run)
     last J, D, U, Fc become ``estimates`` in summary.json;
 ``signals : tuple of str``
     names of float attributes read after every ``update`` and logged on the controller's
-    ``signals`` channel (for example ``("disturbance",)``); any name but
-    :data:`LOG_TIME`;
+    ``signals`` channel (for example ``("disturbance",)``): ASCII letters, digits and
+    ``_`` (a protobuf field name), any but :data:`LOG_TIME`;
 ``u_ff, u_fb : float``
     attributes read after every ``update``: the feedforward and feedback parts of the
     command [N m], logged on the ``ticks`` channel (NaN in the log when absent);
