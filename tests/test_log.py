@@ -370,6 +370,22 @@ def test_a_flipped_bit_is_reported_or_harmless(adaptive_log, tmp_path):
     assert reported >= len(inside)
 
 
+def test_a_message_index_offset_beyond_int64_is_not_followed(adaptive_log, tmp_path):
+    """The top bit of a message-index offset flipped (the index has no CRC): the reader
+    walks the chunk instead and reads the log exactly, no IndexError."""
+    data = bytearray(adaptive_log.read_bytes())
+    start, length = _chunks(adaptive_log)[-1]              # Ia's: ticks and estimator
+    first = start + length                     # the message indexes follow the chunk
+    second = first + 9 + struct.unpack_from("<Q", data, first + 1)[0]
+    assert data[first] == data[second] == 0x07  # the estimator's message, after the ticks'
+    data[second + 9 + 2 + 4 + 8 + 7] ^= 0x80   # opcode, length, channel, size, log time
+    path = tmp_path / "flipped.mcap"
+    path.write_bytes(data)
+    original, log = read_log(adaptive_log), read_log(path)
+    assert all(np.array_equal(log[c][f], original[c][f], equal_nan=True)
+               for c in original for f in original[c])
+
+
 def test_a_finished_log_that_lost_a_chunk_is_corrupt(adaptive_log, tmp_path):
     """A chunk record turned into an unknown record (which readers skip, per the spec):
     the message counts no longer match the summary's, and the reader says so."""
