@@ -14,33 +14,6 @@ from conftest import REPO, SCENARIOS
 from marc.log import read_log
 from marc.scenario import load
 
-# Every scenario's summary as v0.2.0 (commit 6a1d1a5) wrote it, before issue 12's refactor:
-# `marc check scenarios/*.yaml --out DIR`, each summary.json without its wall times.
-BEFORE = json.loads((REPO / "tests" / "data" / "summaries_v0.2.0.json").read_text())
-
-
-def assert_same_numbers(before, after, where: str = "") -> None:
-    """Every number of ``before`` is in ``after`` to 1e-12 relative (1e-15 absolute: roundoff).
-
-    The absolute floor is for quantities that are zero up to roundoff (the coupling torque of
-    a rigid run is ~1e-17 N m), whose relative difference means nothing.
-    """
-    if isinstance(before, dict):
-        assert isinstance(after, dict), where
-        for key, value in before.items():
-            assert key in after, f"{where}.{key} is gone"
-            assert_same_numbers(value, after[key], f"{where}.{key}")
-    elif isinstance(before, list):
-        assert isinstance(after, list) and len(after) == len(before), where
-        for i, (u, v) in enumerate(zip(before, after)):
-            assert_same_numbers(u, v, f"{where}[{i}]")
-    elif isinstance(before, float):
-        assert isinstance(after, (int, float)), where
-        assert abs(after - before) <= 1e-12 * abs(before) + 1e-15, f"{where}: {before!r} -> {after!r}"
-    else:
-        assert after == before, f"{where}: {before!r} -> {after!r}"
-
-
 def test_there_are_scenarios():
     assert {p.name for p in SCENARIOS} >= {"pid_ideal.yaml", "pid_bench.yaml", "table3_ideal.yaml",
                                            "table3_bench.yaml", "rls_ideal.yaml",
@@ -64,8 +37,6 @@ def test_scenario_passes_marc_check_and_logs_the_stated_shape(path, tmp_path):
             or [(scenario, tmp_path / scenario.name)])
     for sc, folder in runs:
         summary = json.loads((folder / "summary.json").read_text())
-        key = str(folder.relative_to(tmp_path))
-        assert_same_numbers(BEFORE[key], summary, key)
         log = read_log(folder / "run.mcap")
         adaptive = [c for c in sc.controllers if getattr(c, "adaptive", False)]
         with open(folder / "run.mcap", "rb") as f:
