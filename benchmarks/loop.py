@@ -5,7 +5,7 @@ times the ``marc`` that is installed) runs, in one process and on the same compi
 with the same substeps:
 
 * **bare**: ``mujoco.mj_step(model, data, substeps)`` in a Python loop, constant control;
-* **loop**: :func:`marc.scheduler.simulate` with the controller against the bench, without
+* **loop**: :func:`marc.sim.scheduler.simulate` with the controller against the bench, without
   sinks (sample, PID, hold, step and chunk recording included);
 
 for PID and every MARC variant, at the scenario default substeps and at 1 substep, and the
@@ -13,7 +13,7 @@ same loop on the ideal plant. Targets: PID loop <= 1.5x bare at the default subs
 <= 2.0x at 1 substep (issue 2); adaptive Algorithm II <= 2.0x at the default substeps and
 <= 3.0x at 1 (issue 6). Then, end to end, what ``marc run`` costs:
 
-* **marc run**: :func:`marc.runner.run` into a run folder, the loop with the metrics and the
+* **marc run**: :func:`marc.runs.runner.run` into a run folder, the loop with the metrics and the
   MCAP log as sinks (``wall_s`` of its summary), against the same loop without sinks,
   recording the substeps as ``marc run`` does, and the log's size per simulated second.
   Targets (issue 14): <= 1.3x at the default substeps, <= 1.5x at 1 substep; <= 100 kB
@@ -51,16 +51,29 @@ import mujoco
 import numpy as np
 from tqdm import tqdm
 
-from marc.control import build_controller, context_for
-from marc.log import FLOOR, GROUPS, SIGNIFICANT_BITS, McapLog, _rounded
-from marc.plant import BenchPlant, IdealPlant, PlantError
-from marc.runner import Progress
-from marc.scenario import Scenario, from_dict
-from marc.scheduler import Divergence, simulate
-from marc.trajectory import SCurve
+from marc.analysis.metrics import TrackingError
+from marc.config import PlantConfig, Scenario, from_dict
+from marc.results import McapLog
+from marc.results.log_format import FLOOR, SIGNIFICANT_BITS, TICK_FIELDS, rounded
+from marc.runs.build import build_run, context_for
+from marc.runs.limits import Progress
+from marc.sim.description import describe_plant
+from marc.sim.plant import BenchPlant, IdealPlant, PlantError
+from marc.sim.scheduler import Divergence, simulate
+from marc.sim.trajectory import SCurve
 
 __all__ = ["bare_step_cost", "loop_cost", "run_cost", "view_overhead", "sweep_throughput",
            "long_run", "sil_overhead", "log_layouts", "main"]
+
+
+def _first_controller(scenario: Scenario):
+    """The scenario's first controller, constructed as marc run constructs it."""
+    return build_run(scenario).controllers[0].controller
+
+
+def _plant(kind: type, cfg: PlantConfig, Tu: float, seed: int = 0):
+    """A plant of class ``kind`` (BenchPlant or IdealPlant) for a plant section."""
+    return kind(describe_plant(cfg, Tu), Tu, seed)
 
 
 def bare_step_cost(plant: BenchPlant, ticks: int, repeat: int) -> float:
@@ -119,8 +132,8 @@ def loop_cost(scenario: Scenario, plant, ticks: int, repeat: int,
     trajectory = SCurve.from_config(scenario.trajectory)
     best = float("inf")
     for _ in range(repeat):
-        stats = simulate(plant, build_controller(scenario.controllers[0]), trajectory,
-                         scenario.timing, ticks, context=context_for(scenario, plant.u_max),
+        stats = simulate(plant, _first_controller(scenario), trajectory,
+                         scenario.rates, ticks, context=context_for(scenario, plant.u_max),
                          record_substeps=record_substeps)
         best = min(best, stats.wall_s / ticks)
     return best
@@ -148,19 +161,20 @@ def run_cost(scenario: Scenario, plant, ticks: int, repeat: int, out: Path
     -------
     loop, logged : float
         Wall seconds per tick of the loop without sinks (recording the substeps when the
-        scenario does) and of :func:`marc.runner.run` with its metrics and MCAP log (the
+        scenario does) and of :func:`marc.runs.runner.run` with its metrics and MCAP log (the
         summary's ``wall_s``).
     log_bytes : float
         Size of the MCAP log per simulated second [bytes/s].
     """
-    from marc.runner import run
+    from marc.runs.runner import run
     scenario = dataclasses.replace(scenario, controllers=scenario.controllers[:1],
                                    duration=ticks * scenario.timing.Tu)
     record = scenario.analysis.record_substeps
     loop = logged = float("inf")
     for i in range(repeat):
         loop = min(loop, loop_cost(scenario, plant, ticks, 1, record_substeps=record))
-        logged = min(logged, run(scenario, out / f"run{i}", plant=plant).wall_s / ticks)
+        built = build_run(scenario, plant_for=lambda *args: plant)
+        logged = min(logged, run(built, out / f"run{i}").wall_s / ticks)
     return loop, logged, (out / "run0" / "run.mcap").stat().st_size / scenario.duration
 
 
@@ -191,18 +205,19 @@ def view_overhead(scenario_path: Path, repeat: int) -> tuple[float, float, int]:
     updates : int
         Live updates sent in the run with the view.
     """
-    from marc.runner import run
-    from marc.scenario import load
-    from marc.viewer import LiveView, Viewer
+    from marc.runs.runner import run
+    from marc.config import load
+    from marc.view import LiveView, Viewer
     scenario = load(scenario_path)
     viewer = Viewer([c.name for c in scenario.controllers])
     try:
         with tempfile.TemporaryDirectory() as tmp:
-            without = min(run(scenario, Path(tmp) / f"a{i}").wall_s for i in range(repeat))
+            without = min(run(build_run(scenario), Path(tmp) / f"a{i}").wall_s
+                          for i in range(repeat))
             best, updates = float("inf"), 0
             for i in range(repeat):
                 live = LiveView(viewer)
-                wall = run(scenario, Path(tmp) / f"b{i}", extra_sinks=(live,)).wall_s
+                wall = run(build_run(scenario), Path(tmp) / f"b{i}", extra_sinks=(live,)).wall_s
                 if wall < best:
                     best, updates = wall, live.updates
     finally:
@@ -228,7 +243,7 @@ def sweep_throughput(sweep_path: Path, workers: tuple[int, ...] = (1, 2),
     dict
         Workers -> points per second (wall time of the whole sweep, pool start included).
     """
-    from marc.sweep import load_sweep, run_sweep
+    from marc.sweep.sweep import load_sweep, run_sweep
     sweep = load_sweep(sweep_path)
     n = len(sweep.points())
     rates = {}
@@ -270,7 +285,7 @@ def sil_overhead(program: Path, ticks: int, repeat: int,
     for kind, n in tqdm(cases, desc="timing", unit="row", file=sys.stderr,
                         disable=not progress, leave=False):
         plant_cfg = dataclasses.replace(base.plant, substeps=n)
-        plant = (BenchPlant if kind == "bench" else IdealPlant)(plant_cfg, base.timing.Tu)
+        plant = _plant(BenchPlant if kind == "bench" else IdealPlant, plant_cfg, base.timing.Tu)
         cost = [loop_cost(dataclasses.replace(base, plant=plant_cfg, controllers=(cfg,)), plant,
                           ticks, repeat) for cfg in base.controllers]
         rows.append((kind, n, *cost))
@@ -308,8 +323,8 @@ def long_run(duration: float, out_dir: Path, progress: bool = False) -> dict[str
     """
     import resource
     scenario = from_dict({**LONG_RUN, "duration": duration})
-    plant = BenchPlant(scenario.plant, scenario.timing.Tu, scenario.seed)
-    controller = build_controller(scenario.controllers[0])
+    plant = _plant(BenchPlant, scenario.plant, scenario.timing.Tu, scenario.seed)
+    controller = _first_controller(scenario)
     estimate = controller.estimate
     watch = {"min_eig": float("inf"), "max_eig": 0.0, "symmetric": True, "in_bounds": True,
              "updates": 0, "calls": 0}
@@ -331,11 +346,13 @@ def long_run(duration: float, out_dir: Path, progress: bool = False) -> dict[str
 
     controller.estimate = watched
     bar = Progress(scenario.n_ticks) if progress else None
+    tracking = TrackingError(0, plant.u_max)
     try:
         with McapLog(out_dir / "run.mcap", scenario.timing.Tu) as log:
             stats = simulate(plant, controller, SCurve.from_config(scenario.trajectory),
-                             scenario.timing, scenario.n_ticks,
-                             sinks=(log,) + ((bar,) if bar else ()), record_substeps=True,
+                             scenario.rates, scenario.n_ticks,
+                             sinks=(log, tracking) + ((bar,) if bar else ()),
+                             record_substeps=True,
                              context=context_for(scenario, plant.u_max),
                              name=scenario.controllers[0].name)
     finally:
@@ -343,7 +360,7 @@ def long_run(duration: float, out_dir: Path, progress: bool = False) -> dict[str
             bar.close()
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     return {"duration_s": duration, "wall_s": stats.wall_s, "peak_rss_mib": peak,
-            "rmsd": stats.rmsd, **watch, "estimates": dict(zip("JDU", controller.adaptive.rls.estimate)),
+            "rmsd": tracking.summary(scenario.controllers[0].name)["rmsd"], **watch, "estimates": dict(zip("JDU", controller.adaptive.rls.estimate)),
             "log_mib": (out_dir / "run.mcap").stat().st_size / 2**20}
 
 
@@ -375,12 +392,12 @@ def log_layouts(ticks: int) -> list[tuple[str, float]]:
     import zstandard
     scenario = from_dict({"name": "layouts", "duration": ticks * 4e-4, "controllers": [
         {"name": "IIa", "kind": "marc", "algorithm": 2, "adaptive": True}]})
-    plant = BenchPlant(scenario.plant, scenario.timing.Tu, scenario.seed)
+    plant = _plant(BenchPlant, scenario.plant, scenario.timing.Tu, scenario.seed)
     kept = _Chunks()
     with tempfile.TemporaryDirectory() as tmp:
         with McapLog(Path(tmp) / "run.mcap", scenario.timing.Tu) as log:
-            simulate(plant, build_controller(scenario.controllers[0]),
-                     SCurve.from_config(scenario.trajectory), scenario.timing,
+            simulate(plant, _first_controller(scenario),
+                     SCurve.from_config(scenario.trajectory), scenario.rates,
                      scenario.n_ticks, (kept, log), record_substeps=True,
                      context=context_for(scenario, plant.u_max), name="IIa")
         file_size = (Path(tmp) / "run.mcap").stat().st_size
@@ -388,14 +405,14 @@ def log_layouts(ticks: int) -> list[tuple[str, float]]:
     def columns(chunk) -> list[np.ndarray]:
         derived = {"error": chunk.theta_d - chunk.theta1, "twist": chunk.theta2 - chunk.theta1}
         return ([derived[f] if f in derived else getattr(chunk, f)
-                 for g in GROUPS.values() for f in g] + list(chunk.theta1_substeps.T))
+                 for f in TICK_FIELDS] + list(chunk.theta1_substeps.T))
 
     layouts = {
         "float32, an array per signal": lambda c: c.astype("<f4"),
         "doubles holding the float32 values": lambda c: c.astype("<f4").astype("<f8"),
-        f"doubles to {SIGNIFICANT_BITS} significant bits": lambda c: _rounded(c, floor=0.0),
-        f"{SIGNIFICANT_BITS} bits, 0 below 2^{np.log2(FLOOR):.0f} (the log's values)": _rounded,
-        f"16 significant bits, 0 below 2^{np.log2(FLOOR):.0f}": lambda c: _rounded(c, bits=16),
+        f"doubles to {SIGNIFICANT_BITS} significant bits": lambda c: rounded(c, floor=0.0),
+        f"{SIGNIFICANT_BITS} bits, 0 below 2^{np.log2(FLOOR):.0f} (the log's values)": rounded,
+        f"16 significant bits, 0 below 2^{np.log2(FLOOR):.0f}": lambda c: rounded(c, bits=16),
     }
     out = []
     for level, names in ((3, list(layouts)), (6, [list(layouts)[3]])):
@@ -507,7 +524,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     base = from_dict({"name": "bench", "controllers": [c for c, _, _ in CONTROLLERS]})
     what = f"bench with Coulomb {base.plant.coulomb:g} N m"
     if args.plant is not None:
-        from marc.scenario import ScenarioError, load
+        from marc.config import ScenarioError, load
         try:
             plant = load(args.plant).plant
         except ScenarioError as exc:
@@ -537,7 +554,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 def _plants(base: Scenario) -> list[tuple[int, int, Any]]:
     """(substeps, column of the targets, plant section) at the scenario's substeps and at 1,
     when valid; a note for the others."""
-    from marc.scenario import ScenarioError, validate
+    from marc.config import ScenarioError, validate
     plants = []
     for substeps, column in ((base.plant.substeps, 0), (1, 1)):
         plant_cfg = dataclasses.replace(base.plant, substeps=substeps)
@@ -570,8 +587,8 @@ def _timing_rows(base: Scenario, args: argparse.Namespace, targets_apply: bool,
     plants = _plants(base)
     with _bar(len(plants) * len(base.controllers), progress) as bar:
         for substeps, column, plant_cfg in plants:
-            bench = BenchPlant(plant_cfg, base.timing.Tu)
-            ideal = IdealPlant(plant_cfg, base.timing.Tu)
+            bench = _plant(BenchPlant, plant_cfg, base.timing.Tu)
+            ideal = _plant(IdealPlant, plant_cfg, base.timing.Tu)
             bar.set_postfix_str(f"bare mj_step, {substeps} substep(s)")
             bare = bare_step_cost(bench, args.ticks, args.repeat)
             for cfg, (_, *targets) in zip(base.controllers, CONTROLLERS):
@@ -602,7 +619,7 @@ def _run_rows(base: Scenario, args: argparse.Namespace, targets_apply: bool,
     with tempfile.TemporaryDirectory() as tmp, \
             _bar(len(plants) * len(base.controllers), progress) as bar:
         for substeps, column, plant_cfg in plants:
-            bench = BenchPlant(plant_cfg, base.timing.Tu)
+            bench = _plant(BenchPlant, plant_cfg, base.timing.Tu)
             for cfg in base.controllers:
                 bar.set_postfix_str(f"marc run {cfg.name}, {substeps} substep(s)")
                 scenario = dataclasses.replace(base, plant=plant_cfg, controllers=(cfg,))

@@ -1,31 +1,35 @@
 """marc: a MuJoCo virtual test bench for multirate adaptive robust control (MARC) of the
 tilting table of a five-axis machine tool.
 
-Data flow: scenario (:mod:`marc.scenario`) -> plant (:mod:`marc.plant`) and controller
-(:mod:`marc.control`) -> multirate loop (:mod:`marc.scheduler`) -> log (:mod:`marc.log`)
--> metrics (:mod:`marc.metrics`) -> summary (:mod:`marc.summary`). :func:`marc.runner.run`
-ties them together; the ``marc`` command (:mod:`marc.cli`) and the Python API
-(:mod:`marc.api`: :func:`load_scenario`, :func:`run`) call it.
+Data flow, one package a stage (each imports only the stages below it; see
+docs/architecture.md): :mod:`marc.config` (the scenario) -> :mod:`marc.sim` (plants,
+reference, the multirate loop) driving :mod:`marc.control` (the controllers) ->
+:mod:`marc.results` (summary, log) and :mod:`marc.analysis` (metrics, expectations) ->
+:mod:`marc.runs` (a run into its folder) -> :mod:`marc.sweep`, :mod:`marc.studies`,
+:mod:`marc.plots`, :mod:`marc.view` -> :mod:`marc.cli` (the ``marc`` command). The Python
+API (:mod:`marc.api`: :func:`load_scenario`, :func:`run`) is here.
 
 A controller of your own implements the interface of :mod:`marc.control.interface`, whose
 types are also here: :class:`Context`, :class:`Observation`, :class:`Reference`,
 :class:`Model`, :class:`EstimatorRecord`.
 """
 
-__version__ = "0.4.0"
-
-from marc.control.interface import (Context, Controller, EstimatorRecord, Model,  # noqa: E402
-                                    Observation, Reference)
+from marc._version import __version__
 
 __all__ = ["load_scenario", "run", "RunResult", "ControllerResult", "Context", "Controller",
            "EstimatorRecord", "Model", "Observation", "Reference", "__version__"]
 
 _API = ("load_scenario", "run", "RunResult", "ControllerResult")
+_INTERFACE = ("Context", "Controller", "EstimatorRecord", "Model", "Observation", "Reference")
 
 
 def __getattr__(name: str):
-    """The API's names, imported on first use (``import marc`` stays free of MuJoCo)."""
+    """The API's and the controller interface's names, imported on first use (``import
+    marc`` and ``marc --version`` stay free of NumPy and MuJoCo)."""
     if name in _API:
         from marc import api
         return getattr(api, name)
+    if name in _INTERFACE:
+        from marc.control import interface
+        return getattr(interface, name)
     raise AttributeError(f"module 'marc' has no attribute {name!r}")

@@ -11,7 +11,7 @@
     pid.t, pid.theta_d, pid.theta1, pid.u        # the time series [s], [rad], [N m]
 
 The numbers are those ``marc run`` prints and writes, to the bit: both call
-:func:`marc.runner.run_study`.
+:func:`marc.runs.runner.run_study`.
 """
 
 from __future__ import annotations
@@ -23,10 +23,10 @@ from typing import Any
 
 import numpy as np
 
-from marc.runner import run_study
-from marc.scenario import Scenario, load
-from marc.scheduler import SIGNALS, Chunk, Series
-from marc.summary import ControllerSummary, FailedController, RunSummary
+from marc.runs.runner import run_study
+from marc.config import Scenario, load
+from marc.sim.chunks import SIGNALS, Chunk, Series
+from marc.results.summary import ControllerSummary, FailedController, RunSummary
 
 __all__ = ["load_scenario", "run", "RunResult", "ControllerResult"]
 
@@ -50,24 +50,24 @@ def load_scenario(path: str | Path, overrides: dict[str, Any] | None = None) -> 
 
     Raises
     ------
-    marc.scenario.ScenarioError
+    marc.config.ScenarioError
         Naming the field, the value and what was expected.
     """
-    from marc.scenario import ScenarioError
+    from marc.config import ScenarioError
     if overrides is not None and not isinstance(overrides, dict):
         raise ScenarioError(f"overrides: a {type(overrides).__name__} is not a mapping of "
                             f"dotted keys to values")
     return load(path, set_values=overrides)
 
 
-@dataclass(kw_only=True)
+@dataclass(kw_only=True, frozen=True)
 class ControllerResult(Series):
     """One controller's run: its metrics as attributes and its time series as arrays.
 
     Every metric of summary.json is an attribute (``rmsd``, ``max_abs_error``,
-    ``estimates``, ...; see :class:`marc.summary.ControllerSummary`); for a run that
+    ``estimates``, ...; see :class:`marc.results.summary.ControllerSummary`); for a run that
     stopped they raise AttributeError naming the cause, and the series end at the tick
-    before it. The time series are those of :class:`marc.scheduler.Series` (``t``,
+    before it. The time series are those of :class:`marc.sim.scheduler.Series` (``t``,
     ``theta_d``, ``omega_d``, ``alpha_d``, ``y``, ``theta1``, ``theta2``,
     ``coupling_torque``, ``u``, ``u_ff``, ``u_fb``), and:
 
@@ -187,14 +187,14 @@ def run(scenario: Scenario | str | Path, plant: str | None = None,
 
     Raises
     ------
-    marc.scenario.ScenarioError
+    marc.config.ScenarioError
         If ``scenario`` is a path to an invalid file, or ``plant`` is not a plant kind.
-    marc.runner.RunFolderError
+    marc.runs.runner.RunFolderError
         If ``out`` cannot take the run.
-    marc.plant.PlantError
+    marc.sim.plant.PlantError
         If the plant cannot be built.
     """
-    from marc.scenario import ScenarioError
+    from marc.config import ScenarioError
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
     if plant not in (None, "bench", "ideal"):

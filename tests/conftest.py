@@ -10,10 +10,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from marc.control import PidController, build_controller, context_for
-from marc.scheduler import Chunk, EstimatorEvent, simulate
-from marc.trajectory import SCurve
-from marc.scenario import Scenario, from_dict
+from marc.analysis.metrics import IntersampleError, TrackingError
+from marc.config import PlantConfig, Scenario, Timing, from_dict
+from marc.control import PidController
+from marc.registry.rates import Rates
+from marc.runs.build import build_run, context_for
+from marc.sim.bench import BenchPlant
+from marc.sim.chunks import Chunk, EstimatorEvent
+from marc.sim.description import describe_plant
+from marc.sim.ideal import IdealPlant
+from marc.sim.scheduler import simulate
+from marc.sim.trajectory import SCurve
 
 # A test run started in the background by a non-interactive shell inherits SIGINT ignored,
 # and every marc it starts would too; the Ctrl-C tests need it delivered. A Python handler is
@@ -31,16 +38,74 @@ def make_scenario(**overrides) -> Scenario:
     return from_dict(data)
 
 
+def bench(cfg: PlantConfig, Tu: float = 4e-4, seed: int = 0) -> BenchPlant:
+    """The MuJoCo bench of a plant section."""
+    return BenchPlant(describe_plant(cfg, Tu), Tu, seed)
+
+
+def ideal(cfg: PlantConfig, Tu: float = 4e-4, seed: int = 0) -> IdealPlant:
+    """The ideal plant of eq. 2 of a plant section."""
+    return IdealPlant(describe_plant(cfg, Tu), Tu, seed)
+
+
+def make(cfg: PlantConfig, Tu: float = 4e-4, seed: int = 0):
+    """The plant ``cfg.kind`` names."""
+    return (bench if cfg.kind == "bench" else ideal)(cfg, Tu, seed)
+
+
+def rates(timing: Timing = Timing()) -> Rates:
+    """The tick counts of a timing section."""
+    return Rates.from_periods(timing.Tu, timing.Ty, timing.Tr, timing.T_rls)
+
+
+def controller(sc: Scenario, name: str | None = None):
+    """One controller of ``sc`` (the first, or ``name``), constructed as marc run does."""
+    built = build_run(sc)
+    return next(b.controller for b in built.controllers if name is None or b.config.name == name)
+
+
+class Metrics:
+    """The tracking-error metrics of one run, as summary.json has them; a scheduler sink."""
+
+    def __init__(self, settle_tick: int = 0, u_max: float = 30.54,
+                 trajectory=None, Tu: float = 4e-4) -> None:
+        self.tracking = TrackingError(settle_tick, u_max)
+        self.intersample = IntersampleError(trajectory or SCurve(), Tu)
+        self.name = ""
+
+    def write(self, controller: str, chunk: Chunk) -> None:
+        self.name = controller
+        self.tracking.write(controller, chunk)
+        self.intersample.write(controller, chunk)
+
+    def __getattr__(self, name: str):
+        values = {**self.tracking.summary(self.name), **self.intersample.summary(self.name)}
+        if name in values:
+            return values[name]
+        raise AttributeError(name)
+
+
+def run(sc: Scenario, out=None, extra_sinks: tuple = (), plant=None, plant_kind=None):
+    """marc run's summary of ``sc`` (built, then run; written to ``out`` if given)."""
+    from marc.runs.runner import run as run_built
+    built = (build_run(sc, plant_kind) if plant is None else
+             build_run(sc, plant_kind, plant_for=lambda *args: plant))
+    return run_built(built, out, extra_sinks)
+
+
 def simulate_scenario(sc: Scenario, plant, name: str | None = None, sinks: tuple = (),
                       **kwargs):
     """Run one controller of ``sc`` (the first, or ``name``) on ``plant`` as marc run does.
 
-    Returns the scheduler's RunStats and the controller."""
-    cfg = next(c for c in sc.controllers if name is None or c.name == name)
-    ctrl = build_controller(cfg)
-    stats = simulate(plant, ctrl, SCurve.from_config(sc.trajectory), sc.timing, sc.n_ticks,
-                     sinks, context=context_for(sc, plant.u_max), name=cfg.name, **kwargs)
-    return stats, ctrl
+    Returns the run's :class:`Metrics` and the controller."""
+    ctrl = controller(sc, name)
+    trajectory = SCurve.from_config(sc.trajectory)
+    metrics = Metrics(round(trajectory.period / sc.timing.Tu), plant.u_max, trajectory,
+                      sc.timing.Tu)
+    simulate(plant, ctrl, trajectory, sc.rates, sc.n_ticks, (metrics,) + tuple(sinks),
+             context=context_for(sc, plant.u_max), name=name or sc.controllers[0].name,
+             **kwargs)
+    return metrics, ctrl
 
 
 def table2_pid() -> PidController:
@@ -79,8 +144,8 @@ def every_summary_matches_the_schema(tmp_path_factory):
 
     import jsonschema
 
-    from marc.log import RunFileError, read_summary
-    from marc.summary import schema
+    from marc.results import RunFileError, read_summary
+    from marc.results.summary import schema
     validator = jsonschema.Draft202012Validator(schema())
     checked, invalid = 0, []
     for path in tmp_path_factory.getbasetemp().rglob("summary.json"):

@@ -12,7 +12,7 @@ import pytest
 
 import marc
 from conftest import REPO
-from marc.scenario import ScenarioError
+from marc.config import ScenarioError
 
 TABLE3 = REPO / "scenarios" / "table3_bench.yaml"
 

@@ -6,11 +6,11 @@ import json
 
 import pytest
 
-from conftest import make_scenario
-from marc.plant import BenchPlant, Encoder, IdealPlant
-from marc.runner import run, write_json_atomic
-from marc.scenario import Encoder as EncoderConfig
-from marc.scenario import LoadChange, PlantConfig
+from conftest import bench, ideal, make_scenario, run
+from marc.sim.encoder import Encoder
+from marc.system.files import write_json_atomic
+from marc.config import Encoder as EncoderConfig
+from marc.config import LoadChange, PlantConfig
 
 
 def test_encoder_dropout_holds_the_last_good_sample():
@@ -26,7 +26,7 @@ def test_load_change_jumps_j_and_u_at_its_time_and_reset_undoes_it(kind):
     cfg = PlantConfig(kind=kind, coulomb=0.0, load_change=LoadChange(time=0.01, J_factor=1.3,
                                                                       U_factor=1.5),
                       encoder=EncoderConfig(0, 0.0))
-    plant = BenchPlant(cfg, 4e-4) if kind == "bench" else IdealPlant(cfg, 4e-4)
+    plant = bench(cfg, 4e-4) if kind == "bench" else ideal(cfg, 4e-4)
     plant.reset(0.4)
     before = []
     for _ in range(25):                                     # to t = 0.01 s

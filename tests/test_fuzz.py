@@ -9,11 +9,12 @@ import copy
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from marc.control import build_controller, context_for
-from marc.plant import PlantError, make_plant
-from marc.scenario import ScenarioError, from_dict, load, parse_override
-from marc.scheduler import Divergence, simulate
-from marc.trajectory import SCurve
+from marc.runs.build import build_run, context_for
+from marc.sim.plant import PlantError
+from marc.config import ScenarioError, from_dict, load
+from marc.typed import parse_override
+from marc.sim.scheduler import Divergence, simulate
+from marc.sim.trajectory import SCurve
 
 GOOD = {
     "name": "fuzz", "duration": 0.02, "seed": 0,
@@ -87,15 +88,15 @@ def _exercise(data) -> None:
         _check_one_line(exc)
         return
     try:
-        plant = make_plant(sc.plant, sc.timing.Tu, sc.seed)
-    except PlantError as exc:
+        built = build_run(sc)
+    except (ScenarioError, PlantError) as exc:
         _check_one_line(exc)
         return
+    plant = built.plant
     trajectory = SCurve.from_config(sc.trajectory)
-    for cfg in sc.controllers:
-        ctrl = build_controller(cfg)
+    for b in built.controllers:
         try:
-            simulate(plant, ctrl, trajectory, sc.timing, min(sc.n_ticks, 25),
+            simulate(plant, b.controller, trajectory, sc.rates, min(sc.n_ticks, 25),
                      context=context_for(sc, plant.u_max))
         except (Divergence, PlantError) as exc:
             _check_one_line(exc)
@@ -169,7 +170,7 @@ def test_special_cases(tmp_path):
 def test_yaml_is_safe_loaded():
     """No Python object tags: PyYAML's safe loader refuses them (a clear error, not a call)."""
     try:
-        from marc.scenario import parse_value
+        from marc.typed import parse_value
         parse_value("!!python/object/apply:os.system ['true']")
     except ScenarioError as exc:
         _check_one_line(exc)

@@ -14,13 +14,13 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from conftest import make_scenario, table2_pid
-from marc.plant import BenchPlant, IdealPlant
-from marc.runner import run
-from marc.scenario import (Actuator, Cogging, Coupling, Encoder, PlantConfig, ScenarioError,
-                           Side, Timing)
-from marc.scheduler import simulate
-from marc.trajectory import SCurve
+from conftest import Metrics, bench, controller, ideal, make_scenario, rates, run, table2_pid
+from marc.sim.bench import BenchPlant
+from marc.sim.description import sides_of
+from marc.config import (Actuator, Cogging, Coupling, Encoder, PlantConfig, ScenarioError,
+                         Side)
+from marc.sim.scheduler import simulate
+from marc.sim.trajectory import SCurve
 
 TU = 4e-4
 NO_ENCODER = Encoder(counts_per_rev=0, noise=0.0)
@@ -28,7 +28,7 @@ FC, FS, VS, D = 0.02, 0.03, 0.05, 10e-3
 # A nearly weightless disc so that the only torques at play are the command and friction.
 FRICTION = PlantConfig(J=20e-4, D=D, U=1e-6, coulomb=FC, breakaway=FS, stribeck_velocity=VS,
                        encoder=NO_ENCODER)
-PLANTS = [BenchPlant, IdealPlant]
+PLANTS = [pytest.param(bench, id='BenchPlant'), pytest.param(ideal, id='IdealPlant')]
 
 
 def curve(v: float) -> float:
@@ -95,7 +95,7 @@ def test_ideal_plant_sliding_phase_matches_a_converged_ode_solution():
     """While the velocity stays positive the stick-slip integration is plain RK4 of
     J theta'' = u - D theta' - U sin(theta) - F(theta'): within 1e-9 rad of DOP853."""
     cfg = dataclasses.replace(FRICTION, U=0.1)
-    plant = IdealPlant(cfg, TU)
+    plant = ideal(cfg, TU)
     plant.reset(0.2)
     u = 0.2
     x = np.array([0.2, 0.0])
@@ -126,28 +126,30 @@ def test_coupling_mode_is_the_two_inertia_frequency_of_the_compiled_model():
     stiffness U/J is the only difference); 112.5 Hz for table3_bench's J = 64e-4."""
     for sides, k in (((Side(J=30e-4), Side(J=80e-4)), 800.0), ((Side(), Side()), 2000.0)):
         cfg = PlantConfig(J=64e-4, side1=sides[0], side2=sides[1], coupling=Coupling(k, 0.05))
-        J1, J2 = (s.J for s in cfg.sides())
+        J1, J2 = (s.J for s in sides_of(cfg))
         want = math.sqrt(k * (1 / J1 + 1 / J2)) / (2 * math.pi)
-        assert BenchPlant(cfg, TU).coupling_frequency == pytest.approx(want, rel=5e-3)
-    assert BenchPlant(PlantConfig(J=64e-4), TU).coupling_frequency == pytest.approx(112.5, abs=0.1)
-    assert IdealPlant(PlantConfig(), TU).coupling_frequency is None
+        assert bench(cfg, TU).coupling_frequency == pytest.approx(want, rel=5e-3)
+    assert bench(PlantConfig(J=64e-4), TU).coupling_frequency == pytest.approx(112.5, abs=0.1)
+    assert ideal(PlantConfig(), TU).coupling_frequency is None
 
 
 def test_sides_take_their_own_values_and_shares_of_the_totals():
     cfg = PlantConfig(J=40e-4, D=0.02, U=0.1, coulomb=0.02, breakaway=0.03, motor1_share=0.6,
                       side2=Side(U=0.08, breakaway=0.05, torque_gain=0.9))
-    s1, s2 = cfg.sides()
+    s1, s2 = sides_of(cfg)
     assert (s1.J, s1.D, s1.U, s1.coulomb, s1.breakaway) == pytest.approx(
         (24e-4, 0.012, 0.06, 0.012, 0.018))
     assert (s2.J, s2.U, s2.breakaway, s2.torque_gain) == pytest.approx((16e-4, 0.08, 0.05, 0.9))
-    p = BenchPlant(cfg, TU).params
+    p = bench(cfg, TU).params
     assert (p.J, p.U, p.coulomb, p.breakaway) == pytest.approx(
         (40e-4, 0.14, 0.02, 0.068), rel=1e-9)
 
 
-def test_breakaway_below_coulomb_is_refused_at_load():
-    with pytest.raises(ScenarioError, match=r"^plant\.side2\.breakaway: 0\.005 N m is below"):
-        make_scenario(plant={"coulomb": 0.02, "side2": {"breakaway": 0.005}})
+def test_breakaway_below_coulomb_is_refused_before_the_run():
+    from marc.runs.build import build_run
+    from marc.sim.description import PlantError
+    with pytest.raises(PlantError, match=r"^plant\.side2\.breakaway: 0\.005 N m is below"):
+        build_run(make_scenario(plant={"coulomb": 0.02, "side2": {"breakaway": 0.005}}))
 
 
 @pytest.mark.parametrize("Plant", PLANTS)
@@ -179,7 +181,7 @@ def test_current_loop_is_a_first_order_lag_of_the_configured_bandwidth():
     """Bench: motor torque after a command step is g u (1 - exp(-t / tau)), tau = 1/(2 pi f)."""
     hz = 300.0
     cfg = dataclasses.replace(FRICTION, actuator=Actuator(current_loop_hz=hz))
-    plant = BenchPlant(cfg, TU)
+    plant = bench(cfg, TU)
     plant.reset(0.0)
     tau = 1.0 / (2 * math.pi * hz)
     for k in range(1, 6):
@@ -198,8 +200,11 @@ def test_bench_and_ideal_agree_with_every_effect_and_a_stiff_coupling():
                       side1=Side(torque_gain=0.95), side2=Side(torque_gain=0.95),
                       actuator=Actuator(delay_samples=1, current_loop_hz=500.0,
                                         cogging=Cogging(0.005, 24)))
-    timing = Timing()
-    stats = [simulate(P(cfg, TU), table2_pid(), SCurve(), timing, 5000) for P in PLANTS]
+    stats = []
+    for P in (bench, ideal):
+        metrics = Metrics()
+        simulate(P(cfg, TU), table2_pid(), SCurve(), rates(), 5000, (metrics,))
+        stats.append(metrics)
     assert stats[0].rmsd == pytest.approx(stats[1].rmsd, rel=0.02)
     assert stats[0].max_abs_error == pytest.approx(stats[1].max_abs_error, rel=0.05)
 
@@ -207,7 +212,7 @@ def test_bench_and_ideal_agree_with_every_effect_and_a_stiff_coupling():
 def test_cogging_is_a_generalized_force_of_both_motors():
     cfg = dataclasses.replace(FRICTION, coulomb=0.0, breakaway=None,
                               actuator=Actuator(cogging=Cogging(0.01, 24)))
-    plant = BenchPlant(cfg, TU)
+    plant = bench(cfg, TU)
     plant.reset(0.1)
     want = -0.01 * math.sin(24 * 0.1)
     assert plant.data.qfrc_applied == pytest.approx([2 * want, want], rel=1e-12)
@@ -220,8 +225,8 @@ def paper_hardware(tmp_path_factory):
     """scenarios/paper_hardware.yaml run once: its scenario, summary, log and the loop's own
     (unrounded) chunks."""
     from conftest import REPO, Recorder
-    from marc.log import read_log
-    from marc.scenario import load
+    from marc.results import read_log
+    from marc.config import load
     out = tmp_path_factory.mktemp("paper_hardware")
     scenario = load(REPO / "scenarios" / "paper_hardware.yaml")
     chunks = Recorder()
@@ -238,7 +243,7 @@ def test_paper_hardware_coupling_torque_is_the_two_inertia_balance(paper_hardwar
     motion), the RMS of this hand calculation and of the coupling torque agree within
     10 %, and the twist is non-zero."""
     scenario, summary, _, chunks = paper_hardware
-    s1, _ = scenario.plant.sides()
+    s1, _ = sides_of(scenario.plant)
     act = scenario.plant.actuator
     for name in ("PID", "I-adaptive"):
         th, u, tc = (chunks.signal(name, f) for f in ("theta1", "u", "coupling_torque"))
@@ -287,9 +292,9 @@ def test_settled_rmsd_is_the_rms_after_the_first_period(recorder):
     sc = make_scenario(duration=3.0, plant={"kind": "ideal"},
                        trajectory={"move_time": 0.5, "dwell": 0.25})
     summary = run(sc).controllers["PID"]
-    stats = simulate(IdealPlant(sc.plant, TU), table2_pid(), SCurve.from_config(sc.trajectory),
-                     sc.timing, sc.n_ticks, sinks=(recorder,), name="PID",
-                     settle_tick=round(1.5 / TU))
+    stats = Metrics(settle_tick=round(1.5 / TU))
+    simulate(ideal(sc.plant, TU), table2_pid(), SCurve.from_config(sc.trajectory), sc.rates,
+             sc.n_ticks, sinks=(recorder, stats), name="PID")
     e = recorder.signal("PID", "theta_d") - recorder.signal("PID", "theta1")
     want = float(np.sqrt(np.mean(e[round(1.5 / TU):] ** 2)))
     assert stats.settled_rmsd == pytest.approx(want, rel=1e-12)
@@ -299,10 +304,10 @@ def test_settled_rmsd_is_the_rms_after_the_first_period(recorder):
 
 def test_the_default_pe_condition_is_the_papers_kappa_above_zero():
     from marc.control import rls_config
-    from marc.scenario import EstimatorConfig
-    assert rls_config(EstimatorConfig()).kappa_min == 0.0
-    assert rls_config(EstimatorConfig(), friction=True).kappa_min == 1e-5
-    assert rls_config(EstimatorConfig(kappa_min=1e-3)).kappa_min == 1e-3
+    from marc.config import EstimatorParams
+    assert rls_config(EstimatorParams()).kappa_min == 0.0
+    assert rls_config(EstimatorParams(), friction=True).kappa_min == 1e-5
+    assert rls_config(EstimatorParams(kappa_min=1e-3)).kappa_min == 1e-3
 
 
 @pytest.mark.parametrize("max_rate", [None, 5.0])
@@ -310,12 +315,12 @@ def test_max_rate_bounds_each_step_of_the_feedforward_model(max_rate):
     """With estimator.max_rate the model the feedforward uses moves by at most
     max_rate * T_rls * (initial value) per estimator call; without it the first RLS update
     jumps by more (so the bound is what holds the steps back)."""
-    from marc.control import build_controller, context_for
+    from marc.runs.build import context_for
     est = {} if max_rate is None else {"max_rate": max_rate}
     sc = make_scenario(duration=1.0, plant={"kind": "ideal", "J": 40e-4, "coulomb": 0.0},
                        controllers=[{"name": "Ia", "kind": "marc", "adaptive": True,
                                      "estimator": est}])
-    ctrl = build_controller(sc.controllers[0])
+    ctrl = controller(sc)
     models, estimate = [], ctrl.estimate
 
     def spy(obs):
@@ -324,8 +329,8 @@ def test_max_rate_bounds_each_step_of_the_feedforward_model(max_rate):
         return record
 
     ctrl.estimate = spy
-    plant = IdealPlant(sc.plant, TU)
-    simulate(plant, ctrl, SCurve.from_config(sc.trajectory), sc.timing, sc.n_ticks,
+    plant = ideal(sc.plant, TU)
+    simulate(plant, ctrl, SCurve.from_config(sc.trajectory), sc.rates, sc.n_ticks,
              context=context_for(sc, plant.u_max))
     steps = np.abs(np.diff(np.array(models), axis=0))
     bound = 5.0 * sc.timing.T_rls * np.array([20e-4, 10e-3, 10e-2])
@@ -337,7 +342,7 @@ def test_max_rate_bounds_each_step_of_the_feedforward_model(max_rate):
 
 
 def test_calibration_parameters_and_numbers():
-    from marc.calibration import FREE, TABLE3, _residuals, table3_numbers
+    from marc.studies.calibration import FREE, TABLE3, _residuals, table3_numbers
     move = next(p for p in FREE if p.short == "move time")
     assert move.overrides(0.6) == {"trajectory.move_time": 0.6,
                                    "trajectory.dwell": pytest.approx(0.4)}
@@ -346,7 +351,7 @@ def test_calibration_parameters_and_numbers():
                                         "plant.breakaway": pytest.approx(0.05)}
     assert len(FREE) <= 5
     from types import SimpleNamespace
-    from marc.summary import FailedController
+    from marc.results.summary import FailedController
     summary = SimpleNamespace(controllers={
         **{n: SimpleNamespace(rmsd=v) for n, v in (("PID", 0.02), ("I", 0.014), ("II", 0.016),
                                                     ("I-adaptive", 0.01))},
@@ -361,8 +366,8 @@ def test_error_budget_cases_and_shares(tmp_path):
     """The 'all' case is the scenario itself (to the bit), 'none' its baseline plant, and the
     shares follow the stated formula."""
     from conftest import REPO
-    from marc.budget import EFFECTS, baseline_plant, budget
-    from marc.scenario import load
+    from marc.studies.budget import EFFECTS, baseline_plant, budget
+    from marc.config import load
     sc = dataclasses.replace(load(REPO / "scenarios" / "paper_hardware.yaml"), duration=1.2)
     result = budget(sc, ("PID",))
     assert list(result["cases"]) == ["none", *(e.name for e in EFFECTS), "all"]

@@ -22,13 +22,12 @@ from mcap.exceptions import McapError
 from mcap.reader import NonSeekingReader, make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
-from conftest import REPO, make_scenario, simulate_scenario
+from conftest import REPO, make, make_scenario, run, simulate_scenario
 from marc.control import PidController
-from marc.log import GROUPS, McapLog, read_log
-from marc.plant import make_plant
-from marc.runner import run
-from marc.scheduler import simulate
-from marc.trajectory import SCurve
+from marc.results import McapLog, read_log
+from marc.results.log_format import TICK_FIELDS
+from marc.sim.scheduler import simulate
+from marc.sim.trajectory import SCurve
 
 OLD_RUN = REPO / "tests" / "data" / "run_v0.3.0"
 """A run written by marc 0.3.0 (JSON messages, a channel per group): PID, adaptive
@@ -59,7 +58,7 @@ def test_channels_schemas_and_time_stamps(logged_run):
             assert (schema.name, schema.encoding) == ("marc.Ticks", "protobuf")
             file, = descriptor_pb2.FileDescriptorSet.FromString(schema.data).file
             fields = [f.name for f in file.message_type[0].field]
-            assert fields == ["t_ns", *(f for g in GROUPS.values() for f in g),
+            assert fields == ["t_ns", *TICK_FIELDS,
                               *(f"theta1_substep_{j}" for j in (1, 2, 3, 4))]
             assert all(f.label == f.LABEL_REPEATED for f in file.message_type[0].field)
             comments = [loc.leading_comments for loc in file.source_code_info.location]
@@ -94,7 +93,7 @@ def test_values_are_rounded_to_21_significant_bits():
     """Against an independent rounding (frexp, an integer mantissa of 21 bits): the nearest
     value, its low 32 bits zero; NaN and infinities kept; 0 below 2**-50
     (roundoff)."""
-    from marc.log import FLOOR, SIGNIFICANT_BITS, _rounded
+    from marc.results.log_format import FLOOR, SIGNIFICANT_BITS, rounded as _rounded
     rng = np.random.default_rng(5)
     x = rng.standard_normal(20000) * 10.0 ** rng.integers(-12, 6, 20000)
     got = _rounded(x)
@@ -234,10 +233,10 @@ def every_channel(tmp_path_factory):
     sc = make_scenario(duration=0.3, plant={"coulomb": 0.006},
                        controllers=[{"name": "IIa", "kind": "marc", "algorithm": 2,
                                      "adaptive": True, "friction": True}])
-    plant = make_plant(sc.plant, sc.timing.Tu, sc.seed)
+    plant = make(sc.plant, sc.timing.Tu, sc.seed)
     with McapLog(path, sc.timing.Tu) as log:
         simulate_scenario(sc, plant, sinks=(log,), record_substeps=True)
-        simulate(plant, _Logged(), SCurve.from_config(sc.trajectory), sc.timing, sc.n_ticks,
+        simulate(plant, _Logged(), SCurve.from_config(sc.trajectory), sc.rates, sc.n_ticks,
                  (log,), name="Mine", record_substeps=True)
     return path, read_log(path)
 
@@ -255,7 +254,7 @@ def test_the_schemas_describe_the_messages_as_foxglove_decodes_them(every_channe
         assert np.array_equal(log[name]["t"], ticks["t_ns"] * 1e-9)
         assert ticks["t_ns"].tolist() == [round(k * 4e-4 * 1e9) for k in range(750)]
         assert ticks["log_time"].tolist() == [0, 100_000_000, 200_000_000]
-        for f in (f for g in GROUPS.values() for f in g):      # zeros and NaN written too
+        for f in TICK_FIELDS:                                  # zeros and NaN written too
             assert np.array_equal(log[name][f], ticks[f], equal_nan=True), f
         substeps = np.stack([ticks[f"theta1_substep_{j}"] for j in (1, 2, 3, 4)], axis=1)
         assert np.array_equal(log[name]["theta1_substeps"], substeps)
@@ -297,9 +296,9 @@ def test_signals_named_as_the_readers_keys_and_a_late_fc_read_back(tmp_path):
     """Signals t and theta1_substep_* are the controller's own, not times or substeps; Fc
     absent from the first chunk's records reads as NaN there, aligned with t_estimator."""
     sc = make_scenario(duration=0.3)
-    plant = make_plant(sc.plant, sc.timing.Tu, sc.seed)
+    plant = make(sc.plant, sc.timing.Tu, sc.seed)
     with McapLog(tmp_path / "run.mcap", sc.timing.Tu) as log:
-        simulate(plant, _Named(), SCurve.from_config(sc.trajectory), sc.timing, sc.n_ticks,
+        simulate(plant, _Named(), SCurve.from_config(sc.trajectory), sc.rates, sc.n_ticks,
                  (log,), name="N", record_substeps=True)
     got = read_log(tmp_path / "run.mcap")["N"]
     assert np.allclose(got["signals.t"], got["t"], rtol=0, atol=1e-12)
@@ -315,8 +314,8 @@ def test_signals_named_as_the_readers_keys_and_a_late_fc_read_back(tmp_path):
 def test_reader_reads_only_the_fields_and_ticks_asked_for(logged_run):
     out, _ = logged_run
     full = read_log(out / "run.mcap")
-    some = read_log(out / "run.mcap", {"measurement": ("error",), "reference": None},
-                    pick=lambda controller, group, t: (np.arange(len(t)) % 10) == 0)
+    some = read_log(out / "run.mcap", {"ticks": ("error", "theta_d", "omega_d", "alpha_d")},
+                    pick=lambda controller, channel, t: (np.arange(len(t)) % 10) == 0)
     assert set(some["A"]) == {"t", "error", "theta_d", "omega_d", "alpha_d"}
     for f in ("t", "error", "theta_d"):
         assert np.array_equal(some["A"][f], full["A"][f][::10])
@@ -342,7 +341,7 @@ def test_a_flipped_bit_is_reported_or_harmless(adaptive_log, tmp_path):
     """One bit flipped at 120 places across a finished log (every record type): the
     reader returns exactly the original signals or raises RunFileError, never anything
     else; a flip inside any chunk's data is always reported."""
-    from marc.log import RunFileError
+    from marc.results import RunFileError
     data = adaptive_log.read_bytes()
     original = read_log(adaptive_log)
     chunks = _chunks(adaptive_log)
@@ -389,7 +388,7 @@ def test_a_message_index_offset_beyond_int64_is_not_followed(adaptive_log, tmp_p
 def test_a_finished_log_that_lost_a_chunk_is_corrupt(adaptive_log, tmp_path):
     """A chunk record turned into an unknown record (which readers skip, per the spec):
     the message counts no longer match the summary's, and the reader says so."""
-    from marc.log import RunFileError
+    from marc.results import RunFileError
     data = bytearray(adaptive_log.read_bytes())
     start, _ = _chunks(adaptive_log)[2]
     assert data[start] == 0x06
@@ -406,7 +405,7 @@ def test_a_finished_log_that_lost_a_chunk_is_corrupt(adaptive_log, tmp_path):
     (b"\x89MCAP0\r\n\x01\x0c\x00", "before its first complete chunk"),
 ])
 def test_files_that_are_not_logs(tmp_path, content, cause):
-    from marc.log import RunFileError
+    from marc.results import RunFileError
     path = tmp_path / "run.mcap"
     path.write_bytes(content)
     with pytest.raises(RunFileError, match=cause):
@@ -440,15 +439,24 @@ def test_a_log_written_before_the_coupling_fields_reads(tmp_path):
     assert "coupling_torque" not in log or np.isnan(log["coupling_torque"]).all()
 
 
+OLD_TICK_GROUPS = {"reference": ("theta_d", "omega_d", "alpha_d"),
+                   "measurement": ("y", "theta1", "theta2", "error", "twist", "coupling_torque"),
+                   "command": ("u", "u_ff", "u_fb")}
+"""The per-tick channels of marc 0.3.0's JSON logs and their fields."""
+
+OLD_ESTIMATOR_GROUPS = {"estimates": ("J", "D", "U"), "pe": ("kappa", "gate", "updated")}
+"""Its estimator channels."""
+
+
 def test_a_log_of_marc_0_3_reads_as_before():
     """A run logged by marc 0.3.0 (JSON, a channel per group): read_log returns exactly what
     mcap's reader decodes, every field of every channel, and checks it against the summary."""
-    from marc.log import ESTIMATOR_GROUPS, LogReader
+    from marc.results import LogReader
     path = OLD_RUN / "run.mcap"
     log, ref = read_log(path), _messages(path)
     assert sorted(log) == ["IIa", "Mine", "PID"]
     for name in log:
-        for group, fields in GROUPS.items():
+        for group, fields in OLD_TICK_GROUPS.items():
             times, rows = ref[f"/{name}/{group}"]
             assert np.array_equal(log[name]["t"], np.array(times) * 1e-9)
             for f in fields:
@@ -456,7 +464,7 @@ def test_a_log_of_marc_0_3_reads_as_before():
                                                      for r in rows], equal_nan=True), (name, f)
         assert np.array_equal(log[name]["theta1_substeps"],
                               [r["theta1"] for r in ref[f"/{name}/substeps"][1]])
-    for group, fields in ESTIMATOR_GROUPS.items():
+    for group, fields in OLD_ESTIMATOR_GROUPS.items():
         times, rows = ref[f"/IIa/{group}"]
         assert np.array_equal(log["IIa"]["t_estimator"], np.array(times) * 1e-9)
         for f in fields + (("Fc",) if group == "estimates" else ()):
@@ -472,7 +480,7 @@ def test_a_log_of_a_message_per_tick_reads_as_before():
     """A run logged in the protobuf format of a message per tick (single precision, commit
     43cf66d): read_log returns exactly what protobuf decodes from the schemas, every field of
     every message, and reads it as it did when it was written."""
-    from marc.log import ESTIMATOR_GROUPS, LogReader
+    from marc.results import LogReader
     path = TICK_RUN / "run.mcap"
     log, ref = read_log(path), _messages(path)
     assert sorted(ref) == ["/IIa/estimator", "/IIa/tick", "/Mine/signals", "/Mine/tick",
@@ -480,12 +488,12 @@ def test_a_log_of_a_message_per_tick_reads_as_before():
     for name in log:
         times, rows = ref[f"/{name}/tick"]
         assert np.array_equal(log[name]["t"], np.array(times) * 1e-9) and len(times) == 100
-        for f in (f for g in GROUPS.values() for f in g):
+        for f in TICK_FIELDS:
             assert np.array_equal(log[name][f], [r[f] for r in rows], equal_nan=True), f
         assert np.array_equal(log[name]["theta1_substeps"], [r["theta1_substeps"] for r in rows])
     times, rows = ref["/IIa/estimator"]
     assert np.array_equal(log["IIa"]["t_estimator"], np.array(times) * 1e-9)
-    for f in (*ESTIMATOR_GROUPS["estimates"], "Fc", *ESTIMATOR_GROUPS["pe"]):
+    for f in ("J", "D", "U", "Fc", "kappa", "gate", "updated"):
         assert np.array_equal(log["IIa"][f], [float(r[f]) for r in rows]), f
     for f in ("e", "de"):
         assert np.array_equal(log["Mine"][f"signals.{f}"],
@@ -542,7 +550,7 @@ def test_protobuf_logs_in_another_layout_are_refused(tmp_path, logged_run):
     """Messages of marc's schemas that marc does not write are refused, naming the channel:
     a message per tick encoded by protobuf itself (which leaves zeros out), and a message
     of a chunk whose arrays differ in length."""
-    from marc.log import RunFileError
+    from marc.results import RunFileError
     tick = _schema_of(TICK_RUN / "run.mcap", "/PID/tick")
     _write_log(tmp_path / "a.mcap", "/PID/tick", tick,
                [tick[2](theta_d=0.1 * k, theta1=0.1 * k, u=1.0) for k in range(10)])
@@ -565,11 +573,10 @@ def test_a_failed_write_is_one_os_error(tmp_path):
     script = f"""
 import errno, resource, signal, sys
 sys.path.insert(0, {str(REPO / "tests")!r})
-from conftest import make_scenario, simulate_scenario
-from marc.log import McapLog
-from marc.plant import make_plant
+from conftest import make, make_scenario, simulate_scenario
+from marc.results import McapLog
 sc = make_scenario(duration=0.4)
-plant = make_plant(sc.plant, sc.timing.Tu, sc.seed)
+plant = make(sc.plant, sc.timing.Tu, sc.seed)
 try:
     McapLog("/dev/full", sc.timing.Tu, metadata={{"scenario": "full"}})
 except OSError as exc:

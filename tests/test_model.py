@@ -8,8 +8,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from marc.plant import BenchPlant, PlantError, model_path
-from marc.scenario import Coupling, PlantConfig
+from marc.sim.plant import PlantError, model_path
+from marc.config import Coupling, PlantConfig
+from marc.sim.description import describe_plant
+from conftest import bench, make, rates
 
 
 @pytest.mark.parametrize("name", ["bench.xml", "scene.xml"])
@@ -33,14 +35,14 @@ def test_models_compile_and_run_random_torque_without_warnings(name):
 ])
 def test_effective_parameters_equal_the_scenario(cfg):
     """J, D, U and Coulomb torque of the compiled model equal the scenario to 1e-9 relative."""
-    p = BenchPlant(cfg, 4e-4).params
+    p = bench(cfg, 4e-4).params
     for got, want in ((p.J, cfg.J), (p.D, cfg.D), (p.U, cfg.U), (p.coulomb, cfg.coulomb)):
         assert got == pytest.approx(want, rel=1e-9, abs=1e-15)
 
 
 def test_mass_matrix_and_gravity_match_eq2_at_any_angle():
     """Rigid motion: M[0,0] = J everywhere and the gravity torque is +U sin(theta) (restoring)."""
-    plant = BenchPlant(PlantConfig(), 4e-4)
+    plant = bench(PlantConfig(), 4e-4)
     m, d = plant.model, mujoco.MjData(plant.model)
     for theta in np.linspace(-3.0, 3.0, 13):
         d.qpos[:] = [theta, 0.0]
@@ -54,7 +56,7 @@ def test_mass_matrix_and_gravity_match_eq2_at_any_angle():
 
 def test_disc_inertial_is_a_semicircular_disc_of_the_mesh_radius():
     """COM at 4R/(3 pi) below the axis with R the mesh radius; inertia about the axis m R^2/2."""
-    plant = BenchPlant(PlantConfig(), 4e-4)
+    plant = bench(PlantConfig(), 4e-4)
     spec = mujoco.MjSpec.from_file(str(model_path("bench.xml")))
     vert = np.reshape(spec.mesh("half_disc").uservert, (-1, 3))
     R = np.max(np.hypot(vert[:, 1], vert[:, 2]))
@@ -69,7 +71,7 @@ def test_motor2_torque_acts_on_the_absolute_angle_of_rotor2():
     """The nested-hinge pitfall: motor 2's stator is the world, so with a soft coupling its
     torque accelerates rotor 2 alone (qacc of theta1 = 0, theta2'' = tau / J2)."""
     cfg = PlantConfig(U=0.0, D=0.0, coulomb=0.0, coupling=Coupling(stiffness=1e-6, damping=0.0))
-    plant = BenchPlant(cfg, 4e-4)
+    plant = bench(cfg, 4e-4)
     m, d = plant.model, plant.data
     d.ctrl[:] = [0.0, 0.01]
     mujoco.mj_forward(m, d)
@@ -84,7 +86,7 @@ def test_motor2_torque_acts_on_the_absolute_angle_of_rotor2():
 def test_coupling_resonance_matches_two_inertia_formula():
     """Free twist oscillation at sqrt(k (1/J1 + 1/J2)) / (2 pi) = 201.3 Hz for the defaults."""
     cfg = PlantConfig(U=0.0, D=0.0, coulomb=0.0, coupling=Coupling(stiffness=800.0, damping=0.0))
-    plant = BenchPlant(cfg, 4e-4)
+    plant = bench(cfg, 4e-4)
     m, d = plant.model, plant.data
     d.qpos[1] = 1e-3
     twist = []
@@ -101,7 +103,7 @@ def test_energy_is_conserved_without_damping_and_friction():
     """dm_control-style: a free swing keeps kinetic + potential (gravity and spring) energy."""
     cfg = PlantConfig(D=0.0, coulomb=0.0, motor1_share=0.6,
                       coupling=Coupling(stiffness=800.0, damping=0.0))
-    plant = BenchPlant(cfg, 4e-4)
+    plant = bench(cfg, 4e-4)
     m, d = plant.model, plant.data
     m.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
     d.qpos[:] = [1.2, 0.0]
@@ -118,7 +120,7 @@ def test_energy_is_conserved_without_damping_and_friction():
 def test_step_n_equals_n_single_steps():
     """BenchPlant.step holds the torque over Tu = substeps physics steps."""
     cfg = PlantConfig()
-    a, b = BenchPlant(cfg, 4e-4), BenchPlant(cfg, 4e-4)
+    a, b = bench(cfg, 4e-4), bench(cfg, 4e-4)
     a.reset(0.3)
     b.reset(0.3)
     for u in (0.2, -0.1, 0.05):
@@ -133,7 +135,7 @@ def test_step_n_equals_n_single_steps():
 def test_coulomb_friction_holds_a_static_load_without_creep():
     """frictionloss with noslip: a load below the Coulomb torque does not move the rotor."""
     cfg = PlantConfig(coulomb=0.02)
-    plant = BenchPlant(cfg, 4e-4)
+    plant = bench(cfg, 4e-4)
     plant.reset(0.5)
     hold = 10e-2 * math.sin(0.5) - 0.015       # gravity not balanced by 0.015 N m < 0.02 N m
     for _ in range(2500):                      # 1 s
@@ -159,13 +161,11 @@ class Bang:
 def test_torque_limit_is_twice_the_motor_peak_and_applied_by_the_scheduler(kind, recorder):
     """The scheduler saturates the command at the plant's limit, 2 x 15.27 N m, on both
     plants (the one place a command is saturated); the bench splits it over two motors."""
-    from marc.plant import make_plant
-    from marc.scenario import Timing
-    from marc.scheduler import simulate
-    from marc.trajectory import SCurve
-    plant = make_plant(PlantConfig(kind=kind), 4e-4)
+    from marc.sim.scheduler import simulate
+    from marc.sim.trajectory import SCurve
+    plant = make(PlantConfig(kind=kind), 4e-4)
     ctrl = Bang()
-    simulate(plant, ctrl, SCurve(), Timing(), 20, (recorder,), name="bang")
+    simulate(plant, ctrl, SCurve(), rates(), 20, (recorder,), name="bang")
     assert ctrl.limit == pytest.approx(2 * 15.27)
     u = recorder.signal("bang", "u")
     assert u[:10] == pytest.approx([2 * 15.27] * 10) and u[10:] == pytest.approx([-2 * 15.27] * 10)
@@ -175,12 +175,12 @@ def test_torque_limit_is_twice_the_motor_peak_and_applied_by_the_scheduler(kind,
 
 def test_inertia_too_small_for_the_discs_is_a_clear_error():
     with pytest.raises(PlantError, match="plant.J"):
-        BenchPlant(PlantConfig(J=1e-4, U=1.0), 4e-4)
+        bench(PlantConfig(J=1e-4, U=1.0), 4e-4)
 
 
 def test_encoder_quantizes_to_counts_per_revolution():
-    from marc.scenario import Encoder
-    plant = BenchPlant(PlantConfig(encoder=Encoder(counts_per_rev=4096, noise=0.0)), 4e-4)
+    from marc.config import Encoder
+    plant = bench(PlantConfig(encoder=Encoder(counts_per_rev=4096, noise=0.0)), 4e-4)
     q = 2 * math.pi / 4096
     for theta in (0.0, 0.1234, -1.0, 0.5 * q + 1e-9):
         plant.reset(theta)
@@ -192,7 +192,7 @@ def test_encoder_quantizes_to_counts_per_revolution():
 def test_mujoco_warning_raises_with_the_time():
     """A non-finite torque command trips MuJoCo's bad-control warning; the plant reports it
     with the simulated time instead of running on."""
-    plant = BenchPlant(PlantConfig(), 4e-4)
+    plant = bench(PlantConfig(), 4e-4)
     plant.step(0.0)
     plant.step(float("nan"))
     with pytest.raises(PlantError, match=r"^t = 0\.0008 s: MuJoCo warning mjWARN_BADCTRL"):
@@ -205,9 +205,9 @@ def test_reconfigure_equals_a_fresh_build():
     first = PlantConfig()
     second = PlantConfig(J=50e-4, D=17e-3, U=13e-2, coulomb=0.02, motor1_share=0.6,
                          coupling=Coupling(stiffness=1200.0, damping=0.02), torque_limit=10.0)
-    reused = BenchPlant(first, 4e-4)
-    reused.reconfigure(second, seed=0)
-    fresh = BenchPlant(second, 4e-4)
+    reused = bench(first, 4e-4)
+    reused.reconfigure(describe_plant(second, 4e-4), seed=0)
+    fresh = bench(second, 4e-4)
     assert reused.params == fresh.params
     for plant in (reused, fresh):
         plant.reset(0.3)

@@ -8,12 +8,11 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from conftest import table2_pid
+from conftest import Metrics, ideal, rates, table2_pid
 from marc.control import Pid, pid_gains
-from marc.plant import IdealPlant
-from marc.scenario import Encoder, PlantConfig, Timing, TrajectoryConfig
-from marc.scheduler import simulate
-from marc.trajectory import SCurve
+from marc.config import Encoder, PlantConfig, TrajectoryConfig
+from marc.sim.scheduler import simulate
+from marc.sim.trajectory import SCurve
 
 J, D, U, W = 20e-4, 10e-3, 10e-2, 10 * math.pi
 
@@ -50,10 +49,11 @@ def test_discrete_pid_loop_matches_continuous_time_design(recorder):
     within 10 % of the oracle's peak. This oracle is also where the bounds of
     scenarios/pid_ideal.yaml come from (RMSD 1.9e-3 rad, peak 3.6e-3 rad)."""
     _, e_ref = _continuous_pid_on_eq2(4.0)
-    plant = IdealPlant(PlantConfig(kind="ideal", coulomb=0.0,
+    plant = ideal(PlantConfig(kind="ideal", coulomb=0.0,
                                    encoder=Encoder(counts_per_rev=0, noise=0.0)), 4e-4)
-    stats = simulate(plant, table2_pid(), SCurve.from_config(TrajectoryConfig()), Timing(),
-                     10000, (recorder,), name="PID")
+    stats = Metrics()
+    simulate(plant, table2_pid(), SCurve.from_config(TrajectoryConfig()), rates(), 10000,
+             (recorder, stats), name="PID")
     e = recorder.signal("PID", "theta_d") - recorder.signal("PID", "theta1")
     rmsd_ref = float(np.sqrt(np.mean(e_ref**2)))
     assert stats.rmsd == pytest.approx(rmsd_ref, rel=0.05)

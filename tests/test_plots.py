@@ -20,17 +20,18 @@ def refuse(*args, **kwargs):
 
 matplotlib.use = refuse
 before = matplotlib.get_backend()
-import marc.budget, marc.cli, marc.plots, marc.sweep
-from marc.runner import run
-from marc.scenario import from_dict
+import marc.studies.budget, marc.cli.main, marc.plots, marc.sweep
+from marc.config import from_dict
+from marc.runs.build import build_run
+from marc.runs.runner import run
 
 out = Path(sys.argv[1])
-run(from_dict({"name": "probe", "duration": 0.2, "controllers": [
+run(build_run(from_dict({"name": "probe", "duration": 0.2, "controllers": [
     {"name": "PID", "kind": "pid"},
-    {"name": "I-adaptive", "kind": "marc", "algorithm": 1, "adaptive": True}]}), out / "run")
+    {"name": "I-adaptive", "kind": "marc", "algorithm": 1, "adaptive": True}]})), out / "run")
 drawn = marc.plots.plot_run(out / "run")
 case = {"PID": {"rmsd": 1e-3, "reversal_peak": 2e-3}}
-drawn += marc.budget.plot_budget({"scenario": "probe", "controllers": ["PID"],
+drawn += marc.studies.budget.plot_budget({"scenario": "probe", "controllers": ["PID"],
                                   "cases": {"none": case, "all": case}}, out / "budget")
 print(before, matplotlib.get_backend(), "matplotlib.pyplot" in sys.modules,
       " ".join(sorted(p.name for p in drawn)))

@@ -8,9 +8,8 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from conftest import make_scenario, simulate_scenario
+from conftest import ideal, make_scenario, simulate_scenario
 from marc.control.ptc import LiftedPtc, linear_part, zoh
-from marc.plant import IdealPlant
 
 
 def _zoh_reference(A, B, T):
@@ -66,7 +65,7 @@ def _ideal(scenario_plant, controllers, duration=4.0, nominal=None):
 
 
 def _run(sc, recorder, name):
-    return simulate_scenario(sc, IdealPlant(sc.plant, sc.timing.Tu), name, (recorder,))
+    return simulate_scenario(sc, ideal(sc.plant, sc.timing.Tu), name, (recorder,))
 
 
 EXACT = {"kind": "ideal", "coulomb": 0.0, "encoder": {"counts_per_rev": 0, "noise": 0.0}}
@@ -117,7 +116,7 @@ def test_adaptive_algorithm_1_rediscretizes_only_after_rls_updates(recorder, mon
     sc = _ideal(dict(EXACT, J=28e-4), [{"name": "Ia", "kind": "marc", "algorithm": 1,
                                         "adaptive": True}], duration=2.0)
     calls.clear()
-    simulate_scenario(sc, IdealPlant(sc.plant, sc.timing.Tu), sinks=(recorder,))
+    simulate_scenario(sc, ideal(sc.plant, sc.timing.Tu), sinks=(recorder,))
     updates = sum(1 for e in recorder.events("Ia") if e.record.updated)
     assert 0 < updates and len(calls) == updates + 1            # + 1 at reset
 

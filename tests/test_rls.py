@@ -7,12 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from conftest import make_scenario, simulate_scenario
+from conftest import ideal, make_scenario, run, simulate_scenario
 from marc.control import rls_config
 from marc.control.rls import ConditionalRls, TriangularRegressor, min_eig_sym3
-from marc.plant import IdealPlant
-from marc.runner import run
-from marc.scenario import EstimatorConfig
+from marc.config import EstimatorParams
 
 OFF_NOMINAL = {"kind": "ideal", "J": 28e-4, "D": 14e-3, "U": 13e-2, "coulomb": 0.0}
 
@@ -30,8 +28,8 @@ def test_min_eig_sym3_matches_numpy():
 def test_triangular_regressor_is_consistent_with_eq2():
     """Samples of an exact eq. 2 motion with held torque: phi^T [J, D, U] = filtered u."""
     J, D, U, T = 20e-4, 10e-3, 10e-2, 4e-4
-    from marc.scenario import Encoder, PlantConfig
-    plant = IdealPlant(PlantConfig(kind="ideal", coulomb=0.0, encoder=Encoder(0, 0.0)), T)
+    from marc.config import Encoder, PlantConfig
+    plant = ideal(PlantConfig(kind="ideal", coulomb=0.0, encoder=Encoder(0, 0.0)), T)
     plant.reset(0.4)
     reg = TriangularRegressor(25, T)
     worst = 0.0
@@ -64,7 +62,7 @@ def test_estimates_reach_the_true_values_within_2_percent(plant, forgetting):
 def _rls_run(est: dict, plant=OFF_NOMINAL, duration=4.0):
     sc = make_scenario(duration=duration, plant=plant, controllers=[
         {"name": "Ia", "kind": "marc", "algorithm": 1, "adaptive": True, "estimator": est}])
-    return sc, IdealPlant(sc.plant, sc.timing.Tu)
+    return sc, ideal(sc.plant, sc.timing.Tu)
 
 
 def test_projection_keeps_estimates_in_bounds(recorder):
@@ -90,7 +88,7 @@ def test_no_update_when_a_pe_condition_fails(recorder, est):
 
 
 def test_gate_18_follows_the_paper_thresholds():
-    rls = ConditionalRls(rls_config(EstimatorConfig(kappa_min=0.0)), (20e-4, 10e-3, 10e-2))
+    rls = ConditionalRls(rls_config(EstimatorParams(kappa_min=0.0)), (20e-4, 10e-3, 10e-2))
     phi = (5.0, 1.0, 0.5)
     assert rls.update(phi, 0.1, 0.5, 1.0, 2.0)
     for theta_d, omega_d, alpha_d in ((0.05, 1.0, 2.0), (0.5, 0.4, 2.0), (0.5, 1.0, 0.9)):
@@ -101,7 +99,7 @@ def test_gate_18_follows_the_paper_thresholds():
 @pytest.mark.parametrize("forgetting", ["per_parameter", "scalar"])
 def test_covariance_stays_symmetric_positive_definite(forgetting):
     """Random regressors with noise, 5000 updates: P symmetric and positive definite."""
-    rls = ConditionalRls(rls_config(EstimatorConfig(forgetting=forgetting, kappa_min=0.0)),
+    rls = ConditionalRls(rls_config(EstimatorParams(forgetting=forgetting, kappa_min=0.0)),
                          (20e-4, 10e-3, 10e-2))
     rng = np.random.default_rng(2)
     truth = np.array([28e-4, 14e-3, 13e-2])

@@ -15,8 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import REPO, make_scenario
-from marc.runner import run
+from conftest import REPO, make_scenario, run
 
 
 @pytest.fixture(scope="module")
@@ -70,10 +69,10 @@ CASES = {
     "truncated summary": (lambda d: _cut(d / "summary.json", 300), "summary.json",
                           "not valid JSON"),
     "summary is []": (lambda d: (d / "summary.json").write_text("[]\n"), "summary.json",
-                      "expected an object, got list"),
+                      "the top level: input should be an object, got list"),
     "summary without controllers": (
         lambda d: (d / "summary.json").write_text('{"scenario": "s", "plant": "bench"}'),
-        "summary.json", "controllers: expected an object, got null"),
+        "summary.json", "controllers: input should be an object, got null"),
 }
 VIEW_CASES = ["empty log", "not MCAP", "log cut before its first chunk", "bit-flipped log",
               "missing log", "log is a folder"]          # view reads the log, not the summary

@@ -9,7 +9,8 @@ import textwrap
 import pytest
 
 from conftest import REPO
-from marc.scenario import ScenarioError, from_dict, load, parse_value, schema_text
+from marc.config import ScenarioError, from_dict, load, schema_text
+from marc.typed import parse_value
 
 GOOD = textwrap.dedent("""\
     name: s
@@ -79,8 +80,12 @@ def test_overrides_reach_nested_keys_and_list_items_by_name_or_index(tmp_path):
     ("plant.J=[1, 2", r"^plant\.J: '\[1, 2' is not valid YAML"),
 ])
 def test_bad_values_name_the_field_value_and_expectation(tmp_path, override, message):
-    with pytest.raises(ScenarioError, match=message) as info:
-        load(_write(tmp_path, GOOD), [override])
+    """Loading refuses what the schema states; building the run (before anything runs, as
+    every command does) what the plant's physics needs."""
+    from marc.runs.build import build_run
+    from marc.sim.description import PlantError
+    with pytest.raises((ScenarioError, PlantError), match=message) as info:
+        build_run(load(_write(tmp_path, GOOD), [override]))
     assert "\n" not in str(info.value)
 
 

@@ -11,8 +11,8 @@ import pytest
 from mcap.reader import make_reader
 
 from conftest import REPO, SCENARIOS
-from marc.log import read_log
-from marc.scenario import load
+from marc.results import read_log
+from marc.config import load
 
 def test_there_are_scenarios():
     assert {p.name for p in SCENARIOS} >= {"pid_ideal.yaml", "pid_bench.yaml", "table3_ideal.yaml",

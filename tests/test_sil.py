@@ -20,14 +20,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import REPO
+from conftest import REPO, ideal, rates, run
 from marc.control import Context, Model, Observation
-from marc.control.external import MESSAGE, ExternalController, resolve
-from marc.log import _rounded, read_log
-from marc.runner import run
-from marc.scenario import ScenarioError, from_dict, load
-from marc.scheduler import ControllerError
-from marc.trajectory import SCurve
+from marc.control.external import MESSAGE, ExternalController
+from marc.registry.entries import resolve_command as resolve
+from marc.results import read_log
+from marc.results.log_format import rounded as _rounded
+from marc.config import ScenarioError, from_dict, load
+from marc.control.interface import ControllerError
+from marc.sim.trajectory import SCurve
 
 MARC = [sys.executable, "-m", "marc"]
 SIL = REPO / "examples" / "sil"
@@ -344,9 +345,8 @@ def test_the_program_never_outlives_marc(faulty, tmp_path):
 def test_close_is_called_after_the_run_and_its_failure_counts(tmp_path):
     """The interface's close(): called once after a finished or a stopped run; what it
     raises after a finished run stops the run, after a stopped one it is ignored."""
-    from marc.plant import IdealPlant
-    from marc.scenario import PlantConfig, Timing
-    from marc.scheduler import simulate
+    from marc.config import PlantConfig
+    from marc.sim.scheduler import simulate
 
     class Closing:
         def __init__(self, fail_at=None, close_fails=False):
@@ -365,17 +365,17 @@ def test_close_is_called_after_the_run_and_its_failure_counts(tmp_path):
             if self.close_fails:
                 raise OSError("close fails")
 
-    plant = IdealPlant(PlantConfig(kind="ideal"), 4e-4)
+    plant = ideal(PlantConfig(kind="ideal"), 4e-4)
     ok = Closing()
-    assert simulate(plant, ok, SCurve(), Timing(), 10).ticks == 10 and ok.closed == 1
+    assert simulate(plant, ok, SCurve(), rates(), 10).ticks == 10 and ok.closed == 1
     stopped = Closing(fail_at=3, close_fails=True)
     with pytest.raises(ControllerError, match=r"tick 3\): update\(\) raised RuntimeError"):
-        simulate(plant, stopped, SCurve(), Timing(), 10)
+        simulate(plant, stopped, SCurve(), rates(), 10)
     assert stopped.closed == 1
     failing = Closing(close_fails=True)
     with pytest.raises(ControllerError, match=r"^t = 0.0040 s \(tick 10\): after the last tick, "
                                               r"close\(\) raised OSError: close fails$"):
-        simulate(plant, failing, SCurve(), Timing(), 10)
+        simulate(plant, failing, SCurve(), rates(), 10)
 
 
 # -- sweeps ----------------------------------------------------------------------------

@@ -11,13 +11,14 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from conftest import REPO, make_scenario
-from marc.compare import compare
-from marc.log import read_log
-from marc.metrics import ReversalWindows, check_expectations
+from conftest import REPO, make_scenario, run
+from marc.studies.compare import compare
+from marc.results import read_log
+from marc.analysis.expect import check_expectations
+from marc.analysis.metrics import ReversalWindows
 from marc.plots import plot_run
-from marc.runner import run, run_study
-from marc.scenario import from_dict
+from marc.runs.runner import run_study
+from marc.config import from_dict
 
 
 def test_reversal_windows_on_a_known_error():
@@ -47,7 +48,7 @@ def test_intersample_error_covers_every_substep(tmp_path):
     summary = run(sc, tmp_path)
     r = summary.controllers["PID"]
     log = read_log(tmp_path / "run.mcap")["PID"]
-    from marc.trajectory import SCurve
+    from marc.sim.trajectory import SCurve
     sub = log["theta1_substeps"]
     t_sub = 4e-4 * (np.arange(sub.size) + 1.0) / sub.shape[1]
     e = SCurve.from_config(sc.trajectory).sample(t_sub)[0] - sub.ravel()

@@ -9,9 +9,8 @@ import json
 import jsonschema
 import pytest
 
-from conftest import make_scenario
-from marc.runner import run
-from marc.summary import ControllerSummary, FailedController, RunSummary, from_json, schema
+from conftest import make_scenario, run
+from marc.results.summary import ControllerSummary, FailedController, RunSummary, from_json, schema
 
 
 @pytest.fixture(scope="module")
@@ -62,5 +61,9 @@ def test_every_field_of_the_records_is_in_the_schema():
     import dataclasses
     defs = schema()["$defs"]
     assert {f.name for f in dataclasses.fields(ControllerSummary)} == set(
-        defs["controller"]["properties"]) == set(defs["controller"]["required"])
-    assert {f.name for f in dataclasses.fields(RunSummary)} == set(defs["run"]["properties"])
+        defs["ControllerSummary"]["properties"]) == set(defs["ControllerSummary"]["required"])
+    assert {f.name for f in dataclasses.fields(RunSummary)} == set(
+        defs["RunSummary"]["properties"])
+    described = defs["ControllerSummary"]["properties"]
+    assert all(described[f]["description"] for f in described), "each from the Attributes"
+    assert "[rad]" in described["rmsd"]["description"]

@@ -16,10 +16,11 @@ import time
 
 import pytest
 
-import marc.sweep
+import marc.sweep.executors
+import marc.sweep.points
 from conftest import REPO
-from marc.cli import main
-from marc.scenario import ScenarioError
+from marc.cli.main import main
+from marc.config import ScenarioError
 from marc.sweep import SweepExecutorError, load_sweep, run_point, run_sweep
 
 BASE = textwrap.dedent("""\
@@ -251,7 +252,7 @@ def test_a_changed_sweep_reruns_exactly_the_points_whose_identity_changed(tmp_pa
     assert ran == 2                                          # the base file changed
     _, ran, _ = again("axes: {plant.coulomb: [0.0, 0.02]}\n", "# a comment\n" + BASE)
     assert ran == 0                                          # the same resolved scenario
-    monkeypatch.setattr(marc.sweep, "__version__", "99.0")
+    monkeypatch.setattr(marc.sweep.points, "__version__", "99.0")
     _, ran, _ = again("axes: {plant.coulomb: [0.0, 0.02]}\n")
     assert ran == 2                                          # another marc version
 
@@ -290,7 +291,7 @@ def test_a_point_that_raises_is_recorded_and_the_rest_journaled(tmp_path, execut
     sweep._points[0] = dataclasses.replace(points[0], scenario=broken)
     rows = run_sweep(sweep, tmp_path / "out", progress=False, **executor)
     assert [r["error"] for r in rows[:2]] == ["AttributeError: 'NoneType' object has no "
-                                              "attribute 'kind'"] * 2
+                                              "attribute 'breakaway'"] * 2
     assert all(not r["error"] and r["rmsd"] > 0 for r in rows[2:])
     assert len((tmp_path / "out" / "points.jsonl").read_text().splitlines()) == 3
     assert run_point(sweep.points()[0])[0]["error"].startswith("AttributeError")
@@ -438,15 +439,15 @@ def test_a_ctrl_c_while_the_workers_start_is_kept_until_they_can_be_stopped(tmp_
     import threading
     sweep = _sweep(tmp_path, "axes: {plant.coulomb: [0.0, 0.01]}\n")
     closed = []
-    start, close = marc.sweep._LocalPool.__init__, marc.sweep._LocalPool.close
+    start, close = marc.sweep.executors.LocalPool.__init__, marc.sweep.executors.LocalPool.close
 
     def ctrl_c_then_start(self, workers):
         signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
         time.sleep(0.1)                                  # delivered here if not held
         start(self, workers)
 
-    monkeypatch.setattr(marc.sweep._LocalPool, "__init__", ctrl_c_then_start)
-    monkeypatch.setattr(marc.sweep._LocalPool, "close",
+    monkeypatch.setattr(marc.sweep.executors.LocalPool, "__init__", ctrl_c_then_start)
+    monkeypatch.setattr(marc.sweep.executors.LocalPool, "close",
                         lambda self, abort: (closed.append(abort), close(self, abort)))
     with pytest.raises(KeyboardInterrupt):
         run_sweep(sweep, tmp_path / "o", workers=2, progress=False)
@@ -495,7 +496,7 @@ def test_journal_rows_of_the_wrong_kind_rerun_their_point(tmp_path):
 
 
 def test_an_edit_of_marcs_code_or_model_reruns_the_points(tmp_path, monkeypatch):
-    import marc.sweep as sweep_module
+    import marc.sweep.points as sweep_module
     sweep = _sweep(tmp_path, "axes: {plant.coulomb: [0.0]}\n")
     before = {p.id for p in sweep.points()}
     monkeypatch.setattr(sweep_module, "_code_hash", lambda: "edited")

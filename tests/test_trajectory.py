@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from marc.trajectory import SCurve
+from marc.sim.trajectory import SCurve
 
 
 @pytest.mark.parametrize("tr", [SCurve(), SCurve(start=0.2, amplitude=-1.0, move_time=0.7, dwell=0.3)])

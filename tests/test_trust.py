@@ -11,9 +11,10 @@ import time
 
 import pytest
 
-from conftest import REPO, make_scenario
-from marc.runner import run
-from marc.scenario import CONTROLLER_METRICS, ScenarioError, load, parse_value
+from conftest import REPO, make_scenario, run
+from marc.analysis.expect import CONTROLLER_METRICS
+from marc.config import ScenarioError, load
+from marc.typed import parse_value
 
 GOOD = "name: t\nduration: 0.4\ncontrollers: [{name: PID}]\n"
 
@@ -127,18 +128,22 @@ def test_estimator_span_and_window_are_bounded():
                                         "estimator": est}])
 
 
-def test_expectations_are_checked_at_load():
+def test_expectations_are_checked_before_any_run():
+    """Their form when the scenario loads; their metrics, against the summary's record and
+    what each controller measures, when the run is built (marc run and check build every
+    run before the first starts)."""
+    from marc.runs.build import build_run
     ctl = [{"name": "PID"}]
     with pytest.raises(ScenarioError, match=r"^expect\[0\]\.min: 2 is above max = 1"):
         make_scenario(controllers=ctl, expect=[{"metric": "PID.rmsd", "min": 2, "max": 1}])
-    with pytest.raises(ScenarioError, match=r"^expect\[0\]\.metric: 'rmsdd' is not a metric"):
-        make_scenario(controllers=ctl, expect=[{"metric": "PID.rmsdd", "max": 1}])
-    with pytest.raises(ScenarioError, match=r"PID\.estimate_error\.J needs an adaptive"):
-        make_scenario(controllers=ctl, expect=[{"metric": "PID.estimate_error.J", "max": 1}])
-    with pytest.raises(ScenarioError, match=r"PID\.recovery_time needs a plant\.load_change"):
-        make_scenario(controllers=ctl, expect=[{"metric": "PID.recovery_time", "max": 1}])
-    make_scenario(controllers=[{"name": "A", "kind": "marc", "adaptive": True}],
-                  expect=[{"metric": "A.estimate_error.J", "max": 1}])
+    for metric, message in (("PID.rmsdd", r"^expect\[0\]\.metric: 'rmsdd' is not a metric"),
+                            ("PID.estimate_error.J", r"PID\.estimate_error\.J needs an adaptive"),
+                            ("PID.recovery_time", r"PID\.recovery_time needs a plant\.load_change")):
+        sc = make_scenario(controllers=ctl, expect=[{"metric": metric, "max": 1}])
+        with pytest.raises(ScenarioError, match=message):
+            build_run(sc)
+    build_run(make_scenario(controllers=[{"name": "A", "kind": "marc", "adaptive": True}],
+                            expect=[{"metric": "A.estimate_error.J", "max": 1}]))
 
 
 def test_every_summary_metric_can_be_named_in_expect():
@@ -185,7 +190,7 @@ def test_a_failed_rerun_keeps_the_earlier_run_whole(tmp_path):
 
 def test_a_killed_rerun_leaves_the_earlier_run_and_a_readable_partial_log(tmp_path):
     import signal
-    from marc.log import read_log
+    from marc.results import read_log
     out = tmp_path / "run"
     assert _marc("run", PID_BENCH, "--out", str(out), "--set", "duration=0.4").returncode == 0
     before = {p.name: p.read_bytes() for p in out.iterdir()}
@@ -253,7 +258,7 @@ def test_a_run_beyond_the_size_limits_is_refused_with_its_estimate(tmp_path):
     assert r.returncode == 2
     assert "ticks in all" in r.stderr and "--force" in r.stderr
     assert not (tmp_path / "o").exists()
-    from marc.runner import check_size, estimate
+    from marc.runs.limits import check_size, estimate
     sc = load(PID_BENCH, ["duration=399999"])
     assert estimate(sc).ticks == round(399999 / 4e-4)
     with pytest.raises(ScenarioError, match="^duration: "):

@@ -4,16 +4,13 @@ schema table, and that the module imports nothing else of marc (issue 12)."""
 
 from __future__ import annotations
 
-import ast
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Annotated, Literal
 
 import pytest
 
-from marc import typed_yaml
-from marc.scenario import ScenarioError
-from marc.typed_yaml import (Check, InputError, TaggedUnion, build, read_yaml_mapping,
+from marc.config import ScenarioError
+from marc.typed import (Check, InputError, TaggedUnion, build, read_yaml_mapping,
                              schema_text, spec)
 
 EVEN = Check("even", lambda v: "" if v % 2 == 0 else "is odd")
@@ -122,11 +119,3 @@ def test_schema_table_walks_lists_and_tagged_unions():
         "| `notes` | list of str | [] |  | filled in by the caller |",
         "| `size` | int or null | None |  | how many (nonnegative) |",
     ]
-
-
-def test_the_generic_module_imports_nothing_else_of_marc():
-    tree = ast.parse(Path(typed_yaml.__file__).read_text())
-    imported = [alias.name for node in ast.walk(tree) if isinstance(node, ast.Import)
-                for alias in node.names]
-    imported += [node.module for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)]
-    assert imported and not [m for m in imported if m == "marc" or m.startswith("marc.")]

@@ -13,7 +13,7 @@ import pytest
 
 from conftest import REPO
 from marc.control import Controller, MarcController, PidController
-from marc.log import read_log
+from marc.results import read_log
 
 MARC = [sys.executable, "-m", "marc"]
 
@@ -190,6 +190,9 @@ def test_the_builtins_satisfy_the_public_interface():
 @pytest.mark.parametrize("builtin, entry, params", [
     ({"kind": "pid", "pole": 40.0}, "marc.control.pid:PidController", {"pole": 40.0}),
     ({"kind": "marc", "algorithm": 2}, "marc.control.two_dof:MarcController", {"algorithm": 2}),
+    ({"kind": "marc", "algorithm": 1, "adaptive": True, "estimator": {"p0_J": 50.0}},
+     "marc.control.two_dof:MarcController",
+     {"algorithm": 1, "adaptive": True, "estimator": {"p0_J": 50.0}}),
 ])
 def test_a_builtin_loaded_as_a_user_controller_gives_the_same_numbers(builtin, entry, params):
     """The built-in classes are user controllers too: through `kind: python` they give the
@@ -329,6 +332,31 @@ def test_hostile_controllers_fail_alone_with_one_line(tmp_path):
     assert "u_ff is 'a' (str), not a number" in lines["BadPart"]
     assert "estimate() returned a record whose J is 'a' (str), not a number" in lines["BadRecord"]
     assert "FAILED" not in lines["PID"]
+
+
+def test_loading_runs_no_user_code_and_a_run_constructs_each_controller_once(tmp_path):
+    """The entry file's source is read when the scenario loads and executed when the run is
+    built: load_scenario leaves no trace of it; a run executes the file and constructs the
+    class once for each controller that names it."""
+    import marc
+    trace = tmp_path / "trace.txt"
+    (tmp_path / "t.py").write_text(
+        "import pathlib\n"
+        f"TRACE = pathlib.Path({str(trace)!r})\n"
+        "TRACE.write_text((TRACE.read_text() if TRACE.exists() else '') + 'module ')\n"
+        "class C:\n"
+        "    def __init__(self):\n"
+        "        TRACE.write_text(TRACE.read_text() + 'init ')\n"
+        "    def reset(self, context):\n        pass\n"
+        "    def update(self, obs):\n        return 0.0\n")
+    (tmp_path / "t.yaml").write_text(
+        "name: t\nduration: 0.2\ncontrollers:\n"
+        '  - {name: A, kind: python, entry: "t.py:C"}\n'
+        '  - {name: B, kind: python, entry: "t.py:C"}\n')
+    sc = marc.load_scenario(tmp_path / "t.yaml")
+    assert not trace.exists()
+    marc.run(sc)
+    assert trace.read_text().split() == ["module", "init", "module", "init"]
 
 
 def test_module_state_does_not_leak_between_runs(tmp_path):

@@ -19,10 +19,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import REPO, make_scenario
-from marc.plant import model_path
-from marc.runner import run
-from marc.viewer import LiveView, SceneModel, Viewer, load_run
+from conftest import REPO, make_scenario, run
+from marc.sim.plant import model_path
+from marc.view import LiveView, SceneModel, Viewer, load_run
 
 
 @pytest.fixture(scope="module")
@@ -54,7 +53,7 @@ def test_geometry_follows_the_mjcf(tmp_path):
 def test_poses_come_from_mujoco_kinematics():
     """Disc 1 drawn at the pose the viewer gives for theta: its centroid hangs at angle
     theta about the axis (y = 0, z = 0.15 m), as MuJoCo puts the disc."""
-    from marc.viewer import _matrix
+    from marc.view.scene import matrix as _matrix
     scene = SceneModel()
     geom = next(g for g in scene.geoms if g.is_disc1)
     shape, _ = scene.geometry(geom)
@@ -195,7 +194,8 @@ class _Labels(HTMLParser):
 def test_layout_rows_and_the_camera_fit():
     """At most ROW_LENGTH benches a row, as even as can be, never closer than SPACING; the
     camera sees every corner of every bench, gauge and label of 1 to 12 controllers."""
-    from marc.viewer import _ASPECT, _FOV, ROW_LENGTH, SPACING, _directions, _fit, layout
+    from marc.view.scene import ASPECT as _ASPECT, FOV as _FOV, ROW_LENGTH, SPACING, layout
+    from marc.view.scene import directions as _directions, fit_camera as _fit
     back, right, up = _directions()
     for n in range(1, 13):
         places = layout(n)
@@ -245,7 +245,7 @@ def test_the_served_page_has_the_labels_too(five):
     """The page the live server sends (marc view RUN, marc run --view) carries the same
     label script as the HTML file."""
     import urllib.request
-    from marc.meshcat_server import LABELS
+    from marc.view.meshcat_server import LABELS
     view = _Serving(five)
     try:
         for path in ("", "index.html"):
@@ -261,7 +261,7 @@ def test_view_of_a_study_lists_its_variants(tmp_path):
     """A folder of a scenario with variants holds one run per variant: marc view says which
     and how to view one (exit 2, bad input, as for a folder that is not a run), and that
     command works."""
-    from marc.runner import run_study
+    from marc.runs.runner import run_study
     study = tmp_path / "study"
     run_study(make_scenario(duration=0.2, variants=[
         {"name": "dry", "set": {"plant.coulomb": 0.0}},
@@ -432,8 +432,8 @@ def test_a_replay_reads_only_the_ticks_it_shows(logged):
     show (frame j: the first tick with floor(t / period) >= j, computed here on the whole
     log), and nothing else; they differ from 'the first tick >= j * period' only where a
     tick falls on a frame time to rounding."""
-    from marc.log import read_log
-    from marc.viewer import FPS, keyframes
+    from marc.results import read_log
+    from marc.view import FPS, keyframes
     full = read_log(logged / "run.mcap")
     for speed in (0.1, 0.7, 1.0, 3.0):
         period = speed / FPS
@@ -457,7 +457,7 @@ def test_a_replay_reads_only_the_ticks_it_shows(logged):
 
 
 def test_keyframes_are_bounded_and_keep_the_end():
-    from marc.viewer import keyframes
+    from marc.view import keyframes
     t = np.arange(150_000) * 4e-4                                  # 60 s of ticks
     stride, frames = keyframes({"A": t, "B": t[:1000]}, 1 / 30, max_frames=500)
     j, k = frames["A"]

@@ -14,9 +14,9 @@ it alone); in short:
 
 A failure (no answer within ``timeout``, a short read, a non-finite torque, a program that
 dies or answers a bad hello) kills the program and stops the run with a
-:class:`~marc.scheduler.ControllerError` naming the tick, the time and the cause, plus the
+:class:`~marc.control.interface.ControllerError` naming the tick, the time and the cause, plus the
 last line the program wrote to stderr. The program dies with marc (``PR_SET_PDEATHSIG`` on
-Linux, :mod:`marc.process`; elsewhere it reads end of file on stdin), runs in its own
+Linux, :mod:`marc.system.process`; elsewhere it reads end of file on stdin), runs in its own
 process group (a terminal's Ctrl-C goes to marc, which ends it) and writes its stderr into
 a file: ``<run folder>/<controller>.stderr`` when the run has a folder, a temporary file
 otherwise.
@@ -30,27 +30,23 @@ more cores sets its own affinity.
 
 from __future__ import annotations
 
-import functools
-import hashlib
 import json
 import math
 import os
 import select
-import shutil
 import signal
 import struct
 import subprocess
 import tempfile
 import time
-from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Sequence
+from typing import IO
 
-from marc.control.interface import Context, Observation
-from marc.process import child_setup, current_cpu
+from marc.control.interface import Context, ControllerError, Observation
+from marc.registry.entries import Program, ProgramError
+from marc.system.process import child_setup, current_cpu
 
-__all__ = ["PROTOCOL", "MESSAGE", "ANSWER", "Program", "ProgramError", "resolve",
-           "ExternalController"]
+__all__ = ["PROTOCOL", "MESSAGE", "ANSWER", "Program", "ProgramError", "ExternalController"]
 
 PROTOCOL = "marc-sil/1"
 """The protocol's name, in both hellos."""
@@ -67,85 +63,6 @@ MAX_HELLO = 1 << 16
 
 STDERR_TAIL = 4096
 """Bytes at the end of the program's stderr searched for its last line (failures)."""
-
-
-class ProgramError(ValueError):
-    """A command that cannot be run (missing, not executable); the message names it."""
-
-
-@dataclass(frozen=True)
-class Program:
-    """A resolved ``command``: what marc executes, where, and a digest of it.
-
-    Attributes
-    ----------
-    argv : tuple of str
-        The command with its first item an absolute path.
-    cwd : str
-        Folder the program runs in (the scenario file's).
-    digest : str
-        SHA-256 of the executable and of every argument that names a file in ``cwd``
-        (a script, a parameter file), so that a sweep re-runs its points when one changes.
-    """
-
-    argv: tuple[str, ...]
-    cwd: str
-    digest: str
-
-
-def resolve(command: Sequence[str], base: Path | None) -> Program:
-    """Find the executable of ``command`` and digest it.
-
-    Parameters
-    ----------
-    command : sequence of str
-        The program and its arguments; a first item with a ``/`` is a path relative to
-        ``base``, a bare name is looked up in ``PATH``.
-    base : Path, optional
-        The scenario file's folder (the current folder when None); the program runs there.
-
-    Returns
-    -------
-    Program
-
-    Raises
-    ------
-    ProgramError
-        If the executable does not exist, is not a file or is not executable.
-    """
-    cwd = Path(base if base is not None else Path.cwd()).resolve()
-    first = command[0]
-    if "/" in first:
-        path = (cwd / Path(first).expanduser()).resolve()
-        if not path.exists():
-            raise ProgramError(f"{first}: no such file ({path}; build it first)")
-        if not path.is_file() or not os.access(path, os.X_OK):
-            raise ProgramError(f"{first}: {path} is not an executable file")
-    else:
-        found = shutil.which(first)
-        if found is None:
-            raise ProgramError(f"{first}: not found in PATH (write ./{first} for a file in "
-                               f"the scenario's folder)")
-        path = Path(found).resolve()
-    digest = hashlib.sha256()
-    for i, item in enumerate((str(path), *command[1:])):
-        f = cwd / item
-        try:
-            if f.is_file():
-                st = f.stat()
-                digest.update(f"{i}\0".encode() + _file_digest(str(f.resolve()), st.st_mtime_ns,
-                                                               st.st_size))
-        except (OSError, ValueError):                 # unreadable, or a NUL in an argument
-            continue
-    return Program(argv=(str(path), *command[1:]), cwd=str(cwd), digest=digest.hexdigest())
-
-
-@functools.lru_cache(maxsize=256)
-def _file_digest(path: str, mtime_ns: int, size: int) -> bytes:
-    """SHA-256 of a file, cached by its modification time and size (a sweep resolves the
-    same command at every point)."""
-    with open(path, "rb") as f:
-        return hashlib.file_digest(f, "sha256").digest()
 
 
 def _where(k: int, Tu: float) -> str:
@@ -184,9 +101,10 @@ class ExternalController:
         The resolved command.
     timeout : float
         Longest wait for each answer: the hello's, each tick's, and the exit at the end [s].
-    stderr : Path, optional
-        File the program's stderr is appended to; None: a temporary file (read only for
-        the failure messages).
+    stderr_name : str
+        File name of the program's stderr in the run's folder (``context.folder``), where
+        it is appended to; without a folder a temporary file (read only for the failure
+        messages).
 
     Attributes
     ----------
@@ -194,10 +112,12 @@ class ExternalController:
         The name the program gave in its hello ("" before the first ``reset``).
     """
 
-    def __init__(self, program: Program, timeout: float = 1.0, stderr: Path | None = None) -> None:
+    def __init__(self, program: Program, timeout: float = 1.0,
+                 stderr_name: str = "program.stderr") -> None:
         self.program = program
         self.timeout = timeout
-        self.stderr = stderr
+        self.stderr_name = stderr_name
+        self.stderr: Path | None = None
         self.name = ""
         self._proc: subprocess.Popen | None = None
         self._err: IO[bytes] | None = None
@@ -239,11 +159,13 @@ class ExternalController:
 
         Raises
         ------
-        marc.scheduler.ControllerError
+        marc.control.interface.ControllerError
             If the program cannot start or its hello is bad (it is killed).
         """
         self._stop()                                   # a run that was not closed
         self._Tu, self._k, self._u = context.Tu, 0, 0.0
+        self.stderr = (Path(context.folder) / self.stderr_name if context.folder is not None
+                       else None)
         self._err = (open(self.stderr, "ab+") if self.stderr is not None
                      else tempfile.TemporaryFile())
         try:
@@ -276,7 +198,7 @@ class ExternalController:
 
         Raises
         ------
-        marc.scheduler.ControllerError
+        marc.control.interface.ControllerError
             No answer within ``timeout``, a short read, a non-finite torque or a program
             that died (it is killed).
         """
@@ -305,7 +227,7 @@ class ExternalController:
 
         Raises
         ------
-        marc.scheduler.ControllerError
+        marc.control.interface.ControllerError
             If it does not exit within ``timeout`` (it is killed) or exits with a status
             other than 0.
         """
@@ -422,7 +344,6 @@ class ExternalController:
         return self._error(k, cause)
 
     def _error(self, k: int, cause: str) -> Exception:
-        from marc.scheduler import ControllerError          # the scheduler imports marc.control
         tail = self._stderr_tail
         return ControllerError(f"{_where(k, self._Tu)}: {cause}"
                                + (f"; its stderr ends: {tail!r}" if tail else ""))

@@ -45,16 +45,38 @@ divergence does.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Callable, NamedTuple, Protocol, runtime_checkable
+from typing import Any, Callable, NamedTuple, Protocol, runtime_checkable
 
-if TYPE_CHECKING:                       # import marc stays free of NumPy
-    from marc.trajectory import SCurve
+from marc.registry.rates import ticks
+from marc.typed import spec
 
 __all__ = ["Model", "Context", "Reference", "Observation", "EstimatorRecord", "Controller",
-           "LOG_TIME"]
+           "Trajectory", "ControllerError", "LOG_TIME"]
 
 LOG_TIME = "t_ns"
 """The field of every log message that holds simulated time [ns]: not a ``signals`` name."""
+
+
+class ControllerError(RuntimeError):
+    """A controller's hook raised or returned something that is not a torque; the message
+    names the time, the tick, the hook and the cause."""
+
+
+@runtime_checkable
+class Trajectory(Protocol):
+    """A reference the loop samples: the desired angle and its two derivatives.
+
+    Attributes
+    ----------
+    period : float or None
+        Period of the motion [s] (None: not periodic).
+    """
+
+    period: float | None
+
+    def sample(self, t: Any) -> tuple[Any, Any, Any]:
+        """theta_d [rad], omega_d [rad/s], alpha_d [rad/s^2] at the times ``t`` [s], shape
+        (n,) each."""
 
 
 @dataclass(frozen=True)
@@ -96,10 +118,13 @@ class Context:
         Total torque the two motors can apply [N m]; commands are saturated at +-this.
     seed : int
         The scenario's seed (for a controller's own random numbers).
-    trajectory : SCurve or None
+    trajectory : Trajectory or None
         The reference of the run, set by the scheduler: a controller in marc's process
         reads it through ``obs.reference(n)``; an external program gets its parameters in
         the hello, to evaluate the reference ahead of the tick itself.
+    folder : str or None
+        The run's folder, where a controller may write files of its own (an external
+        program's stderr goes there); None for a run without a folder.
     """
 
     Tu: float
@@ -109,7 +134,29 @@ class Context:
     nominal: Model
     torque_limit: float
     seed: int
-    trajectory: "SCurve | None" = None
+    trajectory: Trajectory | None = None
+    folder: str | None = None
+
+    def ticks(self, period: float, name: str = "period") -> int:
+        """A period in ticks of Tu.
+
+        Parameters
+        ----------
+        period : float
+            A multiple of Tu [s] (Ty, Tr, T_rls, or a controller's own).
+        name : str
+            What it is, for the message.
+
+        Returns
+        -------
+        int
+
+        Raises
+        ------
+        ValueError
+            Unless ``period`` is an integer multiple of Tu.
+        """
+        return ticks(period, self.Tu, name, "Tu")
 
 
 class Reference(NamedTuple):
@@ -201,27 +248,18 @@ class Observation:
 class EstimatorRecord:
     """What an ``estimate`` hook reports: the estimate after the call and why it (not) moved.
 
-    Attributes
-    ----------
-    J, D, U : float
-        Estimate of eq. 2's parameters [kg m^2], [N m s/rad], [N m].
-    kappa : float
-        Excitation measure, e.g. the smallest eigenvalue of the PE matrix (eq. 8) [-].
-    gate : bool
-        Whether the trajectory condition allowed an update (eq. 18).
-    updated : bool
-        Whether this call changed the estimate.
-    Fc : float or None
-        Estimated Coulomb torque [N m], when estimated.
+    Each field's meaning and unit are its metadata (``doc``, ``unit``), which the log's
+    schema takes.
     """
 
-    J: float
-    D: float
-    U: float
-    kappa: float
-    gate: bool
-    updated: bool
-    Fc: float | None = None
+    J: float = spec("estimate of the inertia (eq. 2)", "kg m^2")
+    D: float = spec("estimate of the damping (eq. 2)", "N m s/rad")
+    U: float = spec("estimate of the unbalance torque (eq. 2)", "N m")
+    kappa: float = spec("excitation measure, e.g. the smallest eigenvalue of the PE matrix "
+                        "(eq. 8)", "-")
+    gate: bool = spec("whether the trajectory condition allowed an update (eq. 18)", "-")
+    updated: bool = spec("whether this call changed the estimate", "-")
+    Fc: float | None = spec("estimate of the Coulomb torque, when estimated", "N m", default=None)
 
     @property
     def estimates(self) -> dict[str, float]:

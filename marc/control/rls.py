@@ -189,7 +189,7 @@ def min_eig_sym3(a11: float, a12: float, a13: float, a22: float, a23: float, a33
 
 @dataclass(frozen=True)
 class RlsConfig:
-    """Settings of the conditional RLS (see :class:`marc.scenario.EstimatorConfig`).
+    """Settings of the conditional RLS (see :class:`marc.config.EstimatorConfig`).
 
     Attributes
     ----------

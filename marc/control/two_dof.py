@@ -14,11 +14,17 @@ from __future__ import annotations
 
 import math
 
+from collections.abc import Mapping
+from typing import Any
+
 from marc.control.adaptive import AdaptiveEstimator
 from marc.control.feedforward import AlgorithmI, AlgorithmII, coulomb_feedforward
 from marc.control.interface import Context, EstimatorRecord, Observation
 from marc.control.pid import Pid
 from marc.control.rls import RlsConfig, TriangularRegressor
+from marc.registry.controllers import EstimatorParams
+from marc.registry.rates import ticks
+from marc.typed import build
 
 __all__ = ["MarcController", "rls_config", "KAPPA_MIN_DEFAULT"]
 
@@ -28,12 +34,12 @@ for the friction extension's 4x4 PE matrix (median kappa near 2e-4 along the pap
 trajectory, where the 3x3 one has 2e-3; measured) 1e-5, without which Fc drifts."""
 
 
-def rls_config(est, friction: bool = False) -> RlsConfig:
-    """RLS settings from a :class:`marc.scenario.EstimatorConfig`.
+def rls_config(est: EstimatorParams, friction: bool = False) -> RlsConfig:
+    """RLS settings from the ``estimator`` block of a marc controller.
 
     Parameters
     ----------
-    est : marc.scenario.EstimatorConfig
+    est : marc.registry.controllers.EstimatorParams
         The ``estimator`` block of a marc controller.
     friction : bool
         Add the fourth parameter Fc.
@@ -58,18 +64,24 @@ def rls_config(est, friction: bool = False) -> RlsConfig:
 class MarcController:
     """Two-degree-of-freedom MARC controller of Fig. 3.
 
+    The parameters are those of :class:`marc.registry.controllers.MarcParams` (the keys of
+    a ``kind: marc`` entry), so that ``kind: python`` with ``entry:
+    marc.control.two_dof:MarcController`` and the same ``params`` is the same controller.
+
     Parameters
     ----------
-    algorithm : {1, 2}
-        MNC algorithm (Table 1).
     pole : float
         PID: triple closed-loop pole at -pole [rad/s], placed on the nominal model.
     derivative_tau : float
         PID: derivative filter time constant [s].
+    algorithm : {1, 2}
+        MNC algorithm (Table 1).
+    adaptive : bool
+        Update PTC and MNC from the RLS estimates (eq. 12).
     mnc_second_sample : {1, 2}
         Algorithm I: tick offset of theta_d in the second MNC entry (eq. 13 as printed: 2).
-    estimator : marc.scenario.EstimatorConfig, optional
-        RLS settings; adaptive when given.
+    estimator : EstimatorParams or mapping, optional
+        RLS settings (a mapping of some of its keys: the others at their defaults).
     friction : bool
         Also estimate and feed forward the Coulomb torque (adaptive only).
 
@@ -79,19 +91,26 @@ class MarcController:
         Feedforward and feedback parts of the last command [N m].
     """
 
-    def __init__(self, algorithm: int = 1, pole: float = 10 * math.pi,
-                 derivative_tau: float = 1e-3, mnc_second_sample: int = 2,
-                 estimator=None, friction: bool = False) -> None:
+    timing_needs = (("Ty", 1, "the PTC of eqs. 9-11 samples the encoder at Tu"),
+                    ("Tr", 2, "the frame spans the plant order"))
+    """Ty = Tu and Tr = 2 Tu (read by :func:`marc.registry.controllers.check_timing`)."""
+
+    def __init__(self, pole: float = 10 * math.pi, derivative_tau: float = 1e-3,
+                 algorithm: int = 1, adaptive: bool = False, mnc_second_sample: int = 2,
+                 estimator: EstimatorParams | Mapping[str, Any] | None = None,
+                 friction: bool = False) -> None:
         if algorithm not in (1, 2):
             raise ValueError(f"algorithm must be 1 or 2, not {algorithm!r}")
+        if not isinstance(estimator, EstimatorParams):
+            estimator = build(EstimatorParams, dict(estimator or {}), "estimator")
         self.algorithm = algorithm
         self.pole = pole
         self.derivative_tau = derivative_tau
         self.mnc_second_sample = mnc_second_sample
-        self.estimator_config = estimator
-        self.friction = friction and estimator is not None
+        self.estimator_config = estimator if adaptive else None
+        self.friction = friction and adaptive
         self.u_ff = self.u_fb = 0.0
-        if estimator is None:
+        if not adaptive:
             self.estimate = None         # no estimator hook: the scheduler skips the call
 
     def reset(self, context: Context) -> None:
@@ -105,7 +124,7 @@ class MarcController:
         n = context.nominal
         self.pid = Pid.from_poles(n.J, n.D, self.pole, context.Ty, self.derivative_tau,
                                   context.torque_limit)
-        self._nr = round(context.Tr / context.Tu)
+        self._nr = context.ticks(context.Tr, "Tr")
         self.feedforward = (AlgorithmI(context.Tu, self.mnc_second_sample)
                             if self.algorithm == 1 else AlgorithmII(context.Tu))
         self.adaptive: AdaptiveEstimator | None = None
@@ -114,7 +133,7 @@ class MarcController:
         if est is not None:
             Ty = context.Ty
             initial = (n.J, n.D, n.U, 0.0) if self.friction else (n.J, n.D, n.U)
-            regressor = TriangularRegressor(round(est.span / Ty), Ty,
+            regressor = TriangularRegressor(ticks(est.span, Ty, "estimator.span", "Ty"), Ty,
                                             est.friction_velocity if self.friction else 0.0,
                                             max(1, round(2e-3 / Ty)))
             max_step = None if est.max_rate is None else est.max_rate * context.T_rls

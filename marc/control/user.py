@@ -1,119 +1,32 @@
-"""A user's own controller (``kind: python``): find, load and construct the class that a
-scenario's ``entry`` names.
+"""A user's own controller (``kind: python``): execute the entry that the scenario names,
+find its class and construct it.
 
-``entry`` is ``module:Class`` (an importable module) or ``path.py:Class`` (a file, relative
-to the scenario file). A file's source is read once, when the scenario loads, and carried
-with the scenario: a sweep worker (a local process or a Dask worker on another machine)
-runs exactly the code that was loaded. The module is executed under a private name, so two
-entry files may both be ``ctrl.py``.
-
-Modules the entry imports from its own folder ("neighbours") are imported normally: they
-are not carried (a worker on another machine needs them on its path), and two entries'
-neighbours of the same name are one module. Their content, and a module entry's file, enter
-:attr:`UserEntry.digest`, so a sweep re-runs its points when any of them changes.
+The entry was resolved when the scenario loaded (:func:`marc.registry.entries.resolve_entry`:
+its file's source read, carried with the scenario). It runs here, when a run is built: a
+file entry is executed afresh under a private name, so module-level state does not outlive
+a run and two entry files may both be ``ctrl.py``; modules it imports from its own folder
+("neighbours") are imported normally.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import hashlib
 import importlib
 import sys
 import types
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from marc.typed_yaml import InputError, read_text
+from marc.registry.entries import EntryError, UserEntry
 
-__all__ = ["UserEntry", "EntryError", "ParamsError", "resolve", "load", "load_class",
-           "construct"]
-
-MAX_SOURCE_BYTES = 1 << 20
-"""Largest controller file read [bytes]."""
-
-
-class EntryError(ValueError):
-    """An entry that cannot be loaded or constructed; the message names the cause."""
+__all__ = ["EntryError", "ParamsError", "load_class", "construct"]
 
 
 class ParamsError(EntryError):
     """The class rejected the scenario's ``params``."""
 
 
-@dataclass(frozen=True)
-class UserEntry:
-    """A resolved ``entry``: where the class lives and, for a file, its source.
-
-    Attributes
-    ----------
-    entry : str
-        As written in the scenario.
-    cls : str
-        Class name (dotted for a nested class).
-    module : str
-        Importable module name ("" for a file).
-    path : str
-        Absolute path of the file ("" for a module).
-    source : str
-        The file's text at load ("" for a module).
-    digest : str
-        SHA-256 of ``source`` and of the neighbour modules it imported at load (for a
-        module entry: of the module's file, "" if it has none).
-    """
-
-    entry: str
-    cls: str
-    module: str = ""
-    path: str = ""
-    source: str = ""
-    digest: str = ""
-
-
-def resolve(entry: Any, base: Path | None) -> UserEntry:
-    """Parse ``entry`` and read a file entry's source.
-
-    Parameters
-    ----------
-    entry : str
-        ``module:Class`` or ``path.py:Class``.
-    base : Path, optional
-        Folder a relative path is relative to (the scenario file's); the current folder
-        when None.
-
-    Returns
-    -------
-    UserEntry
-
-    Raises
-    ------
-    EntryError
-        If the entry is malformed or the file cannot be read.
-    """
-    if not isinstance(entry, str) or ":" not in entry:
-        raise EntryError(f"{entry!r} is not module:Class or path.py:Class")
-    where, _, cls = entry.rpartition(":")
-    if not where or not cls or not all(part.isidentifier() for part in cls.split(".")):
-        raise EntryError(f"{entry!r} is not module:Class or path.py:Class")
-    if not (where.endswith(".py") or "/" in where or "\\" in where):
-        if not all(part.isidentifier() for part in where.split(".")):
-            raise EntryError(f"{where!r} is neither a module name nor a path ending in .py")
-        return UserEntry(entry=entry, cls=cls, module=where)
-    path = Path(where).expanduser()
-    if not path.is_absolute():
-        path = (base if base is not None else Path.cwd()) / path
-    try:
-        path = Path(path.resolve())
-        source = read_text(path, MAX_SOURCE_BYTES)
-    except (InputError, ValueError) as exc:
-        raise EntryError(str(exc)) from None
-    return UserEntry(entry=entry, cls=cls, path=str(path), source=source,
-                     digest=hashlib.sha256(source.encode()).hexdigest())
-
-
 def _file_module(e: UserEntry) -> types.ModuleType:
     """Execute an entry file afresh (module-level state does not outlive a run)."""
-    key = f"{e.digest}:{e.path}"
     name = f"marc_user_{Path(e.path).stem}_{e.digest[:12]}"
     if not name.isidentifier():
         name = f"marc_user_{e.digest[:16]}"
@@ -122,7 +35,6 @@ def _file_module(e: UserEntry) -> types.ModuleType:
     sys.modules[name] = module                      # dataclasses and pickle look it up
     folder = str(Path(e.path).parent)
     sys.path.insert(0, folder)                      # so it can import its neighbours
-    before = set(sys.modules)
     try:
         exec(compile(e.source, e.path, "exec"), module.__dict__)
     except BaseException as exc:
@@ -137,56 +49,7 @@ def _file_module(e: UserEntry) -> types.ModuleType:
     finally:
         if folder in sys.path:
             sys.path.remove(folder)
-    _NEIGHBOURS.setdefault(key, sorted(
-        str(Path(f).resolve()) for m in set(sys.modules) - before
-        if (f := getattr(sys.modules[m], "__file__", None)) and Path(f).resolve().parent
-        == Path(folder)))
     return module
-
-
-_NEIGHBOURS: dict[str, list[str]] = {}
-"""Files of the modules each entry file imported from its own folder at its first run, by
-digest and path."""
-
-
-def load(entry: Any, base: Path | None, params: dict[str, Any]) -> UserEntry:
-    """Resolve an entry, construct it once with ``params``, and digest what it runs.
-
-    Parameters
-    ----------
-    entry : str
-        ``module:Class`` or ``path.py:Class``.
-    base : Path, optional
-        Folder a relative path is relative to (the current folder when None).
-    params : dict
-        Keyword arguments of the constructor.
-
-    Returns
-    -------
-    UserEntry
-        With a digest of the source and the neighbour modules it imported (a module
-        entry: of its file).
-
-    Raises
-    ------
-    EntryError
-        If the entry cannot be resolved or loaded; :class:`ParamsError` if the constructor
-        rejects ``params``.
-    """
-    e = resolve(entry, base)
-    construct(e, params)
-    digest = hashlib.sha256(e.digest.encode())
-    if e.module:
-        path = getattr(sys.modules.get(e.module), "__file__", None)
-        files = [path] if path else []
-    else:
-        files = _NEIGHBOURS.get(f"{e.digest}:{e.path}", [])
-    for f in files:
-        try:
-            digest.update(f.encode() + b"\0" + Path(f).read_bytes())
-        except OSError:
-            continue
-    return dataclasses.replace(e, digest=digest.hexdigest()) if files else e
 
 
 def _line(exc: BaseException, path: str) -> str:

@@ -14,7 +14,8 @@ importing or using this package selects no backend, opens no window and leaves t
 program's own matplotlib backend alone.
 """
 
-from marc.plots.run import RunSeries, plot_run, read_series, run_figures
+from marc.plots.run import plot_run, run_figures
+from marc.plots.series import RunSeries, read_series
 from marc.plots.style import BUCKETS, controller_styles, schema_unit
 from marc.plots.study import (compare_figure, plot_compare, plot_study, plot_sweep,
                               study_figure, sweep_figure)

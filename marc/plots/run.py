@@ -22,7 +22,7 @@ the two error figures share their y limits, and every time axis marks the veloci
 reversals of the reference.
 
 Plotting only reads ``summary.json`` and the MCAP log; it never changes them. The log is
-streamed and each series decimated (:mod:`marc.decimate`): a 600 s run plots in bounded
+streamed and each series decimated (:mod:`marc.plots.decimate`): a 600 s run plots in bounded
 memory. On long runs the shaded spans are drawn at bucket resolution.
 """
 
@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -39,19 +38,17 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.ticker import MaxNLocator
 
-from marc.decimate import MinMaxDecimator
-from marc.log import LogReader, RunFileError, read_summary
+from marc.plots.series import RunSeries, estimated, read_series
+from marc.results import RunFileError, read_summary
 from marc.plots.style import (BANDS, BUCKETS, COLUMN_WIDTH, ERROR, ESTIMATES, FONT, SMALL,
                               TIME, TRUTH, LineStyle, Quantity, band_handles,
                               controller_styles, legend, mark_reversals, panel_letter, save,
                               set_log, shade, tidy)
 from marc.plots.study import plot_study
-from marc.summary import RunSummary, StudySummary
+from marc.results.summary import RunSummary, StudySummary
 
-__all__ = ["RunSeries", "read_series", "run_figures", "plot_run", "KAPPA_DECADES"]
+__all__ = ["run_figures", "plot_run", "KAPPA_DECADES"]
 
-_READ = {"measurement": ("error",), "reference": ("theta_d", "omega_d", "alpha_d"),
-         "estimates": tuple(ESTIMATES), "pe": ("kappa", "gate", "updated")}
 
 _TRUE = {"J": "J", "D": "D", "U": "U", "Fc": "coulomb"}
 """Estimate -> the plant parameter of the summary it estimates."""
@@ -66,126 +63,6 @@ KAPPA_DECADES = 1e-7
 """The kappa axis of ``pe`` spans at most this ratio below its top: the first calls, while
 the PE window fills, have kappa down to 1e-12 and would squeeze the rest."""
 
-Series = dict[str, dict[str, tuple[np.ndarray, np.ndarray]]]
-"""controller -> field -> (t [s], values), decimated."""
-
-
-@dataclass
-class RunSeries:
-    """The decimated signals the run figures draw.
-
-    Attributes
-    ----------
-    signals : dict
-        controller -> field -> (t [s], values): ``error`` [rad] of every controller with
-        two logged ticks; for the adaptive ones the estimates (``J``, ``D``, ``U``, ``Fc``),
-        ``kappa`` and the disjoint 0/1 flags ``held`` ((18) held, no update) and
-        ``updated``, at the estimator's calls.
-    reference : dict
-        ``theta_d`` [rad], ``omega_d`` [rad/s], ``alpha_d`` [rad/s^2] -> (t [s], values),
-        of one controller that ran to the end (the reference is the same for all).
-    kappa_refused : dict of str to float
-        Adaptive controller -> the largest kappa of a call where (18) held and the RLS did
-        not update: its threshold kappa_min is at least this.
-    kappa_updated : dict of str to float
-        Adaptive controller -> the smallest kappa of an update: kappa_min is below it.
-    """
-
-    signals: Series
-    reference: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
-    kappa_refused: dict[str, float] = field(default_factory=dict)
-    kappa_updated: dict[str, float] = field(default_factory=dict)
-
-
-def _estimated(summary: RunSummary) -> list[str]:
-    """Controllers with final estimates (an estimator)."""
-    return [n for n, r in summary.controllers.items() if getattr(r, "estimates", None)]
-
-
-def _reference_source(summary: RunSummary) -> str:
-    """The controller whose reference is read: the first that did not stop, else the first."""
-    failed = summary.failed()
-    return next((n for n in summary.controllers if n not in failed),
-                next(iter(summary.controllers)))
-
-
-def _extreme(into: dict[str, float], key: str, values: np.ndarray, largest: bool) -> None:
-    """Keep in ``into[key]`` the largest (smallest) finite value seen so far."""
-    values = values[np.isfinite(values)]
-    if values.size:
-        v = float(values.max() if largest else values.min())
-        into[key] = v if key not in into else (max if largest else min)(into[key], v)
-
-
-def read_series(path: str | Path, summary: RunSummary, buckets: int = BUCKETS) -> RunSeries:
-    """Stream the signals the run figures show from a log, decimated.
-
-    Reads the tracking error of every controller, the reference of one, and for the
-    adaptive ones (those with estimates in the summary) the RLS estimates and the PE
-    index and gate, bracketing each one's kappa threshold on the way. Memory stays bounded
-    whatever the run's length.
-
-    Parameters
-    ----------
-    path : str or Path
-        The run's ``run.mcap``.
-    summary : RunSummary
-        Its summary (one run, not variants).
-    buckets : int
-        Time buckets per series (:class:`marc.decimate.MinMaxDecimator`).
-
-    Returns
-    -------
-    RunSeries
-        At most 4 * ``buckets`` points a series, for the controllers of the summary that
-        have at least two logged ticks.
-
-    Raises
-    ------
-    marc.log.RunFileError
-        If the log is empty, not MCAP or corrupt, or no controller has two logged ticks
-        (the message gives the first controller's failure from the summary).
-    OSError
-        If the log cannot be read.
-    """
-    adaptive = _estimated(summary)
-    wanted = {"reference": {_reference_source(summary)}, "estimates": set(adaptive),
-              "pe": set(adaptive), "measurement": set(summary.controllers)}
-
-    def pick(controller: str, group: str, t: np.ndarray) -> np.ndarray:
-        return np.full(len(t), controller in wanted[group])
-
-    decimators: dict[tuple[str, str], MinMaxDecimator] = {}
-    out = RunSeries(signals={})
-    for batch in LogReader(path).batches(_READ, pick):
-        values = batch.values
-        if batch.group == "pe":
-            gate, updated, kappa = values["gate"] > 0.5, values["updated"] > 0.5, values["kappa"]
-            _extreme(out.kappa_refused, batch.controller, kappa[gate & ~updated], True)
-            _extreme(out.kappa_updated, batch.controller, kappa[updated], False)
-            values = {"kappa": kappa, "held": (gate & ~updated).astype(float),
-                      "updated": updated.astype(float)}
-        for name, v in values.items():
-            key = (batch.controller, name)
-            if key not in decimators:
-                decimators[key] = MinMaxDecimator(buckets)
-            decimators[key].add(batch.t, v)
-    plotted = {c for (c, f), d in decimators.items() if f == "error" and d.count >= 2}
-    if not plotted:
-        raise RunFileError(f"{path}: nothing to plot: no controller of the summary has two "
-                           f"logged ticks{summary.failure_note()}")
-    for (controller, name), d in decimators.items():
-        if name in _REFERENCE:
-            if d.count >= 2:
-                out.reference[name] = d.result()
-        elif controller in plotted:
-            out.signals.setdefault(controller, {})[name] = d.result()
-    return out
-
-
-# --------------------------------------------------------------------------------------
-# Figure parts
-# --------------------------------------------------------------------------------------
 
 def _time_figure(summary: RunSummary, rows: int, what: str, row_height: float = 1.05
                  ) -> tuple[Figure, list[Axes]]:
@@ -291,7 +168,7 @@ def _errors(summary: RunSummary, series: RunSeries, styles: dict[str, LineStyle]
 
 def _estimates(summary: RunSummary, series: RunSeries,
                styles: dict[str, LineStyle]) -> Figure | None:
-    adaptive = [n for n in _estimated(summary) if "J" in series.signals.get(n, {})]
+    adaptive = [n for n in estimated(summary) if "J" in series.signals.get(n, {})]
     if not adaptive:
         return None
     params = [p for p in ESTIMATES if any(p in series.signals[n] for n in adaptive)]
@@ -363,7 +240,7 @@ def _threshold(ax: Axes, kappa_min: float | None, refused: float | None,
 
 
 def _pe(summary: RunSummary, series: RunSeries, styles: dict[str, LineStyle]) -> Figure | None:
-    adaptive = [n for n in _estimated(summary) if "kappa" in series.signals.get(n, {})]
+    adaptive = [n for n in estimated(summary) if "kappa" in series.signals.get(n, {})]
     if not adaptive:
         return None
     top = ["theta_d"] if "theta_d" in series.reference else []
@@ -438,15 +315,15 @@ def run_figures(summary: RunSummary, series: RunSeries) -> dict[str, Figure]:
         File stem -> figure, for the figures the run has.
     """
     styles = controller_styles(summary.controllers)
-    estimated = set(_estimated(summary))
+    adaptive = set(estimated(summary))
     plotted = [n for n in summary.controllers if n in series.signals]
     ylim = _error_limits(summary, series)
     figures = {
         "trajectory": _trajectory(summary, series),
-        "errors": _errors(summary, series, styles, [n for n in plotted if n not in estimated],
+        "errors": _errors(summary, series, styles, [n for n in plotted if n not in adaptive],
                           "Tracking error without adaptation (cf. paper Fig. 9)", ylim),
         "errors_adaptive": _errors(summary, series, styles,
-                                   [n for n in plotted if n in estimated],
+                                   [n for n in plotted if n in adaptive],
                                    "Tracking error with adaptation (cf. paper Fig. 10)", ylim),
         "estimates": _estimates(summary, series, styles),
         "pe": _pe(summary, series, styles),
@@ -475,7 +352,7 @@ def plot_run(run_dir: str | Path, buckets: int = BUCKETS) -> list[Path]:
 
     Raises
     ------
-    marc.log.RunFileError
+    marc.results.RunFileError
         If ``summary.json`` or the log is unusable (not JSON or not a summary, empty, not
         MCAP, corrupt), or no controller has two logged ticks to draw; nothing is written.
     OSError

@@ -25,13 +25,13 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
-from marc.decimate import decimate
+from marc.plots.decimate import decimate
 from marc.plots.style import (BUCKETS, COLUMN_WIDTH, DOUBLE_WIDTH, ERROR, ESTIMATES, FONT,
                               SMALL, TIME, LineStyle, Quantity, band_handles,
                               controller_styles, legend, log_scale, mark_reversals, math_unit,
                               set_log,
                               panel_letter, save, schema_unit, tidy)
-from marc.summary import RunSummary, StudySummary
+from marc.results.summary import RunSummary, StudySummary
 
 __all__ = ["study_figure", "plot_study", "variant_axis", "sweep_figure", "plot_sweep",
            "compare_figure", "plot_compare", "SWEEP_METRICS"]
@@ -276,20 +276,9 @@ def sweep_figure(sweep, rows: list[dict[str, Any]]) -> Figure:
                   mean, band if spread else None, joined)
             plotted += mean + band[0]
             widest = max(widest, *np.subtract(band[1], band[0]))
-        if numeric:
-            ax.set_xlabel(_axis_quantity(key).label, fontsize=FONT)
-            if log_scale(float(v) for v in values):
-                set_log(ax, "x")
-        else:
-            _categories(ax, list(order))
-            ax.set_xlabel(key or "", fontsize=FONT)
+        _sweep_axis(ax, sweep, key, values if numeric else list(order), numeric)
         if i % ncols == 0:
             ax.set_ylabel(q.label, fontsize=FONT)
-        if key in random_keys:
-            lo, hi = next((lo, hi) for k, lo, hi in sweep.random_ranges if k == key)
-            ax.set_xlim(lo, hi)
-            ax.set_title(f"{sweep.samples} random samples in {lo:g} .. {hi:g}", fontsize=SMALL,
-                         loc="left", pad=2)
     for ax in axes[len(keys):]:
         ax.set_visible(False)
     if log_scale(plotted):
@@ -305,6 +294,23 @@ def sweep_figure(sweep, rows: list[dict[str, Any]]) -> Figure:
                         f"{widest:.2g} {q.unit} wide)"))
     legend(fig, entries)
     return fig
+
+
+def _sweep_axis(ax: Axes, sweep, key: str | None, values: list, numeric: bool) -> None:
+    """The x axis of one panel of a sweep: a quantity with its unit (log when its values
+    span decades) and, for a random range, its bounds; or the categories."""
+    if numeric:
+        ax.set_xlabel(_axis_quantity(key).label, fontsize=FONT)
+        if log_scale(float(v) for v in values):
+            set_log(ax, "x")
+    else:
+        _categories(ax, values)
+        ax.set_xlabel(key or "", fontsize=FONT)
+    for k, lo, hi in sweep.random_ranges:
+        if k == key:
+            ax.set_xlim(lo, hi)
+            ax.set_title(f"{sweep.samples} random samples in {lo:g} .. {hi:g}", fontsize=SMALL,
+                         loc="left", pad=2)
 
 
 def plot_sweep(sweep, rows: list[dict[str, Any]], path: Path) -> list[Path]:
@@ -351,7 +357,7 @@ def compare_figure(bench: RunSummary, ideal: RunSummary, bench_log: dict,
     bench, ideal : RunSummary
         Summaries of the two runs.
     bench_log, ideal_log : dict
-        Their logs as read by :func:`marc.log.read_log`.
+        Their logs as read by :func:`marc.results.read_log`.
 
     Returns
     -------
@@ -400,7 +406,7 @@ def plot_compare(bench: RunSummary, ideal: RunSummary, bench_log: dict, ideal_lo
     bench, ideal : RunSummary
         Summaries of the two runs.
     bench_log, ideal_log : dict
-        Their logs as read by :func:`marc.log.read_log`.
+        Their logs as read by :func:`marc.results.read_log`.
     out : Path
         Folder to write into.
 

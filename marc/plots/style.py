@@ -6,7 +6,7 @@
 * Sizes for print at one column (:data:`COLUMN_WIDTH`, fonts of :data:`FONT` and
   :data:`SMALL` pt); :func:`tidy` applies them to an axes.
 * Units: :func:`schema_unit` looks a dotted scenario key's unit up in the schema
-  (:mod:`marc.scenario`'s field metadata), :func:`math_unit` typesets one, and
+  (:mod:`marc.config`'s field metadata), :func:`math_unit` typesets one, and
   :class:`Quantity` is a plotted quantity's symbol, display scale and unit.
 * :func:`save` writes a figure as PNG and as SVG.
 
@@ -15,10 +15,7 @@ Only :class:`matplotlib.figure.Figure` objects are used (no pyplot, no backend c
 
 from __future__ import annotations
 
-import dataclasses
 import re
-import types
-import typing
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,7 +29,7 @@ from matplotlib.patches import Patch
 from matplotlib.textpath import TextPath
 from matplotlib.ticker import NullFormatter
 
-from marc import scenario as _schema
+from marc.config.keys import schema_unit
 
 __all__ = ["LineStyle", "Quantity", "controller_styles", "KNOWN_STYLES", "schema_unit",
            "math_unit", "log_scale", "tidy", "legend", "panel_letter", "mark_reversals",
@@ -58,7 +55,7 @@ DPI = 300
 BUCKETS = 2000
 """Time buckets per series in the time figures: about two per pixel column of a
 :data:`COLUMN_WIDTH` figure at :data:`DPI`. Each keeps its first, min, max and last sample
-(:mod:`marc.decimate`)."""
+(:mod:`marc.plots.decimate`)."""
 
 LOG_RATIO = 10.0
 """A numeric axis whose positive values span at least this ratio (a decade) is drawn on a
@@ -222,54 +219,6 @@ def math_unit(unit: str) -> str:
         "" for a dimensionless unit.
     """
     return "" if unit in ("", "-") else _EXPONENT.sub(r"$^{\1}$", unit)
-
-
-def _dataclass_of(tp: Any) -> list[type]:
-    """The schema classes a field of type ``tp`` holds (the non-None member of an Optional,
-    every controller class for a controller)."""
-    if typing.get_origin(tp) in (typing.Union, types.UnionType):
-        return [c for a in typing.get_args(tp) if a is not type(None) for c in _dataclass_of(a)]
-    return [tp] if dataclasses.is_dataclass(tp) else []
-
-
-def schema_unit(key: str) -> str | None:
-    """The unit of a dotted scenario key, from the schema's field metadata.
-
-    ``controllers.NAME.KEY`` (or ``controllers.INDEX.KEY``) looks ``KEY`` up in the
-    controller kinds, the first that has it.
-
-    Parameters
-    ----------
-    key : str
-        Dotted key as ``--set`` and sweep axes write it, e.g. ``plant.coupling.stiffness``.
-
-    Returns
-    -------
-    str or None
-        The unit ("" for a dimensionless number), or None if the key is not a field of the
-        schema.
-    """
-    classes: list[type] = [_schema.Scenario]
-    parts = key.split(".")
-    i = 0
-    while i < len(parts):
-        found = None
-        for cls in classes:
-            fields = {f.name: f for f in dataclasses.fields(cls)}
-            if parts[i] in fields:
-                found = fields[parts[i]], typing.get_type_hints(cls)[parts[i]]
-                break
-        if found is None:
-            return None
-        f, tp = found
-        if i == len(parts) - 1:
-            return f.metadata.get("unit", "")
-        if typing.get_origin(tp) is tuple:               # controllers: skip the name or index
-            tp = typing.get_args(tp)[0]
-            i += 1
-        classes = _dataclass_of(tp)
-        i += 1
-    return None
 
 
 def log_scale(values: Iterable[float]) -> bool:

@@ -1,0 +1,122 @@
+"""``marc view`` and ``marc plot``: a stored run replayed in meshcat, or drawn as figures."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from marc.cli.common import EXIT_OK, EXIT_USAGE, serve
+
+__all__ = ["register", "LOOPBACK"]
+
+LOOPBACK = ("127.0.0.1", "::1")
+"""The addresses the meshcat server may listen on (:data:`marc.view.meshcat_server.LOOPBACK`
+is the same pair; a test keeps them equal)."""
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the two commands to the ``marc`` program.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The program's subparsers.
+    """
+    p_view = sub.add_parser("view", help="replay a run in meshcat, or write it as one HTML file",
+                            description="Open a meshcat scene (the server listens on "
+                                        "127.0.0.1 only) and replay a run: a bench per "
+                                        "controller, in rows facing the camera, each with a "
+                                        "label naming it, both rotors at their logged angles, "
+                                        "the desired angle as a translucent ghost disc, the "
+                                        "tracking error as a gauge in the controller's colour, "
+                                        "a time slider under Open Controls > Animations. "
+                                        "Serves until Ctrl-C, terminal or not (the URL alone "
+                                        "on the last line), or writes --html FILE and exits. "
+                                        "A folder of a scenario with variants: lists them "
+                                        "(exit 2); view one as RUN_DIR/<variant>.")
+    p_view.add_argument("run", type=Path, metavar="RUN_DIR|RUN.mcap",
+                        help="folder written by marc run, or its run.mcap")
+    p_view.add_argument("--controller", action="append", default=[], metavar="NAME",
+                        help="show this controller (repeatable; default: all)")
+    p_view.add_argument("--speed", type=float, default=1.0,
+                        help="simulated seconds per second of replay (default 1)")
+    p_view.add_argument("--twist-gain", type=float, default=1.0, metavar="G",
+                        help="exaggerate the coupling twist theta2 - theta1 by G (default 1)")
+    p_view.add_argument("--html", type=Path, metavar="FILE",
+                        help="write a self-contained HTML file (works offline) and exit")
+    p_view.add_argument("--host", choices=LOOPBACK, default=LOOPBACK[0],
+                        help="loopback address the meshcat server listens on (default "
+                             f"{LOOPBACK[0]}; nothing else is offered)")
+    p_view.set_defaults(func=_cmd_view)
+
+    p_plot = sub.add_parser("plot", help="write the figures of a run folder",
+                            description="Write errors.png, estimates.png and pe.png (and "
+                                        "study.png for scenarios with variants) into RUN_DIR.")
+    p_plot.add_argument("run_dir", type=Path, metavar="RUN_DIR",
+                        help="folder written by marc run (summary.json, run.mcap)")
+    p_plot.set_defaults(func=_cmd_plot)
+
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    from marc.view import FPS, StudyFolderError, Viewer, colours, load_run
+    if not 1e-3 <= args.speed <= 1e3:
+        print(f"marc: error: --speed: {args.speed} is outside 0.001 .. 1000 (times real time)",
+              file=sys.stderr)
+        return EXIT_USAGE
+    if not 0.0 <= args.twist_gain <= 1e6:
+        print(f"marc: error: --twist-gain: {args.twist_gain} is outside 0 .. 1e6",
+              file=sys.stderr)
+        return EXIT_USAGE
+    try:
+        log, title = load_run(args.run, speed=args.speed)
+    except FileNotFoundError as exc:
+        if exc.filename is not None:                 # an OS error reading it: see main
+            raise
+        print(f"marc: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except StudyFolderError as exc:
+        print(f"marc: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    names = args.controller or list(log)
+    missing = [n for n in names if n not in log]
+    if missing:
+        print(f"marc: error: --controller: {', '.join(missing)} not in the log "
+              f"(it has {', '.join(log)})", file=sys.stderr)
+        return EXIT_USAGE
+    viewer = Viewer(names, twist_gain=args.twist_gain, host=args.host, colour=colours(list(log)))
+    try:
+        viewer.animate({n: log[n] for n in names}, speed=args.speed)
+        peak = viewer.peak_error
+        legend = (f"{title}: " + ", ".join(names) + " (named on their benches, coloured as "
+                  + "in errors.png)\n"
+                  + "ghost: desired angle; bar: |error| (value on the label), "
+                  + (f"full sleeve: {peak * 1e3:.3g} mrad, the run's largest" if peak > 0
+                     else "zero throughout")
+                  + (f"\ntwist x{args.twist_gain:g}" if args.twist_gain != 1 else "")
+                  + (f"\nkeyframes every {viewer.keyframe_period:.3g} s of the run (a long "
+                     f"run: interpolated between)"
+                     if viewer.keyframe_period > args.speed / FPS * 1.5 else "")
+                  + "\ntime slider: Open Controls > Animations")
+        print(legend)
+        if args.html is not None:
+            args.html.parent.mkdir(parents=True, exist_ok=True)
+            args.html.write_text(viewer.static_html(f"marc: {title}", legend))
+            print(f"wrote {args.html}")
+        else:
+            serve(viewer)
+    finally:
+        viewer.close()
+    return EXIT_OK
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    if not (args.run_dir / "summary.json").exists():
+        print(f"marc: error: {args.run_dir}: no summary.json (not a folder written by marc run)",
+              file=sys.stderr)
+        return EXIT_USAGE
+    from marc.plots import plot_run
+    for path in plot_run(args.run_dir):
+        print(f"wrote {path}")
+    return EXIT_OK

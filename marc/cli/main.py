@@ -1,0 +1,126 @@
+"""The ``marc`` command: one argparse program and its commands (``run``, ``check``,
+``compare``, ``sweep``, ``plot``, ``view``, ``calibrate``, ``budget``, ``schema``).
+
+Exit status: 0 success; 1 a controller's run failed or an expectation missed, or a file
+could not be used (an OS error, a corrupt, empty or cut log or summary, a run with nothing
+to plot or show); 2 bad input (the scenario, an override, the plant parameters, a path that
+is not a run folder). Errors are one line ``marc: error: ...`` on stderr, no traceback.
+
+Each command imports what it needs when it runs (MuJoCo, matplotlib, meshcat, Dask), so
+``marc --help``, ``marc --version`` and ``marc schema`` start at once.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from typing import Sequence
+
+from marc._version import __version__
+from marc.cli import file_commands, run_commands, study_commands, sweep_command
+from marc.cli.common import EXIT_FAILED, EXIT_OK, EXIT_USAGE
+
+__all__ = ["main", "parser"]
+
+
+def parser() -> argparse.ArgumentParser:
+    """The ``marc`` program's argument parser, every command on it.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+    """
+    p = argparse.ArgumentParser(
+        prog="marc",
+        description="Virtual test bench for multirate adaptive robust control of a tilting "
+                    "table: MuJoCo two-motor bench and the ideal model of eq. 2.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="examples:\n"
+               "  marc run scenarios/table3_bench.yaml --plot      the paper's Table 3 on the bench\n"
+               "  marc compare scenarios/table3_bench.yaml         the same on bench and eq. 2\n"
+               "  marc check scenarios/*.yaml                      every study's expectations\n"
+               "  marc sweep sweeps/degradation.yaml               200 points on every core\n"
+               "  marc view runs/table3_bench --html run.html      a replay to share\n\n"
+               "Units are SI (rad, s, N m); scenario keys: marc schema.\n"
+               "Exit status: 0 fine, 1 a run failed or an expectation missed, 2 bad input.")
+    p.add_argument("--version", action="version", version=f"marc {__version__}")
+    sub = p.add_subparsers(required=True, metavar="COMMAND")
+    run_commands.register(sub)
+    sweep_command.register(sub)
+    file_commands.register(sub)
+    study_commands.register(sub)
+    p_schema = sub.add_parser("schema",
+                              help="print the scenario schema (keys, types, defaults, units)",
+                              description="Print every scenario key as a Markdown table: "
+                                          "dotted key, type, default, SI unit, meaning, check "
+                                          "and bounds.")
+    p_schema.set_defaults(func=_cmd_schema)
+    return p
+
+
+def _cmd_schema(args: argparse.Namespace) -> int:
+    from marc.config import schema_text
+    print(schema_text(), end="")
+    return EXIT_OK
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``marc`` command.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        Arguments without the program name; ``sys.argv[1:]`` when None.
+
+    Returns
+    -------
+    int
+        Exit status.
+    """
+    args = parser().parse_args(argv)
+    try:
+        return args.func(args)      # the command's _cmd_*, set by its subparser
+    except BrokenPipeError:
+        # the reader of stdout went away (``marc run ... | head -1``): say so once and keep
+        # the interpreter from complaining again when it flushes stdout at exit
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        print("marc: error: stdout: Broken pipe (the program reading it has exited)",
+              file=sys.stderr)
+        return EXIT_FAILED
+    except KeyboardInterrupt as exc:
+        partial = getattr(exc, "marc_partial", None)
+        print("marc: interrupted" + (f"; the partial results are in {partial} (an earlier "
+                                     f"complete run there, if any, is untouched)"
+                                     if partial else ""),
+              file=sys.stderr)
+        return 130
+    except Exception as exc:
+        status = _status(exc)
+        if status is None:
+            raise
+        return status
+
+
+def _status(exc: Exception) -> int | None:
+    """Print the one line of a failure marc knows and return its exit status; None for
+    anything else (a bug: its traceback is the report)."""
+    from marc.config import ScenarioError                # imported only when one is raised
+    from marc.results import RunFileError
+    from marc.runs.folders import RunFolderError
+    from marc.sim.description import PlantError
+    if isinstance(exc, (ScenarioError, PlantError)):
+        print(f"marc: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    if isinstance(exc, (RunFileError, RunFolderError)):
+        print(f"marc: error: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    if isinstance(exc, OSError):
+        where = f"{exc.filename}: " if exc.filename is not None else ""
+        print(f"marc: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return EXIT_FAILED
+    return None
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,82 @@
+"""``marc sweep``: a parameter sweep on local workers or Dask."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from marc.cli.common import EXIT_FAILED, EXIT_OK
+
+__all__ = ["register"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the command to the ``marc`` program.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The program's subparsers.
+    """
+    p_sweep = sub.add_parser("sweep", help="run a parameter sweep on every core or on Dask",
+                             description="Run every point of SWEEP.yaml (grid axes, random "
+                                         "samples, seeds) with every chosen controller; write "
+                                         "DIR/results.csv, results.parquet (with pyarrow), "
+                                         "sweep.png and points.jsonl. Re-running into the same "
+                                         "DIR runs only the points not journaled there under "
+                                         "their current identity (resolved scenario, "
+                                         "controllers, marc version): a changed set, base or "
+                                         "controller list runs its points again. A sweep has "
+                                         "at most 100000 points; Ctrl-C stops it within 2 s "
+                                         "(exit 130), what finished stays journaled.")
+    p_sweep.add_argument("sweep", type=Path, help="sweep YAML file")
+    p_sweep.add_argument("--out", type=Path, metavar="DIR",
+                         help="output folder (default: runs/<sweep name>/)")
+    p_sweep.add_argument("--workers", type=int, metavar="N",
+                         help="worker processes (default: every core; at most 4 per core; "
+                              "1 runs in this process)")
+    p_sweep.add_argument("--dask", metavar="ADDRESS",
+                         help="send the runs to a Dask scheduler at ADDRESS (e.g. "
+                              "tcp://10.0.0.5:8786; exit 1 if it does not answer within "
+                              "10 s), or 'local' for a LocalCluster of --workers processes "
+                              "(needs Dask: pip install '.[dask]' in marc's checkout)")
+    p_sweep.set_defaults(func=_cmd_sweep)
+
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from marc.config import ScenarioError
+    from marc.sweep import SweepExecutorError, check_workers, load_sweep, run_sweep
+    workers = check_workers(args.workers)
+    sweep = load_sweep(args.sweep)
+    if args.dask is not None:
+        try:
+            import dask.distributed  # noqa: F401
+        except ImportError:
+            raise ScenarioError("--dask: dask.distributed is not installed (in marc's "
+                                "checkout: pip install '.[dask]', or pip install "
+                                "'dask[distributed]')") from None
+    out = args.out if args.out is not None else Path("runs") / sweep.name
+    print(f"sweep {sweep.name}: {sweep.size} points x {len(sweep.controllers)} controllers "
+          f"-> {out}", flush=True)
+    start = time.perf_counter()
+    try:
+        rows = run_sweep(sweep, out, workers=workers, dask=args.dask,
+                         progress=sys.stderr.isatty())
+    except KeyboardInterrupt:
+        print(f"interrupted: finished points are in {out / 'points.jsonl'}; run the same "
+              f"command again to resume", file=sys.stderr)
+        return 130
+    except SweepExecutorError as exc:
+        print(f"marc: error: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    except OSError as exc:
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"marc: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return EXIT_FAILED
+    failed = sum(1 for r in rows if r.get("error"))
+    print(f"{len(rows)} rows ({failed} failed) in {time.perf_counter() - start:.1f} s; wrote "
+          f"{out / 'results.csv'}, {out / 'sweep.png'}")
+    return EXIT_FAILED if failed else EXIT_OK

@@ -1,0 +1,2 @@
+"""Studies: uncertainty studies, calibration and error budgets over many runs.
+"""

@@ -1,0 +1,95 @@
+"""The journal of a sweep: ``points.jsonl``, a record per finished point, appended as it finishes."""
+
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any, Callable, Iterable
+
+
+from marc.sweep.points import COLUMNS, METRICS
+
+__all__ = ["read_journal"]
+
+
+
+def _row_ok(row: Any, required: Iterable[str]) -> bool:
+    """Whether a journaled row has the table's columns, each of its kind."""
+    if not isinstance(row, dict) or not isinstance(row.get("controller"), str):
+        return False
+    if any(k not in row for k in (*COLUMNS, *required)):
+        return False
+    for k in METRICS:
+        v = row[k]
+        if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float))
+                              or not math.isfinite(v)):
+            return False
+    return row["error"] is None or isinstance(row["error"], str)
+
+
+def read_journal(path: Path, note: Callable[[str], None],
+                 required: Iterable[str] = ()) -> tuple[dict[str, list[dict]], int | None]:
+    """Finished points of earlier runs: id -> rows, skipping lines that are not records.
+
+    Parameters
+    ----------
+    path : Path
+        ``points.jsonl`` (need not exist).
+    note : callable
+        Receives one line about the skipped lines (a cut-off last line, a garbled line).
+    required : iterable of str
+        Columns every row must have besides :data:`COLUMNS` (the sweep's axes); a record
+        with a row that lacks a column or has a value of the wrong kind is skipped like a
+        garbled line, and its point runs again.
+
+    Returns
+    -------
+    dict
+        Point id -> rows; a later record of an id wins.
+    int or None
+        Where the next record must start [bytes from the file's start] if the file does
+        not end with a newline: after a whole last record, or where a cut-off last line
+        begins (that half record is to be cut). None if the file ends with a newline.
+
+    Raises
+    ------
+    OSError
+        If the file exists but cannot be read.
+    """
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        return {}, None
+    done: dict[str, list[dict]] = {}
+    bad = []
+    required = tuple(required)
+    lines = raw.split(b"\n")
+    for number, line in enumerate(lines, 1):
+        if not line.strip():
+            continue
+        try:
+            entry = json.loads(line)
+        except ValueError:                            # JSON or UTF-8
+            entry = None
+        if not (isinstance(entry, dict) and isinstance(entry.get("point"), str)
+                and isinstance(entry.get("rows"), list) and entry["rows"]
+                and all(_row_ok(r, required) for r in entry["rows"])):
+            bad.append(number)
+            continue
+        done[entry["point"]] = entry["rows"]
+    resume_at = None
+    if raw and not raw.endswith(b"\n"):
+        torn = bad[-1:] == [len(lines)]
+        resume_at = raw.rfind(b"\n") + 1 if torn else len(raw)
+        if torn:
+            bad.pop()
+            note(f"{path}: its last line is cut off (a write interrupted); skipped, and cut "
+                 f"before the next record (that point runs again)")
+    if bad:
+        shown = ", ".join(map(str, bad[:10])) + (" ..." if len(bad) > 10 else "")
+        note(f"{path}: line{'s' if len(bad) > 1 else ''} {shown} "
+             f"{'are' if len(bad) > 1 else 'is'} not a whole record; skipped (those points "
+             f"run again)")
+    return done, resume_at
