@@ -94,10 +94,11 @@ def test_khalil_example_sector_from_zero():
     assert not circle_criterion(_khalil(), 0.0, 1.01 * beta_max).holds
 
 
-def _linear_loop_unstable(U_true: float, theta0: float, j_ratio: float = 1.0) -> bool:
+def _linear_loop_unstable(U_true: float, theta0: float, j_ratio: float = 1.0,
+                          delay_samples: int = 0) -> bool:
     """Whether the PID loop is unstable with U sin replaced by the gain U cos(theta0)."""
     lp = loop(rigid_plant(j_ratio * J, D, U_true, theta0), discrete_pid(J, D, W, TY, TAU), TY,
-              theta0=theta0)
+              delay_samples, theta0=theta0)
     return bool(np.max(np.abs(lp.T.poles())) >= 1.0)
 
 
@@ -135,14 +136,19 @@ def test_not_certified_where_a_linear_gain_in_the_sector_destabilizes(sector, th
     assert region.U_max[0] < lo
 
 
-def test_not_certified_beyond_the_linear_inertia_boundary():
-    """J_true / J_nom 1 % past where the loop at theta0 = 0 (gain U) goes unstable: not
-    certified (the continuous design without filter or sampling loses stability at
-    J_true = 9 J_nom by Routh, (D + Kd) Kp = J Ki)."""
-    _, j_lin = bisect_boundary(lambda r: _linear_loop_unstable(U, 0.0, r), 1.0, 20.0, 0.01)
-    assert j_lin == pytest.approx(9.0, rel=0.05)
-    assert _linear_loop_unstable(U, 0.0, 1.01 * j_lin)
-    assert not certify(J, D, U, 1.01 * j_lin * J, D, W, TY, TAU).holds
+@pytest.mark.parametrize("delay_samples, lo, hi, beyond", [(0, 1.0, 20.0, 1.01),
+                                                          (1, 1e-3, 1.0, 1 / 1.01)])
+def test_not_certified_beyond_the_linear_inertia_boundary(delay_samples, lo, hi, beyond):
+    """J_true / J_nom 1 % past where the loop at theta0 = 0 (gain U) goes unstable, found by
+    bisection on its poles: not certified. Above: the continuous design without filter or
+    sampling loses stability at J_true = 9 J_nom by Routh, (D + Kd) Kp = J Ki. Below: a
+    light plant raises the crossover until the computation delay destabilizes the loop."""
+    _, j_lin = bisect_boundary(lambda r: _linear_loop_unstable(U, 0.0, r, delay_samples),
+                               lo, hi, 1e-2 * lo)
+    if delay_samples == 0:
+        assert j_lin == pytest.approx(9.0, rel=0.05)
+    assert _linear_loop_unstable(U, 0.0, beyond * j_lin, delay_samples)
+    assert not certify(J, D, U, beyond * j_lin * J, D, W, TY, TAU, delay_samples).holds
 
 
 def test_the_incremental_sector_certifies_less():

@@ -283,6 +283,7 @@ def test_linearity_helpers_see_a_cubic_and_not_a_linear_filter():
     (lambda: multisine([5.0, 7.5], 1.0, 0.2, TY, 0), "freqs_hz = 7.5: expected a frequency on "
      "the grid"),
     (lambda: multisine([1250.0], 1.0, 0.2, TY, 0), "freqs_hz = 1250.0"),
+    (lambda: multisine([5.0, 5.0], 1.0, 0.2, TY, 0), "expected distinct frequencies"),
     (lambda: multisine([5.0], 1.0, 0.2001, TY, 0), "period = 0.2001"),
     (lambda: chirp(10.0, 10.0, 1.0, TY, 1.0), "f1_hz = 10.0: expected a frequency above"),
     (lambda: chirp(0.0, 10.0, 1.0, TY, 1.0, "logarithmic"), "f0_hz = 0.0"),

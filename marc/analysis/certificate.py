@@ -97,7 +97,7 @@ class CircleResult:
         positive outside the disk (alpha > 0), right of Re = -1/beta (alpha = 0), inside
         the disk (alpha < 0).
     margin_hz : float
-        Frequency where the margin is attained [Hz] (inf: at infinite frequency).
+        Frequency where the margin is attained [Hz].
     alpha, beta : float
         The sector [G's inverse unit].
     """
@@ -133,9 +133,10 @@ def circle_criterion(G: control.LTI, alpha: float, beta: float,
     [-1/alpha, -1/beta] for alpha > 0 (with G / (1 + alpha G) stable the plot encircles
     it as the Nyquist criterion asks), the half-plane Re <= -1/beta for alpha = 0, and
     everything outside the disk with diameter [-1/beta, -1/alpha] for alpha < 0. Works
-    for discrete G (frequencies up to pi / dt) and continuous G (frequencies 0 to
-    infinity, where a strictly proper G is 0); the distance is minimized on ``n_freq``
-    log-spaced frequencies and refined between the grid neighbours of the minimum.
+    for discrete G (frequencies 0 to pi / dt) and continuous G (0, then three decades
+    beyond its poles and zeros either side, where a strictly proper G has all but reached
+    its value 0 at infinity); the distance is minimized on those ``n_freq`` log-spaced
+    frequencies and refined between the grid neighbours of the minimum.
 
     Parameters
     ----------
@@ -192,11 +193,9 @@ def circle_criterion(G: control.LTI, alpha: float, beta: float,
     d = at(w)
     i = int(np.argmin(d))
     w_min = _refine_min(lambda x: float(at(x)), w, i)
-    margin, margin_w = float(at(w_min)), float(w_min)
-    if dt is None and distance(0.0) < margin:        # continuous: G(j infinity) = 0
-        margin, margin_w = float(distance(0.0)), math.inf
+    margin = float(at(w_min))
     return CircleResult(holds=stable and margin > 0.0, stable=stable, margin=margin,
-                        margin_hz=margin_w / (2.0 * math.pi), alpha=float(alpha),
+                        margin_hz=float(w_min) / (2.0 * math.pi), alpha=float(alpha),
                         beta=float(beta))
 
 
