@@ -1,0 +1,1 @@
+"""Simulation stage: plants, references, disturbances and the multirate loop."""

@@ -1,0 +1,317 @@
+"""Input rules of references and disturbances: numbers, tables.
+
+Symbols
+-------
+t : sample times of a table [s], strictly increasing
+
+A number a constructor takes is checked by :func:`finite` or :func:`positive`, which raise
+a :class:`ValueError` such as ``frequency_hz: -1.0 Hz must be positive``.
+
+A table file is read only if it is a regular file (not a directory, FIFO, socket or device)
+of at most :data:`MAX_TABLE_BYTES`, in UTF-8 (a byte-order mark allowed). Blank lines and
+lines whose first non-blank character is ``#`` are skipped. The first other line is the
+header: comma-separated column names. Every later line is a row of numbers, one per column.
+
+A header name is a column's name, optionally followed by its unit as ``name[unit]`` or
+``name_unit``; in the second form an underscore in the unit reads as ``/`` (``omega_deg_s``
+is ``omega[deg/s]``). Names and units are case-insensitive and spaces in a unit are ignored
+(``N m`` is ``Nm``). A column without a unit is in SI units; each column accepts the units
+its reader lists, and values are converted to SI as they are read.
+
+Every error is a :class:`ValueError` with one line that starts with the file (or the
+constructor) and names the line or row and the column.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import re
+import stat
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["MAX_TABLE_BYTES", "quantity", "finite", "positive", "read_input_file",
+           "read_columns", "check_samples"]
+
+MAX_TABLE_BYTES = 64 << 20
+"""Largest table file read [bytes] (64 MiB)."""
+
+
+def quantity(value: float, unit: str) -> str:
+    """``value`` with its ``unit`` (if any), for a message."""
+    return f"{value!r} {unit}" if unit else repr(value)
+
+
+def finite(name: str, value: float, unit: str) -> float:
+    """Return ``value`` as a float if it is a finite number.
+
+    Parameters
+    ----------
+    name : str
+        The argument, first in the message.
+    value : float
+        Its value.
+    unit : str
+        Its unit, for the message ("" for none).
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ValueError
+        ``NAME: VALUE UNIT must be a finite number``.
+    """
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: {value!r} must be a number") from None
+    if not math.isfinite(number):
+        raise ValueError(f"{name}: {quantity(number, unit)} must be a finite number")
+    return number
+
+
+def positive(name: str, value: float, unit: str) -> float:
+    """Return ``value`` as a float if it is finite and positive.
+
+    Parameters
+    ----------
+    name : str
+        The argument, first in the message.
+    value : float
+        Its value.
+    unit : str
+        Its unit, for the message ("" for none).
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ValueError
+        ``NAME: VALUE UNIT must be positive`` (or a finite number).
+    """
+    number = finite(name, value, unit)
+    if number <= 0.0:
+        raise ValueError(f"{name}: {quantity(number, unit)} must be positive")
+    return number
+
+
+_HEADER = re.compile(r"^\s*([A-Za-z]+)\s*(?:\[([^\]]*)\]|_(\S+))?\s*$")
+
+
+def _kind(mode: int) -> str:
+    """What a non-regular file is, for a message."""
+    for test, name in ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO"),
+                       (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+                       (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
+def read_input_file(path: str | Path, limit: int = MAX_TABLE_BYTES) -> str:
+    """Read a regular UTF-8 text file of at most ``limit`` bytes.
+
+    The file is inspected before it is opened (opening a device can have effects), and
+    again once open: it is opened without blocking, so a FIFO put in its place meanwhile
+    is refused instead of waited on. At most ``limit + 1`` bytes are read.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    limit : int
+        Largest size read [bytes].
+
+    Returns
+    -------
+    str
+        Its text.
+
+    Raises
+    ------
+    ValueError
+        ``PATH: cause`` if it does not exist, cannot be read, is not a regular file, is
+        larger than ``limit`` or is not UTF-8.
+    """
+    try:
+        mode = os.stat(path).st_mode
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read ({exc.strerror})") from None
+    except ValueError as exc:                       # a NUL in the path
+        raise ValueError(f"{str(path)!r}: not a usable path ({exc})") from None
+    if not stat.S_ISREG(mode):
+        raise ValueError(f"{path}: {_kind(mode)}, not a regular file (marc reads input "
+                         f"from regular files only)")
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read ({exc.strerror})") from None
+    with os.fdopen(fd, "rb") as f:
+        info = os.fstat(f.fileno())
+        if not stat.S_ISREG(info.st_mode):
+            raise ValueError(f"{path}: {_kind(info.st_mode)}, not a regular file (marc reads "
+                             f"input from regular files only)")
+        raw = f.read(limit + 1)
+    if len(raw) > limit:
+        raise ValueError(f"{path}: larger than the {limit} bytes marc reads")
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path}: byte {exc.start} is not UTF-8 text") from None
+
+
+def _normal_unit(unit: str) -> str:
+    return "".join(unit.split()).lower()
+
+
+def _parse_header(path: str | Path, cells: Sequence[str],
+                  columns: Mapping[str, Mapping[str, float]]) -> list[tuple[str, float]]:
+    """(column name, factor to SI) of each header cell."""
+    parsed: list[tuple[str, float]] = []
+    for cell in cells:
+        match = _HEADER.match(cell)
+        name = match.group(1).lower() if match else None
+        if name not in columns:
+            raise ValueError(f"{path}: column {cell.strip()!r} is not one of "
+                             f"{', '.join(columns)} (with an optional unit: name[unit])")
+        if name in (p[0] for p in parsed):
+            raise ValueError(f"{path}: column {name} appears twice in the header")
+        units = columns[name]
+        if match.group(2) is not None:
+            unit = match.group(2)
+        elif match.group(3) is not None:
+            unit = match.group(3).replace("_", "/")
+        else:
+            unit = next(iter(units))
+        factors = {_normal_unit(u): f for u, f in units.items()}
+        if _normal_unit(unit) not in factors:
+            raise ValueError(f"{path}: column {cell.strip()!r}: unit {unit.strip()!r} is not "
+                             f"understood (expected {' or '.join(units)})")
+        parsed.append((name, factors[_normal_unit(unit)]))
+    return parsed
+
+
+def read_columns(path: str | Path, columns: Mapping[str, Mapping[str, float]],
+                 required: Sequence[str], min_rows: int) -> dict[str, np.ndarray]:
+    """Read a numeric CSV table with an increasing ``t`` column.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file (see the module docstring for its format and the file rules).
+    columns : mapping of str to mapping of str to float
+        The columns allowed, each with its units and their factors to SI; the first unit
+        is the one of a header name without a unit, e.g.
+        ``{"t": {"s": 1.0, "ms": 1e-3}, "theta": {"rad": 1.0, "deg": pi / 180}}``.
+        It must contain ``t``.
+    required : sequence of str
+        The columns that must be present (``t`` among them).
+    min_rows : int
+        Fewest rows accepted.
+
+    Returns
+    -------
+    dict of str to ndarray, shape (n,)
+        The columns present, in SI units.
+
+    Raises
+    ------
+    ValueError
+        One line naming the file, and the line and column where there is one: the file
+        cannot be read (:func:`read_input_file`), no header, a column not in ``columns``,
+        twice or missing, a unit not understood, a row with too few or too many values, a
+        value that is not a finite number, ``t`` not strictly increasing, fewer than
+        ``min_rows`` rows.
+    """
+    text = read_input_file(path)
+    header: list[tuple[str, float]] | None = None
+    values: list[list[float]] = []
+    lines: list[int] = []
+    reader = csv.reader(text.splitlines())
+    for cells in reader:
+        number = reader.line_num
+        if not cells or (len(cells) == 1 and not cells[0].strip()) \
+                or cells[0].lstrip().startswith("#"):
+            continue
+        if header is None:
+            header = _parse_header(path, cells, columns)
+            missing = [c for c in required if c not in (h[0] for h in header)]
+            if missing:
+                raise ValueError(f"{path}: no column {', '.join(missing)} in the header "
+                                 f"(expected {', '.join(required)}; the header has "
+                                 f"{', '.join(h[0] for h in header)})")
+            continue
+        if len(cells) != len(header):
+            raise ValueError(f"{path}: line {number}: {len(cells)} values, expected "
+                             f"{len(header)} ({', '.join(h[0] for h in header)})")
+        row = []
+        for cell, (name, factor) in zip(cells, header):
+            try:
+                value = float(cell)
+            except ValueError:
+                raise ValueError(f"{path}: line {number}, column {name}: {cell.strip()!r} is "
+                                 f"not a number") from None
+            row.append(value * factor)
+        values.append(row)
+        lines.append(number)
+    if header is None:
+        raise ValueError(f"{path}: no header line (expected column names such as "
+                         f"{', '.join(required)})")
+    table = np.array(values, dtype=float).reshape(len(values), len(header))
+    data = {name: table[:, i] for i, (name, _) in enumerate(header)}
+    t = data.pop("t")
+    check_samples(str(path), t, data, min_rows, lambda i: f"line {lines[i]}")
+    return {"t": t, **data}
+
+
+def check_samples(source: str, t: np.ndarray, values: Mapping[str, np.ndarray],
+                  min_rows: int, row: Callable[[int], str]) -> None:
+    """Check sampled columns: finite, one length, ``t`` increasing.
+
+    Parameters
+    ----------
+    source : str
+        What the samples come from, first in a message (a file, a constructor).
+    t : ndarray, shape (n,)
+        Sample times [s].
+    values : mapping of str to ndarray, shape (n,)
+        The other columns by name.
+    min_rows : int
+        Fewest rows accepted.
+    row : callable
+        ``row(i)`` names row ``i`` in a message (``"line 7"``, ``"row 3"``).
+
+    Raises
+    ------
+    ValueError
+        ``SOURCE: ROW, column NAME: ...`` for a value that is not finite or a time not
+        after the previous one, ``SOURCE: ...`` for a column that is not one-dimensional
+        or not as long as ``t`` and for fewer than ``min_rows`` rows.
+    """
+    for name, column in {"t": t, **values}.items():
+        if np.ndim(column) != 1:
+            raise ValueError(f"{source}: column {name} has shape {np.shape(column)}, "
+                             f"expected (n,)")
+        if len(column) != len(t):
+            raise ValueError(f"{source}: column {name} has {len(column)} rows, t has "
+                             f"{len(t)}")
+        bad = np.flatnonzero(~np.isfinite(column))
+        if bad.size:
+            i = bad[0]
+            raise ValueError(f"{source}: {row(i)}, column {name}: {float(column[i])!r} is not "
+                             f"finite (expected a finite number)")
+    if len(t) < min_rows:
+        raise ValueError(f"{source}: {len(t)} rows, expected at least {min_rows}")
+    bad = np.flatnonzero(np.diff(t) <= 0.0)
+    if bad.size:
+        i = bad[0] + 1
+        raise ValueError(f"{source}: {row(i)}, column t: {float(t[i])!r} s is not after "
+                         f"the previous row's {float(t[i - 1])!r} s (t must increase strictly)")
