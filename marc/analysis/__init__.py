@@ -1,0 +1,1 @@
+"""Analysis stage: metrics, expectations and linear models of the loop."""
