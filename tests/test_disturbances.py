@@ -124,7 +124,9 @@ def test_noise_is_linear_between_its_samples():
     ({"band_hz": 20.0}, r"^band_hz: 20.0 must be two frequencies \(f_lo, f_hi\) \[Hz\]$"),
     ({"rms": 0.0}, r"^rms: 0.0 N m must be positive$"),
     ({"Tu": -1e-3}, r"^Tu: -0.001 s must be positive$"),
+    ({"band_hz": ("low", 100.0)}, r"^band_hz: \('low', 100.0\) must be two frequencies"),
     ({"seed": 1.5}, r"^seed: 1.5 must be an integer >= 0$"),
+    ({"seed": -1}, r"^seed: -1 must be an integer >= 0$"),
 ])
 def test_noise_refuses_bad_arguments_naming_them(kwargs, message):
     args = {"rms": 1.0, "band_hz": (10.0, 100.0), "seed": 0, "Tu": TU, **kwargs}

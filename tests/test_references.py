@@ -264,6 +264,16 @@ def no_hang():
     os_signal.signal(os_signal.SIGALRM, previous)
 
 
+def test_a_velocity_that_touches_zero_without_changing_sign_is_no_reversal():
+    t = np.linspace(0.0, 2.0, 9)
+    # (t - 1)^3: the spline is the cubic itself, its velocity 3 (t - 1)^2 touches 0 at t = 1
+    assert Tabulated(t, (t - 1.0) ** 3).reversal_times(3.0).size == 0
+    # omega given: (t - 0.5)^2 (t - 1.5) touches 0 at 0.5 and changes sign at 1.5
+    omega = np.poly1d([1.0, -0.5]) ** 2 * np.poly1d([1.0, -1.5])
+    ref = Tabulated(t, omega.integ()(t), omega=omega(t))
+    assert ref.reversal_times(3.0) == pytest.approx([1.5], abs=1e-12)
+
+
 def _csv(tmp_path, text, name="ref.csv"):
     path = tmp_path / name
     path.write_text(text)

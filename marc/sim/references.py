@@ -67,7 +67,7 @@ def _second_order_step(tau: np.ndarray, wn: float, zeta: float) -> Samples:
     With sigma = zeta wn, y = 1 - (C + sigma S), y' = wn^2 S, y'' = wn^2 (C - sigma S),
     where C = e^(-sigma tau) cos(wd tau), S = e^(-sigma tau) sin(wd tau)/wd (zeta < 1), with
     cosh and sinh of beta = wn sqrt(zeta^2 - 1) for zeta > 1 and C = e^(-wn tau),
-    S = tau e^(-wn tau) for zeta = 1 (S' = C - sigma S, C' = -wn^2 S - sigma C).
+    S = tau e^(-wn tau) for zeta = 1 (S' = C - sigma S, C' = -sigma C - (wn^2 - sigma^2) S).
     """
     sigma = zeta * wn
     if zeta < 1.0:
@@ -211,8 +211,8 @@ class Step(_Reference):
             ds = np.where(moving, 30.0 * x**2 * (1.0 - x) ** 2 / T, 0.0)
             dds = np.where(moving, 60.0 * x * (1.0 - x) * (1.0 - 2.0 * x) / T**2, 0.0)
         A = self.amplitude
-        return (self.start + A * np.where(after, s, 0.0), A * np.where(after, ds, 0.0),
-                A * np.where(after, dds, 0.0))
+        # at tau = 0 every shape is at rest, but the second-order acceleration starts at wn^2
+        return self.start + A * s, A * ds, A * np.where(after, dds, 0.0)
 
 
 @dataclass(frozen=True)
@@ -716,7 +716,9 @@ class Tabulated(_Reference):
         The roots of omega_d's spline (:meth:`scipy.interpolate.PPoly.roots`, exact) split
         the table into stretches of one sign; a reversal is where a stretch starts whose
         sign is opposite to the last non-zero one (after a stretch of zero velocity: where
-        the motion restarts, as :class:`marc.trajectory.SCurve` counts a dwell).
+        the motion restarts, as :class:`marc.trajectory.SCurve` counts a dwell). A stretch
+        whose velocity is below 1e-9 of the table's largest counts as zero, so a velocity
+        that touches zero is no reversal.
 
         Parameters
         ----------
@@ -733,7 +735,11 @@ class Tabulated(_Reference):
         roots = velocity.roots(extrapolate=False)
         roots = np.unique(roots[np.isfinite(roots) & (roots > t0) & (roots < t1)])
         edges = np.concatenate(([t0], roots, [t1]))
-        signs = np.sign(velocity(0.5 * (edges[:-1] + edges[1:])))
+        middle = velocity(0.5 * (edges[:-1] + edges[1:]))
+        scale = max(np.max(np.abs(velocity(self.t))), np.max(np.abs(middle)))
+        # a stretch whose velocity is rounding error (between the two roots a touch of zero
+        # can split into) is at rest
+        signs = np.where(np.abs(middle) > 1e-9 * scale, np.sign(middle), 0.0)
         moving = np.flatnonzero(signs)
         starts = moving[1:][signs[moving[1:]] != signs[moving[:-1]]]
         return _inside(edges[starts], t_end)
