@@ -205,7 +205,7 @@ class Step(_Reference):
                                             self.damping)
         else:
             T = self.rise_time
-            x = np.clip(tau / T, 0.0, 1.0)
+            x = np.minimum(tau / T, 1.0)                    # tau >= 0
             moving = x < 1.0
             s = x**3 * (10.0 + x * (-15.0 + 6.0 * x))
             ds = np.where(moving, 30.0 * x**2 * (1.0 - x) ** 2 / T, 0.0)
