@@ -94,10 +94,12 @@ def test_noise_is_reproducible_for_a_seed():
 
 
 def test_noise_at_a_time_is_the_same_whatever_chunk_asks_for_it():
-    noise = NoiseTorque(0.5, (10.0, 100.0), 5, TU)
+    # blocks -3 .. 3 of 4096 samples, more than the 4 blocks kept: kept and recomputed
+    # blocks both serve the chunks; ``whole`` comes from an instance of its own
+    whole_noise, noise = (NoiseTorque(0.5, (10.0, 100.0), 5, TU) for _ in range(2))
     rng = np.random.default_rng(0)
-    t = np.concatenate((TU * np.arange(-3000, 12000), rng.uniform(-4.0, 13.0, 500)))
-    whole = noise.torque(t)
+    t = np.concatenate((TU * np.arange(-3000, 12000), rng.uniform(-9.0, 13.0, 500)))
+    whole = whole_noise.torque(t)
     cuts = np.sort(rng.choice(np.arange(1, t.size), 40, replace=False))
     chunks = np.concatenate([noise.torque(part) for part in np.split(t, cuts)])
     assert np.array_equal(chunks, whole)

@@ -124,8 +124,10 @@ class NoiseTorque:
     2 at or above the number of taps): block b, samples b B to b B + B - 1, is
     ``numpy.random.default_rng([seed, b + 2**63]).standard_normal(B)``. d in block b is
     computed from blocks b - 1 and b alone, always the same way, so d_k depends only on
-    seed, band_hz, Tu and k, never on which times are asked for together. Between samples
-    d is interpolated linearly.
+    seed, band_hz, Tu and k, never on which times are asked for together. The last
+    blocks computed are kept, so asking tick by tick costs no more than asking in chunks
+    (a memo: it changes no value). Between samples d is interpolated linearly. The taps
+    are the attribute ``taps``.
 
     Parameters
     ----------
@@ -145,9 +147,13 @@ class NoiseTorque:
     Tu: float
     taps: np.ndarray = field(init=False, repr=False, compare=False)
     _block: int = field(init=False, repr=False, compare=False)
+    _memo: dict[int, np.ndarray] = field(init=False, repr=False, compare=False)
 
     MAX_TAPS = 1 << 16
     """Longest filter designed (a narrower transition would need more taps)."""
+
+    MEMO_BLOCKS = 4
+    """Blocks of d kept after they are computed."""
 
     def __post_init__(self) -> None:
         positive("rms", self.rms, "N m")
@@ -182,6 +188,7 @@ class NoiseTorque:
         taps.setflags(write=False)
         object.__setattr__(self, "taps", taps)
         object.__setattr__(self, "_block", max(4096, 1 << (numtaps - 1).bit_length()))
+        object.__setattr__(self, "_memo", {})
 
     def _white(self, b: int) -> np.ndarray:
         """White noise of block ``b``."""
@@ -190,9 +197,13 @@ class NoiseTorque:
 
     def _samples(self, b: int) -> np.ndarray:
         """d_k of block ``b`` [N m], shape (B,)."""
-        history = self._white(b - 1)[self._block - (self.taps.size - 1):]
-        white = np.concatenate((history, self._white(b)))
-        return self.rms * signal.fftconvolve(white, self.taps, mode="valid")
+        if b not in self._memo:
+            history = self._white(b - 1)[self._block - (self.taps.size - 1):]
+            white = np.concatenate((history, self._white(b)))
+            if len(self._memo) >= self.MEMO_BLOCKS:
+                del self._memo[next(iter(self._memo))]            # the oldest
+            self._memo[b] = self.rms * signal.fftconvolve(white, self.taps, mode="valid")
+        return self._memo[b]
 
     def torque(self, t: np.ndarray) -> np.ndarray:
         """Disturbance torque at times ``t``.
