@@ -1,0 +1,1 @@
+"""Studies: uncertainty studies, calibration and error budgets over many runs."""
