@@ -1,0 +1,514 @@
+"""Statistics over a study's samples: spread, claim probabilities and sensitivity indices.
+
+* :func:`summarize`: median and 5 % and 95 % quantiles of a metric, failed rows (NaN)
+  counted apart;
+* :func:`claim_probability`: the probability that a claim holds, failed rows counting as
+  failures, with a Clopper-Pearson interval; :func:`check_probability` for thresholds;
+* :func:`sobol_indices`, :func:`sobol_second_order`: Sobol' indices from Saltelli's design
+  (SALib's ``analyze.sobol``), as tidy tables;
+* :func:`morris_indices`, :func:`most_influential`: Morris screening (SALib's
+  ``analyze.morris``);
+* :func:`inert_keys`: keys whose variation moves no metric (a key that never reaches the
+  simulation), for a warning;
+* :func:`ecdf`: the empirical CDF, for figures.
+
+Symbols: N base samples and D keys in Saltelli's design; r trajectories and p levels in
+Morris's; S1 first-order and ST total-order Sobol' indices; ``mu_star`` the mean absolute
+elementary effect and ``sigma`` the standard deviation of the elementary effects.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from typing import NamedTuple
+
+import numpy as np
+import pandas as pd
+from numpy.typing import ArrayLike
+from SALib.analyze import morris as salib_morris
+from SALib.analyze import sobol as salib_sobol
+from scipy import stats
+
+__all__ = ["Summary", "ClaimProbability", "MIN_BASE_SAMPLES", "summarize",
+           "claim_probability", "check_probability", "sobol_indices", "sobol_second_order",
+           "morris_indices", "most_influential", "inert_keys", "ecdf"]
+
+MIN_BASE_SAMPLES = 64
+"""Fewest base samples N that :func:`sobol_indices` accepts. Every index and its bootstrap
+interval are estimated from the N base samples whatever the number of keys, and with fewer
+the bootstrap interval (resamples of N rows) misstates the indices' own error."""
+
+
+class Summary(NamedTuple):
+    """A metric's spread over a study's samples.
+
+    Attributes
+    ----------
+    median, q05, q95 : float
+        Median and 5 % and 95 % quantiles of the rows that did not fail (linear
+        interpolation, Hyndman and Fan's type 7); NaN if every row failed.
+    n_ok : int
+        Rows that did not fail.
+    n_failed : int
+        Failed rows (NaN).
+    """
+
+    median: float
+    q05: float
+    q95: float
+    n_ok: int
+    n_failed: int
+
+
+class ClaimProbability(NamedTuple):
+    """The probability that a claim holds, with its confidence interval.
+
+    Attributes
+    ----------
+    estimate : float
+        Share of the rows in which the claim holds (failed rows count as failures).
+    low, high : float
+        Ends of the Clopper-Pearson (exact binomial) interval at the confidence level asked.
+    n_true : int
+        Rows in which the claim holds.
+    n : int
+        All rows, failed ones included.
+    """
+
+    estimate: float
+    low: float
+    high: float
+    n_true: int
+    n: int
+
+
+def _values(field: str, values: ArrayLike) -> np.ndarray:
+    """``values`` as a flat float array (None as NaN), or a ValueError on infinities."""
+    x = np.asarray(values, dtype=float).ravel()
+    n_inf = int(np.isinf(x).sum())
+    if n_inf:
+        raise ValueError(f"{field}: {n_inf} infinite entries; expected finite values, "
+                         "NaN for failed rows")
+    return x
+
+
+def summarize(values: ArrayLike) -> Summary:
+    """Median and 5 % and 95 % quantiles, ignoring failed rows.
+
+    Parameters
+    ----------
+    values : array_like
+        A metric's value in each row [unit of the metric]; NaN (or None) marks a failed
+        row.
+
+    Returns
+    -------
+    Summary
+        ``(median, q05, q95, n_ok, n_failed)``.
+
+    Raises
+    ------
+    ValueError
+        If a value is infinite.
+    """
+    x = _values("values", values)
+    ok = x[~np.isnan(x)]
+    if not ok.size:
+        return Summary(math.nan, math.nan, math.nan, 0, x.size)
+    q05, median, q95 = np.quantile(ok, [0.05, 0.5, 0.95])
+    return Summary(float(median), float(q05), float(q95), ok.size, x.size - ok.size)
+
+
+def check_probability(p: float, where: str) -> float:
+    """``p`` as a float if it is a probability, else a ValueError.
+
+    Parameters
+    ----------
+    p : float
+        A probability, such as the threshold of a claim (``probability: 0.95``).
+    where : str
+        Its path, that the error message starts with (``claims.settles.probability``).
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ValueError
+        One line naming ``where``, the value and the interval [0, 1].
+    """
+    if isinstance(p, (bool, np.bool_)) or not isinstance(p, numbers.Real) \
+            or not 0 <= p <= 1:
+        raise ValueError(f"{where}: {p!r} is not in [0, 1]; expected a probability")
+    return float(p)
+
+
+def _check_level(conf_level: float) -> float:
+    """``conf_level`` if it is in (0, 1), else a ValueError naming it."""
+    if check_probability(conf_level, "conf_level") in (0.0, 1.0):
+        raise ValueError(f"conf_level: {conf_level!r} is not in (0, 1); "
+                         "expected a confidence level such as 0.95")
+    return float(conf_level)
+
+
+def claim_probability(ok: ArrayLike, conf_level: float = 0.95) -> ClaimProbability:
+    """The probability that a claim holds, failed rows counting as failures.
+
+    The interval is Clopper and Pearson's exact binomial interval
+    (:meth:`scipy.stats.binomtest` ``proportion_ci(method="exact")``): it covers the
+    true probability at least ``conf_level`` of the time for any number of rows, so a
+    claim that held in every row still gets a lower end below 1.
+
+    Parameters
+    ----------
+    ok : array_like
+        Whether the claim holds in each row: True, False, or None (or NaN, pandas.NA)
+        for a row that failed to run.
+    conf_level : float
+        Confidence level of the interval, in (0, 1).
+
+    Returns
+    -------
+    ClaimProbability
+        ``(estimate, low, high, n_true, n)``.
+
+    Raises
+    ------
+    ValueError
+        If ``ok`` is empty or holds anything else, or ``conf_level`` is not in (0, 1).
+    """
+    level = _check_level(conf_level)
+    flat = np.asarray(ok, dtype=object).ravel()
+    if not flat.size:
+        raise ValueError("ok: no rows; expected one outcome per row")
+    n_true = 0
+    for i, v in enumerate(flat):
+        if v is None or v is pd.NA or (isinstance(v, float) and math.isnan(v)):
+            continue
+        if not isinstance(v, (bool, np.bool_)):
+            raise ValueError(f"ok: {v!r} (row {i}) is not a bool; "
+                             "expected True, False or None for a failed row")
+        n_true += bool(v)
+    ci = stats.binomtest(n_true, flat.size).proportion_ci(confidence_level=level,
+                                                          method="exact")
+    return ClaimProbability(n_true / flat.size, float(ci.low), float(ci.high), n_true,
+                            flat.size)
+
+
+def _names(problem: dict) -> list[str]:
+    """The parameter names of a SALib problem, or a ValueError if it is malformed."""
+    names = problem.get("names") if isinstance(problem, dict) else None
+    if not isinstance(names, list) or not names or problem.get("num_vars") != len(names):
+        raise ValueError(f"problem: {problem!r} is not a SALib problem; expected num_vars "
+                         "and as many names (Design.problem)")
+    return names
+
+
+def _metric(Y: ArrayLike) -> np.ndarray:
+    """``Y`` as a flat float array, or a ValueError if it is not finite or is constant."""
+    y = np.asarray(Y, dtype=float)
+    if y.ndim != 1:
+        raise ValueError(f"Y: shape {y.shape} is not one-dimensional; "
+                         "expected one value per row of the design")
+    n_bad = int((~np.isfinite(y)).sum())
+    if n_bad:
+        raise ValueError(f"Y: {n_bad} of {y.size} rows are NaN or infinite (failed runs); "
+                         "expected every row of the design, since each enters the indices")
+    if y.size and np.ptp(y) == 0:
+        raise ValueError(f"Y: every row is {float(y[0])!r}; expected a metric that varies "
+                         "(a constant has no variance to apportion)")
+    return y
+
+
+def _sobol(problem: dict, Y: ArrayLike, second_order: bool, num_resamples: int,
+           conf_level: float, seed: int) -> dict:
+    """SALib's Sobol' analysis after the checks of :func:`sobol_indices`."""
+    names = _names(problem)
+    y = _metric(Y)
+    rows = 2 * len(names) + 2 if second_order else len(names) + 2
+    n_base = y.size // rows
+    # saltelli() makes N a power of two, which also tells the two layouts apart
+    if y.size % rows or n_base & (n_base - 1):
+        raise ValueError(f"Y: {y.size} rows are not N * {rows} with N a power of two for "
+                         f"{len(names)} keys{' with second order' if second_order else ''}; "
+                         "expected the rows of saltelli() with the same second_order")
+    if n_base < MIN_BASE_SAMPLES:
+        raise ValueError(f"Y: {y.size} rows are {n_base} base samples, fewer than "
+                         f"SALib needs for the indices asked; expected N >= "
+                         f"{MIN_BASE_SAMPLES} base samples ({MIN_BASE_SAMPLES * rows} rows)")
+    if isinstance(num_resamples, bool) or not isinstance(num_resamples, numbers.Integral) \
+            or num_resamples < 2:
+        raise ValueError(f"num_resamples: {num_resamples!r} is not an integer >= 2; "
+                         "expected the number of bootstrap resamples")
+    # SALib takes a falsy seed (0) as no seed: a Generator is never falsy
+    return salib_sobol.analyze(problem, y, calc_second_order=second_order,
+                               num_resamples=num_resamples, conf_level=_check_level(conf_level),
+                               seed=np.random.default_rng(seed))
+
+
+def sobol_indices(problem: dict, Y: ArrayLike, second_order: bool = False,
+                  num_resamples: int = 100, conf_level: float = 0.95,
+                  seed: int = 0) -> pd.DataFrame:
+    """First- and total-order Sobol' indices of a metric.
+
+    Parameters
+    ----------
+    problem : dict
+        The design's SALib problem (:attr:`marc.studies.sampling.Design.problem`).
+    Y : array_like
+        Shape (rows,): the metric in each row of the design of
+        :func:`marc.studies.sampling.saltelli`, in its order; no row may have failed.
+    second_order : bool
+        Whether the design was made with ``second_order``.
+    num_resamples : int
+        Bootstrap resamples for the confidence intervals.
+    conf_level : float
+        Confidence level of the intervals, in (0, 1).
+    seed : int
+        Seed of the bootstrap.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per key: ``parameter``, ``S1``, ``S1_conf``, ``ST``, ``ST_conf`` (the
+        ``_conf`` columns are half-widths of the intervals).
+
+    Raises
+    ------
+    ValueError
+        If ``Y`` has a failed (NaN) row, is constant, is not N (D + 2) rows (N (2 D + 2)
+        with ``second_order``) with N a power of two, or has fewer than
+        :data:`MIN_BASE_SAMPLES` base samples ("fewer than SALib needs for the indices
+        asked").
+    """
+    S = _sobol(problem, Y, second_order, num_resamples, conf_level, seed)
+    return pd.DataFrame({"parameter": problem["names"],
+                         **{c: np.asarray(S[c], dtype=float)
+                            for c in ("S1", "S1_conf", "ST", "ST_conf")}})
+
+
+def sobol_second_order(problem: dict, Y: ArrayLike, num_resamples: int = 100,
+                       conf_level: float = 0.95, seed: int = 0) -> pd.DataFrame:
+    """Second-order Sobol' indices of a metric, one row per pair of keys.
+
+    Parameters
+    ----------
+    problem : dict
+        The design's SALib problem (:attr:`marc.studies.sampling.Design.problem`).
+    Y : array_like
+        Shape (rows,): the metric in each row of a design of
+        :func:`marc.studies.sampling.saltelli` made with ``second_order=True``.
+    num_resamples : int
+        Bootstrap resamples for the confidence intervals.
+    conf_level : float
+        Confidence level of the intervals, in (0, 1).
+    seed : int
+        Seed of the bootstrap.
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``parameter_1``, ``parameter_2``, ``S2``, ``S2_conf``, for each pair in the order
+        of the keys.
+
+    Raises
+    ------
+    ValueError
+        As :func:`sobol_indices`.
+    """
+    S = _sobol(problem, Y, True, num_resamples, conf_level, seed)
+    names = problem["names"]
+    pairs = [(j, k) for j in range(len(names)) for k in range(j + 1, len(names))]
+    return pd.DataFrame({"parameter_1": [names[j] for j, _ in pairs],
+                         "parameter_2": [names[k] for _, k in pairs],
+                         "S2": [float(S["S2"][j, k]) for j, k in pairs],
+                         "S2_conf": [float(S["S2_conf"][j, k]) for j, k in pairs]})
+
+
+def morris_indices(problem: dict, X: ArrayLike, Y: ArrayLike, levels: int = 4,
+                   num_resamples: int = 100, conf_level: float = 0.95,
+                   seed: int = 0) -> pd.DataFrame:
+    """Morris screening measures of a metric.
+
+    Elementary effects are the metric's change over one step of the unit grid divided by
+    the step (SALib's Delta = p / (2 (p - 1))): for a metric ``c * x`` of a key uniform
+    on [low, high], with the levels at the quantile midpoints of
+    :func:`marc.studies.sampling.morris`, every effect is
+    ``c * (high - low) * (p - 1) / p``. Compare keys by rank, not by value.
+
+    Parameters
+    ----------
+    problem : dict
+        The design's SALib problem (:attr:`marc.studies.sampling.Design.problem`).
+    X : array_like
+        Shape (rows, D): the design's unit points (:attr:`~marc.studies.sampling.Design.unit`).
+    Y : array_like
+        Shape (rows,): the metric in each row, in the design's order; no row may have
+        failed.
+    levels : int
+        The levels p the design was made with.
+    num_resamples : int
+        Bootstrap resamples for the confidence interval of ``mu_star``.
+    conf_level : float
+        Confidence level of the interval, in (0, 1).
+    seed : int
+        Seed of the bootstrap.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per key: ``parameter``, ``mu`` (mean effect; far below ``mu_star`` when
+        effects differ in sign), ``mu_star``, ``mu_star_conf`` (half-width) and ``sigma``
+        (interactions or non-linearity) [unit of the metric].
+
+    Raises
+    ------
+    ValueError
+        If ``X`` is not the unit points of a design of ``problem`` with at least two
+        trajectories, or ``Y`` does not match it, has a failed row or is constant.
+    """
+    names = _names(problem)
+    x = np.asarray(X, dtype=float)
+    y = _metric(Y)
+    if x.ndim != 2 or x.shape[1] != len(names) or not ((x >= 0) & (x <= 1)).all():
+        raise ValueError(f"X: shape {x.shape} or values outside [0, 1]; expected the "
+                         f"design's unit points, shape (rows, {len(names)}) (Design.unit)")
+    grid = x * (levels - 1)
+    if not np.allclose(grid, np.rint(grid)):
+        raise ValueError(f"levels: {levels!r} does not match the grid of X; expected the "
+                         "levels the design was made with")
+    if y.size != len(x) or y.size % (len(names) + 1) or y.size < 2 * (len(names) + 1):
+        raise ValueError(f"Y: {y.size} rows for {len(x)} points; expected one per point, "
+                         f"at least two trajectories of {len(names) + 1}")
+    S = salib_morris.analyze(problem, x, y, num_resamples=num_resamples,
+                             conf_level=_check_level(conf_level), num_levels=levels,
+                             seed=np.random.default_rng(seed))
+    return pd.DataFrame({"parameter": names,
+                         **{c: np.asarray(S[c], dtype=float)
+                            for c in ("mu", "mu_star", "mu_star_conf", "sigma")}})
+
+
+def most_influential(df: pd.DataFrame, k: int) -> list[str]:
+    """The ``k`` keys with the largest ``mu_star`` (Morris) or ``ST`` (Sobol').
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        A table of :func:`morris_indices` or :func:`sobol_indices`.
+    k : int
+        How many keys, >= 1 (all of them if there are fewer).
+
+    Returns
+    -------
+    list of str
+        Their names, the most influential first (ties in the table's order).
+
+    Raises
+    ------
+    ValueError
+        If ``k`` is not a positive integer or ``df`` has neither column.
+    """
+    if isinstance(k, bool) or not isinstance(k, numbers.Integral) or k < 1:
+        raise ValueError(f"k: {k!r} is not an integer >= 1; expected how many keys")
+    column = next((c for c in ("mu_star", "ST") if c in df.columns), None)
+    if column is None or "parameter" not in df.columns:
+        raise ValueError(f"df: columns {list(df.columns)!r}; expected parameter and mu_star "
+                         "(morris_indices) or ST (sobol_indices)")
+    ranked = df.sort_values(column, ascending=False, kind="stable")
+    return ranked["parameter"].head(k).tolist()
+
+
+def inert_keys(samples: pd.DataFrame, metrics: pd.DataFrame,
+               rtol: float = 1e-9) -> list[str]:
+    """Keys whose variation moves no metric, for a warning.
+
+    A key is inert when every pair of rows that differ in that key alone (the same values
+    of every other key, and the same ``controller``) has every metric within ``rtol``
+    times the metric's range over that controller's rows. Saltelli's and Morris's designs
+    hold such pairs for every key; a plain draw holds none. Failed rows (NaN) are
+    skipped. Runs seeded alike (common random numbers) give an inert key's pairs equal
+    metrics; runs with their own noise seeds differ by the noise.
+
+    Parameters
+    ----------
+    samples : pandas.DataFrame
+        The design's values: ``sample`` and one column per key.
+    metrics : pandas.DataFrame
+        One row per sample (and controller): ``sample``, optionally ``controller``, and
+        numeric metric columns (bools count as 0 and 1).
+    rtol : float
+        Largest change of a metric, relative to its range, that counts as none.
+
+    Returns
+    -------
+    list of str
+        The inert keys, in the order of the columns of ``samples``.
+
+    Raises
+    ------
+    ValueError
+        If a column is missing or not numeric, a metric row names no sample, or some key
+        has no pair of rows that differ in it alone.
+    """
+    if "sample" not in samples.columns or "sample" not in metrics.columns:
+        raise ValueError("samples, metrics: no 'sample' column; expected it in both")
+    keys = [c for c in samples.columns if c != "sample"]
+    by = ["controller"] if "controller" in metrics.columns else []
+    names = [c for c in metrics.columns if c not in ("sample", *by)]
+    for name in names:
+        if name in keys or not pd.api.types.is_numeric_dtype(metrics[name]):
+            raise ValueError(f"metrics.{name}: dtype {metrics[name].dtype} or a key's name; "
+                             "expected a numeric metric")
+    unknown = ~metrics["sample"].isin(samples["sample"])
+    if unknown.any():
+        raise ValueError(f"metrics.sample: {int(unknown.sum())} rows name no sample; "
+                         "expected samples of the design")
+    table = metrics.merge(samples, on="sample", validate="many_to_one")
+    values = table[names].astype(float)
+    if by:
+        per = values.groupby(table["controller"])
+        scale = per.transform("max") - per.transform("min")
+    else:
+        scale = values.max() - values.min()
+    inert = []
+    for key in keys:
+        group = [c for c in keys if c != key] + by
+        ids = table.groupby(group, dropna=False, sort=False).ngroup() if group else \
+            pd.Series(0, index=table.index)
+        paired = (table[key].groupby(ids).transform("nunique") >= 2).to_numpy()
+        if not paired.any():
+            raise ValueError(f"samples: no two rows differ in {key!r} alone; expected a "
+                             "one-at-a-time design (saltelli or morris)")
+        per = values.groupby(ids)
+        spread = per.transform("max") - per.transform("min")
+        if not (spread > rtol * scale).to_numpy()[paired].any():
+            inert.append(key)
+    return inert
+
+
+def ecdf(values: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """The empirical CDF of the rows that did not fail, for a step plot.
+
+    Parameters
+    ----------
+    values : array_like
+        A metric's value in each row; NaN (or None) marks a failed row.
+
+    Returns
+    -------
+    x : numpy.ndarray
+        The values, sorted, shape (n_ok,).
+    p : numpy.ndarray
+        Share of the values <= each, ``(1, ..., n_ok) / n_ok``; draw with
+        ``step(x, p, where="post")``.
+
+    Raises
+    ------
+    ValueError
+        If a value is infinite.
+    """
+    x = _values("values", values)
+    x = np.sort(x[~np.isnan(x)])
+    return x, np.arange(1, x.size + 1) / x.size
