@@ -76,12 +76,12 @@ def test_second_order_sobol_indices_of_the_ishigami_function():
 
 
 def test_sobol_indices_of_a_choice_are_those_of_the_discrete_variable():
-    """f = c + x, c one of {0, 1} with weights 3:1 and x uniform on [0, 1]: additive, so
-    S1 = ST = Var(c) / (Var(c) + Var(x)), Var(c) = p (1 - p) with p = 1/4, Var(x) = 1/12."""
-    design = saltelli({"c": Choice([0, 1], weights=[3, 1]), "x": Uniform(0, 1)}, 1024, seed=5)
+    """f = c + x, c one of {0, 1} with weights 9:1 and x uniform on [0, 1]: additive, so
+    S1 = ST = Var(c) / (Var(c) + Var(x)), Var(c) = p (1 - p) with p = 1/10, Var(x) = 1/12."""
+    design = saltelli({"c": Choice([0, 1], weights=[9, 1]), "x": Uniform(0, 1)}, 1024, seed=5)
     y = design.samples["c"].to_numpy() + design.samples["x"].to_numpy()
     df = sobol_indices(design.problem, y, seed=6)
-    var_c, var_x = 0.25 * 0.75, 1 / 12
+    var_c, var_x = 0.1 * 0.9, 1 / 12
     share = np.array([var_c, var_x]) / (var_c + var_x)
     for column in ("S1", "ST"):
         assert df[column].to_numpy() == pytest.approx(share, abs=0.05)
@@ -132,9 +132,10 @@ def test_quantiles_of_a_normal_from_a_sobol_draw():
 
 
 def test_summarize_uses_type_7_quantiles_and_counts_failures():
-    """0, 1, ..., 100: type 7 puts the q-quantile at 100 q exactly."""
-    s = summarize(np.r_[np.arange(101.0)[::-1], np.nan])
-    assert s == (50.0, 5.0, 95.0, 101, 1)
+    """0, 1, ..., 10: type 7 interpolates at position (n - 1) q, so the q-quantile is 10 q
+    (types 4 to 6 and 8, 9 put the 5 % quantile elsewhere)."""
+    s = summarize(np.r_[np.arange(11.0)[::-1], np.nan])
+    assert s == pytest.approx((5.0, 0.5, 9.5, 11, 1))
     assert summarize([np.nan, None])[3:] == (0, 2)
     assert all(math.isnan(v) for v in summarize([np.nan])[:3])
     with pytest.raises(ValueError, match=r"^values: 1 infinite"):
@@ -280,7 +281,7 @@ def test_designs_and_noise_seeds_are_reproducible_by_seed():
     assert seeds.dtype == np.int64 and (seeds >= 0).all() and len(set(seeds)) == 1000
     assert (seeds == noise_seeds(3, 1000)).all()
     assert (noise_seeds(3, 10) == seeds[:10]).all()            # a sample's seed keeps
-    assert not (noise_seeds(4, 10) == seeds[:10]).any()
+    assert not set(noise_seeds(4, 1000)) & set(seeds)           # another study's seeds
 
 
 def test_a_latin_hypercube_puts_one_point_in_each_stratum():
