@@ -159,6 +159,17 @@ def test_ppf_is_the_inverse_cdf(dist, closed_form):
     assert dist.ppf(U.reshape(2, 4)).shape == (2, 4)
 
 
+@pytest.mark.parametrize("dist, support", [
+    (Uniform(-2.0, 3.0), (-2.0, 3.0)), (LogUniform(1e-3, 10.0), (1e-3, 10.0)),
+    (Normal(1.5, 0.2), (-math.inf, math.inf)),
+    (TruncatedNormal(1.0, 0.5, 0.2, 2.5), (0.2, 2.5)),
+])
+def test_values_lie_in_the_support(dist, support):
+    assert dist.support == support
+    x = dist.ppf(np.linspace(0.0, 1.0, 101)[1:-1])
+    assert ((support[0] <= x) & (x <= support[1])).all()
+
+
 @pytest.mark.parametrize("dist", [Uniform(0, 1), LogUniform(1, 2), Normal(0, 1),
                                   TruncatedNormal(0, 1, -1, 1), Choice([1, 2])])
 def test_ppf_refuses_samples_outside_the_unit_interval(dist):

@@ -1,4 +1,4 @@
-"""Distributions of the scenario keys a study varies, and their YAML form.
+"""Distributions of the keys a study varies, and their YAML form.
 
 Each distribution is a frozen dataclass that checks its fields when it is made and maps
 uniform samples ``u`` in [0, 1) to values by its inverse CDF (:meth:`~Uniform.ppf`), so one
@@ -8,15 +8,15 @@ every distribution. Values are in the unit of the key they vary (SI, as in the s
 YAML form, read by :func:`from_spec`, under a study's ``vary`` mapping of dotted keys::
 
     vary:
-      plant.J: {uniform: [40e-4, 80e-4]}                  # [low, high]
-      plant.D: {log_uniform: [1e-4, 1e-2]}                # [low, high]
-      plant.coulomb: {normal: [0.02, 0.002]}              # [mean, std]
-      plant.U: {truncated_normal: [0.3, 0.05, 0.2, 0.4]}  # [mean, std, low, high]
-      trajectory.move_time: {choice: [0.5, 1.0, 2.0]}     # values, equally likely
-      plant.coupling.stiffness:                           # the long form
+      plant.J: {uniform: [10e-4, 40e-4]}                     # [low, high]
+      plant.D: {log_uniform: [1e-3, 3e-2]}                   # [low, high]
+      plant.coulomb: {normal: [0.02, 0.002]}                 # [mean, std]
+      plant.U: {truncated_normal: [0.1, 0.02, 0.05, 0.15]}   # [mean, std, low, high]
+      trajectory.move_time: {choice: [0.5, 1.0, 2.0]}        # values, equally likely
+      plant.coupling.stiffness:                              # the long form
         dist: choice
         values: [400, 800, 1600]
-        weights: [1, 2, 1]                                # relative, any positive sum
+        weights: [1, 2, 1]                                   # relative, any positive sum
 
 The short form is a mapping with one key, the distribution's name, whose value lists the
 fields in the order of the table below (``choice``: the values). The long form names the
@@ -35,10 +35,12 @@ name                  fields                      requirement
                                                   value, with a positive sum
 ====================  ==========================  ===================================
 
-Numbers are finite reals (a YAML ``true`` is not a number). Each error is one ValueError
-line naming the field's path, its value and what was expected::
+A field that takes a number takes a finite real: not a YAML ``true``, and not a string, so
+read the file with :mod:`marc.typed_yaml`, which reads ``10e-4`` as a float where plain
+YAML 1.1 reads a string. Each error is one ValueError line naming the field's path, its
+value and what was expected::
 
-    vary.plant.J.high: 0.002 is not above low (0.004); expected low < high
+    vary.plant.J.high: 0.001 is not above low (0.004); expected low < high
 """
 
 from __future__ import annotations
@@ -215,7 +217,7 @@ class Normal:
 
 @dataclass(frozen=True)
 class TruncatedNormal:
-    """Normal with a mean and a standard deviation, truncated to [low, high].
+    """Normal truncated to [low, high].
 
     Attributes
     ----------

@@ -1,4 +1,4 @@
-"""Sample designs over a study's keys: plain draws, Saltelli's design and Morris's design.
+"""Sample designs over a study's keys: draws, Saltelli, Morris.
 
 Every design is made in the unit hypercube, one coordinate per key, and each coordinate is
 then mapped through its key's inverse CDF (:meth:`~marc.studies.distributions.Uniform.ppf`),
@@ -37,7 +37,7 @@ METHODS = ("sobol", "lhs", "random")
 
 @dataclass(frozen=True, eq=False)
 class Design:
-    """A SALib design: its problem, its unit-cube points and their values.
+    """A SALib design: problem, unit-cube points and values.
 
     Attributes
     ----------

@@ -1,4 +1,4 @@
-"""Statistics over a study's samples: spread, claim probabilities and sensitivity indices.
+"""Statistics over a study's samples: spread, claims, indices.
 
 * :func:`summarize`: median and 5 % and 95 % quantiles of a metric, failed rows (NaN)
   counted apart;
@@ -35,9 +35,10 @@ __all__ = ["Summary", "ClaimProbability", "MIN_BASE_SAMPLES", "summarize",
            "morris_indices", "most_influential", "inert_keys", "ecdf"]
 
 MIN_BASE_SAMPLES = 64
-"""Fewest base samples N that :func:`sobol_indices` accepts. Every index and its bootstrap
-interval are estimated from the N base samples whatever the number of keys, and with fewer
-the bootstrap interval (resamples of N rows) misstates the indices' own error."""
+"""Fewest base samples N that :func:`sobol_indices` accepts, a rule of thumb. Every index
+and its bootstrap interval are estimated from the N base samples, whatever the number of
+keys; with fewer, the intervals of the Ishigami function's indices (resamples of N rows)
+cover the true values less often than their confidence level claims."""
 
 
 class Summary(NamedTuple):
@@ -62,7 +63,7 @@ class Summary(NamedTuple):
 
 
 class ClaimProbability(NamedTuple):
-    """The probability that a claim holds, with its confidence interval.
+    """Probability that a claim holds, with its confidence interval.
 
     Attributes
     ----------
@@ -154,7 +155,7 @@ def _check_level(conf_level: float) -> float:
 
 
 def claim_probability(ok: ArrayLike, conf_level: float = 0.95) -> ClaimProbability:
-    """The probability that a claim holds, failed rows counting as failures.
+    """Probability that a claim holds; failed rows count as failures.
 
     The interval is Clopper and Pearson's exact binomial interval
     (:meth:`scipy.stats.binomtest` ``proportion_ci(method="exact")``): it covers the
@@ -291,7 +292,7 @@ def sobol_indices(problem: dict, Y: ArrayLike, second_order: bool = False,
 
 def sobol_second_order(problem: dict, Y: ArrayLike, num_resamples: int = 100,
                        conf_level: float = 0.95, seed: int = 0) -> pd.DataFrame:
-    """Second-order Sobol' indices of a metric, one row per pair of keys.
+    """Second-order Sobol' indices of a metric, per pair of keys.
 
     Parameters
     ----------
@@ -391,7 +392,10 @@ def morris_indices(problem: dict, X: ArrayLike, Y: ArrayLike, levels: int = 4,
 
 
 def most_influential(df: pd.DataFrame, k: int) -> list[str]:
-    """The ``k`` keys with the largest ``mu_star`` (Morris) or ``ST`` (Sobol').
+    """The ``k`` keys of largest ``mu_star`` or ``ST``.
+
+    ``mu_star`` in a table of :func:`morris_indices`, ``ST`` in one of
+    :func:`sobol_indices`.
 
     Parameters
     ----------
@@ -489,7 +493,7 @@ def inert_keys(samples: pd.DataFrame, metrics: pd.DataFrame,
 
 
 def ecdf(values: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-    """The empirical CDF of the rows that did not fail, for a step plot.
+    """Empirical CDF of the rows that did not fail, for a step plot.
 
     Parameters
     ----------
