@@ -38,7 +38,8 @@ MIN_BASE_SAMPLES = 64
 """Fewest base samples N that :func:`sobol_indices` accepts, a rule of thumb. Every index
 and its bootstrap interval are estimated from the N base samples, whatever the number of
 keys; with fewer, the intervals of the Ishigami function's indices (resamples of N rows)
-cover the true values less often than their confidence level claims."""
+cover the true values less often than their confidence level claims
+(``benchmarks/sobol_coverage.py`` measures it)."""
 
 
 class Summary(NamedTuple):
