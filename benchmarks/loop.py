@@ -205,8 +205,8 @@ def view_overhead(scenario_path: Path, repeat: int) -> tuple[float, float, int]:
     updates : int
         Live updates sent in the run with the view.
     """
-    from marc.runs.runner import run
     from marc.config import load
+    from marc.runs.runner import run
     from marc.view import LiveView, Viewer
     scenario = load(scenario_path)
     viewer = Viewer([c.name for c in scenario.controllers])

@@ -5,7 +5,7 @@
 uniform on [-pi, pi]) with R seeds at each base sample count N, and prints, for S1 and ST,
 the share of the six indices whose interval at level L covers the closed-form value, with
 the median and 95 % quantile over the seeds of the largest error. It is the evidence
-behind :data:`marc.studies.statistics.MIN_BASE_SAMPLES`, the fewest N from which the
+behind :data:`marc.studies.sensitivity.MIN_BASE_SAMPLES`, the fewest N from which the
 intervals cover as often as they claim; the refusal below it is switched off here to
 measure below it.
 """
@@ -16,7 +16,7 @@ import argparse
 
 import numpy as np
 
-from marc.studies import statistics
+from marc.studies import sensitivity
 from marc.studies.distributions import Uniform
 from marc.studies.sampling import saltelli
 
@@ -54,7 +54,7 @@ def coverage(n_base: int, repeat: int, level: float) -> tuple[float, float, floa
     for seed in range(repeat):
         design = saltelli(KEYS, n_base, seed)
         y = ishigami(design.samples[list(KEYS)].to_numpy())
-        df = statistics.sobol_indices(design.problem, y, conf_level=level, seed=seed + 1)
+        df = sensitivity.sobol_indices(design.problem, y, conf_level=level, seed=seed + 1)
         covered_s1.append(np.mean(np.abs(df["S1"] - S1) <= df["S1_conf"]))
         covered_st.append(np.mean(np.abs(df["ST"] - ST) <= df["ST_conf"]))
         errors.append(np.abs(np.r_[df["S1"] - S1, df["ST"] - ST]).max())
@@ -68,7 +68,7 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=100, help="seeds per N")
     parser.add_argument("--level", type=float, default=0.95, help="confidence level")
     args = parser.parse_args()
-    statistics.MIN_BASE_SAMPLES = 2                  # measure below the refusal too
+    sensitivity.MIN_BASE_SAMPLES = 2                  # measure below the refusal too
     print(f"{'N':>6} {'S1 covered':>10} {'ST covered':>10} {'median err':>10} "
           f"{'95% err':>8}")
     for n_base in (16, 32, 64, 128, 256, 1024):

@@ -23,10 +23,10 @@ from typing import Any
 
 import numpy as np
 
-from marc.runs.runner import run_study
 from marc.config import Scenario, load
-from marc.sim.chunks import SIGNALS, Chunk, Series
 from marc.results.summary import ControllerSummary, FailedController, RunSummary
+from marc.runs.runner import run_study
+from marc.sim.chunks import SIGNALS, Chunk, Series
 
 __all__ = ["load_scenario", "run", "RunResult", "ControllerResult"]
 

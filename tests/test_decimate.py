@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import run
 
 from marc.plots.decimate import MinMaxDecimator, decimate
-from conftest import run
 
 
 def _series(n: int, seed: int = 3) -> tuple[np.ndarray, np.ndarray]:
@@ -73,8 +73,9 @@ def test_the_figures_read_decimated_series_with_exact_extremes(tmp_path):
     series, and the largest |error| is the summary's max_abs_error, exactly (as logged: to
     21 significant bits)."""
     from conftest import make_scenario
-    from marc.results.log_format import rounded as _rounded
+
     from marc.plots import read_series
+    from marc.results.log_format import rounded as _rounded
     summary = run(make_scenario(duration=2.0, controllers=[{"name": "PID"},
                                                            {"name": "Ia", "kind": "marc",
                                                             "adaptive": True}]), tmp_path)

@@ -5,12 +5,12 @@ from __future__ import annotations
 import json
 
 import pytest
-
 from conftest import bench, ideal, make_scenario, run
-from marc.sim.encoder import Encoder
-from marc.system.files import write_json_atomic
+
 from marc.config import Encoder as EncoderConfig
 from marc.config import LoadChange, PlantConfig
+from marc.sim.encoder import Encoder
+from marc.system.files import write_json_atomic
 
 
 def test_encoder_dropout_holds_the_last_good_sample():

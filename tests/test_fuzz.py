@@ -9,12 +9,12 @@ import copy
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from marc.config import ScenarioError, from_dict, load
 from marc.runs.build import build_run, context_for
 from marc.sim.plant import PlantError
-from marc.config import ScenarioError, from_dict, load
-from marc.typed import parse_override
 from marc.sim.scheduler import Divergence, simulate
 from marc.sim.trajectory import SCurve
+from marc.typed import parse_override
 
 GOOD = {
     "name": "fuzz", "duration": 0.02, "seed": 0,
@@ -181,6 +181,7 @@ def test_yaml_is_safe_loaded():
 def test_cli_rejects_the_special_cases_with_exit_2_and_one_line(tmp_path):
     import subprocess
     import sys
+
     from conftest import REPO
     for i, raw in enumerate(SPECIAL):
         if b"nominal: *p" in raw:

@@ -12,13 +12,29 @@ import math
 
 import numpy as np
 import pytest
+from conftest import (
+    Metrics,
+    bench,
+    controller,
+    ideal,
+    make_scenario,
+    rates,
+    run,
+    table2_pid,
+)
 from scipy.integrate import solve_ivp
 
-from conftest import Metrics, bench, controller, ideal, make_scenario, rates, run, table2_pid
+from marc.config import (
+    Actuator,
+    Cogging,
+    Coupling,
+    Encoder,
+    PlantConfig,
+    ScenarioError,
+    Side,
+)
 from marc.sim.bench import BenchPlant
 from marc.sim.description import sides_of
-from marc.config import (Actuator, Cogging, Coupling, Encoder, PlantConfig, ScenarioError,
-                         Side)
 from marc.sim.scheduler import simulate
 from marc.sim.trajectory import SCurve
 
@@ -225,8 +241,9 @@ def paper_hardware(tmp_path_factory):
     """scenarios/paper_hardware.yaml run once: its scenario, summary, log and the loop's own
     (unrounded) chunks."""
     from conftest import REPO, Recorder
-    from marc.results import read_log
+
     from marc.config import load
+    from marc.results import read_log
     out = tmp_path_factory.mktemp("paper_hardware")
     scenario = load(REPO / "scenarios" / "paper_hardware.yaml")
     chunks = Recorder()
@@ -303,8 +320,8 @@ def test_settled_rmsd_is_the_rms_after_the_first_period(recorder):
 
 
 def test_the_default_pe_condition_is_the_papers_kappa_above_zero():
-    from marc.control import rls_config
     from marc.config import EstimatorParams
+    from marc.control import rls_config
     assert rls_config(EstimatorParams()).kappa_min == 0.0
     assert rls_config(EstimatorParams(), friction=True).kappa_min == 1e-5
     assert rls_config(EstimatorParams(kappa_min=1e-3)).kappa_min == 1e-3
@@ -351,6 +368,7 @@ def test_calibration_parameters_and_numbers():
                                         "plant.breakaway": pytest.approx(0.05)}
     assert len(FREE) <= 5
     from types import SimpleNamespace
+
     from marc.results.summary import FailedController
     summary = SimpleNamespace(controllers={
         **{n: SimpleNamespace(rmsd=v) for n, v in (("PID", 0.02), ("I", 0.014), ("II", 0.016),
@@ -366,8 +384,9 @@ def test_error_budget_cases_and_shares(tmp_path):
     """The 'all' case is the scenario itself (to the bit), 'none' its baseline plant, and the
     shares follow the stated formula."""
     from conftest import REPO
-    from marc.studies.budget import EFFECTS, baseline_plant, budget
+
     from marc.config import load
+    from marc.studies.budget import EFFECTS, baseline_plant, budget
     sc = dataclasses.replace(load(REPO / "scenarios" / "paper_hardware.yaml"), duration=1.2)
     result = budget(sc, ("PID",))
     assert list(result["cases"]) == ["none", *(e.name for e in EFFECTS), "all"]

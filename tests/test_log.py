@@ -17,12 +17,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import REPO, make, make_scenario, run, simulate_scenario
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from mcap.exceptions import McapError
 from mcap.reader import NonSeekingReader, make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
-from conftest import REPO, make, make_scenario, run, simulate_scenario
 from marc.control import PidController
 from marc.results import McapLog, read_log
 from marc.results.log_format import TICK_FIELDS
@@ -93,7 +93,8 @@ def test_values_are_rounded_to_21_significant_bits():
     """Against an independent rounding (frexp, an integer mantissa of 21 bits): the nearest
     value, its low 32 bits zero; NaN and infinities kept; 0 below 2**-50
     (roundoff)."""
-    from marc.results.log_format import FLOOR, SIGNIFICANT_BITS, rounded as _rounded
+    from marc.results.log_format import FLOOR, SIGNIFICANT_BITS
+    from marc.results.log_format import rounded as _rounded
     rng = np.random.default_rng(5)
     x = rng.standard_normal(20000) * 10.0 ** rng.integers(-12, 6, 20000)
     got = _rounded(x)
@@ -416,6 +417,7 @@ def test_a_log_written_before_the_coupling_fields_reads(tmp_path):
     """Logs from marc 0.1 have measurement = (y, theta1, theta2, error): the reader derives
     the twist and leaves the coupling torque out."""
     import json as _json
+
     from mcap.writer import Writer
     path = tmp_path / "old.mcap"
     with open(path, "wb") as f:

@@ -7,11 +7,11 @@ import math
 import mujoco
 import numpy as np
 import pytest
+from conftest import bench, make, rates
 
-from marc.sim.plant import PlantError, model_path
 from marc.config import Coupling, PlantConfig
 from marc.sim.description import describe_plant
-from conftest import bench, make, rates
+from marc.sim.plant import PlantError, model_path
 
 
 @pytest.mark.parametrize("name", ["bench.xml", "scene.xml"])

@@ -16,8 +16,10 @@ import numpy as np
 import pytest
 from scipy import signal
 
+from marc.sim.excitations import Chirp, Multisine
 from marc.sim.inputs import read_input_file
-from marc.sim.references import Chirp, Multisine, Ramp, Sine, Step, Tabulated
+from marc.sim.references import Ramp, Sine, Step
+from marc.sim.tabulated import Tabulated
 
 _KNOTS = np.linspace(0.0, 2.0, 41)
 _TABLE = Tabulated(_KNOTS, np.sin(3.0 * _KNOTS) + 0.5 * _KNOTS)

@@ -6,11 +6,11 @@ import math
 
 import numpy as np
 import pytest
-
 from conftest import ideal, make_scenario, run, simulate_scenario
+
+from marc.config import EstimatorParams
 from marc.control import rls_config
 from marc.control.rls import ConditionalRls, TriangularRegressor, min_eig_sym3
-from marc.config import EstimatorParams
 
 OFF_NOMINAL = {"kind": "ideal", "J": 28e-4, "D": 14e-3, "U": 13e-2, "coulomb": 0.0}
 

@@ -7,8 +7,8 @@ import sys
 import textwrap
 
 import pytest
-
 from conftest import REPO
+
 from marc.config import ScenarioError, from_dict, load, schema_text
 from marc.typed import parse_value
 

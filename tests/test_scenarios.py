@@ -8,11 +8,12 @@ import subprocess
 import sys
 
 import pytest
+from conftest import REPO, SCENARIOS
 from mcap.reader import make_reader
 
-from conftest import REPO, SCENARIOS
-from marc.results import read_log
 from marc.config import load
+from marc.results import read_log
+
 
 def test_there_are_scenarios():
     assert {p.name for p in SCENARIOS} >= {"pid_ideal.yaml", "pid_bench.yaml", "table3_ideal.yaml",

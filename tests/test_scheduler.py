@@ -4,10 +4,19 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import (
+    Metrics,
+    ideal,
+    make,
+    make_scenario,
+    rates,
+    run,
+    simulate_scenario,
+    table2_pid,
+)
 
-from conftest import Metrics, ideal, make, make_scenario, rates, run, simulate_scenario, table2_pid
-from marc.control import EstimatorRecord
 from marc.config import PlantConfig, Timing, TrajectoryConfig
+from marc.control import EstimatorRecord
 from marc.registry.rates import Rates
 from marc.sim.scheduler import Divergence, simulate
 from marc.sim.trajectory import SCurve
@@ -179,7 +188,9 @@ def test_a_diverging_controller_fails_alone_and_the_log_stays_readable(tmp_path)
     up to the tick before the divergence."""
     import subprocess
     import sys
+
     from conftest import REPO
+
     from marc.results import read_log
     scenario = tmp_path / "s.yaml"
     scenario.write_text("name: s\nduration: 1.0\nplant: {kind: ideal, torque_limit: 1e9}\n"
@@ -203,7 +214,9 @@ def test_two_cli_runs_write_the_same_summary_and_log(tmp_path):
     import json
     import subprocess
     import sys
+
     from conftest import REPO
+
     from marc.results import read_log
     scenario = tmp_path / "s.yaml"
     scenario.write_text("name: s\nduration: 0.8\nseed: 4\nplant: {encoder: {noise: 1e-4}}\n"

@@ -19,15 +19,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from conftest import REPO, ideal, rates, run
+
+from marc.config import ScenarioError, from_dict, load
 from marc.control import Context, Model, Observation
 from marc.control.external import MESSAGE, ExternalController
+from marc.control.interface import ControllerError
 from marc.registry.entries import resolve_command as resolve
 from marc.results import read_log
 from marc.results.log_format import rounded as _rounded
-from marc.config import ScenarioError, from_dict, load
-from marc.control.interface import ControllerError
 from marc.sim.trajectory import SCurve
 
 MARC = [sys.executable, "-m", "marc"]

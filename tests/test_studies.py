@@ -5,20 +5,19 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
-
 from conftest import REPO, make_scenario, run
-from marc.studies.compare import compare
-from marc.results import read_log
+
 from marc.analysis.expect import check_expectations
 from marc.analysis.metrics import ReversalWindows
-from marc.plots import plot_run
-from marc.runs.runner import run_study
 from marc.config import from_dict
+from marc.plots import plot_run
+from marc.results import read_log
+from marc.runs.runner import run_study
+from marc.studies.compare import compare
 
 
 def test_reversal_windows_on_a_known_error():

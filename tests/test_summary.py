@@ -8,9 +8,15 @@ import json
 
 import jsonschema
 import pytest
-
 from conftest import make_scenario, run
-from marc.results.summary import ControllerSummary, FailedController, RunSummary, from_json, schema
+
+from marc.results.summary import (
+    ControllerSummary,
+    FailedController,
+    RunSummary,
+    from_json,
+    schema,
+)
 
 
 @pytest.fixture(scope="module")

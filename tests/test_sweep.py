@@ -15,10 +15,10 @@ import textwrap
 import time
 
 import pytest
+from conftest import REPO
 
 import marc.sweep.executors
 import marc.sweep.points
-from conftest import REPO
 from marc.cli.main import main
 from marc.config import ScenarioError
 from marc.sweep import SweepExecutorError, load_sweep, run_point, run_sweep

@@ -10,8 +10,8 @@ import sys
 import time
 
 import pytest
-
 from conftest import REPO, make_scenario, run
+
 from marc.analysis.expect import CONTROLLER_METRICS
 from marc.config import ScenarioError, load
 from marc.typed import parse_value
@@ -190,6 +190,7 @@ def test_a_failed_rerun_keeps_the_earlier_run_whole(tmp_path):
 
 def test_a_killed_rerun_leaves_the_earlier_run_and_a_readable_partial_log(tmp_path):
     import signal
+
     from marc.results import read_log
     out = tmp_path / "run"
     assert _marc("run", PID_BENCH, "--out", str(out), "--set", "duration=0.4").returncode == 0

@@ -11,15 +11,15 @@ import shutil
 import signal
 import subprocess
 import sys
-from html.parser import HTMLParser
-from types import SimpleNamespace
 import time
+from html.parser import HTMLParser
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
-
 from conftest import REPO, make_scenario, run
+
 from marc.sim.plant import model_path
 from marc.view import LiveView, SceneModel, Viewer, load_run
 
@@ -194,8 +194,11 @@ class _Labels(HTMLParser):
 def test_layout_rows_and_the_camera_fit():
     """At most ROW_LENGTH benches a row, as even as can be, never closer than SPACING; the
     camera sees every corner of every bench, gauge and label of 1 to 12 controllers."""
-    from marc.view.scene import ASPECT as _ASPECT, FOV as _FOV, ROW_LENGTH, SPACING, layout
-    from marc.view.scene import directions as _directions, fit_camera as _fit
+    from marc.view.scene import ASPECT as _ASPECT
+    from marc.view.scene import FOV as _FOV
+    from marc.view.scene import ROW_LENGTH, SPACING, layout
+    from marc.view.scene import directions as _directions
+    from marc.view.scene import fit_camera as _fit
     back, right, up = _directions()
     for n in range(1, 13):
         places = layout(n)
@@ -245,6 +248,7 @@ def test_the_served_page_has_the_labels_too(five):
     """The page the live server sends (marc view RUN, marc run --view) carries the same
     label script as the HTML file."""
     import urllib.request
+
     from marc.view.meshcat_server import LABELS
     view = _Serving(five)
     try:

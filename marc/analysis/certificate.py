@@ -72,7 +72,8 @@ import control
 import numpy as np
 from scipy import optimize
 
-from marc.analysis.linear import _positive, _refine_min, _require, discrete_pid, rigid_plant
+from marc.analysis.linear import discrete_pid, refine_min, rigid_plant
+from marc.typed.arguments import positive, require
 
 __all__ = ["SINC_MIN", "CircleResult", "circle_criterion", "certify", "CertifiedRegion",
            "certified_region", "bisect_boundary"]
@@ -113,7 +114,7 @@ class CircleResult:
 def _frequencies(G: control.TransferFunction, n_freq: int) -> np.ndarray:
     """0 and ``n_freq`` log-spaced frequencies [rad/s]: up to Nyquist (discrete), or three
     decades either side of the poles and zeros (continuous)."""
-    _require("n_freq", n_freq, isinstance(n_freq, int) and n_freq >= 16, "an integer >= 16")
+    require("n_freq", n_freq, isinstance(n_freq, int) and n_freq >= 16, "an integer >= 16")
     if G.isdtime():
         top = math.pi / G.dt
         return np.concatenate([[0.0], np.geomspace(1e-6 * top, top, n_freq)])
@@ -159,15 +160,15 @@ def circle_criterion(G: control.LTI, alpha: float, beta: float,
         If G is not SISO with a timebase or not strictly proper, beta <= 0,
         alpha >= beta or n_freq < 16.
     """
-    _require("G", f"{type(G).__name__} with dt={G.dt}", G.issiso()
+    require("G", f"{type(G).__name__} with dt={G.dt}", G.issiso()
              and (G.isdtime(strict=True) or G.isctime(strict=True)),
              "a SISO system, continuous or discrete")
     G = control.tf(G)
     num, den = np.trim_zeros(G.num[0][0], "f"), np.trim_zeros(G.den[0][0], "f")
-    _require("G", f"numerator degree {num.size - 1}, denominator degree {den.size - 1}",
+    require("G", f"numerator degree {num.size - 1}, denominator degree {den.size - 1}",
              num.size < den.size, "a strictly proper system")
-    _positive("beta", beta)
-    _require("alpha", alpha, math.isfinite(alpha) and alpha < beta,
+    positive("beta", beta)
+    require("alpha", alpha, math.isfinite(alpha) and alpha < beta,
              f"a number below beta = {beta!r}")
     poles = np.roots(np.polyadd(den, alpha * num))       # of G / (1 + alpha G)
     stable = bool(np.all(np.abs(poles) < 1.0) if G.isdtime() else np.all(poles.real < 0.0))
@@ -192,7 +193,7 @@ def circle_criterion(G: control.LTI, alpha: float, beta: float,
     w = _frequencies(G, n_freq)
     d = at(w)
     i = int(np.argmin(d))
-    w_min = _refine_min(lambda x: float(at(x)), w, i)
+    w_min = refine_min(lambda x: float(at(x)), w, i)
     margin = float(at(w_min))
     return CircleResult(holds=stable and margin > 0.0, stable=stable, margin=margin,
                         margin_hz=float(w_min) / (2.0 * math.pi), alpha=float(alpha),
@@ -201,7 +202,7 @@ def circle_criterion(G: control.LTI, alpha: float, beta: float,
 
 def _sector(U_true: float, sector: str) -> tuple[float, float]:
     """The sector [alpha, beta] of U sin(theta) (``global``) or of its slope (``incremental``)."""
-    _require("sector", sector, sector in ("global", "incremental"),
+    require("sector", sector, sector in ("global", "incremental"),
              "'global' or 'incremental'")
     return (SINC_MIN * U_true if sector == "global" else -U_true), U_true
 
@@ -252,7 +253,7 @@ def certify(J_nom: float, D_nom: float, U_true: float, J_true: float, D_true: fl
     ValueError
         If a parameter is out of range or the sector unknown.
     """
-    _positive("U_true", U_true)
+    positive("U_true", U_true)
     G = _linear_part(J_nom, D_nom, J_true, D_true, pole, Ty, derivative_tau, delay_samples)
     return circle_criterion(G, *_sector(U_true, sector), n_freq)
 
@@ -261,7 +262,7 @@ def _linear_part(J_nom: float, D_nom: float, J_true: float, D_true: float, pole:
                  Ty: float, derivative_tau: float,
                  delay_samples: int) -> control.TransferFunction:
     """G = P / (1 + C P z^-d): the PID loop on 1 / (J_true s^2 + D_true s), seen by psi."""
-    _require("delay_samples", delay_samples,
+    require("delay_samples", delay_samples,
              isinstance(delay_samples, int) and delay_samples >= 0, "an integer >= 0")
     C = discrete_pid(J_nom, D_nom, pole, Ty, derivative_tau)
     P = control.tf(control.sample_system(rigid_plant(J_true, D_true, 0.0), Ty, method="zoh"))
@@ -300,11 +301,11 @@ def bisect_boundary(is_unstable: Callable[[float], bool], lo: float, hi: float,
     ValueError
         If lo >= hi, tol <= 0, or is_unstable(lo) == is_unstable(hi).
     """
-    _require("hi", hi, math.isfinite(lo) and math.isfinite(hi) and lo < hi,
+    require("hi", hi, math.isfinite(lo) and math.isfinite(hi) and lo < hi,
              f"a finite number above lo = {lo!r}")
-    _positive("tol", tol)
+    positive("tol", tol)
     lo_unstable = bool(is_unstable(lo))
-    _require("hi", hi, bool(is_unstable(hi)) != lo_unstable,
+    require("hi", hi, bool(is_unstable(hi)) != lo_unstable,
              f"an end where is_unstable differs from is_unstable(lo = {lo!r}) = {lo_unstable}")
     while hi - lo > tol:
         mid = 0.5 * (lo + hi)
@@ -359,7 +360,7 @@ class CertifiedRegion:
         """
         ok = self.U_max >= U                          # False where NaN
         i = int(np.argmin(np.abs(np.log(self.j_ratio))))
-        _require("U", U, bool(ok[i]),
+        require("U", U, bool(ok[i]),
                  f"an unbalance certified at J_true / J_nom = {self.j_ratio[i]!r} "
                  f"(U_max = {self.U_max[i]!r} N m)")
         lo = hi = i
@@ -419,11 +420,11 @@ def certified_region(J_nom: float, D_nom: float, pole: float, Ty: float,
         parameter of :func:`certify` is out of range.
     """
     j_ratios = np.asarray(j_ratios, dtype=float)
-    _require("j_ratios", j_ratios.tolist(), j_ratios.ndim == 1 and j_ratios.size >= 1
+    require("j_ratios", j_ratios.tolist(), j_ratios.ndim == 1 and j_ratios.size >= 1
              and bool(np.all(j_ratios > 0.0)) and bool(np.all(np.diff(j_ratios) > 0.0)),
              "a 1-D array of positive, increasing ratios")
-    _positive("U_hi", U_hi)
-    _require("tol", tol, 0.0 < tol < U_hi, f"a resolution in (0, U_hi = {U_hi!r}) N m")
+    positive("U_hi", U_hi)
+    require("tol", tol, 0.0 < tol < U_hi, f"a resolution in (0, U_hi = {U_hi!r}) N m")
     D_true = D_nom if D_true is None else D_true
     U_max = np.empty(j_ratios.size)
     for n, ratio in enumerate(j_ratios):

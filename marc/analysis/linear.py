@@ -27,45 +27,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
 
 import control
 import numpy as np
-from scipy import optimize, signal
+from scipy import optimize
 
 from marc.control.pid import pid_gains
+from marc.typed.arguments import nonnegative, positive, require
 
 __all__ = ["rigid_plant", "two_inertia_plant", "coupling_mode_hz", "discrete_pid", "Loop",
-           "loop", "Margins", "margins", "multisine", "chirp", "estimate_frf",
-           "linearity_error", "nonexcited_ratio", "Resonance", "resonance"]
+           "loop", "Margins", "margins", "refine_min"]
 
 _MINUS_3_DB = 1.0 / math.sqrt(2.0)
-
-
-def _require(name: str, value: object, ok: bool, expected: str) -> None:
-    """Raise ValueError naming ``name``, its ``value`` and what was ``expected`` unless ``ok``."""
-    if not ok:
-        raise ValueError(f"{name} = {value!r}: expected {expected}")
-
-
-def _positive(name: str, value: float) -> None:
-    """Require a finite ``value`` > 0 for the argument ``name``."""
-    _require(name, value, math.isfinite(value) and value > 0.0, "a finite number > 0")
-
-
-def _nonnegative(name: str, value: float) -> None:
-    """Require a finite ``value`` >= 0 for the argument ``name``."""
-    _require(name, value, math.isfinite(value) and value >= 0.0, "a finite number >= 0")
-
-
-def _samples(name: str, duration: float, Tu: float) -> int:
-    """The whole number of periods ``Tu`` in ``duration`` (argument ``name``), or raise."""
-    _positive("Tu", Tu)
-    _positive(name, duration)
-    n = round(duration / Tu)
-    _require(name, duration, n >= 1 and math.isclose(n * Tu, duration, rel_tol=1e-9),
-             f"a whole multiple of Tu = {Tu!r} s")
-    return n
 
 
 def rigid_plant(J: float, D: float, U: float, theta0: float = 0.0) -> control.TransferFunction:
@@ -95,10 +68,10 @@ def rigid_plant(J: float, D: float, U: float, theta0: float = 0.0) -> control.Tr
     ValueError
         If J <= 0, D < 0, U < 0 or theta0 is not finite.
     """
-    _positive("J", J)
-    _nonnegative("D", D)
-    _nonnegative("U", U)
-    _require("theta0", theta0, math.isfinite(theta0), "a finite angle [rad]")
+    positive("J", J)
+    nonnegative("D", D)
+    nonnegative("U", U)
+    require("theta0", theta0, math.isfinite(theta0), "a finite angle [rad]")
     return control.tf([1.0], [J, D, U * math.cos(theta0)])
 
 
@@ -106,10 +79,10 @@ def _two_inertia_matrices(J1: float, J2: float, U1: float, U2: float, k: float,
                           theta0: float) -> tuple[np.ndarray, np.ndarray]:
     """Mass matrix M and stiffness matrix K (coupling and linearized unbalance), (2, 2)."""
     for name, value in (("J1", J1), ("J2", J2), ("k", k)):
-        _positive(name, value)
+        positive(name, value)
     for name, value in (("U1", U1), ("U2", U2)):
-        _nonnegative(name, value)
-    _require("theta0", theta0, math.isfinite(theta0), "a finite angle [rad]")
+        nonnegative(name, value)
+    require("theta0", theta0, math.isfinite(theta0), "a finite angle [rad]")
     cos0 = math.cos(theta0)
     M = np.diag([J1, J2])
     K = np.array([[k + U1 * cos0, -k], [-k, k + U2 * cos0]])
@@ -157,9 +130,9 @@ def two_inertia_plant(J1: float, J2: float, D1: float, D2: float, U1: float, U2:
     """
     M, K = _two_inertia_matrices(J1, J2, U1, U2, k, theta0)
     for name, value in (("D1", D1), ("D2", D2), ("c", c)):
-        _nonnegative(name, value)
+        nonnegative(name, value)
     for name, value in (("gain1", gain1), ("gain2", gain2)):
-        _require(name, value, math.isfinite(value), "a finite torque gain [-]")
+        require(name, value, math.isfinite(value), "a finite torque gain [-]")
     damping = np.array([[D1 + c, -c], [-c, D2 + c]])
     Minv = np.linalg.inv(M)
     A = np.block([[np.zeros((2, 2)), np.eye(2)], [-Minv @ K, -Minv @ damping]])
@@ -201,7 +174,7 @@ def coupling_mode_hz(J1: float, J2: float, U1: float, U2: float, k: float,
     """
     M, K = _two_inertia_matrices(J1, J2, U1, U2, k, theta0)
     omega2 = np.linalg.eigvals(np.linalg.solve(M, K)).real.max()
-    _require("k", k, omega2 > 0.0,
+    require("k", k, omega2 > 0.0,
              f"a stiffness above the negative unbalance stiffness at theta0 = {theta0!r} rad")
     return float(math.sqrt(omega2) / (2.0 * math.pi))
 
@@ -241,11 +214,11 @@ def discrete_pid(J: float, D: float, pole: float, Ty: float,
     ValueError
         If J, pole, Ty or derivative_tau is not > 0, or D < 0.
     """
-    _positive("J", J)
-    _nonnegative("D", D)
-    _positive("pole", pole)
-    _positive("Ty", Ty)
-    _positive("derivative_tau", derivative_tau)
+    positive("J", J)
+    nonnegative("D", D)
+    positive("pole", pole)
+    positive("Ty", Ty)
+    positive("derivative_tau", derivative_tau)
     Kp, Ki, Kd = pid_gains(J, D, pole)
     a = (2.0 * derivative_tau - Ty) / (2.0 * derivative_tau + Ty)
     integral = 0.5 * Ki * Ty * np.polymul([1.0, 1.0], [1.0, -a])
@@ -318,16 +291,16 @@ def loop(plant: control.LTI, pid: control.TransferFunction, Tu: float,
         If the plant is not continuous-time SISO, the PID's period is not Tu, or
         delay_samples is negative.
     """
-    _positive("Tu", Tu)
-    _require("plant", f"{type(plant).__name__} with dt={plant.dt}",
+    positive("Tu", Tu)
+    require("plant", f"{type(plant).__name__} with dt={plant.dt}",
              plant.isctime(strict=True) and plant.issiso(), "a continuous-time SISO system")
-    _require("pid", f"{type(pid).__name__} with dt={pid.dt}",
+    require("pid", f"{type(pid).__name__} with dt={pid.dt}",
              pid.isdtime(strict=True) and pid.issiso()
              and math.isclose(pid.dt, Tu, rel_tol=1e-9),
              f"a SISO controller sampled at Ty = Tu = {Tu!r} s (Ty != Tu is not modelled)")
-    _require("delay_samples", delay_samples,
+    require("delay_samples", delay_samples,
              isinstance(delay_samples, int) and delay_samples >= 0, "an integer >= 0")
-    _require("theta0", theta0, math.isfinite(theta0), "a finite angle [rad]")
+    require("theta0", theta0, math.isfinite(theta0), "a finite angle [rad]")
     P = control.tf(control.sample_system(plant, Tu, method="zoh"))
     delay = control.tf([1.0], np.r_[1.0, np.zeros(delay_samples)], Tu)     # z^-d
     L = pid * delay * P
@@ -374,12 +347,27 @@ class Margins:
 
 def _grid(dt: float, n_freq: int) -> np.ndarray:
     """``n_freq`` log-spaced frequencies [rad/s] from 1e-5 Nyquist to Nyquist, pi / dt."""
-    _require("n_freq", n_freq, isinstance(n_freq, int) and n_freq >= 16, "an integer >= 16")
+    require("n_freq", n_freq, isinstance(n_freq, int) and n_freq >= 16, "an integer >= 16")
     return np.geomspace(1e-5 * math.pi / dt, math.pi / dt, n_freq)
 
 
-def _refine_min(f, w: np.ndarray, i: int) -> float:
-    """The minimizer of the scalar function ``f`` between the neighbours of grid point i."""
+def refine_min(f, w: np.ndarray, i: int) -> float:
+    """The minimizer of a scalar function between the neighbours of a grid point.
+
+    Parameters
+    ----------
+    f : callable
+        ``f(w) -> float``.
+    w : ndarray
+        The grid.
+    i : int
+        The grid point whose neighbours bound the search.
+
+    Returns
+    -------
+    float
+        The minimizer, or ``w[i]`` when no point between is lower.
+    """
     lo, hi = w[max(i - 1, 0)], w[min(i + 1, len(w) - 1)]
     x = optimize.minimize_scalar(f, bounds=(lo, hi), method="bounded",
                                  options={"xatol": 1e-10 * hi}).x
@@ -444,7 +432,7 @@ def margins(loop: Loop, n_freq: int = 20000) -> Margins:
     def distance(x):                      # |1 + L| = 1 / |S|
         return float(np.abs(1.0 + response(loop.L, x)))
 
-    w_ms = _refine_min(distance, w, int(np.argmin(np.abs(1.0 + L))))
+    w_ms = refine_min(distance, w, int(np.argmin(np.abs(1.0 + L))))
     Tmag = np.abs(response(loop.T, w))
     w_bw = _crossings(lambda x: abs(response(loop.T, x)) - _MINUS_3_DB, w, Tmag - _MINUS_3_DB)
     bandwidth = w_bw[0] if w_bw.size and Tmag[0] >= _MINUS_3_DB else math.nan
@@ -456,309 +444,3 @@ def margins(loop: Loop, n_freq: int = 20000) -> Margins:
                    gain_crossover_hz=math.nan if i_pm is None else float(w_gc[i_pm]) * hz,
                    modulus_margin=distance(w_ms), modulus_margin_hz=float(w_ms) * hz,
                    bandwidth_hz=float(bandwidth) * hz)
-
-
-def _bins(freqs_hz: np.ndarray, period: float, n: int) -> np.ndarray:
-    """DFT bin index of each frequency [Hz] on the grid k / ``period``, below Nyquist."""
-    freqs_hz = np.asarray(freqs_hz, dtype=float)
-    _require("freqs_hz", freqs_hz.tolist(), freqs_hz.ndim == 1 and freqs_hz.size >= 1,
-             "a 1-D array of frequencies [Hz]")
-    k = freqs_hz * period
-    for f, ki in zip(freqs_hz, k):
-        _require("freqs_hz", float(f), abs(ki - round(ki)) <= 1e-6 * max(1.0, abs(ki)),
-                 f"a frequency on the grid k / period = k * {1.0 / period!r} Hz")
-        _require("freqs_hz", float(f), 0 < round(ki) < n / 2,
-                 f"a frequency in (0, {n / (2.0 * period)!r}) Hz, below Nyquist")
-    k = np.round(k).astype(int)
-    _require("freqs_hz", freqs_hz.tolist(), np.unique(k).size == k.size,
-             "distinct frequencies")
-    return k
-
-
-def multisine(freqs_hz: np.ndarray, amplitude: float, period: float, Tu: float,
-              seed: int) -> np.ndarray:
-    """One period of a multisine with random phases.
-
-    u[n] = amplitude * sum_i cos(2 pi f_i n Tu + phi_i), phi_i uniform in [0, 2 pi) from
-    ``seed``; each f_i a whole number of cycles per period, so the signal repeats with
-    ``period`` and each component falls on one DFT bin of a whole number of periods.
-
-    Parameters
-    ----------
-    freqs_hz : array_like, shape (m,)
-        Excited frequencies [Hz], distinct, on the grid k / period, below 1 / (2 Tu).
-    amplitude : float
-        Amplitude of each component [the excitation's unit, e.g. N m or rad].
-    period : float
-        Period [s], a whole multiple of Tu.
-    Tu : float
-        Sampling period [s].
-    seed : int
-        Seed of the phases (``numpy.random.default_rng``).
-
-    Returns
-    -------
-    numpy.ndarray, shape (period / Tu,)
-        The samples u[n], n = 0 .. period / Tu - 1.
-
-    Raises
-    ------
-    ValueError
-        If a frequency is off the grid (the message names it), at or above Nyquist, or
-        repeated; if period is not a whole multiple of Tu or amplitude is not > 0.
-    """
-    n = _samples("period", period, Tu)
-    _positive("amplitude", amplitude)
-    k = _bins(freqs_hz, period, n)
-    phases = np.random.default_rng(seed).uniform(0.0, 2.0 * math.pi, k.size)
-    spectrum = np.zeros(n // 2 + 1, dtype=complex)
-    spectrum[k] = 0.5 * n * amplitude * np.exp(1j * phases)   # irfft: cos of amplitude 1
-    return np.fft.irfft(spectrum, n)
-
-
-def chirp(f0_hz: float, f1_hz: float, duration: float, Tu: float, amplitude: float,
-          method: Literal["linear", "logarithmic"] = "linear") -> np.ndarray:
-    """A swept sine from f0 to f1 over ``duration``.
-
-    u[n] = amplitude * cos(phase(n Tu)), the instantaneous frequency going from f0 at t = 0
-    to f1 at t = duration linearly or logarithmically in time (:func:`scipy.signal.chirp`).
-    For time-domain sweeps; :func:`estimate_frf` wants a periodic excitation.
-
-    Parameters
-    ----------
-    f0_hz : float
-        Start frequency [Hz], >= 0 (> 0 for ``logarithmic``).
-    f1_hz : float
-        End frequency [Hz], above f0 and at most 1 / (2 Tu).
-    duration : float
-        Length [s], a whole multiple of Tu.
-    Tu : float
-        Sampling period [s].
-    amplitude : float
-        Amplitude [the excitation's unit].
-    method : {"linear", "logarithmic"}
-        How the frequency moves with time.
-
-    Returns
-    -------
-    numpy.ndarray, shape (duration / Tu,)
-        The samples at t = n Tu.
-
-    Raises
-    ------
-    ValueError
-        If f0 >= f1, a frequency is out of range, the method unknown, duration not a whole
-        multiple of Tu or amplitude not > 0.
-    """
-    n = _samples("duration", duration, Tu)
-    _positive("amplitude", amplitude)
-    _require("method", method, method in ("linear", "logarithmic"),
-             "'linear' or 'logarithmic'")
-    lowest = 0.0 if method == "linear" else math.nextafter(0.0, 1.0)
-    _require("f0_hz", f0_hz, math.isfinite(f0_hz) and f0_hz >= lowest,
-             "a frequency >= 0 Hz" if method == "linear" else "a frequency > 0 Hz")
-    _require("f1_hz", f1_hz, math.isfinite(f1_hz) and f0_hz < f1_hz <= 0.5 / Tu,
-             f"a frequency above f0_hz = {f0_hz!r} Hz and at most Nyquist {0.5 / Tu!r} Hz")
-    t = Tu * np.arange(n)
-    return amplitude * signal.chirp(t, f0_hz, duration, f1_hz, method=method)
-
-
-def _period_spectra(signals: tuple[np.ndarray, ...], periods: int,
-                    discard_periods: int) -> tuple[int, list[np.ndarray]]:
-    """Samples per period and the DFT of each signal averaged over the kept periods."""
-    _require("periods", periods, isinstance(periods, int) and periods >= 1, "an integer >= 1")
-    _require("discard_periods", discard_periods, isinstance(discard_periods, int)
-             and 0 <= discard_periods < periods, f"an integer in [0, periods = {periods})")
-    arrays = [np.asarray(x, dtype=float) for x in signals]
-    size = arrays[0].size
-    for name, x in zip(("u", "y"), arrays):
-        _require(name, f"array of shape {x.shape}", x.ndim == 1 and x.size == size
-                 and size % periods == 0 and size >= 2 * periods,
-                 f"1-D, the same length as u, a whole number of periods = {periods}")
-    n = size // periods
-    return n, [np.fft.rfft(x.reshape(periods, n)[discard_periods:].mean(axis=0))
-               for x in arrays]
-
-
-def estimate_frf(u: np.ndarray, y: np.ndarray, Tu: float, freqs_hz: np.ndarray, periods: int,
-                 discard_periods: int) -> control.FrequencyResponseData:
-    """Frequency response y / u at the excited bins of a periodic test.
-
-    The record holds ``periods`` whole periods of a periodic excitation (:func:`multisine`);
-    the first ``discard_periods`` (the transient) are dropped, the rest averaged period by
-    period, and H(f_i) = Y[k_i] / U[k_i] taken at each excited bin k_i = f_i * period.
-    Exact for a linear system in periodic steady state without noise.
-
-    Parameters
-    ----------
-    u : array_like, shape (n,)
-        Input samples.
-    y : array_like, shape (n,)
-        Output samples, taken with u at the same instants.
-    Tu : float
-        Sampling period [s].
-    freqs_hz : array_like, shape (m,)
-        Excited frequencies [Hz] on the grid k / period.
-    periods : int
-        Number of whole periods in the record (n / periods samples each).
-    discard_periods : int
-        Leading periods dropped as transient, fewer than ``periods``.
-
-    Returns
-    -------
-    control.FrequencyResponseData
-        The response at omega = 2 pi freqs_hz [rad/s], dt = Tu.
-
-    Raises
-    ------
-    ValueError
-        If the lengths do not match, a frequency is off the grid or the input has no
-        energy at an excited bin.
-    """
-    _positive("Tu", Tu)
-    n, (U, Y) = _period_spectra((u, y), periods, discard_periods)
-    k = _bins(freqs_hz, n * Tu, n)
-    scale = np.abs(U).max()
-    for f, Uk in zip(np.asarray(freqs_hz, dtype=float), U[k]):
-        _require("freqs_hz", float(f), abs(Uk) > 1e-9 * scale, "a frequency u excites")
-    omega = 2.0 * math.pi * k / (n * Tu)
-    order = np.argsort(omega)
-    return control.FrequencyResponseData((Y[k] / U[k])[order], omega[order], dt=Tu)
-
-
-def linearity_error(frf_a: control.FrequencyResponseData,
-                    frf_b: control.FrequencyResponseData) -> np.ndarray:
-    """Relative difference of two measured responses per frequency.
-
-    |H_a - H_b| / |H_a|: measured at two excitation amplitudes, a linear system gives the
-    same H (the estimate divides by the input), so this is the nonlinearity's footprint
-    plus noise; the ratio of the amplitudes does not enter.
-
-    Parameters
-    ----------
-    frf_a : control.FrequencyResponseData
-        Response at the first amplitude (the reference).
-    frf_b : control.FrequencyResponseData
-        Response at the second amplitude, at the same frequencies.
-
-    Returns
-    -------
-    numpy.ndarray, shape (m,)
-        Relative difference [-] at each frequency.
-
-    Raises
-    ------
-    ValueError
-        If the frequencies differ.
-    """
-    _require("frf_b", "FrequencyResponseData", np.array_equal(frf_a.omega, frf_b.omega),
-             "the frequencies of frf_a")
-    a, b = frf_a.complex.ravel(), frf_b.complex.ravel()
-    return np.abs(a - b) / np.abs(a)
-
-
-def nonexcited_ratio(y: np.ndarray, Tu: float, freqs_hz: np.ndarray, periods: int,
-                     discard_periods: int) -> float:
-    """Energy at the DFT bins a periodic test does not excite.
-
-    Sum of |Y[k]|^2 over the bins k > 0 below Nyquist that are not excited, over the sum
-    at the excited bins, after dropping ``discard_periods`` and averaging the rest. Zero for
-    a linear system in periodic steady state without noise; harmonics and intermodulation
-    of a nonlinearity, and noise, raise it. Leave bins between the excited ones (a sparse
-    grid) for it to see them.
-
-    Parameters
-    ----------
-    y : array_like, shape (n,)
-        Output samples.
-    Tu : float
-        Sampling period [s].
-    freqs_hz : array_like, shape (m,)
-        Excited frequencies [Hz] on the grid k / period.
-    periods : int
-        Number of whole periods in the record.
-    discard_periods : int
-        Leading periods dropped as transient.
-
-    Returns
-    -------
-    float
-        Energy ratio [-].
-
-    Raises
-    ------
-    ValueError
-        If the record is not a whole number of periods or a frequency is off the grid.
-    """
-    _positive("Tu", Tu)
-    n, (Y,) = _period_spectra((y,), periods, discard_periods)
-    k = _bins(freqs_hz, n * Tu, n)
-    power = np.abs(Y[1:(n + 1) // 2]) ** 2          # bins 1 .. below Nyquist
-    excited = np.zeros(power.size, dtype=bool)
-    excited[k - 1] = True
-    return float(power[~excited].sum() / power[excited].sum())
-
-
-@dataclass(frozen=True)
-class Resonance:
-    """A lightly damped mode located from a frequency response.
-
-    Attributes
-    ----------
-    frequency_hz : float
-        Natural frequency of the fitted pole pair [Hz].
-    damping_ratio : float
-        Damping ratio of the fitted pole pair [-].
-    peak_hz : float
-        The grid frequency of the largest magnitude the fit started from [Hz].
-    """
-
-    frequency_hz: float
-    damping_ratio: float
-    peak_hz: float
-
-
-def resonance(frf: control.FrequencyResponseData, f_lo_hz: float,
-              f_hi_hz: float) -> Resonance:
-    """Locate a mode between grid points by a local second-order fit.
-
-    Near a lightly damped pole pair, 1 / H(s) is close to a quadratic in s with the pair
-    as its roots. The peak is the largest local maximum of |H| (a grid point above both
-    neighbours) within [f_lo, f_hi]; the quadratic through 1 / H there and at its two
-    neighbours (s = j omega) gives the pair: natural frequency |p| / (2 pi) and damping
-    ratio -Re(p) / |p| of the root p nearest j omega at the peak.
-
-    Parameters
-    ----------
-    frf : control.FrequencyResponseData
-        SISO frequency response.
-    f_lo_hz : float
-        Lower end of the search band [Hz].
-    f_hi_hz : float
-        Upper end of the search band [Hz], above f_lo_hz.
-
-    Returns
-    -------
-    Resonance
-
-    Raises
-    ------
-    ValueError
-        If the band is empty or holds no local maximum of |H|.
-    """
-    _require("f_hi_hz", f_hi_hz, f_hi_hz > f_lo_hz, f"a frequency above f_lo_hz = {f_lo_hz!r}")
-    omega = np.asarray(frf.omega, dtype=float)
-    H = frf.complex.ravel()
-    mag = np.abs(H)
-    peaks = 1 + np.flatnonzero((mag[1:-1] > mag[:-2]) & (mag[1:-1] > mag[2:]))
-    f = omega[peaks] / (2.0 * math.pi)
-    peaks = peaks[(f >= f_lo_hz) & (f <= f_hi_hz)]
-    _require("f_lo_hz", f_lo_hz, peaks.size > 0,
-             f"a band [f_lo_hz, {f_hi_hz!r}] Hz holding a local maximum of |H|")
-    i = int(peaks[np.argmax(mag[peaks])])
-    s = 1j * omega[i - 1:i + 2]
-    roots = np.roots(np.linalg.solve(np.vander(s, 3), 1.0 / H[i - 1:i + 2]))
-    p = roots[np.argmin(np.abs(roots - 1j * omega[i]))]
-    return Resonance(frequency_hz=float(abs(p) / (2.0 * math.pi)),
-                     damping_ratio=float(-p.real / abs(p)),
-                     peak_hz=float(omega[i] / (2.0 * math.pi)))

@@ -105,7 +105,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 def _status(exc: Exception) -> int | None:
     """Print the one line of a failure marc knows and return its exit status; None for
     anything else (a bug: its traceback is the report)."""
-    from marc.config import ScenarioError                # imported only when one is raised
+    from marc.config import ScenarioError  # imported only when one is raised
     from marc.results import RunFileError
     from marc.runs.folders import RunFolderError
     from marc.sim.description import PlantError

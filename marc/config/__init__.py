@@ -7,14 +7,34 @@ the design model) and :mod:`~marc.config.controllers` (the controller entries) a
 schema; :mod:`~marc.config.loading` reads a file into it.
 """
 
-from marc.config.controllers import (ControllerConfig, ExternalConfig, MarcConfig, PidConfig,
-                                     PythonConfig, params_of)
+from marc.config.controllers import (
+                                     ControllerConfig,
+                                     ExternalConfig,
+                                     MarcConfig,
+                                     PidConfig,
+                                     PythonConfig,
+                                     params_of,
+)
 from marc.config.loading import ScenarioError, from_dict, load, schema_text, validate
 from marc.config.names import check_name
-from marc.config.plant import (Actuator, Cogging, Coupling, Encoder, LoadChange, Nominal,
-                               PlantConfig, Side)
-from marc.config.schema import (AnalysisConfig, Expectation, Scenario, Timing, TrajectoryConfig,
-                                Variant)
+from marc.config.plant import (
+                                     Actuator,
+                                     Cogging,
+                                     Coupling,
+                                     Encoder,
+                                     LoadChange,
+                                     Nominal,
+                                     PlantConfig,
+                                     Side,
+)
+from marc.config.schema import (
+                                     AnalysisConfig,
+                                     Expectation,
+                                     Scenario,
+                                     Timing,
+                                     TrajectoryConfig,
+                                     Variant,
+)
 from marc.registry.controllers import EstimatorParams, MarcParams, PidParams
 
 __all__ = ["ScenarioError", "Scenario", "load", "from_dict", "validate", "schema_text",

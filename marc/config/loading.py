@@ -23,9 +23,20 @@ from marc.config.checks import check_expectations_form, check_scenario
 from marc.config.controllers import ExternalConfig, PythonConfig
 from marc.config.names import check_name
 from marc.config.schema import Scenario, Variant
-from marc.registry.entries import EntryError, ProgramError, resolve_command, resolve_entry
-from marc.typed import (InputError, apply_override, build, describe, parse_override,
-                        read_yaml_mapping)
+from marc.registry.entries import (
+    EntryError,
+    ProgramError,
+    resolve_command,
+    resolve_entry,
+)
+from marc.typed import (
+    InputError,
+    apply_override,
+    build,
+    describe,
+    parse_override,
+    read_yaml_mapping,
+)
 from marc.typed import schema_text as typed_schema_text
 
 __all__ = ["ScenarioError", "from_dict", "load", "validate", "schema_text"]

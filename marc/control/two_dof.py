@@ -13,7 +13,6 @@ feedforward adds Fc tanh(theta_d'[k] / v_s), Fc tanh(theta_d'[k+2] / v_s) to the
 from __future__ import annotations
 
 import math
-
 from collections.abc import Mapping
 from typing import Any
 

@@ -9,7 +9,12 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from marc.sim.description import PlantDescription, PlantError, PlantParams, load_change_time
+from marc.sim.description import (
+    PlantDescription,
+    PlantError,
+    PlantParams,
+    load_change_time,
+)
 from marc.sim.encoder import Encoder
 from marc.sim.model_files import model_path
 

@@ -33,13 +33,28 @@ from dataclasses import dataclass
 import numpy as np
 
 from marc.config.plant import Nominal
-from marc.control.interface import (Context, Controller, ControllerError, Model, Observation,
-                                    Reference, Trajectory)
+from marc.control.interface import (
+    Context,
+    Controller,
+    ControllerError,
+    Model,
+    Observation,
+    Reference,
+    Trajectory,
+)
 from marc.registry.rates import Rates
 from marc.sim.chunks import Chunk, EstimatorEvent, Sink
 from marc.sim.description import PlantError
-from marc.sim.hooks import (Divergence, as_record, as_torque, controller_failure, one_line,
-                            short, signal_names, signal_table)
+from marc.sim.hooks import (
+    Divergence,
+    as_record,
+    as_torque,
+    controller_failure,
+    one_line,
+    short,
+    signal_names,
+    signal_table,
+)
 from marc.sim.plant import Plant
 
 __all__ = ["Divergence", "RunStats", "simulate", "CHUNK_TICKS", "DIVERGENCE_ANGLE",

@@ -11,10 +11,9 @@ import sys
 import threading
 from typing import Any, Iterable, Iterator
 
-
-from marc.system.process import die_with_parent
 from marc.sweep.points import Point, SweepExecutorError, failure_text
 from marc.sweep.worker import run_point
+from marc.system.process import die_with_parent
 
 __all__ = ["LocalPool", "DaskPool", "sigint_blocked", "START_METHOD"]
 

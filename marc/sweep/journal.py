@@ -8,7 +8,6 @@ import math
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
-
 from marc.sweep.points import COLUMNS, METRICS
 
 __all__ = ["read_journal"]

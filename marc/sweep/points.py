@@ -19,10 +19,10 @@ import numpy as np
 
 from marc import _version
 from marc._version import __version__
-from marc.sim.plant import PlantError, model_path
 from marc.config import Scenario, ScenarioError, from_dict
 from marc.sim.description import describe_plant
-from marc.typed import (apply_override)
+from marc.sim.plant import PlantError, model_path
+from marc.typed import apply_override
 
 __all__ = ["Point", "Sweep", "SweepExecutorError", "point_identity", "failure_text", "COLUMNS",
            "METRICS", "MAX_POINTS", "DASK_CONNECT_TIMEOUT", "WORKERS_PER_CORE"]

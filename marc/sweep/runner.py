@@ -8,7 +8,6 @@ import sys
 from pathlib import Path
 from typing import Any, Callable
 
-
 from marc.sweep.executors import START_METHOD, DaskPool, LocalPool, sigint_blocked
 from marc.sweep.journal import read_journal
 from marc.sweep.points import COLUMNS, DASK_CONNECT_TIMEOUT, Point, Sweep, failure_text

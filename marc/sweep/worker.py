@@ -5,12 +5,11 @@ from __future__ import annotations
 
 from typing import Any
 
-
-from marc.sim.plant import BenchPlant, Plant, make_plant
 from marc.results.summary import FailedController
 from marc.runs.build import build_run
-from marc.sim.description import PlantDescription
 from marc.runs.runner import run
+from marc.sim.description import PlantDescription
+from marc.sim.plant import BenchPlant, Plant, make_plant
 from marc.sweep.points import METRICS, Point, failure_text
 
 __all__ = ["run_point", "error_rows"]

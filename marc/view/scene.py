@@ -9,8 +9,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import mujoco
-from matplotlib.colors import to_hex
 import numpy as np
+from matplotlib.colors import to_hex
 
 from marc.sim.plant import model_path
 
