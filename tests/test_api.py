@@ -9,9 +9,9 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import REPO
 
 import marc
+from conftest import REPO
 from marc.config import ScenarioError
 
 TABLE3 = REPO / "scenarios" / "table3_bench.yaml"

@@ -15,13 +15,8 @@ import control
 import numpy as np
 import pytest
 
-from marc.analysis.certificate import (
-    SINC_MIN,
-    bisect_boundary,
-    certified_region,
-    certify,
-    circle_criterion,
-)
+from marc.analysis.certificate import (SINC_MIN, bisect_boundary, certified_region, certify,
+                                       circle_criterion)
 from marc.analysis.linear import discrete_pid, loop, rigid_plant
 
 J, D, U, W, TY, TAU = 20e-4, 10e-3, 10e-2, 10 * math.pi, 4e-4, 1e-3   # paper Table 2, 4.1, 5.1

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import run
 
+from conftest import run
 from marc.plots.decimate import MinMaxDecimator, decimate
 
 
@@ -73,7 +73,6 @@ def test_the_figures_read_decimated_series_with_exact_extremes(tmp_path):
     series, and the largest |error| is the summary's max_abs_error, exactly (as logged: to
     21 significant bits)."""
     from conftest import make_scenario
-
     from marc.plots import read_series
     from marc.results.log_format import rounded as _rounded
     summary = run(make_scenario(duration=2.0, controllers=[{"name": "PID"},

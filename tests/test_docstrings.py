@@ -20,9 +20,9 @@ from pathlib import Path
 from types import FunctionType, ModuleType
 
 import pytest
-from conftest import REPO
 
 import marc
+from conftest import REPO
 
 
 def _by_path(name: str, path: Path) -> ModuleType:

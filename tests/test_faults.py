@@ -5,8 +5,8 @@ from __future__ import annotations
 import json
 
 import pytest
-from conftest import bench, ideal, make_scenario, run
 
+from conftest import bench, ideal, make_scenario, run
 from marc.config import Encoder as EncoderConfig
 from marc.config import LoadChange, PlantConfig
 from marc.sim.encoder import Encoder

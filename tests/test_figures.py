@@ -9,29 +9,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import REPO, run
 
+from conftest import REPO, run
 from marc.config import from_dict
-from marc.plots import (
-    compare_figure,
-    controller_styles,
-    plot_run,
-    read_series,
-    run_figures,
-    schema_unit,
-    study_figure,
-    sweep_figure,
-)
+from marc.plots import (compare_figure, controller_styles, plot_run, read_series, run_figures,
+                        schema_unit, study_figure, sweep_figure)
 from marc.plots.study import SWEEP_METRICS, variant_axis
-from marc.plots.style import (
-    KNOWN_STYLES,
-    MAX_REVERSALS,
-    band_handles,
-    log_scale,
-    mark_reversals,
-    math_unit,
-    shade,
-)
+from marc.plots.style import (KNOWN_STYLES, MAX_REVERSALS, band_handles, log_scale, mark_reversals,
+                              math_unit, shade)
 from marc.results.summary import StudySummary
 from marc.sweep import METRICS, Sweep
 

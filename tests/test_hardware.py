@@ -12,27 +12,10 @@ import math
 
 import numpy as np
 import pytest
-from conftest import (
-    Metrics,
-    bench,
-    controller,
-    ideal,
-    make_scenario,
-    rates,
-    run,
-    table2_pid,
-)
 from scipy.integrate import solve_ivp
 
-from marc.config import (
-    Actuator,
-    Cogging,
-    Coupling,
-    Encoder,
-    PlantConfig,
-    ScenarioError,
-    Side,
-)
+from conftest import Metrics, bench, controller, ideal, make_scenario, rates, run, table2_pid
+from marc.config import Actuator, Cogging, Coupling, Encoder, PlantConfig, ScenarioError, Side
 from marc.sim.bench import BenchPlant
 from marc.sim.description import sides_of
 from marc.sim.scheduler import simulate
@@ -241,7 +224,6 @@ def paper_hardware(tmp_path_factory):
     """scenarios/paper_hardware.yaml run once: its scenario, summary, log and the loop's own
     (unrounded) chunks."""
     from conftest import REPO, Recorder
-
     from marc.config import load
     from marc.results import read_log
     out = tmp_path_factory.mktemp("paper_hardware")
@@ -384,7 +366,6 @@ def test_error_budget_cases_and_shares(tmp_path):
     """The 'all' case is the scenario itself (to the bit), 'none' its baseline plant, and the
     shares follow the stated formula."""
     from conftest import REPO
-
     from marc.config import load
     from marc.studies.budget import EFFECTS, baseline_plant, budget
     sc = dataclasses.replace(load(REPO / "scenarios" / "paper_hardware.yaml"), duration=1.2)

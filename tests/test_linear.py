@@ -15,22 +15,10 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from marc.analysis.frequency import (
-    chirp,
-    estimate_frf,
-    linearity_error,
-    multisine,
-    nonexcited_ratio,
-    resonance,
-)
-from marc.analysis.linear import (
-    coupling_mode_hz,
-    discrete_pid,
-    loop,
-    margins,
-    rigid_plant,
-    two_inertia_plant,
-)
+from marc.analysis.frequency import (chirp, estimate_frf, linearity_error, multisine,
+                                     nonexcited_ratio, resonance)
+from marc.analysis.linear import (coupling_mode_hz, discrete_pid, loop, margins, rigid_plant,
+                                  two_inertia_plant)
 from marc.control.pid import Pid
 
 J, D, U, W, TY, TAU = 20e-4, 10e-3, 10e-2, 10 * math.pi, 4e-4, 1e-3   # paper Table 2, 4.1, 5.1

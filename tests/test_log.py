@@ -17,12 +17,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import REPO, make, make_scenario, run, simulate_scenario
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from mcap.exceptions import McapError
 from mcap.reader import NonSeekingReader, make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
+from conftest import REPO, make, make_scenario, run, simulate_scenario
 from marc.control import PidController
 from marc.results import McapLog, read_log
 from marc.results.log_format import TICK_FIELDS
@@ -490,8 +490,9 @@ def test_a_log_of_a_message_per_tick_reads_as_before():
     for name in log:
         times, rows = ref[f"/{name}/tick"]
         assert np.array_equal(log[name]["t"], np.array(times) * 1e-9) and len(times) == 100
-        for f in TICK_FIELDS:
+        for f in set(TICK_FIELDS) - {"disturbance"}:          # disturbances came in 0.5
             assert np.array_equal(log[name][f], [r[f] for r in rows], equal_nan=True), f
+        assert "disturbance" not in log[name]
         assert np.array_equal(log[name]["theta1_substeps"], [r["theta1_substeps"] for r in rows])
     times, rows = ref["/IIa/estimator"]
     assert np.array_equal(log["IIa"]["t_estimator"], np.array(times) * 1e-9)

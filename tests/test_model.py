@@ -7,8 +7,8 @@ import math
 import mujoco
 import numpy as np
 import pytest
-from conftest import bench, make, rates
 
+from conftest import bench, make, rates
 from marc.config import Coupling, PlantConfig
 from marc.sim.description import describe_plant
 from marc.sim.plant import PlantError, model_path

@@ -6,9 +6,9 @@ import math
 
 import numpy as np
 import pytest
-from conftest import Metrics, ideal, rates, table2_pid
 from scipy.integrate import solve_ivp
 
+from conftest import Metrics, ideal, rates, table2_pid
 from marc.config import Encoder, PlantConfig, TrajectoryConfig
 from marc.control import Pid, pid_gains
 from marc.sim.scheduler import simulate

@@ -6,9 +6,9 @@ import math
 
 import numpy as np
 import pytest
-from conftest import Metrics, bench, ideal, make, rates, table2_pid
 from scipy.integrate import solve_ivp
 
+from conftest import Metrics, bench, ideal, make, rates, table2_pid
 from marc.config import Coupling, Encoder, PlantConfig, TrajectoryConfig
 from marc.sim.scheduler import simulate
 from marc.sim.trajectory import SCurve

@@ -16,6 +16,7 @@ import sys
 import termios
 
 import yaml
+
 from conftest import REPO
 
 ETA = re.compile(r"\[\d\d:\d\d<\d\d:\d\d")          # tqdm's [elapsed<remaining

@@ -6,9 +6,9 @@ import math
 
 import numpy as np
 import pytest
-from conftest import ideal, make_scenario, simulate_scenario
 from scipy.linalg import expm
 
+from conftest import ideal, make_scenario, simulate_scenario
 from marc.control.ptc import LiftedPtc, linear_part, zoh
 
 

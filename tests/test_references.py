@@ -396,10 +396,9 @@ def test_a_fifo_swapped_in_after_the_check_is_refused_without_waiting(tmp_path, 
 def test_csv_reference_refuses_a_file_over_64_mib(tmp_path):
     big = _csv(tmp_path, GOOD, "big.csv")
     os.truncate(big, (64 << 20) + 1)                 # sparse: nothing is written
-    with pytest.raises(ValueError, match=r"big.csv: larger than the 67108864 bytes marc "
-                                         r"reads$"):
+    with pytest.raises(ValueError, match=r"big.csv: larger than 64 MiB$"):
         Tabulated.from_csv(big)
-    with pytest.raises(ValueError, match=r"larger than the 10 bytes"):
+    with pytest.raises(ValueError, match=r"larger than 10 bytes$"):
         read_input_file(_csv(tmp_path, GOOD, "small.csv"), limit=10)
 
 

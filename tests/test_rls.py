@@ -6,8 +6,8 @@ import math
 
 import numpy as np
 import pytest
-from conftest import ideal, make_scenario, run, simulate_scenario
 
+from conftest import ideal, make_scenario, run, simulate_scenario
 from marc.config import EstimatorParams
 from marc.control import rls_config
 from marc.control.rls import ConditionalRls, TriangularRegressor, min_eig_sym3

@@ -7,8 +7,8 @@ import sys
 import textwrap
 
 import pytest
-from conftest import REPO
 
+from conftest import REPO
 from marc.config import ScenarioError, from_dict, load, schema_text
 from marc.typed import parse_value
 
@@ -114,7 +114,8 @@ def test_defaults_are_the_paper_values():
 def test_schema_lists_every_key():
     text = schema_text()
     for key in ("timing.Tu", "plant.coupling.stiffness", "plant.encoder.counts_per_rev",
-                "nominal.U", "trajectory.amplitude_deg", "controllers[kind=pid].pole",
+                "nominal.U", "trajectory[profile=quintic].amplitude_deg",
+                "trajectory[profile=chirp].f1_hz", "plant.disturbances[kind=noise].band_hz", "controllers[kind=pid].pole",
                 "controllers[kind=marc].estimator.kappa_min", "controllers[kind=external].command",
                 "expect[].metric"):
         assert f"`{key}`" in text

@@ -8,9 +8,9 @@ import subprocess
 import sys
 
 import pytest
-from conftest import REPO, SCENARIOS
 from mcap.reader import make_reader
 
+from conftest import REPO, SCENARIOS
 from marc.config import load
 from marc.results import read_log
 

@@ -4,17 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import (
-    Metrics,
-    ideal,
-    make,
-    make_scenario,
-    rates,
-    run,
-    simulate_scenario,
-    table2_pid,
-)
 
+from conftest import Metrics, ideal, make, make_scenario, rates, run, simulate_scenario, table2_pid
 from marc.config import PlantConfig, Timing, TrajectoryConfig
 from marc.control import EstimatorRecord
 from marc.registry.rates import Rates
@@ -190,7 +181,6 @@ def test_a_diverging_controller_fails_alone_and_the_log_stays_readable(tmp_path)
     import sys
 
     from conftest import REPO
-
     from marc.results import read_log
     scenario = tmp_path / "s.yaml"
     scenario.write_text("name: s\nduration: 1.0\nplant: {kind: ideal, torque_limit: 1e9}\n"
@@ -216,7 +206,6 @@ def test_two_cli_runs_write_the_same_summary_and_log(tmp_path):
     import sys
 
     from conftest import REPO
-
     from marc.results import read_log
     scenario = tmp_path / "s.yaml"
     scenario.write_text("name: s\nduration: 0.8\nseed: 4\nplant: {encoder: {noise: 1e-4}}\n"

@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import REPO, ideal, rates, run
 
+from conftest import REPO, ideal, rates, run
 from marc.config import ScenarioError, from_dict, load
 from marc.control import Context, Model, Observation
 from marc.control.external import MESSAGE, ExternalController

@@ -9,8 +9,8 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from conftest import REPO, make_scenario, run
 
+from conftest import REPO, make_scenario, run
 from marc.analysis.expect import check_expectations
 from marc.analysis.metrics import ReversalWindows
 from marc.config import from_dict

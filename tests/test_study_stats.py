@@ -16,29 +16,13 @@ import pandas as pd
 import pytest
 from scipy import special, stats
 
-from marc.studies.distributions import (
-    Choice,
-    LogUniform,
-    Normal,
-    TruncatedNormal,
-    Uniform,
-    from_spec,
-)
+from marc.studies.distributions import (Choice, LogUniform, Normal, TruncatedNormal, Uniform,
+                                        from_spec)
 from marc.studies.sampling import draw, morris, noise_seeds, saltelli
-from marc.studies.sensitivity import (
-    MIN_BASE_SAMPLES,
-    morris_indices,
-    most_influential,
-    sobol_indices,
-    sobol_second_order,
-)
-from marc.studies.statistics import (
-    check_probability,
-    claim_probability,
-    ecdf,
-    inert_keys,
-    summarize,
-)
+from marc.studies.sensitivity import (MIN_BASE_SAMPLES, morris_indices, most_influential,
+                                      sobol_indices, sobol_second_order)
+from marc.studies.statistics import (check_probability, claim_probability, ecdf, inert_keys,
+                                     summarize)
 
 # Ishigami function, x_i uniform on [-pi, pi]: f = sin x1 + a sin^2 x2 + b x3^4 sin x1.
 # Variances (Ishigami and Homma 1990; Sobol' and Levitan 1999): V1 = (1 + b pi^4 / 5)^2 / 2,

@@ -8,15 +8,9 @@ import json
 
 import jsonschema
 import pytest
-from conftest import make_scenario, run
 
-from marc.results.summary import (
-    ControllerSummary,
-    FailedController,
-    RunSummary,
-    from_json,
-    schema,
-)
+from conftest import make_scenario, run
+from marc.results.summary import ControllerSummary, FailedController, RunSummary, from_json, schema
 
 
 @pytest.fixture(scope="module")
@@ -66,8 +60,10 @@ def test_the_schema_accepts_a_summary_and_rejects_broken_ones(summary):
 def test_every_field_of_the_records_is_in_the_schema():
     import dataclasses
     defs = schema()["$defs"]
-    assert {f.name for f in dataclasses.fields(ControllerSummary)} == set(
-        defs["ControllerSummary"]["properties"]) == set(defs["ControllerSummary"]["required"])
+    fields = dataclasses.fields(ControllerSummary)
+    assert {f.name for f in fields} == set(defs["ControllerSummary"]["properties"])
+    assert {f.name for f in fields if f.default is dataclasses.MISSING} == set(
+        defs["ControllerSummary"]["required"])
     assert {f.name for f in dataclasses.fields(RunSummary)} == set(
         defs["RunSummary"]["properties"])
     described = defs["ControllerSummary"]["properties"]

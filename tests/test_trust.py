@@ -10,8 +10,8 @@ import sys
 import time
 
 import pytest
-from conftest import REPO, make_scenario, run
 
+from conftest import REPO, make_scenario, run
 from marc.analysis.expect import CONTROLLER_METRICS
 from marc.config import ScenarioError, load
 from marc.typed import parse_value
@@ -147,17 +147,24 @@ def test_expectations_are_checked_before_any_run():
 
 
 def test_every_summary_metric_can_be_named_in_expect():
-    """CONTROLLER_METRICS is the set of numbers in a controller's summary entry."""
-    sc = make_scenario(duration=0.4, controllers=[
-        {"name": "A", "kind": "marc", "adaptive": True, "friction": True}])
-    entry = run(sc).to_json()["controllers"]["A"]
-    found = set()
-    for key, value in entry.items():
-        if isinstance(value, dict):
-            found |= {f"{key}.{k}" for k in value}
-        elif not isinstance(value, list):
-            found.add(key)
-    assert found == CONTROLLER_METRICS
+    """CONTROLLER_METRICS is the set of numbers in a controller's summary entries: an
+    adaptive controller on the S-curve, and PID on a step and on a sine (whose response
+    metrics exist only for those references)."""
+    scenarios = [
+        make_scenario(duration=0.4, controllers=[
+            {"name": "A", "kind": "marc", "adaptive": True, "friction": True}]),
+        make_scenario(duration=0.4, trajectory={"profile": "step", "amplitude_deg": 1.0}),
+        make_scenario(duration=0.4, trajectory={"profile": "sine", "frequency_hz": 10.0})]
+    found, groups, leaves = set(), set(), set()
+    for sc in scenarios:
+        for entry in run(sc).to_json()["controllers"].values():
+            for key, value in entry.items():
+                if isinstance(value, dict):
+                    found |= {f"{key}.{k}" for k in value}
+                    groups.add(key)
+                elif not isinstance(value, list):
+                    leaves.add(key)              # a number, or None where not measured
+    assert found | (leaves - groups) == CONTROLLER_METRICS
 
 
 def test_a_mapping_override_merges_instead_of_resetting(tmp_path):

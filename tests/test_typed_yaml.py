@@ -10,15 +10,7 @@ from typing import Annotated, Literal
 import pytest
 
 from marc.config import ScenarioError
-from marc.typed import (
-    Check,
-    InputError,
-    TaggedUnion,
-    build,
-    read_yaml_mapping,
-    schema_text,
-    spec,
-)
+from marc.typed import Check, InputError, TaggedUnion, build, read_yaml_mapping, schema_text, spec
 
 EVEN = Check("even", lambda v: "" if v % 2 == 0 else "is odd")
 

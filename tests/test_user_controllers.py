@@ -10,8 +10,8 @@ import textwrap
 
 import numpy as np
 import pytest
-from conftest import REPO
 
+from conftest import REPO
 from marc.control import Controller, MarcController, PidController
 from marc.results import read_log
 
@@ -197,9 +197,8 @@ def test_the_builtins_satisfy_the_public_interface():
 def test_a_builtin_loaded_as_a_user_controller_gives_the_same_numbers(builtin, entry, params):
     """The built-in classes are user controllers too: through `kind: python` they give the
     built-in's numbers to the bit."""
-    from conftest import make_scenario
-
     import marc
+    from conftest import make_scenario
     sc = make_scenario(duration=1.0, controllers=[
         {"name": "builtin", **builtin},
         {"name": "user", "kind": "python", "entry": entry, "params": params}])

@@ -18,8 +18,8 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from conftest import REPO, make_scenario, run
 
+from conftest import REPO, make_scenario, run
 from marc.sim.plant import model_path
 from marc.view import LiveView, SceneModel, Viewer, load_run
 

@@ -17,20 +17,9 @@ from typing import Any, Callable, Union
 
 import typing_extensions
 
-from marc.config import (
-    ControllerConfig,
-    Expectation,
-    MarcConfig,
-    PythonConfig,
-    Scenario,
-)
+from marc.config import ControllerConfig, Expectation, MarcConfig, PythonConfig, Scenario
 from marc.config.checks import METRIC_TERM
-from marc.results.summary import (
-    ControllerSummary,
-    FailedController,
-    RunSummary,
-    StudySummary,
-)
+from marc.results.summary import ControllerSummary, FailedController, RunSummary, StudySummary
 from marc.typed import InputError
 
 __all__ = ["Outcome", "evaluate", "check_expectations", "check_metric_names",
@@ -77,6 +66,13 @@ def _metric_missing(sc: Scenario, c: ControllerConfig, metric: str,
     if metric == "intersample_max_abs_error" and not all(r.analysis.record_substeps
                                                        for r in runs):
         return "needs analysis.record_substeps: true"
+    for group, profile in (("step_response.", "step"), ("sine_response.", "sine")):
+        if metric.startswith(group) and not all(r.trajectory.profile == profile
+                                                for r in runs):
+            return f"needs trajectory.profile: {profile}"
+    if metric.startswith("sine_response.") and any(
+            r.duration * 0.5 - r.timing.Tu < 1.0 / r.trajectory.frequency_hz for r in runs):
+        return "needs a duration of more than two periods of the sine (the second half is measured)"
     return ""
 
 

@@ -16,10 +16,13 @@ from typing import Any
 import numpy as np
 
 from marc.control.interface import EstimatorRecord, Trajectory
+from marc.analysis.response import sine_metrics, step_metrics
 from marc.sim.chunks import Chunk
+from marc.sim.references import Sine, Step
 
 __all__ = ["TrackingError", "IntersampleError", "ReversalWindows", "CouplingLoad",
-           "EstimatorTrace", "SATURATION_TOLERANCE"]
+           "EstimatorTrace", "StepResponse", "SineResponse", "response_sinks",
+           "SATURATION_TOLERANCE"]
 
 SATURATION_TOLERANCE = 1e-12
 """Relative distance from the torque limit within which a command counts as saturated."""
@@ -273,3 +276,106 @@ class EstimatorTrace:
         return rec.estimates if rec is not None else None
 
 
+
+
+class _Kept:
+    """What the response metrics keep of every chunk: a controller's time and angles."""
+
+    def __init__(self) -> None:
+        self._parts: dict[str, list[tuple[np.ndarray, ...]]] = {}
+
+    def write(self, controller: str, chunk: Chunk) -> None:
+        """Keep the chunk's time, desired angle and true angle of motor 1.
+
+        Parameters
+        ----------
+        controller : str
+            Name of the controller the chunk belongs to.
+        chunk : marc.sim.chunks.Chunk
+            Its next ticks (read-only: kept as they are).
+        """
+        self._parts.setdefault(controller, []).append((chunk.t, chunk.theta_d, chunk.theta1))
+
+    def series(self, controller: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """t [s], theta_d and theta1 [rad] of a controller's run, joined."""
+        parts = self._parts.get(controller, [])
+        if not parts:
+            return np.zeros(0), np.zeros(0), np.zeros(0)
+        return tuple(np.concatenate(column) for column in zip(*parts))
+
+
+class StepResponse(_Kept):
+    """Rise time (10-90 %), overshoot, 2 % settling time and steady-state error of a step
+    reference's response; a scheduler sink.
+
+    Parameters
+    ----------
+    step : marc.sim.references.Step
+        The reference: from ``start`` by ``amplitude`` at ``time``.
+    """
+
+    def __init__(self, step: Step) -> None:
+        super().__init__()
+        self.step = step
+
+    def summary(self, controller: str) -> dict[str, Any]:
+        """``step_response`` of one controller (see
+        :func:`marc.analysis.response.step_metrics`; NaN where a metric is undefined)."""
+        t, _, theta1 = self.series(controller)
+        s = self.step
+        if len(t) < 2:
+            return {"step_response": None}
+        m = step_metrics(t, theta1, s.start, s.start + s.amplitude, s.time)
+        return {"step_response": {"rise_time": m.rise_time,
+                                  "overshoot_percent": m.overshoot_percent,
+                                  "settling_time": m.settling_time,
+                                  "steady_state_error": m.steady_state_error}}
+
+
+class SineResponse(_Kept):
+    """Gain and phase of the tracking at a sine reference's frequency, theta1 over theta_d,
+    over the second half of the run (the first is the transient); a scheduler sink. None
+    when that half holds less than a whole period (or the run stopped before it).
+
+    Parameters
+    ----------
+    sine : marc.sim.references.Sine
+        The reference.
+    duration : float
+        Length of the run [s].
+    """
+
+    def __init__(self, sine: Sine, duration: float) -> None:
+        super().__init__()
+        self.sine, self.duration = sine, duration
+
+    def summary(self, controller: str) -> dict[str, Any]:
+        """``sine_response`` of one controller: gain [-] and phase [deg]."""
+        t, theta_d, theta1 = self.series(controller)
+        kept = t[t >= t[0] + 0.5 * self.duration] if len(t) else t
+        if len(kept) < 3 or kept[-1] - kept[0] < 1.0 / self.sine.frequency_hz:
+            return {"sine_response": None}           # less than a period in the second half
+        m = sine_metrics(t, theta_d, theta1, self.sine.frequency_hz, 0.5 * self.duration)
+        return {"sine_response": {"gain": m.gain, "phase_deg": m.phase_deg}}
+
+
+def response_sinks(reference: object, duration: float) -> tuple:
+    """The response metrics a reference has: a step's (of a nonzero step), a sine's, or
+    none.
+
+    Parameters
+    ----------
+    reference : object
+        The run's reference.
+    duration : float
+        Length of the run [s].
+
+    Returns
+    -------
+    tuple of StepResponse or SineResponse
+    """
+    if isinstance(reference, Step) and reference.amplitude != 0.0:
+        return (StepResponse(reference),)
+    if isinstance(reference, Sine):
+        return (SineResponse(reference, duration),)
+    return ()

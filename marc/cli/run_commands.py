@@ -6,17 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from marc.cli.common import (
-    EXIT_FAILED,
-    EXIT_OK,
-    bar,
-    bar_sinks,
-    load,
-    print_study,
-    scenario_options,
-    serve,
-    show_progress,
-)
+from marc.cli.common import (EXIT_FAILED, EXIT_OK, bar, bar_sinks, load, print_study,
+                             scenario_options, serve, show_progress)
 
 __all__ = ["register"]
 

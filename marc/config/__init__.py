@@ -7,38 +7,25 @@ the design model) and :mod:`~marc.config.controllers` (the controller entries) a
 schema; :mod:`~marc.config.loading` reads a file into it.
 """
 
-from marc.config.controllers import (
-                                     ControllerConfig,
-                                     ExternalConfig,
-                                     MarcConfig,
-                                     PidConfig,
-                                     PythonConfig,
-                                     params_of,
-)
+from marc.config.controllers import (ControllerConfig, ExternalConfig, MarcConfig, PidConfig,
+                                     PythonConfig, params_of)
+from marc.config.disturbance import (CsvTorqueConfig, DisturbanceConfig, NoiseTorqueConfig,
+                                     SineTorqueConfig, StepTorqueConfig)
 from marc.config.loading import ScenarioError, from_dict, load, schema_text, validate
 from marc.config.names import check_name
-from marc.config.plant import (
-                                     Actuator,
-                                     Cogging,
-                                     Coupling,
-                                     Encoder,
-                                     LoadChange,
-                                     Nominal,
-                                     PlantConfig,
-                                     Side,
-)
-from marc.config.schema import (
-                                     AnalysisConfig,
-                                     Expectation,
-                                     Scenario,
-                                     Timing,
-                                     TrajectoryConfig,
-                                     Variant,
-)
+from marc.config.plant import (Actuator, Cogging, Coupling, Encoder, Initial, LoadChange,
+                               Nominal, PlantConfig, Side)
+from marc.config.reference import (ChirpConfig, CsvConfig, MultisineConfig, QuinticConfig,
+                                   RampConfig, ReferenceConfig, SineConfig, StepConfig,
+                                   TrajectoryConfig)
+from marc.config.schema import AnalysisConfig, Expectation, Scenario, Timing, Variant
 from marc.registry.controllers import EstimatorParams, MarcParams, PidParams
 
 __all__ = ["ScenarioError", "Scenario", "load", "from_dict", "validate", "schema_text",
            "check_name", "Timing", "TrajectoryConfig", "AnalysisConfig", "Expectation",
-           "Variant", "PlantConfig", "Side", "Coupling", "Encoder", "LoadChange", "Cogging",
+           "Variant", "PlantConfig", "Initial", "ReferenceConfig", "QuinticConfig", "StepConfig",
+           "RampConfig", "SineConfig", "ChirpConfig", "MultisineConfig", "CsvConfig",
+           "DisturbanceConfig", "StepTorqueConfig", "SineTorqueConfig", "NoiseTorqueConfig",
+           "CsvTorqueConfig", "Side", "Coupling", "Encoder", "LoadChange", "Cogging",
            "Actuator", "Nominal", "ControllerConfig", "PidConfig", "MarcConfig", "PythonConfig",
            "ExternalConfig", "params_of", "PidParams", "MarcParams", "EstimatorParams"]

@@ -21,22 +21,13 @@ from typing import Any
 
 from marc.config.checks import check_expectations_form, check_scenario
 from marc.config.controllers import ExternalConfig, PythonConfig
+from marc.config.disturbance import CsvTorqueConfig
+from marc.config.reference import CsvConfig, read_table
 from marc.config.names import check_name
 from marc.config.schema import Scenario, Variant
-from marc.registry.entries import (
-    EntryError,
-    ProgramError,
-    resolve_command,
-    resolve_entry,
-)
-from marc.typed import (
-    InputError,
-    apply_override,
-    build,
-    describe,
-    parse_override,
-    read_yaml_mapping,
-)
+from marc.registry.entries import EntryError, ProgramError, resolve_command, resolve_entry
+from marc.typed import (InputError, apply_override, build, describe, parse_override,
+                        read_yaml_mapping)
 from marc.typed import schema_text as typed_schema_text
 
 __all__ = ["ScenarioError", "from_dict", "load", "validate", "schema_text"]
@@ -91,7 +82,8 @@ def from_dict(data: Any, base: str | Path | None = None) -> Scenario:
     raw_variants = data.pop("variants", None) or []
     sc = build(Scenario, data)
     check_scenario(sc)
-    sc = _resolve_user_controllers(sc, Path(base) if base is not None else None)
+    folder = Path(base) if base is not None else None
+    sc = _resolve_tables(_resolve_user_controllers(sc, folder), folder)
     if not isinstance(raw_variants, list):
         raise ScenarioError(f"variants: {describe(raw_variants)} is not a list")
     variants = []
@@ -136,6 +128,24 @@ def _resolve_user_controllers(sc: Scenario, base: Path | None) -> Scenario:
             except EntryError as exc:
                 raise ScenarioError(f"{where}.entry: {exc}") from None
     return dataclasses.replace(sc, controllers=tuple(controllers))
+
+
+def _resolve_tables(sc: Scenario, base: Path | None) -> Scenario:
+    """Read the CSV files the reference and the disturbances name (they travel with the
+    scenario)."""
+    tr = sc.trajectory
+    if isinstance(tr, CsvConfig):
+        sc = dataclasses.replace(sc, trajectory=dataclasses.replace(
+            tr, table=read_table(tr.file, base, "trajectory.file")))
+    disturbances = list(sc.plant.disturbances)
+    for i, d in enumerate(disturbances):
+        if isinstance(d, CsvTorqueConfig):
+            disturbances[i] = dataclasses.replace(
+                d, table=read_table(d.file, base, f"plant.disturbances[{i}].file"))
+    if disturbances != list(sc.plant.disturbances):
+        sc = dataclasses.replace(sc, plant=dataclasses.replace(
+            sc.plant, disturbances=tuple(disturbances)))
+    return sc
 
 
 def load(path: str | Path, overrides: list[str] | tuple[str, ...] = (),

@@ -10,10 +10,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
+from marc.config.disturbance import DisturbanceEntry
+from marc.config.reference import MAX_ANGLE_DEG
+from marc.typed import Check
 from marc.typed import spec as _spec
 
-__all__ = ["Coupling", "Encoder", "LoadChange", "Side", "Cogging", "Actuator", "PlantConfig",
-           "Nominal"]
+_ANGLE = Check("angle", lambda v: "" if abs(v) <= MAX_ANGLE_DEG else
+               f"is beyond +-{MAX_ANGLE_DEG:g} deg (ten turns)")
+
+__all__ = ["Coupling", "Encoder", "LoadChange", "Side", "Cogging", "Actuator", "Initial",
+           "PlantConfig", "Nominal"]
 
 
 @dataclass(frozen=True)
@@ -101,6 +107,15 @@ class Actuator:
 
 
 @dataclass(frozen=True)
+class Initial:
+    """The plant's state at t = 0: both rotors at one angle (no twist), one velocity."""
+
+    angle_deg: float | None = _spec("angle (null: the reference's theta_d at t = 0)", "deg",
+                                    _ANGLE, None)
+    velocity: float = _spec("velocity", "rad/s", "", 0.0, bounds=(-1e3, 1e3))
+
+
+@dataclass(frozen=True)
 class PlantConfig:
     """The true plant the controllers run against."""
 
@@ -133,6 +148,10 @@ class PlantConfig:
     torque_limit: float = _spec("peak torque per motor; the total command is limited to "
                                 "twice this (paper 5.1)", "N m", "positive", 15.27)
     load_change: LoadChange = _spec("fault: a load change during the run", factory=LoadChange)
+    initial: Initial = _spec("the state at t = 0", factory=Initial)
+    disturbances: tuple[DisturbanceEntry, ...] = _spec(
+        "external torques, each {kind: step | sine | noise | csv, side: 1 | 2, ...}; on "
+        "the ideal plant every one acts on the rigid body", factory=tuple)
 
 
 @dataclass(frozen=True)

@@ -13,26 +13,16 @@ from typing import Any, Literal
 
 from marc.config.controllers import ControllerEntry
 from marc.config.plant import Nominal, PlantConfig
+from marc.config.reference import MAX_ANGLE_DEG, QuinticConfig, ReferenceEntry
 from marc.registry.rates import Rates
-from marc.typed import Check
 from marc.typed import spec as _spec
 
-__all__ = ["Timing", "TrajectoryConfig", "AnalysisConfig", "Variant", "Expectation",
-           "Scenario", "MAX_TICKS", "MAX_ANGLE_DEG", "MAX_SUBSTEPS", "MIN_MOVE_FRAMES"]
+__all__ = ["Timing", "AnalysisConfig", "Variant", "Expectation", "Scenario", "MAX_TICKS",
+           "MAX_ANGLE_DEG", "MAX_SUBSTEPS", "MIN_MOVE_FRAMES"]
 
 
 MAX_TICKS = 1e9
 """Most ticks of Tu one run may have (4.6 days of simulated time at 0.4 ms)."""
-
-
-MAX_ANGLE_DEG = 3600.0
-"""Largest |start_deg| and |amplitude_deg| a scenario may ask for [deg]: ten turns, far
-beyond a tilting table and well inside the scheduler's divergence bound of 100 rad."""
-
-
-_ANGLE = Check("angle", lambda v: "" if abs(v) <= MAX_ANGLE_DEG else
-               f"is beyond +-{MAX_ANGLE_DEG:g} deg (ten turns; a table tilts by less than one)")
-"""The check of an angle in degrees: at most :data:`MAX_ANGLE_DEG` either way."""
 
 
 @dataclass(frozen=True)
@@ -44,18 +34,6 @@ class Timing:
     Tr: float = _spec("reference / PTC frame period, an integer multiple of Ty", "s",
                       "positive", 8e-4)
     T_rls: float = _spec("estimator period, an integer multiple of Tr", "s", "positive", 4e-3)
-
-
-@dataclass(frozen=True)
-class TrajectoryConfig:
-    """Periodic point-to-point reference (paper Fig. 6: 0 to 90 deg in 1 s and back)."""
-
-    profile: Literal["quintic"] = _spec("move profile: quintic minimum-jerk S-curve",
-                                        default="quintic")
-    start_deg: float = _spec("start (and return) angle", "deg", _ANGLE, 0.0)
-    amplitude_deg: float = _spec("signed travel of each move", "deg", _ANGLE, 90.0)
-    move_time: float = _spec("duration of one move", "s", "positive", 1.0)
-    dwell: float = _spec("rest at each end of a move", "s", "nonnegative", 0.0)
 
 
 @dataclass(frozen=True)
@@ -112,7 +90,10 @@ class Scenario:
     timing: Timing = _spec("sampling periods", factory=Timing)
     plant: PlantConfig = _spec("true plant", factory=PlantConfig)
     nominal: Nominal = _spec("design model of the controllers", factory=Nominal)
-    trajectory: TrajectoryConfig = _spec("reference trajectory", factory=TrajectoryConfig)
+    trajectory: ReferenceEntry = _spec("reference trajectory: profile quintic (the paper's "
+                                       "S-curve, the default), step, ramp, sine, chirp, "
+                                       "multisine or csv, each with its keys",
+                                       factory=QuinticConfig)
     controllers: tuple[ControllerEntry, ...] = _spec("controllers, each run in turn",
                                                  factory=tuple)
     analysis: AnalysisConfig = _spec("metrics computed from the traces", factory=AnalysisConfig)

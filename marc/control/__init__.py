@@ -6,16 +6,8 @@ Imports :mod:`marc.registry` (the parameter records the built-ins take) and
 :mod:`marc.system`; never :mod:`marc.config`.
 """
 
-from marc.control.interface import (
-                                    Context,
-                                    Controller,
-                                    ControllerError,
-                                    EstimatorRecord,
-                                    Model,
-                                    Observation,
-                                    Reference,
-                                    Trajectory,
-)
+from marc.control.interface import (Context, Controller, ControllerError, EstimatorRecord, Model,
+                                    Observation, Reference, Trajectory)
 from marc.control.pid import Pid, PidController, pid_gains
 from marc.control.two_dof import MarcController, rls_config
 

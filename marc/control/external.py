@@ -257,9 +257,7 @@ class ExternalController:
                  "T_rls": context.T_rls, "nominal": {"J": n.J, "D": n.D, "U": n.U},
                  "torque_limit": context.torque_limit, "seed": context.seed}
         if tr is not None:
-            hello["trajectory"] = {"profile": "quintic", "start": tr.start,
-                                   "amplitude": tr.amplitude, "move_time": tr.move_time,
-                                   "dwell": tr.dwell}
+            hello["trajectory"] = tr.describe()
         line = (json.dumps(hello, allow_nan=False) + "\n").encode()
         deadline = time.monotonic() + self.timeout
         while line:

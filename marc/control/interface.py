@@ -78,6 +78,9 @@ class Trajectory(Protocol):
         """theta_d [rad], omega_d [rad/s], alpha_d [rad/s^2] at the times ``t`` [s], shape
         (n,) each."""
 
+    def describe(self) -> dict:
+        """The profile and its parameters in SI units (``{"profile": "quintic", ...}``)."""
+
 
 @dataclass(frozen=True)
 class Model:

@@ -16,14 +16,8 @@ program's own matplotlib backend alone.
 
 from marc.plots.run import plot_run, run_figures
 from marc.plots.series import RunSeries, read_series
-from marc.plots.study import (
-                              compare_figure,
-                              plot_compare,
-                              plot_study,
-                              plot_sweep,
-                              study_figure,
-                              sweep_figure,
-)
+from marc.plots.study import (compare_figure, plot_compare, plot_study, plot_sweep, study_figure,
+                              sweep_figure)
 from marc.plots.style import BUCKETS, controller_styles, schema_unit
 
 __all__ = ["plot_run", "read_series", "run_figures", "RunSeries", "plot_compare",

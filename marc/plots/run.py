@@ -40,28 +40,9 @@ from matplotlib.ticker import MaxNLocator
 
 from marc.plots.series import RunSeries, estimated, read_series
 from marc.plots.study import plot_study
-from marc.plots.style import (
-    BANDS,
-    BUCKETS,
-    COLUMN_WIDTH,
-    ERROR,
-    ESTIMATES,
-    FONT,
-    SMALL,
-    TIME,
-    TRUTH,
-    LineStyle,
-    Quantity,
-    band_handles,
-    controller_styles,
-    legend,
-    mark_reversals,
-    panel_letter,
-    save,
-    set_log,
-    shade,
-    tidy,
-)
+from marc.plots.style import (BANDS, BUCKETS, COLUMN_WIDTH, ERROR, ESTIMATES, FONT, SMALL, TIME,
+                              TRUTH, LineStyle, Quantity, band_handles, controller_styles, legend,
+                              mark_reversals, panel_letter, save, set_log, shade, tidy)
 from marc.results import RunFileError, read_summary
 from marc.results.summary import RunSummary, StudySummary
 

@@ -26,29 +26,10 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
 from marc.plots.decimate import decimate
-from marc.plots.style import (
-    BUCKETS,
-    COLUMN_WIDTH,
-    DOUBLE_WIDTH,
-    ERROR,
-    ESTIMATES,
-    FONT,
-    SMALL,
-    TIME,
-    LineStyle,
-    Quantity,
-    band_handles,
-    controller_styles,
-    legend,
-    log_scale,
-    mark_reversals,
-    math_unit,
-    panel_letter,
-    save,
-    schema_unit,
-    set_log,
-    tidy,
-)
+from marc.plots.style import (BUCKETS, COLUMN_WIDTH, DOUBLE_WIDTH, ERROR, ESTIMATES, FONT, SMALL,
+                              TIME, LineStyle, Quantity, band_handles, controller_styles, legend,
+                              log_scale, mark_reversals, math_unit, panel_letter, save, schema_unit,
+                              set_log, tidy)
 from marc.results.summary import RunSummary, StudySummary
 
 __all__ = ["study_figure", "plot_study", "variant_axis", "sweep_figure", "plot_sweep",

@@ -10,13 +10,8 @@ logs of older versions.
 from marc.results.log_reader import Batch, LogReader, read_log
 from marc.results.log_writer import McapLog
 from marc.results.mcap_file import RunFileError
-from marc.results.summary import (
-                                  ControllerSummary,
-                                  FailedController,
-                                  RunSummary,
-                                  StudySummary,
-                                  read_summary,
-)
+from marc.results.summary import (ControllerSummary, FailedController, RunSummary, StudySummary,
+                                  read_summary)
 
 __all__ = ["McapLog", "LogReader", "Batch", "read_log", "read_summary", "RunFileError",
            "ControllerSummary", "FailedController", "RunSummary", "StudySummary"]

@@ -51,7 +51,7 @@ _DERIVED = {"error": ("tracking error theta_d - theta1", "rad"),
 
 TICK_FIELDS: tuple[str, ...] = (
     "theta_d", "omega_d", "alpha_d", "y", "theta1", "theta2", "error", "twist",
-    "coupling_torque", "u", "u_ff", "u_fb")
+    "coupling_torque", "u", "u_ff", "u_fb", "disturbance")
 """Fields of ``/<name>/ticks`` after ``t_ns``, in message order (before the substeps)."""
 
 ESTIMATOR_FIELDS: tuple[str, ...] = ("J", "D", "U", "Fc", "kappa", "gate", "updated")

@@ -21,16 +21,8 @@ import numpy as np
 from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 from google.protobuf import descriptor_pb2
 
-from marc.results.log_format import (
-    DIFFERENCE_FIELDS,
-    MESSAGES,
-    TIME,
-    UNITS,
-    descriptor,
-    rounded,
-    substep_field,
-    varint,
-)
+from marc.results.log_format import (DIFFERENCE_FIELDS, MESSAGES, TIME, UNITS, descriptor, rounded,
+                                     substep_field, varint)
 from marc.sim.chunks import Chunk
 
 __all__ = ["McapLog"]

@@ -70,6 +70,45 @@ class EstimateErrors(TypedDict):
     Fc: NotRequired[float | None]
 
 
+class StepResponseMetrics(TypedDict):
+    """The response to a step reference (NaN where a metric is undefined: a response that
+    never reaches 90 % has no rise time).
+
+    Attributes
+    ----------
+    rise_time : float
+        From 10 % to 90 % of the step [s].
+    overshoot_percent : float
+        Largest excursion beyond the final value, in % of the step [-].
+    settling_time : float
+        From the step until the response stays within 2 % of the step around the final
+        value [s].
+    steady_state_error : float
+        Final value minus the mean of the last 10 % of the run [rad].
+    """
+
+    rise_time: float | None
+    overshoot_percent: float | None
+    settling_time: float | None
+    steady_state_error: float | None
+
+
+class SineResponseMetrics(TypedDict):
+    """The tracking of a sine reference at its frequency, theta1 over theta_d, fitted over
+    the second half of the run.
+
+    Attributes
+    ----------
+    gain : float
+        Amplitude ratio [-].
+    phase_deg : float
+        Phase of theta1 relative to theta_d [deg].
+    """
+
+    gain: float
+    phase_deg: float
+
+
 @dataclass
 class ControllerSummary:
     """What one controller's run measured (see :mod:`marc.analysis.metrics` for each metric).
@@ -113,6 +152,10 @@ class ControllerSummary:
         Wall time of the loop [s].
     ticks : int
         Ticks of Tu that ran.
+    step_response : StepResponseMetrics or None
+        For a step reference: rise time, overshoot, settling time, steady-state error.
+    sine_response : SineResponseMetrics or None
+        For a sine reference: gain and phase of the tracking at its frequency.
     """
 
     __pydantic_config__ = _RECORD
@@ -137,6 +180,8 @@ class ControllerSummary:
     estimate_error: EstimateErrors | None
     wall_s: float
     ticks: int
+    step_response: StepResponseMetrics | None = None
+    sine_response: SineResponseMetrics | None = None
 
 
 @dataclass

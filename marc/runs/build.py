@@ -19,6 +19,8 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any, Callable
 
+import numpy as np
+
 from marc.analysis.expect import check_metric_names
 from marc.config import (ControllerConfig, ExternalConfig, PythonConfig, Scenario, ScenarioError,
                          params_of)
@@ -28,6 +30,7 @@ from marc.control.interface import Context, Controller, Model
 from marc.registry.controllers import KINDS, check_timing, load_class
 from marc.sim.description import PlantDescription, describe_plant
 from marc.sim.plant import Plant, make_plant
+from marc.sim.trajectory import Reference, make_reference
 
 __all__ = ["BuiltController", "BuiltRun", "build_run", "controller_class", "construct",
            "context_for", "with_plant"]
@@ -61,6 +64,8 @@ class BuiltRun:
         Its plant, resolved.
     plant : Plant
         The plant itself, built from the description.
+    reference : Reference
+        The reference of the ``trajectory`` section.
     controllers : tuple of BuiltController
         Its controllers, in the scenario's order.
     """
@@ -68,7 +73,18 @@ class BuiltRun:
     scenario: Scenario
     description: PlantDescription
     plant: Plant
+    reference: Reference
     controllers: tuple[BuiltController, ...]
+
+    @property
+    def initial(self) -> tuple[float, float]:
+        """The plant's angle [rad] and velocity [rad/s] at t = 0 (``plant.initial``: the
+        reference's theta_d(0) when the angle is null)."""
+        d = self.description
+        angle = d.initial_angle
+        if angle is None:
+            angle = float(self.reference.sample(np.zeros(1))[0][0])
+        return angle, d.initial_velocity
 
 
 def with_plant(scenario: Scenario, kind: str | None) -> Scenario:
@@ -183,6 +199,10 @@ def build_run(scenario: Scenario, plant_kind: str | None = None,
     """
     scenario = with_plant(scenario, plant_kind)
     description = describe_plant(scenario.plant, scenario.timing.Tu)
+    try:
+        reference = make_reference(scenario.trajectory)
+    except ValueError as exc:
+        raise ScenarioError(f"trajectory: {exc}") from None
     plant = plant_for(scenario.plant.kind, description, scenario.timing.Tu, scenario.seed)
     rates = scenario.rates
     built, classes = [], {}
@@ -194,7 +214,7 @@ def build_run(scenario: Scenario, plant_kind: str | None = None,
         built.append(BuiltController(cfg, construct(cfg, cls, where)))
     check_metric_names(scenario, lambda cfg: callable(getattr(classes[cfg.name], "estimate",
                                                               None)))
-    return BuiltRun(scenario, description, plant, tuple(built))
+    return BuiltRun(scenario, description, plant, reference, tuple(built))
 
 
 def context_for(scenario: Scenario, torque_limit: float, folder: str | None = None) -> Context:

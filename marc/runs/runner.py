@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from marc.analysis.metrics import (CouplingLoad, EstimatorTrace, IntersampleError,
-                                   ReversalWindows, TrackingError)
+                                   ReversalWindows, TrackingError, response_sinks)
 from marc.config import Scenario, ScenarioError
 from marc.control.interface import ControllerError
 from marc.results import McapLog
@@ -28,7 +28,6 @@ from marc.runs.folders import staged
 from marc.runs.limits import Progress, estimate
 from marc.sim.description import PlantError, PlantParams
 from marc.sim.scheduler import Divergence, simulate
-from marc.sim.trajectory import SCurve
 from marc.system.files import write_json_atomic
 
 __all__ = ["run", "run_study", "build_study"]
@@ -83,7 +82,7 @@ def run(built: BuiltRun, out_dir: str | Path | None = None, extra_sinks: tuple =
     """
     scenario, plant = built.scenario, built.plant
     Tu = scenario.timing.Tu
-    trajectory = SCurve.from_config(scenario.trajectory)
+    trajectory = built.reference
     n_ticks = scenario.n_ticks
     out = Path(out_dir) if out_dir is not None else None
     log = None
@@ -92,14 +91,16 @@ def run(built: BuiltRun, out_dir: str | Path | None = None, extra_sinks: tuple =
                       metadata={"scenario": scenario.name, "plant": plant.kind,
                                 "Tu": repr(Tu), "ticks": str(n_ticks)})
     reversals = trajectory.reversal_times(scenario.duration)
-    settle_tick = round(trajectory.period / Tu)                     # after the first period
+    period = trajectory.period                  # settled: after the first period, if any
+    settle_tick = round(period / Tu) if period is not None else 0
     change = scenario.plant.load_change
     after = None
     if change.time is not None:
         after = (plant.params.J * change.J_factor, plant.params.U * change.U_factor)
     trace = EstimatorTrace(change.time, after)
     metrics = (TrackingError(settle_tick, plant.u_max), IntersampleError(trajectory, Tu),
-               ReversalWindows(reversals, scenario.analysis.reversal_window), CouplingLoad())
+               ReversalWindows(reversals, scenario.analysis.reversal_window), CouplingLoad(),
+               *response_sinks(trajectory, scenario.duration))
     sinks = metrics + (trace,) + ((log,) if log else ()) + tuple(extra_sinks)
     results: dict[str, ControllerSummary | FailedController] = {}
     context = context_for(scenario, plant.u_max, str(out) if out is not None else None)
@@ -109,7 +110,8 @@ def run(built: BuiltRun, out_dir: str | Path | None = None, extra_sinks: tuple =
             try:
                 stats = simulate(plant, b.controller, trajectory, scenario.rates, n_ticks,
                                  sinks, context=context, name=name,
-                                 record_substeps=scenario.analysis.record_substeps)
+                                 record_substeps=scenario.analysis.record_substeps,
+                                 initial=built.initial)
             except (Divergence, ControllerError, PlantError) as exc:
                 results[name] = FailedController(error=str(exc))
                 continue

@@ -4,17 +4,13 @@ symbols and the order of the effects between the command and the motion)."""
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
-from marc.sim.description import (
-    PlantDescription,
-    PlantError,
-    PlantParams,
-    load_change_time,
-)
+from marc.sim.description import PlantDescription, PlantError, PlantParams, load_change_time
 from marc.sim.encoder import Encoder
 from marc.sim.model_files import model_path
 
@@ -274,15 +270,17 @@ class BenchPlant:
         omega2 = np.linalg.eigvals(np.linalg.solve(M, K)).real
         return float(math.sqrt(max(omega2.max(), 0.0)) / (2.0 * math.pi))
 
-    def reset(self, theta0: float = 0.0) -> None:
-        """Rest at angle ``theta0`` [rad] with no twist; restart the encoder noise; undo a
-        load change of the previous run."""
+    def reset(self, theta0: float = 0.0, omega0: float = 0.0) -> None:
+        """Both rotors at angle ``theta0`` [rad] and velocity ``omega0`` [rad/s], no twist;
+        restart the encoder noise; undo a load change of the previous run."""
         if self.desc is not self._configured:
             self._write_parameters(self._configured)
         self._change_at = load_change_time(self.desc.load_change, self.Tu)
         mujoco.mj_resetData(self.model, self.data)
         self._qpos[0] = theta0
+        self._qvel[0] = omega0
         self._pending = 0.0
+        self._ext = (0.0, 0.0)
         if self._per_substep:
             self._substep_forces()
         mujoco.mj_forward(self.model, self.data)
@@ -306,12 +304,14 @@ class BenchPlant:
         if self._cog is not None:
             A, N = self._cog
             th1 = q.item(0)
-            cog2 = -A * math.sin(N * (th1 + q.item(1)))
+            d1, d2 = self._ext
+            cog2 = -A * math.sin(N * (th1 + q.item(1))) + d2
             qf = self._qfrc
-            qf[0] = cog2 - A * math.sin(N * th1)      # motor 2's stator acts on theta1 + twist
+            qf[0] = cog2 - A * math.sin(N * th1) + d1    # side 2's torque acts on theta1 + twist
             qf[1] = cog2
 
-    def step(self, u: float, substeps: list[float] | None = None) -> float:
+    def step(self, u: float, substeps: list[float] | None = None,
+             torque: Sequence[float] | None = None) -> float:
         """Hold total torque command ``u`` [N m] for Tu; return the command applied.
 
         Parameters
@@ -321,6 +321,8 @@ class BenchPlant:
         substeps : list of float, optional
             Filled with motor 1's angle after each physics step [rad] (length
             :attr:`substeps`).
+        torque : sequence of 2 float, optional
+            External torque on side 1 and side 2 [N m], held over the tick.
 
         Returns
         -------
@@ -329,6 +331,10 @@ class BenchPlant:
         """
         if self._delay:
             u, self._pending = self._pending, u
+        if torque is not None:
+            d1, d2 = self._ext = tuple(torque)
+            if self._cog is None:                      # held over the tick (else per step)
+                self._qfrc[0], self._qfrc[1] = d1 + d2, d2
         if self._change_at is not None and self.data.time >= self._change_at:
             self._load_change()
         ctrl = self._ctrl

@@ -62,6 +62,8 @@ class Series:
                             "it)", "N m")
     u_fb: np.ndarray = spec("feedback torque (NaN when the controller does not report it)",
                             "N m")
+    disturbance: np.ndarray = spec("external torque of plant.disturbances, summed over the "
+                                   "sides, held over the tick", "N m")
 
 
 @dataclass(kw_only=True, frozen=True)

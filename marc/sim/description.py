@@ -22,8 +22,16 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
+import numpy as np
+
+from marc.config.disturbance import (DisturbanceConfig, NoiseTorqueConfig, SineTorqueConfig,
+                                     StepTorqueConfig)
 from marc.config.plant import Actuator, Coupling, Encoder, LoadChange, PlantConfig
 from marc.registry.rates import first_tick_at
+from marc.sim.disturbances import NoiseTorque, SineTorque, StepTorque, TabulatedTorque
+
+Torque = StepTorque | SineTorque | NoiseTorque | TabulatedTorque
+"""An external torque d(t) [N m]: ``torque(t)`` of an array of times."""
 
 __all__ = ["SideParams", "PlantParams", "PlantDescription", "PlantError", "describe_plant",
            "frictionless", "load_change_time", "sides_of"]
@@ -105,6 +113,12 @@ class PlantDescription:
         Peak torque per motor [N m]; the total command is limited to twice this.
     substeps : int
         Physics steps per Tu.
+    initial_angle : float or None
+        Angle of both rotors at t = 0 [rad] (None: the reference's theta_d(0)).
+    initial_velocity : float
+        Velocity of both rotors at t = 0 [rad/s].
+    disturbances : tuple of (int, Torque)
+        External torques: the side (1 or 2) and the torque d(t) [N m].
     """
 
     sides: tuple[SideParams, SideParams]
@@ -114,6 +128,29 @@ class PlantDescription:
     load_change: LoadChange
     torque_limit: float
     substeps: int
+    initial_angle: float | None = None
+    initial_velocity: float = 0.0
+    disturbances: tuple[tuple[int, Torque], ...] = ()
+
+    def torques(self, t: np.ndarray) -> np.ndarray | None:
+        """The external torque on each side at the times ``t``.
+
+        Parameters
+        ----------
+        t : ndarray, shape (n,)
+            Times [s].
+
+        Returns
+        -------
+        ndarray, shape (n, 2), or None
+            Side 1's and side 2's torque [N m]; None without disturbances.
+        """
+        if not self.disturbances:
+            return None
+        out = np.zeros((len(t), 2))
+        for side, d in self.disturbances:
+            out[:, side - 1] += d.torque(t)
+        return out
 
     @property
     def totals(self) -> PlantParams:
@@ -192,9 +229,14 @@ def describe_plant(cfg: PlantConfig, Tu: float) -> PlantDescription:
         plants are checked whatever ``kind`` says: ``--plant`` and ``marc compare`` run
         either.
     """
+    a = cfg.initial.angle_deg
     desc = PlantDescription(sides=sides_of(cfg), coupling=cfg.coupling, actuator=cfg.actuator,
                             encoder=cfg.encoder, load_change=cfg.load_change,
-                            torque_limit=cfg.torque_limit, substeps=cfg.substeps)
+                            torque_limit=cfg.torque_limit, substeps=cfg.substeps,
+                            initial_angle=None if a is None else math.radians(a),
+                            initial_velocity=cfg.initial.velocity,
+                            disturbances=tuple(_torque(d, Tu, f"plant.disturbances[{i}]")
+                                               for i, d in enumerate(cfg.disturbances)))
     h = Tu / cfg.substeps
     s1, s2 = desc.sides
     J, D = s1.J + s2.J, s1.D + s2.D
@@ -220,6 +262,21 @@ def describe_plant(cfg: PlantConfig, Tu: float) -> PlantDescription:
             f"omega_n * dt = {omega * h:.3g} >= 2 at dt = Tu / substeps = {h:g} s (explicit "
             f"stiffness goes unstable); raise plant.substeps or lower the stiffness")
     return desc
+
+
+def _torque(cfg: DisturbanceConfig, Tu: float, where: str) -> tuple[int, Torque]:
+    """The side and the torque of a ``plant.disturbances`` entry (PlantError naming it)."""
+    try:
+        if isinstance(cfg, StepTorqueConfig):
+            return cfg.side, StepTorque(cfg.amplitude, cfg.time)
+        if isinstance(cfg, SineTorqueConfig):
+            return cfg.side, SineTorque(cfg.amplitude, cfg.frequency_hz,
+                                        math.radians(cfg.phase_deg))
+        if isinstance(cfg, NoiseTorqueConfig):
+            return cfg.side, NoiseTorque(cfg.rms, tuple(cfg.band_hz), cfg.seed, Tu)
+        return cfg.side, TabulatedTorque.from_csv(cfg.table.path, cfg.table.text)
+    except ValueError as exc:
+        raise PlantError(f"{where}: {exc}") from None
 
 
 def frictionless(desc: PlantDescription) -> PlantDescription:

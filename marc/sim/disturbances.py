@@ -276,7 +276,7 @@ class TabulatedTorque:
             object.__setattr__(self, name, value)
 
     @classmethod
-    def from_csv(cls, path: str | Path) -> "TabulatedTorque":
+    def from_csv(cls, path: str | Path, text: str | None = None) -> "TabulatedTorque":
         """Read a torque disturbance from a CSV file.
 
         The header names a ``t`` column, in s (default) or ms, and a ``torque`` column in
@@ -286,6 +286,8 @@ class TabulatedTorque:
         ----------
         path : str or Path
             The file: a regular file of at most 64 MiB.
+        text : str, optional
+            Its text, read already (a scenario's table travels with it to workers).
 
         Returns
         -------
@@ -297,7 +299,7 @@ class TabulatedTorque:
             One line naming the file, and the line and column where there is one (see
             :func:`marc.sim.inputs.read_columns`), also for fewer than 2 rows.
         """
-        data = read_columns(path, _TORQUE_COLUMNS, ("t", "torque"), cls.MIN_ROWS)
+        data = read_columns(path, _TORQUE_COLUMNS, ("t", "torque"), cls.MIN_ROWS, text)
         return cls(t=data["t"], d=data["torque"])
 
     def torque(self, t: np.ndarray) -> np.ndarray:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 
 from marc.sim.description import PlantDescription, load_change_time
 from marc.sim.encoder import Encoder
@@ -64,19 +65,21 @@ class IdealPlant:
         self._scratch = [0.0] * desc.substeps       # the substeps when no one asks for them
         self.reset()
 
-    def reset(self, theta0: float = 0.0) -> None:
-        """Rest at angle ``theta0`` [rad]; restart the encoder noise; undo a load change."""
+    def reset(self, theta0: float = 0.0, omega0: float = 0.0) -> None:
+        """At angle ``theta0`` [rad] and velocity ``omega0`` [rad/s]; restart the encoder
+        noise; undo a load change."""
         self.params = self._initial_params
         self._change_at = load_change_time(self.desc.load_change, self.Tu)
         self.theta = theta0
-        self.omega = 0.0
+        self.omega = omega0
         self.torque = 0.0
         self.time = 0.0
         self._k = 0
         self._pending = 0.0
         self.encoder.reset()
 
-    def step(self, u: float, substeps: list[float] | None = None) -> float:
+    def step(self, u: float, substeps: list[float] | None = None,
+             torque: Sequence[float] | None = None) -> float:
         """Hold total torque command ``u`` [N m] for Tu; return the command applied.
 
         Parameters
@@ -85,6 +88,9 @@ class IdealPlant:
             Within +-:attr:`u_max` (the scheduler saturates it).
         substeps : list of float, optional
             Filled with the angle after each RK4 step [rad] (length :attr:`substeps`).
+        torque : sequence of 2 float, optional
+            External torque on side 1 and side 2 [N m], held over the tick: both act on the
+            rigid body.
 
         Returns
         -------
@@ -98,11 +104,12 @@ class IdealPlant:
             self.params = dataclasses.replace(p, J=p.J * change.J_factor, U=p.U * change.U_factor)
             self._change_at = None
         out = self._scratch if substeps is None else substeps
+        d = 0.0 if torque is None else torque[0] + torque[1]
         try:
-            if self._rigid:
-                self._step_rigid(u, out)
+            if self._rigid:                       # gain 1, no current loop: d adds to u
+                self._step_rigid(u + d, out)
             else:
-                self._step_general(u, out)
+                self._step_general(u, out, d)
         except (ValueError, OverflowError):       # sin(inf): the state has blown up
             self.theta = self.omega = math.nan
         self._k += 1
@@ -129,7 +136,7 @@ class IdealPlant:
             out[i] = th
         self.theta, self.omega = th, om
 
-    def _step_general(self, u: float, out: list[float]) -> None:
+    def _step_general(self, u: float, out: list[float], d: float) -> None:
         """Eq. 2 with friction (stick-slip), motor gains, current loop and cogging (the
         angles after each substep into ``out``)."""
         p = self.params
@@ -150,7 +157,7 @@ class IdealPlant:
                 tm = target + (tau - target) * fade[0]
                 t1 = target + (tau - target) * fade[1]
             if om == 0.0 and sticks:
-                drive = t0 - U * sin(th) - A * sin(N * th)
+                drive = t0 + d - U * sin(th) - A * sin(N * th)
                 if -p.breakaway <= drive <= p.breakaway:
                     out[i] = th                       # static friction holds the body
                     tau = t1
@@ -162,7 +169,8 @@ class IdealPlant:
             def acc(th_: float, om_: float, torque: float) -> float:
                 v1, v2 = om_ * iv1, om_ * iv2
                 friction = c1 + s1 * exp(-v1 * v1) + c2 + s2 * exp(-v2 * v2)
-                return (torque - D * om_ - U * sin(th_) - A * sin(N * th_) - s * friction) / J
+                return (torque + d - D * om_ - U * sin(th_) - A * sin(N * th_)
+                        - s * friction) / J
 
             k1v = acc(th, om, t0)
             th2, om2 = th + 0.5 * h * om, om + 0.5 * h * k1v

@@ -26,13 +26,13 @@ from __future__ import annotations
 
 import csv
 import math
-import os
 import re
-import stat
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
+
+from marc.system.files import read_regular
 
 __all__ = ["MAX_TABLE_BYTES", "quantity", "finite", "positive", "read_input_file",
            "read_columns", "check_samples"]
@@ -106,22 +106,10 @@ def positive(name: str, value: float, unit: str) -> float:
 _HEADER = re.compile(r"^\s*([A-Za-z]+)\s*(?:\[([^\]]*)\]|_(\S+))?\s*$")
 
 
-def _kind(mode: int) -> str:
-    """What a non-regular file is, for a message."""
-    for test, name in ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO"),
-                       (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
-                       (stat.S_ISSOCK, "a socket")):
-        if test(mode):
-            return name
-    return "not a regular file"
-
-
 def read_input_file(path: str | Path, limit: int = MAX_TABLE_BYTES) -> str:
     """Read a regular UTF-8 text file of at most ``limit`` bytes.
 
-    The file is inspected before it is opened (opening a device can have effects), and
-    again once open: it is opened without blocking, so a FIFO put in its place meanwhile
-    is refused instead of waited on. At most ``limit + 1`` bytes are read.
+    The file rules are :func:`marc.system.files.read_regular`'s.
 
     Parameters
     ----------
@@ -141,27 +129,7 @@ def read_input_file(path: str | Path, limit: int = MAX_TABLE_BYTES) -> str:
         ``PATH: cause`` if it does not exist, cannot be read, is not a regular file, is
         larger than ``limit`` or is not UTF-8.
     """
-    try:
-        mode = os.stat(path).st_mode
-    except OSError as exc:
-        raise ValueError(f"{path}: cannot read ({exc.strerror})") from None
-    except ValueError as exc:                       # a NUL in the path
-        raise ValueError(f"{str(path)!r}: not a usable path ({exc})") from None
-    if not stat.S_ISREG(mode):
-        raise ValueError(f"{path}: {_kind(mode)}, not a regular file (marc reads input "
-                         f"from regular files only)")
-    try:
-        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
-    except OSError as exc:
-        raise ValueError(f"{path}: cannot read ({exc.strerror})") from None
-    with os.fdopen(fd, "rb") as f:
-        info = os.fstat(f.fileno())
-        if not stat.S_ISREG(info.st_mode):
-            raise ValueError(f"{path}: {_kind(info.st_mode)}, not a regular file (marc reads "
-                             f"input from regular files only)")
-        raw = f.read(limit + 1)
-    if len(raw) > limit:
-        raise ValueError(f"{path}: larger than the {limit} bytes marc reads")
+    raw = read_regular(path, limit)
     try:
         return raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
@@ -200,13 +168,15 @@ def _parse_header(path: str | Path, cells: Sequence[str],
 
 
 def read_columns(path: str | Path, columns: Mapping[str, Mapping[str, float]],
-                 required: Sequence[str], min_rows: int) -> dict[str, np.ndarray]:
+                 required: Sequence[str], min_rows: int,
+                 text: str | None = None) -> dict[str, np.ndarray]:
     """Read a numeric CSV table with an increasing ``t`` column.
 
     Parameters
     ----------
     path : str or Path
-        The file (see the module docstring for its format and the file rules).
+        The file (see the module docstring for its format and the file rules); with
+        ``text``, only the name messages give it.
     columns : mapping of str to mapping of str to float
         The columns allowed, each with its units and their factors to SI; the first unit
         is the one of a header name without a unit, e.g.
@@ -216,6 +186,8 @@ def read_columns(path: str | Path, columns: Mapping[str, Mapping[str, float]],
         The columns that must be present (``t`` among them).
     min_rows : int
         Fewest rows accepted.
+    text : str, optional
+        The file's text, read already (a scenario's table travels with it to workers).
 
     Returns
     -------
@@ -231,7 +203,8 @@ def read_columns(path: str | Path, columns: Mapping[str, Mapping[str, float]],
         value that is not a finite number, ``t`` not strictly increasing, fewer than
         ``min_rows`` rows.
     """
-    text = read_input_file(path)
+    if text is None:
+        text = read_input_file(path)
     header: list[tuple[str, float]] | None = None
     values: list[list[float]] = []
     lines: list[int] = []

@@ -25,6 +25,7 @@ law of each side (``plant.breakaway``, ``plant.stribeck_velocity``, ``plant.side
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Protocol, runtime_checkable
 
 from marc.sim.bench import BenchPlant
@@ -50,6 +51,8 @@ class Plant(Protocol):
         Total torque limit [N m]; the scheduler saturates commands at +-this.
     substeps : int
         Physics steps per Tu.
+    desc : PlantDescription
+        What the plant was built from (its disturbances among it).
     params : PlantParams
         The effective J, D, U and friction as eq. 2 sees them (after a load change).
     coupling_frequency : float or None
@@ -59,15 +62,19 @@ class Plant(Protocol):
     kind: str
     u_max: float
     substeps: int
+    desc: PlantDescription
     params: PlantParams
     coupling_frequency: float | None
 
-    def reset(self, theta0: float = 0.0) -> None:
-        """Rest at ``theta0`` [rad], time 0, the encoder and the drives cleared."""
+    def reset(self, theta0: float = 0.0, omega0: float = 0.0) -> None:
+        """At ``theta0`` [rad] and ``omega0`` [rad/s], time 0, the encoder and the drives
+        cleared."""
 
-    def step(self, u: float, substeps: list[float] | None = None) -> float:
-        """Hold ``u`` [N m] (within +-u_max) for Tu, motor 1's angle after each physics
-        step into ``substeps`` if given; return the torque command applied."""
+    def step(self, u: float, substeps: list[float] | None = None,
+             torque: Sequence[float] | None = None) -> float:
+        """Hold ``u`` [N m] (within +-u_max) and the external ``torque`` on each side for
+        Tu, motor 1's angle after each physics step into ``substeps`` if given; return the
+        torque command applied."""
 
     def sample(self) -> tuple[float, float, float, float]:
         """Encoder reading [rad], theta1, theta2 [rad] and coupling torque [N m]."""

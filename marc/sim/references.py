@@ -21,6 +21,7 @@ with zero velocity and acceleration for t < 0 (which is why their start times ar
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Literal
@@ -81,13 +82,30 @@ def inside(times: np.ndarray, t_end: float) -> np.ndarray:
 
 
 class Reference:
-    """What every reference derives from its ``sample``."""
+    """What every reference derives from its ``sample`` and its fields."""
 
     @property
     def initial(self) -> tuple[float, float]:
         """Angle [rad] and velocity [rad/s] at t = 0."""
         theta, omega, _ = self.sample(np.zeros(1))
         return float(theta[0]), float(omega[0])
+
+    def describe(self) -> dict:
+        """The profile (the class's name, lower case) and its scalar parameters, SI units
+        (what an external program's hello carries).
+
+        Returns
+        -------
+        dict
+        """
+        out: dict = {"profile": type(self).__name__.lower()}
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if f.init and isinstance(value, (int, float, str)) or value is None:
+                out[f.name] = value
+            elif f.init and isinstance(value, (tuple, list)):
+                out[f.name] = [float(v) for v in value]
+        return out
 
 
 def _second_order_step(tau: np.ndarray, wn: float, zeta: float) -> Samples:

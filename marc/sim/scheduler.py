@@ -33,28 +33,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from marc.config.plant import Nominal
-from marc.control.interface import (
-    Context,
-    Controller,
-    ControllerError,
-    Model,
-    Observation,
-    Reference,
-    Trajectory,
-)
+from marc.control.interface import (Context, Controller, ControllerError, Model, Observation,
+                                    Reference, Trajectory)
 from marc.registry.rates import Rates
 from marc.sim.chunks import Chunk, EstimatorEvent, Sink
 from marc.sim.description import PlantError
-from marc.sim.hooks import (
-    Divergence,
-    as_record,
-    as_torque,
-    controller_failure,
-    one_line,
-    short,
-    signal_names,
-    signal_table,
-)
+from marc.sim.hooks import (Divergence, as_record, as_torque, controller_failure, one_line, short,
+                            signal_names, signal_table)
 from marc.sim.plant import Plant
 
 __all__ = ["Divergence", "RunStats", "simulate", "CHUNK_TICKS", "DIVERGENCE_ANGLE",
@@ -102,7 +87,8 @@ class RunStats:
 def simulate(plant: Plant, controller: Controller, trajectory: Trajectory, rates: Rates,
              n_ticks: int, sinks: tuple[Sink, ...] = (), *, context: Context | None = None,
              name: str = "controller", chunk_ticks: int = CHUNK_TICKS,
-             record_substeps: bool = False) -> RunStats:
+             record_substeps: bool = False,
+             initial: tuple[float, float] | None = None) -> RunStats:
     """Run one controller against one plant in the multirate loop.
 
     The plant is reset to rest at theta_d(0); the controller is reset with ``context``
@@ -133,6 +119,9 @@ def simulate(plant: Plant, controller: Controller, trajectory: Trajectory, rates
     record_substeps : bool
         Also record motor 1's angle after every physics substep
         (:attr:`Chunk.theta1_substeps`).
+    initial : tuple of 2 float, optional
+        The plant's angle [rad] and velocity [rad/s] at t = 0; None: at rest at
+        theta_d(0).
 
     Returns
     -------
@@ -153,8 +142,9 @@ def simulate(plant: Plant, controller: Controller, trajectory: Trajectory, rates
     marc.sim.plant.PlantError
         If MuJoCo raised a warning (checked after every chunk).
     """
-    theta_d0 = float(trajectory.sample(np.zeros(1))[0][0])
-    plant.reset(theta_d0)
+    if initial is None:
+        initial = (float(trajectory.sample(np.zeros(1))[0][0]), 0.0)
+    plant.reset(*initial)
     if context is None:
         Tu, n = rates.Tu, Nominal()
         context = Context(Tu=Tu, Ty=rates.ny * Tu, Tr=rates.nr * Tu, T_rls=rates.n_rls * Tu,
@@ -238,19 +228,20 @@ class _Loop:
             n = min(self.chunk_ticks, n_ticks - k0)
             # Reference for this chunk plus a margin on each side, computed vectorized.
             ref = self.trajectory.sample(Tu * np.arange(k0 - margin, k0 + n + margin))
+            ext = self.plant.desc.torques(Tu * np.arange(k0, k0 + n))   # external torques
             self.events.clear()
             self.b_own.clear()
             self._done = 0
             try:
-                self._ticks(k0, n, ref)
+                self._ticks(k0, n, ref, ext)
             finally:
                 if self._done:                  # the ticks before a failing one are complete
-                    self._publish(k0, self._done, ref)
+                    self._publish(k0, self._done, ref, ext)
                 stats.wall_s = time.perf_counter() - t_start
             self.plant.check_warnings()
         return stats
 
-    def _ticks(self, k0: int, n: int, ref: tuple) -> None:
+    def _ticks(self, k0: int, n: int, ref: tuple, ext: np.ndarray | None) -> None:
         """Ticks ``k0 .. k0 + n - 1`` (steps 1-6 of the module docstring); ``_done`` counts
         the complete ones. An exception of the controller's code becomes its
         :class:`ControllerError` here, where the traceback's next frame is the hook's."""
@@ -266,6 +257,7 @@ class _Loop:
         b_u, b_uff, b_ufb = buf["u"], buf["u_ff"], buf["u_fb"]
         b_sub, ns = self.b_sub, plant.substeps
         sub = [0.0] * ns if b_sub is not None else None
+        torque = ext.tolist() if ext is not None else None
         bound, u_max, margin = DIVERGENCE_ANGLE, self.u_max, REFERENCE_MARGIN
         th_d = ref[0].tolist()
         obs._th, obs._om, obs._al = th_d, ref[1].tolist(), ref[2].tolist()
@@ -301,11 +293,12 @@ class _Loop:
                                      f"not finite or beyond +-{TORQUE_BOUND:g} N m")
                 u = -u_max if u < -u_max else (u_max if u > u_max else u)     # 5. hold
                 obs.u = u
-                if sub is None:                                               # 6. step
+                if sub is None and torque is None:                            # 6. step
                     b_u[j] = step(u)
                 else:
-                    b_u[j] = step(u, sub)
-                    b_sub[j * ns:(j + 1) * ns] = sub
+                    b_u[j] = step(u, sub, None if torque is None else torque[j])
+                    if sub is not None:
+                        b_sub[j * ns:(j + 1) * ns] = sub
                 if split:
                     b_uff[j], b_ufb[j] = controller.u_ff, controller.u_fb
                 if own is not None:
@@ -320,7 +313,7 @@ class _Loop:
         finally:
             self.y = y
 
-    def _publish(self, k0: int, done: int, ref: tuple) -> None:
+    def _publish(self, k0: int, done: int, ref: tuple, ext: np.ndarray | None) -> None:
         """Make the chunk of ticks ``k0 .. k0 + done - 1`` and hand it to every sink."""
         Tu, margin, stats, rates = self.rates.Tu, REFERENCE_MARGIN, self.stats, self.rates
         buf, split = self.buf, self.split
@@ -339,6 +332,8 @@ class _Loop:
         if self.b_sub is not None:
             ns = self.plant.substeps
             substeps = np.array(self.b_sub[:done * ns]).reshape(done, ns)
+        values["disturbance"] = (ext[:done].sum(axis=1) if ext is not None
+                                 else np.zeros(done))
         chunk = Chunk(k0=k0, t=Tu * np.arange(k0, k0 + done),
                       theta_d=ref[0][margin:margin + done], omega_d=ref[1][margin:margin + done],
                       alpha_d=ref[2][margin:margin + done],

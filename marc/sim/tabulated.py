@@ -79,7 +79,7 @@ class Tabulated(Reference):
         object.__setattr__(self, "_splines", (theta, omega, alpha))
 
     @classmethod
-    def from_csv(cls, path: str | Path) -> "Tabulated":
+    def from_csv(cls, path: str | Path, text: str | None = None) -> "Tabulated":
         """Read a reference from a CSV file.
 
         The header names a ``t`` and a ``theta`` column and optionally ``omega`` and
@@ -92,6 +92,8 @@ class Tabulated(Reference):
         ----------
         path : str or Path
             The file: a regular file of at most 64 MiB.
+        text : str, optional
+            Its text, read already (a scenario's table travels with it to workers).
 
         Returns
         -------
@@ -104,7 +106,7 @@ class Tabulated(Reference):
             :func:`marc.sim.inputs.read_columns`), also for fewer than 4 rows and a first
             time below 0.
         """
-        data = read_columns(path, _REFERENCE_COLUMNS, ("t", "theta"), cls.MIN_ROWS)
+        data = read_columns(path, _REFERENCE_COLUMNS, ("t", "theta"), cls.MIN_ROWS, text)
         if data["t"][0] < 0.0:
             raise ValueError(f"{path}: first row, column t: {float(data['t'][0])!r} s must be "
                              f">= 0 (a reference holds its t = 0 value before t = 0)")

@@ -1,4 +1,5 @@
-"""Reference trajectory: the paper's periodic S-curve (Fig. 6).
+"""The reference of a scenario: the paper's periodic S-curve (Fig. 6), and
+:func:`make_reference`, which builds whichever profile the ``trajectory`` section names.
 
 Symbols
 -------
@@ -18,7 +19,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["SCurve"]
+from marc.config.reference import (ChirpConfig, MultisineConfig, QuinticConfig, RampConfig,
+                                   ReferenceConfig, SineConfig, StepConfig)
+from marc.sim.excitations import Chirp, Multisine
+from marc.sim.references import Ramp, Sine, Step
+from marc.sim.tabulated import Tabulated
+
+__all__ = ["SCurve", "make_reference", "Reference"]
 
 
 @dataclass(frozen=True)
@@ -62,6 +69,22 @@ class SCurve:
     def period(self) -> float:
         """Period of the motion [s]."""
         return 2.0 * (self.move_time + self.dwell)
+
+    @property
+    def initial(self) -> tuple[float, float]:
+        """Angle [rad] and velocity [rad/s] at t = 0: at rest at the start."""
+        return self.start, 0.0
+
+    def describe(self) -> dict:
+        """The profile and its parameters in SI units (what an external program's hello
+        carries, to evaluate the reference ahead of the tick).
+
+        Returns
+        -------
+        dict
+        """
+        return {"profile": "quintic", "start": self.start, "amplitude": self.amplitude,
+                "move_time": self.move_time, "dwell": self.dwell}
 
     def reversal_times(self, t_end: float) -> np.ndarray:
         """Instants in (0, t_end) where the motion restarts in the opposite direction [s].
@@ -108,3 +131,47 @@ class SCurve:
         sign = np.where(back, -1.0, 1.0)
         theta = self.start + self.amplitude * np.where(back, 1.0 - s, s)
         return theta, sign * self.amplitude * ds, sign * self.amplitude * dds
+
+
+Reference = SCurve | Step | Ramp | Sine | Chirp | Multisine | Tabulated
+"""Every reference a scenario can name."""
+
+
+def make_reference(cfg: ReferenceConfig) -> Reference:
+    """The reference a ``trajectory`` section describes, its keys converted to SI.
+
+    Parameters
+    ----------
+    cfg : marc.config.ReferenceConfig
+        The section: its ``profile`` says which reference.
+
+    Returns
+    -------
+    Reference
+        With ``sample(t)``, ``period``, ``reversal_times(t_end)`` and ``initial``.
+
+    Raises
+    ------
+    ValueError
+        One line naming the file, the row or the column, for a CSV table that is not one.
+    """
+    rad = math.radians
+    if isinstance(cfg, QuinticConfig):
+        return SCurve.from_config(cfg)
+    if isinstance(cfg, StepConfig):
+        return Step(start=rad(cfg.start_deg), amplitude=rad(cfg.amplitude_deg), time=cfg.time,
+                    filter=None if cfg.filter == "none" else cfg.filter,
+                    natural_frequency_hz=cfg.natural_frequency_hz, damping=cfg.damping,
+                    rise_time=cfg.rise_time)
+    if isinstance(cfg, RampConfig):
+        return Ramp(start=rad(cfg.start_deg), rate=rad(cfg.rate_deg_per_s), time=cfg.time)
+    if isinstance(cfg, SineConfig):
+        return Sine(offset=rad(cfg.offset_deg), amplitude=rad(cfg.amplitude_deg),
+                    frequency_hz=cfg.frequency_hz, phase=rad(cfg.phase_deg))
+    if isinstance(cfg, ChirpConfig):
+        return Chirp(offset=rad(cfg.offset_deg), amplitude=rad(cfg.amplitude_deg),
+                     f0_hz=cfg.f0_hz, f1_hz=cfg.f1_hz, duration=cfg.duration, method=cfg.method)
+    if isinstance(cfg, MultisineConfig):
+        return Multisine(offset=rad(cfg.offset_deg), amplitudes=rad(cfg.amplitude_deg),
+                         frequencies_hz=cfg.frequencies_hz, seed=cfg.seed, period=cfg.period)
+    return Tabulated.from_csv(cfg.table.path, cfg.table.text)

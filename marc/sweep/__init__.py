@@ -47,18 +47,8 @@ stderr so the table on stdout stays clean.
 """
 
 from marc.sweep.journal import read_journal
-from marc.sweep.points import (
-                               COLUMNS,
-                               DASK_CONNECT_TIMEOUT,
-                               MAX_POINTS,
-                               METRICS,
-                               WORKERS_PER_CORE,
-                               Point,
-                               Sweep,
-                               SweepExecutorError,
-                               failure_text,
-                               point_identity,
-)
+from marc.sweep.points import (COLUMNS, DASK_CONNECT_TIMEOUT, MAX_POINTS, METRICS, WORKERS_PER_CORE,
+                               Point, Sweep, SweepExecutorError, failure_text, point_identity)
 from marc.sweep.runner import run_sweep
 from marc.sweep.spec import check_workers, load_sweep
 from marc.sweep.worker import run_point

@@ -15,16 +15,8 @@ import numpy as np
 
 from marc.config import ScenarioError, check_name, from_dict
 from marc.sweep.points import MAX_POINTS, METRICS, WORKERS_PER_CORE, Sweep
-from marc.typed import (
-    Check,
-    apply_override,
-    build,
-    convert,
-    describe,
-    mapping,
-    read_yaml_mapping,
-    spec,
-)
+from marc.typed import (Check, apply_override, build, convert, describe, mapping, read_yaml_mapping,
+                        spec)
 
 __all__ = ["load_sweep", "check_workers", "cores"]
 

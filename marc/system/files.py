@@ -1,15 +1,88 @@
-"""Files written whole or not at all: JSON through a temporary file and a rename."""
+"""Files: input read only from regular files of a bounded size, output written whole or not
+at all (JSON through a temporary file and a rename)."""
 
 from __future__ import annotations
 
 import json
 import math
 import os
+import stat
 import tempfile
 from pathlib import Path
 from typing import Any
 
-__all__ = ["write_json_atomic", "finite"]
+__all__ = ["read_regular", "FileRefused", "write_json_atomic", "finite"]
+
+
+class FileRefused(ValueError):
+    """An input file marc does not read: missing, unreadable, not a regular file, too large;
+    the message is ``PATH: cause``."""
+
+
+def _kind(mode: int) -> str:
+    """What a non-regular file is, for a message."""
+    for test, name in ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO"),
+                       (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+                       (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
+def read_regular(path: str | Path, limit: int, hint: str = "") -> bytes:
+    """The bytes of a regular file of at most ``limit`` bytes.
+
+    The file is inspected before it is opened (opening a device can have effects), and
+    again once open: it is opened without blocking, so a FIFO put in its place meanwhile is
+    refused instead of waited on. At most ``limit + 1`` bytes are read, so a file that never
+    ends (``/dev/zero`` linked in its place) costs nothing.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    limit : int
+        Largest size read [bytes].
+    hint : str
+        Appended to the message of a file that is too large.
+
+    Returns
+    -------
+    bytes
+
+    Raises
+    ------
+    FileRefused
+        ``PATH: cause`` if it does not exist, cannot be read, is not a regular file or is
+        larger than ``limit``.
+    """
+    try:
+        mode = os.stat(path).st_mode
+    except OSError as exc:
+        raise FileRefused(f"{path}: cannot read ({exc.strerror})") from None
+    except ValueError as exc:                       # a NUL in the path
+        raise FileRefused(f"{str(path)!r}: not a usable path ({exc})") from None
+    if not stat.S_ISREG(mode):
+        raise FileRefused(f"{path}: {_kind(mode)}, not a regular file (marc reads input "
+                          f"from regular files only)")
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except OSError as exc:
+        raise FileRefused(f"{path}: cannot read ({exc.strerror})") from None
+    with os.fdopen(fd, "rb") as f:
+        info = os.fstat(f.fileno())
+        if not stat.S_ISREG(info.st_mode):
+            raise FileRefused(f"{path}: {_kind(info.st_mode)}, not a regular file (marc "
+                              f"reads input from regular files only)")
+        raw = f.read(limit + 1)
+    if len(raw) > limit:
+        raise FileRefused(f"{path}: larger than {_size(limit)}{hint}")
+    return raw
+
+
+def _size(n: int) -> str:
+    """A byte count as a message says it (1 MiB, 64 MiB, 4096 bytes)."""
+    return f"{n >> 20} MiB" if n >= 1 << 20 and not n % (1 << 20) else f"{n} bytes"
 
 
 def finite(data: Any) -> Any:

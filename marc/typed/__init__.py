@@ -7,25 +7,11 @@ The lowest stage of marc, below config and control: it imports no other marc pac
 :mod:`~marc.typed.table` renders a schema as a table.
 """
 
-from marc.typed.build import (
-                              CHECKS,
-                              Check,
-                              InputError,
-                              TaggedUnion,
-                              build,
-                              convert,
-                              describe,
-                              mapping,
-                              spec,
-)
+from marc.typed.build import (CHECKS, Check, InputError, TaggedUnion, build, convert, describe,
+                              mapping, spec)
 from marc.typed.overrides import apply_override, parse_override
-from marc.typed.reading import (
-                              MAX_FILE_BYTES,
-                              MAX_YAML_NODES,
-                              parse_value,
-                              read_text,
-                              read_yaml_mapping,
-)
+from marc.typed.reading import (MAX_FILE_BYTES, MAX_YAML_NODES, parse_value, read_text,
+                                read_yaml_mapping)
 from marc.typed.table import schema_text
 
 __all__ = ["InputError", "Check", "CHECKS", "TaggedUnion", "spec", "describe", "build",

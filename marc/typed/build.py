@@ -114,12 +114,12 @@ class TaggedUnion:
     ----------
     key : str
         The key that names the member.
-    default : str
-        The tag of a mapping without the key.
+    default : str or None
+        The tag of a mapping without the key (None: the key is required).
     """
 
     key: str
-    default: str
+    default: str | None = None
 
     def members(self, union: Any) -> dict[str, type]:
         """Tag -> member dataclass, in the union's order.
@@ -339,6 +339,8 @@ def _build_tagged(tagged: TaggedUnion, union: Any, data: Any, path: str) -> Any:
         raise InputError(f"{path}: {describe(data)} is not a mapping")
     members = tagged.members(union)
     tag = data.get(tagged.key, tagged.default)
+    if tag is None and tagged.key not in data:
+        raise InputError(f"{path}.{tagged.key}: missing (one of {', '.join(members)})")
     if not isinstance(tag, str) or tag not in members:
         raise InputError(f"{path}.{tagged.key}: {describe(tag)} is not one of "
                          f"{', '.join(members)}")

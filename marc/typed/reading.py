@@ -12,6 +12,7 @@ from typing import Any
 
 import yaml
 
+from marc.system.files import FileRefused, read_regular
 from marc.typed.build import InputError, describe
 
 __all__ = ["MAX_FILE_BYTES", "MAX_YAML_NODES", "read_text", "read_yaml_mapping", "parse_value"]
@@ -123,14 +124,9 @@ def read_text(path: Path, limit: int, hint: str = "") -> str:
         ``PATH: cause`` if it cannot be read, is larger than ``limit`` or is not UTF-8.
     """
     try:
-        with open(path, "rb") as f:
-            raw = f.read(limit + 1)
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read ({exc.strerror})") from None
-    except ValueError as exc:                       # a NUL in the path
-        raise InputError(f"{str(path)!r}: not a usable path ({exc})") from None
-    if len(raw) > limit:
-        raise InputError(f"{path}: larger than {limit >> 20} MiB{hint}")
+        raw = read_regular(path, limit, hint)
+    except FileRefused as exc:
+        raise InputError(str(exc)) from None
     try:
         return raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:

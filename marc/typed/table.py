@@ -24,7 +24,8 @@ def schema_text(root: type) -> str:
     -------
     str
         One row per dotted key: type, default, unit and description with its check and
-        bounds. A list's items are ``key[].field``, a tagged union's ``key[kind=tag].field``.
+        bounds. A list's items are ``key[].field``, a tagged union's ``key[kind=tag].field``
+        (a single value or a list's items).
     """
     rows = ["| key | type | default | unit | description |", "|---|---|---|---|---|"]
 
@@ -41,6 +42,12 @@ def schema_text(root: type) -> str:
                 continue
             if dataclasses.is_dataclass(tp):
                 walk(tp, key + ".")
+                continue
+            if typing.get_origin(tp) is Annotated:
+                rows.append(f"| `{key}` | mapping | {_list_items(tp)[0][0]} | | "
+                            f"{f.metadata['doc']} |")
+                for tag, item_cls in _list_items(tp):
+                    walk(item_cls, f"{key}[{tag}].")
                 continue
             value = (f.default if f.default is not dataclasses.MISSING
                      else f.default_factory() if f.default_factory is not dataclasses.MISSING

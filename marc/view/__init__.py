@@ -5,14 +5,7 @@ reads what a replay shows from a run's log, :mod:`~marc.view.viewer` drives mesh
 :mod:`~marc.view.meshcat_server` runs meshcat's server on loopback only.
 """
 
-from marc.view.replay import (
-           FPS,
-           MAX_FRAMES,
-           StudyFolderError,
-           frame_picker,
-           keyframes,
-           load_run,
-)
+from marc.view.replay import FPS, MAX_FRAMES, StudyFolderError, frame_picker, keyframes, load_run
 from marc.view.scene import ROW_LENGTH, SPACING, SceneModel, colours, layout
 from marc.view.viewer import LiveView, Viewer
 

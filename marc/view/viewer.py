@@ -40,22 +40,9 @@ import numpy as np
 
 from marc.view import meshcat_server
 from marc.view.replay import FPS, MAX_FRAMES, keyframes
-from marc.view.scene import (
-    BAR_HEIGHT,
-    BAR_POS,
-    FOV,
-    GHOST_OPACITY,
-    TILE,
-    SceneModel,
-    colours,
-    directions,
-    fit_camera,
-    hex_colour,
-    label_at,
-    layout,
-    matrix,
-    meshcat_module,
-)
+from marc.view.scene import (BAR_HEIGHT, BAR_POS, FOV, GHOST_OPACITY, TILE, SceneModel, colours,
+                             directions, fit_camera, hex_colour, label_at, layout, matrix,
+                             meshcat_module)
 
 __all__ = ["Viewer", "LiveView"]
 
