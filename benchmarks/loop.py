@@ -28,7 +28,7 @@ the difference is the cost of the round trip through the pipes (target: at most 
 tick, issue 15).
 
 ``--layouts`` compresses instead the chunks of adaptive Algorithm II on the default bench
-(4 substeps, ``--ticks``) in the layouts docs/performance.md compares, with zstd as the log
+(4 substeps, ``--ticks``) in the layouts docs/reports/performance.md compares, with zstd as the log
 does: bytes a tick of the 16 per-tick signals, and the log file marc writes of the same run.
 
 On a terminal every mode but ``--view`` shows its progress on stderr: the row being timed
@@ -465,7 +465,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                              "(examples/sil/build/pid_ctrl: make -C examples/sil)")
     parser.add_argument("--layouts", action="store_true",
                         help="instead: bytes a tick of the log's signals in the layouts "
-                             "docs/performance.md compares (II-adaptive, 4 substeps)")
+                             "docs/reports/performance.md compares (II-adaptive, 4 substeps)")
     parser.add_argument("--long-child", type=float, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     progress = sys.stderr.isatty()

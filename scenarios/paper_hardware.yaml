@@ -3,7 +3,7 @@
 # move time of the S-curve, the cogging) were fitted by scipy.optimize to the five Table 3 numbers:
 #     python -m marc.calibration scenarios/paper_hardware.yaml
 # Everything else not in Table 2 is fixed at a value plausible for this hardware; each is in
-# models/README.md with its reason. docs/hardware.md has the fit, the sensitivities and the
+# models/README.md with its reason. docs/reports/hardware.md has the fit, the sensitivities and the
 # error budget (one effect at a time).
 # MCAP: 7 channels (a ticks channel per controller, an estimator channel per adaptive one) x 40 messages (0.1 s each, 250 ticks).
 name: paper_hardware

@@ -1,6 +1,6 @@
 """The timing benchmark beside the package, ``benchmarks/loop.py``, runs as a script against
 the installed marc, from any folder. Its timings are not checked here (they are measured,
-docs/performance.md); only that it runs and prints its table."""
+docs/reports/performance.md); only that it runs and prints its table."""
 
 from __future__ import annotations
 

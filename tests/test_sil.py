@@ -1,4 +1,4 @@
-"""Software in the loop (``kind: external``, docs/sil.md): the C PID and Algorithm I of
+"""Software in the loop (``kind: external``, docs/reference/sil.md): the C PID and Algorithm I of
 examples/sil/ match marc's own through the pipe; every way a program can fail stops only its
 run with one line naming the tick, the time and the cause, and the log keeps what was
 complete; the program never outlives marc; sweeps start one program per worker."""
@@ -179,7 +179,7 @@ def test_the_hello_and_the_messages_are_as_documented(faulty, tmp_path):
                      "trajectory": {"profile": "quintic", "start": math.radians(10),
                                     "amplitude": math.radians(-45), "move_time": 0.5,
                                     "dwell": 0.1}}
-    assert lines[1] == "cpus 1"                       # on marc's CPU: see docs/sil.md
+    assert lines[1] == "cpus 1"                       # on marc's CPU: see docs/reference/sil.md
     rows = [line.split() for line in lines[2:]]
     log = read_log(out / "run.mcap")["X"]
     ks = [int(r[0]) for r in rows]

@@ -50,18 +50,24 @@ def parser() -> argparse.ArgumentParser:
     sweep_command.register(sub)
     file_commands.register(sub)
     study_commands.register(sub)
-    p_schema = sub.add_parser("schema",
-                              help="print the scenario schema (keys, types, defaults, units)",
-                              description="Print every scenario key as a Markdown table: "
-                                          "dotted key, type, default, SI unit, meaning, check "
-                                          "and bounds.")
+    p_schema = sub.add_parser(
+        "schema", help="print a file format: the scenario's keys (default), a sweep's, "
+                       "summary.json's or the log's",
+        description="Print a format marc reads or writes as Markdown, generated from the "
+                    "records that define it: scenario (every key: dotted path, type, default, "
+                    "SI unit, meaning, check and bounds), sweep, summary (summary.json's "
+                    "records), summary.json (its JSON Schema) or log (run.mcap's channels "
+                    "and fields with units). docs/reference/ holds each.")
+    p_schema.add_argument("page", nargs="?", default="scenario",
+                          choices=("scenario", "sweep", "summary", "summary.json", "log"),
+                          help="the format (default: scenario)")
     p_schema.set_defaults(func=_cmd_schema)
     return p
 
 
 def _cmd_schema(args: argparse.Namespace) -> int:
-    from marc.config import schema_text
-    print(schema_text(), end="")
+    from marc.cli.reference import render
+    print(render(args.page), end="")
     return EXIT_OK
 
 

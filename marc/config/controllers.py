@@ -80,7 +80,7 @@ def _command(value: Any, path: str) -> tuple[str, ...]:
 @dataclass(frozen=True, kw_only=True)
 class ExternalConfig(_Entry):
     """A program of your own in the loop (``kind: external``, software in the loop): marc
-    starts ``command`` and exchanges the binary messages of ``docs/sil.md`` with it over
+    starts ``command`` and exchanges the binary messages of ``docs/reference/sil.md`` with it over
     its stdin and stdout every Ty (:mod:`marc.control.external`)."""
 
     kind: Literal["external"] = _spec("controller kind", default="external")

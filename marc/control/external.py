@@ -1,7 +1,7 @@
 """A program in the loop (``kind: external``, software in the loop): marc starts a command
 and exchanges fixed-size binary messages with it over its stdin and stdout, in lockstep.
 
-The protocol, ``marc-sil/1``, is specified in ``docs/sil.md`` (enough to write a client from
+The protocol, ``marc-sil/1``, is specified in ``docs/reference/sil.md`` (enough to write a client from
 it alone); in short:
 
 * **hello**: marc writes one line of JSON (the :class:`~marc.control.interface.Context`
@@ -24,7 +24,7 @@ otherwise.
 The program starts on the CPU marc's thread runs on, and only there (its affinity): in
 lockstep the two never compute at the same time, and waking a process that sleeps on
 another core costs about 35 us each way on a virtual machine (70 us of overhead per tick
-measured on this project's, 4 us on one core; docs/performance.md). A program that wants
+measured on this project's, 4 us on one core; docs/reports/performance.md). A program that wants
 more cores sets its own affinity.
 """
 

@@ -194,8 +194,8 @@ class _SweepFile:
     base: str = spec("the base scenario file, relative to the sweep file", convert=_base)
     set: dict[str, Any] = spec("overrides of the base at every point", factory=dict,
                                convert=functools.partial(_dotted, of="dotted keys to values"))
-    controllers: Any = spec("names of the base's controllers run at each point (null: all); "
-                            "checked against the base by _controllers", default=None)
+    controllers: Any = spec("names of the base's controllers run at each point (null: all)",
+                            default=None)
     axes: dict[str, list] = spec("the grid: the Cartesian product of the axes", factory=dict,
                                  convert=_axes)
     random: _Random = spec("uniform random samples", factory=_Random)
