@@ -23,9 +23,8 @@ otherwise.
 
 The program starts on the CPU marc's thread runs on, and only there (its affinity): in
 lockstep the two never compute at the same time, and waking a process that sleeps on
-another core costs about 35 us each way on a virtual machine (70 us of overhead per tick
-measured on this project's, 4 us on one core; docs/reports/performance.md). A program that wants
-more cores sets its own affinity.
+another core costs far more than on the same core on a virtual machine (both measured in
+docs/reports/performance.md). A program that wants more cores sets its own affinity.
 """
 
 from __future__ import annotations

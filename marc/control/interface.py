@@ -180,7 +180,7 @@ class Reference(NamedTuple):
     alpha_d: float
 
 
-_new = tuple.__new__               # a NamedTuple without its Python-level __new__ (2x faster)
+_new = tuple.__new__               # a NamedTuple without its Python-level __new__ (per tick)
 
 
 class Observation:

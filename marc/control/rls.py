@@ -44,8 +44,8 @@ Forgetting
 
 ``per_parameter``: the paper's per-parameter factors (Table 2: 0.995, 0.950, 0.900 for
 J, D, U). Applying them as P <- Lambda^-1/2 (I - L phi^T) P Lambda^-1/2 inflates the
-cross-covariances as well and drifts even on noise-free data (measured here, same data as
-below: D +614 %, U +669 % after 4 s with P0 = 1e-2 I). marc instead reads forgetting with
+cross-covariances as well and drifts even on noise-free data (docs/reports/method.md).
+marc instead reads forgetting with
 factor lambda_i as what it does to the variance of parameter i, an inflation by
 (1/lambda_i - 1) of it per update, and applies it to a fixed variance scale s
 (``inflation``), as a random-walk model of each parameter:
@@ -53,10 +53,8 @@ factor lambda_i as what it does to the variance of parameter i, an inflation by
     L = P phi / (1 + phi^T P phi),   P <- (I - L phi^T) P + diag((1/lambda_i - 1) s)
 
 so each parameter keeps its own rate of forgetting, no cross-covariance is inflated and P
-grows at most linearly while the gate holds updates back. Measured on the ideal plant with
-J, D, U = +40 %, +40 %, +30 % off nominal, 4 s: within 0.01 % of the truth without
-quantization and 0.4 % with the 17-bit encoder (s = 1e-4); s = 1 lets the quantization in
-(J -32 %, D -51 %). The scalar form reaches 0.01 % and 1.0 %. See tests/test_rls.py.
+grows at most linearly while the gate holds updates back. tests/test_rls.py holds both
+forms to their recovery of an off-nominal plant; docs/reports/method.md gives the numbers.
 """
 
 from __future__ import annotations

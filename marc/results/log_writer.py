@@ -141,7 +141,7 @@ class McapLog:
         if sub is not None:
             table[len(signals):] = sub.T
         names = signals + tuple(extra)
-        cols = dict(zip(names, rounded(table)))            # rounded at once: 0.1 us a tick
+        cols = dict(zip(names, rounded(table)))            # the whole chunk rounded at once
         self._publish(self._channel(controller, "ticks", extra), chunk.t, cols)
         if chunk.signals:
             self._publish(self._channel(controller, "signals", own=tuple(chunk.signals)),

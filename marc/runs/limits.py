@@ -14,8 +14,7 @@ __all__ = ["RunEstimate", "estimate", "check_size", "Progress", "MAX_RUN_TICKS",
 
 
 MAX_RUN_TICKS = 1e8
-"""Most ticks (all controllers and variants) a run starts without ``--force`` (about 0.6 h
-of wall time at the 20 us a logged tick costs at 4 substeps)."""
+"""Most ticks (all controllers and variants) a run starts without ``--force``."""
 
 MAX_LOG_BYTES = 10e9
 """Largest estimated MCAP log a run starts without ``--force`` [bytes]."""
@@ -24,19 +23,19 @@ MAX_WALL_S = 4 * 3600.0
 """Longest estimated wall time a run starts without ``--force`` [s]."""
 
 LOG_BYTES_PER_TICK = 75.0
-"""Measured MCAP bytes per controller and tick without the substeps (table3_bench: 74 B,
-89 B with its 4 substeps recorded)."""
+"""MCAP bytes per controller and tick without the substeps [B]: a calibration of the
+estimate, rounded up from the log sizes of docs/reports/performance.md."""
 
 LOG_BYTES_PER_SUBSTEP = 4.0
-"""Measured MCAP bytes per recorded physics substep."""
+"""MCAP bytes per recorded physics substep [B], calibrated likewise."""
 
 WALL_PER_TICK = 10e-6
-"""Measured wall time per controller and tick of a logged run on this machine, besides
-the physics [s] (adaptive Algorithm II; PID about 4 us)."""
+"""Wall time per controller and tick of a logged run besides the physics [s]: a
+calibration of the estimate on the slowest built-in controller (adaptive Algorithm II),
+from docs/reports/performance.md."""
 
 WALL_PER_SUBSTEP = 4e-6
-"""Measured wall time per physics substep (MuJoCo, 2 bodies) [s]; 1000 substeps per tick
-cost 4.25 ms a tick."""
+"""Wall time per physics substep of the two-body bench [s], calibrated likewise."""
 
 
 @dataclass(frozen=True)

@@ -112,7 +112,7 @@ EFFECTS = (
     Effect("cogging", lambda b, p: dataclasses.replace(
         b, actuator=dataclasses.replace(b.actuator, cogging=p.actuator.cogging))),
 )
-"""The effects of issue 10's error budget, in order. "breakaway / Stribeck" runs the whole
+"""The effects of the error budget, in order. "breakaway / Stribeck" runs the whole
 friction law (Coulomb with breakaway, the sides' totals, at plant.stribeck_velocity) and
 counts its increase over "Coulomb friction"; "side asymmetry" runs the sides' own J, D, U,
 shares and torque gains (without their friction) on the compliant coupling, as a rigid one

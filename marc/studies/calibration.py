@@ -40,7 +40,8 @@ TABLE3 = {"PID.rmsd": 0.0226, "I / PID": 0.717, "II / PID": 0.708,
 
 TOLERANCE = {"PID.rmsd": 0.15 * 0.0226, "I / PID": 0.05, "II / PID": 0.05,
              "I-adaptive / PID": 0.05, "II-adaptive / PID": 0.05}
-"""The bounds of issue 10 (PID within 15 %, ratios within 0.05): each residual's scale."""
+"""The calibration's tolerances (PID's RMSD within 15 %, ratios within 0.05): each
+residual's scale."""
 
 
 @dataclass(frozen=True)

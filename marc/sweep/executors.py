@@ -61,8 +61,8 @@ def sigint_blocked(block: bool = True, spawns: bool = True) -> Iterator[None]:
 
 
 START_METHOD = "fork" if sys.platform.startswith("linux") else None
-"""Start method of the local workers: fork on Linux, where a worker starts in ~20 ms
-instead of ~0.7 s (spawn, forkserver); the pool starts before the progress bar, so no
+"""Start method of the local workers: fork on Linux, where a worker starts without
+importing marc again (spawn and forkserver do); the pool starts before the progress bar, so no
 thread of marc's is forked. The platform's default elsewhere."""
 
 

@@ -132,7 +132,7 @@ class Sweep:
     def points(self) -> list[Point]:
         """Every point, resolved: grid x random samples x seeds, in a fixed order.
 
-        Computed once per sweep (about 1 ms per point) and kept.
+        Computed once per sweep and kept.
 
         Returns
         -------
