@@ -382,67 +382,6 @@ class McapFile:
         return {c: (np.array(t, dtype=np.int64), np.array(s, dtype=np.int64),
                     np.array(e, dtype=np.int64)) for c, (t, s, e) in found.items()}
 
-    def _indexed(self, buf: bytes, indexes: dict[int, bytes]):
-        """Messages located through the chunk's message indexes; None if they do not check
-        out against the records (then the chunk is walked)."""
-        if (any(c not in self.topics for c in indexes)      # first seen here: walk it
-                or any(len(v) % 16 for v in indexes.values())):
-            return None
-        pairs = np.frombuffer(b"".join(indexes.values()), dtype="<u8").reshape(-1, 2)
-        channel_of = np.repeat(np.fromiter(indexes, dtype=np.uint16, count=len(indexes)),
-                               [len(v) // 16 for v in indexes.values()])
-        order = np.argsort(pairs[:, 1], kind="stable")
-        offs = pairs[order, 1]
-        if len(offs) == 0 or offs[0] != 0 or offs[-1] > len(buf) - _MESSAGE_HEADER:
-            return None                        # compared unsigned: a flipped top bit too
-        offs = offs.astype(np.int64)
-        head = sliding_window_view(np.frombuffer(buf, dtype=np.uint8), _MESSAGE_HEADER)[offs]
-        ends = offs + 9 + head[:, 1:9].copy().view("<u8")[:, 0].astype(np.int64)
-        cid = head[:, 9:11].copy().view("<u2")[:, 0]
-        stamp = head[:, 15:23].copy().view("<u8")[:, 0]
-        channel_of = channel_of[order]
-        # Each indexed record must be a message of its channel at its time, and the messages
-        # must tile the chunk: then none is missing from the index. A chunk that also holds
-        # channel or schema records, or whose index is cut short or corrupt, is walked.
-        if not ((head[:, 0] == _MESSAGE).all() and (cid == channel_of).all()
-                and (stamp == pairs[order, 0]).all() and ends[-1] == len(buf)
-                and (offs[1:] == ends[:-1]).all()):
-            return None
-        stamp = stamp.astype(np.int64)
-        located = {}
-        for c in indexes:
-            mine = channel_of == c
-            located[c] = (stamp[mine], offs[mine] + _MESSAGE_HEADER, ends[mine])
-        return located
-
-    def _walk(self, buf: bytes, offset: int):
-        """Messages located by walking every record of the chunk."""
-        found: dict[int, tuple[list, list, list]] = {}
-        pos, n = 0, len(buf)
-        unpack = struct.unpack_from
-        try:
-            while pos < n:
-                op, length = unpack("<BQ", buf, pos)
-                if op == _MESSAGE:
-                    cid, _, stamp = unpack("<HIQ", buf, pos + 9)
-                    times, starts, ends = found.setdefault(cid, ([], [], []))
-                    times.append(stamp)
-                    starts.append(pos + _MESSAGE_HEADER)
-                    ends.append(pos + 9 + length)
-                elif op == _CHANNEL:
-                    self._channel(buf, pos + 9, offset)
-                elif op == _SCHEMA:
-                    self._schema(buf, pos + 9, offset)
-                pos += 9 + length
-        except struct.error:
-            raise self.error("a record inside a chunk is cut: the file is corrupt", offset) \
-                from None
-        if pos != n or any(c not in self.topics for c in found):
-            raise self.error("the records inside a chunk do not add up: the file is corrupt",
-                              offset)
-        return {c: (np.array(t, dtype=np.int64), np.array(s, dtype=np.int64),
-                    np.array(e, dtype=np.int64)) for c, (t, s, e) in found.items()}
-
 
 def _string(buf: bytes, at: int) -> tuple[str, int]:
     """An MCAP string (uint32 length, UTF-8) at ``at``, and the offset after it."""
