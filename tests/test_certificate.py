@@ -194,10 +194,10 @@ def test_bisect_boundary_brackets_a_threshold(threshold, unstable_above):
     (lambda: bisect_boundary(lambda x: x > 0.5, 1.0, 0.0, 0.1), "hi = 0.0: expected a finite"),
     (lambda: circle_criterion(_first_order(0.5), 1.0, 1.0), "alpha = 1.0: expected a number "
      "below beta"),
-    (lambda: circle_criterion(_first_order(0.5), 0.0, -1.0), "beta = -1.0"),
+    (lambda: circle_criterion(_first_order(0.5), 0.0, -1.0), "beta: -1.0 must be positive"),
     (lambda: circle_criterion(control.tf([1.0, 0.0], [1.0, -0.5], 1.0), 0.0, 1.0),
      "expected a strictly proper system"),
-    (lambda: certify(J, D, 0.0, J, D, W, TY, TAU), "U_true = 0.0"),
+    (lambda: certify(J, D, 0.0, J, D, W, TY, TAU), "U_true: 0.0 must be positive"),
     (lambda: certify(J, D, U, J, D, W, TY, TAU, sector="local"), "sector = 'local'"),
     (lambda: certified_region(J, D, W, TY, TAU, [2.0, 1.0], 1.0), "j_ratios = [2.0, 1.0]"),
 ])

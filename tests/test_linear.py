@@ -274,9 +274,9 @@ def test_linearity_helpers_see_a_cubic_and_not_a_linear_filter():
 
 
 @pytest.mark.parametrize("call, message", [
-    (lambda: rigid_plant(-1.0, D, U), "J = -1.0: expected a finite number > 0"),
-    (lambda: two_inertia_plant(1e-3, 1e-3, 0, 0, 0, 0, 800, -0.1), "c = -0.1"),
-    (lambda: discrete_pid(J, D, W, TY, 0.0), "derivative_tau = 0.0"),
+    (lambda: rigid_plant(-1.0, D, U), "J: -1.0 must be positive"),
+    (lambda: two_inertia_plant(1e-3, 1e-3, 0, 0, 0, 0, 800, -0.1), "c: -0.1 must be >= 0"),
+    (lambda: discrete_pid(J, D, W, TY, 0.0), "derivative_tau: 0.0 must be positive"),
     (lambda: loop(rigid_plant(J, D, U), discrete_pid(J, D, W, 2 * TY, TAU), TY, theta0=0.0),
      "Ty != Tu is not modelled"),
     (lambda: loop(rigid_plant(J, D, U), discrete_pid(J, D, W, TY, TAU), TY, -1, theta0=0.0),

@@ -21,6 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from marc.typed.arguments import finite
+
 __all__ = ["StepMetrics", "SineMetrics", "step_metrics", "sine_metrics"]
 
 SETTLING_BAND = 0.02
@@ -93,13 +95,6 @@ def _series(t: np.ndarray, **signals: np.ndarray) -> tuple[np.ndarray, ...]:
     return tuple(out)
 
 
-def _number(name: str, value: float, unit: str) -> float:
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"{name}: {value!r} {unit} must be a finite number")
-    return value
-
-
 def _first_reach(t: np.ndarray, z: np.ndarray, level: float) -> float:
     """First time z reaches ``level``, interpolated linearly; NaN if it never does."""
     reached = np.flatnonzero(z >= level)
@@ -146,14 +141,14 @@ def step_metrics(t: np.ndarray, y: np.ndarray, start: float, final: float,
         outside (0, 1].
     """
     t, y = _series(t, y=y)
-    start, final = _number("start", start, "rad"), _number("final", final, "rad")
+    start, final = finite("start", start, "rad"), finite("final", final, "rad")
     if final == start:
         raise ValueError(f"final: {final!r} rad equals start (a step needs final != start)")
-    t_step = _number("t_step", t_step, "s")
+    t_step = finite("t_step", t_step, "s")
     if not t[0] <= t_step < t[-1]:
         raise ValueError(f"t_step: {t_step!r} s is outside the samples' [{float(t[0])!r}, "
                          f"{float(t[-1])!r}) s")
-    end_fraction = _number("end_fraction", end_fraction, "")
+    end_fraction = finite("end_fraction", end_fraction, "")
     if not 0.0 < end_fraction <= 1.0:
         raise ValueError(f"end_fraction: {end_fraction!r} must be in (0, 1]")
     after = t >= t_step
@@ -213,10 +208,10 @@ def sine_metrics(t: np.ndarray, reference: np.ndarray, response: np.ndarray,
         less than one period left after discard, no component of the reference at f.
     """
     t, reference, response = _series(t, reference=reference, response=response)
-    f = _number("frequency_hz", frequency_hz, "Hz")
+    f = finite("frequency_hz", frequency_hz, "Hz")
     if f <= 0.0:
         raise ValueError(f"frequency_hz: {f!r} Hz must be positive")
-    discard = _number("discard", discard, "s")
+    discard = finite("discard", discard, "s")
     if discard < 0.0:
         raise ValueError(f"discard: {discard!r} s must be >= 0")
     kept = t >= t[0] + discard

@@ -24,7 +24,8 @@ from pathlib import Path
 import numpy as np
 from scipy import signal
 
-from marc.sim.inputs import check_samples, finite, positive, read_columns
+from marc.sim.inputs import check_samples, read_columns
+from marc.typed.arguments import finite, positive
 
 __all__ = ["StepTorque", "SineTorque", "NoiseTorque", "TabulatedTorque"]
 

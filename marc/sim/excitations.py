@@ -12,7 +12,7 @@ from typing import Literal
 
 import numpy as np
 
-from marc.sim.inputs import finite, positive
+from marc.typed.arguments import finite, positive
 from marc.sim.references import Reference, Samples, inside
 
 __all__ = ["Chirp", "Multisine"]

@@ -25,7 +25,6 @@ constructor) and names the line or row and the column.
 from __future__ import annotations
 
 import csv
-import math
 import re
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -34,73 +33,11 @@ import numpy as np
 
 from marc.system.files import read_regular
 
-__all__ = ["MAX_TABLE_BYTES", "quantity", "finite", "positive", "read_input_file",
+__all__ = ["MAX_TABLE_BYTES", "read_input_file",
            "read_columns", "check_samples"]
 
 MAX_TABLE_BYTES = 64 << 20
 """Largest table file read [bytes] (64 MiB)."""
-
-
-def quantity(value: float, unit: str) -> str:
-    """``value`` with its ``unit`` (if any), for a message."""
-    return f"{value!r} {unit}" if unit else repr(value)
-
-
-def finite(name: str, value: float, unit: str) -> float:
-    """Return ``value`` as a float if it is a finite number.
-
-    Parameters
-    ----------
-    name : str
-        The argument, first in the message.
-    value : float
-        Its value.
-    unit : str
-        Its unit, for the message ("" for none).
-
-    Returns
-    -------
-    float
-
-    Raises
-    ------
-    ValueError
-        ``NAME: VALUE UNIT must be a finite number``.
-    """
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: {value!r} must be a number") from None
-    if not math.isfinite(number):
-        raise ValueError(f"{name}: {quantity(number, unit)} must be a finite number")
-    return number
-
-
-def positive(name: str, value: float, unit: str) -> float:
-    """Return ``value`` as a float if it is finite and positive.
-
-    Parameters
-    ----------
-    name : str
-        The argument, first in the message.
-    value : float
-        Its value.
-    unit : str
-        Its unit, for the message ("" for none).
-
-    Returns
-    -------
-    float
-
-    Raises
-    ------
-    ValueError
-        ``NAME: VALUE UNIT must be positive`` (or a finite number).
-    """
-    number = finite(name, value, unit)
-    if number <= 0.0:
-        raise ValueError(f"{name}: {quantity(number, unit)} must be positive")
-    return number
 
 
 _HEADER = re.compile(r"^\s*([A-Za-z]+)\s*(?:\[([^\]]*)\]|_(\S+))?\s*$")

@@ -28,7 +28,7 @@ from typing import Literal
 
 import numpy as np
 
-from marc.sim.inputs import finite, positive, quantity
+from marc.typed.arguments import finite, positive, quantity
 
 __all__ = ["Reference", "Step", "Ramp", "Sine", "Samples", "inside", "not_negative"]
 
