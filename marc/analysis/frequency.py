@@ -16,10 +16,11 @@ import control
 import numpy as np
 from scipy import signal
 
+from marc.analysis.linear import Margins
 from marc.typed.arguments import positive, require, whole_multiple
 
 __all__ = ["multisine", "chirp", "estimate_frf", "linearity_error", "nonexcited_ratio", "Resonance",
-           "resonance"]
+           "resonance", "measured_margins", "image_ratio"]
 
 def _bins(freqs_hz: np.ndarray, period: float, n: int) -> np.ndarray:
     """DFT bin index of each frequency [Hz] on the grid k / ``period``, below Nyquist."""
@@ -38,11 +39,12 @@ def _bins(freqs_hz: np.ndarray, period: float, n: int) -> np.ndarray:
     return k
 
 
-def multisine(freqs_hz: np.ndarray, amplitude: float, period: float, Tu: float,
+def multisine(freqs_hz: np.ndarray, amplitude: float | np.ndarray, period: float, Tu: float,
               seed: int) -> np.ndarray:
     """One period of a multisine with random phases.
 
-    u[n] = amplitude * sum_i cos(2 pi f_i n Tu + phi_i), phi_i uniform in [0, 2 pi) from
+    u[n] = sum_i a_i cos(2 pi f_i n Tu + phi_i), a_i = amplitude (one for all lines, or one
+    per line), phi_i uniform in [0, 2 pi) from
     ``seed``; each f_i a whole number of cycles per period, so the signal repeats with
     ``period`` and each component falls on one DFT bin of a whole number of periods.
 
@@ -50,8 +52,8 @@ def multisine(freqs_hz: np.ndarray, amplitude: float, period: float, Tu: float,
     ----------
     freqs_hz : array_like, shape (m,)
         Excited frequencies [Hz], distinct, on the grid k / period, below 1 / (2 Tu).
-    amplitude : float
-        Amplitude of each component [the excitation's unit, e.g. N m or rad].
+    amplitude : float or array_like, shape (m,)
+        Amplitude of each component [the excitation's unit, e.g. N m or rad], > 0.
     period : float
         Period [s], a whole multiple of Tu.
     Tu : float
@@ -71,11 +73,15 @@ def multisine(freqs_hz: np.ndarray, amplitude: float, period: float, Tu: float,
         repeated; if period is not a whole multiple of Tu or amplitude is not > 0.
     """
     n = whole_multiple("period", period, Tu)
-    positive("amplitude", amplitude)
     k = _bins(freqs_hz, period, n)
+    a = np.asarray(amplitude, dtype=float)
+    require("amplitude", a.tolist(), a.ndim == 0 or a.shape == k.shape,
+             f"one amplitude, or one for each of the {k.size} frequencies")
+    for value in np.broadcast_to(a, k.shape):
+        positive("amplitude", float(value))
     phases = np.random.default_rng(seed).uniform(0.0, 2.0 * math.pi, k.size)
     spectrum = np.zeros(n // 2 + 1, dtype=complex)
-    spectrum[k] = 0.5 * n * amplitude * np.exp(1j * phases)   # irfft: cos of amplitude 1
+    spectrum[k] = 0.5 * n * a * np.exp(1j * phases)   # irfft: cos of amplitude 1
     return np.fft.irfft(spectrum, n)
 
 
@@ -262,6 +268,57 @@ def nonexcited_ratio(y: np.ndarray, Tu: float, freqs_hz: np.ndarray, periods: in
     return float(power[~excited].sum() / power[excited].sum())
 
 
+def image_ratio(y: np.ndarray, Tu: float, freqs_hz: np.ndarray, periods: int,
+                discard_periods: int, frame_period: float) -> np.ndarray:
+    """Size of the images a system periodic in ``frame_period`` makes of each line.
+
+    A loop whose feedforward works in frames of Tr = M Tu (a multirate, M-periodic
+    system) answers a line at bin k also at the bins k + m n / M (m = 1 .. M - 1, n the
+    samples per period), folded into [0, n / 2]: for M = 2 at 1 / Tr - f. The ratio is
+    the largest |Y| there over |Y[k]|; 0 for a time-invariant loop.
+
+    Parameters
+    ----------
+    y : array_like, shape (n periods,)
+        Output samples.
+    Tu : float
+        Sampling period [s].
+    freqs_hz : array_like, shape (m,)
+        Excited frequencies [Hz] on the grid k / period.
+    periods : int
+        Number of whole periods in the record.
+    discard_periods : int
+        Leading periods dropped as transient.
+    frame_period : float
+        Tr [s], a whole multiple of Tu whose frames fit a whole number of times in a period.
+
+    Returns
+    -------
+    numpy.ndarray, shape (m,)
+        The ratio [-] per line; NaN where an image falls on an excited bin (not separable
+        from that line's own response).
+
+    Raises
+    ------
+    ValueError
+        If Tr is not a whole multiple of Tu, or the period not of Tr.
+    """
+    positive("Tu", Tu)
+    M = whole_multiple("frame_period", frame_period, Tu)
+    n, (Y,) = _period_spectra((y,), periods, discard_periods)
+    require("frame_period", frame_period, n % M == 0,
+             f"a period whose {n} samples hold whole frames")
+    k = _bins(freqs_hz, n * Tu, n)
+    excited = set(k.tolist())
+    out = np.zeros(k.size)
+    for i, ki in enumerate(k):
+        images = [(ki + m * n // M) % n for m in range(1, M)]
+        images = [j if j <= n // 2 else n - j for j in images]
+        out[i] = (math.nan if excited & set(images)
+                  else max((abs(Y[j]) for j in images), default=0.0) / abs(Y[ki]))
+    return out
+
+
 @dataclass(frozen=True)
 class Resonance:
     """A lightly damped mode located from a frequency response.
@@ -325,3 +382,68 @@ def resonance(frf: control.FrequencyResponseData, f_lo_hz: float,
     return Resonance(frequency_hz=float(abs(p) / (2.0 * math.pi)),
                      damping_ratio=float(-p.real / abs(p)),
                      peak_hz=float(omega[i] / (2.0 * math.pi)))
+
+
+def _interpolated_crossings(logf: np.ndarray, x: np.ndarray, level: float,
+                            *others: np.ndarray) -> list[tuple[float, ...]]:
+    """Where ``x`` crosses ``level`` between grid points, linear in log f: the frequency
+    [Hz] and each of ``others`` interpolated there."""
+    out = []
+    for i in np.flatnonzero(np.sign(x[:-1] - level) * np.sign(x[1:] - level) < 0):
+        a = (level - x[i]) / (x[i + 1] - x[i])
+        out.append((float(10.0 ** (logf[i] + a * (logf[i + 1] - logf[i]))),
+                    *(float(o[i] + a * (o[i + 1] - o[i])) for o in others)))
+    return out
+
+
+def measured_margins(S: control.FrequencyResponseData,
+                     T: control.FrequencyResponseData) -> Margins:
+    """Margins and bandwidth read from measured S and T on their grid.
+
+    L = T / S. Gain crossovers are where log |L| crosses 0 and phase crossovers where the
+    unwrapped phase of L crosses -180 deg (mod 360), both interpolated linearly in log f
+    between grid points; the margins picked as :func:`marc.analysis.linear.margins` picks
+    them (the gain margin closest to 1 on a log scale, the smallest phase margin). The
+    modulus margin is 1 / max |S| over the grid points (no refinement: a peak between
+    points is missed), the bandwidth the first crossing of |T| below -3 dB. A crossing
+    outside the measured band is not seen: its margin is inf and its frequency NaN.
+
+    Parameters
+    ----------
+    S, T : control.FrequencyResponseData
+        Measured sensitivity and complementary sensitivity on the same frequencies.
+
+    Returns
+    -------
+    Margins
+
+    Raises
+    ------
+    ValueError
+        If the frequencies differ or there are fewer than 2.
+    """
+    require("T", "FrequencyResponseData", np.array_equal(S.omega, T.omega) and S.omega.size >= 2,
+             "the frequencies of S, at least 2")
+    s, t = S.complex.ravel(), T.complex.ravel()
+    L = t / s
+    logf = np.log10(S.omega / (2.0 * math.pi))
+    phase = np.degrees(np.unwrap(np.angle(L)))
+    gain_db = 20.0 * np.log10(np.abs(L))
+    gc = _interpolated_crossings(logf, gain_db, 0.0, phase)
+    pms = [(f, (p + 180.0 + 180.0) % 360.0 - 180.0) for f, p in gc]
+    pc = []
+    for n in range(math.floor((phase.min() + 180.0) / 360.0), math.floor(
+            (phase.max() + 180.0) / 360.0) + 1):
+        pc += [(f, -g) for f, g in _interpolated_crossings(logf, phase, -180.0 + 360.0 * n,
+                                                           gain_db)]
+    gm = min(pc, key=lambda x: abs(x[1]), default=(math.nan, math.inf))
+    pm = min(pms, key=lambda x: abs(x[1]), default=(math.nan, math.inf))
+    i_ms = int(np.argmax(np.abs(s)))
+    bw = _interpolated_crossings(logf, np.abs(t), 1.0 / math.sqrt(2.0))
+    gain_margin = 10.0 ** (gm[1] / 20.0)
+    return Margins(gain_margin=gain_margin, gain_margin_db=gm[1], phase_margin_deg=pm[1],
+                   phase_crossover_hz=gm[0], gain_crossover_hz=pm[0],
+                   modulus_margin=float(1.0 / abs(s[i_ms])),
+                   modulus_margin_hz=float(S.omega[i_ms] / (2.0 * math.pi)),
+                   bandwidth_hz=bw[0][0] if bw and abs(t[0]) >= 1.0 / math.sqrt(2.0)
+                   else math.nan)

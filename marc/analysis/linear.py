@@ -41,11 +41,12 @@ __all__ = ["rigid_plant", "two_inertia_plant", "coupling_mode_hz", "discrete_pid
 _MINUS_3_DB = 1.0 / math.sqrt(2.0)
 
 
-def rigid_plant(J: float, D: float, U: float, theta0: float = 0.0) -> control.TransferFunction:
+def rigid_plant(J: float, D: float, U: float, theta0: float = 0.0,
+                stiffness: float = 0.0) -> control.TransferFunction:
     """Eq. 2 linearized at ``theta0``: torque to angle.
 
-    G(s) = 1 / (J s^2 + D s + U cos(theta0)), the linear dynamics of eq. 15 with
-    theta_offset = theta0.
+    G(s) = 1 / (J s^2 + D s + U cos(theta0) + stiffness), the linear dynamics of eq. 15
+    with theta_offset = theta0, and any other stiffness about theta0 (the cogging's).
 
     Parameters
     ----------
@@ -57,6 +58,9 @@ def rigid_plant(J: float, D: float, U: float, theta0: float = 0.0) -> control.Tr
         Unbalance torque amplitude [N m].
     theta0 : float
         Operating angle [rad].
+    stiffness : float
+        Further stiffness about theta0 [N m/rad], e.g. the linearized cogging
+        A N cos(N theta0) of each motor; negative softens.
 
     Returns
     -------
@@ -66,32 +70,35 @@ def rigid_plant(J: float, D: float, U: float, theta0: float = 0.0) -> control.Tr
     Raises
     ------
     ValueError
-        If J <= 0, D < 0, U < 0 or theta0 is not finite.
+        If J <= 0, D < 0, U < 0 or theta0 or stiffness is not finite.
     """
     positive("J", J)
     nonnegative("D", D)
     nonnegative("U", U)
     require("theta0", theta0, math.isfinite(theta0), "a finite angle [rad]")
-    return control.tf([1.0], [J, D, U * math.cos(theta0)])
+    require("stiffness", stiffness, math.isfinite(stiffness), "a finite stiffness [N m/rad]")
+    return control.tf([1.0], [J, D, U * math.cos(theta0) + stiffness])
 
 
 def _two_inertia_matrices(J1: float, J2: float, U1: float, U2: float, k: float,
-                          theta0: float) -> tuple[np.ndarray, np.ndarray]:
-    """Mass matrix M and stiffness matrix K (coupling and linearized unbalance), (2, 2)."""
+                          theta0: float, stiffness: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Mass matrix M and stiffness matrix K (coupling, linearized unbalance and
+    ``stiffness`` on each side), (2, 2)."""
     for name, value in (("J1", J1), ("J2", J2), ("k", k)):
         positive(name, value)
     for name, value in (("U1", U1), ("U2", U2)):
         nonnegative(name, value)
     require("theta0", theta0, math.isfinite(theta0), "a finite angle [rad]")
+    require("stiffness", stiffness, math.isfinite(stiffness), "a finite stiffness [N m/rad]")
     cos0 = math.cos(theta0)
     M = np.diag([J1, J2])
-    K = np.array([[k + U1 * cos0, -k], [-k, k + U2 * cos0]])
+    K = np.array([[k + U1 * cos0 + stiffness, -k], [-k, k + U2 * cos0 + stiffness]])
     return M, K
 
 
 def two_inertia_plant(J1: float, J2: float, D1: float, D2: float, U1: float, U2: float,
                       k: float, c: float, gain1: float = 1.0, gain2: float = 1.0,
-                      theta0: float = 0.0) -> control.StateSpace:
+                      theta0: float = 0.0, stiffness: float = 0.0) -> control.StateSpace:
     """Two-inertia bench linearized at ``theta0``: u to theta1.
 
     Side i obeys J_i theta_i'' + D_i theta_i' + U_i cos(theta0) theta_i = g_i u / 2 -+
@@ -115,6 +122,9 @@ def two_inertia_plant(J1: float, J2: float, D1: float, D2: float, U1: float, U2:
         Torque gains of motor 1 and motor 2 [-].
     theta0 : float
         Operating angle [rad].
+    stiffness : float
+        Further stiffness of each side about theta0 [N m/rad] (a motor's linearized
+        cogging A N cos(N theta0)).
 
     Returns
     -------
@@ -128,7 +138,7 @@ def two_inertia_plant(J1: float, J2: float, D1: float, D2: float, U1: float, U2:
         If an inertia or k is not > 0, a damping, an unbalance or c is < 0, or a gain or
         theta0 is not finite.
     """
-    M, K = _two_inertia_matrices(J1, J2, U1, U2, k, theta0)
+    M, K = _two_inertia_matrices(J1, J2, U1, U2, k, theta0, stiffness)
     for name, value in (("D1", D1), ("D2", D2), ("c", c)):
         nonnegative(name, value)
     for name, value in (("gain1", gain1), ("gain2", gain2)):
@@ -143,7 +153,7 @@ def two_inertia_plant(J1: float, J2: float, D1: float, D2: float, U1: float, U2:
 
 
 def coupling_mode_hz(J1: float, J2: float, U1: float, U2: float, k: float,
-                     theta0: float = 0.0) -> float:
+                     theta0: float = 0.0, stiffness: float = 0.0) -> float:
     """Undamped natural frequency of the coupling mode.
 
     The higher eigenfrequency of M q'' + K q = 0, M = diag(J1, J2) and K the coupling
@@ -160,6 +170,8 @@ def coupling_mode_hz(J1: float, J2: float, U1: float, U2: float, k: float,
         Coupling stiffness [N m/rad].
     theta0 : float
         Operating angle [rad].
+    stiffness : float
+        Further stiffness of each side about theta0 [N m/rad].
 
     Returns
     -------
@@ -172,7 +184,7 @@ def coupling_mode_hz(J1: float, J2: float, U1: float, U2: float, k: float,
         If an argument is out of range, or the higher eigenvalue is not positive (the
         unbalance's negative stiffness exceeds the coupling's: no oscillating mode).
     """
-    M, K = _two_inertia_matrices(J1, J2, U1, U2, k, theta0)
+    M, K = _two_inertia_matrices(J1, J2, U1, U2, k, theta0, stiffness)
     omega2 = np.linalg.eigvals(np.linalg.solve(M, K)).real.max()
     require("k", k, omega2 > 0.0,
              f"a stiffness above the negative unbalance stiffness at theta0 = {theta0!r} rad")

@@ -1,5 +1,6 @@
 """The ``marc`` command: one argparse program and its commands (``run``, ``check``,
-``compare``, ``sweep``, ``plot``, ``view``, ``calibrate``, ``budget``, ``schema``).
+``compare``, ``sweep``, ``plot``, ``view``, ``calibrate``, ``budget``, ``frf``, ``certify``,
+``schema``).
 
 Exit status: 0 success; 1 a controller's run failed or an expectation missed, or a file
 could not be used (an OS error, a corrupt, empty or cut log or summary, a run with nothing
@@ -18,7 +19,8 @@ import sys
 from typing import Sequence
 
 from marc._version import __version__
-from marc.cli import file_commands, run_commands, study_commands, sweep_command
+from marc.cli import (analysis_commands, file_commands, run_commands, study_commands,
+                      sweep_command)
 from marc.cli.common import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 
 __all__ = ["main", "parser"]
@@ -50,6 +52,7 @@ def parser() -> argparse.ArgumentParser:
     sweep_command.register(sub)
     file_commands.register(sub)
     study_commands.register(sub)
+    analysis_commands.register(sub)
     p_schema = sub.add_parser("schema",
                               help="print the scenario schema (keys, types, defaults, units)",
                               description="Print every scenario key as a Markdown table: "

@@ -148,6 +148,20 @@ class MarcController:
         self._y_held: float | None = None
         self.u_ff = self.u_fb = 0.0
 
+    def hold_model(self, J: float, D: float, U: float) -> None:
+        """Stop adapting and feed forward with (J, D, U) from now on (a frozen estimate,
+        for a frequency response measured about an operating point).
+
+        Parameters
+        ----------
+        J, D, U : float
+            The model [kg m^2], [N m s/rad], [N m] (eq. 2).
+        """
+        self.model = (J, D, U, 0.0)
+        self.feedforward.set_model(J, D, U)
+        self._push = None
+        self._y_held = None
+
     @property
     def kappa_min(self) -> float | None:
         """The PE threshold of eq. 8 the RLS uses (None when not adaptive)."""

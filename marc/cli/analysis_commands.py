@@ -1,0 +1,154 @@
+"""``marc frf`` and ``marc certify``: frequency responses measured on the bench, and the
+circle-criterion certificate beside the bench's stability boundary (cli stage)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from marc.cli.common import EXIT_FAILED, EXIT_OK, load, scenario_options
+
+__all__ = ["register"]
+
+_FRF_EPILOG = """\
+tests (each a multisine with random phases, one discarded period, --periods averaged):
+  plant input   the reference held at theta0, torque w added to the command:
+                P = Y/U_a (U_a applied torque), S = U/W, T = -U_c/W (u = u_c + w)
+  reference     theta_d = theta0 + multisine: E/Theta_d, e = theta_d - y
+Each test runs twice (the second at half the amplitude) for its linearity error.
+S and T are the PID loop's for every built-in controller (the feedforward is constant
+when the reference is held); the controllers differ in E/Theta_d.
+Units: Hz, N m, rad, deg. Writes DIR/frf.json and DIR/frf_<plant>_<angle>deg.png/.svg.
+"""
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``frf`` and ``certify`` to the ``marc`` program.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The program's subparsers.
+    """
+    p = sub.add_parser("frf", help="measure frequency responses (P, S, T, E/Theta_d) with the "
+                                   "loop closed, beside the linear models",
+                       description="Measure, for each controller of SCENARIO with the loop "
+                                   "closed, the plant's response torque to angle, S, T and the "
+                                   "reference-to-error response, at theta0 = 0 and at "
+                                   "--angle-deg, on the bench and the ideal plant; print the "
+                                   "margins; write frf.json and Bode figures.",
+                       formatter_class=argparse.RawDescriptionHelpFormatter,
+                       epilog=_FRF_EPILOG)
+    p.add_argument("scenario", type=Path, help="scenario YAML file (without variants)")
+    p.add_argument("--controller", dest="controllers", action="append", metavar="NAME",
+                   help="measure only this controller (repeatable; default: all)")
+    p.add_argument("--band", nargs=2, type=float, default=[1.0, 200.0], metavar=("F0", "F1"),
+                   help="lowest and highest line [Hz], F0 < F1 < 1/(2 Tu) (default 1 200)")
+    p.add_argument("--points-per-decade", type=int, default=20, metavar="N",
+                   help="lines per decade of the log grid (default 20)")
+    p.add_argument("--periods", type=int, default=2, metavar="N",
+                   help="periods averaged after one discarded (default 2)")
+    p.add_argument("--amplitude", type=float, default=0.2, metavar="NM",
+                   help="plant-input line amplitude at F1 [N m]; lower lines scale as f/F1 "
+                        "(default 0.2)")
+    p.add_argument("--reference-amplitude", type=float, default=2e-4, metavar="RAD",
+                   help="reference line amplitude [rad] (default 2e-4)")
+    p.add_argument("--angle-deg", type=float, default=45.0, metavar="DEG",
+                   help="the second operating angle theta0 [deg], besides 0 (default 45)")
+    p.add_argument("--plant", choices=("bench", "ideal", "both"), default="both",
+                   help="which plant to measure (default both)")
+    p.add_argument("--frictionless", action="store_true",
+                   help="remove the bearings' Coulomb and breakaway friction")
+    p.add_argument("--estimate", choices=("plant", "initial"), default="plant",
+                   help="where adaptive controllers' estimate is frozen: the plant's J, D, U "
+                        "(default) or the initial estimate (the nominal model)")
+    p.add_argument("--allow-saturation", action="store_true",
+                   help="measure even if the command is predicted to reach the drive's limit "
+                        "(not a linear measurement)")
+    p.add_argument("--out", type=Path, metavar="DIR",
+                   help="output folder (default: runs/<scenario name>-frf/)")
+    scenario_options(p, plant=False, what="measurement",
+                     set_help="override a scenario key (as for run)")
+    p.set_defaults(func=_cmd_frf)
+
+
+def _fmt(value: float | None, unit: str = "", digits: int = 3) -> str:
+    """A margin for the table: inf and NaN (null) as '-'."""
+    if value is None or not math.isfinite(value):
+        return "-"
+    return f"{value:.{digits}g}{unit}"
+
+
+def _print_frf(summary: dict) -> None:
+    """One line per case and controller: measured and model margins, bandwidth."""
+    g = summary["grid"]
+    print(f"{summary['scenario']}: {len(g['freqs_hz'])} lines {g['band_hz'][0]:g}-"
+          f"{g['band_hz'][1]:g} Hz, period {g['period_s']:g} s, {g['periods_averaged']} periods "
+          f"averaged after {g['periods_discarded']}; friction: {summary['friction']}; adaptive "
+          f"estimates frozen at: {summary['estimate']}")
+    print(f"{'plant':6} {'theta0':>6} {'controller':12} {'GM':>7} {'PM':>7} {'1/|S|max':>8} "
+          f"{'BW':>7} | {'GM mod':>7} {'PM mod':>7} {'1/|S| mod':>9} {'BW mod':>7} | lin.err")
+    for case in summary["cases"]:
+        head = f"{case['plant']:6} {case['theta0_deg']:5g}°"
+        for c in case.get("controllers", []):
+            m = c["margins"]["measured"]
+            t = c["margins"].get("model_true", {})
+            print(f"{head} {c['controller']:12} {_fmt(m['gain_margin'])!s:>7} "
+                  f"{_fmt(m['phase_margin_deg'], '°')!s:>7} {_fmt(m['modulus_margin'])!s:>8} "
+                  f"{_fmt(m['bandwidth_hz'], 'Hz')!s:>7} | {_fmt(t.get('gain_margin'))!s:>7} "
+                  f"{_fmt(t.get('phase_margin_deg'), '°')!s:>7} "
+                  f"{_fmt(t.get('modulus_margin'))!s:>9} {_fmt(t.get('bandwidth_hz'), 'Hz')!s:>7}"
+                  f" | {max(c['linearity_error'].values()):.2g}")
+        r = case.get("resonance")
+        if r:
+            print(f"{head} coupling mode: {r['refined_hz']:.1f} Hz measured (dense test), "
+                  f"{case['coupling_mode_hz']:.1f} Hz compiled "
+                  f"({100 * (r['refined_hz'] / case['coupling_mode_hz'] - 1):+.1f} %)")
+        for f in case.get("failed", []):
+            print(f"{head} FAILED {f['controller']}: {f['error']}")
+    for note in summary["notes"][:1]:
+        print(f"note: {note}")
+
+
+def _cmd_frf(args: argparse.Namespace) -> int:
+    from marc.plots.frf import plot_frf
+    from marc.runs.folders import staged
+    from marc.studies.frf import FrfOptions
+    from marc.studies.frf_study import frf_study
+    from marc.system.files import write_json_atomic
+    scenario = load(args.scenario, args)
+    plants = ("bench", "ideal") if args.plant == "both" else (args.plant,)
+    angles = (0.0,) if args.angle_deg == 0.0 else (0.0, args.angle_deg)
+    options = FrfOptions(band_hz=tuple(args.band), points_per_decade=args.points_per_decade,
+                         periods=args.periods, torque_amplitude=args.amplitude,
+                         reference_amplitude=args.reference_amplitude, angles_deg=angles,
+                         plants=plants, frictionless=args.frictionless,
+                         linear=not args.allow_saturation, estimate=args.estimate)
+    progress = None
+    if sys.stderr.isatty():
+        from marc.runs.limits import Progress
+        from marc.studies.frf import measurement_grid
+        t = scenario.timing
+        grid = measurement_grid(options.band_hz, options.points_per_decade, t.Tu, t.Tr)
+        tests = len(plants) * len(angles) * len(args.controllers or scenario.controllers) * 4
+        progress = Progress(tests * round(grid.period / t.Tu) * (options.periods + 1))
+    try:
+        result = frf_study(scenario, options, args.controllers,
+                           (progress,) if progress is not None else ())
+    finally:
+        if progress is not None:
+            progress.close()
+    _print_frf(result.summary)
+    if any(case["failed"] for case in result.summary["cases"]):
+        print("marc: error: a measurement failed; nothing written (an earlier result stays)",
+              file=sys.stderr)
+        return EXIT_FAILED
+    out = args.out or Path("runs") / f"{scenario.name}-frf"
+    with staged(out) as stage:
+        write_json_atomic(stage / "frf.json", json.loads(json.dumps(result.summary)))
+        plot_frf(result.panels, stage)
+    print(f"wrote {out / 'frf.json'} and {len(result.panels)} Bode figures")
+    return EXIT_OK
