@@ -9,7 +9,7 @@ import math
 import sys
 from pathlib import Path
 
-from marc.cli.common import EXIT_FAILED, EXIT_OK, load, scenario_options
+from marc.cli.common import EXIT_FAILED, EXIT_OK, EXIT_USAGE, load, scenario_options
 
 __all__ = ["register"]
 
@@ -73,6 +73,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     scenario_options(p, plant=False, what="measurement",
                      set_help="override a scenario key (as for run)")
     p.set_defaults(func=_cmd_frf)
+    register_certify(sub)
 
 
 def _fmt(value: float | None, unit: str = "", digits: int = 3) -> str:
@@ -151,4 +152,78 @@ def _cmd_frf(args: argparse.Namespace) -> int:
         write_json_atomic(stage / "frf.json", json.loads(json.dumps(result.summary)))
         plot_frf(result.panels, stage)
     print(f"wrote {out / 'frf.json'} and {len(result.panels)} Bode figures")
+    return EXIT_OK
+
+
+def register_certify(sub: argparse._SubParsersAction) -> None:
+    """Add ``certify`` to the ``marc`` program.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The program's subparsers.
+    """
+    p = sub.add_parser("certify", help="circle-criterion region of the PID loop over the J-U "
+                                       "plane beside the bench's boundary",
+                       description="Certify the PID feedback loop of SCENARIO by the circle "
+                                   "criterion (U sin(theta) in its global sector, J mismatch "
+                                   "point by point, feedforward a bounded input) over J_true/"
+                                   "J_nom and U; find the bench's boundary by bisection (the "
+                                   "error passes 1 rad or the run diverges with the command "
+                                   "within the drive's limit; else 'limited by saturation'); "
+                                   "print both and their ratio; write certificate.json and "
+                                   "certificate.png/.svg. About 70 runs of the scenario.")
+    p.add_argument("scenario", type=Path, help="scenario YAML file (without variants)")
+    p.add_argument("--controller", metavar="NAME",
+                   help="controller run on the bench (default: the first built-in); the "
+                        "certificate is of its PID")
+    p.add_argument("--plant", choices=("bench", "ideal"), default="bench",
+                   help="plant of the boundary runs (default bench)")
+    p.add_argument("--steps", type=int, default=6, metavar="N",
+                   help="bisection steps per boundary, on log U or log J (default 6)")
+    p.add_argument("--out", type=Path, metavar="DIR",
+                   help="output folder (default: runs/<scenario name>-certify/)")
+    scenario_options(p, plant=False, what="study", set_help="override a scenario key (as for run)")
+    p.set_defaults(func=_cmd_certify)
+
+
+def _print_certify(rec: dict) -> None:
+    """The certificate and the bench boundary, one line per ratio."""
+    print(f"{rec['scenario']}: {rec['controller']} loop, {rec['sector']}; bench boundary on the "
+          f"{rec['plant']} ({rec['runs']} runs)")
+    print(f"{'J/J_nom':>8} {'U certified':>12} {'U bench':>9}  beyond the bench boundary")
+    cert = rec["certificate"]["U_max_at_bench_ratios"]
+    for b, c in zip(rec["bench"]["U"], cert):
+        bench = "-" if b["boundary"] is None else f"{b['boundary']:.3g}"
+        print(f"{b['j_ratio']:8.3g} {_fmt(c, ' N m')!s:>12} {bench:>9}  {b['cause']}")
+    U_s = rec["scenario_point"]["U"]
+    jc, jb = rec["certificate"]["J_at_scenario_U"], rec["bench"]["J_at_scenario_U"]
+    for side in ("low", "high"):
+        print(f"J/J_nom at U = {U_s:g} N m, {side} side: certified to {_fmt(jc[side])}, bench "
+              f"{_fmt(jb[side].get('boundary'))} ({jb[side]['cause']}); bench / certified = "
+              f"{_fmt(rec['conservatism'][f'J_{side}'])}")
+
+
+def _cmd_certify(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from marc.plots.certificate import plot_certificate
+    from marc.runs.folders import staged
+    from marc.studies.certify import CertifyOptions, certify_study
+    from marc.system.files import write_json_atomic
+    scenario = load(args.scenario, args)
+    if args.steps < 1:
+        print(f"marc: error: steps (--steps): {args.steps} must be at least 1", file=sys.stderr)
+        return EXIT_USAGE
+    options = CertifyOptions(steps=args.steps, controller=args.controller, plant=args.plant)
+    runs = (len(options.bench_j_ratios) + 2) * (options.steps + 2)
+    with tqdm(total=runs, unit="run", file=sys.stderr, desc="bench runs", leave=False,
+              disable=not sys.stderr.isatty()) as bar:
+        rec = certify_study(scenario, options, progress=lambda: bar.update(1))
+    _print_certify(rec)
+    out = args.out or Path("runs") / f"{scenario.name}-certify"
+    with staged(out) as stage:
+        write_json_atomic(stage / "certificate.json", rec)
+        plot_certificate(rec, stage)
+    print(f"wrote {out / 'certificate.json'} and certificate.png/.svg")
     return EXIT_OK
