@@ -28,7 +28,7 @@ from marc.studies import frf
 from marc.studies.frf_models import (PlantModels, cogging_stiffness, pid_loops, pid_of,
                                      plant_models, response)
 
-__all__ = ["FrfResult", "frf_study", "predict", "selected"]
+__all__ = ["FrfResult", "frf_study", "predict", "selected", "refine_mode"]
 
 DENSE = 400
 """Frequencies of a model's curve in the figures, log-spaced over the band."""
@@ -160,7 +160,7 @@ def _mode(desc, kind: str, theta0: float) -> float | None:
                             cogging_stiffness(desc, theta0))
 
 
-def _refined(built: BuiltRun, index: int, P: control.FrequencyResponseData, theta0: float,
+def refine_mode(built: BuiltRun, index: int, P: control.FrequencyResponseData, theta0: float,
              options: frf.FrfOptions, sinks: tuple) -> dict[str, Any] | None:
     """Locate the coupling's mode: the largest peak of |P| f^2 (the rigid body's roll-off
     taken out), then a dense test of 61 lines over +-15 % about it, 0.5 % apart, at the
@@ -387,7 +387,7 @@ def _case(b: BuiltRun, indices: list[int], theta0: float, m: PlantModels, grid: 
     first = min(results)
     P = results[first]["input"]["P"]
     if kind == "bench" and options.refine:
-        found = _refined(b, first, P, theta0, options, sinks)
+        found = refine_mode(b, first, P, theta0, options, sinks)
         if found is not None:
             z = found.pop("zoom")
             extra.update(zoom=(z.omega / (2.0 * math.pi), z.complex.ravel()),
