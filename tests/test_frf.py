@@ -78,12 +78,13 @@ def test_reference_to_error_of_pid_is_s_and_has_no_images():
 
 def test_coupling_resonance_on_the_hardware_bench():
     """With the paper's friction and cogging, the dense test about the largest peak of
-    |P| f^2 finds the coupling mode within 5 % of coupling_mode_hz (the grid fit alone is
+    |P| over the rigid model's finds the coupling mode within 5 % of coupling_mode_hz (the grid fit alone is
     not asked to)."""
     sc = load(HARDWARE)
     built, grid, _, got = _input_test(sc, "bench", (30.0, 200.0))
-    options = frf.FrfOptions()
-    found = refine_mode(built, 0, got["P"], 0.0, options, ())
+    nominal = Model(sc.nominal.J, sc.nominal.D, sc.nominal.U)
+    models = plant_models(built.description, "bench", nominal, 0.0)
+    found = refine_mode(built, 0, got["P"], models, frf.FrfOptions(), ())
     s1, s2 = built.description.sides
     mode = coupling_mode_hz(s1.J, s2.J, s1.U, s2.U, built.description.coupling.stiffness, 0.0,
                             cogging_stiffness(built.description, 0.0))

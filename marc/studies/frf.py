@@ -55,7 +55,7 @@ from marc.sim.scheduler import simulate
 
 __all__ = ["FrfOptions", "Grid", "measurement_grid", "zoom_grid", "frictionless_plant", "Test",
            "run_test", "input_test", "reference_test", "torque_amplitudes", "torque_excitation",
-           "reference_multisine", "hold", "linearity", "build"]
+           "reference_multisine", "hold", "linearity", "build", "check_options", "NOTES"]
 
 
 @dataclass(frozen=True)
@@ -396,7 +396,17 @@ def reference_multisine(grid: Grid, amplitude: float, theta0: float, seed: int) 
 
 
 def hold(theta0: float) -> Step:
-    """theta_d = theta0 throughout."""
+    """theta_d = theta0 throughout.
+
+    Parameters
+    ----------
+    theta0 : float
+        The angle [rad].
+
+    Returns
+    -------
+    Step
+    """
     return Step(start=theta0, amplitude=0.0)
 
 
@@ -406,8 +416,69 @@ def linearity(a: dict[str, Any], b: dict[str, Any], key: str) -> float:
 
 
 def build(scenario: Scenario, kind: str, frictionless: bool) -> BuiltRun:
-    """The run of the scenario on one plant, friction removed if asked."""
+    """The run of the scenario on one plant, friction removed if asked.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A loaded scenario.
+    kind : {"bench", "ideal"}
+        The plant.
+    frictionless : bool
+        Remove the bearings' friction (:func:`frictionless_plant`).
+
+    Returns
+    -------
+    BuiltRun
+    """
     if frictionless:
         scenario = dataclasses.replace(scenario, plant=frictionless_plant(scenario.plant))
     return build_run(scenario, kind)
 
+
+NOTES = (
+    "S, T and the feedback margins are the PID loop's: with the reference held at theta0 the "
+    "feedforward of I, II and the adaptive controllers is constant, so they equal PID's (for "
+    "the same pole and derivative_tau); the controllers differ in the reference test, E / "
+    "Theta_d.",
+    "P = Y / U_a with U_a the torque applied (after the computation delay); S = U / W, T = "
+    "-U_c / W, L = T / S, w the injected torque, u = u_c + w the command.",
+    "MARC's feedforward works in frames of Tr: a line at f also answers at 1/Tr - f (image_ratio "
+    "is its size over the response at f); the response is measured at f. Near the Nyquist "
+    "frequency of Tr, 1/(2 Tr), the image falls onto the line itself and the two cannot be "
+    "told apart: the band stops below it.",
+)
+
+
+def check_options(options: FrfOptions) -> None:
+    """Check the options the grid does not (the band and lines per decade).
+
+    Parameters
+    ----------
+    options : FrfOptions
+
+    Raises
+    ------
+    ScenarioError
+        One line naming the option (and its flag) out of range.
+    """
+    checks = (
+        ("periods (--periods)", options.periods, isinstance(options.periods, int)
+         and not isinstance(options.periods, bool) and options.periods >= 1, "a whole number >= 1"),
+        ("torque_amplitude (--amplitude)", options.torque_amplitude,
+         math.isfinite(options.torque_amplitude) and options.torque_amplitude > 0.0, "> 0 N m"),
+        ("reference_amplitude (--reference-amplitude)", options.reference_amplitude,
+         math.isfinite(options.reference_amplitude) and options.reference_amplitude > 0.0,
+         "> 0 rad"),
+        ("linearity_factor", options.linearity_factor, 0.0 < options.linearity_factor < 1.0,
+         "in (0, 1)"),
+        ("angles_deg (--angle-deg)", list(options.angles_deg), len(options.angles_deg) >= 1
+         and all(math.isfinite(a) and abs(a) <= 180.0 for a in options.angles_deg),
+         "angles within +-180 deg"),
+        ("plants (--plant)", list(options.plants), len(options.plants) >= 1
+         and set(options.plants) <= {"bench", "ideal"}, "bench and/or ideal"),
+        ("estimate (--estimate)", options.estimate, options.estimate in ("plant", "initial"),
+         "'plant' or 'initial'"))
+    for name, value, ok, what in checks:
+        if not ok:
+            raise ScenarioError(f"{name}: {value!r} must be {what}")

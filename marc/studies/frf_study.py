@@ -53,6 +53,17 @@ class FrfResult:
 def selected(scenario: Scenario, names: Sequence[str] | None) -> list[int]:
     """Indices of the controllers to measure (all when ``names`` is None or empty).
 
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario.
+    names : sequence of str or None
+        Controller names.
+
+    Returns
+    -------
+    list of int
+
     Raises
     ------
     ScenarioError
@@ -105,6 +116,27 @@ def predict(built: BuiltRun, index: int, grid: frf.Grid, signals: dict[str, np.n
     Plant input: u = S w. Reference: u = S (F + C) theta_d, F the feedforward's inverse
     model (0 for PID), y0 taken as theta_d. Both plus the static U sin(theta0) of the
     plant. From the PID loop on the true plant; empty for a controller without a model.
+
+    Parameters
+    ----------
+    built : BuiltRun
+        The plant and controllers.
+    index : int
+        The controller.
+    grid : Grid
+        The tests' lines.
+    signals : dict
+        One period of the plant-input torque (``input``) [N m] and of the reference
+        about theta0 (``reference``) [rad].
+    models : PlantModels
+        The models at theta0.
+    options : FrfOptions
+        Where an adaptive estimate is frozen.
+
+    Returns
+    -------
+    dict
+        ``{"input": (peak, f), "reference": (peak, f)}`` [N m], [Hz].
     """
     pid = pid_of(built.controllers[index].config)
     if pid is None or built.scenario.timing.Ty != built.scenario.timing.Tu:
@@ -160,19 +192,45 @@ def _mode(desc, kind: str, theta0: float) -> float | None:
                             cogging_stiffness(desc, theta0))
 
 
-def refine_mode(built: BuiltRun, index: int, P: control.FrequencyResponseData, theta0: float,
-             options: frf.FrfOptions, sinks: tuple) -> dict[str, Any] | None:
-    """Locate the coupling's mode: the largest peak of |P| f^2 (the rigid body's roll-off
-    taken out), then a dense test of 61 lines over +-15 % about it, 0.5 % apart, at the
-    top line's amplitude; the mode from :func:`~marc.analysis.frequency.resonance` on each."""
+def refine_mode(built: BuiltRun, index: int, P: control.FrequencyResponseData,
+                models: PlantModels, options: frf.FrfOptions,
+                sinks: tuple) -> dict[str, Any] | None:
+    """Locate the coupling's mode: the largest peak of |P| over the rigid model's (the
+    rigid body's roll-off and its low resonance on the unbalance and cogging taken out),
+    then a dense test of 61 lines over +-15 % about it, 0.5 % apart, at the
+    top line's amplitude; the mode from :func:`~marc.analysis.frequency.resonance` on each.
+
+    Parameters
+    ----------
+    built : BuiltRun
+        The plant and controllers.
+    index : int
+        The controller in the loop during the dense test.
+    P : control.FrequencyResponseData
+        The plant's response on the coarse grid.
+    models : PlantModels
+        The models at the operating angle (its rigid model).
+    options : FrfOptions
+        Amplitude, periods, seed, frozen estimate.
+    sinks : tuple
+        More sinks (a progress bar).
+
+    Returns
+    -------
+    dict or None
+        ``peak_hz``, ``grid_fit_hz``, ``refined_hz``, ``damping_ratio``, ``zoom`` (the
+        dense response), ``controller``; None without an inner peak.
+    """
     f = P.omega / (2.0 * math.pi)
-    weighted = np.abs(P.complex.ravel()) * f ** 2
+    Tu, Tr = built.scenario.timing.Tu, built.scenario.timing.Tr
+    theta0 = models.theta0
+    rigid = control.sample_system(models.rigid, Tu, method="zoh")
+    weighted = np.abs(P.complex.ravel() / response(rigid, f))
     inner = 1 + np.flatnonzero((weighted[1:-1] > weighted[:-2]) & (weighted[1:-1] > weighted[2:]))
     if not inner.size:
         return None
     peak = float(f[inner[np.argmax(weighted[inner])]])
     grid_fit = resonance(P, 0.8 * peak, 1.25 * peak)
-    Tu, Tr = built.scenario.timing.Tu, built.scenario.timing.Tr
     zoom = frf.zoom_grid(peak, 0.15, 0.005, Tu, Tr)
     w = frf.torque_excitation(zoom, np.full(zoom.freqs_hz.size, options.torque_amplitude), Tu,
                               options.seed)
@@ -319,30 +377,6 @@ def _panel(built: BuiltRun, indices: list[int], results: dict[int, dict[str, Any
             "refined_hz": extra.get("refined_hz"), "friction": built.plant.params.coulomb > 0}
 
 
-def _check(options: frf.FrfOptions) -> None:
-    """One-line errors for options out of range (the band is checked by the grid)."""
-    checks = (
-        ("periods (--periods)", options.periods, isinstance(options.periods, int)
-         and not isinstance(options.periods, bool) and options.periods >= 1, "a whole number >= 1"),
-        ("torque_amplitude (--amplitude)", options.torque_amplitude,
-         math.isfinite(options.torque_amplitude) and options.torque_amplitude > 0.0, "> 0 N m"),
-        ("reference_amplitude (--reference-amplitude)", options.reference_amplitude,
-         math.isfinite(options.reference_amplitude) and options.reference_amplitude > 0.0,
-         "> 0 rad"),
-        ("linearity_factor", options.linearity_factor, 0.0 < options.linearity_factor < 1.0,
-         "in (0, 1)"),
-        ("angles_deg (--angle-deg)", list(options.angles_deg), len(options.angles_deg) >= 1
-         and all(math.isfinite(a) and abs(a) <= 180.0 for a in options.angles_deg),
-         "angles within +-180 deg"),
-        ("plants (--plant)", list(options.plants), len(options.plants) >= 1
-         and set(options.plants) <= {"bench", "ideal"}, "bench and/or ideal"),
-        ("estimate (--estimate)", options.estimate, options.estimate in ("plant", "initial"),
-         "'plant' or 'initial'"))
-    for name, value, ok, what in checks:
-        if not ok:
-            raise ScenarioError(f"{name}: {value!r} must be {what}")
-
-
 def _predict_all(builts: dict[str, BuiltRun], models: dict, indices: list[int], grid: frf.Grid,
                  options: frf.FrfOptions) -> dict:
     """Every test's predicted peak command, refusing a linear measurement that saturates."""
@@ -387,7 +421,7 @@ def _case(b: BuiltRun, indices: list[int], theta0: float, m: PlantModels, grid: 
     first = min(results)
     P = results[first]["input"]["P"]
     if kind == "bench" and options.refine:
-        found = refine_mode(b, first, P, theta0, options, sinks)
+        found = refine_mode(b, first, P, m, options, sinks)
         if found is not None:
             z = found.pop("zoom")
             extra.update(zoom=(z.omega / (2.0 * math.pi), z.complex.ravel()),
@@ -400,20 +434,6 @@ def _case(b: BuiltRun, indices: list[int], theta0: float, m: PlantModels, grid: 
     case["controllers"] = [_controller_record(b, i, results[i], m, predicted[kind, theta0, i])
                            for i in results]
     return case, _panel(b, list(results), results, m, options, extra)
-
-
-NOTES = (
-    "S, T and the feedback margins are the PID loop's: with the reference held at theta0 the "
-    "feedforward of I, II and the adaptive controllers is constant, so they equal PID's (for "
-    "the same pole and derivative_tau); the controllers differ in the reference test, E / "
-    "Theta_d.",
-    "P = Y / U_a with U_a the torque applied (after the computation delay); S = U / W, T = "
-    "-U_c / W, L = T / S, w the injected torque, u = u_c + w the command.",
-    "MARC's feedforward works in frames of Tr: a line at f also answers at 1/Tr - f (image_ratio "
-    "is its size over the response at f); the response is measured at f. Near the Nyquist "
-    "frequency of Tr, 1/(2 Tr), the image falls onto the line itself and the two cannot be "
-    "told apart: the band stops below it.",
-)
 
 
 def frf_study(scenario: Scenario, options: frf.FrfOptions, names: Sequence[str] | None = None,
@@ -443,7 +463,7 @@ def frf_study(scenario: Scenario, options: frf.FrfOptions, names: Sequence[str] 
     """
     if scenario.variants:
         raise ScenarioError("variants: marc frf measures a scenario without variants")
-    _check(options)
+    frf.check_options(options)
     t = scenario.timing
     grid = frf.measurement_grid(options.band_hz, options.points_per_decade, t.Tu, t.Tr)
     indices = selected(scenario, names)
@@ -469,5 +489,5 @@ def frf_study(scenario: Scenario, options: frf.FrfOptions, names: Sequence[str] 
                        "reference_amplitude_rad": options.reference_amplitude,
                        "linearity_factor": options.linearity_factor, "seed": options.seed},
         "friction": "off" if options.frictionless else "scenario",
-        "estimate": options.estimate, "notes": list(NOTES), "cases": cases}
+        "estimate": options.estimate, "notes": list(frf.NOTES), "cases": cases}
     return FrfResult(summary=summary, panels=panels)
