@@ -141,3 +141,23 @@ def test_cli_bad_scenario_exits_2_with_one_line_and_no_traceback(tmp_path):
 def test_cli_help_and_schema_exit_0(args):
     r = _marc(*args, cwd=REPO)
     assert r.returncode == 0 and r.stdout
+
+
+def test_an_override_that_changes_a_form_keeps_only_the_keys_of_the_new_form():
+    """--set of a tagged section's tag (trajectory.profile, a disturbance's or controller's
+    kind) drops the old form's own keys and keeps the shared ones; without a new tag a
+    mapping still merges."""
+    from marc.config import override
+    data = {"name": "t", "trajectory": {"profile": "quintic", "amplitude_deg": 30.0,
+                                         "move_time": 0.5},
+            "controllers": [{"name": "A", "kind": "marc", "algorithm": 2, "pole": 40.0}]}
+    override(data, "trajectory.profile", "step")
+    assert data["trajectory"] == {"profile": "step", "amplitude_deg": 30.0}
+    override(data, "trajectory", {"profile": "sine", "frequency_hz": 2.0})
+    assert data["trajectory"] == {"profile": "sine", "amplitude_deg": 30.0, "frequency_hz": 2.0}
+    override(data, "trajectory", {"phase_deg": 10.0})
+    assert data["trajectory"]["frequency_hz"] == 2.0 and data["trajectory"]["phase_deg"] == 10.0
+    override(data, "controllers.A.kind", "pid")
+    assert data["controllers"] == [{"name": "A", "kind": "pid", "pole": 40.0}]
+    sc = from_dict(data)
+    assert sc.trajectory.profile == "sine" and sc.controllers[0].kind == "pid"

@@ -11,7 +11,7 @@ from marc.config.controllers import (ControllerConfig, ExternalConfig, MarcConfi
                                      PythonConfig, params_of)
 from marc.config.disturbance import (CsvTorqueConfig, DisturbanceConfig, NoiseTorqueConfig,
                                      SineTorqueConfig, StepTorqueConfig)
-from marc.config.loading import ScenarioError, from_dict, load, schema_text, validate
+from marc.config.loading import ScenarioError, from_dict, load, override, schema_text, validate
 from marc.config.names import check_name
 from marc.config.plant import (Actuator, Cogging, Coupling, Encoder, Initial, LoadChange,
                                Nominal, PlantConfig, Side)
@@ -21,7 +21,7 @@ from marc.config.reference import (ChirpConfig, CsvConfig, MultisineConfig, Quin
 from marc.config.schema import AnalysisConfig, Expectation, Scenario, Timing, Variant
 from marc.registry.controllers import EstimatorParams, MarcParams, PidParams
 
-__all__ = ["ScenarioError", "Scenario", "load", "from_dict", "validate", "schema_text",
+__all__ = ["ScenarioError", "Scenario", "load", "from_dict", "validate", "override", "schema_text",
            "check_name", "Timing", "TrajectoryConfig", "AnalysisConfig", "Expectation",
            "Variant", "PlantConfig", "Initial", "ReferenceConfig", "QuinticConfig", "StepConfig",
            "RampConfig", "SineConfig", "ChirpConfig", "MultisineConfig", "CsvConfig",

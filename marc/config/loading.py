@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 from pathlib import Path
 from typing import Any
 
@@ -27,10 +28,10 @@ from marc.config.names import check_name
 from marc.config.schema import Scenario, Variant
 from marc.registry.entries import EntryError, ProgramError, resolve_command, resolve_entry
 from marc.typed import (InputError, apply_override, build, describe, parse_override,
-                        read_yaml_mapping)
+                        read_yaml_mapping, tagged_fields)
 from marc.typed import schema_text as typed_schema_text
 
-__all__ = ["ScenarioError", "from_dict", "load", "validate", "schema_text"]
+__all__ = ["ScenarioError", "from_dict", "load", "validate", "override", "schema_text"]
 
 ScenarioError = InputError
 """A scenario (or sweep file) that does not match the schema; the message is one line. The
@@ -100,7 +101,7 @@ def from_dict(data: Any, base: str | Path | None = None) -> Scenario:
         variant_data = copy.deepcopy(data)
         variant_data.pop("expect", None)             # the expectations belong to the parent
         for key, value in overrides.items():
-            apply_override(variant_data, str(key), copy.deepcopy(value))
+            override(variant_data, str(key), copy.deepcopy(value))
         try:
             variant_sc = from_dict(variant_data, base)
         except ScenarioError as exc:
@@ -175,10 +176,33 @@ def load(path: str | Path, overrides: list[str] | tuple[str, ...] = (),
     data = read_yaml_mapping(path)
     for text_override in overrides:
         key, value = parse_override(text_override)
-        apply_override(data, key, value)
+        override(data, key, value)
     for key, value in (set_values or {}).items():
-        apply_override(data, str(key), copy.deepcopy(value))
+        override(data, str(key), copy.deepcopy(value))
     return from_dict(data, Path(path).parent)
+
+
+def override(data: dict, key: str, value: object) -> None:
+    """Set a dotted key of a scenario's plain data in place (``--set``, a variant's or a
+    sweep's ``set``), replacing a section whose form the value changes (a trajectory of
+    another ``profile``, a disturbance of another ``kind``).
+
+    Parameters
+    ----------
+    data : dict
+        The scenario as read.
+    key : str
+        Dotted key.
+    value : object
+        The new value (not copied).
+    """
+    apply_override(data, key, value, _tagged())
+
+
+@functools.cache
+def _tagged() -> dict:
+    """The scenario's tagged unions (:data:`marc.typed.overrides.Forms`)."""
+    return tagged_fields(Scenario)
 
 
 def schema_text() -> str:

@@ -19,10 +19,9 @@ import numpy as np
 
 from marc import _version
 from marc._version import __version__
-from marc.config import Scenario, ScenarioError, from_dict
+from marc.config import Scenario, ScenarioError, from_dict, override
 from marc.sim.description import describe_plant
 from marc.sim.plant import PlantError, model_path
-from marc.typed import apply_override
 
 __all__ = ["Point", "Sweep", "SweepExecutorError", "point_identity", "failure_text", "COLUMNS",
            "METRICS", "MAX_POINTS", "DASK_CONNECT_TIMEOUT", "WORKERS_PER_CORE"]
@@ -160,7 +159,7 @@ class Sweep:
         data = copy.deepcopy(self.base_data)
         try:
             for key, value in {**self.fixed, **values}.items():
-                apply_override(data, str(key), copy.deepcopy(value))
+                override(data, str(key), copy.deepcopy(value))
             if isinstance(data.get("controllers"), list):
                 # only the chosen controllers are built and run; the base's expectations
                 # name the others and belong to the base

@@ -13,9 +13,9 @@ from typing import Any
 
 import numpy as np
 
-from marc.config import ScenarioError, check_name, from_dict
+from marc.config import ScenarioError, check_name, from_dict, override
 from marc.sweep.points import MAX_POINTS, METRICS, WORKERS_PER_CORE, Sweep
-from marc.typed import (Check, apply_override, build, convert, describe, mapping, read_yaml_mapping,
+from marc.typed import (Check, build, convert, describe, mapping, read_yaml_mapping,
                         spec)
 
 __all__ = ["load_sweep", "check_workers", "cores"]
@@ -262,7 +262,7 @@ def load_sweep(path: str | Path) -> Sweep:
     base_data = read_yaml_mapping(base)
     with_fixed = copy.deepcopy(base_data)
     for key, value in file.set.items():
-        apply_override(with_fixed, key, copy.deepcopy(value))
+        override(with_fixed, key, copy.deepcopy(value))
     base_sc = from_dict(with_fixed, Path(base).parent)   # the base must be valid on its own
     if base_sc.variants:
         raise ScenarioError(f"base: {base} has variants; a sweep's base must not")

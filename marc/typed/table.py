@@ -9,7 +9,7 @@ from typing import Annotated, Any, Literal, Union
 
 from marc.typed.build import TaggedUnion, _fields, _type_hints
 
-__all__ = ["schema_text"]
+__all__ = ["schema_text", "tagged_fields"]
 
 
 def schema_text(root: type) -> str:
@@ -65,6 +65,46 @@ def schema_text(root: type) -> str:
 
     walk(root, "")
     return "\n".join(rows) + "\n"
+
+
+def tagged_fields(root: type) -> dict[str, tuple[str, dict[str, frozenset[str]]]]:
+    """The schema's tagged unions: where each is and the key that names its form.
+
+    Parameters
+    ----------
+    root : type
+        The dataclass of the whole file.
+
+    Returns
+    -------
+    dict of str to (str, dict of str to frozenset of str)
+        Path (dotted, a list's items as ``key[]``) -> (tag key, tag -> that form's keys), for
+        :func:`marc.typed.apply_override`.
+    """
+    found: dict[str, tuple[str, dict[str, frozenset[str]]]] = {}
+
+    def walk(cls: type, prefix: str) -> None:
+        hints = _type_hints(cls)
+        for f in _fields(cls).values():
+            tp, key = hints[f.name], f"{prefix}{f.name}"
+            if f.metadata.get("caller"):
+                continue                       # built by the caller (e.g. variants), not here
+            if typing.get_origin(tp) is tuple and _holds_records(tp):
+                tp, key = typing.get_args(tp)[0], key + "[]"
+            if typing.get_origin(tp) is Annotated:
+                union, *marks = typing.get_args(tp)
+                for mark in marks:
+                    if isinstance(mark, TaggedUnion):
+                        members = mark.members(union)
+                        found[key] = (mark.key, {tag: frozenset(_fields(member))
+                                                 for tag, member in members.items()})
+                        for member in members.values():
+                            walk(member, key + ".")
+            elif dataclasses.is_dataclass(tp):
+                walk(tp, key + ".")
+
+    walk(root, "")
+    return found
 
 
 def _holds_records(tp: Any) -> bool:
