@@ -4,7 +4,7 @@ overrides that merge. Each case is one line and exit 2 through the CLI."""
 
 from __future__ import annotations
 
-import resource
+import os
 import subprocess
 import sys
 import time
@@ -58,6 +58,22 @@ def test_a_duplicated_key_is_an_error(tmp_path):
     assert "'J' appears twice" in r.stderr
 
 
+def _peak_mib(tmp_path, text: str) -> tuple[subprocess.CompletedProcess, float]:
+    """Run ``marc run`` on *text* and return its result and the peak resident memory [MiB] of
+    that one process (os.wait4), not of every child this test worker ever waited for."""
+    path = tmp_path / "s.yaml"
+    path.write_text(text)
+    out, err = tmp_path / "stdout", tmp_path / "stderr"
+    with out.open("w") as o, err.open("w") as e:
+        proc = subprocess.Popen([sys.executable, "-m", "marc", "run", str(path), "--out",
+                                 str(tmp_path / "out")], stdout=o, stderr=e, cwd=REPO)
+        _, status, usage = os.wait4(proc.pid, 0)
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    result = subprocess.CompletedProcess(proc.args, proc.returncode, out.read_text(),
+                                         err.read_text())
+    return result, usage.ru_maxrss / 1024
+
+
 def test_an_alias_bomb_is_refused_quickly_in_little_memory(tmp_path):
     levels = ["&a0 [x, x, x, x, x, x, x, x, x, x]"]
     for i in range(1, 10):
@@ -65,12 +81,15 @@ def test_an_alias_bomb_is_refused_quickly_in_little_memory(tmp_path):
     text = GOOD + "x: [" + ", ".join(levels) + "]\n"
     assert len(text) < 1000
     start = time.perf_counter()
-    r = _cli(tmp_path, text)
+    r, peak = _peak_mib(tmp_path, text)
     _one_line_exit_2(r, str(tmp_path / "s.yaml"))
     assert "aliases expand to more than" in r.stderr
     assert time.perf_counter() - start < 30
-    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024     # MiB
-    assert peak < 500
+    # 10**10 expanded nodes would need hundreds of GiB: the bomb may cost no more than a
+    # scenario refused for an ordinary reason, plus a margin for the parser's buffers
+    r, baseline = _peak_mib(tmp_path, GOOD + "plant:\n  J: 20e-4\n  J: 30e-4\n")
+    assert r.returncode == 2, r.stderr
+    assert peak < baseline + 100, (peak, baseline)
 
 
 def test_recursive_alias_and_oversized_file(tmp_path):
