@@ -14,6 +14,9 @@ file (PNG and SVG)     what it shows
 ``pe``                 theta_d and the PE index kappa of every adaptive controller with
                        the same spans and the kappa threshold as far as the log shows it
                        (Fig. 6)
+``response``           theta_d and theta of every controller, the error and the external
+                       torque, for a step or sine reference or a disturbance
+                       (:mod:`marc.plots.response`)
 =====================  ==================================================================
 
 A run without adaptive controllers has no ``errors_adaptive``, ``estimates`` or ``pe``. Every
@@ -38,6 +41,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.ticker import MaxNLocator
 
+from marc.plots.response import read_response, response_figure
 from marc.plots.series import RunSeries, estimated, read_series
 from marc.plots.study import plot_study
 from marc.plots.style import (BANDS, BUCKETS, COLUMN_WIDTH, ERROR, ESTIMATES, FONT, SMALL, TIME,
@@ -378,4 +382,8 @@ def _plot_one(run_dir: Path, summary: RunSummary, buckets: int) -> list[Path]:
         raise RunFileError(f"{mcap}: missing, though {run_dir / 'summary.json'} is there "
                            f"(the run's log was moved or deleted)")
     figures = run_figures(summary, read_series(mcap, summary, buckets))
+    response = response_figure(summary, read_response(mcap, summary, buckets),
+                               controller_styles(summary.controllers))
+    if response is not None:
+        figures["response"] = response
     return [p for stem, fig in figures.items() for p in save(fig, run_dir / stem)]
