@@ -263,28 +263,6 @@ class McapFile:
             self.counts[cid] = self.counts.get(cid, 0) + len(times)
         return Chunk(offset, buf, located)
 
-    def _channel(self, buf: bytes, at: int, offset: int) -> None:
-        try:
-            cid, sid = struct.unpack_from("<HH", buf, at)
-            topic, at = _string(buf, at + 4)
-            encoding, _ = _string(buf, at)
-        except (struct.error, UnicodeDecodeError):
-            raise self.error("a channel record is corrupt", offset) from None
-        controller, _, channel = topic[1:].rpartition("/")
-        self.topics[cid] = (controller, channel)
-        self.encodings[cid] = encoding
-        self.channel_schemas[cid] = sid
-
-    def _schema(self, buf: bytes, at: int, offset: int) -> None:
-        try:
-            (sid,) = struct.unpack_from("<H", buf, at)
-            name, at = _string(buf, at + 2)
-            encoding, at = _string(buf, at)
-            (n,) = struct.unpack_from("<I", buf, at)
-        except (struct.error, UnicodeDecodeError):
-            raise self.error("a schema record is corrupt", offset) from None
-        self.schemas[sid] = (name, encoding, bytes(buf[at + 4:at + 4 + n]))
-
     def _decompress(self, offset: int, body: bytes) -> bytes:
         try:
             _, _, size, crc, n = struct.unpack_from("<QQQII", body)
