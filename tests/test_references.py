@@ -407,7 +407,7 @@ def test_csv_reference_refuses_a_file_over_64_mib(tmp_path):
     (lambda: Step(0.0, 1.0, filter="second_order", natural_frequency_hz=1.0),
      r"^damping: missing \(filter 'second_order' needs natural_frequency_hz and damping\)$"),
     (lambda: Step(0.0, 1.0, filter="quintic", rise_time=1.0, damping=0.5),
-     r"^damping: 0.5 is not used by filter 'quintic' \(leave it None\)$"),
+     r"^damping: 0.5 is not used by filter quintic \(leave it out\)$"),
     (lambda: Step(0.0, 1.0, filter="quintic", rise_time=0.0),
      r"^rise_time: 0.0 s must be positive$"),
     (lambda: Step(0.0, 1.0, filter="box"),

@@ -13,6 +13,10 @@ from marc.cli.common import EXIT_FAILED, EXIT_OK, EXIT_USAGE, load, scenario_opt
 
 __all__ = ["register"]
 
+LINEARITY_WARNING = 0.1
+"""A linearity error above this (a tenth) is flagged in the table: the responses at two
+amplitudes differ, so what is printed is a describing function, not a linear response."""
+
 _FRF_EPILOG = """\
 tests (each a multisine with random phases, one discarded period, --periods averaged):
   plant input   the reference held at theta0, torque w added to the command:
@@ -90,6 +94,10 @@ def _print_frf(summary: dict) -> None:
           f"{g['band_hz'][1]:g} Hz, period {g['period_s']:g} s, {g['periods_averaged']} periods "
           f"averaged after {g['periods_discarded']}; friction: {summary['friction']}; adaptive "
           f"estimates frozen at: {summary['estimate']}")
+    print("GM gain margin [-]: the factor on the loop gain at the -180 deg crossing (below 1: "
+          "lowering the gain by it destabilizes); PM phase margin; 1/|S|max modulus margin [-]; "
+          "BW bandwidth of T (-3 dB); measured, then the model (mod); lin.err: largest "
+          "relative change of a response between two amplitudes [-]")
     print(f"{'plant':6} {'theta0':>6} {'controller':12} {'GM':>7} {'PM':>7} {'1/|S|max':>8} "
           f"{'BW':>7} | {'GM mod':>7} {'PM mod':>7} {'1/|S| mod':>9} {'BW mod':>7} | lin.err")
     for case in summary["cases"]:
@@ -102,7 +110,9 @@ def _print_frf(summary: dict) -> None:
                   f"{_fmt(m['bandwidth_hz'], 'Hz')!s:>7} | {_fmt(t.get('gain_margin'))!s:>7} "
                   f"{_fmt(t.get('phase_margin_deg'), '°')!s:>7} "
                   f"{_fmt(t.get('modulus_margin'))!s:>9} {_fmt(t.get('bandwidth_hz'), 'Hz')!s:>7}"
-                  f" | {max(c['linearity_error'].values()):.2g}")
+                  f" | {max(c['linearity_error'].values()):.2g}"
+                  + ("  (not linear: friction or saturation)"
+                     if max(c['linearity_error'].values()) > LINEARITY_WARNING else ""))
         r = case.get("resonance")
         if r:
             print(f"{head} coupling mode: {r['refined_hz']:.1f} Hz measured (dense test), "
@@ -151,7 +161,8 @@ def _cmd_frf(args: argparse.Namespace) -> int:
     with staged(out) as stage:
         write_json_atomic(stage / "frf.json", json.loads(json.dumps(result.summary)))
         plot_frf(result.panels, stage)
-    print(f"wrote {out / 'frf.json'} and {len(result.panels)} Bode figures")
+    n = len(result.panels)
+    print(f"wrote {out / 'frf.json'} and {n} Bode figure{'s' if n != 1 else ''}")
     return EXIT_OK
 
 
@@ -191,11 +202,14 @@ def _print_certify(rec: dict) -> None:
     """The certificate and the bench boundary, one line per ratio."""
     print(f"{rec['scenario']}: {rec['controller']} loop, {rec['sector']}; bench boundary on the "
           f"{rec['plant']} ({rec['runs']} runs)")
-    print(f"{'J/J_nom':>8} {'U certified':>12} {'U bench':>9}  beyond the bench boundary")
+    print("U certified: the largest unbalance the circle criterion certifies; U bench: the "
+          "last stable U of the bisection on the bench (both N m); then what lies beyond it")
+    print(f"{'J/J_nom':>8} {'U certified':>12} {'U bench':>11}  beyond the bench boundary")
     cert = rec["certificate"]["U_max_at_bench_ratios"]
     for b, c in zip(rec["bench"]["U"], cert):
-        bench = "-" if b["boundary"] is None else f"{b['boundary']:.3g}"
-        print(f"{b['j_ratio']:8.3g} {_fmt(c, ' N m')!s:>12} {bench:>9}  {b['cause']}")
+        bench = "-" if b["boundary"] is None else f"{b['boundary']:.3g} N m"
+        far = f" from {b['far']:.3g} N m" if b.get("far") is not None else ""
+        print(f"{b['j_ratio']:8.3g} {_fmt(c, ' N m')!s:>12} {bench:>11}  {b['cause']}{far}")
     U_s = rec["scenario_point"]["U"]
     jc, jb = rec["certificate"]["J_at_scenario_U"], rec["bench"]["J_at_scenario_U"]
     for side in ("low", "high"):

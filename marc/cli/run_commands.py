@@ -29,8 +29,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p_run.add_argument("--out", type=Path, metavar="DIR",
                        help="output folder (default: runs/<scenario name>/)")
     p_run.add_argument("--plot", action="store_true",
-                       help="also write the figures (errors.png, estimates.png, pe.png, and "
-                            "study.png for variants) into DIR")
+                       help="also write the figures (PNG and SVG: trajectory, errors, "
+                            "errors_adaptive, estimates, pe; response for a step or sine "
+                            "reference or a disturbance; study for variants) into DIR")
     p_run.add_argument("--view", action="store_true",
                        help="show the run in meshcat while it computes (URL printed), then "
                             "serve its replay until Ctrl-C")

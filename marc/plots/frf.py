@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from marc.plots.style import DOUBLE_WIDTH, SMALL, controller_styles, legend, save, tidy
 
@@ -37,13 +38,23 @@ the high end for S and E (which tend to 1 there)."""
 
 
 def _phase(H: np.ndarray, near: np.ndarray | None = None, anchor: int = 0) -> np.ndarray:
-    """Phase [deg]: unwrapped with point ``anchor`` within (-180, 180], or, given ``near``
-    [deg], each value shifted by whole turns to lie within 180 deg of it."""
-    p = np.degrees(np.angle(H))
-    if near is not None:
-        return p - 360.0 * np.round((p - near) / 360.0)
+    """Phase [deg], unwrapped along frequency: with point ``anchor`` within (-180, 180], or,
+    given ``near`` [deg], the whole curve shifted by the whole turns that bring it closest to
+    ``near`` on average (a point half a turn from the model is not flipped on its own)."""
     p = np.degrees(np.unwrap(np.angle(H)))
-    return p - 360.0 * np.round(p[anchor] / 360.0) if p.size else p
+    if not p.size:
+        return p
+    if near is not None:
+        return p - 360.0 * np.round(float(np.mean(p - near)) / 360.0)
+    return p - 360.0 * np.round(p[anchor] / 360.0)
+
+
+def _hz_axis(ax: Any) -> None:
+    """Log frequency ticks at 1, 2 and 5 per decade, labelled plainly (3, 20, 500), without
+    minor labels: readable on a narrow band as on a wide one."""
+    ax.xaxis.set_major_locator(LogLocator(base=10.0, subs=(1.0, 2.0, 5.0)))
+    ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x:g}"))
+    ax.xaxis.set_minor_formatter(NullFormatter())
 
 
 def bode_figure(panel: dict[str, Any]) -> Figure:
@@ -98,6 +109,7 @@ def bode_figure(panel: dict[str, Any]) -> Figure:
         ph.set_xlabel("frequency [Hz]", fontsize=SMALL)
         for ax in (mag, ph):
             tidy(ax)
+            _hz_axis(ax)
             ax.grid(True, which="both", linewidth=0.3, color="0.85")
     if panel.get("mode_hz"):
         for ax in axes[:, 0]:

@@ -125,7 +125,7 @@ def _trajectory(summary: RunSummary, series: RunSeries) -> Figure | None:
     names = [n for n in _REFERENCE if n in series.reference]
     if not names:
         return None
-    fig, axes = _time_figure(summary, len(names), "Desired trajectory (cf. paper Fig. 6)",
+    fig, axes = _time_figure(summary, len(names), "Desired trajectory (for the S-curve: cf. paper Fig. 6)",
                              row_height=0.95)
     for ax, name in zip(axes, names):
         _reference_panel(ax, series.reference, name)

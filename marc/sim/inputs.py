@@ -218,10 +218,10 @@ def check_samples(source: str, t: np.ndarray, values: Mapping[str, np.ndarray],
             i = bad[0]
             raise ValueError(f"{source}: {row(i)}, column {name}: {float(column[i])!r} is not "
                              f"finite (expected a finite number)")
-    if len(t) < min_rows:
-        raise ValueError(f"{source}: {len(t)} rows, expected at least {min_rows}")
     bad = np.flatnonzero(np.diff(t) <= 0.0)
     if bad.size:
         i = bad[0] + 1
         raise ValueError(f"{source}: {row(i)}, column t: {float(t[i])!r} s is not after "
                          f"the previous row's {float(t[i - 1])!r} s (t must increase strictly)")
+    if len(t) < min_rows:
+        raise ValueError(f"{source}: {len(t)} rows, expected at least {min_rows}")

@@ -199,8 +199,8 @@ class Step(Reference):
                                      f"{' and '.join(uses[self.filter])})")
                 positive(name, value, unit)
             elif value is not None:
-                raise ValueError(f"{name}: {value!r} is not used by filter {self.filter!r} "
-                                 f"(leave it None)")
+                raise ValueError(f"{name}: {value!r} is not used by filter "
+                                 f"{self.filter or 'none'} (leave it out)")
 
     @property
     def period(self) -> None:

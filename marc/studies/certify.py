@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from marc.analysis.certificate import bisect_boundary, certified_region
+from marc.analysis.certificate import SINC_MIN, bisect_boundary, certified_region
 from marc.config import Scenario, ScenarioError
 from marc.runs.build import build_run, context_for
 from marc.sim.description import PlantError, describe_plant
@@ -218,7 +218,7 @@ def certify_study(scenario: Scenario, options: CertifyOptions,
     at_bench = _certificate(scenario, index, options, options.bench_j_ratios)
     j_cert = _certified_j(scenario, index, options, j_true, U_s)
     return {"scenario": scenario.name, "controller": name, "plant": options.plant,
-            "sector": "global: U sin(theta) in [SINC_MIN U, U]",
+            "sector": f"global: U sin(theta) in [{SINC_MIN:.4f} U, U]",
             "nominal": dataclasses.asdict(scenario.nominal),
             "scenario_point": {"j_ratio": float(f"{j_true:.4g}"), "U": U_s},
             "certificate": {"j_ratio": [float(f"{r:.4g}") for r in options.j_ratios],

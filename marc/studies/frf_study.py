@@ -166,7 +166,7 @@ def _refuse(key: str, options: frf.FrfOptions, kind: str, theta0: float, name: s
                                options.reference_amplitude, "rad per line"))
     raise ScenarioError(
         f"{field} ({flag}): {amp:g} {unit} saturates the drive in the {key} test of {name} on "
-        f"the {kind} at theta0 = {math.degrees(theta0):g} deg: the command is predicted to "
+        f"the {kind} plant at theta0 = {math.degrees(theta0):g} deg: the command is predicted to "
         f"peak at {peak:.3g} N m, beyond the limit {limit:.3g} N m, led by the line at "
         f"{lead:g} Hz (lower the amplitude, or pass --allow-saturation)")
 
@@ -371,7 +371,7 @@ def _panel(built: BuiltRun, indices: list[int], results: dict[int, dict[str, Any
             curves[k] = {"true plant model": response(getattr(loops["true"], k), dense),
                          "nominal model": response(getattr(loops["nominal"], k), dense)}
         curves["E"] = {"true plant model": response(loops["true"].S, dense)}   # PID: E = S
-    return {"plant": built.plant.kind, "theta0_deg": math.degrees(models.theta0),
+    return {"plant": built.plant.kind, "theta0_deg": round(math.degrees(models.theta0), 9),
             "dense_hz": dense, "measured": measured, "models": curves,
             "zoom": extra.get("zoom"), "mode_hz": extra.get("mode_hz"),
             "refined_hz": extra.get("refined_hz"), "friction": built.plant.params.coulomb > 0}
@@ -412,7 +412,7 @@ def _case(b: BuiltRun, indices: list[int], theta0: float, m: PlantModels, grid: 
             failed.append({"controller": b.controllers[i].config.name, "error": str(exc)})
     kind = b.plant.kind
     mode = _mode(b.description, kind, theta0)
-    case: dict[str, Any] = {"plant": kind, "theta0_deg": math.degrees(theta0),
+    case: dict[str, Any] = {"plant": kind, "theta0_deg": round(math.degrees(theta0), 9),
                             "coupling_mode_hz": None if mode is None else round(mode, 2),
                             "failed": failed}
     extra: dict[str, Any] = {"mode_hz": mode}
