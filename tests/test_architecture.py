@@ -83,3 +83,24 @@ def test_no_function_over_60_lines_without_a_reason():
     unexplained = {k: v for k, v in found.items() if k not in LONG}
     assert not unexplained, unexplained
     assert set(LONG) <= set(found), "a reason for a function that is no longer long"
+
+
+def _redefined(body: list[ast.stmt], where: str) -> list[str]:
+    seen: dict[str, int] = {}
+    found = []
+    for node in body:
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            if node.name in seen:
+                found.append(f"{where}{node.name}: lines {seen[node.name]} and {node.lineno}")
+            seen[node.name] = node.lineno
+            if isinstance(node, ast.ClassDef):
+                found += _redefined(node.body, f"{where}{node.name}.")
+    return found
+
+
+def test_no_function_or_class_is_defined_twice_in_one_scope():
+    """A second definition silently replaces the first (the stage split pasted
+    runner._estimate_summary and McapFile._channel/_schema twice)."""
+    found = [f"{module}: {r}" for path, module in _sources()
+             for r in _redefined(ast.parse(path.read_text()).body, "")]
+    assert not found, found

@@ -41,16 +41,6 @@ def _kappa_min(controller: object) -> float | None:
     return None
 
 
-def _estimate_summary(estimates: dict[str, float] | None, params) -> dict[str, Any]:
-    """Final estimates and their relative errors against the plant's effective values."""
-    if estimates is None:
-        return {"estimates": None, "estimate_error": None}
-    truth = {"J": params.J, "D": params.D, "U": params.U, "Fc": params.coulomb}
-    return {"estimates": estimates,
-            "estimate_error": {k: (v - truth[k]) / truth[k] if truth[k] else None
-                               for k, v in estimates.items()}}
-
-
 def _estimate_summary(estimates: dict[str, float] | None, params: PlantParams) -> dict[str, Any]:
     """Final estimates and their relative errors against the plant's effective values."""
     if estimates is None:
