@@ -16,10 +16,11 @@ types are also here: :class:`Context`, :class:`Observation`, :class:`Reference`,
 
 from marc._version import __version__
 
-__all__ = ["load_scenario", "run", "RunResult", "ControllerResult", "Context", "Controller",
+__all__ = ["load_scenario", "run", "read_run", "RunResult", "ControllerResult", "Context",
+           "Controller",
            "EstimatorRecord", "Model", "Observation", "Reference", "__version__"]
 
-_API = ("load_scenario", "run", "RunResult", "ControllerResult")
+_API = ("load_scenario", "run", "read_run", "RunResult", "ControllerResult")
 _INTERFACE = ("Context", "Controller", "EstimatorRecord", "Model", "Observation", "Reference")
 
 

@@ -78,7 +78,7 @@ def test_a_failed_controller_has_its_error_and_its_series_up_to_it():
     sc = make_scenario(plant={"kind": "ideal", "torque_limit": 1e9},
                        controllers=[{"name": "hot", "kind": "pid", "pole": 2e4}])
     hot = marc.run(sc).controllers["hot"]
-    assert hot.error.startswith("t = ") and hot.metrics is None
+    assert hot.failure.startswith("t = ") and hot.metrics is None
     assert 0 < len(hot.t) < sc.n_ticks
     with pytest.raises(AttributeError, match="the run stopped"):
         hot.rmsd

@@ -1,0 +1,274 @@
+"""A run folder read back: its summary, and per controller its logged series as arrays and
+as pandas DataFrames indexed by t [s] (the data behind :func:`marc.read_run` and ``marc
+export``).
+
+What is read, and how:
+
+* ``summary.json`` with :func:`marc.results.summary.read_summary` (a killed run has none:
+  its metrics are then unknown);
+* ``run.mcap`` with marc's :class:`~marc.results.log_reader.LogReader`, which also reads the
+  logs of older versions (:mod:`marc.results.legacy`) and a log cut short by a crash up to
+  its last complete chunk. A chunk that is corrupt stops the reading there: what came before
+  it is kept and :attr:`StoredRun.stopped` says where and why.
+
+The per-tick frame (``ticks``) holds the fields of :data:`~marc.results.log_format.TICK_FIELDS`
+(those the log has), the substeps as ``theta1_substep_<i>`` and the controller's own signals
+as ``signals.<name>``; the estimator frame (``estimator``) holds
+:data:`~marc.results.log_format.ESTIMATOR_FIELDS`, one row per call (every T_rls). Each
+frame's ``attrs["units"]`` maps every column (and the index ``t``) to its SI unit, and
+``attrs["meaning"]`` to its meaning. pandas is imported only when a frame is built.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from marc.results.log_format import ESTIMATOR_FIELDS, TICK_FIELDS, UNITS
+from marc.results.log_reader import Batch, LogReader, _joined
+from marc.results.mcap_file import RunFileError
+from marc.results.summary import RunSummary, StudySummary, read_summary
+
+__all__ = ["StoredRun", "RunInputError", "read_folder", "frame", "tick_columns",
+           "estimator_columns", "column_units", "LOG_PRECISION"]
+
+LOG_PRECISION = 2.0**-21
+"""Relative precision of marc's own signals in the log (21 significant bits; see
+:data:`marc.results.log_format.SIGNIFICANT_BITS`). Logs of marc 0.3 stored single precision
+(2**-24) and those of 0.3.0 and earlier full doubles."""
+
+_PARTIAL = re.compile(r"^\.(?P<name>.+)\.partial-[^.]+$")
+
+
+class RunInputError(ValueError):
+    """A path that is not a run marc can read (a folder without its files, a compare or
+    study folder given where one run is expected), or a controller the run does not have:
+    bad input (exit 2). The message names the path and what to give instead."""
+
+
+@dataclass
+class StoredRun:
+    """One run folder's files, read.
+
+    Attributes
+    ----------
+    folder : Path
+        The run folder.
+    scenario : str
+        Scenario name (from summary.json; for a killed run, from its folder's name).
+    summary : RunSummary or None
+        The summary (None for a run that was killed before writing it).
+    arrays : dict of str to dict of str to ndarray
+        Controller -> the log's arrays, as :func:`marc.results.log_reader.read_log` names
+        them (``t``, the tick fields, ``t_estimator`` and the estimator's fields,
+        ``signals.<name>``).
+    complete : bool
+        The log ends with an intact footer and summary, every message counted.
+    stopped : str or None
+        Where and why the log stops, when it is not complete.
+    """
+
+    folder: Path
+    scenario: str
+    summary: RunSummary | None
+    arrays: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    complete: bool = True
+    stopped: str | None = None
+
+
+def _arrays(batches: list[Batch]) -> dict[str, dict[str, np.ndarray]]:
+    """Controller -> arrays, from a log's batches (as :func:`read_log` joins them)."""
+    out: dict[str, dict[str, np.ndarray]] = {}
+    for (controller, channel), (t, fields) in _joined(iter(batches)).items():
+        arrays = out.setdefault(controller, {})
+        if channel == "ticks":
+            arrays["t"] = t
+            arrays.update(fields)
+        elif channel == "estimator":
+            arrays["t_estimator"] = t
+            arrays.update({f: v for f, v in fields.items() if f in ESTIMATOR_FIELDS})
+        else:
+            arrays.update({f"{channel}.{f}": v for f, v in fields.items()})
+    for arrays in out.values():                # signals: as many ticks as the ticks channel
+        n = len(arrays.get("t", ()))
+        for f in [f for f in arrays if f.startswith("signals.")]:
+            arrays[f] = arrays[f][:n]
+    return out
+
+
+def _read_log(path: Path) -> tuple[dict[str, dict[str, np.ndarray]], bool, str | None]:
+    """The arrays of a log, whether it is complete, and where it stops when it is not.
+
+    A corrupt chunk ends the reading: the batches before it are kept. A log with nothing
+    readable raises RunFileError."""
+    reader = LogReader(path)
+    batches: list[Batch] = []
+    stopped = None
+    try:
+        for batch in reader.batches():
+            batches.append(batch)
+    except RunFileError as exc:
+        if not batches:
+            raise
+        stopped = str(exc)
+    arrays = _arrays(batches)
+    if stopped is None and not reader.complete:
+        ends = max((a["t"][-1] for a in arrays.values() if len(a.get("t", ()))), default=0.0)
+        stopped = (f"{path}: the log has no footer (a run that did not finish): read up to "
+                   f"byte {reader.cut_at} of {reader.size}, t = {ends:.6g} s")
+    elif stopped is not None:
+        ends = max((a["t"][-1] for a in arrays.values() if len(a.get("t", ()))), default=0.0)
+        stopped += f"; read up to t = {ends:.6g} s"
+    return arrays, stopped is None and reader.complete, stopped
+
+
+def read_folder(path: str | Path) -> StoredRun:
+    """Read one run folder (or its ``run.mcap``): summary and log.
+
+    Parameters
+    ----------
+    path : str or Path
+        A folder written by ``marc run`` (or a variant's folder, or the hidden
+        ``.NAME.partial-XXXX`` folder of a killed run), or its ``run.mcap``.
+
+    Returns
+    -------
+    StoredRun
+
+    Raises
+    ------
+    RunInputError
+        If it is not a run folder, or a folder of several runs (a study's, a compare's:
+        the message names the runs to read instead).
+    RunFileError
+        If summary.json or the log is unusable (nothing readable in it).
+    OSError
+        If a file cannot be read.
+    """
+    given = Path(path)
+    folder = given.parent if given.suffix == ".mcap" and given.is_file() else given
+    if not folder.is_dir():
+        raise RunInputError(f"{given}: no such run folder")
+    if (folder / "compare.json").is_file():
+        runs = [str(folder / n) for n in ("bench", "ideal", "ideal_frictionless")
+                if (folder / n / "summary.json").is_file()]
+        raise RunInputError(f"{given}: a folder of marc compare, not one run: read its runs "
+                            f"{', '.join(runs)}")
+    summary = read_summary(folder / "summary.json") if (folder / "summary.json").is_file() \
+        else None
+    if isinstance(summary, StudySummary):
+        raise RunInputError(f"{given}: a scenario with variants, not one run: read its "
+                            f"variants {', '.join(str(folder / v) for v in summary.variants)}")
+    log = given if given.suffix == ".mcap" and given.is_file() else folder / "run.mcap"
+    if not log.is_file():
+        what = ("summary.json but no run.mcap" if summary is not None
+                else "neither summary.json nor run.mcap")
+        raise RunInputError(f"{given}: not a folder written by marc run ({what})")
+    arrays, complete, stopped = _read_log(log)
+    if summary is not None:
+        scenario = summary.scenario
+    else:
+        m = _PARTIAL.match(folder.name)
+        scenario = m.group("name") if m else folder.name
+    return StoredRun(folder=folder, scenario=scenario, summary=summary, arrays=arrays,
+                     complete=complete, stopped=stopped)
+
+
+def tick_columns(arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The per-tick columns of one controller's log arrays, in the log's order: the tick
+    fields it has, the substeps, then ``signals.<name>``.
+
+    Parameters
+    ----------
+    arrays : dict of str to ndarray
+        One controller's arrays (:attr:`StoredRun.arrays`).
+
+    Returns
+    -------
+    dict of str to ndarray
+        Column -> shape (n,) values; ``t`` [s] first.
+    """
+    out = {"t": arrays.get("t", np.zeros(0))}
+    out.update({f: arrays[f] for f in TICK_FIELDS if f in arrays})
+    sub = arrays.get("theta1_substeps")
+    if sub is not None:
+        out.update({f"theta1_substep_{i + 1}": sub[:, i] for i in range(sub.shape[1])})
+    out.update({f: v for f, v in arrays.items() if f.startswith("signals.")})
+    return out
+
+
+def estimator_columns(arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The estimator's columns of one controller's log arrays (empty without estimator).
+
+    Parameters
+    ----------
+    arrays : dict of str to ndarray
+        One controller's arrays (:attr:`StoredRun.arrays`).
+
+    Returns
+    -------
+    dict of str to ndarray
+        ``t`` [s] of each call first, then :data:`ESTIMATOR_FIELDS` that the log has.
+    """
+    if "t_estimator" not in arrays:
+        return {}
+    return {"t": arrays["t_estimator"], **{f: arrays[f] for f in ESTIMATOR_FIELDS if f in arrays}}
+
+
+def column_units(columns: list[str] | tuple[str, ...]) -> dict[str, tuple[str, str]]:
+    """Column -> (SI unit, meaning) of a frame's columns (a user signal's unit is not
+    known: "").
+
+    Parameters
+    ----------
+    columns : sequence of str
+        Column names, as :func:`tick_columns` and :func:`estimator_columns` give them.
+
+    Returns
+    -------
+    dict of str to (str, str)
+    """
+    out = {}
+    for c in columns:
+        if c in UNITS:
+            out[c] = UNITS[c]
+        elif c.startswith("theta1_substep_"):
+            out[c] = ("rad", f"motor 1's angle after physics substep {c.rsplit('_', 1)[1]}")
+        elif c.startswith("signals."):
+            out[c] = ("", "the controller's own signal (unit as the controller defines it)")
+        elif c == "t":
+            out[c] = ("s", "simulated time")
+        else:
+            out[c] = ("", "")
+    return out
+
+
+def frame(columns: dict[str, np.ndarray], extra: dict[str, Any] | None = None) -> Any:
+    """A pandas DataFrame of columns, indexed by their ``t`` [s], units in its attrs.
+
+    Parameters
+    ----------
+    columns : dict of str to ndarray
+        ``t`` [s] and the other columns, each of shape (n,); boolean columns stay bool.
+    extra : dict, optional
+        More entries of ``attrs`` (e.g. the controller's name).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index ``t`` [s]; ``attrs["units"]`` and ``attrs["meaning"]`` map every column and
+        ``t`` to its unit and meaning.
+    """
+    import pandas as pd
+    t = np.asarray(columns.get("t", np.zeros(0)), dtype=float)
+    data = {c: np.asarray(v) for c, v in columns.items() if c != "t"}
+    df = pd.DataFrame(data, index=pd.Index(t, name="t"))
+    units = column_units(["t", *data])
+    df.attrs["units"] = {c: u for c, (u, _) in units.items()}
+    df.attrs["meaning"] = {c: m for c, (_, m) in units.items()}
+    df.attrs.update(extra or {})
+    return df
