@@ -1,6 +1,6 @@
 """The ``marc`` command: one argparse program and its commands (``run``, ``check``,
-``compare``, ``sweep``, ``plot``, ``view``, ``calibrate``, ``budget``, ``frf``, ``certify``,
-``schema``).
+``compare``, ``sweep``, ``plot``, ``view``, ``export``, ``calibrate``, ``budget``, ``frf``,
+``certify``, ``schema``).
 
 Exit status: 0 success; 1 a controller's run failed or an expectation missed, or a file
 could not be used (an OS error, a corrupt, empty or cut log or summary, a run with nothing
@@ -19,8 +19,8 @@ import sys
 from typing import Sequence
 
 from marc._version import __version__
-from marc.cli import (analysis_commands, file_commands, run_commands, study_commands,
-                      sweep_command)
+from marc.cli import (analysis_commands, export_command, file_commands, run_commands,
+                      study_commands, sweep_command)
 from marc.cli.common import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 
 __all__ = ["main", "parser"]
@@ -51,6 +51,7 @@ def parser() -> argparse.ArgumentParser:
     run_commands.register(sub)
     sweep_command.register(sub)
     file_commands.register(sub)
+    export_command.register(sub)
     study_commands.register(sub)
     analysis_commands.register(sub)
     p_schema = sub.add_parser(
@@ -116,9 +117,10 @@ def _status(exc: Exception) -> int | None:
     anything else (a bug: its traceback is the report)."""
     from marc.config import ScenarioError  # imported only when one is raised
     from marc.results import RunFileError
+    from marc.results.stored import RunInputError
     from marc.runs.folders import RunFolderError
     from marc.sim.description import PlantError
-    if isinstance(exc, (ScenarioError, PlantError)):
+    if isinstance(exc, (ScenarioError, PlantError, RunInputError)):
         print(f"marc: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     if isinstance(exc, (RunFileError, RunFolderError)):

@@ -23,12 +23,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p_sweep = sub.add_parser("sweep", help="run a parameter sweep on every core or on Dask",
                              description="Run every point of SWEEP.yaml (grid axes, random "
                                          "samples, seeds) with every chosen controller; write "
-                                         "DIR/results.csv, results.parquet (with pyarrow), "
-                                         "sweep.png and points.jsonl. Re-running into the same "
-                                         "DIR runs only the points not journaled there under "
-                                         "their current identity (resolved scenario, "
-                                         "controllers, marc version): a changed set, base or "
-                                         "controller list runs its points again. A sweep has "
+                                         "DIR/results.csv, results.parquet (with pyarrow; "
+                                         "said when not), sweep.png and points.jsonl. "
+                                         "Re-running into the same DIR runs only the points "
+                                         "not journaled there under their current identity "
+                                         "(resolved scenario, controllers, marc version): a "
+                                         "changed set, base or controller list runs its "
+                                         "points again. A sweep has "
                                          "at most 100000 points; Ctrl-C stops it within 2 s "
                                          "(exit 130), what finished stays journaled.")
     p_sweep.add_argument("sweep", type=Path, help="sweep YAML file")
@@ -77,6 +78,10 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         print(f"marc: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return EXIT_FAILED
     failed = sum(1 for r in rows if r.get("error"))
+    parquet = out / "results.parquet"
     print(f"{len(rows)} rows ({failed} failed) in {time.perf_counter() - start:.1f} s; wrote "
-          f"{out / 'results.csv'}, {out / 'sweep.png'}")
+          f"{out / 'results.csv'}, " + (f"{parquet}, " if parquet.is_file() else "")
+          + f"{out / 'sweep.png'}"
+          + ("" if parquet.is_file() else f"; not {parquet.name}: pyarrow is not installed "
+                                           f"(pip install pyarrow)"))
     return EXIT_FAILED if failed else EXIT_OK

@@ -177,8 +177,8 @@ def _write_tables(sweep: Sweep, rows: list[dict], out: Path) -> None:
     try:
         import pyarrow as pa
         import pyarrow.parquet as pq
-    except ImportError:
-        pass                                          # Parquet only where pyarrow is installed
+    except ImportError:                     # Parquet only where pyarrow is installed: the
+        (out / "results.parquet").unlink(missing_ok=True)    # CLI says so; none left stale
     else:
         table = pa.table({c: [row.get(c) for row in rows] for c in columns})
         pq.write_table(table, out / "results.parquet")
