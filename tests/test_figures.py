@@ -58,7 +58,8 @@ def table3(tmp_path_factory):
 
 def test_a_run_has_the_paper_figures(table3):
     _, _, figures = table3
-    assert list(figures) == ["trajectory", "errors", "errors_adaptive", "estimates", "pe"]
+    assert list(figures) == ["trajectory", "errors", "errors_adaptive", "estimates", "pe",
+                             "commands"]
     for fig in figures.values():
         assert fig.get_suptitle().endswith("figures, bench plant")
         assert fig.get_figwidth() == pytest.approx(3.5)            # one column
@@ -191,7 +192,7 @@ def test_pe_brackets_a_threshold_the_summary_does_not_give(table3):
 def test_plot_run_writes_png_and_svg_of_each_figure(table3):
     out, _, _ = table3
     written = plot_run(out)
-    stems = ["trajectory", "errors", "errors_adaptive", "estimates", "pe"]
+    stems = ["trajectory", "errors", "errors_adaptive", "estimates", "pe", "commands"]
     assert [p.name for p in written] == [f"{s}.{x}" for s in stems for x in ("png", "svg")]
     for p in written:
         head = p.read_bytes()[:200]
@@ -202,7 +203,7 @@ def test_a_run_without_adaptive_controllers_has_no_fig_10_or_11(tmp_path):
     summary = run(from_dict({"name": "plain", "duration": 0.4, "controllers": [
         {"name": "PID"}, {"name": "I", "kind": "marc"}]}), tmp_path)
     figures = run_figures(summary, read_series(tmp_path / "run.mcap", summary))
-    assert list(figures) == ["trajectory", "errors"]
+    assert list(figures) == ["trajectory", "errors", "commands"]
     assert [_data_lines(ax) for ax in figures["errors"].axes] == [["PID", "I"]]
 
 

@@ -43,7 +43,7 @@ def test_importing_and_plotting_keep_the_programs_backend(tmp_path):
     r = subprocess.run([sys.executable, "-c", _PROBE, str(tmp_path)], capture_output=True,
                        text=True, cwd=REPO, env=env, timeout=300)
     assert r.returncode == 0, r.stderr
-    figures = ["errors", "errors_adaptive", "estimates", "pe", "trajectory"]
+    figures = ["commands", "errors", "errors_adaptive", "estimates", "pe", "trajectory"]
     assert r.stdout.split() == ["svg", "svg", "False", "budget.png", "budget.svg"] + [
         f"{f}.{x}" for f in figures for x in ("png", "svg")]
     assert (tmp_path / "run" / "errors.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -36,7 +36,7 @@ def test_json_round_trip_is_exact(summary):
     assert from_json(data) == summary
     assert list(data) == ["scenario", "plant", "ticks", "wall_s", "duration", "seed",
                           "plant_params", "coupling_frequency_hz", "settle_time", "baseline",
-                          "reversals", "controllers"]
+                          "reversals", "controllers", "torque_limit"]
 
 
 def test_the_schema_accepts_a_summary_and_rejects_broken_ones(summary):

@@ -51,16 +51,45 @@ def register(sub: argparse._SubParsersAction) -> None:
     p_view.set_defaults(func=_cmd_view)
 
     p_plot = sub.add_parser("plot", help="write the figures of a run folder",
-                            description="Write errors.png, estimates.png and pe.png (and "
-                                        "study.png for scenarios with variants) into RUN_DIR.")
+                            description="Write the run's figures (trajectory, errors, "
+                                        "errors_adaptive, estimates, pe and commands; study "
+                                        "for scenarios with variants) as PNG and SVG into "
+                                        "RUN_DIR.")
     p_plot.add_argument("run_dir", type=Path, metavar="RUN_DIR",
                         help="folder written by marc run (summary.json, run.mcap)")
     p_plot.set_defaults(func=_cmd_plot)
 
 
 
+def _compare_runs(path: Path) -> str | None:
+    """The message for a folder of ``marc compare`` (its runs named), or None."""
+    folder = path if path.is_dir() else path.parent
+    if not (folder / "compare.json").is_file():
+        return None
+    runs = [str(folder / n) for n in ("bench", "ideal", "ideal_frictionless")
+            if (folder / n / "run.mcap").is_file()]
+    return (f"{path}: a folder of marc compare (its figure is {folder / 'compare.png'}); "
+            f"give one of its runs: {', '.join(runs)}")
+
+
+def _run_names(path: Path, logged: list[str]) -> list[str]:
+    """Every controller of the run, in the summary's order (a controller that stopped before
+    its first tick has no log, but keeps its style), else those of the log."""
+    folder = path if path.is_dir() else path.parent
+    try:
+        from marc.results import RunSummary, read_summary
+        summary = read_summary(folder / "summary.json")
+    except Exception:           # no or an unusable summary.json: the log's names
+        return logged
+    return list(summary.controllers) if isinstance(summary, RunSummary) else logged
+
+
 def _cmd_view(args: argparse.Namespace) -> int:
     from marc.view import FPS, StudyFolderError, Viewer, colours, load_run
+    compare = _compare_runs(args.run)
+    if compare is not None:
+        print(f"marc: error: {compare}", file=sys.stderr)
+        return EXIT_USAGE
     if not 1e-3 <= args.speed <= 1e3:
         print(f"marc: error: --speed: {args.speed} is outside 0.001 .. 1000 (times real time)",
               file=sys.stderr)
@@ -85,7 +114,8 @@ def _cmd_view(args: argparse.Namespace) -> int:
         print(f"marc: error: --controller: {', '.join(missing)} not in the log "
               f"(it has {', '.join(log)})", file=sys.stderr)
         return EXIT_USAGE
-    viewer = Viewer(names, twist_gain=args.twist_gain, host=args.host, colour=colours(list(log)))
+    viewer = Viewer(names, twist_gain=args.twist_gain, host=args.host,
+                    colour=colours(_run_names(args.run, list(log))))
     try:
         viewer.animate({n: log[n] for n in names}, speed=args.speed)
         peak = viewer.peak_error
@@ -112,6 +142,10 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
+    compare = _compare_runs(args.run_dir)
+    if compare is not None:
+        print(f"marc: error: {compare}", file=sys.stderr)
+        return EXIT_USAGE
     if not (args.run_dir / "summary.json").exists():
         print(f"marc: error: {args.run_dir}: no summary.json (not a folder written by marc run)",
               file=sys.stderr)

@@ -14,6 +14,9 @@ file (PNG and SVG)     what it shows
 ``pe``                 theta_d and the PE index kappa of every adaptive controller with
                        the same spans and the kappa threshold as far as the log shows it
                        (Fig. 6)
+``commands``           the torque command u, its parts u_ff and u_fb, the torque limit,
+                       the coupling and disturbance torques and the controllers' own
+                       signals, one panel per quantity (:mod:`marc.plots.commands`)
 =====================  ==================================================================
 
 A run without adaptive controllers has no ``errors_adaptive``, ``estimates`` or ``pe``. Every
@@ -38,11 +41,12 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.ticker import MaxNLocator
 
+from marc.plots.commands import commands_figure
 from marc.plots.series import RunSeries, estimated, read_series
 from marc.plots.study import plot_study
 from marc.plots.style import (BANDS, BUCKETS, COLUMN_WIDTH, ERROR, ESTIMATES, FONT, SMALL, TIME,
-                              TRUTH, LineStyle, Quantity, band_handles, controller_styles, legend,
-                              mark_reversals, panel_letter, save, set_log, shade, tidy)
+                              TRUTH, LineStyle, Quantity, band_handles, controller_styles, fit,
+                              legend, mark_reversals, panel_letter, save, set_log, shade, tidy)
 from marc.results import RunFileError, read_summary
 from marc.results.summary import RunSummary, StudySummary
 
@@ -78,7 +82,8 @@ def _time_figure(summary: RunSummary, rows: int, what: str, row_height: float = 
 
 
 def _title(fig: Figure, what: str, summary: RunSummary) -> None:
-    fig.suptitle(f"{what}\n{summary.scenario}, {summary.plant} plant", fontsize=FONT)
+    fig.suptitle(fit(f"{what}\n{summary.scenario}, {summary.plant} plant",
+                     fig.get_figwidth() - 0.2), fontsize=FONT)
 
 
 def _digits(x: float, significant: int = 3) -> str:
@@ -261,7 +266,8 @@ def _pe(summary: RunSummary, series: RunSeries, styles: dict[str, LineStyle]) ->
         t, kappa = signals["kappa"]
         positive = kappa > 0              # a log axis cannot draw 0: it goes on the floor below
         ax.plot(t, kappa, zorder=3, label=name, **styles[name].line())
-        set_log(ax, "y")
+        if positive.any():                # else a linear axis: kappa = 0 throughout
+            set_log(ax, "y")
         ax.set_ylabel(_KAPPA.label, fontsize=FONT)
         kappa_min = getattr(summary.controllers[name], "kappa_min", None)
         if kappa_min is None:
@@ -326,6 +332,7 @@ def run_figures(summary: RunSummary, series: RunSeries) -> dict[str, Figure]:
                                    "Tracking error with adaptation (cf. paper Fig. 10)", ylim),
         "estimates": _estimates(summary, series, styles),
         "pe": _pe(summary, series, styles),
+        "commands": commands_figure(summary, series, styles),
     }
     return {stem: fig for stem, fig in figures.items() if fig is not None}
 

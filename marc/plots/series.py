@@ -13,14 +13,18 @@ from marc.plots.style import BUCKETS, ESTIMATES
 from marc.results import LogReader, RunFileError
 from marc.results.summary import RunSummary
 
-__all__ = ["RunSeries", "Series", "read_series", "estimated", "REFERENCE"]
+__all__ = ["RunSeries", "Series", "read_series", "estimated", "REFERENCE", "COMMANDS"]
 
 REFERENCE = ("theta_d", "omega_d", "alpha_d")
 """The reference's signals a figure draws (of one controller: the same for all)."""
 
-_READ = {"ticks": ("error", *REFERENCE),
-         "estimator": (*ESTIMATES, "kappa", "gate", "updated")}
-"""The channels and fields the figures read."""
+COMMANDS = ("u", "u_ff", "u_fb", "coupling_torque", "disturbance")
+"""The torques the ``commands`` figure draws, of every controller [N m]."""
+
+_READ = {"ticks": None, "estimator": (*ESTIMATES, "kappa", "gate", "updated"),
+         "signals": None}
+"""The channels and fields the figures read (every field of ``ticks``: logs written before
+``disturbance`` was logged lack it)."""
 
 Series = dict[str, dict[str, tuple[np.ndarray, np.ndarray]]]
 """controller -> field -> (t [s], values), decimated."""
@@ -34,7 +38,9 @@ class RunSeries:
     ----------
     signals : dict
         controller -> field -> (t [s], values): ``error`` [rad] of every controller with
-        two logged ticks; for the adaptive ones the estimates (``J``, ``D``, ``U``, ``Fc``),
+        two logged ticks, its torques (:data:`COMMANDS` [N m]; ``u_ff`` and ``u_fb`` only
+        where the controller reports them) and its own signals as ``signals.<name>``; for
+        the adaptive ones the estimates (``J``, ``D``, ``U``, ``Fc``),
         ``kappa`` and the disjoint 0/1 flags ``held`` ((18) held, no update) and
         ``updated``, at the estimator's calls.
     reference : dict
@@ -116,7 +122,8 @@ def read_series(path: str | Path, summary: RunSummary, buckets: int = BUCKETS) -
     """
     adaptive = estimated(summary)
     source = _reference_source(summary)
-    wanted = {"ticks": set(summary.controllers), "estimator": set(adaptive)}
+    wanted = {"ticks": set(summary.controllers), "estimator": set(adaptive),
+              "signals": set(summary.controllers)}
 
     def pick(controller: str, channel: str, t: np.ndarray) -> np.ndarray:
         return np.full(len(t), controller in wanted[channel])
@@ -127,7 +134,10 @@ def read_series(path: str | Path, summary: RunSummary, buckets: int = BUCKETS) -
         values = batch.values
         if batch.channel == "ticks":
             values = {f: v for f, v in values.items()
-                      if f == "error" or batch.controller == source}
+                      if f == "error" or f in COMMANDS and not np.isnan(v).all()
+                      or f in REFERENCE and batch.controller == source}
+        elif batch.channel == "signals":
+            values = {f"signals.{f}": v for f, v in values.items()}
         else:
             gate, updated, kappa = values["gate"] > 0.5, values["updated"] > 0.5, values["kappa"]
             _extreme(out.kappa_refused, batch.controller, kappa[gate & ~updated], True)

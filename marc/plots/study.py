@@ -27,9 +27,9 @@ from matplotlib.patches import Patch
 
 from marc.plots.decimate import decimate
 from marc.plots.style import (BUCKETS, COLUMN_WIDTH, DOUBLE_WIDTH, ERROR, ESTIMATES, FONT, SMALL,
-                              TIME, LineStyle, Quantity, band_handles, controller_styles, legend,
-                              log_scale, mark_reversals, math_unit, panel_letter, save, schema_unit,
-                              set_log, tidy)
+                              TIME, LineStyle, Quantity, band_handles, controller_styles, fit,
+                              legend, log_scale, mark_reversals, math_unit, panel_letter, save,
+                              schema_unit, set_log, tidy)
 from marc.results.summary import RunSummary, StudySummary
 
 __all__ = ["study_figure", "plot_study", "variant_axis", "sweep_figure", "plot_sweep",
@@ -172,10 +172,12 @@ def study_figure(summary: StudySummary) -> Figure:
     else:
         _categories(bias_ax, list(summary.variants))
         bias_ax.set_xlabel("variant", fontsize=FONT)
-    peak_ax.set_title(r"(a) mean peak of $|\theta_d - \theta|$ after the velocity reversals",
+    peak_ax.set_title(fit(r"(a) mean peak of $|\theta_d - \theta|$ after the velocity "
+                          r"reversals", fig.get_figwidth() - 0.6),
                       fontsize=FONT, loc="left", pad=2)
     bias_ax.set_title(r"(b) RLS bias of $\hat{D}$", fontsize=FONT, loc="left", pad=2)
-    fig.suptitle(f"{summary.scenario}: metrics by variant", fontsize=FONT)
+    fig.suptitle(fit(f"{summary.scenario}: metrics by variant", fig.get_figwidth() - 0.2),
+                 fontsize=FONT)
     legend(fig, [(Line2D([], [], **styles[n].points(True)), n)
                   for n in dict.fromkeys(drawn)], ncol=2)
     return fig

@@ -15,6 +15,7 @@ Only :class:`matplotlib.figure.Figure` objects are used (no pyplot, no backend c
 
 from __future__ import annotations
 
+import itertools
 import re
 import zlib
 from dataclasses import dataclass
@@ -35,7 +36,7 @@ __all__ = ["LineStyle", "Quantity", "controller_styles", "KNOWN_STYLES", "schema
            "math_unit", "log_scale", "tidy", "legend", "panel_letter", "mark_reversals",
            "shade", "band_handles", "save", "BUCKETS", "COLUMN_WIDTH", "DOUBLE_WIDTH", "FONT",
            "SMALL", "DPI", "LOG_RATIO", "MAX_REVERSALS", "BANDS", "REVERSAL", "TRUTH", "ERROR",
-           "TIME", "ESTIMATES"]
+           "TIME", "ESTIMATES", "fit"]
 
 COLUMN_WIDTH = 3.5
 """Width of a one-column figure [in] (a two-column paper's column)."""
@@ -131,14 +132,24 @@ _OTHER = [LineStyle(c, ls, _OTHER_MARKERS[i % len(_OTHER_MARKERS)])
           for i, (ls, c) in enumerate((ls, c) for ls in _OTHER_LINES for c in _OTHER_COLORS)]
 
 
+def _extra(j: int) -> LineStyle:
+    """The j-th style beyond the 12 others, when a run has more controllers of other names:
+    the same colours, each dash pattern longer than the last, so none repeats."""
+    dash = (0, (2.0 + j // len(_OTHER_COLORS), 1.0 + 0.5 * (j // len(_OTHER_COLORS))))
+    return LineStyle(_OTHER_COLORS[j % len(_OTHER_COLORS)], dash,
+                     _OTHER_MARKERS[j % len(_OTHER_MARKERS)])
+
+
 def controller_styles(names: Iterable[str]) -> dict[str, LineStyle]:
     """The style of every controller of a run, fixed by name.
 
     The names of :data:`KNOWN_STYLES` have theirs; any other name takes the style its
     CRC-32 picks from 12 others (no grey, dotted or red line: those mark reversals, true
     values and thresholds), or the next one whose colour no other controller of the run
-    has. So a controller looks the same in every figure of a run, and in every run unless
-    its colour collides with another's.
+    has, or else the next one no other has (beyond 12, dash patterns of their own). So
+    every controller of a run has a style of its own, the same in every figure of the run
+    (give every controller of the run), and in every run unless its colour collides with
+    another's.
 
     Parameters
     ----------
@@ -158,7 +169,8 @@ def controller_styles(names: Iterable[str]) -> dict[str, LineStyle]:
         order = [_OTHER[(start + i) % len(_OTHER)] for i in range(len(_OTHER))]
         taken = set(out.values())
         out[name] = next((s for s in order if s.color not in colors),
-                         next((s for s in order if s not in taken), order[0]))
+                         next((s for s in order if s not in taken), None)
+                         or next(s for s in map(_extra, itertools.count()) if s not in taken))
         colors.add(out[name].color)
     return {n: out[n] for n in names}
 
@@ -399,6 +411,43 @@ def legend(fig: Figure, entries: list[tuple[Any, str]], ncol: int = 3) -> None:
     fig.legend(handles, labels, loc="outside lower center", fontsize=SMALL, frameon=False,
                ncol=max(1, min(ncol, len(entries), fits)), handlelength=2.2,
                columnspacing=1.0)
+
+
+def fit(text: str, width: float, size: float = FONT) -> str:
+    """``text`` with line breaks at spaces so that each line is at most ``width`` wide.
+
+    A title wider than its figure is cut at both edges (the figure is one column wide, a
+    variant's name can be long); its lines are measured as drawn (mathtext included).
+
+    Parameters
+    ----------
+    text : str
+        The text; its own line breaks are kept.
+    width : float
+        Room for a line [in].
+    size : float
+        Font size [pt].
+
+    Returns
+    -------
+    str
+    """
+    def wide(line: str) -> float:
+        return TextPath((0, 0), line, size=size).get_extents().width / 72.0
+
+    out = []
+    for line in text.split("\n"):
+        words, current = line.split(" "), ""
+        for word in words:
+            trial = f"{current} {word}" if current else word
+            if current and wide(trial) > width and trial.count("$") % 2 == 0 \
+                    and current.count("$") % 2 == 0:
+                out.append(current)
+                current = word
+            else:
+                current = trial
+        out.append(current)
+    return "\n".join(out)
 
 
 def save(fig: Figure, stem: Path) -> list[Path]:

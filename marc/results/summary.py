@@ -229,6 +229,8 @@ class RunSummary:
         Velocity reversal instants of the reference [s].
     controllers : dict of str to ControllerSummary or FailedController
         By name, in the scenario's order.
+    torque_limit : float or None
+        The plant's torque bound u_max [N m] (None in summaries written before it).
     """
 
     __pydantic_config__ = _RECORD
@@ -245,6 +247,7 @@ class RunSummary:
     baseline: str
     reversals: list[float]
     controllers: dict[str, ControllerSummary | FailedController]
+    torque_limit: float | None = None
 
     def to_json(self) -> dict[str, Any]:
         """The JSON object of ``summary.json`` (keys in this record's order)."""

@@ -46,8 +46,8 @@ def _is_run_folder(path: Path) -> bool:
                 "ideal_frictionless"} | figures | {p.name for p in path.iterdir() if p.is_dir()})
 
 
-FIGURES = ("trajectory", "errors", "errors_adaptive", "estimates", "pe", "study", "compare",
-            "sweep")
+FIGURES = ("trajectory", "errors", "errors_adaptive", "estimates", "pe", "commands", "study",
+           "compare", "sweep")
 """Figures marc writes into a run folder (as PNG and SVG)."""
 
 

@@ -134,7 +134,7 @@ def run(built: BuiltRun, out_dir: str | Path | None = None, extra_sinks: tuple =
         plant_params=dataclasses.asdict(plant.params),     # at the end (after a load change)
         coupling_frequency_hz=plant.coupling_frequency,
         settle_time=settle_tick * Tu, baseline=scenario.baseline_name,
-        reversals=reversals.tolist(), controllers=results)
+        reversals=reversals.tolist(), controllers=results, torque_limit=plant.u_max)
     if out is not None:
         write_json_atomic(out / "summary.json", summary.to_json())
     return summary
