@@ -18,7 +18,8 @@ if TYPE_CHECKING:
     from marc.results.summary import RunSummary, StudySummary
     from marc.runs.limits import Progress
 
-__all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_USAGE", "scenario_options", "load", "bar",
+__all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_USAGE", "scenario_options", "controller_option",
+           "only_controllers", "load", "bar",
            "bar_sinks", "print_study", "serve", "show_progress"]
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
@@ -54,15 +55,84 @@ def scenario_options(p: argparse.ArgumentParser, *, plant: bool, what: str,
                    help=set_help)
 
 
+def controller_option(p: argparse.ArgumentParser) -> None:
+    """Add ``--controller NAME`` (repeatable) to a command that runs a scenario.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The command's parser.
+    """
+    p.add_argument("--controller", dest="controllers", action="append", default=None,
+                   metavar="NAME", help="run only this controller (repeatable; default: "
+                                        "all); the baseline is kept, and the table says so")
+
+
+def only_controllers(scenario: Scenario, names: Sequence[str]) -> tuple[Scenario, str]:
+    """The scenario with only the controllers ``names`` and its baseline (each variant's
+    too), the expectations on the others left out; and a note that says what was kept.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The loaded scenario.
+    names : sequence of str
+        Controllers to run (``--controller``).
+
+    Returns
+    -------
+    scenario : Scenario
+    note : str
+        One line for the user.
+
+    Raises
+    ------
+    marc.config.ScenarioError
+        If a name is not a controller of the scenario.
+    """
+    import dataclasses
+
+    from marc.config import ScenarioError
+    known = [c.name for c in scenario.controllers]
+    unknown = [n for n in names if n not in known]
+    if unknown:
+        raise ScenarioError(f"--controller: {unknown[0]!r} is not a controller of "
+                            f"{scenario.name} (it has {', '.join(known)})")
+    base = scenario.baseline_name
+    keep = set(names) | {base}
+
+    def kept(e) -> bool:
+        return all(t.strip().split(".")[0] in keep for t in e.metric.split("/"))
+
+    def narrowed(sc: Scenario) -> Scenario:
+        return dataclasses.replace(
+            sc, baseline=base, controllers=tuple(c for c in sc.controllers if c.name in keep),
+            expect=tuple(e for e in sc.expect if kept(e)),
+            variants=tuple(dataclasses.replace(v, scenario=narrowed(v.scenario))
+                           for v in sc.variants))
+
+    out = narrowed(scenario)
+    dropped = len(scenario.expect) - len(out.expect)
+    note = (f"--controller: running {', '.join(c.name for c in out.controllers)}"
+            + ("" if base in names else f" (the baseline {base} is kept: the ratios are "
+                                        f"taken against it)")
+            + (f"; {dropped} expectation(s) on the other controllers not checked"
+               if dropped else ""))
+    return out, note
+
+
 def load(path: Path, args: argparse.Namespace, runs: int = 1) -> Scenario:
     """Load a scenario with the command's ``--set``, refusing one beyond the size limits.
+
+    With ``--controller``, only those controllers and the baseline run
+    (:func:`only_controllers`), and a note on stderr says so.
 
     Parameters
     ----------
     path : Path
         The scenario file.
     args : argparse.Namespace
-        The command's arguments (``overrides``, ``force``).
+        The command's arguments (``overrides``, ``force``, ``controllers``).
     runs : int
         Times the scenario runs (``marc compare``: 3).
 
@@ -73,6 +143,9 @@ def load(path: Path, args: argparse.Namespace, runs: int = 1) -> Scenario:
     from marc.config import load as load_scenario
     from marc.runs.limits import check_size
     scenario = load_scenario(path, args.overrides)
+    if getattr(args, "controllers", None):
+        scenario, note = only_controllers(scenario, args.controllers)
+        print(f"marc: note: {scenario.name}: {note}", file=sys.stderr)
     if not args.force:
         check_size(scenario, runs)
     return scenario

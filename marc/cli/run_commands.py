@@ -6,8 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from marc.cli.common import (EXIT_FAILED, EXIT_OK, bar, bar_sinks, load, print_study,
-                             scenario_options, serve, show_progress)
+from marc.cli.common import (EXIT_FAILED, EXIT_OK, bar, bar_sinks, controller_option, load,
+                             print_study, scenario_options, serve, show_progress)
 
 __all__ = ["register"]
 
@@ -23,17 +23,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     p_run = sub.add_parser("run", help="run every controller of a scenario, print the table, "
                                        "write summary.json and run.mcap",
                            description="Run every controller of SCENARIO on its plant; print "
-                                       "RMSD and max |theta_d - theta| [rad]; write "
+                                       "RMSD and max |theta_d - theta| [mrad]; write "
                                        "DIR/summary.json and DIR/run.mcap.")
     p_run.add_argument("scenario", type=Path, help="scenario YAML file")
     p_run.add_argument("--out", type=Path, metavar="DIR",
                        help="output folder (default: runs/<scenario name>/)")
     p_run.add_argument("--plot", action="store_true",
-                       help="also write the figures (errors.png, estimates.png, pe.png, and "
-                            "study.png for variants) into DIR")
+                       help="also write the figures (trajectory, errors, estimates, pe, "
+                            "commands, and study for variants; PNG and SVG) into DIR")
     p_run.add_argument("--view", action="store_true",
                        help="show the run in meshcat while it computes (URL printed), then "
                             "serve its replay until Ctrl-C")
+    controller_option(p_run)
     scenario_options(p_run, plant=True, what="run")
     p_run.set_defaults(func=_cmd_run)
 
@@ -50,6 +51,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p_cmp.add_argument("scenario", type=Path, help="scenario YAML file (without variants)")
     p_cmp.add_argument("--out", type=Path, metavar="DIR",
                        help="output folder (default: runs/<scenario name>-compare/)")
+    controller_option(p_cmp)
     scenario_options(p_cmp, plant=False, what="comparison",
                      set_help="override a scenario key (as for run)")
     p_cmp.set_defaults(func=_cmd_compare)
@@ -62,6 +64,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                               "runs")
     p_check.add_argument("--out", type=Path, metavar="DIR",
                          help="also write each run to DIR/<scenario name>/")
+    controller_option(p_check)
     scenario_options(p_check, plant=True, what="run")
     p_check.set_defaults(func=_cmd_check)
 

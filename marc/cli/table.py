@@ -1,22 +1,85 @@
-"""The console table of a run, like the paper's Table 3."""
+"""The console table of a run, like the paper's Table 3: at most :data:`WIDTH` columns at
+the default settings, a unit under every column's name, and 0 for values below the
+precision of their inputs."""
 
 from __future__ import annotations
 
+import textwrap
+
 from marc.results.summary import ControllerSummary, FailedController, RunSummary
 
-__all__ = ["format_table"]
+__all__ = ["format_table", "WIDTH", "ROUNDOFF"]
+
+WIDTH = 120
+"""Columns of the table's lines (a controller name longer than 11 characters widens it)."""
+
+ROUNDOFF = 2.0**-50
+"""Magnitude below which a metric is printed as 0 [its SI unit]: 8.9e-16, roundoff of
+values of order 1 (an angle of a few rad has an ulp of 4.4e-16), as the log writes them
+(:data:`marc.results.log_format.FLOOR`). A symmetric bench's coupling does not twist: its
+twist is 1e-24 rad of roundoff, printed 0."""
+
+_COLUMNS = (("RMSD", "[mrad]"), ("settled", "[mrad]"), ("max |e|", "[mrad]"),
+            ("substep", "[mrad]"), ("/{base}", "[-]"), ("settled", "/{base} [-]"),
+            ("improv.", "[%]"), ("rev.peak", "[mrad]"), ("twist", "rms [urad]"),
+            ("wall", "[s]"))
+"""(name, unit) of each column after the controller's, in two header lines."""
+
+
+def _number(value: float | None, scale: float = 1.0, spec: str = "#.4g") -> str:
+    """``value * scale`` formatted; "-" where the metric does not exist, "0" below
+    :data:`ROUNDOFF`."""
+    if value is None or value != value:
+        return "-"
+    if abs(value) < ROUNDOFF:
+        return "0"
+    return f"{value * scale:{spec}}"
+
+
+def _plant_line(summary: RunSummary) -> str:
+    p = summary.plant_params
+    friction = f"Coulomb = {p['coulomb']:.4g} N m"
+    if p.get("breakaway", p["coulomb"]) > p["coulomb"]:
+        friction += f", breakaway {p['breakaway']:.4g} N m"
+    hz = summary.coupling_frequency_hz
+    mode = f", coupling mode {hz:.1f} Hz" if hz else ""
+    settle = summary.settle_time
+    settled = ""
+    if settle is not None:
+        settled = (f"; settled: t >= {settle:g} s" if summary.duration > settle else
+                   f"; no settled window (the first period ends at {settle:g} s)")
+    return (f"scenario {summary.scenario} on the {summary.plant} plant: "
+            f"J = {p['J']:.4g} kg m^2, D = {p['D']:.4g} N m s/rad, U = {p['U']:.4g} N m, "
+            f"{friction}{mode}; {summary.ticks} ticks of "
+            f"{summary.duration / summary.ticks * 1e3:g} ms" + settled)
+
+
+def _row(r: ControllerSummary, base: ControllerSummary | None, rigid: bool) -> list[str]:
+    """The cells of one controller's row, after its name."""
+    ratio = r.rmsd / base.rmsd if base is not None and base.rmsd else None
+    ratio_settled = (r.settled_rmsd / base.settled_rmsd if base is not None
+                     and r.settled_rmsd is not None and base.settled_rmsd else None)
+    improvement = None if ratio is None else 100.0 * (1.0 - ratio)
+    return [_number(r.rmsd, 1e3), _number(r.settled_rmsd, 1e3), _number(r.max_abs_error, 1e3),
+            _number(r.intersample_max_abs_error, 1e3), _number(ratio, spec="#.3g"),
+            _number(ratio_settled, spec="#.3g"),
+            "0.0" if improvement == 0 else _number(improvement, spec=".1f"),
+            _number(r.reversal_peak, 1e3),
+            "-" if rigid else _number(r.twist_rms, 1e6, "#.3g"), f"{r.wall_s:.2f}"]
 
 
 def format_table(summary: RunSummary) -> str:
     """Text table of a run, like the paper's Table 3.
 
     Columns: controller, RMSD over the whole run and over the settled window (after the
-    reference's first period) [rad], max |error| at the ticks and over every physics substep
-    [rad], both RMSDs relative to PID (the first ``kind: pid`` controller, or the first
-    controller) and the whole run's improvement over it in %, mean reversal peak [rad], RMS
-    coupling twist [rad] ("-" on the rigid ideal plant), final RLS estimates, wall time [s].
-    The first line states the plant: its effective J, D, U, friction and the coupling's
-    natural frequency.
+    reference's first period), max |error| at the ticks and over every physics substep
+    [mrad], both RMSDs relative to the baseline and the whole run's improvement over it
+    [%], mean reversal peak [mrad], RMS coupling twist [urad] ("-" on the rigid ideal
+    plant), wall time [s]; under each name its unit. Before it, the plant (its effective
+    J, D, U, friction and the coupling's mode); after it, one line per controller with an
+    estimator giving its final J, D, U (and Fc) estimates with units. Values below
+    :data:`ROUNDOFF` print as 0; lines are at most :data:`WIDTH` wide unless a controller's
+    name is longer than 11 characters.
 
     Parameters
     ----------
@@ -27,55 +90,34 @@ def format_table(summary: RunSummary) -> str:
     -------
     str
     """
-    p = summary.plant_params
     results = summary.controllers
     base_name = summary.baseline or next(iter(results))
-    base_result = results.get(base_name)
-    ok = isinstance(base_result, ControllerSummary)
-    base = base_result.rmsd if ok else None
-    base_settled = base_result.settled_rmsd if ok else None
-    w = max(10, *(len(name) for name in results))
-    friction = f"Coulomb = {p['coulomb']:.4g} N m"
-    if p.get("breakaway", p["coulomb"]) > p["coulomb"]:
-        friction += f", breakaway {p['breakaway']:.4g} N m"
-    hz = summary.coupling_frequency_hz
-    mode = f", coupling mode {hz:.1f} Hz" if hz else ""
-    settle = summary.settle_time
-    settled_text = ""
-    if settle is not None:
-        settled_text = (f"; settled: t >= {settle:g} s" if summary.duration > settle else
-                        f"; no settled window (the first period ends at {settle:g} s)")
-    lines = [f"scenario {summary.scenario} on the {summary.plant} plant: "
-             f"J = {p['J']:.4g} kg m^2, D = {p['D']:.4g} N m s/rad, U = {p['U']:.4g} N m, "
-             f"{friction}{mode}; {summary.ticks} ticks of "
-             f"{summary.duration / summary.ticks * 1e3:g} ms" + settled_text,
-             f"{'controller':<{w}} {'RMSD [rad]':>11} {'settled [rad]':>13} "
-             f"{'max |e| [rad]':>13} {'inter-sample [rad]':>18} {'/' + base_name:>8} "
-             f"{'settled/' + base_name:>11} {'improv.':>8} {'rev. peak [rad]':>15} "
-             f"{'twist rms [rad]':>15} {'J, D, U estimates':<30} {'wall [s]':>8}"]
-    nan = float("nan")
-
-    def cell(value: float | None, spec: str) -> str:
-        """``value`` formatted, or "-" where the metric does not exist (null)."""
-        width = spec.lstrip(">").split(".")[0]
-        return f"{'-':>{width}}" if value is None or value != value else f"{value:{spec}}"
-
+    base = results.get(base_name)
+    base = base if isinstance(base, ControllerSummary) else None
     rigid = summary.plant == "ideal"
+    rows = {n: _row(r, base, rigid) for n, r in results.items()
+            if isinstance(r, ControllerSummary)}
+    heads = [(a.format(base=base_name), b.format(base=base_name)) for a, b in _COLUMNS]
+    widths = [max(len(a), len(b), *(len(c[i]) for c in rows.values())) for i, (a, b)
+              in enumerate(heads)]
+    w = max(10, *(len(name) for name in results))
+    lines = textwrap.wrap(_plant_line(summary), WIDTH, subsequent_indent="  ")
+    lines.append(f"{'controller':<{w}} " + " ".join(f"{a:>{k}}" for (a, _), k
+                                                     in zip(heads, widths)))
+    lines.append(f"{'':<{w}} " + " ".join(f"{b:>{k}}" for (_, b), k in zip(heads, widths)))
     for name, r in results.items():
         if isinstance(r, FailedController):
             lines.append(f"{name:<{w}} FAILED: {r.error}")
-            continue
-        ratio = r.rmsd / base if base else nan
-        settled = r.settled_rmsd
-        ratio_settled = settled / base_settled if settled is not None and base_settled else nan
-        est = r.estimates
-        est_text = (f"{est['J']:.3e} {est['D']:.3e} {est['U']:.3e}" if est else "-")
-        twist = "-" if rigid else cell(r.twist_rms, ".2e")
-        lines.append(f"{name:<{w}} {r.rmsd:>11.4e} {cell(settled, '>13.4e')} "
-                     f"{r.max_abs_error:>13.4e} "
-                     f"{cell(r.intersample_max_abs_error, '>18.4e')} "
-                     f"{cell(ratio, '>8.3g')} {cell(ratio_settled, '>11.3g')} "
-                     f"{cell(100 * (1 - ratio), '>7.1f')}% "
-                     f"{cell(r.reversal_peak, '>15.4e')} {twist:>15} "
-                     f"{est_text:<30} {r.wall_s:>8.2f}")
+        else:
+            lines.append(f"{name:<{w}} " + " ".join(f"{c:>{k}}" for c, k
+                                                     in zip(rows[name], widths)))
+    for name, r in results.items():
+        est = getattr(r, "estimates", None)
+        if est:
+            parts = [f"J = {est['J']:.4g} kg m^2", f"D = {est['D']:.4g} N m s/rad",
+                     f"U = {est['U']:.4g} N m"]
+            if "Fc" in est:
+                parts.append(f"Fc = {est['Fc']:.4g} N m")
+            lines += textwrap.wrap(f"{name} estimates: {', '.join(parts)}", WIDTH,
+                                   subsequent_indent="  ")
     return "\n".join(lines)
