@@ -22,6 +22,7 @@ from marc.analysis.metrics import (CouplingLoad, EstimatorTrace, IntersampleErro
 from marc.config import Scenario, ScenarioError
 from marc.control.interface import ControllerError
 from marc.results import McapLog
+from marc.results.foxglove_layout import write_layout
 from marc.results.summary import ControllerSummary, FailedController, RunSummary, StudySummary
 from marc.runs.build import BuiltRun, build_run, context_for
 from marc.runs.folders import staged
@@ -136,6 +137,7 @@ def run(built: BuiltRun, out_dir: str | Path | None = None, extra_sinks: tuple =
         settle_time=settle_tick * Tu, baseline=scenario.baseline_name,
         reversals=reversals.tolist(), controllers=results, torque_limit=plant.u_max)
     if out is not None:
+        write_layout(out, list(results))
         write_json_atomic(out / "summary.json", summary.to_json())
     return summary
 
@@ -235,5 +237,6 @@ def _study(scenario: Scenario, built: dict[str, BuiltRun], out: Path | None, sin
     summary = StudySummary(scenario=scenario.name, variants=variants,
                            sets={v.name: v.overrides for v in scenario.variants})
     if out is not None:
+        write_layout(out, list(results))
         write_json_atomic(out / "summary.json", summary.to_json())
     return summary
