@@ -4,7 +4,7 @@ precision of their inputs."""
 
 from __future__ import annotations
 
-import textwrap
+import re
 
 from marc.results.summary import ControllerSummary, FailedController, RunSummary
 
@@ -34,6 +34,24 @@ def _number(value: float | None, scale: float = 1.0, spec: str = "#.4g") -> str:
     if abs(value) < ROUNDOFF:
         return "0"
     return f"{value * scale:{spec}}"
+
+
+def _wrap(text: str) -> list[str]:
+    """``text`` in lines of at most :data:`WIDTH`, broken after a comma or a semicolon (never
+    inside a quantity and its unit), the next lines indented."""
+    lines = [""]
+    for part in _pieces(text):
+        if lines[-1] and len(lines[-1]) + len(part) > WIDTH:
+            lines[-1] = lines[-1].rstrip()
+            lines.append("  " + part.lstrip())
+        else:
+            lines[-1] += part
+    return lines
+
+
+def _pieces(text: str) -> list[str]:
+    """``text`` cut after each ", " and "; " (the separators kept on the left part)."""
+    return [p for p in re.split(r"(?<=[,;] )", text) if p]
 
 
 def _plant_line(summary: RunSummary) -> str:
@@ -101,7 +119,7 @@ def format_table(summary: RunSummary) -> str:
     widths = [max(len(a), len(b), *(len(c[i]) for c in rows.values())) for i, (a, b)
               in enumerate(heads)]
     w = max(10, *(len(name) for name in results))
-    lines = textwrap.wrap(_plant_line(summary), WIDTH, subsequent_indent="  ")
+    lines = _wrap(_plant_line(summary))
     lines.append(f"{'controller':<{w}} " + " ".join(f"{a:>{k}}" for (a, _), k
                                                      in zip(heads, widths)))
     lines.append(f"{'':<{w}} " + " ".join(f"{b:>{k}}" for (_, b), k in zip(heads, widths)))
@@ -118,6 +136,5 @@ def format_table(summary: RunSummary) -> str:
                      f"U = {est['U']:.4g} N m"]
             if "Fc" in est:
                 parts.append(f"Fc = {est['Fc']:.4g} N m")
-            lines += textwrap.wrap(f"{name} estimates: {', '.join(parts)}", WIDTH,
-                                   subsequent_indent="  ")
+            lines += _wrap(f"{name} estimates: {', '.join(parts)}")
     return "\n".join(lines)
