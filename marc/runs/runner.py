@@ -237,6 +237,5 @@ def _study(scenario: Scenario, built: dict[str, BuiltRun], out: Path | None, sin
     summary = StudySummary(scenario=scenario.name, variants=variants,
                            sets={v.name: v.overrides for v in scenario.variants})
     if out is not None:
-        write_layout(out, list(results))
         write_json_atomic(out / "summary.json", summary.to_json())
     return summary
