@@ -205,9 +205,9 @@ class _Labelled:
 
 
 def bar_sinks(bar: Progress | None, label: str, sep: str) -> Callable[[str], tuple] | None:
-    """The ``sinks_for`` of :func:`marc.runs.runner.run_study` and :func:`marc.studies.compare.compare`
-    that advances ``bar`` under ``label`` + ``sep`` + the variant or plant; None without a
-    bar."""
+    """The ``sinks_for`` of :func:`marc.runs.runner.run_study` and
+    :func:`marc.studies.compare.compare` that advances ``bar`` under ``label`` + ``sep`` +
+    the variant or plant; None without a bar."""
     if bar is None:
         return None
     return lambda part: (_Labelled(bar, label + (sep + part if part else "")),)

@@ -39,7 +39,8 @@ def parser() -> argparse.ArgumentParser:
                     "table: MuJoCo two-motor bench and the ideal model of eq. 2.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="examples:\n"
-               "  marc run scenarios/table3_bench.yaml --plot      the paper's Table 3 on the bench\n"
+               "  marc run scenarios/table3_bench.yaml --plot      the paper's Table 3 (bench)\n"
+               "  marc export runs/table3_bench --format csv       its series as CSV files\n"
                "  marc compare scenarios/table3_bench.yaml         the same on bench and eq. 2\n"
                "  marc check scenarios/*.yaml                      every study's expectations\n"
                "  marc sweep sweeps/degradation.yaml               200 points on every core\n"

@@ -343,7 +343,8 @@ def _run(data: Any, where: str) -> RunSummary:
     for name, c in controllers.items():
         failed = isinstance(c, dict) and "error" in c
         record = FailedController if failed else ControllerSummary
-        entries[name] = _validated(record, _fill(c, record), f"{where}.controllers.{name}".lstrip("."))
+        entries[name] = _validated(record, _fill(c, record),
+                                   f"{where}.controllers.{name}".lstrip("."))
     fields = {**_fill(data, RunSummary), "controllers": {}}
     run = _validated(RunSummary, fields, where)
     return dataclasses.replace(run, controllers=entries)

@@ -198,24 +198,26 @@ def format_compare(comparison: Comparison) -> str:
     """
     w = max(10, *(len(n) for n in comparison.controllers))
     lines = [f"scenario {comparison.scenario}: bench vs ideal (one rigid body with the same "
-             f"friction and actuator) and ideal without friction; errors in rad; difference = "
-             f"bench - ideal, friction = ideal - no friction",
+             f"friction and actuator) and ideal without friction;",
+             "  errors in rad; difference = bench - ideal, friction = ideal - no friction",
              f"{'controller':<{w}} {'RMSD bench':>11} {'RMSD ideal':>11} {'difference':>11} "
              f"{'no friction':>11} {'friction':>10} "
-             f"{'max bench':>10} {'max ideal':>10}  final D estimate bench / ideal"]
+             f"{'max bench':>10} {'max ideal':>10}"]
+    estimates = []
     for name, e in comparison.controllers.items():
         errors = e.errors()
         if errors:
             lines.append(f"{name:<{w}} FAILED: " + "; ".join(errors))
             continue
         b, i, f = e.bench, e.ideal, e.ideal_frictionless
-        est = ""
         if b.estimates and i.estimates:
-            est = (f"{b.estimates['D']:.3e} / {i.estimates['D']:.3e} "
-                   f"(J {b.estimates['J']:.3e} / {i.estimates['J']:.3e})")
+            estimates.append(f"{name} final estimates, bench / ideal: D = "
+                             f"{b.estimates['D']:.3e} / {i.estimates['D']:.3e} N m s/rad, "
+                             f"J = {b.estimates['J']:.3e} / {i.estimates['J']:.3e} kg m^2")
         lines.append(f"{name:<{w}} {b.rmsd:>11.4e} {i.rmsd:>11.4e} "
                      f"{e.rmsd_difference:>+11.3e} {f.rmsd:>11.4e} "
                      f"{e.friction_rmsd_difference:>+10.3e} "
                      f"{b.max_abs_error:>10.3e} "
-                     f"{i.max_abs_error:>10.3e}  {est}")
+                     f"{i.max_abs_error:>10.3e}")
+    lines += estimates
     return "\n".join(lines)
