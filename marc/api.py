@@ -409,8 +409,8 @@ def read_run(path: str | Path, controllers: list[str] | None = None) -> RunResul
     stored = read_folder(folder)
     entries: dict[str, Any] = dict(stored.summary.controllers) if stored.summary else {}
     if stored.summary is None:
-        entries = {n: f"no summary.json (the run did not finish); {stored.stopped}"
-                   for n in stored.arrays}
+        why = f"; {stored.stopped}" if stored.stopped else ""
+        entries = {n: f"no summary.json (the run did not finish){why}" for n in stored.arrays}
     for n in stored.arrays:
         entries.setdefault(n, None)
     names = list(entries)

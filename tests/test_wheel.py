@@ -1,6 +1,6 @@
-"""The distribution: a wheel named marc-tilting-table (the import name stays marc), which,
-installed in a fresh virtual environment, runs a scenario from any folder. Slow (a build
-with its own setuptools, in isolation): marked ``slow``."""
+"""The distribution: a wheel and an sdist named marc-tilting-table (the import name stays
+marc); the wheel, installed in a fresh virtual environment, runs a scenario from any
+folder. Slow (builds with their own setuptools): marked ``slow``."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import os
 import subprocess
 import sys
 import sysconfig
+import tarfile
 import tomllib
 import venv
 import zipfile
@@ -60,6 +61,18 @@ def test_the_wheel_installs_in_a_fresh_venv_and_runs(tmp_path):
     r = subprocess.run([str(py), "-m", "pip", "install", "--no-deps", "-q", str(wheel)],
                        capture_output=True, text=True, timeout=300, env=clean)
     assert r.returncode == 0, r.stderr
+    # the sdist, by the build backend pyproject.toml names, in the fresh venv
+    r = subprocess.run([str(py), "-m", "pip", "install", "-q", "setuptools>=77"],
+                       capture_output=True, text=True, timeout=300, env=clean)
+    assert r.returncode == 0, r.stderr
+    r = subprocess.run([str(py), "-c", "import sys; from setuptools import build_meta as b; "
+                        "print(b.build_sdist(sys.argv[1]))", str(dist)], cwd=src,
+                       capture_output=True, text=True, timeout=300, env=clean)
+    assert r.returncode == 0, r.stderr
+    with tarfile.open(dist / r.stdout.split()[-1]) as sdist:
+        members = sdist.getnames()
+    assert any(m.endswith("/marc/api.py") for m in members)
+    assert any(m.endswith("/models/bench.xml") for m in members)
     work = tmp_path / "elsewhere"
     work.mkdir()
     probe = ("import importlib.metadata as m, marc; "
