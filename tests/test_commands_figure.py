@@ -195,3 +195,41 @@ def test_more_controllers_than_styles_still_differ():
     styles = controller_styles(names)
     keys = [(s.color, str(s.linestyle), s.marker) for s in styles.values()]
     assert len(set(keys)) == 30
+
+
+def test_the_viewer_styles_by_every_controller_of_the_run(tmp_path):
+    """A controller that stops at its first tick leaves no log; the viewer still gives the
+    others the styles they have in the figures (the summary's names, not the log's)."""
+    from marc.cli.file_commands import _run_names
+    from marc.results import read_log
+    from marc.view import colours
+    first, second = _colliding(2)
+    (tmp_path / "boom.py").write_text(textwrap.dedent("""\
+        class Boom:
+            def reset(self, context):
+                pass
+
+            def update(self, obs):
+                raise RuntimeError("boom")
+        """))
+    (tmp_path / "s.yaml").write_text(textwrap.dedent(f"""\
+        name: boom
+        duration: 0.1
+        plant: {{kind: ideal}}
+        controllers:
+          - {{name: PID, kind: pid}}
+          - {{name: {first}, kind: python, entry: "boom.py:Boom"}}
+          - {{name: {second}, kind: pid, pole: 25.0}}
+        """))
+    assert main(["run", str(tmp_path / "s.yaml"), "--out", str(tmp_path / "r")]) == 1
+    logged = list(read_log(tmp_path / "r" / "run.mcap"))
+    assert logged == ["PID", second]                       # the first stopped at t = 0
+    names = _run_names(tmp_path / "r", logged)
+    assert names == ["PID", first, second]
+    styles = controller_styles(names)
+    assert colours(names)[second] == to_hex(styles[second].color)
+    _, figures = _figures(tmp_path / "r")
+    drawn = {to_hex(ln.get_color()) for fig in figures.values() for ax in fig.axes
+             for ln in ax.get_lines() if ln.get_label() == second}
+    assert drawn == {to_hex(styles[second].color)}
+    assert colours(logged)[second] != colours(names)[second]      # what the viewer did before
