@@ -52,3 +52,12 @@ def test_a_torque_adds_its_panel_and_the_s_curve_alone_has_no_figure(tmp_path):
     assert torque[t < 0.099].max() == 0.0 and torque[t > 0.101].min() == pytest.approx(0.05)
     _, response, fig = _figure(tmp_path / "b", {})
     assert response.disturbance is None and fig is None
+
+
+def test_the_table_has_a_step_line_per_controller_within_120_columns(tmp_path):
+    from marc.cli.table import WIDTH, format_table
+    _figure(tmp_path, STEP)
+    text = format_table(read_summary(tmp_path / "run" / "summary.json"))
+    step = [line for line in text.splitlines() if " step: rise (10-90 %) " in line]
+    assert [line.split()[0] for line in step] == ["PID", "I"]
+    assert all(len(line) <= WIDTH for line in text.splitlines())

@@ -86,6 +86,28 @@ def _row(r: ControllerSummary, base: ControllerSummary | None, rigid: bool) -> l
             "-" if rigid else _number(r.twist_rms, 1e6, "#.3g"), f"{r.wall_s:.2f}"]
 
 
+def _ms(value: float | None) -> str:
+    """A time [s] in ms, "-" where undefined (a response that never reaches 90 %)."""
+    return "-" if value is None or value != value else f"{1e3 * value:.0f} ms"
+
+
+def _response_line(name: str, r: ControllerSummary | FailedController) -> str | None:
+    """The step or sine metrics of one controller, for a run with such a reference."""
+    step = getattr(r, "step_response", None)
+    if step is not None:
+        over = step["overshoot_percent"]
+        sse = step["steady_state_error"]
+        return (f"{name} step: rise (10-90 %) {_ms(step['rise_time'])}, overshoot "
+                f"{'-' if over is None or over != over else f'{over:.1f} %'}, settling (2 %) "
+                f"{_ms(step['settling_time'])}, steady-state error {_number(sse, 1e3, '.3g')}"
+                f" mrad")
+    sine = getattr(r, "sine_response", None)
+    if sine is not None:
+        return (f"{name} sine: gain theta1/theta_d {sine['gain']:.4g}, phase "
+                f"{sine['phase_deg']:.2f} deg")
+    return None
+
+
 def format_table(summary: RunSummary) -> str:
     """Text table of a run, like the paper's Table 3.
 
@@ -94,8 +116,10 @@ def format_table(summary: RunSummary) -> str:
     [mrad], both RMSDs relative to the baseline and the whole run's improvement over it
     [%], mean reversal peak [mrad], RMS coupling twist [urad] ("-" on the rigid ideal
     plant), wall time [s]; under each name its unit. Before it, the plant (its effective
-    J, D, U, friction and the coupling's mode); after it, one line per controller with an
-    estimator giving its final J, D, U (and Fc) estimates with units. Values below
+    J, D, U, friction and the coupling's mode); after it, for a step or sine reference, one
+    line per controller with its step metrics (rise time, overshoot, settling time,
+    steady-state error) or its sine tracking (gain and phase at the sine's frequency), then
+    one line per controller with an estimator giving its final J, D, U (and Fc) estimates with units. Values below
     :data:`ROUNDOFF` print as 0; lines are at most :data:`WIDTH` wide unless a controller's
     name is longer than 11 characters.
 
@@ -129,6 +153,10 @@ def format_table(summary: RunSummary) -> str:
         else:
             lines.append(f"{name:<{w}} " + " ".join(f"{c:>{k}}" for c, k
                                                      in zip(rows[name], widths)))
+    for name, r in results.items():
+        response = _response_line(name, r)
+        if response:
+            lines += _wrap(response)
     for name, r in results.items():
         est = getattr(r, "estimates", None)
         if est:
