@@ -2,9 +2,17 @@
 
 from __future__ import annotations
 
+import contextlib
 import copy
+import io
 import math
+import os
 import signal
+import subprocess
+import sys
+import tempfile
+import traceback
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +37,133 @@ signal.signal(signal.SIGINT, signal.default_int_handler)
 
 REPO = Path(__file__).resolve().parent.parent
 SCENARIOS = sorted((REPO / "scenarios").glob("*.yaml"))
+
+
+def marc_main(*args, cwd=None, env=None, timeout=None) -> subprocess.CompletedProcess:
+    """``marc ARGS`` run in this process by :func:`marc.cli.main.main`, seen as a test sees a
+    ``python -m marc`` process (``subprocess.run(..., capture_output=True, text=True)``).
+
+    What a process would print on its stdout and stderr (file descriptors 1 and 2, so the
+    output of child processes marc starts is caught too) comes back as ``.stdout`` and
+    ``.stderr``, and its exit status as ``.returncode``: ``main``'s return value, a
+    ``SystemExit``'s code (argparse), or 1 with the traceback on stderr for an exception
+    ``main`` lets through, as Python's would. Meanwhile the working folder is ``cwd``
+    (default: the repository), ``os.environ`` is ``env`` if given, the warning filters are a
+    fresh interpreter's (not the suite's "error") and SIGINT is Python's default; all of it,
+    and the signal handlers marc sets, are put back afterwards.
+
+    Parameters
+    ----------
+    *args : str or Path
+        The arguments after ``marc``.
+    cwd : str or Path, optional
+        The working folder during the call.
+    env : mapping, optional
+        The whole environment during the call.
+    timeout : float, optional
+        Accepted for the signature of ``subprocess.run`` and ignored: an in-process call
+        cannot be stopped; a test that needs a time limit uses :func:`marc_process`.
+
+    Returns
+    -------
+    subprocess.CompletedProcess
+        ``args``, ``returncode``, ``stdout``, ``stderr``.
+    """
+    from marc.cli.main import main
+    argv = [str(a) for a in args]
+    handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+    saved_env = dict(os.environ)
+    here = os.getcwd()
+    folder = str(Path(cwd if cwd is not None else REPO).resolve())
+    modules = set(sys.modules)
+    with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err, \
+            warnings.catch_warnings():
+        warnings.resetwarnings()                  # a fresh interpreter's filters:
+        for category in (DeprecationWarning, PendingDeprecationWarning, ImportWarning,
+                         ResourceWarning):
+            warnings.simplefilter("ignore", category)
+        for f in (sys.stdout, sys.stderr):
+            f.flush()
+        saved_fds = os.dup(1), os.dup(2)
+        saved_streams = sys.stdout, sys.stderr
+        os.dup2(out.fileno(), 1)
+        os.dup2(err.fileno(), 2)
+        sys.stdout, sys.stderr = (io.TextIOWrapper(io.FileIO(fd, "w", closefd=False),
+                                                   encoding="utf-8", errors="backslashreplace",
+                                                   line_buffering=True) for fd in (1, 2))
+        try:
+            os.chdir(cwd if cwd is not None else REPO)
+            if env is not None:
+                os.environ.clear()
+                os.environ.update(env)
+            signal.signal(signal.SIGINT, signal.default_int_handler)
+            sys.path.insert(0, folder)              # as ``python -m`` puts the working folder
+            try:
+                code = main(argv)
+            except SystemExit as exc:
+                code = exc.code
+                if code is not None and not isinstance(code, int):
+                    print(code, file=sys.stderr)
+                    code = 1
+            except Exception:                       # a traceback and status 1, as Python's
+                traceback.print_exc()
+                code = 1
+        finally:
+            for f in (sys.stdout, sys.stderr):
+                with contextlib.suppress(ValueError, OSError):
+                    f.flush()
+            sys.stdout, sys.stderr = saved_streams
+            os.dup2(saved_fds[0], 1)
+            os.dup2(saved_fds[1], 2)
+            for fd in saved_fds:
+                os.close(fd)
+            os.chdir(here)
+            if folder in sys.path:
+                sys.path.remove(folder)
+            _forget_user_modules(modules)
+            os.environ.clear()
+            os.environ.update(saved_env)
+            for s, h in handlers.items():
+                signal.signal(s, h)
+        out.seek(0)
+        err.seek(0)
+        stdout = out.read().decode("utf-8", "backslashreplace")
+        stderr = err.read().decode("utf-8", "backslashreplace")
+    return subprocess.CompletedProcess(["marc", *argv], code or 0, stdout, stderr)
+
+
+def _forget_user_modules(before: set[str]) -> None:
+    """Unload the modules imported since ``before`` from outside marc and the Python
+    installation (a user's controller module), so that the next call imports its own."""
+    keep = tuple(str(Path(p).resolve()) for p in (sys.prefix, sys.base_prefix, REPO / "marc"))
+    for name in set(sys.modules) - before:
+        file = getattr(sys.modules[name], "__file__", None)
+        if file and not str(Path(file).resolve()).startswith(keep):
+            del sys.modules[name]
+
+
+def marc_process(*args, cwd=None, timeout: float = 300, **kwargs) -> subprocess.CompletedProcess:
+    """``python -m marc ARGS`` in its own process, for the tests where the process boundary
+    is the point (one smoke test per command, a crash, a signal, the memory of a process).
+
+    Parameters
+    ----------
+    *args : str or Path
+        The arguments after ``marc``.
+    cwd : str or Path, optional
+        The working folder (default: the repository).
+    timeout : float
+        Seconds before the process is killed and ``subprocess.TimeoutExpired`` raised.
+    **kwargs
+        More arguments of ``subprocess.run`` (``env``, ``input``).
+
+    Returns
+    -------
+    subprocess.CompletedProcess
+    """
+    return subprocess.run([sys.executable, "-m", "marc", *map(str, args)],
+                          capture_output=True, text=True, cwd=cwd or REPO, timeout=timeout,
+                          **kwargs)
 
 
 def make_scenario(**overrides) -> Scenario:

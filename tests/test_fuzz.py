@@ -5,6 +5,7 @@ ScenarioError / PlantError naming the field."""
 from __future__ import annotations
 
 import copy
+import re
 
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -77,8 +78,10 @@ def _set(data, path, value):
 def _check_one_line(exc: Exception) -> None:
     text = str(exc)
     assert text and "\n" not in text and "Traceback" not in text
-    head = text.split(":", 1)[0]
-    assert head, text                              # names a field (or the file) first
+    head, sep, _ = text.partition(": ")
+    # names what is wrong first: a field's path or the file (no space in either), or the
+    # time of a run that diverged
+    assert sep and (re.fullmatch(r"[^\s:]+", head) or re.fullmatch(r"t = \S+ s", head)), text
 
 
 def _exercise(data) -> None:
@@ -102,7 +105,8 @@ def _exercise(data) -> None:
             _check_one_line(exc)
 
 
-@settings(derandomize=True, database=None, max_examples=1000, deadline=None, suppress_health_check=list(HealthCheck))
+@settings(derandomize=True, database=None, max_examples=1000, deadline=None,
+          suppress_health_check=list(HealthCheck))
 @given(st.lists(st.tuples(st.sampled_from(PATHS), values), min_size=1, max_size=4))
 def test_mutated_scenarios_load_or_fail_with_one_line(mutations):
     data = copy.deepcopy(GOOD)
@@ -111,7 +115,8 @@ def test_mutated_scenarios_load_or_fail_with_one_line(mutations):
     _exercise(data)
 
 
-@settings(derandomize=True, database=None, max_examples=300, deadline=None, suppress_health_check=list(HealthCheck))
+@settings(derandomize=True, database=None, max_examples=300, deadline=None,
+          suppress_health_check=list(HealthCheck))
 @given(st.sampled_from(PATHS), st.text(max_size=12))
 def test_set_overrides_parse_or_fail_with_one_line(path, text):
     try:
@@ -124,7 +129,8 @@ def test_set_overrides_parse_or_fail_with_one_line(path, text):
     _exercise(data)
 
 
-@settings(derandomize=True, database=None, max_examples=200, deadline=None, suppress_health_check=list(HealthCheck))
+@settings(derandomize=True, database=None, max_examples=200, deadline=None,
+          suppress_health_check=list(HealthCheck))
 @given(st.binary(max_size=200))
 def test_arbitrary_bytes_as_a_scenario_file(tmp_path_factory, raw):
     path = tmp_path_factory.mktemp("fuzz") / "s.yaml"
@@ -137,7 +143,7 @@ def test_arbitrary_bytes_as_a_scenario_file(tmp_path_factory, raw):
 
 SPECIAL = [
     b"name: a\ncontrollers: [{name: P}]\nplant: !!python/object:os.system {}\n",     # a tag
-    b"name: a\nbase: &b {J: 20e-4}\nplant: *b\ncontrollers: [{name: P}]\n",             # unknown key
+    b"name: a\nbase: &b {J: 20e-4}\nplant: *b\ncontrollers: [{name: P}]\n",          # unknown key
     b"name: a\nplant: &p {J: 30e-4}\nnominal: *p\ncontrollers: [{name: P}]\n",         # anchor
     b"name: a\nx: &a [*a]\n",                                                            # recursion
     b"name: \xff\xfe\n",                                                                 # not UTF-8
@@ -179,18 +185,13 @@ def test_yaml_is_safe_loaded():
 
 
 def test_cli_rejects_the_special_cases_with_exit_2_and_one_line(tmp_path):
-    import subprocess
-    import sys
-
-    from conftest import REPO
+    from conftest import marc_main
     for i, raw in enumerate(SPECIAL):
         if b"nominal: *p" in raw:
             continue                                   # the one that is valid
         path = tmp_path / f"s{i}.yaml"
         path.write_bytes(raw)
-        r = subprocess.run([sys.executable, "-m", "marc", "run", str(path), "--out",
-                            str(tmp_path / f"o{i}")], capture_output=True, text=True,
-                           cwd=REPO, timeout=120)
+        r = marc_main("run", path, "--out", tmp_path / f"o{i}")
         assert r.returncode == 2, (raw, r.stderr)
         lines = r.stderr.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith("marc: error: "), (raw, r.stderr)
