@@ -19,7 +19,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from conftest import REPO, make_scenario, run
+from conftest import REPO, make_scenario, marc_main, run
 from marc.sim.plant import model_path
 from marc.view import LiveView, SceneModel, Viewer, load_run
 
@@ -63,21 +63,28 @@ def test_poses_come_from_mujoco_kinematics():
         assert np.arctan2(c[1], 0.15 - c[2]) == pytest.approx(theta, abs=1e-6)
 
 
+def _commands(page: str) -> list[bytes]:
+    """The scene commands a static meshcat page replays: msgpack blobs in base64 data URLs."""
+    import base64
+    return [base64.b64decode(b) for b in
+            re.findall(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]*)"\)', page)]
+
+
 def test_static_html_is_self_contained_with_the_animation(logged, tmp_path):
-    r = subprocess.run([sys.executable, "-m", "marc", "view", str(logged), "--html",
-                        str(tmp_path / "run.html"), "--speed", "2", "--twist-gain", "50"],
-                       capture_output=True, text=True, cwd=REPO, timeout=300)
+    r = marc_main("view", logged, "--html", tmp_path / "run.html", "--speed", "2",
+                  "--twist-gain", "50")
     assert r.returncode == 0, r.stderr
     page = (tmp_path / "run.html").read_text()
     assert 200_000 < len(page) < 3_000_000
     assert not re.search(r"<script[^>]+src=", page)            # nothing fetched: works offline
-    assert "set_animation" in page or "animations" in page or "MeshCat.Viewer" in page
+    animations = [c for c in _commands(page) if b"set_animation" in c]
+    assert len(animations) == 1                                # the replay, every bench in it
+    assert b"/PID/" in animations[0] and b"/I/" in animations[0]
     assert "twist x50" in page and "marc-legend" in page
 
 
 def test_view_rejects_unknown_controller(logged):
-    r = subprocess.run([sys.executable, "-m", "marc", "view", str(logged), "--controller", "X"],
-                       capture_output=True, text=True, cwd=REPO, timeout=300)
+    r = marc_main("view", logged, "--controller", "X")
     assert r.returncode == 2 and "X not in the log" in r.stderr
 
 
@@ -135,9 +142,7 @@ def test_shared_html_renders_the_bench_in_a_real_browser(logged, tmp_path):
     """Headless Chromium opens the HTML offline; the discs are on the canvas. An empty scene
     from the same viewer has none of their colour (the check can fail)."""
     page = tmp_path / "run.html"
-    subprocess.run([sys.executable, "-m", "marc", "view", str(logged), "--html", str(page),
-                    "--controller", "PID"], check=True, capture_output=True, cwd=REPO,
-                   timeout=300)
+    assert marc_main("view", logged, "--html", page, "--controller", "PID").returncode == 0
     img = _screenshot(page, tmp_path / "run.png", tmp_path)
     assert img.std() > 10                                      # not a blank canvas
     assert _disc_pixels(img) > 300
@@ -223,8 +228,7 @@ def test_five_controllers_are_named_on_their_benches_in_a_browser(five, tmp_path
     label, in its colour, placed inside the window at a place of its own; the legend
     names them all as well (the page read without scripts)."""
     page = tmp_path / "five.html"
-    r = subprocess.run([sys.executable, "-m", "marc", "view", str(five), "--html", str(page)],
-                       capture_output=True, text=True, cwd=REPO, timeout=300)
+    r = marc_main("view", five, "--html", page)
     assert r.returncode == 0, r.stderr
     assert "http" not in r.stdout                  # no URL of a server that is about to go
     text = page.read_text()
@@ -271,14 +275,11 @@ def test_view_of_a_study_lists_its_variants(tmp_path):
         {"name": "dry", "set": {"plant.coulomb": 0.0}},
         {"name": "sticky", "set": {"plant.coulomb": 0.02}}]), study)
     for target in (study, study / "run.mcap"):
-        r = subprocess.run([sys.executable, "-m", "marc", "view", str(target)],
-                           capture_output=True, text=True, cwd=REPO, timeout=300)
+        r = marc_main("view", target)
         assert r.returncode == 2 and len(r.stderr.splitlines()) == 1, r.stderr
         assert "2 variants" in r.stderr and "(dry, sticky)" in r.stderr, r.stderr
         assert r.stderr.rstrip().endswith(f"view one: marc view {study / 'dry'}"), r.stderr
-    r = subprocess.run([sys.executable, "-m", "marc", "view", str(study / "dry"), "--html",
-                        str(tmp_path / "dry.html")], capture_output=True, text=True, cwd=REPO,
-                       timeout=300)
+    r = marc_main("view", study / "dry", "--html", tmp_path / "dry.html")
     assert r.returncode == 0, r.stderr
 
 
@@ -424,8 +425,7 @@ def test_server_dies_with_marc_view(logged, sig):
 def test_viewer_refuses_a_host_that_is_not_loopback(logged):
     with pytest.raises(ValueError, match="loopback only"):
         Viewer(["PID"], host="0.0.0.0")
-    r = subprocess.run([sys.executable, "-m", "marc", "view", str(logged), "--host", "0.0.0.0"],
-                       capture_output=True, text=True, cwd=REPO, timeout=300)
+    r = marc_main("view", logged, "--host", "0.0.0.0")
     assert r.returncode == 2 and "invalid choice" in r.stderr
 
 
