@@ -45,7 +45,8 @@ def test_geometry_follows_the_mjcf(tmp_path):
     for name in ("bench.xml", "scene.xml"):
         shutil.copy(model_path(name), tmp_path / name)
     text = (tmp_path / "bench.xml").read_text()
-    text = text.replace('<mesh name="half_disc" vertex=', '<mesh name="half_disc" scale="1 1.6 1.6" vertex=')
+    text = text.replace('<mesh name="half_disc" vertex=',
+                        '<mesh name="half_disc" scale="1 1.6 1.6" vertex=')
     (tmp_path / "bench.xml").write_text(text)
     assert _disc_radius(SceneModel(tmp_path / "scene.xml")) == pytest.approx(0.08, rel=1e-6)
 
