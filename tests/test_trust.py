@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-from conftest import REPO, make_scenario, run
+from conftest import REPO, make_scenario, marc_main, run
 from marc.analysis.expect import CONTROLLER_METRICS
 from marc.config import ScenarioError, load
 from marc.typed import parse_value
@@ -22,9 +22,7 @@ GOOD = "name: t\nduration: 0.4\ncontrollers: [{name: PID}]\n"
 def _cli(tmp_path, text: str, *args: str):
     path = tmp_path / "s.yaml"
     path.write_text(text)
-    return subprocess.run([sys.executable, "-m", "marc", "run", str(path), "--out",
-                           str(tmp_path / "out"), *args], capture_output=True, text=True,
-                          cwd=REPO, timeout=120)
+    return marc_main("run", path, "--out", tmp_path / "out", *args)
 
 
 def _one_line_exit_2(r, start: str) -> None:
@@ -199,8 +197,7 @@ PID_BENCH = str(REPO / "scenarios" / "pid_bench.yaml")
 
 
 def _marc(*args: str, cwd=REPO, **kw):
-    return subprocess.run([sys.executable, "-m", "marc", *args], capture_output=True,
-                          text=True, cwd=cwd, timeout=300, **kw)
+    return marc_main(*args, cwd=cwd, **kw)
 
 
 def test_a_failed_rerun_keeps_the_earlier_run_whole(tmp_path):
