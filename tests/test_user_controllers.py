@@ -4,18 +4,14 @@ entries and failing hooks are one clear line, and the built-ins implement the sa
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 import textwrap
 
 import numpy as np
 import pytest
 
-from conftest import REPO
+from conftest import REPO, marc_main
 from marc.control import Controller, MarcController, PidController
 from marc.results import read_log
-
-MARC = [sys.executable, "-m", "marc"]
 
 CONTROLLER = '''\
 import math
@@ -79,8 +75,7 @@ def outside(tmp_path):
 
 
 def _marc(*args, cwd=None):
-    return subprocess.run([*MARC, *map(str, args)], capture_output=True, text=True,
-                          cwd=cwd or REPO, timeout=300)
+    return marc_main(*args, cwd=cwd or REPO)
 
 
 def test_run_writes_summary_log_and_plots(outside, tmp_path):
