@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import marc
-from conftest import REPO
+from conftest import REPO, marc_main
 from marc.config import ScenarioError
 
 TABLE3 = REPO / "scenarios" / "table3_bench.yaml"
@@ -27,8 +27,8 @@ def _without_wall(summary: dict) -> dict:
 
 def test_run_gives_the_clis_numbers_to_the_bit(tmp_path):
     out = tmp_path / "cli"
-    subprocess.run([sys.executable, "-m", "marc", "run", str(TABLE3), "--set", "duration=1",
-                    "--out", str(out)], check=True, capture_output=True, cwd=REPO, timeout=300)
+    r = marc_main("run", TABLE3, "--set", "duration=1", "--out", out)
+    assert r.returncode == 0, r.stderr
     cli = json.loads((out / "summary.json").read_text())
     result = marc.run(marc.load_scenario(TABLE3, overrides={"duration": 1}))
     assert _without_wall(result.summary.to_json()) == _without_wall(cli)
@@ -96,8 +96,7 @@ def test_the_examples_pass_their_expectations():
     """examples/*.yaml: two controllers of a user's own, each beating the built-in PID."""
     examples = sorted((REPO / "examples").glob("*.yaml"))
     assert {p.name for p in examples} == {"gravity_pid.yaml", "disturbance_observer.yaml"}
-    r = subprocess.run([sys.executable, "-m", "marc", "check", *map(str, examples)],
-                       capture_output=True, text=True, cwd=REPO, timeout=600)
+    r = marc_main("check", *map(str, examples))
     assert r.returncode == 0 and "MISS" not in r.stdout, r.stdout + r.stderr
 
 

@@ -22,7 +22,7 @@ from mcap.exceptions import McapError
 from mcap.reader import NonSeekingReader, make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
-from conftest import REPO, make, make_scenario, run, simulate_scenario
+from conftest import REPO, make, make_scenario, marc_main, run, simulate_scenario
 from marc.control import PidController
 from marc.results import McapLog, read_log
 from marc.results.log_format import TICK_FIELDS
@@ -510,16 +510,13 @@ def test_plot_and_view_read_runs_in_earlier_formats(folder):
     """`marc plot` and `marc view --html` on the run folders of marc 0.3.0 and of a message
     per tick (copied outside pytest's folders: their summaries are of their time, not the
     schema's of today)."""
-    marc = [sys.executable, "-m", "marc"]
     with tempfile.TemporaryDirectory() as tmp:
         old = Path(tmp) / "old"
         shutil.copytree(folder, old)
-        r = subprocess.run([*marc, "plot", str(old)], capture_output=True, text=True,
-                           cwd=REPO, timeout=300)
+        r = marc_main("plot", old)
         assert r.returncode == 0, r.stderr
         assert {"errors.png", "estimates.png", "pe.png"} <= {p.name for p in old.iterdir()}
-        r = subprocess.run([*marc, "view", str(old), "--html", str(Path(tmp) / "old.html")],
-                           capture_output=True, text=True, cwd=REPO, timeout=300)
+        r = marc_main("view", old, "--html", Path(tmp) / "old.html")
         assert r.returncode == 0, r.stderr
         assert (Path(tmp) / "old.html").stat().st_size > 10_000
 

@@ -17,7 +17,7 @@ import termios
 
 import yaml
 
-from conftest import REPO
+from conftest import REPO, marc_main
 
 ETA = re.compile(r"\[\d\d:\d\d<\d\d:\d\d")          # tqdm's [elapsed<remaining
 
@@ -68,8 +68,7 @@ def test_check_of_several_files_names_each_scenario_with_an_eta(tmp_path):
     assert re.search(r"\[1/2\] first: PID\d", terminal), terminal
     assert re.search(r"\[2/2\] second: PID\d", terminal), terminal
     assert [line.split()[0] for line in out.splitlines()] == ["ok", "ok"], out
-    quiet = subprocess.run([sys.executable, "-m", "marc", "check", *files], cwd=REPO,
-                           capture_output=True, text=True, timeout=300)
+    quiet = marc_main("check", *files)
     assert quiet.returncode == 0 and quiet.stderr == "" and quiet.stdout == out
 
 

@@ -9,13 +9,11 @@ from __future__ import annotations
 
 import hashlib
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
-from conftest import REPO, make_scenario, run
+from conftest import make_scenario, marc_main, run
 
 
 @pytest.fixture(scope="module")
@@ -85,8 +83,7 @@ def _files(folder: Path) -> dict[str, str]:
 
 def _one_line_error(cmd: list[str], folder: Path, named: str, cause: str) -> None:
     before = _files(folder)
-    r = subprocess.run([sys.executable, "-m", "marc", *cmd], capture_output=True, text=True,
-                       cwd=REPO, timeout=300)
+    r = marc_main(*cmd)
     assert "Traceback" not in r.stderr + r.stdout, r.stderr
     assert r.returncode == 1, (r.returncode, r.stderr)
     lines = r.stderr.splitlines()
@@ -135,19 +132,15 @@ def test_a_cut_log_still_plots_and_views(good_run, tmp_path):
     folder = tmp_path / "run"
     shutil.copytree(good_run, folder)
     _cut(folder / "run.mcap", (folder / "run.mcap").stat().st_size * 2 // 3)
-    r = subprocess.run([sys.executable, "-m", "marc", "plot", str(folder)],
-                       capture_output=True, text=True, cwd=REPO, timeout=300)
+    r = marc_main("plot", folder)
     assert r.returncode == 0 and (folder / "errors.png").exists(), r.stderr
-    r = subprocess.run([sys.executable, "-m", "marc", "view", str(folder), "--html",
-                        str(tmp_path / "page.html")], capture_output=True, text=True,
-                       cwd=REPO, timeout=300)
+    r = marc_main("view", folder, "--html", tmp_path / "page.html")
     assert r.returncode == 0 and (tmp_path / "page.html").stat().st_size > 100_000, r.stderr
 
 
 def test_a_folder_that_is_not_a_run_is_bad_input(tmp_path):
     """Exit 2 (bad input), as before: nothing marc wrote is there."""
     for cmd in (["plot", str(tmp_path)], ["view", str(tmp_path)]):
-        r = subprocess.run([sys.executable, "-m", "marc", *cmd], capture_output=True,
-                           text=True, cwd=REPO, timeout=300)
+        r = marc_main(*cmd)
         assert r.returncode == 2 and len(r.stderr.splitlines()) == 1, r.stderr
         assert "not a folder written by marc run" in r.stderr

@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
 import textwrap
 
 import pytest
 
-from conftest import REPO
+from conftest import REPO, marc_main
 from marc.config import ScenarioError, from_dict, load, schema_text
 from marc.typed import parse_value
 
@@ -122,8 +120,7 @@ def test_schema_lists_every_key():
 
 
 def _marc(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "marc", *args], capture_output=True, text=True,
-                          cwd=cwd, timeout=300)
+    return marc_main(*args, cwd=cwd)
 
 
 def test_cli_bad_scenario_exits_2_with_one_line_and_no_traceback(tmp_path):

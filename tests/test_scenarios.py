@@ -4,13 +4,11 @@ from __future__ import annotations
 
 import json
 import re
-import subprocess
-import sys
 
 import pytest
 from mcap.reader import make_reader
 
-from conftest import REPO, SCENARIOS
+from conftest import SCENARIOS, marc_main
 from marc.config import load
 from marc.results import read_log
 
@@ -25,8 +23,7 @@ def test_there_are_scenarios():
 def test_scenario_passes_marc_check_and_logs_the_stated_shape(path, tmp_path):
     """`marc check` exits 0; the MCAP has the channels x messages (of so many ticks) its
     header comment states, every tick of the run in them."""
-    r = subprocess.run([sys.executable, "-m", "marc", "check", str(path), "--out", str(tmp_path)],
-                       capture_output=True, text=True, timeout=600, cwd=REPO)
+    r = marc_main("check", path, "--out", tmp_path)
     assert r.returncode == 0, r.stdout + r.stderr
     assert "MISS" not in r.stdout and "ok  " in r.stdout
     scenario = load(path)

@@ -177,18 +177,14 @@ def test_non_finite_torque_stops_the_run_naming_time_and_signal(recorder):
 def test_a_diverging_controller_fails_alone_and_the_log_stays_readable(tmp_path):
     """One controller blows up, the other runs; exit status 1; the log holds the failed run
     up to the tick before the divergence."""
-    import subprocess
-    import sys
-
-    from conftest import REPO
+    from conftest import marc_main
     from marc.results import read_log
     scenario = tmp_path / "s.yaml"
     scenario.write_text("name: s\nduration: 1.0\nplant: {kind: ideal, torque_limit: 1e9}\n"
                         "controllers:\n  - {name: hot, kind: pid, pole: 2e4}\n"
                         "  - {name: PID, kind: pid}\n")
     out = tmp_path / "out"
-    r = subprocess.run([sys.executable, "-m", "marc", "run", str(scenario), "--out", str(out)],
-                       capture_output=True, text=True, cwd=REPO, timeout=300)
+    r = marc_main("run", scenario, "--out", out)
     assert r.returncode == 1
     assert "hot" in r.stdout and "FAILED: t = " in r.stdout and "theta1 = " in r.stdout
     import json

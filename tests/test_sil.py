@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import REPO, ideal, rates, run
+from conftest import REPO, ideal, marc_main, rates, run
 from marc.config import ScenarioError, from_dict, load
 from marc.control import Context, Model, Observation
 from marc.control.external import MESSAGE, ExternalController
@@ -128,8 +128,7 @@ def test_the_c_pid_and_algorithm_i_match_marcs_own(built, tmp_path, plant):
     """Through the pipe, the C programs give marc's own PID and I: the angle of the same
     run differs by less than 1e-9 rad RMS (the PID to the bit, I to rounding)."""
     out = tmp_path / plant
-    r = subprocess.run([*MARC, "run", str(built / "sil_bench.yaml"), "--plant", plant,
-                        "--out", str(out)], capture_output=True, text=True, timeout=300)
+    r = marc_main("run", built / "sil_bench.yaml", "--plant", plant, "--out", out)
     assert r.returncode == 0, r.stdout + r.stderr
     log = read_log(out / "run.mcap")
     summary = json.loads((out / "summary.json").read_text())["controllers"]
@@ -142,8 +141,7 @@ def test_the_c_pid_and_algorithm_i_match_marcs_own(built, tmp_path, plant):
     assert np.array_equal(log["PID"]["u"], log["C-PID"]["u"])
     assert summary["Python-PD"]["rmsd"] < 0.01                       # the few-line client
     assert (out / "C-PID.stderr").read_text() == ""                  # said nothing
-    r = subprocess.run([*MARC, "check", str(built / "sil_bench.yaml")], capture_output=True,
-                       text=True, timeout=300)
+    r = marc_main("check", built / "sil_bench.yaml")
     assert r.returncode == 0, r.stdout + r.stderr
 
 
@@ -287,8 +285,7 @@ def test_the_cli_prints_the_failure_and_exits_1(faulty, tmp_path):
           - {{name: PID}}
           - {{name: X, kind: external, command: [{sys.executable}, faulty.py, nan, "7"]}}
         """))
-    r = subprocess.run([*MARC, "run", str(faulty / "s.yaml"), "--out", str(tmp_path / "o")],
-                       capture_output=True, text=True, timeout=120)
+    r = marc_main("run", faulty / "s.yaml", "--out", tmp_path / "o")
     assert r.returncode == 1 and "Traceback" not in r.stderr
     assert ("X          FAILED: t = 0.0028 s (tick 7): the program answered u = nan, not a "
             "finite torque") in r.stdout
@@ -309,8 +306,7 @@ def test_a_missing_or_non_executable_command_exits_2_at_load(faulty, tmp_path, c
                                      {"name": "X", "kind": "external", "command": command}]}))
     with pytest.raises(ScenarioError, match=message):
         load(faulty / "s.yaml")
-    r = subprocess.run([*MARC, "run", str(faulty / "s.yaml"), "--out", str(tmp_path / "o")],
-                       capture_output=True, text=True, timeout=120)
+    r = marc_main("run", faulty / "s.yaml", "--out", tmp_path / "o")
     assert r.returncode == 2 and len(r.stderr.splitlines()) == 1, r.stderr
     assert not (tmp_path / "o").exists()
 

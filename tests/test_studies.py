@@ -3,14 +3,12 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
-from conftest import REPO, make_scenario, run
+from conftest import make_scenario, marc_main, run
 from marc.analysis.expect import check_expectations
 from marc.analysis.metrics import ReversalWindows
 from marc.config import from_dict
@@ -139,12 +137,9 @@ def test_plots_are_written_for_runs_and_studies(tmp_path):
 def test_cli_plot_and_compare(tmp_path):
     scenario = tmp_path / "s.yaml"
     scenario.write_text("name: s\nduration: 0.4\ncontrollers: [{name: PID}]\n")
-    run_cmd = [sys.executable, "-m", "marc", "run", str(scenario), "--out", str(tmp_path / "r"), "--plot"]
-    r = subprocess.run(run_cmd, capture_output=True, text=True, cwd=REPO, timeout=300)
+    r = marc_main("run", scenario, "--out", tmp_path / "r", "--plot")
     assert r.returncode == 0 and (tmp_path / "r" / "errors.png").exists()
-    r = subprocess.run([sys.executable, "-m", "marc", "compare", str(scenario), "--out",
-                        str(tmp_path / "c")], capture_output=True, text=True, cwd=REPO, timeout=300)
+    r = marc_main("compare", scenario, "--out", tmp_path / "c")
     assert r.returncode == 0 and "RMSD bench" in r.stdout
-    r = subprocess.run([sys.executable, "-m", "marc", "plot", str(tmp_path / "nothing")],
-                       capture_output=True, text=True, cwd=REPO, timeout=300)
+    r = marc_main("plot", tmp_path / "nothing")
     assert r.returncode == 2 and "no summary.json" in r.stderr
