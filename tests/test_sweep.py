@@ -146,9 +146,7 @@ def test_an_interrupted_sweep_resumes_where_it_stopped(tmp_path):
 
 def test_cli_sweep(tmp_path):
     _sweep(tmp_path, "axes: {plant.coulomb: [0.0, 0.01]}\n")
-    r = subprocess.run([sys.executable, "-m", "marc", "sweep", str(tmp_path / "sweep.yaml"),
-                        "--out", str(tmp_path / "o"), "--workers", "2"],
-                       capture_output=True, text=True, cwd=REPO, timeout=600)
+    r = marc_main("sweep", tmp_path / "sweep.yaml", "--out", tmp_path / "o", "--workers", "2")
     assert r.returncode == 0, r.stderr
     assert "4 rows (0 failed)" in r.stdout
     assert "\r" not in r.stderr and "point/s" not in r.stderr   # no bar on a stderr that is a file
