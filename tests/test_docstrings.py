@@ -162,7 +162,11 @@ def _problems() -> dict[str, str]:
 
 
 def test_modules_have_docstrings():
-    assert len(MODULES) >= 10
+    # every module file of the package is checked (a folder without __init__.py, which
+    # pkgutil does not walk, would leave its modules out)
+    files = {".".join(p.relative_to(REPO).with_suffix("").parts).removesuffix(".__init__")
+             for p in (REPO / "marc").rglob("*.py")}
+    assert {m.__name__ for m in MODULES} == files - {"marc", "marc.__main__"} | {"benchmarks.loop"}
     assert [m.__name__ for m in MODULES if not (m.__doc__ or "").strip()] == []
 
 
