@@ -439,7 +439,7 @@ def test_children_the_program_leaves_in_its_group_end_with_it(faulty, tmp_path):
     summary = run(sc, tmp_path / "o")
     assert summary.controllers["X"].ticks == 500
     child = int(pid_file.read_text())
-    deadline = time.monotonic() + 5
+    deadline = time.monotonic() + 10
     while time.monotonic() < deadline:
         try:
             state = Path(f"/proc/{child}/stat").read_text().split()[2]

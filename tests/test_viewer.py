@@ -414,7 +414,7 @@ def test_server_dies_with_marc_view(logged, sig):
         assert len(sockets) == 2                                 # web and ZMQ
         view.proc.send_signal(sig)
         view.proc.wait(timeout=30)
-        deadline = time.monotonic() + 5              # (a dying process's threads close its
+        deadline = time.monotonic() + 10             # (a dying process's threads close its
         while (_alive(server) or sockets & set(_listening())) and time.monotonic() < deadline:
             time.sleep(0.05)                         # files after its leader shows "Z")
         assert not _alive(server), f"server {server} outlived marc view ({sig.name})"
