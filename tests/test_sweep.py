@@ -159,7 +159,8 @@ def test_dask_scheduler_address(tmp_path):
     from dask.distributed import LocalCluster
     sweep = _sweep(tmp_path, "axes: {plant.coulomb: [0.0, 0.02]}\n")
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster:
+                      dashboard_address=None,
+                      scheduler_kwargs={"dashboard_address": "127.0.0.1:0"}) as cluster:
         remote = run_sweep(sweep, tmp_path / "remote", dask=cluster.scheduler_address,
                            progress=False)
     local = run_sweep(sweep, tmp_path / "local", workers=1, progress=False)

@@ -180,8 +180,13 @@ class DaskPool:
         self.cluster = None
         try:
             if address == "local":
+                # no dashboard, and the scheduler's own HTTP server (which dashboard=None
+                # still starts, on 0.0.0.0:8787) on a free loopback port: two sweeps at
+                # once do not collide, and nothing listens beyond this machine
                 self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
                                             processes=True, dashboard_address=None,
+                                            scheduler_kwargs={"dashboard_address":
+                                                              "127.0.0.1:0"},
                                             silence_logs=logging.CRITICAL)
                 self.client = Client(self.cluster, timeout=timeout)
             else:
