@@ -25,6 +25,7 @@ def _without_wall(summary: dict) -> dict:
     return summary
 
 
+@pytest.mark.slow
 def test_run_gives_the_clis_numbers_to_the_bit(tmp_path):
     out = tmp_path / "cli"
     r = marc_main("run", TABLE3, "--set", "duration=1", "--out", out)
@@ -56,6 +57,7 @@ def test_out_writes_the_run_folder(tmp_path):
     assert written["controllers"]["PID"]["rmsd"] == result.controllers["PID"].rmsd
 
 
+@pytest.mark.slow
 def test_variants_give_one_result_each():
     sc = marc.load_scenario(REPO / "scenarios" / "friction_study.yaml",
                             overrides={"duration": 0.4})
@@ -84,6 +86,7 @@ def test_a_failed_controller_has_its_error_and_its_series_up_to_it():
         hot.rmsd
 
 
+@pytest.mark.slow
 def test_the_api_example_script_runs():
     r = subprocess.run([sys.executable, str(REPO / "examples" / "python_api.py")],
                        capture_output=True, text=True, cwd=REPO, timeout=300)
@@ -92,6 +95,7 @@ def test_the_api_example_script_runs():
     assert len(lines) == 4 and all("RMSD" in line and "5000 ticks" in line for line in lines)
 
 
+@pytest.mark.slow
 def test_the_examples_pass_their_expectations():
     """examples/*.yaml: two controllers of a user's own, each beating the built-in PID."""
     examples = sorted((REPO / "examples").glob("*.yaml"))

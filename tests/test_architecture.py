@@ -6,6 +6,8 @@ from __future__ import annotations
 import ast
 import os
 
+import pytest
+
 from conftest import REPO
 
 
@@ -68,6 +70,7 @@ def _code_lines(function: ast.FunctionDef | ast.AsyncFunctionDef) -> int:
     return function.end_lineno - start + 1
 
 
+@pytest.mark.slow
 def test_no_function_over_60_lines_without_a_reason():
     """Counted without docstrings (numpydoc sections are long by design)."""
     found = {}

@@ -7,6 +7,8 @@ from __future__ import annotations
 import subprocess
 import sys
 
+import pytest
+
 from conftest import REPO
 
 LOOP = REPO / "benchmarks" / "loop.py"
@@ -17,6 +19,7 @@ def _loop(*args: str, cwd) -> subprocess.CompletedProcess:
                           cwd=cwd, timeout=300)
 
 
+@pytest.mark.slow
 def test_the_loop_benchmark_prints_a_row_per_controller_and_substeps(tmp_path):
     r = _loop("--ticks", "20", "--repeat", "1", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
@@ -36,18 +39,21 @@ def test_the_loop_benchmark_prints_a_row_per_controller_and_substeps(tmp_path):
         assert line.split()[-1] == "100" or line.split()[-2:] == ["100", "MISSED"]
 
 
+@pytest.mark.slow
 def test_the_long_run_starts_the_script_again_in_a_fresh_process(tmp_path):
     r = _loop("--long", "0.1", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert r.stdout.startswith("0.1 s simulated: ") and "symmetric True" in r.stdout
 
 
+@pytest.mark.slow
 def test_the_loop_benchmark_rejects_zero_ticks(tmp_path):
     r = _loop("--ticks", "0", cwd=tmp_path)
     assert r.returncode == 2
     assert r.stderr == "marc: error: --ticks 0 and --repeat 5 must be at least 1\n"
 
 
+@pytest.mark.slow
 def test_python_m_marc_bench_runs_the_benchmark_from_the_repository(tmp_path):
     """`python -m marc.bench` in the repository's folder is benchmarks/loop.py with the same
     arguments and exit status; without the script beside the package it says where it is."""
@@ -66,6 +72,7 @@ def test_python_m_marc_bench_runs_the_benchmark_from_the_repository(tmp_path):
                                "repository") and r.stderr.count("\n") == 1
 
 
+@pytest.mark.slow
 def test_the_layouts_mode_compares_the_log_encodings(tmp_path):
     """`--layouts`: a line per layout, bytes a tick and kB/s; the rounded doubles are
     smaller than float32, and the log file, which holds them and more, larger still."""

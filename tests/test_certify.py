@@ -4,6 +4,8 @@ as limited by saturation, not as unstable."""
 
 from __future__ import annotations
 
+import pytest
+
 from conftest import make_scenario
 from marc.studies.certify import CertifyOptions, bench_outcome, certify_study
 
@@ -11,6 +13,7 @@ SMALL = CertifyOptions(j_ratios=(0.5, 1.0, 2.0, 4.0, 8.0, 16.0), bench_j_ratios=
                        steps=3, plant="ideal")
 
 
+@pytest.mark.slow
 def test_every_certified_plant_is_stable_on_the_frictionless_ideal_plant():
     """The criterion is sufficient: where it certifies, the loop it models (the ideal plant
     without friction, delay or saturation reached) must be stable, so the bisected boundary

@@ -47,15 +47,18 @@ def test_run_then_plot_and_view_its_folder(short, tmp_path):
     assert (tmp_path / "run.html").stat().st_size > 100_000
 
 
+@pytest.mark.slow
 def test_check(short, tmp_path):
     assert _ok(marc_process("check", short, "--out", tmp_path)).startswith("ok ")
 
 
+@pytest.mark.slow
 def test_compare(short, tmp_path):
     assert "RMSD bench" in _ok(marc_process("compare", short, "--out", tmp_path / "c"))
     assert (tmp_path / "c" / "compare.json").exists()
 
 
+@pytest.mark.slow
 def test_sweep(short, tmp_path):
     (tmp_path / "sweep.yaml").write_text(f"name: sw\nbase: {short}\n"
                                          "axes: {plant.coulomb: [0.0, 0.01]}\n")
@@ -92,6 +95,7 @@ def test_frf(short, tmp_path):
     assert any((tmp_path / "f").iterdir())
 
 
+@pytest.mark.slow
 def test_certify(short, tmp_path):
     _ok(marc_process("certify", short, "--plant", "ideal", "--steps", "2", "--out",
                      tmp_path / "c"))

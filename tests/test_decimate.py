@@ -17,6 +17,7 @@ def _series(n: int, seed: int = 3) -> tuple[np.ndarray, np.ndarray]:
     return t, y
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n, buckets", [(10, 3), (2_000, 50), (150_000, 200), (1_500_000, 2000)])
 def test_points_are_bounded_and_extremes_exact(n, buckets):
     t, y = _series(n)

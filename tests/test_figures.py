@@ -56,6 +56,7 @@ def table3(tmp_path_factory):
     return out, summary, run_figures(summary, read_series(out / "run.mcap", summary))
 
 
+@pytest.mark.slow
 def test_a_run_has_the_paper_figures(table3):
     _, _, figures = table3
     assert list(figures) == ["trajectory", "errors", "errors_adaptive", "estimates", "pe"]
@@ -172,6 +173,7 @@ def test_pe_shows_every_adaptive_controller_and_its_kappa_threshold(table3):
     assert "(18) holds, no update" in labels and "(18) holds, RLS updated" in labels
 
 
+@pytest.mark.slow
 def test_pe_brackets_a_threshold_the_summary_does_not_give(table3):
     """Without kappa_min (a summary written before it, or a user's estimator that does not
     say) the threshold lies between the largest kappa refused under (18) and the smallest
@@ -188,6 +190,7 @@ def test_pe_brackets_a_threshold_the_summary_does_not_give(table3):
     assert lines["_kappa_refused"] <= 1e-2 < lines["_kappa_updated"]
 
 
+@pytest.mark.slow
 def test_plot_run_writes_png_and_svg_of_each_figure(table3):
     out, _, _ = table3
     written = plot_run(out)

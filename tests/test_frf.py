@@ -44,6 +44,7 @@ def _input_test(sc, kind, band, frictionless=False, theta0=0.0):
     return built, grid, test, frf.input_test(test, t.Tu)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("theta0", [0.0, math.radians(45.0)])
 def test_ideal_plant_matches_python_control(theta0):
     """P, S, T of PID on the linear ideal plant: within 0.5 dB and 3 deg of the sampled
@@ -76,6 +77,7 @@ def test_reference_to_error_of_pid_is_s_and_has_no_images():
     assert np.nanmax(got["image_ratio"]) < 1e-2
 
 
+@pytest.mark.slow
 def test_coupling_resonance_on_the_hardware_bench():
     """With the paper's friction and cogging, the dense test about the largest peak of
     |P| over the rigid model's finds the coupling mode within 5 % of coupling_mode_hz (the grid fit alone is
@@ -91,6 +93,7 @@ def test_coupling_resonance_on_the_hardware_bench():
     assert found["refined_hz"] == pytest.approx(mode, rel=0.05)
 
 
+@pytest.mark.slow
 def test_bench_matches_the_rigid_model_below_a_tenth_of_the_mode():
     """Friction off (cogging, gains, delay and current loop kept, linearized in the model):
     the bench's P within 1 dB of the rigid model below f_mode / 10."""

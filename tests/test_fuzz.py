@@ -9,6 +9,7 @@ import re
 
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+import pytest
 
 from marc.config import ScenarioError, from_dict, load
 from marc.runs.build import build_run, context_for
@@ -105,6 +106,7 @@ def _exercise(data) -> None:
             _check_one_line(exc)
 
 
+@pytest.mark.slow
 @settings(derandomize=True, database=None, max_examples=1000, deadline=None,
           suppress_health_check=list(HealthCheck))
 @given(st.lists(st.tuples(st.sampled_from(PATHS), values), min_size=1, max_size=4))
@@ -129,6 +131,7 @@ def test_set_overrides_parse_or_fail_with_one_line(path, text):
     _exercise(data)
 
 
+@pytest.mark.slow
 @settings(derandomize=True, database=None, max_examples=200, deadline=None,
           suppress_health_check=list(HealthCheck))
 @given(st.binary(max_size=200))

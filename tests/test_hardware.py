@@ -233,6 +233,7 @@ def paper_hardware(tmp_path_factory):
     return scenario, summary, read_log(out / "run.mcap"), chunks
 
 
+@pytest.mark.slow
 def test_paper_hardware_coupling_torque_is_the_two_inertia_balance(paper_hardware):
     """Side 1 of a two-inertia drive: the coupling supplies what motor 1's torque does not,
     tau_c = J1 theta1'' + D1 theta1' + U1 sin(theta1) + F1(theta1') + cogging - g1 u / 2
@@ -362,6 +363,7 @@ def test_calibration_parameters_and_numbers():
     assert np.all(_residuals(dict(TABLE3)) == 0.0)
 
 
+@pytest.mark.slow
 def test_error_budget_cases_and_shares(tmp_path):
     """The 'all' case is the scenario itself (to the bit), 'none' its baseline plant, and the
     shares follow the stated formula."""

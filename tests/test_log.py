@@ -141,6 +141,7 @@ def test_truncated_file_reads_up_to_the_last_complete_chunk(logged_run, tmp_path
     assert np.allclose(np.diff(t), 4e-4)
 
 
+@pytest.mark.slow
 def test_sigkilled_run_leaves_a_readable_log(tmp_path):
     """A run killed with SIGKILL half way: its staged folder (``.NAME.partial-*`` beside the
     run folder, which is never created) keeps a log that marc's reader and mcap's
@@ -505,6 +506,7 @@ def test_a_log_of_a_message_per_tick_reads_as_before():
     assert sum(1 for _ in reader.batches()) > 0 and reader.complete
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("folder", [OLD_RUN, TICK_RUN], ids=["json", "tick"])
 def test_plot_and_view_read_runs_in_earlier_formats(folder):
     """`marc plot` and `marc view --html` on the run folders of marc 0.3.0 and of a message
@@ -566,6 +568,7 @@ def test_protobuf_logs_in_another_layout_are_refused(tmp_path, logged_run):
     assert read_log(tmp_path / "c.mcap")["PID"]["theta1_substeps"].shape == (2, 4)
 
 
+@pytest.mark.slow
 def test_a_failed_write_is_one_os_error(tmp_path):
     """The file stops taking data, at the start (a full device, /dev/full) or after 20 kB (a
     file size limit): one OSError naming the file (EIO: the SDK does not pass the system's

@@ -43,6 +43,7 @@ def _continuous_pid_on_eq2(t_end: float) -> tuple[np.ndarray, np.ndarray]:
     return t, tr.sample(t)[0] - sol.y[0]
 
 
+@pytest.mark.slow
 def test_discrete_pid_loop_matches_continuous_time_design(recorder):
     """The PID discretized at Ty = 0.4 ms (Tustin, 1 ms derivative filter) on the ideal
     plant tracks like the continuous design it comes from: RMSD within 5 %, error trace

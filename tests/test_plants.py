@@ -16,6 +16,7 @@ from marc.sim.trajectory import SCurve
 NO_ENCODER = Encoder(counts_per_rev=0, noise=0.0)
 
 
+@pytest.mark.slow
 def test_ideal_plant_matches_converged_solution_with_held_torque():
     """Eq. 2 with the torque held over each Tu: RK4 at Tu/4 within 1e-9 rad of DOP853 at
     rtol 1e-13 (the converged reference), over 1 s of piecewise-constant random torque."""
@@ -68,6 +69,7 @@ def test_compliant_asymmetric_coupling_twists_with_the_torque(recorder):
     assert np.max(np.abs(twist)) > 1e-6
 
 
+@pytest.mark.slow
 def test_coulomb_friction_raises_error_with_peaks_after_reversals(recorder):
     """On the bench, 0.02 N m of Coulomb friction raises the PID error, and the largest errors
     fall within 0.3 s after the velocity reversals of the reference (t = 1, 2, 3 s)."""

@@ -7,6 +7,8 @@ import os
 import subprocess
 import sys
 
+import pytest
+
 from conftest import REPO
 
 _PROBE = """
@@ -38,6 +40,7 @@ print(before, matplotlib.get_backend(), "matplotlib.pyplot" in sys.modules,
 """
 
 
+@pytest.mark.slow
 def test_importing_and_plotting_keep_the_programs_backend(tmp_path):
     env = {**os.environ, "MPLBACKEND": "svg"}
     r = subprocess.run([sys.executable, "-c", _PROBE, str(tmp_path)], capture_output=True,

@@ -15,6 +15,7 @@ import subprocess
 import sys
 import termios
 
+import pytest
 import yaml
 
 from conftest import REPO, marc_main
@@ -60,6 +61,7 @@ def _scenario(folder, name: str) -> str:
     return str(path)
 
 
+@pytest.mark.slow
 def test_check_of_several_files_names_each_scenario_with_an_eta(tmp_path):
     files = [_scenario(tmp_path, "first"), _scenario(tmp_path, "second")]
     status, out, terminal = _with_terminal_stderr(sys.executable, "-m", "marc", "check", *files)
@@ -72,6 +74,7 @@ def test_check_of_several_files_names_each_scenario_with_an_eta(tmp_path):
     assert quiet.returncode == 0 and quiet.stderr == "" and quiet.stdout == out
 
 
+@pytest.mark.slow
 def test_compare_names_the_plant_that_runs(tmp_path):
     status, out, terminal = _with_terminal_stderr(
         sys.executable, "-m", "marc", "compare", _scenario(tmp_path, "cmp"),
@@ -82,6 +85,7 @@ def test_compare_names_the_plant_that_runs(tmp_path):
     assert out.startswith("scenario cmp: bench vs ideal") and "\x1b" not in out
 
 
+@pytest.mark.slow
 def test_the_loop_benchmark_names_the_row_it_times(tmp_path):
     status, out, terminal = _with_terminal_stderr(
         sys.executable, str(REPO / "benchmarks" / "loop.py"), "--ticks", "20", "--repeat", "1",
@@ -96,6 +100,7 @@ def test_the_loop_benchmark_names_the_row_it_times(tmp_path):
     assert "simulating" in terminal and out.startswith("0.1 s simulated: ")
 
 
+@pytest.mark.slow
 def test_sweep_shows_its_bar_on_a_terminal_only(tmp_path):
     scenario = _scenario(tmp_path, "base")
     (tmp_path / "sw.yaml").write_text(f"name: sw\nbase: {scenario}\nset: {{duration: 0.2}}\n"

@@ -121,6 +121,7 @@ def test_adaptive_algorithm_1_rediscretizes_only_after_rls_updates(recorder, mon
     assert 0 < updates and len(calls) == updates + 1            # + 1 at reset
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("J, D, U", [(20e-4, 10e-3, 10e-2), (64e-4, 15e-3, 12e-2),
                                      (2e-4, 0.1, 1.0), (20e-4, 0.0, 0.0)])
 def test_linearized_zoh_matches_the_matrix_exponential(J, D, U):

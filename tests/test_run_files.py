@@ -126,6 +126,7 @@ def test_a_run_where_every_controller_diverged_at_t0(all_diverged, tmp_path):
     assert not page.exists()
 
 
+@pytest.mark.slow
 def test_a_cut_log_still_plots_and_views(good_run, tmp_path):
     """A log cut after some chunks (a killed run) is not an error: the figures and the
     replay show what was logged."""

@@ -19,6 +19,7 @@ def test_there_are_scenarios():
                                            "friction_study.yaml", "friction_compensation.yaml"}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.name)
 def test_scenario_passes_marc_check_and_logs_the_stated_shape(path, tmp_path):
     """`marc check` exits 0; the MCAP has the channels x messages (of so many ticks) its

@@ -195,6 +195,7 @@ def test_a_diverging_controller_fails_alone_and_the_log_stays_readable(tmp_path)
     assert 0 < len(log["hot"]["t"]) < 2500 and len(log["PID"]["t"]) == 2500
 
 
+@pytest.mark.slow
 def test_two_cli_runs_write_the_same_summary_and_log(tmp_path):
     """Same scenario and seed: identical summary.json bar the wall times, identical signals."""
     import json

@@ -123,6 +123,7 @@ def _faulty(mode: str, at: int = -1, timeout: float = 0.5, name: str = "X") -> d
 
 # -- the examples match marc's own -----------------------------------------------------
 
+@pytest.mark.slow
 @pytest.mark.parametrize("plant", ["bench", "ideal"])
 def test_the_c_pid_and_algorithm_i_match_marcs_own(built, tmp_path, plant):
     """Through the pipe, the C programs give marc's own PID and I: the angle of the same
@@ -311,6 +312,7 @@ def test_a_missing_or_non_executable_command_exits_2_at_load(faulty, tmp_path, c
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_the_program_never_outlives_marc(faulty, tmp_path):
     """SIGKILL of marc mid-run: the program, which ignores end of file and SIGTERM, is
     killed by the kernel (PR_SET_PDEATHSIG)."""
@@ -376,6 +378,7 @@ def test_close_is_called_after_the_run_and_its_failure_counts(tmp_path):
 
 # -- sweeps ----------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_a_sweep_starts_a_program_in_each_local_worker(built, tmp_path):
     """Two workers, each running its points' C-PID: the numbers are marc's PID's."""
     from marc.sweep import load_sweep, run_sweep
@@ -417,6 +420,7 @@ def test_the_python_client_is_a_few_lines():
     assert struct.calcsize("<Q5d") == 48
 
 
+@pytest.mark.slow
 def test_the_benchmark_times_the_round_trip(built, tmp_path):
     r = subprocess.run([sys.executable, str(REPO / "benchmarks" / "loop.py"), "--sil",
                         str(built / "build" / "pid_ctrl"), "--ticks", "20", "--repeat", "1"],

@@ -82,6 +82,7 @@ def test_variants_run_in_turn_and_trends_are_checked(tmp_path):
     assert json.loads((tmp_path / "summary.json").read_text())["variants"]["fast"]["controllers"]
 
 
+@pytest.mark.slow
 def test_compare_writes_bench_minus_ideal(tmp_path):
     sc = make_scenario(duration=0.4, plant={"coulomb": 0.02},
                        controllers=[{"name": "PID"}, {"name": "I", "kind": "marc"}])
@@ -118,6 +119,7 @@ def test_compare_writes_bench_minus_ideal(tmp_path):
     assert (tmp_path / "compare.png").stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_plots_are_written_for_runs_and_studies(tmp_path):
     sc = make_scenario(duration=0.8, controllers=[{"name": "PID"},
                                                   {"name": "Ia", "kind": "marc", "adaptive": True}])
@@ -134,6 +136,7 @@ def test_plots_are_written_for_runs_and_studies(tmp_path):
     assert {p.name for p in plot_run(study)} >= {"study.png", "study.svg", "errors.png"}
 
 
+@pytest.mark.slow
 def test_cli_plot_and_compare(tmp_path):
     scenario = tmp_path / "s.yaml"
     scenario.write_text("name: s\nduration: 0.4\ncontrollers: [{name: PID}]\n")

@@ -102,6 +102,7 @@ def test_bad_sweep_files_name_the_field(tmp_path, body, message):
         _sweep(tmp_path, body)
 
 
+@pytest.mark.slow
 def test_one_and_two_workers_and_dask_give_the_same_table(tmp_path):
     sweep = _sweep(tmp_path, GRID)
     one = run_sweep(sweep, tmp_path / "one", workers=1, progress=False)
@@ -126,6 +127,7 @@ def test_a_failing_point_is_recorded_and_the_sweep_goes_on(tmp_path):
     assert len(good) == 2 and all(not r["error"] and r["rmsd"] > 0 for r in good)
 
 
+@pytest.mark.slow
 def test_an_interrupted_sweep_resumes_where_it_stopped(tmp_path):
     sweep = _sweep(tmp_path, GRID)
     out = tmp_path / "out"
@@ -144,6 +146,7 @@ def test_an_interrupted_sweep_resumes_where_it_stopped(tmp_path):
     assert _table(rows) == _table(fresh)
 
 
+@pytest.mark.slow
 def test_cli_sweep(tmp_path):
     _sweep(tmp_path, "axes: {plant.coulomb: [0.0, 0.01]}\n")
     r = marc_main("sweep", tmp_path / "sweep.yaml", "--out", tmp_path / "o", "--workers", "2")
@@ -154,6 +157,7 @@ def test_cli_sweep(tmp_path):
     assert r.returncode == 2 and "--workers: 0 must be at least 1" in r.stderr
 
 
+@pytest.mark.slow
 def test_dask_scheduler_address(tmp_path):
     """--dask ADDRESS: the runs go to an existing scheduler (here a LocalCluster's)."""
     from dask.distributed import LocalCluster
@@ -220,6 +224,7 @@ def _fresh(sweep, tmp_path, name):
                             note=lambda _: None))
 
 
+@pytest.mark.slow
 def test_a_changed_sweep_reruns_exactly_the_points_whose_identity_changed(tmp_path, monkeypatch):
     """Identity = resolved scenario + controllers + marc version: a changed set, base file,
     controller list or version reruns the points; the table never shows old numbers."""
@@ -257,6 +262,7 @@ def test_a_changed_sweep_reruns_exactly_the_points_whose_identity_changed(tmp_pa
     assert ran == 2                                          # another marc version
 
 
+@pytest.mark.slow
 def test_a_journal_with_a_torn_last_line_resumes_and_stays_readable(tmp_path):
     sweep = _sweep(tmp_path, "axes: {plant.coulomb: [0.0, 0.01, 0.02]}\n")
     out = tmp_path / "out"
@@ -280,6 +286,7 @@ def test_a_journal_with_a_torn_last_line_resumes_and_stays_readable(tmp_path):
     assert len(lines) == 4 and all(json.loads(line) for line in lines[1:])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("executor", [{"workers": 1}, {"workers": 2},
                                       {"workers": 1, "dask": "local"}])
 def test_a_point_that_raises_is_recorded_and_the_rest_journaled(tmp_path, executor):
@@ -304,6 +311,7 @@ class _KillsTheWorker:
         return (os._exit, (3,))
 
 
+@pytest.mark.slow
 def test_a_lost_worker_fails_its_points_without_journaling_them(tmp_path):
     """The pool breaks: the sweep still writes its table, and the lost points are not
     journaled, so the next run retries them."""
@@ -323,6 +331,7 @@ def test_a_lost_worker_fails_its_points_without_journaling_them(tmp_path):
     assert len(calls) == len({r["point"] for r in lost})
 
 
+@pytest.mark.slow
 def test_unreachable_or_malformed_dask_addresses_are_one_line(tmp_path, capsys):
     sweep = _sweep(tmp_path, "axes: {plant.coulomb: [0.0]}\n")
     start = time.perf_counter()
@@ -411,6 +420,7 @@ def _kill_left_behind(workers: list[int]) -> list[int]:
     return alive
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 @pytest.mark.parametrize("executor", [[], ["--dask", "local"]], ids=["processes", "dask"])
 def test_ctrl_c_stops_the_sweep_and_keeps_what_finished(tmp_path, executor):
@@ -456,6 +466,7 @@ def test_a_ctrl_c_while_the_workers_start_is_kept_until_they_can_be_stopped(tmp_
     assert closed == [True]
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_workers_die_with_a_sigkilled_sweep(tmp_path):
     proc, workers = _start_busy_sweep(tmp_path)
@@ -476,6 +487,7 @@ def test_a_string_axis_sweeps_and_plots_as_categories(tmp_path):
     assert (tmp_path / "out" / "sweep.png").stat().st_size > 5_000
 
 
+@pytest.mark.slow
 def test_journal_rows_of_the_wrong_kind_rerun_their_point(tmp_path):
     """A record whose rows lack a column, carry a string for a number, NaN, or no rows at
     all is skipped with a note, and its point runs again (it gave KeyError and ArrowInvalid

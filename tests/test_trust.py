@@ -72,6 +72,7 @@ def _peak_mib(tmp_path, text: str) -> tuple[subprocess.CompletedProcess, float]:
     return result, usage.ru_maxrss / 1024
 
 
+@pytest.mark.slow
 def test_an_alias_bomb_is_refused_quickly_in_little_memory(tmp_path):
     levels = ["&a0 [x, x, x, x, x, x, x, x, x, x]"]
     for i in range(1, 10):
@@ -211,6 +212,7 @@ def test_a_failed_rerun_keeps_the_earlier_run_whole(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == [".run.lock", "run"]
 
 
+@pytest.mark.slow
 def test_a_killed_rerun_leaves_the_earlier_run_and_a_readable_partial_log(tmp_path):
     import signal
 
@@ -264,6 +266,7 @@ def test_os_errors_on_the_output_are_one_line_exit_1(tmp_path, where):
     assert (tmp_path / "afile").read_text() == "x"
 
 
+@pytest.mark.slow
 def test_a_closed_stdout_is_one_line(tmp_path):
     import os
     p = subprocess.Popen([sys.executable, "-m", "marc", "run", PID_BENCH, "--set",

@@ -99,6 +99,7 @@ def test_check_holds_its_expectation(outside):
     assert "ok   " in r.stdout and "Mine.rmsd" in r.stdout
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("executor", [["--workers", "2"], ["--dask", "local"]],
                          ids=["processes", "dask"])
 def test_sweep_runs_it_on_workers_that_do_not_have_the_file(outside, tmp_path, executor):
@@ -203,6 +204,7 @@ def test_a_builtin_loaded_as_a_user_controller_gives_the_same_numbers(builtin, e
     assert np.array_equal(a.u, b.u) and np.array_equal(a.u_ff, b.u_ff)
 
 
+@pytest.mark.slow
 def test_compare_and_view_take_it_too(outside, tmp_path):
     r = _marc("compare", outside / "s.yaml", "--set", "duration=0.4", "--out", tmp_path / "c")
     assert r.returncode == 0, r.stderr

@@ -71,6 +71,7 @@ def _commands(page: str) -> list[bytes]:
             re.findall(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]*)"\)', page)]
 
 
+@pytest.mark.slow
 def test_static_html_is_self_contained_with_the_animation(logged, tmp_path):
     r = marc_main("view", logged, "--html", tmp_path / "run.html", "--speed", "2",
                   "--twist-gain", "50")
@@ -89,6 +90,7 @@ def test_view_rejects_unknown_controller(logged):
     assert r.returncode == 2 and "X not in the log" in r.stderr
 
 
+@pytest.mark.slow
 def test_live_view_is_throttled(logged):
     log, _ = load_run(logged)
     viewer = Viewer(["PID"])
@@ -138,6 +140,7 @@ def _disc_pixels(img: np.ndarray) -> int:
     return int(np.sum((r > 90) & (r > g + 25) & (g > b + 15)))
 
 
+@pytest.mark.slow
 @pytest.mark.browser
 def test_shared_html_renders_the_bench_in_a_real_browser(logged, tmp_path):
     """Headless Chromium opens the HTML offline; the discs are on the canvas. An empty scene
@@ -223,6 +226,7 @@ def test_layout_rows_and_the_camera_fit():
         assert np.all(np.abs(x) <= tan_v * _ASPECT) and np.all(np.abs(y) <= tan_v), n
 
 
+@pytest.mark.slow
 @pytest.mark.browser
 def test_five_controllers_are_named_on_their_benches_in_a_browser(five, tmp_path):
     """Headless Chromium runs the page's scripts: each controller's name is text of a
@@ -249,6 +253,7 @@ def test_five_controllers_are_named_on_their_benches_in_a_browser(five, tmp_path
     assert len(colours) == len(FIVE)
 
 
+@pytest.mark.slow
 def test_the_served_page_has_the_labels_too(five):
     """The page the live server sends (marc view RUN, marc run --view) carries the same
     label script as the HTML file."""
@@ -266,6 +271,7 @@ def test_the_served_page_has_the_labels_too(five):
         view.close()
 
 
+@pytest.mark.slow
 def test_view_of_a_study_lists_its_variants(tmp_path):
     """A folder of a scenario with variants holds one run per variant: marc view says which
     and how to view one (exit 2, bad input, as for a folder that is not a run), and that
@@ -365,6 +371,7 @@ class _Serving:
         self.proc.stderr.close()
 
 
+@pytest.mark.slow
 def test_view_serves_without_a_terminal_with_the_url_alone_on_its_line(logged):
     """Not a terminal (a pipe, as under nohup or a script): it serves until stopped, the
     URL alone on its line, nothing after it; the page answers; SIGTERM ends it."""
@@ -383,6 +390,7 @@ def test_view_serves_without_a_terminal_with_the_url_alone_on_its_line(logged):
         view.close()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("host", ["127.0.0.1", "::1"])
 def test_viewer_listens_on_loopback_only(logged, host):
     """Every listening socket of a serving ``marc view`` and of its server child is bound to
@@ -402,6 +410,7 @@ def test_viewer_listens_on_loopback_only(logged, host):
         view.close()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM, signal.SIGHUP])
 def test_server_dies_with_marc_view(logged, sig):
     """Kill ``marc view`` (even with SIGKILL, which runs no cleanup): within a few seconds
