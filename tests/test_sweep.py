@@ -103,9 +103,11 @@ def test_bad_sweep_files_name_the_field(tmp_path, body, message):
 
 
 @pytest.mark.slow
-def test_one_and_two_workers_and_dask_give_the_same_table(tmp_path):
+def test_one_and_two_workers_and_dask_give_the_same_table(tmp_path, monkeypatch):
     sweep = _sweep(tmp_path, GRID)
     one = run_sweep(sweep, tmp_path / "one", workers=1, progress=False)
+    import marc.plots                        # the plot of the same table is drawn once, above
+    monkeypatch.setattr(marc.plots, "plot_sweep", lambda *args: None)
     two = run_sweep(sweep, tmp_path / "two", workers=2, progress=False)
     dask = run_sweep(sweep, tmp_path / "dask", workers=2, dask="local", progress=False)
     assert len(one) == 2 * 3 * 2 * 2 and all(not r["error"] for r in one)
