@@ -22,7 +22,7 @@ from mcap.exceptions import McapError
 from mcap.reader import NonSeekingReader, make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
-from conftest import REPO, make, make_scenario, run, simulate_scenario
+from conftest import REPO, make, make_scenario, marc_main, run, simulate_scenario
 from marc.control import PidController
 from marc.results import McapLog, read_log
 from marc.results.log_format import TICK_FIELDS
@@ -141,6 +141,7 @@ def test_truncated_file_reads_up_to_the_last_complete_chunk(logged_run, tmp_path
     assert np.allclose(np.diff(t), 4e-4)
 
 
+@pytest.mark.slow
 def test_sigkilled_run_leaves_a_readable_log(tmp_path):
     """A run killed with SIGKILL half way: its staged folder (``.NAME.partial-*`` beside the
     run folder, which is never created) keeps a log that marc's reader and mcap's
@@ -505,21 +506,19 @@ def test_a_log_of_a_message_per_tick_reads_as_before():
     assert sum(1 for _ in reader.batches()) > 0 and reader.complete
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("folder", [OLD_RUN, TICK_RUN], ids=["json", "tick"])
 def test_plot_and_view_read_runs_in_earlier_formats(folder):
     """`marc plot` and `marc view --html` on the run folders of marc 0.3.0 and of a message
     per tick (copied outside pytest's folders: their summaries are of their time, not the
     schema's of today)."""
-    marc = [sys.executable, "-m", "marc"]
     with tempfile.TemporaryDirectory() as tmp:
         old = Path(tmp) / "old"
         shutil.copytree(folder, old)
-        r = subprocess.run([*marc, "plot", str(old)], capture_output=True, text=True,
-                           cwd=REPO, timeout=300)
+        r = marc_main("plot", old)
         assert r.returncode == 0, r.stderr
         assert {"errors.png", "estimates.png", "pe.png"} <= {p.name for p in old.iterdir()}
-        r = subprocess.run([*marc, "view", str(old), "--html", str(Path(tmp) / "old.html")],
-                           capture_output=True, text=True, cwd=REPO, timeout=300)
+        r = marc_main("view", old, "--html", Path(tmp) / "old.html")
         assert r.returncode == 0, r.stderr
         assert (Path(tmp) / "old.html").stat().st_size > 10_000
 
@@ -569,6 +568,7 @@ def test_protobuf_logs_in_another_layout_are_refused(tmp_path, logged_run):
     assert read_log(tmp_path / "c.mcap")["PID"]["theta1_substeps"].shape == (2, 4)
 
 
+@pytest.mark.slow
 def test_a_failed_write_is_one_os_error(tmp_path):
     """The file stops taking data, at the start (a full device, /dev/full) or after 20 kB (a
     file size limit): one OSError naming the file (EIO: the SDK does not pass the system's

@@ -15,9 +15,10 @@ import subprocess
 import sys
 import termios
 
+import pytest
 import yaml
 
-from conftest import REPO
+from conftest import REPO, marc_main
 
 ETA = re.compile(r"\[\d\d:\d\d<\d\d:\d\d")          # tqdm's [elapsed<remaining
 
@@ -60,6 +61,7 @@ def _scenario(folder, name: str) -> str:
     return str(path)
 
 
+@pytest.mark.slow
 def test_check_of_several_files_names_each_scenario_with_an_eta(tmp_path):
     files = [_scenario(tmp_path, "first"), _scenario(tmp_path, "second")]
     status, out, terminal = _with_terminal_stderr(sys.executable, "-m", "marc", "check", *files)
@@ -68,11 +70,11 @@ def test_check_of_several_files_names_each_scenario_with_an_eta(tmp_path):
     assert re.search(r"\[1/2\] first: PID\d", terminal), terminal
     assert re.search(r"\[2/2\] second: PID\d", terminal), terminal
     assert [line.split()[0] for line in out.splitlines()] == ["ok", "ok"], out
-    quiet = subprocess.run([sys.executable, "-m", "marc", "check", *files], cwd=REPO,
-                           capture_output=True, text=True, timeout=300)
+    quiet = marc_main("check", *files)
     assert quiet.returncode == 0 and quiet.stderr == "" and quiet.stdout == out
 
 
+@pytest.mark.slow
 def test_compare_names_the_plant_that_runs(tmp_path):
     status, out, terminal = _with_terminal_stderr(
         sys.executable, "-m", "marc", "compare", _scenario(tmp_path, "cmp"),
@@ -83,6 +85,7 @@ def test_compare_names_the_plant_that_runs(tmp_path):
     assert out.startswith("scenario cmp: bench vs ideal") and "\x1b" not in out
 
 
+@pytest.mark.slow
 def test_the_loop_benchmark_names_the_row_it_times(tmp_path):
     status, out, terminal = _with_terminal_stderr(
         sys.executable, str(REPO / "benchmarks" / "loop.py"), "--ticks", "20", "--repeat", "1",
@@ -97,6 +100,7 @@ def test_the_loop_benchmark_names_the_row_it_times(tmp_path):
     assert "simulating" in terminal and out.startswith("0.1 s simulated: ")
 
 
+@pytest.mark.slow
 def test_sweep_shows_its_bar_on_a_terminal_only(tmp_path):
     scenario = _scenario(tmp_path, "base")
     (tmp_path / "sw.yaml").write_text(f"name: sw\nbase: {scenario}\nset: {{duration: 0.2}}\n"

@@ -3,14 +3,12 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
-from conftest import REPO, make_scenario, run
+from conftest import make_scenario, marc_main, run
 from marc.analysis.expect import check_expectations
 from marc.analysis.metrics import ReversalWindows
 from marc.config import from_dict
@@ -84,6 +82,7 @@ def test_variants_run_in_turn_and_trends_are_checked(tmp_path):
     assert json.loads((tmp_path / "summary.json").read_text())["variants"]["fast"]["controllers"]
 
 
+@pytest.mark.slow
 def test_compare_writes_bench_minus_ideal(tmp_path):
     sc = make_scenario(duration=0.4, plant={"coulomb": 0.02},
                        controllers=[{"name": "PID"}, {"name": "I", "kind": "marc"}])
@@ -120,6 +119,7 @@ def test_compare_writes_bench_minus_ideal(tmp_path):
     assert (tmp_path / "compare.png").stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_plots_are_written_for_runs_and_studies(tmp_path):
     sc = make_scenario(duration=0.8, controllers=[{"name": "PID"},
                                                   {"name": "Ia", "kind": "marc", "adaptive": True}])
@@ -136,15 +136,13 @@ def test_plots_are_written_for_runs_and_studies(tmp_path):
     assert {p.name for p in plot_run(study)} >= {"study.png", "study.svg", "errors.png"}
 
 
+@pytest.mark.slow
 def test_cli_plot_and_compare(tmp_path):
     scenario = tmp_path / "s.yaml"
     scenario.write_text("name: s\nduration: 0.4\ncontrollers: [{name: PID}]\n")
-    run_cmd = [sys.executable, "-m", "marc", "run", str(scenario), "--out", str(tmp_path / "r"), "--plot"]
-    r = subprocess.run(run_cmd, capture_output=True, text=True, cwd=REPO, timeout=300)
+    r = marc_main("run", scenario, "--out", tmp_path / "r", "--plot")
     assert r.returncode == 0 and (tmp_path / "r" / "errors.png").exists()
-    r = subprocess.run([sys.executable, "-m", "marc", "compare", str(scenario), "--out",
-                        str(tmp_path / "c")], capture_output=True, text=True, cwd=REPO, timeout=300)
+    r = marc_main("compare", scenario, "--out", tmp_path / "c")
     assert r.returncode == 0 and "RMSD bench" in r.stdout
-    r = subprocess.run([sys.executable, "-m", "marc", "plot", str(tmp_path / "nothing")],
-                       capture_output=True, text=True, cwd=REPO, timeout=300)
+    r = marc_main("plot", tmp_path / "nothing")
     assert r.returncode == 2 and "no summary.json" in r.stderr

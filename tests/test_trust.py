@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-from conftest import REPO, make_scenario, run
+from conftest import REPO, make_scenario, marc_main, run
 from marc.analysis.expect import CONTROLLER_METRICS
 from marc.config import ScenarioError, load
 from marc.typed import parse_value
@@ -22,9 +22,7 @@ GOOD = "name: t\nduration: 0.4\ncontrollers: [{name: PID}]\n"
 def _cli(tmp_path, text: str, *args: str):
     path = tmp_path / "s.yaml"
     path.write_text(text)
-    return subprocess.run([sys.executable, "-m", "marc", "run", str(path), "--out",
-                           str(tmp_path / "out"), *args], capture_output=True, text=True,
-                          cwd=REPO, timeout=120)
+    return marc_main("run", path, "--out", tmp_path / "out", *args)
 
 
 def _one_line_exit_2(r, start: str) -> None:
@@ -74,6 +72,7 @@ def _peak_mib(tmp_path, text: str) -> tuple[subprocess.CompletedProcess, float]:
     return result, usage.ru_maxrss / 1024
 
 
+@pytest.mark.slow
 def test_an_alias_bomb_is_refused_quickly_in_little_memory(tmp_path):
     levels = ["&a0 [x, x, x, x, x, x, x, x, x, x]"]
     for i in range(1, 10):
@@ -199,8 +198,7 @@ PID_BENCH = str(REPO / "scenarios" / "pid_bench.yaml")
 
 
 def _marc(*args: str, cwd=REPO, **kw):
-    return subprocess.run([sys.executable, "-m", "marc", *args], capture_output=True,
-                          text=True, cwd=cwd, timeout=300, **kw)
+    return marc_main(*args, cwd=cwd, **kw)
 
 
 def test_a_failed_rerun_keeps_the_earlier_run_whole(tmp_path):
@@ -214,6 +212,7 @@ def test_a_failed_rerun_keeps_the_earlier_run_whole(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == [".run.lock", "run"]
 
 
+@pytest.mark.slow
 def test_a_killed_rerun_leaves_the_earlier_run_and_a_readable_partial_log(tmp_path):
     import signal
 
@@ -267,6 +266,7 @@ def test_os_errors_on_the_output_are_one_line_exit_1(tmp_path, where):
     assert (tmp_path / "afile").read_text() == "x"
 
 
+@pytest.mark.slow
 def test_a_closed_stdout_is_one_line(tmp_path):
     import os
     p = subprocess.Popen([sys.executable, "-m", "marc", "run", PID_BENCH, "--set",

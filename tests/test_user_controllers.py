@@ -4,18 +4,14 @@ entries and failing hooks are one clear line, and the built-ins implement the sa
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 import textwrap
 
 import numpy as np
 import pytest
 
-from conftest import REPO
+from conftest import REPO, marc_main
 from marc.control import Controller, MarcController, PidController
 from marc.results import read_log
-
-MARC = [sys.executable, "-m", "marc"]
 
 CONTROLLER = '''\
 import math
@@ -79,8 +75,7 @@ def outside(tmp_path):
 
 
 def _marc(*args, cwd=None):
-    return subprocess.run([*MARC, *map(str, args)], capture_output=True, text=True,
-                          cwd=cwd or REPO, timeout=300)
+    return marc_main(*args, cwd=cwd or REPO)
 
 
 def test_run_writes_summary_log_and_plots(outside, tmp_path):
@@ -104,6 +99,7 @@ def test_check_holds_its_expectation(outside):
     assert "ok   " in r.stdout and "Mine.rmsd" in r.stdout
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("executor", [["--workers", "2"], ["--dask", "local"]],
                          ids=["processes", "dask"])
 def test_sweep_runs_it_on_workers_that_do_not_have_the_file(outside, tmp_path, executor):
@@ -208,6 +204,7 @@ def test_a_builtin_loaded_as_a_user_controller_gives_the_same_numbers(builtin, e
     assert np.array_equal(a.u, b.u) and np.array_equal(a.u_ff, b.u_ff)
 
 
+@pytest.mark.slow
 def test_compare_and_view_take_it_too(outside, tmp_path):
     r = _marc("compare", outside / "s.yaml", "--set", "duration=0.4", "--out", tmp_path / "c")
     assert r.returncode == 0, r.stderr

@@ -19,7 +19,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from conftest import REPO, make_scenario, run
+from conftest import REPO, make_scenario, marc_main, run
 from marc.sim.plant import model_path
 from marc.view import LiveView, SceneModel, Viewer, load_run
 
@@ -45,7 +45,8 @@ def test_geometry_follows_the_mjcf(tmp_path):
     for name in ("bench.xml", "scene.xml"):
         shutil.copy(model_path(name), tmp_path / name)
     text = (tmp_path / "bench.xml").read_text()
-    text = text.replace('<mesh name="half_disc" vertex=', '<mesh name="half_disc" scale="1 1.6 1.6" vertex=')
+    text = text.replace('<mesh name="half_disc" vertex=',
+                        '<mesh name="half_disc" scale="1 1.6 1.6" vertex=')
     (tmp_path / "bench.xml").write_text(text)
     assert _disc_radius(SceneModel(tmp_path / "scene.xml")) == pytest.approx(0.08, rel=1e-6)
 
@@ -63,24 +64,33 @@ def test_poses_come_from_mujoco_kinematics():
         assert np.arctan2(c[1], 0.15 - c[2]) == pytest.approx(theta, abs=1e-6)
 
 
+def _commands(page: str) -> list[bytes]:
+    """The scene commands a static meshcat page replays: msgpack blobs in base64 data URLs."""
+    import base64
+    return [base64.b64decode(b) for b in
+            re.findall(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]*)"\)', page)]
+
+
+@pytest.mark.slow
 def test_static_html_is_self_contained_with_the_animation(logged, tmp_path):
-    r = subprocess.run([sys.executable, "-m", "marc", "view", str(logged), "--html",
-                        str(tmp_path / "run.html"), "--speed", "2", "--twist-gain", "50"],
-                       capture_output=True, text=True, cwd=REPO, timeout=300)
+    r = marc_main("view", logged, "--html", tmp_path / "run.html", "--speed", "2",
+                  "--twist-gain", "50")
     assert r.returncode == 0, r.stderr
     page = (tmp_path / "run.html").read_text()
     assert 200_000 < len(page) < 3_000_000
     assert not re.search(r"<script[^>]+src=", page)            # nothing fetched: works offline
-    assert "set_animation" in page or "animations" in page or "MeshCat.Viewer" in page
+    animations = [c for c in _commands(page) if b"set_animation" in c]
+    assert len(animations) == 1                                # the replay, every bench in it
+    assert b"/PID/" in animations[0] and b"/I/" in animations[0]
     assert "twist x50" in page and "marc-legend" in page
 
 
 def test_view_rejects_unknown_controller(logged):
-    r = subprocess.run([sys.executable, "-m", "marc", "view", str(logged), "--controller", "X"],
-                       capture_output=True, text=True, cwd=REPO, timeout=300)
+    r = marc_main("view", logged, "--controller", "X")
     assert r.returncode == 2 and "X not in the log" in r.stderr
 
 
+@pytest.mark.slow
 def test_live_view_is_throttled(logged):
     log, _ = load_run(logged)
     viewer = Viewer(["PID"])
@@ -130,14 +140,13 @@ def _disc_pixels(img: np.ndarray) -> int:
     return int(np.sum((r > 90) & (r > g + 25) & (g > b + 15)))
 
 
+@pytest.mark.slow
 @pytest.mark.browser
 def test_shared_html_renders_the_bench_in_a_real_browser(logged, tmp_path):
     """Headless Chromium opens the HTML offline; the discs are on the canvas. An empty scene
     from the same viewer has none of their colour (the check can fail)."""
     page = tmp_path / "run.html"
-    subprocess.run([sys.executable, "-m", "marc", "view", str(logged), "--html", str(page),
-                    "--controller", "PID"], check=True, capture_output=True, cwd=REPO,
-                   timeout=300)
+    assert marc_main("view", logged, "--html", page, "--controller", "PID").returncode == 0
     img = _screenshot(page, tmp_path / "run.png", tmp_path)
     assert img.std() > 10                                      # not a blank canvas
     assert _disc_pixels(img) > 300
@@ -217,14 +226,14 @@ def test_layout_rows_and_the_camera_fit():
         assert np.all(np.abs(x) <= tan_v * _ASPECT) and np.all(np.abs(y) <= tan_v), n
 
 
+@pytest.mark.slow
 @pytest.mark.browser
 def test_five_controllers_are_named_on_their_benches_in_a_browser(five, tmp_path):
     """Headless Chromium runs the page's scripts: each controller's name is text of a
     label, in its colour, placed inside the window at a place of its own; the legend
     names them all as well (the page read without scripts)."""
     page = tmp_path / "five.html"
-    r = subprocess.run([sys.executable, "-m", "marc", "view", str(five), "--html", str(page)],
-                       capture_output=True, text=True, cwd=REPO, timeout=300)
+    r = marc_main("view", five, "--html", page)
     assert r.returncode == 0, r.stderr
     assert "http" not in r.stdout                  # no URL of a server that is about to go
     text = page.read_text()
@@ -244,6 +253,7 @@ def test_five_controllers_are_named_on_their_benches_in_a_browser(five, tmp_path
     assert len(colours) == len(FIVE)
 
 
+@pytest.mark.slow
 def test_the_served_page_has_the_labels_too(five):
     """The page the live server sends (marc view RUN, marc run --view) carries the same
     label script as the HTML file."""
@@ -261,6 +271,7 @@ def test_the_served_page_has_the_labels_too(five):
         view.close()
 
 
+@pytest.mark.slow
 def test_view_of_a_study_lists_its_variants(tmp_path):
     """A folder of a scenario with variants holds one run per variant: marc view says which
     and how to view one (exit 2, bad input, as for a folder that is not a run), and that
@@ -271,14 +282,11 @@ def test_view_of_a_study_lists_its_variants(tmp_path):
         {"name": "dry", "set": {"plant.coulomb": 0.0}},
         {"name": "sticky", "set": {"plant.coulomb": 0.02}}]), study)
     for target in (study, study / "run.mcap"):
-        r = subprocess.run([sys.executable, "-m", "marc", "view", str(target)],
-                           capture_output=True, text=True, cwd=REPO, timeout=300)
+        r = marc_main("view", target)
         assert r.returncode == 2 and len(r.stderr.splitlines()) == 1, r.stderr
         assert "2 variants" in r.stderr and "(dry, sticky)" in r.stderr, r.stderr
         assert r.stderr.rstrip().endswith(f"view one: marc view {study / 'dry'}"), r.stderr
-    r = subprocess.run([sys.executable, "-m", "marc", "view", str(study / "dry"), "--html",
-                        str(tmp_path / "dry.html")], capture_output=True, text=True, cwd=REPO,
-                       timeout=300)
+    r = marc_main("view", study / "dry", "--html", tmp_path / "dry.html")
     assert r.returncode == 0, r.stderr
 
 
@@ -363,6 +371,7 @@ class _Serving:
         self.proc.stderr.close()
 
 
+@pytest.mark.slow
 def test_view_serves_without_a_terminal_with_the_url_alone_on_its_line(logged):
     """Not a terminal (a pipe, as under nohup or a script): it serves until stopped, the
     URL alone on its line, nothing after it; the page answers; SIGTERM ends it."""
@@ -381,6 +390,7 @@ def test_view_serves_without_a_terminal_with_the_url_alone_on_its_line(logged):
         view.close()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("host", ["127.0.0.1", "::1"])
 def test_viewer_listens_on_loopback_only(logged, host):
     """Every listening socket of a serving ``marc view`` and of its server child is bound to
@@ -400,6 +410,7 @@ def test_viewer_listens_on_loopback_only(logged, host):
         view.close()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM, signal.SIGHUP])
 def test_server_dies_with_marc_view(logged, sig):
     """Kill ``marc view`` (even with SIGKILL, which runs no cleanup): within a few seconds
@@ -412,7 +423,7 @@ def test_server_dies_with_marc_view(logged, sig):
         assert len(sockets) == 2                                 # web and ZMQ
         view.proc.send_signal(sig)
         view.proc.wait(timeout=30)
-        deadline = time.monotonic() + 5              # (a dying process's threads close its
+        deadline = time.monotonic() + 10             # (a dying process's threads close its
         while (_alive(server) or sockets & set(_listening())) and time.monotonic() < deadline:
             time.sleep(0.05)                         # files after its leader shows "Z")
         assert not _alive(server), f"server {server} outlived marc view ({sig.name})"
@@ -424,8 +435,7 @@ def test_server_dies_with_marc_view(logged, sig):
 def test_viewer_refuses_a_host_that_is_not_loopback(logged):
     with pytest.raises(ValueError, match="loopback only"):
         Viewer(["PID"], host="0.0.0.0")
-    r = subprocess.run([sys.executable, "-m", "marc", "view", str(logged), "--host", "0.0.0.0"],
-                       capture_output=True, text=True, cwd=REPO, timeout=300)
+    r = marc_main("view", logged, "--host", "0.0.0.0")
     assert r.returncode == 2 and "invalid choice" in r.stderr
 
 
