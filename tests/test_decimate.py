@@ -81,8 +81,9 @@ def test_the_figures_read_decimated_series_with_exact_extremes(tmp_path):
                                                             "adaptive": True}]), tmp_path)
     read = read_series(tmp_path / "run.mcap", summary, buckets=25)
     series = read.signals
-    assert set(series["PID"]) == {"error"}                    # nothing it does not draw
-    assert set(series["Ia"]) == {"error", "J", "D", "U", "kappa", "held", "updated"}
+    drawn = {"error", "u", "u_ff", "u_fb", "coupling_torque", "disturbance"}    # and no more
+    assert set(series["PID"]) == drawn
+    assert set(series["Ia"]) == drawn | {"J", "D", "U", "kappa", "held", "updated"}
     assert set(read.reference) == {"theta_d", "omega_d", "alpha_d"}
     for t, y in [*read.reference.values(), *series["PID"].values(), *series["Ia"].values()]:
         assert 2 <= len(t) <= 100

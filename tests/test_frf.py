@@ -140,7 +140,7 @@ def test_image_ratio_sees_a_two_periodic_gain():
     (["--band", "1", "2000"], "Nyquist"),
     (["--amplitude", "20"], "amplitude (--amplitude): 20 N m at the top line saturates"),
     (["--periods", "0"], "periods (--periods)"),
-    (["--controller", "nope"], "controller (--controller)"),
+    (["--controller", "nope"], "--controller: 'nope' is not a controller of paper_hardware"),
 ])
 def test_bad_input_is_one_line_and_exit_2(args, field, capsys, tmp_path):
     status = main(["frf", str(HARDWARE), "--plant", "ideal", "--out", str(tmp_path / "o"),

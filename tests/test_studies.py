@@ -126,7 +126,8 @@ def test_plots_are_written_for_runs_and_studies(tmp_path):
     run(sc, tmp_path)
     written = {p.name for p in plot_run(tmp_path)}
     assert written == {f"{f}.{x}" for f in ("trajectory", "errors", "errors_adaptive",
-                                            "estimates", "pe") for x in ("png", "svg")}
+                                            "estimates", "pe", "commands")
+                       for x in ("png", "svg")}
     for name in written:
         data = (tmp_path / name).read_bytes()
         assert len(data) > 10_000
