@@ -1,6 +1,6 @@
 """The ``marc`` command: one argparse program and its commands (``run``, ``check``,
-``compare``, ``sweep``, ``plot``, ``view``, ``calibrate``, ``budget``, ``frf``, ``certify``,
-``schema``).
+``compare``, ``sweep``, ``study``, ``plot``, ``view``, ``calibrate``, ``budget``, ``frf``,
+``certify``, ``schema``).
 
 Exit status: 0 success; 1 a controller's run failed or an expectation missed, or a file
 could not be used (an OS error, a corrupt, empty or cut log or summary, a run with nothing
@@ -20,7 +20,7 @@ from typing import Sequence
 
 from marc._version import __version__
 from marc.cli import (analysis_commands, file_commands, run_commands, study_commands,
-                      sweep_command)
+                      sweep_command, uncertainty_command)
 from marc.cli.common import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 
 __all__ = ["main", "parser"]
@@ -43,6 +43,7 @@ def parser() -> argparse.ArgumentParser:
                "  marc compare scenarios/table3_bench.yaml         the same on bench and eq. 2\n"
                "  marc check scenarios/*.yaml                      every study's expectations\n"
                "  marc sweep sweeps/degradation.yaml               200 points on every core\n"
+               "  marc study studies/table3.yaml                   Table 3 over the hardware\n"
                "  marc view runs/table3_bench --html run.html      a replay to share\n\n"
                "Units are SI (rad, s, N m); scenario keys: marc schema.\n"
                "Exit status: 0 fine, 1 a run failed or an expectation missed, 2 bad input.")
@@ -50,6 +51,7 @@ def parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(required=True, metavar="COMMAND")
     run_commands.register(sub)
     sweep_command.register(sub)
+    uncertainty_command.register(sub)
     file_commands.register(sub)
     study_commands.register(sub)
     analysis_commands.register(sub)

@@ -58,6 +58,10 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             raise ScenarioError("--dask: dask.distributed is not installed (in marc's "
                                 "checkout: pip install '.[dask]', or pip install "
                                 "'dask[distributed]')") from None
+    from marc.sweep.inert import sweep_inert_axes
+    known = sweep_inert_axes(sweep)
+    for key, why in known.items():
+        print(f"marc: warning: {key} moves no metric: {why}", file=sys.stderr)
     out = args.out if args.out is not None else Path("runs") / sweep.name
     print(f"sweep {sweep.name}: {sweep.size} points x {len(sweep.controllers)} controllers "
           f"-> {out}", flush=True)
@@ -76,7 +80,38 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"marc: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return EXIT_FAILED
+    for key in _inert_axes(sweep, rows):
+        if key not in known:
+            print(f"marc: warning: {key} moves no metric (relative change below 1e-9 of "
+                  f"each metric's range at every pair of points that differ in it alone)",
+                  file=sys.stderr)
     failed = sum(1 for r in rows if r.get("error"))
     print(f"{len(rows)} rows ({failed} failed) in {time.perf_counter() - start:.1f} s; wrote "
           f"{out / 'results.csv'}, {out / 'sweep.png'}")
     return EXIT_FAILED if failed else EXIT_OK
+
+
+def _inert_axes(sweep, rows: list[dict]) -> list[str]:
+    """The sweep's axes that moved no metric in ``rows`` (:func:`inert_keys`); none where
+    some axis has no pair of points that differ in it alone (two random ranges)."""
+    import pandas as pd
+
+    from marc.studies.statistics import inert_keys
+    from marc.sweep import METRICS
+    axes = [k for k in sweep.axis_names if k != "seed"]
+    ok = pd.DataFrame([r for r in rows if not r.get("error")])
+    if ok.empty or not axes:
+        return []
+    ok = ok.rename(columns={"point": "sample"})
+    seeds = ["seed"] if ok["seed"].nunique() > 1 else []   # a full factor, or left out
+    samples = ok[["sample", *axes, *seeds]].drop_duplicates("sample")
+    if any(not pd.api.types.is_numeric_dtype(samples[k]) for k in axes):
+        samples = samples.astype({k: str for k in axes})
+    metrics = ok[["sample", "controller", *[m for m in METRICS if m != "wall_s"]]]
+    metrics = metrics.loc[:, metrics.notna().any()]
+    metrics = metrics.astype({m: float for m in metrics.columns
+                              if m not in ("sample", "controller")})
+    try:
+        return [k for k in inert_keys(samples, metrics) if k in axes]
+    except ValueError:                                # an axis with no pair (random ranges)
+        return []

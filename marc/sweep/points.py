@@ -103,6 +103,12 @@ class Sweep:
         Metric plotted in ``sweep.png``, one of :data:`METRICS`.
     base_data : dict
         The base scenario as read at load (every point starts from this copy).
+    explicit : tuple of dict
+        Points given value by value instead of by axes (a study's design): each maps its
+        table columns to values, ``seed`` among them; empty for a grid sweep.
+    labels : tuple of str
+        Columns of ``explicit`` that label a point (``sample``, ``design``) and are not
+        scenario keys: in the table and the identity, not applied to the scenario.
     """
 
     name: str
@@ -116,16 +122,22 @@ class Sweep:
     controllers: tuple[str, ...]
     metric: str
     base_data: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
+    explicit: tuple[dict[str, Any], ...] = field(default=(), repr=False, compare=False)
+    labels: tuple[str, ...] = ()
     _points: list[Point] = field(default_factory=list, init=False, repr=False, compare=False)
 
     @property
     def axis_names(self) -> list[str]:
-        """Grid and random axis keys, in table order."""
+        """Grid and random axis keys (or the explicit points' columns), in table order."""
+        if self.explicit:
+            return [k for k in self.explicit[0] if k != "seed"]
         return [k for k, _ in self.axes] + [k for k, _, _ in self.random_ranges]
 
     @property
     def size(self) -> int:
-        """Number of points: grid x random samples x seeds."""
+        """Number of points: grid x random samples x seeds (or the explicit points)."""
+        if self.explicit:
+            return len(self.explicit)
         return math.prod(len(v) for _, v in self.axes) * self.samples * len(self.seeds)
 
     def points(self) -> list[Point]:
@@ -142,6 +154,9 @@ class Sweep:
         return list(self._points)
 
     def _resolve(self) -> Iterator[Point]:
+        if self.explicit:
+            yield from (self._point(dict(values)) for values in self.explicit)
+            return
         rng = np.random.default_rng(self.random_seed)
         grid = list(itertools.product(*[values for _, values in self.axes]))
         samples = [[float(rng.uniform(lo, hi)) for _, lo, hi in self.random_ranges]
@@ -159,6 +174,8 @@ class Sweep:
         data = copy.deepcopy(self.base_data)
         try:
             for key, value in {**self.fixed, **values}.items():
+                if key in self.labels:
+                    continue
                 override(data, str(key), copy.deepcopy(value))
             if isinstance(data.get("controllers"), list):
                 # only the chosen controllers are built and run; the base's expectations

@@ -26,7 +26,8 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, workers: int | None = None,
               dask: str | None = None, progress: bool = True,
               on_point: Callable[[int], None] | None = None,
               note: Callable[[str], None] = _stderr_note,
-              dask_timeout: float = DASK_CONNECT_TIMEOUT) -> list[dict[str, Any]]:
+              dask_timeout: float = DASK_CONNECT_TIMEOUT,
+              tables: bool = True) -> list[dict[str, Any]]:
     """Run the points not yet in ``out_dir/points.jsonl`` and write the tables and plot.
 
     Parameters
@@ -50,6 +51,9 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, workers: int | None = None,
         Receives one-line notes (resuming, stale or cut-off journal lines); default stderr.
     dask_timeout : float
         How long to wait for the Dask scheduler [s].
+    tables : bool
+        Write ``results.csv``, ``results.parquet`` and ``sweep.png``; a study writes its
+        own table and figures instead.
 
     Returns
     -------
@@ -119,7 +123,8 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, workers: int | None = None,
         note(f"{len(lost)} point{'s' if len(lost) > 1 else ''} lost with a worker; not "
              f"journaled, so the next run retries them")
     rows = [row for p in points for row in (done[p.id] if p.id in done else lost[p.id])]
-    _write_tables(sweep, rows, out)
+    if tables:
+        _write_tables(sweep, rows, out)
     return rows
 
 

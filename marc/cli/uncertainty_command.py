@@ -1,0 +1,85 @@
+"""``marc study``: an uncertainty study on local workers or Dask, and its report."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from marc.cli.common import EXIT_FAILED, EXIT_OK
+
+__all__ = ["register"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the command to the ``marc`` program.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The program's subparsers.
+    """
+    p = sub.add_parser("study", help="an uncertainty study: every controller over "
+                                     "distributions of the plant, with its spread",
+                       description="Draw the samples of STUDY.yaml (Sobol' points, a Latin "
+                                   "hypercube, or Saltelli's design when indices are asked), "
+                                   "run every chosen controller at each through the sweep "
+                                   "machinery (resumable: points journaled in "
+                                   "DIR/points.jsonl run once), and write DIR/study.csv, "
+                                   "study.parquet, report.md, report.json and the figures "
+                                   "distribution, sobol and influence (PNG and SVG). Exit 1 "
+                                   "if a point failed or a claim's probability is not met.")
+    p.add_argument("study", type=Path, help="study YAML file (docs/guide/studies.md)")
+    p.add_argument("--out", type=Path, metavar="DIR",
+                   help="output folder (default: runs/<study name>/)")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="worker processes (default: every core; at most 4 per core; 1 runs "
+                        "in this process)")
+    p.add_argument("--dask", metavar="ADDRESS",
+                   help="send the runs to a Dask scheduler at ADDRESS, or 'local' for a "
+                        "LocalCluster of --workers processes")
+    p.set_defaults(func=_cmd_study)
+
+
+def _cmd_study(args: argparse.Namespace) -> int:
+    from marc.config import ScenarioError
+    from marc.plots.uncertainty import plot_uncertainty
+    from marc.studies.study_file import load_study
+    from marc.studies.study_report import report_markdown, study_report, write_report
+    from marc.studies.study_run import run_study
+    from marc.sweep import SweepExecutorError, check_workers
+    workers = check_workers(args.workers)
+    study = load_study(args.study)
+    if args.dask is not None:
+        try:
+            import dask.distributed  # noqa: F401
+        except ImportError:
+            raise ScenarioError("--dask: dask.distributed is not installed (pip install "
+                                "'dask[distributed]')") from None
+    out = args.out if args.out is not None else Path("runs") / study.name
+    print(f"study {study.name}: {study.sweep.size} points x {len(study.controllers)} "
+          f"controllers -> {out}", flush=True)
+    start = time.perf_counter()
+    try:
+        table = run_study(study, out, workers=workers, dask=args.dask,
+                          progress=sys.stderr.isatty())
+        report = study_report(study, table)
+        write_report(report, out)
+        rows = table[table["design"] == ("saltelli" if study.problem else "draw")]
+        plot_uncertainty(rows, report, out)
+    except KeyboardInterrupt:
+        print(f"interrupted: finished points are in {out / 'points.jsonl'}; run the same "
+              f"command again to resume", file=sys.stderr)
+        return 130
+    except SweepExecutorError as exc:
+        print(f"marc: error: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    print(report_markdown(report), end="")
+    for w in report["inert"]:
+        print(f"marc: warning: {w['key']} moves no metric: {w['reason']}", file=sys.stderr)
+    failed = report["rows"]["failed"]
+    missed = [c for c in report["claims"] if c["holds"] is False]
+    print(f"{len(table)} rows ({failed} failed) in {time.perf_counter() - start:.1f} s; "
+          f"wrote {out / 'study.csv'}, {out / 'report.md'}")
+    return EXIT_FAILED if failed or missed else EXIT_OK

@@ -1,0 +1,276 @@
+"""The report of an uncertainty study: spread, claims, Sobol' indices and inert keys.
+
+From the study's table (:func:`marc.studies.study_run.study_table`):
+
+* for every reported metric of every controller, and every ratio to the baseline, the median
+  and the 5-95 % interval over the samples (:func:`marc.studies.statistics.summarize`;
+  failed rows left out and counted);
+* for every claim, the share of samples in which it holds, failed rows counting as
+  failures, with its Clopper-Pearson interval, against the probability the claim states
+  (:func:`~marc.studies.statistics.claim_probability`);
+* with ``indices``, the first- and total-order Sobol' indices of every ratio, with their
+  bootstrap confidence intervals (:func:`marc.studies.sensitivity.sobol_indices`);
+* the most influential key of every ratio: the largest ST, or without indices the largest
+  absolute Spearman rank correlation over the draws;
+* the keys that move no metric (:func:`~marc.studies.statistics.inert_keys` on the probe
+  points or Saltelli's design: relative change below 1e-9 of the metric's range), with the
+  reason where marc knows it (:func:`marc.sweep.inert.inert_reason`).
+
+Statistics are over the ``draw`` rows, or Saltelli's rows with ``indices`` (each of them is
+a draw from the keys' distributions); the probe points serve the inert-key check alone.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+from marc.studies.sensitivity import sobol_indices
+from marc.studies.statistics import claim_probability, inert_keys, summarize
+from marc.studies.study_file import Claim, Study
+from marc.studies.study_run import ratio_column
+from marc.sweep.inert import inert_reason
+
+__all__ = ["study_report", "claim_values", "report_markdown", "write_report",
+           "INERT_RTOL"]
+
+INERT_RTOL = 1e-9
+"""A key is inert when no metric changes by more than this share of its range."""
+
+
+def _stat_rows(study: Study, table: pd.DataFrame) -> pd.DataFrame:
+    return table[table["design"] == ("saltelli" if study.problem else "draw")]
+
+
+def _summary(values: pd.Series) -> dict[str, Any]:
+    return summarize(values.astype(float).to_numpy())._asdict()
+
+
+def claim_values(claim: Claim, rows: pd.DataFrame) -> pd.Series:
+    """The value of a claim's metric in each sample (NaN where a term's row failed).
+
+    Parameters
+    ----------
+    claim : Claim
+        The claim.
+    rows : pandas.DataFrame
+        Rows of the study's table.
+
+    Returns
+    -------
+    pandas.Series
+        Indexed by ``sample``.
+    """
+    values = None
+    for name, metric in claim.terms():
+        mine = rows[rows["controller"] == name].set_index("sample")[metric].astype(float)
+        mine = mine.where(rows[rows["controller"] == name].set_index("sample")["error"] == "")
+        values = mine if values is None else values / mine
+    return values.where(np.isfinite(values))
+
+
+def _claim(claim: Claim, rows: pd.DataFrame) -> dict[str, Any]:
+    values = claim_values(claim, rows)
+    ok = [None if math.isnan(v) else bool((claim.min is None or v >= claim.min)
+                                         and (claim.max is None or v <= claim.max))
+          for v in values]
+    p = claim_probability(ok)
+    bounds = " and ".join(b for b in (f">= {claim.min:g}" if claim.min is not None else "",
+                                      f"<= {claim.max:g}" if claim.max is not None else "")
+                          if b)
+    return {"metric": claim.metric, "bounds": bounds, "why": claim.why,
+            "probability": claim.probability, "estimate": p.estimate, "low": p.low,
+            "high": p.high, "n_true": p.n_true, "n": p.n,
+            "n_failed": int(sum(v is None for v in ok)),
+            "holds": None if claim.probability is None else p.estimate >= claim.probability}
+
+
+def _indices(study: Study, rows: pd.DataFrame, column: str, controller: str
+             ) -> dict[str, Any]:
+    y = rows[rows["controller"] == controller].sort_values("sample")[column]
+    try:
+        df = sobol_indices(study.problem, y.astype(float).to_numpy(), seed=study.file.seed)
+    except ValueError as exc:
+        return {"error": str(exc)}
+    return {"table": df.to_dict(orient="records")}
+
+
+def _influential(study: Study, rows: pd.DataFrame, column: str, controller: str,
+                 indices: dict | None) -> str | None:
+    """The key of largest ST, or of largest |Spearman rho| over the draws."""
+    if indices and "table" in indices:
+        best = max(indices["table"], key=lambda r: r["ST"])
+        return best["parameter"]
+    mine = rows[rows["controller"] == controller]
+    best, score = None, -1.0
+    for key in study.keys:
+        x, y = mine[key].astype(float), mine[column].astype(float)
+        ok = np.isfinite(x) & np.isfinite(y)
+        if ok.sum() < 3 or np.ptp(x[ok]) == 0 or np.ptp(y[ok]) == 0:
+            continue
+        rho = abs(stats.spearmanr(x[ok], y[ok]).statistic)
+        if rho > score:
+            best, score = key, rho
+    return best
+
+
+def _inert(study: Study, table: pd.DataFrame) -> list[dict[str, str]]:
+    """Keys that move no metric, with the reason marc knows (empty without a probe design)."""
+    design = "saltelli" if study.problem else "probe"
+    rows = table[(table["design"] == design) & (table["error"] == "")]
+    if rows.empty:
+        return []
+    samples = study.design[study.design["design"] == design][["sample", *study.keys]]
+    metrics = rows[["sample", "controller", *study.metrics]]
+    metrics = metrics.loc[:, metrics.notna().any()]
+    try:
+        keys = inert_keys(samples, metrics, rtol=INERT_RTOL)
+    except ValueError:
+        return []
+    by_sample = {p.values["sample"]: p.scenario for p in study.sweep.points()}
+    out = []
+    for key in keys:
+        reasons = {inert_reason(by_sample[s], key) for s in samples["sample"]
+                   if by_sample.get(s) is not None}
+        reason = reasons.pop() if len(reasons) == 1 else ""
+        out.append({"key": key, "reason": reason or "marc knows no reason; check that the "
+                    "key reaches the simulation"})
+    return out
+
+
+def study_report(study: Study, table: pd.DataFrame) -> dict[str, Any]:
+    """Every number of the study's report (see the module), JSON-ready.
+
+    Parameters
+    ----------
+    study : Study
+        The study.
+    table : pandas.DataFrame
+        Its table (:func:`marc.studies.study_run.study_table`).
+
+    Returns
+    -------
+    dict
+        ``name``, ``rows`` (counts), ``metrics`` and ``ratios`` (metric -> controller ->
+        summary), ``claims``, ``indices`` (metric -> controller -> table or error),
+        ``influential`` (metric -> controller -> key), ``inert``.
+    """
+    rows = _stat_rows(study, table)
+    others = [c for c in study.controllers if c != study.baseline]
+    report: dict[str, Any] = {
+        "name": study.name, "baseline": study.baseline, "controllers": list(study.controllers),
+        "keys": study.keys, "design": "saltelli" if study.problem else study.file.sampler,
+        "samples": int(rows["sample"].nunique()),
+        "rows": {"total": len(table), "failed": int((table["error"] != "").sum()),
+                 "statistics": len(rows)},
+        "metrics": {}, "ratios": {}, "indices": {}, "influential": {}}
+    for m in study.metrics:
+        report["metrics"][m] = {c: _summary(rows[rows["controller"] == c][m])
+                                for c in study.controllers}
+        col = ratio_column(m)
+        report["ratios"][m] = {c: _summary(rows[rows["controller"] == c][col]) for c in others}
+        report["indices"][m] = ({c: _indices(study, rows, col, c) for c in others}
+                                if study.problem else {})
+        report["influential"][m] = {c: _influential(study, rows, col, c,
+                                                    report["indices"][m].get(c))
+                                    for c in others}
+    report["claims"] = [_claim(c, rows) for c in study.claims]
+    report["inert"] = _inert(study, table)
+    return report
+
+
+def _band(s: dict[str, Any], digits: int = 3) -> str:
+    if s["n_ok"] == 0:
+        return f"no value ({s['n_failed']} rows without one)"
+    text = f"{s['median']:.{digits}g} [{s['q05']:.{digits}g}, {s['q95']:.{digits}g}]"
+    return text + (f" ({s['n_failed']} failed)" if s["n_failed"] else "")
+
+
+def report_markdown(report: dict[str, Any]) -> str:
+    """The report as Markdown (``report.md``).
+
+    Parameters
+    ----------
+    report : dict
+        :func:`study_report`.
+
+    Returns
+    -------
+    str
+    """
+    r = report
+    lines = [f"# Study {r['name']}", "",
+             f"{r['samples']} samples ({r['design']}) of {', '.join(r['keys'])}; "
+             f"{r['rows']['total']} rows, {r['rows']['failed']} failed. Median [5 %, 95 %] "
+             f"over the samples; ratios to {r['baseline']} in the same sample.", ""]
+    for m, per in r["metrics"].items():
+        lines += [f"## {m}", "", "| controller | value | ratio to " + r["baseline"] + " |",
+                  "|---|---|---|"]
+        for c, s in per.items():
+            ratio = r["ratios"][m].get(c)
+            lines.append(f"| {c} | {_band(s)} | {_band(ratio) if ratio else '1'} |")
+        lines.append("")
+        for c, key in r["influential"][m].items():
+            if key:
+                lines.append(f"- {c}/{r['baseline']}: most influential key `{key}`")
+        for c, ind in r["indices"][m].items():
+            if "error" in ind:
+                lines.append(f"- Sobol' indices of {c}: not computed ({ind['error']})")
+                continue
+            lines += ["", f"Sobol' indices of {c}/{r['baseline']} ({m}), 95 % intervals:",
+                      "", "| key | S1 | ST |", "|---|---|---|"]
+            lines += [f"| `{t['parameter']}` | {t['S1']:.3f} ± {t['S1_conf']:.3f} | "
+                      f"{t['ST']:.3f} ± {t['ST_conf']:.3f} |" for t in ind["table"]]
+        lines.append("")
+    if r["claims"]:
+        lines += ["## Claims", "", "| claim | holds in | 95 % interval | asked | verdict |",
+                  "|---|---|---|---|---|"]
+        for c in r["claims"]:
+            asked = "-" if c["probability"] is None else f">= {c['probability']:.0%}"
+            verdict = {None: "-", True: "holds", False: "FAILS"}[c["holds"]]
+            lines.append(f"| {c['metric']} {c['bounds']} | {c['estimate']:.1%} "
+                         f"({c['n_true']}/{c['n']}) | [{c['low']:.1%}, {c['high']:.1%}] | "
+                         f"{asked} | {verdict} |")
+        lines.append("")
+    for w in r["inert"]:
+        lines.append(f"- warning: `{w['key']}` moves no metric: {w['reason']}")
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def write_report(report: dict[str, Any], out: Path) -> list[Path]:
+    """Write ``report.json`` and ``report.md`` into the study folder.
+
+    Parameters
+    ----------
+    report : dict
+        :func:`study_report`.
+    out : Path
+        The study folder.
+
+    Returns
+    -------
+    list of Path
+    """
+    paths = [out / "report.json", out / "report.md"]
+
+    def plain(v: Any) -> Any:
+        if isinstance(v, float) and not math.isfinite(v):
+            return None
+        return v.item() if isinstance(v, np.generic) else v
+
+    def clean(node: Any) -> Any:
+        if isinstance(node, dict):
+            return {k: clean(v) for k, v in node.items()}
+        if isinstance(node, (list, tuple)):
+            return [clean(v) for v in node]
+        return plain(node)
+
+    paths[0].write_text(json.dumps(clean(report), indent=2) + "\n", encoding="utf-8")
+    paths[1].write_text(report_markdown(report), encoding="utf-8")
+    return paths

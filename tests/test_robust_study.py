@@ -1,0 +1,249 @@
+"""Uncertainty studies (issue 20): the study file, its design and its table through the sweep
+machinery, the report's statistics against closed forms, the inert-key warning, resuming
+after SIGKILL, and bad input as one line with exit 2 and nothing written."""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy import stats
+
+from conftest import REPO
+from marc.cli.main import main
+from marc.config import ScenarioError, from_dict
+from marc.studies.distributions import TruncatedNormal, Uniform
+from marc.studies.sampling import draw
+from marc.studies.statistics import summarize
+from marc.studies.study_file import load_study
+from marc.studies.study_report import claim_values, study_report
+from marc.studies.study_run import run_study
+from marc.sweep.inert import inert_reason, sweep_inert_axes
+from marc.sweep import load_sweep
+
+EQUAL = REPO / "scenarios" / "table3_bench.yaml"       # motor1_share 0.5, equal sides
+UNEQUAL = REPO / "scenarios" / "paper_hardware.yaml"   # 45 % on side 1, gains 1.02 / 0.98
+
+
+def _study(tmp_path, body: str, base=EQUAL, name="s"):
+    (tmp_path / f"{name}.yaml").write_text(f"name: {name}\nbase: {base}\n"
+                                           + textwrap.dedent(body))
+    return tmp_path / f"{name}.yaml"
+
+
+SMALL = """\
+set: {duration: 0.2}
+controllers: [PID, I]
+vary:
+  plant.J: {uniform: [20e-4, 80e-4]}
+  plant.coupling.stiffness: {log_uniform: [400, 1600]}
+samples: 4
+sampler: sobol
+seed: 3
+"""
+
+
+# --------------------------------------------------------------------------------------
+# The file and its design
+# --------------------------------------------------------------------------------------
+
+def test_the_design_has_the_draws_their_own_seeds_and_the_probes(tmp_path):
+    study = load_study(_study(tmp_path, SMALL))
+    d = study.design
+    draws, probes = d[d["design"] == "draw"], d[d["design"] == "probe"]
+    assert len(draws) == 4 and len(probes) == 2 * 2 + 1
+    assert draws["seed"].nunique() == 4 and probes["seed"].nunique() == 1
+    assert list(d["sample"]) == list(range(len(d)))
+    # probes: the median of every key, then each key alone at its 5 % and 95 % quantiles
+    J = Uniform(20e-4, 80e-4)
+    assert np.allclose(sorted(probes["plant.J"].unique()), J.ppf([0.05, 0.5, 0.95]))
+    # the points are the sweep's: one per design row, each with its identity
+    points = study.sweep.points()
+    assert len(points) == len(d) and len({p.id for p in points}) == len(d)
+    assert all(p.scenario is not None for p in points)
+    assert points[1].scenario.plant.J == pytest.approx(draws["plant.J"].iloc[1])
+    assert points[1].scenario.seed == draws["seed"].iloc[1]
+
+
+def test_saltelli_design_with_indices(tmp_path):
+    study = load_study(_study(tmp_path, SMALL.replace("samples: 4", "samples: 64")
+                              + "indices: true\n"))
+    assert len(study.design) == 64 * (2 + 2) and set(study.design["design"]) == {"saltelli"}
+    assert study.design["seed"].nunique() == 1                  # common random numbers
+    assert study.problem["names"] == ["plant.J", "plant.coupling.stiffness"]
+
+
+@pytest.mark.parametrize("change, message", [
+    (("plant.J: {uniform: [20e-4, 80e-4]}", "plant.J: {uniform: [80e-4, 20e-4]}"),
+     "vary.plant.J.high: 0.002 is not above low (0.008); expected low < high"),
+    (("plant.J: {uniform: [20e-4, 80e-4]}", "plant.J: {normal: [20e-4, -1e-4]}"),
+     "vary.plant.J.std: -0.0001 is not positive; expected a standard deviation > 0"),
+    (("plant.J:", "plant.Jx:"), "vary.plant.Jx: plant.Jx: "),
+    (("samples: 4", "samples: 6"), "samples: 6 is not a power of two; expected a power of "
+     "two for Sobol' points (nearest: 4 or 8)"),
+    (("seed: 3", "seed: 3\nindices: true"), "samples: 4 base samples are fewer than SALib "
+     "needs for the indices asked; expected at least 64"),
+    (("seed: 3", "seed: 3\nexpect: [{metric: I.rmsd / PID.rmsd, max: 1, probability: 1.5}]"),
+     "expect[0].probability: 1.5 is not in [0, 1]; expected a probability"),
+    (("seed: 3", "seed: 3\nexpect: [{metric: I.rmsd / PID.wall, max: 1}]"),
+     "expect[0].metric: 'wall' is not a metric of the table"),
+    (("sampler: sobol", "sampler: grid"), "sampler: 'grid' is not a sampler; expected one of "
+     "sobol, lhs, random"),
+])
+def test_bad_study_files_are_one_line_exit_2_and_write_nothing(tmp_path, capsys, change,
+                                                               message):
+    path = _study(tmp_path, SMALL.replace(*change))
+    with pytest.raises(ScenarioError) as info:
+        load_study(path)
+    assert str(info.value).startswith(message) and "\n" not in str(info.value)
+    status = main(["study", str(path), "--out", str(tmp_path / "o"), "--workers", "1"])
+    err = capsys.readouterr().err
+    assert status == 2 and err.startswith(f"marc: error: {message}") and err.count("\n") == 1
+    assert not (tmp_path / "o").exists()
+
+
+# --------------------------------------------------------------------------------------
+# Statistics against closed forms
+# --------------------------------------------------------------------------------------
+
+def test_quantiles_of_a_known_distribution():
+    # 2^14 scrambled Sobol' points of a truncated normal: its median and 5 % and 95 %
+    # quantiles against scipy's closed-form ppf, to the Sobol' design's resolution
+    dist = TruncatedNormal(1.0, 0.5, 0.2, 3.0)
+    s = summarize(draw({"x": dist}, 2 ** 14, "sobol", 0)["x"])
+    exact = stats.truncnorm((0.2 - 1) / 0.5, (3 - 1) / 0.5, loc=1, scale=0.5).ppf(
+        [0.5, 0.05, 0.95])
+    assert np.allclose([s.median, s.q05, s.q95], exact, atol=2e-3)
+    assert (s.n_ok, s.n_failed) == (2 ** 14, 0)
+
+
+def test_claim_values_count_failed_rows_as_failures():
+    rows = pd.DataFrame({"sample": [0, 0, 1, 1, 2, 2], "controller": ["PID", "I"] * 3,
+                         "rmsd": [1.0, 0.5, 1.0, 1.5, 1.0, np.nan],
+                         "error": ["", "", "", "", "", "boom"]})
+    from marc.studies.study_file import Claim
+    claim = Claim(metric="I.rmsd / PID.rmsd", max=1.0, probability=0.5)
+    values = claim_values(claim, rows)
+    assert values.loc[0] == 0.5 and values.loc[1] == 1.5 and math.isnan(values.loc[2])
+    from marc.studies.study_report import _claim
+    c = _claim(claim, rows)
+    assert (c["n_true"], c["n"], c["n_failed"]) == (1, 3, 1)
+    assert c["estimate"] == pytest.approx(1 / 3) and c["holds"] is False
+
+
+# --------------------------------------------------------------------------------------
+# A study end to end, and the inert-key warning
+# --------------------------------------------------------------------------------------
+
+def test_a_study_writes_its_table_and_warns_on_equal_sides(tmp_path, capsys):
+    path = _study(tmp_path, SMALL + "expect: [{metric: I.rmsd / PID.rmsd, max: 1.0, "
+                                    "probability: 0.5}]\n")
+    status = main(["study", str(path), "--out", str(tmp_path / "o"), "--workers", "1"])
+    captured = capsys.readouterr()
+    assert status == 0, captured.err
+    table = pd.read_csv(tmp_path / "o" / "study.csv")
+    assert pd.read_parquet(tmp_path / "o" / "study.parquet").shape == table.shape
+    assert len(table) == (4 + 5) * 2 and set(table["controller"]) == {"PID", "I"}
+    # the ratio is the controller's metric over the baseline's in the same sample
+    wide = table.pivot(index="sample", columns="controller", values="rmsd")
+    ratio = table[table["controller"] == "I"].set_index("sample")["rmsd_ratio"]
+    assert np.allclose(ratio, wide["I"] / wide["PID"])
+    assert (table[table["controller"] == "PID"]["rmsd_ratio"] == 1).all()
+    for stem in ("distribution", "influence"):
+        assert (tmp_path / "o" / f"{stem}.png").stat().st_size > 0
+    assert "marc: warning: plant.coupling.stiffness moves no metric: the coupling carries no " \
+           "torque: the sides are equal" in captured.err
+    assert "plant.J moves" not in captured.err
+
+
+def test_the_inert_key_warning_does_not_fire_on_unequal_sides(tmp_path):
+    study = load_study(_study(tmp_path, SMALL, base=UNEQUAL))
+    report = study_report(study, run_study(study, tmp_path / "o", workers=1, progress=False))
+    assert report["inert"] == []
+    assert report["ratios"]["rmsd"]["I"]["n_ok"] == 4
+
+
+def test_a_key_marc_knows_nothing_about_is_still_found_inert(tmp_path):
+    # the encoder's dropout length does nothing without a dropout start
+    body = SMALL.replace("plant.coupling.stiffness: {log_uniform: [400, 1600]}",
+                         "plant.encoder.dropout_samples: {choice: [1, 5, 9]}")
+    study = load_study(_study(tmp_path, body))
+    report = study_report(study, run_study(study, tmp_path / "o", workers=1, progress=False))
+    assert [w["key"] for w in report["inert"]] == ["plant.encoder.dropout_samples"]
+    assert report["inert"][0]["reason"].startswith("marc knows no reason")
+
+
+def test_inert_reason_of_the_coupling():
+    equal = from_dict({"name": "x", "controllers": [{"name": "PID", "kind": "pid"}]})
+    assert "sides are equal" in inert_reason(equal, "plant.coupling.stiffness")
+    assert inert_reason(equal, "plant.J") == ""
+    unequal = from_dict({"name": "x", "plant": {"motor1_share": 0.45},
+                         "controllers": [{"name": "PID", "kind": "pid"}]})
+    assert inert_reason(unequal, "plant.coupling.damping") == ""
+    gains = from_dict({"name": "x", "plant": {"side1": {"torque_gain": 1.02}},
+                       "controllers": [{"name": "PID", "kind": "pid"}]})
+    assert inert_reason(gains, "plant.coupling.stiffness") == ""
+
+
+def test_the_shipped_degradation_sweep_has_no_inert_axis():
+    assert sweep_inert_axes(load_sweep(REPO / "sweeps" / "degradation.yaml")) == {}
+
+
+# --------------------------------------------------------------------------------------
+# Resuming after SIGKILL
+# --------------------------------------------------------------------------------------
+
+@pytest.mark.slow
+def test_a_study_resumed_after_sigkill_equals_one_run_whole(tmp_path):
+    body = SMALL.replace("samples: 4", "samples: 16").replace("duration: 0.2", "duration: 0.6")
+    path = _study(tmp_path, body)
+    whole = tmp_path / "whole"
+    assert main(["study", str(path), "--out", str(whole), "--workers", "1"]) in (0, 1)
+    cut = tmp_path / "cut"
+    with open(tmp_path / "out", "w") as out:
+        proc = subprocess.Popen([sys.executable, "-m", "marc", "study", str(path), "--out",
+                                 str(cut), "--workers", "1"], cwd=REPO,
+                                start_new_session=True, stdout=out, stderr=out)
+    journal = cut / "points.jsonl"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if journal.exists() and len(journal.read_bytes().splitlines()) >= 5:
+            break
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    done = len(journal.read_bytes().splitlines())
+    assert 5 <= done < 16 + 5, "the study was not cut mid-way"
+    assert not (cut / "study.csv").exists()
+    assert main(["study", str(path), "--out", str(cut), "--workers", "1"]) in (0, 1)
+    a = pd.read_csv(whole / "study.csv").drop(columns=["wall_s"])
+    b = pd.read_csv(cut / "study.csv").drop(columns=["wall_s"])
+    pd.testing.assert_frame_equal(a, b)
+
+
+def test_marc_sweep_warns_of_an_inert_axis_known_and_found(tmp_path, capsys):
+    (tmp_path / "sw.yaml").write_text(textwrap.dedent(f"""\
+        name: sw
+        base: {EQUAL}
+        set: {{duration: 0.2}}
+        controllers: [PID]
+        axes:
+          plant.coulomb: [0.0, 0.01]
+          plant.encoder.dropout_samples: [1, 3]
+        random: {{samples: 2, seed: 7, ranges: {{plant.coupling.stiffness: [400, 1600]}}}}
+        """))
+    assert main(["sweep", str(tmp_path / "sw.yaml"), "--out", str(tmp_path / "o"),
+                 "--workers", "1"]) == 0
+    err = capsys.readouterr().err
+    assert "marc: warning: plant.coupling.stiffness moves no metric: the coupling carries " \
+           "no torque" in err
+    assert "marc: warning: plant.encoder.dropout_samples moves no metric (relative" in err
+    assert "plant.coulomb moves" not in err
