@@ -46,6 +46,7 @@ SWEEP_METRICS: dict[str, Quantity] = {
     "reversal_peak": _PEAK,
     **{f"{p}_estimate": Quantity(f"final {q.symbol}", q.scale, q.unit)
        for p, q in ESTIMATES.items()},
+    "settled_rmsd": Quantity(r"settled RMSD of $\theta_d - \theta$", 1e3, "mrad"),
     "wall_s": Quantity("wall time", 1.0, "s"),
 }
 """How each metric a sweep may plot (:data:`marc.sweep.METRICS`) is drawn."""

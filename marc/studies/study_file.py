@@ -20,6 +20,8 @@ A study file (YAML)::
     expect:
       - {metric: I-adaptive.rmsd / I.rmsd, max: 1.0, probability: 0.9,
          why: "adaptive MARC beats MARC on 90 % of the plausible hardware"}
+    accept:                                   # optional: keep the samples that meet these
+      - {metric: PID.rmsd, min: 0.0192, max: 0.0260, why: "Table 3 within 15 %"}
 
 The distributions are those of :mod:`marc.studies.distributions` (their YAML form). The
 file is validated whole at load, before anything runs, like a scenario and a sweep: unknown
@@ -33,7 +35,9 @@ The design: ``samples`` draws (``design = draw``, each with its own noise seed,
 ``samples * (D + 2)`` rows (``design = saltelli``, one noise seed for all: common random
 numbers, so the indices see the keys alone). With ``inert_check`` (and a draw design), 2 D + 1
 probe points (``design = probe``): every key at its median and each key alone at its 5 % and
-95 % quantiles, with one noise seed, for :func:`~marc.studies.statistics.inert_keys`. Each
+95 % quantiles, with one noise seed, for :func:`~marc.studies.statistics.inert_keys`. With ``accept``, the
+report adds the spread over the samples that meet every condition (rejection sampling of a
+posterior: the prior is ``vary``, the data the conditions). Each
 point runs through the sweep machinery (:class:`marc.sweep.Sweep`, explicit points), so a
 study is resumable, every point has its identity and a failed point is kept as rows.
 """
@@ -161,7 +165,7 @@ class Claim:
         return [METRIC_TERM.match(t).groups() for t in self.metric.split("/")]
 
 
-def _claims(value: Any, path: str) -> tuple[Claim, ...]:
+def _claims(value: Any, path: str, condition: bool = False) -> tuple[Claim, ...]:
     if value is None:
         return ()
     if not isinstance(value, list):
@@ -180,6 +184,9 @@ def _claims(value: Any, path: str) -> tuple[Claim, ...]:
                                     f"the table (expected one of {', '.join(STUDY_METRICS)})")
         if c.min is None and c.max is None:
             raise ScenarioError(f"{where}: needs min or max")
+        if condition and c.probability is not None:
+            raise ScenarioError(f"{where}.probability: {c.probability!r} on a condition; "
+                                f"expected none (a condition holds or not in each sample)")
         claims.append(c)
     return tuple(claims)
 
@@ -213,6 +220,10 @@ class _StudyFile:
                              default=True)
     expect: tuple[Claim, ...] = spec("claims, each with the share of samples it must hold "
                                      "in", factory=tuple, convert=_claims)
+    accept: tuple[Claim, ...] = spec("conditions a sample must meet to be kept (rejection "
+                                     "on measured numbers): the report adds the spread over "
+                                     "the accepted samples, a posterior", factory=tuple,
+                                     convert=functools.partial(_claims, condition=True))
 
 
 @dataclass(frozen=True)
@@ -371,11 +382,13 @@ def load_study(path: str | Path) -> Study:
     if baseline not in controllers:
         raise ScenarioError(f"baseline: {describe(baseline)} is not among the controllers "
                             f"run ({', '.join(controllers)})")
-    for i, claim in enumerate(file.expect):
-        for name, _ in claim.terms():
-            if name not in controllers:
-                raise ScenarioError(f"expect[{i}].metric: controller {name!r} is not among "
-                                    f"the controllers run ({', '.join(controllers)})")
+    for field_name in ("expect", "accept"):
+        for i, claim in enumerate(getattr(file, field_name)):
+            for name, _ in claim.terms():
+                if name not in controllers:
+                    raise ScenarioError(f"{field_name}[{i}].metric: controller {name!r} is "
+                                        f"not among the controllers run "
+                                        f"({', '.join(controllers)})")
     design, problem = _design(file)
     _check_keys(base_data, file.set, design, list(file.vary), base.parent)
     explicit = tuple({c: _plain(v) for c, v in row.items()}

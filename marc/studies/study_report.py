@@ -37,8 +37,8 @@ from marc.studies.study_file import Claim, Study
 from marc.studies.study_run import ratio_column
 from marc.sweep.inert import inert_reason
 
-__all__ = ["study_report", "claim_values", "report_markdown", "write_report",
-           "INERT_RTOL"]
+__all__ = ["study_report", "claim_values", "accepted_samples", "report_markdown",
+           "write_report", "INERT_RTOL"]
 
 INERT_RTOL = 1e-9
 """A key is inert when no metric changes by more than this share of its range."""
@@ -182,7 +182,68 @@ def study_report(study: Study, table: pd.DataFrame) -> dict[str, Any]:
                                     for c in others}
     report["claims"] = [_claim(c, rows) for c in study.claims]
     report["inert"] = _inert(study, table)
+    if study.file.accept:
+        report["posterior"] = _posterior(study, rows, others)
     return report
+
+
+def accepted_samples(study: Study, rows: pd.DataFrame) -> list[int]:
+    """The samples that meet every condition of ``accept`` (failed rows do not).
+
+    Parameters
+    ----------
+    study : Study
+        The study.
+    rows : pandas.DataFrame
+        Its rows used for statistics.
+
+    Returns
+    -------
+    list of int
+        Their ``sample`` numbers, in order.
+    """
+    keep = pd.Series(True, index=sorted(rows["sample"].unique()))
+    for c in study.file.accept:
+        v = claim_values(c, rows).reindex(keep.index)
+        keep &= v.notna() & (v >= (-np.inf if c.min is None else c.min)) \
+            & (v <= (np.inf if c.max is None else c.max))
+    return [int(s) for s in keep.index[keep.to_numpy()]]
+
+
+def _representative(study: Study, rows: pd.DataFrame, kept: list[int]) -> dict | None:
+    """The accepted sample nearest the accepted samples' median, in each key's quantile."""
+    if not kept:
+        return None
+    design = study.design.set_index("sample").loc[kept, study.keys]
+    ranks = design.rank(pct=True)                     # quantiles among the accepted
+    distance = ((ranks - ranks.median()) ** 2).sum(axis=1)
+    best = int(distance.idxmin())
+    return {"sample": best, **{k: _plain(design.loc[best, k]) for k in study.keys}}
+
+
+def _plain(v: Any) -> Any:
+    return v.item() if isinstance(v, np.generic) else v
+
+
+def _posterior(study: Study, rows: pd.DataFrame, others: list[str]) -> dict[str, Any]:
+    """The spread over the accepted samples: metrics, ratios, keys and claims."""
+    kept = accepted_samples(study, rows)
+    mine = rows[rows["sample"].isin(kept)]
+    n = int(rows["sample"].nunique())
+    base = mine[mine["controller"] == study.baseline]
+    post: dict[str, Any] = {
+        "conditions": [{"metric": c.metric, "min": c.min, "max": c.max, "why": c.why}
+                       for c in study.file.accept],
+        "accepted": len(kept), "of": n, "rate": len(kept) / n if n else math.nan,
+        "metrics": {m: {c: _summary(mine[mine["controller"] == c][m])
+                        for c in study.controllers} for m in study.metrics},
+        "ratios": {m: {c: _summary(mine[mine["controller"] == c][ratio_column(m)])
+                       for c in others} for m in study.metrics},
+        "keys": {k: {"prior": _summary(rows[rows["controller"] == study.baseline][k]),
+                     "posterior": _summary(base[k])} for k in study.keys},
+        "claims": [_claim(c, mine) for c in study.claims] if kept else [],
+        "representative": _representative(study, rows, kept)}
+    return post
 
 
 def _band(s: dict[str, Any], digits: int = 3) -> str:
@@ -240,7 +301,41 @@ def report_markdown(report: dict[str, Any]) -> str:
         lines.append("")
     for w in r["inert"]:
         lines.append(f"- warning: `{w['key']}` moves no metric: {w['reason']}")
+    if "posterior" in r:
+        lines += [""] + _posterior_markdown(r)
     return "\n".join(lines).rstrip() + "\n"
+
+
+def _posterior_markdown(r: dict[str, Any]) -> list[str]:
+    p = r["posterior"]
+    lines = ["## Accepted samples (posterior)", "",
+             f"{p['accepted']} of {p['of']} samples ({p['rate']:.1%}) meet every condition:",
+             ""]
+    lines += [f"- {c['metric']} in [{'-inf' if c['min'] is None else format(c['min'], 'g')}, "
+              f"{'inf' if c['max'] is None else format(c['max'], 'g')}]"
+              + (f" ({c['why']})" if c["why"] else "") for c in p["conditions"]]
+    for m, per in p["metrics"].items():
+        lines += ["", f"{m} over the accepted samples:", "",
+                  f"| controller | value | ratio to {r['baseline']} |", "|---|---|---|"]
+        for c, s in per.items():
+            ratio = p["ratios"][m].get(c)
+            lines.append(f"| {c} | {_band(s)} | {_band(ratio) if ratio else '1'} |")
+    lines += ["", "Keys, prior and posterior:", "", "| key | prior | posterior |",
+              "|---|---|---|"]
+    lines += [f"| `{k}` | {_band(v['prior'])} | {_band(v['posterior'])} |"
+              for k, v in p["keys"].items()]
+    if p["claims"]:
+        lines += ["", "| claim over the accepted samples | holds in | 95 % interval |",
+                  "|---|---|---|"]
+        lines += [f"| {c['metric']} {c['bounds']} | {c['estimate']:.1%} ({c['n_true']}/"
+                  f"{c['n']}) | [{c['low']:.1%}, {c['high']:.1%}] |" for c in p["claims"]]
+    if p["representative"]:
+        rep = dict(p["representative"])
+        lines += ["", f"Representative accepted sample (nearest the posterior median of every "
+                      f"key): sample {rep.pop('sample')}, "
+                  + ", ".join(f"`{k}` = {v:.4g}" if isinstance(v, float) else f"`{k}` = {v}"
+                              for k, v in rep.items())]
+    return lines
 
 
 def write_report(report: dict[str, Any], out: Path) -> list[Path]:

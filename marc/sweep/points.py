@@ -29,7 +29,7 @@ __all__ = ["Point", "Sweep", "SweepExecutorError", "point_identity", "failure_te
 
 
 METRICS = ("rmsd", "max_abs_error", "intersample_max_abs_error", "reversal_peak",
-           "J_estimate", "D_estimate", "U_estimate", "Fc_estimate", "wall_s")
+           "J_estimate", "D_estimate", "U_estimate", "Fc_estimate", "settled_rmsd", "wall_s")
 """Numeric columns of the results table: the values ``metric:`` may name."""
 
 COLUMNS = ("point", "seed", "controller") + METRICS + ("error",)

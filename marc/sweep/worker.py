@@ -81,7 +81,8 @@ def run_point(point: Point) -> list[dict[str, Any]]:
             est = r.estimates or {}
             row.update({k: getattr(r, k) for k in ("rmsd", "max_abs_error",
                                                     "intersample_max_abs_error",
-                                                    "reversal_peak", "wall_s")})
+                                                    "reversal_peak", "settled_rmsd",
+                                                    "wall_s")})
             row.update({f"{p}_estimate": est.get(p) for p in ("J", "D", "U", "Fc")})
         rows.append(row)
     return rows
