@@ -86,7 +86,7 @@ def test_saltelli_design_with_indices(tmp_path):
      "vary.plant.J.high: 0.002 is not above low (0.008); expected low < high"),
     (("plant.J: {uniform: [20e-4, 80e-4]}", "plant.J: {normal: [20e-4, -1e-4]}"),
      "vary.plant.J.std: -0.0001 is not positive; expected a standard deviation > 0"),
-    (("plant.J:", "plant.Jx:"), "vary.plant.Jx: plant.Jx: "),
+    (("plant.J:", "plant.Jx:"), "vary.plant.Jx: unknown key (expected one of kind, J, "),
     (("samples: 4", "samples: 6"), "samples: 6 is not a power of two; expected a power of "
      "two for Sobol' points (nearest: 4 or 8)"),
     (("seed: 3", "seed: 3\nindices: true"), "samples: 4 base samples are fewer than SALib "

@@ -57,14 +57,14 @@ def parser() -> argparse.ArgumentParser:
     analysis_commands.register(sub)
     p_schema = sub.add_parser(
         "schema", help="print a file format: the scenario's keys (default), a sweep's, "
-                       "summary.json's or the log's",
+                       "a study's, summary.json's or the log's",
         description="Print a format marc reads or writes as Markdown, generated from the "
                     "records that define it: scenario (every key: dotted path, type, default, "
-                    "SI unit, meaning, check and bounds), sweep, summary (summary.json's "
+                    "SI unit, meaning, check and bounds), sweep, study, summary (summary.json's "
                     "records), summary.json (its JSON Schema) or log (run.mcap's channels "
                     "and fields with units). docs/reference/ holds each.")
     p_schema.add_argument("page", nargs="?", default="scenario",
-                          choices=("scenario", "sweep", "summary", "summary.json", "log"),
+                          choices=("scenario", "sweep", "study", "summary", "summary.json", "log"),
                           help="the format (default: scenario)")
     p_schema.set_defaults(func=_cmd_schema)
     return p

@@ -3,7 +3,7 @@ the typed records that define it (the one source), so docs/reference/ is generat
 written beside the code.
 
 Stage: command line. Reads :mod:`marc.config` (the scenario), :mod:`marc.sweep.spec` (the
-sweep file), :mod:`marc.results.summary` (summary.json) and :mod:`marc.results.log_format`
+sweep file), :mod:`marc.studies.study_file` (the study file), :mod:`marc.results.summary` (summary.json) and :mod:`marc.results.log_format`
 (the MCAP log); imports no MuJoCo.
 """
 
@@ -31,6 +31,26 @@ def _sweep() -> str:
     return ("# Sweep file\n\nA sweep names a base scenario, overrides, grid axes over its "
             "dotted keys, random samples and seeds (`marc sweep SWEEP.yaml`).\n\n"
             + schema_text(_SweepFile))
+
+
+def _study() -> str:
+    from marc.studies.study_file import _StudyFile
+    from marc.typed import schema_text
+    return ("# Study file\n\nAn uncertainty study names a base scenario, distributions over its "
+            "dotted keys (`vary`), a sample count, a sampler and a seed, the controllers and "
+            "metrics, claims with the probability they must hold (`expect`) and conditions "
+            "that select the accepted samples (`accept`) (`marc study STUDY.yaml`; the guide: "
+            "[docs/guide/studies.md](../guide/studies.md)).\n\n" + schema_text(_StudyFile)
+            + "\n## A distribution (`vary.KEY`)\n\n"
+            "| form | fields | requirement |\n|---|---|---|\n"
+            "| `{uniform: [low, high]}` | low, high | low < high |\n"
+            "| `{log_uniform: [low, high]}` | low, high | 0 < low < high |\n"
+            "| `{normal: [mean, std]}` | mean, std | std > 0 |\n"
+            "| `{truncated_normal: [mean, std, low, high]}` | mean, std, low, high | std > 0, "
+            "low < high |\n"
+            "| `{choice: [v1, v2, ...]}` | values | all numbers, strings or booleans |\n"
+            "| `{dist: choice, values: [...], weights: [...]}` | values, weights | one weight "
+            ">= 0 per value, positive sum |\n")
 
 
 def _type(prop: dict[str, Any]) -> str:
@@ -112,6 +132,7 @@ def _log() -> str:
 PAGES: dict[str, tuple[str, Callable[[], str]]] = {
     "scenario": ("scenario.md", _scenario),
     "sweep": ("sweep.md", _sweep),
+    "study": ("study.md", _study),
     "summary": ("summary.md", _summary),
     "summary.json": ("summary.schema.json", _summary_json),
     "log": ("log.md", _log),

@@ -333,7 +333,9 @@ def _check_keys(base_data: dict, fixed: dict, design: pd.DataFrame, keys: list[s
             override(data, key, value)
             from_dict(data, where)
         except ScenarioError as exc:
-            raise ScenarioError(f"vary.{key}: {exc}") from None
+            text = str(exc)
+            text = text[len(key) + 2:] if text.startswith(f"{key}: ") else text
+            raise ScenarioError(f"vary.{key}: {text}") from None
 
 
 def _controllers(value: Any, names: tuple[str, ...]) -> tuple[str, ...]:
