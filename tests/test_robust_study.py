@@ -247,3 +247,46 @@ def test_marc_sweep_warns_of_an_inert_axis_known_and_found(tmp_path, capsys):
            "no torque" in err
     assert "marc: warning: plant.encoder.dropout_samples moves no metric (relative" in err
     assert "plant.coulomb moves" not in err
+
+
+# --------------------------------------------------------------------------------------
+# A real Dask cluster: scheduler and worker as separate processes
+# --------------------------------------------------------------------------------------
+
+@pytest.mark.slow
+def test_a_64_plant_study_on_a_dask_cluster_equals_local_workers(tmp_path):
+    import json
+    body = """\
+        set: {duration: 0.1, plant.kind: ideal}
+        controllers: [PID, I]
+        vary:
+          plant.J: {uniform: [20e-4, 80e-4]}
+          plant.coulomb: {uniform: [0.0, 0.05]}
+        samples: 64
+        inert_check: false
+        """
+    study = load_study(_study(tmp_path, body))
+    dask = os.path.join(os.path.dirname(sys.executable), "dask")
+    info = tmp_path / "scheduler.json"
+    logs = open(tmp_path / "dask.log", "w")
+    procs = [subprocess.Popen([dask, "scheduler", "--scheduler-file", str(info), "--port", "0",
+                               "--no-dashboard"], start_new_session=True, stdout=logs,
+                              stderr=logs)]
+    try:
+        deadline = time.monotonic() + 60
+        while not info.exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        address = json.loads(info.read_text())["address"]
+        procs.append(subprocess.Popen([dask, "worker", "--scheduler-file", str(info),
+                                       "--nworkers", "1", "--nthreads", "1", "--no-dashboard"],
+                                      start_new_session=True, stdout=logs, stderr=logs))
+        on_dask = run_study(study, tmp_path / "dask", dask=address, workers=1, progress=False)
+    finally:
+        for p in reversed(procs):
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+        logs.close()
+    local = run_study(study, tmp_path / "local", workers=2, progress=False)
+    assert len(local) == 64 * 2 and (local["error"] == "").all()
+    pd.testing.assert_frame_equal(on_dask.drop(columns=["wall_s"]),
+                                  local.drop(columns=["wall_s"]))
