@@ -162,6 +162,17 @@ def test_a_study_writes_its_table_and_warns_on_equal_sides(tmp_path, capsys):
     assert "marc: warning: plant.coupling.stiffness moves no metric: the coupling carries no " \
            "torque: the sides are equal" in captured.err
     assert "plant.J moves" not in captured.err
+    # --report rebuilds the same report from the table, runs nothing; another design refuses
+    report = (tmp_path / "o" / "report.md").read_text()
+    (tmp_path / "o" / "report.md").unlink()
+    assert main(["study", str(path), "--out", str(tmp_path / "o"), "--report"]) == 0
+    assert (tmp_path / "o" / "report.md").read_text() == report
+    capsys.readouterr()
+    path.write_text(path.read_text().replace("seed: 3", "seed: 4"))
+    assert main(["study", str(path), "--out", str(tmp_path / "o"), "--report"]) == 1
+    assert capsys.readouterr().err == (f"marc: error: {tmp_path / 'o' / 'study.csv'}: is not "
+                                       "this study's table (other samples, keys or "
+                                       "controllers); run the study without --report\n")
 
 
 def test_the_inert_key_warning_does_not_fire_on_unequal_sides(tmp_path):

@@ -3,7 +3,8 @@ the typed records that define it (the one source), so docs/reference/ is generat
 written beside the code.
 
 Stage: command line. Reads :mod:`marc.config` (the scenario), :mod:`marc.sweep.spec` (the
-sweep file), :mod:`marc.studies.study_file` (the study file), :mod:`marc.results.summary` (summary.json) and :mod:`marc.results.log_format`
+sweep file), :mod:`marc.studies.study_file` (the study file), :mod:`marc.results.summary`
+(summary.json) and :mod:`marc.results.log_format`
 (the MCAP log); imports no MuJoCo.
 """
 

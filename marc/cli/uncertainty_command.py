@@ -39,7 +39,34 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--dask", metavar="ADDRESS",
                    help="send the runs to a Dask scheduler at ADDRESS, or 'local' for a "
                         "LocalCluster of --workers processes")
+    p.add_argument("--report", action="store_true",
+                   help="rebuild the report and figures from DIR/study.csv without running "
+                        "anything (after a change to the report, not to the runs)")
     p.set_defaults(func=_cmd_study)
+
+
+def _read_table(study, out: Path):
+    """DIR/study.csv, checked to be this study's design (RunFileError otherwise)."""
+    import numpy as np
+    import pandas as pd
+
+    from marc.results import RunFileError
+    path = out / "study.csv"
+    try:
+        table = pd.read_csv(path, keep_default_na=False, na_values=[""])
+    except FileNotFoundError:
+        raise RunFileError(f"{path}: no study table (run the study first, without "
+                           f"--report)") from None
+    table["error"] = [v if isinstance(v, str) else "" for v in table["error"]]
+    design = study.design[["sample", "design", *study.keys]]
+    mine = table[["sample", "design", *study.keys]].drop_duplicates("sample")
+    same = (len(mine) == len(design) and (mine["sample"].to_numpy() == design["sample"]).all()
+            and all(np.array_equal(mine[k].to_numpy(), design[k].to_numpy())
+                    for k in ["design", *study.keys]))
+    if not same or set(table["controller"]) != set(study.controllers):
+        raise RunFileError(f"{path}: is not this study's table (other samples, keys or "
+                           f"controllers); run the study without --report")
+    return table
 
 
 def _cmd_study(args: argparse.Namespace) -> int:
@@ -62,8 +89,9 @@ def _cmd_study(args: argparse.Namespace) -> int:
           f"controllers -> {out}", flush=True)
     start = time.perf_counter()
     try:
-        table = run_study(study, out, workers=workers, dask=args.dask,
-                          progress=sys.stderr.isatty())
+        table = (_read_table(study, out) if args.report else
+                 run_study(study, out, workers=workers, dask=args.dask,
+                           progress=sys.stderr.isatty()))
         report = study_report(study, table)
         write_report(report, out)
         rows = table[table["design"] == ("saltelli" if study.problem else "draw")]

@@ -26,7 +26,8 @@ from marc.plots.style import (COLUMN_WIDTH, DOUBLE_WIDTH, FONT, SMALL, controlle
 
 __all__ = ["distribution_figure", "sobol_figure", "influence_figure", "plot_uncertainty"]
 
-_NAMES = {"rmsd": "RMSD", "max_abs_error": "max |error|", "reversal_peak": "reversal peak",
+_NAMES = {"rmsd": "RMSD", "settled_rmsd": "settled RMSD", "max_abs_error": "max |error|",
+          "reversal_peak": "reversal peak",
           "intersample_max_abs_error": "inter-sample max |error|"}
 
 
