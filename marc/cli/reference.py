@@ -4,8 +4,8 @@ written beside the code.
 
 Stage: command line. Reads :mod:`marc.config` (the scenario), :mod:`marc.sweep.spec` (the
 sweep file), :mod:`marc.studies.study_file` (the study file), :mod:`marc.results.summary`
-(summary.json) and :mod:`marc.results.log_format`
-(the MCAP log); imports no MuJoCo.
+(summary.json) and :mod:`marc.results.log_format` (the MCAP log); imports no MuJoCo, except
+for the study page (its loader is above the sweeps).
 """
 
 from __future__ import annotations

@@ -35,10 +35,10 @@ The design: ``samples`` draws (``design = draw``, each with its own noise seed,
 ``samples * (D + 2)`` rows (``design = saltelli``, one noise seed for all: common random
 numbers, so the indices see the keys alone). With ``inert_check`` (and a draw design), 2 D + 1
 probe points (``design = probe``): every key at its median and each key alone at its 5 % and
-95 % quantiles, with one noise seed, for :func:`~marc.studies.statistics.inert_keys`. With ``accept``, the
-report adds the spread over the samples that meet every condition (rejection sampling of a
-posterior: the prior is ``vary``, the data the conditions). Each
-point runs through the sweep machinery (:class:`marc.sweep.Sweep`, explicit points), so a
+95 % quantiles, with one noise seed, for :func:`~marc.studies.statistics.inert_keys`. With
+``accept``, the report adds the spread over the samples that meet every condition (rejection
+sampling of a posterior: the prior is ``vary``, the data the conditions). Each point runs
+through the sweep machinery (:class:`marc.sweep.Sweep`, explicit points), so a
 study is resumable, every point has its identity and a failed point is kept as rows.
 """
 
