@@ -208,6 +208,24 @@ def test_the_shipped_degradation_sweep_has_no_inert_axis():
     assert sweep_inert_axes(load_sweep(REPO / "sweeps" / "degradation.yaml")) == {}
 
 
+def test_no_shipped_sweep_axis_or_scenario_claim_is_inert():
+    """Every shipped sweep's axes move the physics, and no shipped scenario claims anything
+    of a coupling that carries no torque (its twist with equal sides)."""
+    from marc.config import load
+    from marc.sweep.inert import equal_sides
+    for path in sorted((REPO / "sweeps").glob("*.yaml")):
+        assert sweep_inert_axes(load_sweep(path)) == {}, path.name
+    paths = sorted((REPO / "scenarios").glob("*.yaml")) + sorted((REPO / "examples").glob("*.yaml"))
+    checked = 0
+    for path in paths:
+        sc = load(path)
+        runs = [v.scenario for v in sc.variants] or [sc]
+        if any(equal_sides(r) for r in runs):
+            checked += 1
+            assert not [e.metric for e in sc.expect if "twist" in e.metric], path.name
+    assert checked >= 3                                   # table3_bench, pid_bench, ...
+
+
 # --------------------------------------------------------------------------------------
 # Resuming after SIGKILL
 # --------------------------------------------------------------------------------------
