@@ -115,9 +115,9 @@ def sobol_figure(report: dict[str, Any], metric: str) -> Figure | None:
     nrows = math.ceil(len(per) / ncols)
     fig = Figure(figsize=(DOUBLE_WIDTH if ncols > 1 else COLUMN_WIDTH,
                           0.9 + (0.35 * len(keys) + 0.6) * nrows), layout="constrained")
-    axes = fig.subplots(nrows, ncols, squeeze=False, sharex=True).ravel()
+    axes = fig.subplots(nrows, ncols, squeeze=False, sharex=True, sharey=True).ravel()
     y = np.arange(len(keys))
-    for ax, (c, rows) in zip(axes, per.items()):
+    for i, (ax, (c, rows)) in enumerate(zip(axes, per.items())):
         tidy(ax)
         by = {r["parameter"]: r for r in rows}
         for shift, (index, colour) in zip((-0.18, 0.18), (("S1", "#0072B2"),
@@ -125,14 +125,16 @@ def sobol_figure(report: dict[str, Any], metric: str) -> Figure | None:
             ax.barh(y + shift, [by[k][index] for k in keys], height=0.34, color=colour,
                     xerr=[by[k][f"{index}_conf"] for k in keys], label=index,
                     error_kw={"elinewidth": 0.7, "capsize": 1.5})
-        ax.set_yticks(y, keys, fontsize=SMALL)
-        ax.invert_yaxis()
+        if i % ncols == 0:                            # the keys once per row of panels
+            ax.set_yticks(y, keys, fontsize=SMALL)
+            ax.invert_yaxis()
         ax.axvline(0, color="0.4", linewidth=0.6)
         ax.set_title(f"{c} / {report['baseline']}", fontsize=FONT)
     for ax in axes[len(per):]:
         ax.set_visible(False)
-    for ax in axes[-ncols:]:
-        ax.set_xlabel(f"Sobol' index of the {_NAMES.get(metric, metric)} ratio", fontsize=FONT)
+    for ax in axes[len(per) - ncols:len(per)]:
+        ax.set_xlabel(f"Sobol' index of the {_NAMES.get(metric, metric)} ratio",
+                      fontsize=FONT)
     handles, labels = axes[0].get_legend_handles_labels()
     legend(fig, list(zip(handles, [f"{lab} (95 % interval)" for lab in labels])))
     return fig
