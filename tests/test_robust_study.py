@@ -319,3 +319,17 @@ def test_a_64_plant_study_on_a_dask_cluster_equals_local_workers(tmp_path):
     assert len(local) == 64 * 2 and (local["error"] == "").all()
     pd.testing.assert_frame_equal(on_dask.drop(columns=["wall_s"]),
                                   local.drop(columns=["wall_s"]))
+
+
+def test_morris_screening_ranks_the_keys_and_finds_the_inert_one(tmp_path):
+    body = SMALL.replace("plant.coupling.stiffness: {log_uniform: [400, 1600]}",
+                         "plant.encoder.dropout_samples: {choice: [1, 5]}").replace(
+        "sampler: sobol", "sampler: morris")
+    study = load_study(_study(tmp_path, body, base=UNEQUAL))
+    assert study.kind == "morris" and len(study.design) == 4 * (2 + 1)
+    report = study_report(study, run_study(study, tmp_path / "o", workers=1, progress=False))
+    table = {t["parameter"]: t for t in report["screening"]["rmsd"]["I"]["table"]}
+    assert table["plant.J"]["mu_star"] > 0
+    assert table["plant.encoder.dropout_samples"]["mu_star"] == 0
+    assert report["influential"]["rmsd"]["I"] == "plant.J"
+    assert [w["key"] for w in report["inert"]] == ["plant.encoder.dropout_samples"]

@@ -94,7 +94,7 @@ def _cmd_study(args: argparse.Namespace) -> int:
                            progress=sys.stderr.isatty()))
         report = study_report(study, table)
         write_report(report, out)
-        rows = table[table["design"] == ("saltelli" if study.problem else "draw")]
+        rows = table[table["design"] == study.kind]
         plot_uncertainty(rows, report, out)
     except KeyboardInterrupt:
         print(f"interrupted: finished points are in {out / 'points.jsonl'}; run the same "

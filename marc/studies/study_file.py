@@ -13,7 +13,7 @@ A study file (YAML)::
       plant.coulomb: {truncated_normal: [0.075, 0.01, 0.05, 0.1]}
       plant.actuator.cogging.periods_per_rev: {choice: [0, 24, 36]}
     samples: 64                               # a power of two for sobol
-    sampler: sobol                            # sobol | lhs | random
+    sampler: sobol                            # sobol | lhs | random | morris
     seed: 0
     indices: false                            # true: Saltelli's design, Sobol' indices
     inert_check: true                         # 2 D + 1 probe points for the inert-key check
@@ -30,16 +30,18 @@ key that is not a scenario key, a sample count that is not a power of two for So
 fewer samples than SALib needs for the indices, a probability outside [0, 1]; each error is
 one line naming the field, its value and what was expected.
 
-The design: ``samples`` draws (``design = draw``, each with its own noise seed,
-:func:`~marc.studies.sampling.noise_seeds`), or with ``indices`` Saltelli's
-``samples * (D + 2)`` rows (``design = saltelli``, one noise seed for all: common random
-numbers, so the indices see the keys alone). With ``inert_check`` (and a draw design), 2 D + 1
-probe points (``design = probe``): every key at its median and each key alone at its 5 % and
-95 % quantiles, with one noise seed, for :func:`~marc.studies.statistics.inert_keys`. With
-``accept``, the report adds the spread over the samples that meet every condition (rejection
-sampling of a posterior: the prior is ``vary``, the data the conditions). Each point runs
-through the sweep machinery (:class:`marc.sweep.Sweep`, explicit points), so a
-study is resumable, every point has its identity and a failed point is kept as rows.
+The design: with ``sampler: morris``, Morris's ``samples`` trajectories of ``levels`` levels
+(``design = morris``, one noise seed) for screening; else ``samples`` draws (``design =
+draw``, each with its own noise seed, :func:`~marc.studies.sampling.noise_seeds`), or with
+``indices`` Saltelli's ``samples * (D + 2)`` rows (``design = saltelli``, one noise seed for
+all: common random numbers, so the indices see the keys alone). With ``inert_check`` (and a
+draw design), 2 D + 1 probe points (``design = probe``): every key at its median and each
+key alone at its 5 % and 95 % quantiles, with one noise seed, for
+:func:`~marc.studies.statistics.inert_keys`. With ``accept``, the report adds the spread
+over the samples that meet every condition (rejection sampling of a posterior: the prior is
+``vary``, the data the conditions). Each point runs through the sweep machinery
+(:class:`marc.sweep.Sweep`, explicit points), so a study is resumable, every point has its
+identity and a failed point is kept as rows.
 """
 
 from __future__ import annotations
@@ -57,7 +59,7 @@ import pandas as pd
 from marc.config import ScenarioError, check_name, from_dict, override
 from marc.config.checks import METRIC_TERM
 from marc.studies.distributions import Dist, from_spec
-from marc.studies.sampling import METHODS, draw, noise_seeds, saltelli
+from marc.studies.sampling import METHODS, draw, morris, noise_seeds, saltelli
 from marc.studies.sensitivity import MIN_BASE_SAMPLES
 from marc.studies.statistics import check_probability
 from marc.sweep import METRICS, MAX_POINTS, Sweep
@@ -115,10 +117,15 @@ def _seed(value: Any, path: str) -> int:
     return int(value)
 
 
+SAMPLERS = (*METHODS, "morris")
+"""The study file's samplers: the draws of :func:`marc.studies.sampling.draw` and Morris's
+screening design."""
+
+
 def _sampler(value: Any, path: str) -> str:
-    if value not in METHODS:
+    if value not in SAMPLERS:
         raise ScenarioError(f"{path}: {describe(value)} is not a sampler; expected one of "
-                            f"{', '.join(METHODS)}")
+                            f"{', '.join(SAMPLERS)}")
     return value
 
 
@@ -211,8 +218,12 @@ class _StudyFile:
                                  "log_uniform, normal, truncated_normal, choice",
                                  convert=_vary)
     samples: int = spec("number of samples (base samples N of Saltelli's design with "
-                        "indices); a power of two for sobol", convert=_count)
-    sampler: str = spec("sobol, lhs or random", default="sobol", convert=_sampler)
+                        "indices, trajectories r of morris); a power of two for sobol",
+                        convert=_count)
+    sampler: str = spec("sobol, lhs, random, or morris (screening: r (D + 1) points, "
+                        "Morris's mu_star and sigma of each ratio)", default="sobol",
+                        convert=_sampler)
+    levels: int = spec("grid levels p of morris, even", default=4, convert=_count)
     seed: int = spec("seed of the design and of the noise seeds", default=0, convert=_seed)
     indices: bool = spec("Sobol' indices of the ratios (Saltelli's design of samples * "
                          "(D + 2) rows)", default=False)
@@ -241,7 +252,9 @@ class Study:
         One row per point: ``sample``, ``design`` (draw, saltelli or probe), each key's
         value and ``seed`` (the run's noise seed).
     problem : dict or None
-        SALib's problem of Saltelli's design (with ``indices``), else None.
+        SALib's problem of Saltelli's or Morris's design, else None.
+    unit : numpy.ndarray or None
+        Morris's points in the unit hypercube (the X of its analysis), else None.
     sweep : Sweep
         The explicit points, run by :func:`marc.sweep.run_sweep`.
     controllers : tuple of str
@@ -260,6 +273,7 @@ class Study:
     dists: dict[str, Dist]
     design: pd.DataFrame = field(repr=False)
     problem: dict | None
+    unit: Any = field(repr=False)
     sweep: Sweep = field(repr=False)
     controllers: tuple[str, ...]
     baseline: str
@@ -267,6 +281,13 @@ class Study:
     claims: tuple[Claim, ...]
     base_scenario: Any = field(repr=False)
     file: Any = field(repr=False)
+
+    @property
+    def kind(self) -> str:
+        """The design the statistics are over: ``saltelli``, ``morris`` or ``draw``."""
+        if self.file.indices:
+            return "saltelli"
+        return "morris" if self.file.sampler == "morris" else "draw"
 
     @property
     def keys(self) -> list[str]:
@@ -286,24 +307,35 @@ def _check_counts(file: _StudyFile) -> None:
         raise ScenarioError(f"samples: {n} base samples are fewer than SALib needs for the "
                             f"indices asked; expected at least {MIN_BASE_SAMPLES} (indices: "
                             f"true)")
-    rows = n * (len(file.vary) + 2) if file.indices else n
+    if file.sampler == "morris" and not file.indices:
+        if n < 2 or file.levels % 2:
+            raise ScenarioError(f"samples: {n} trajectories with {file.levels} levels; "
+                                f"expected at least 2 trajectories and an even number of "
+                                f"levels for morris")
+    rows = (n * (len(file.vary) + 2) if file.indices else
+            n * (len(file.vary) + 1) if file.sampler == "morris" else n)
     if rows > MAX_POINTS:
         raise ScenarioError(f"samples: {n} make {rows} points, more than the {MAX_POINTS} a "
                             f"study may have")
 
 
-def _design(file: _StudyFile) -> tuple[pd.DataFrame, dict | None]:
-    """The points' table (sample, design, keys, seed) and Saltelli's problem if any."""
+def _design(file: _StudyFile) -> tuple[pd.DataFrame, dict | None, Any]:
+    """The points' table (sample, design, keys, seed), and SALib's problem and Morris's unit
+    points if any."""
     dists = file.vary
-    if file.indices:
-        d = saltelli(dists, file.samples, file.seed)
-        table, problem = d.samples.assign(design="saltelli"), d.problem
+    unit = None
+    if file.indices or file.sampler == "morris":
+        d = (saltelli(dists, file.samples, file.seed) if file.indices else
+             morris(dists, file.samples, file.levels, file.seed))
+        kind = "saltelli" if file.indices else "morris"
+        table, problem = d.samples.assign(design=kind), d.problem
+        unit = None if file.indices else d.unit
         table["seed"] = int(noise_seeds(file.seed, 1)[0])
     else:
         table, problem = draw(dists, file.samples, file.sampler, file.seed), None
         table = table.assign(design="draw", seed=noise_seeds(file.seed, len(table)))
     parts = [table]
-    if file.inert_check and not file.indices:
+    if file.inert_check and problem is None:
         lo, mid, hi = PROBE_QUANTILES
         rows = [{k: mid for k in dists}]
         for k in dists:
@@ -313,7 +345,7 @@ def _design(file: _StudyFile) -> tuple[pd.DataFrame, dict | None]:
         probes.insert(0, "sample", np.arange(len(table), len(table) + len(probes)))
         parts.append(probes.assign(design="probe", seed=int(noise_seeds(file.seed, 1)[0])))
     out = pd.concat(parts, ignore_index=True)
-    return out[["sample", "design", *dists, "seed"]], problem
+    return out[["sample", "design", *dists, "seed"]], problem, unit
 
 
 def _plain(v: Any) -> Any:
@@ -391,7 +423,7 @@ def load_study(path: str | Path) -> Study:
                     raise ScenarioError(f"{field_name}[{i}].metric: controller {name!r} is "
                                         f"not among the controllers run "
                                         f"({', '.join(controllers)})")
-    design, problem = _design(file)
+    design, problem, unit = _design(file)
     _check_keys(base_data, file.set, design, list(file.vary), base.parent)
     explicit = tuple({c: _plain(v) for c, v in row.items()}
                      for row in design.to_dict(orient="records"))
@@ -400,6 +432,6 @@ def load_study(path: str | Path) -> Study:
                   metric=file.metrics[0], base_data=base_data, explicit=explicit,
                   labels=("sample", "design"))
     return Study(name=file.name, description=file.description, path=path, dists=file.vary,
-                 design=design, problem=problem, sweep=sweep, controllers=controllers,
+                 design=design, problem=problem, unit=unit, sweep=sweep, controllers=controllers,
                  baseline=baseline, metrics=file.metrics, claims=file.expect,
                  base_scenario=base_sc, file=file)

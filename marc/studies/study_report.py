@@ -31,7 +31,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from marc.studies.sensitivity import sobol_indices
+from marc.studies.sensitivity import morris_indices, sobol_indices
 from marc.studies.statistics import claim_probability, inert_keys, summarize
 from marc.studies.study_file import Claim, Study
 from marc.studies.study_run import ratio_column
@@ -45,7 +45,7 @@ INERT_RTOL = 1e-9
 
 
 def _stat_rows(study: Study, table: pd.DataFrame) -> pd.DataFrame:
-    return table[table["design"] == ("saltelli" if study.problem else "draw")]
+    return table[table["design"] == study.kind]
 
 
 def _summary(values: pd.Series) -> dict[str, Any]:
@@ -101,12 +101,23 @@ def _indices(study: Study, rows: pd.DataFrame, column: str, controller: str
     return {"table": df.to_dict(orient="records")}
 
 
+def _screening(study: Study, rows: pd.DataFrame, column: str, controller: str
+               ) -> dict[str, Any]:
+    y = rows[rows["controller"] == controller].sort_values("sample")[column]
+    try:
+        df = morris_indices(study.problem, study.unit, y.astype(float).to_numpy(),
+                            levels=study.file.levels, seed=study.file.seed)
+    except ValueError as exc:
+        return {"error": str(exc)}
+    return {"table": df.to_dict(orient="records")}
+
+
 def _influential(study: Study, rows: pd.DataFrame, column: str, controller: str,
                  indices: dict | None) -> str | None:
     """The key of largest ST, or of largest |Spearman rho| over the draws."""
     if indices and "table" in indices:
-        best = max(indices["table"], key=lambda r: r["ST"])
-        return best["parameter"]
+        column = "ST" if "ST" in indices["table"][0] else "mu_star"
+        return max(indices["table"], key=lambda r: r[column])["parameter"]
     mine = rows[rows["controller"] == controller]
     best, score = None, -1.0
     for key in study.keys:
@@ -122,7 +133,7 @@ def _influential(study: Study, rows: pd.DataFrame, column: str, controller: str,
 
 def _inert(study: Study, table: pd.DataFrame) -> list[dict[str, str]]:
     """Keys that move no metric, with the reason marc knows (empty without a probe design)."""
-    design = "saltelli" if study.problem else "probe"
+    design = "probe" if study.kind == "draw" else study.kind
     rows = table[(table["design"] == design) & (table["error"] == "")]
     if rows.empty:
         return []
@@ -165,20 +176,24 @@ def study_report(study: Study, table: pd.DataFrame) -> dict[str, Any]:
     others = [c for c in study.controllers if c != study.baseline]
     report: dict[str, Any] = {
         "name": study.name, "baseline": study.baseline, "controllers": list(study.controllers),
-        "keys": study.keys, "design": "saltelli" if study.problem else study.file.sampler,
+        "keys": study.keys, "design": study.kind if study.kind != "draw" else study.file.sampler,
         "samples": int(rows["sample"].nunique()),
         "rows": {"total": len(table), "failed": int((table["error"] != "").sum()),
                  "statistics": len(rows)},
-        "metrics": {}, "ratios": {}, "indices": {}, "influential": {}}
+        "metrics": {}, "ratios": {}, "indices": {}, "screening": {},
+        "influential": {}}
     for m in study.metrics:
         report["metrics"][m] = {c: _summary(rows[rows["controller"] == c][m])
                                 for c in study.controllers}
         col = ratio_column(m)
         report["ratios"][m] = {c: _summary(rows[rows["controller"] == c][col]) for c in others}
         report["indices"][m] = ({c: _indices(study, rows, col, c) for c in others}
-                                if study.problem else {})
+                                if study.kind == "saltelli" else {})
+        report["screening"][m] = ({c: _screening(study, rows, col, c) for c in others}
+                                  if study.kind == "morris" else {})
         report["influential"][m] = {c: _influential(study, rows, col, c,
-                                                    report["indices"][m].get(c))
+                                                    report["indices"][m].get(c)
+                                                    or report["screening"][m].get(c))
                                     for c in others}
     report["claims"] = [_claim(c, rows) for c in study.claims]
     report["inert"] = _inert(study, table)
@@ -280,6 +295,7 @@ def report_markdown(report: dict[str, Any]) -> str:
         for c, key in r["influential"][m].items():
             if key:
                 lines.append(f"- {c}/{r['baseline']}: most influential key `{key}`")
+        lines += _screening_markdown(r, m)
         for c, ind in r["indices"][m].items():
             if "error" in ind:
                 lines.append(f"- Sobol' indices of {c}: not computed ({ind['error']})")
@@ -304,6 +320,21 @@ def report_markdown(report: dict[str, Any]) -> str:
     if "posterior" in r:
         lines += [""] + _posterior_markdown(r)
     return "\n".join(lines).rstrip() + "\n"
+
+
+def _screening_markdown(r: dict[str, Any], m: str) -> list[str]:
+    lines = []
+    for c, ind in r.get("screening", {}).get(m, {}).items():
+        if "error" in ind:
+            lines.append(f"- Morris screening of {c}: not computed ({ind['error']})")
+            continue
+        lines += ["", f"Morris screening of {c}/{r['baseline']} ({m}), mu_star with its 95 % "
+                      f"interval; sigma: interactions or non-linearity:", "",
+                  "| key | mu_star | sigma |", "|---|---|---|"]
+        lines += [f"| `{t['parameter']}` | {t['mu_star']:.3g} ± {t['mu_star_conf']:.2g} | "
+                  f"{t['sigma']:.3g} |"
+                  for t in sorted(ind["table"], key=lambda t: -t["mu_star"])]
+    return lines
 
 
 def _posterior_markdown(r: dict[str, Any]) -> list[str]:
