@@ -333,3 +333,15 @@ def test_morris_screening_ranks_the_keys_and_finds_the_inert_one(tmp_path):
     assert table["plant.encoder.dropout_samples"]["mu_star"] == 0
     assert report["influential"]["rmsd"]["I"] == "plant.J"
     assert [w["key"] for w in report["inert"]] == ["plant.encoder.dropout_samples"]
+
+
+def test_a_choice_of_strings_is_sampled_reported_and_conditioned_on(tmp_path, capsys):
+    body = SMALL.replace("plant.coupling.stiffness: {log_uniform: [400, 1600]}",
+                         "plant.kind: {choice: [bench, ideal]}") + \
+        "accept: [{metric: PID.rmsd, min: 0.0}]\n"
+    path = _study(tmp_path, body)
+    assert main(["study", str(path), "--out", str(tmp_path / "o"), "--workers", "1"]) == 0
+    table = pd.read_csv(tmp_path / "o" / "study.csv")
+    assert set(table["plant.kind"]) == {"bench", "ideal"}
+    report = (tmp_path / "o" / "report.md").read_text()
+    assert "| `plant.kind` | {" in report and "4 of 4 samples (100.0%)" in report

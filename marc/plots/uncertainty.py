@@ -169,7 +169,7 @@ def influence_figure(table, report: dict[str, Any], metric: str) -> Figure | Non
     for ax, (c, key) in zip(axes, chosen.items()):
         tidy(ax)
         mine = table[table["controller"] == c]
-        ax.plot(mine[key].astype(float), mine[f"{metric}_ratio"].astype(float),
+        ax.plot(mine[key], mine[f"{metric}_ratio"].astype(float),
                 linestyle="none", marker=styles[c].marker, markersize=2.5,
                 color=styles[c].color, alpha=0.7)
         ax.set_xlabel(_key_label(key), fontsize=FONT)

@@ -121,6 +121,8 @@ def _influential(study: Study, rows: pd.DataFrame, column: str, controller: str,
     mine = rows[rows["controller"] == controller]
     best, score = None, -1.0
     for key in study.keys:
+        if not pd.api.types.is_numeric_dtype(mine[key]):
+            continue                                  # a choice of strings: no rank order
         x, y = mine[key].astype(float), mine[column].astype(float)
         ok = np.isfinite(x) & np.isfinite(y)
         if ok.sum() < 3 or np.ptp(x[ok]) == 0 or np.ptp(y[ok]) == 0:
@@ -240,6 +242,15 @@ def _plain(v: Any) -> Any:
     return v.item() if isinstance(v, np.generic) else v
 
 
+def _key_spread(prior: pd.Series, posterior: pd.Series) -> dict[str, Any]:
+    """A key's spread before and after the conditions: a summary, or for a choice of
+    strings or booleans the count of each value."""
+    if pd.api.types.is_numeric_dtype(prior) and not pd.api.types.is_bool_dtype(prior):
+        return {"prior": _summary(prior), "posterior": _summary(posterior)}
+    return {"prior_counts": {str(k): int(v) for k, v in prior.value_counts().items()},
+            "posterior_counts": {str(k): int(v) for k, v in posterior.value_counts().items()}}
+
+
 def _posterior(study: Study, rows: pd.DataFrame, others: list[str]) -> dict[str, Any]:
     """The spread over the accepted samples: metrics, ratios, keys and claims."""
     kept = accepted_samples(study, rows)
@@ -254,8 +265,8 @@ def _posterior(study: Study, rows: pd.DataFrame, others: list[str]) -> dict[str,
                         for c in study.controllers} for m in study.metrics},
         "ratios": {m: {c: _summary(mine[mine["controller"] == c][ratio_column(m)])
                        for c in others} for m in study.metrics},
-        "keys": {k: {"prior": _summary(rows[rows["controller"] == study.baseline][k]),
-                     "posterior": _summary(base[k])} for k in study.keys},
+        "keys": {k: _key_spread(rows[rows["controller"] == study.baseline][k], base[k])
+                 for k in study.keys},
         "claims": [_claim(c, mine) for c in study.claims] if kept else [],
         "representative": _representative(study, rows, kept)}
     return post
@@ -353,7 +364,8 @@ def _posterior_markdown(r: dict[str, Any]) -> list[str]:
             lines.append(f"| {c} | {_band(s)} | {_band(ratio) if ratio else '1'} |")
     lines += ["", "Keys, prior and posterior:", "", "| key | prior | posterior |",
               "|---|---|---|"]
-    lines += [f"| `{k}` | {_band(v['prior'])} | {_band(v['posterior'])} |"
+    lines += [f"| `{k}` | {_band(v['prior'])} | {_band(v['posterior'])} |" if "prior" in v
+              else f"| `{k}` | {v['prior_counts']} | {v['posterior_counts']} |"
               for k, v in p["keys"].items()]
     if p["claims"]:
         lines += ["", "| claim over the accepted samples | holds in | 95 % interval |",
