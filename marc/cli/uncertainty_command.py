@@ -23,7 +23,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("study", help="an uncertainty study: every controller over "
                                      "distributions of the plant, with its spread",
                        description="Draw the samples of STUDY.yaml (Sobol' points, a Latin "
-                                   "hypercube, or Saltelli's design when indices are asked), "
+                                   "hypercube, Morris's trajectories, or Saltelli's design when "
+                                   "indices are asked), "
                                    "run every chosen controller at each through the sweep "
                                    "machinery (resumable: points journaled in "
                                    "DIR/points.jsonl run once), and write DIR/study.csv, "
