@@ -119,7 +119,9 @@ class ControllerResult(Series):
     name : str
         Controller name.
     failure : str or None
-        Why the run stopped (None when it completed). ``error``, its former name, still
+        Why the run stopped (None when it completed; read from a killed run, None when its
+        series holds every tick, else where it stops and why, or that it is not in the
+        log). ``error``, its former name, still
         works for one release, with a DeprecationWarning.
     metrics : ControllerSummary or None
         The metrics (None when the run stopped, or a killed run has no summary.json).
@@ -164,9 +166,14 @@ class ControllerResult(Series):
     def __getattr__(self, name: str) -> Any:
         if name in _METRICS:
             metrics = self.__dict__.get("metrics")
+            failure = self.__dict__.get("failure")
+            if metrics is None and failure is None:       # read from a killed run
+                raise AttributeError(f"{self.__dict__.get('name')}: no {name}: it ran to its "
+                                     f"end, but the run was killed before it wrote "
+                                     f"summary.json")
             if metrics is None:
                 raise AttributeError(f"{self.__dict__.get('name')}: no {name}, the run "
-                                     f"stopped ({self.__dict__.get('failure')})")
+                                     f"stopped ({failure})")
             return getattr(metrics, name)
         raise AttributeError(name)
 
@@ -409,9 +416,8 @@ def read_run(path: str | Path, controllers: list[str] | None = None) -> RunResul
     stored = read_folder(folder)
     entries: dict[str, Any] = dict(stored.summary.controllers) if stored.summary else {}
     if stored.summary is None:
-        why = f"; {stored.stopped}" if stored.stopped else ""
-        entries = {n: f"no summary.json (the run did not finish){why}" for n in stored.arrays}
-    for n in stored.arrays:
+        entries = dict(stored.failures)
+    for n in stored.controllers:
         entries.setdefault(n, None)
     names = list(entries)
     unknown = [n for n in controllers or () if n not in entries]

@@ -138,7 +138,7 @@ def test_a_killed_run_reads_up_to_its_last_chunk(fresh, tmp_path):
     assert 0 < n < len(exact.t) and n % 250 == 0                 # whole 0.1 s chunks
     _close(pid.theta1, exact.theta1[:n])
     assert f"t = {pid.t[-1]:.6g} s" in r.stopped
-    with pytest.raises(AttributeError, match="did not finish"):
+    with pytest.raises(AttributeError, match="no summary.json"):
         pid.rmsd
 
 
@@ -150,7 +150,7 @@ def test_a_damaged_chunk_keeps_what_comes_before_it(tmp_path):
     data[len(data) // 2] ^= 0xFF                          # inside a chunk in the middle
     log.write_bytes(bytes(data))
     r = marc.read_run(tmp_path / "r")
-    assert not r.complete and "the file is corrupt; read up to t =" in r.stopped
+    assert not r.complete and "the file is corrupt; per controller: PID read up to t =" in r.stopped
     pid = r.controllers["PID"]
     assert 0 < len(pid.t) < len(full.controllers["PID"].t)
     assert pid.rmsd == full.controllers["PID"].rmsd        # the summary is intact

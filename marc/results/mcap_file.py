@@ -38,6 +38,7 @@ class RunFileError(Exception):
 _MAGIC = b"\x89MCAP0\r\n"
 _FOOTER, _SCHEMA, _CHANNEL, _MESSAGE, _CHUNK, _MESSAGE_INDEX, _STATISTICS, _DATA_END = (
     0x02, 0x03, 0x04, 0x05, 0x06, 0x07, 0x0B, 0x0F)
+_METADATA = 0x0C
 _FOOTER_SIZE = 1 + 8 + 20                   # opcode, length, summary_start, offset, crc
 _MESSAGE_HEADER = 1 + 8 + 2 + 4 + 8 + 8     # opcode, length, channel, sequence, 2 times
 _MAX_CHUNK = 1 << 30                        # bound on a chunk's uncompressed size [bytes]
@@ -92,6 +93,9 @@ class McapFile:
         Schema id -> (name, encoding, data).
     counts : dict of int to int
         Channel id -> messages found so far.
+    metadata : dict of str to dict of str to str
+        The metadata records read so far (marc writes ``marc``: scenario, plant, Tu, ticks,
+        controllers, before the first chunk, so a killed run's log has it too).
     """
 
     def __init__(self, path: str | Path) -> None:
@@ -104,6 +108,7 @@ class McapFile:
         self.channel_schemas: dict[int, int] = {}
         self.schemas: dict[int, tuple[str, str, bytes]] = {}
         self.counts: dict[int, int] = {}
+        self.metadata: dict[str, dict[str, str]] = {}
         self._zstd = None
 
     def error(self, cause: str, offset: int | None = None) -> RunFileError:
@@ -222,6 +227,8 @@ class McapFile:
                 self._channel(body, 0, pos)
             elif op == _SCHEMA:
                 self._schema(body, 0, pos)
+            elif op == _METADATA:
+                self._metadata(body)
             elif op == _MESSAGE:
                 raise self.error("a message outside a chunk: not a log written by marc", pos)
             pos += 9 + length
@@ -243,6 +250,20 @@ class McapFile:
         self.topics[cid] = (controller, channel)
         self.encodings[cid] = encoding
         self.channel_schemas[cid] = sid
+
+    def _metadata(self, buf: bytes) -> None:
+        """A metadata record (name, then a map of strings); a damaged one is skipped (it
+        only describes the run)."""
+        try:
+            name, at = _string(buf, 0)
+            (n,) = struct.unpack_from("<I", buf, at)
+            at, end, pairs = at + 4, at + 4 + n, {}
+            while at < end:
+                key, at = _string(buf, at)
+                pairs[key], at = _string(buf, at)
+        except (struct.error, UnicodeDecodeError):
+            return
+        self.metadata[name] = pairs
 
     def _schema(self, buf: bytes, at: int, offset: int) -> None:
         try:

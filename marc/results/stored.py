@@ -21,6 +21,7 @@ frame's ``attrs["units"]`` maps every column (and the index ``t``) to its SI uni
 
 from __future__ import annotations
 
+import json
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -69,7 +70,14 @@ class StoredRun:
     complete : bool
         The log ends with an intact footer and summary, every message counted.
     stopped : str or None
-        Where and why the log stops, when it is not complete.
+        Where and why the log stops, when it is not complete, and per controller where its
+        series stops (or that it is not in the log).
+    controllers : list of str
+        The run's controllers, in order: summary.json's, else the log's metadata (those
+        not in the log included), else the log's.
+    failures : dict of str to str or None
+        For a run without summary.json: controller -> why it has no metrics (None when
+        its series holds every tick of the run).
     """
 
     folder: Path
@@ -78,6 +86,8 @@ class StoredRun:
     arrays: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
     complete: bool = True
     stopped: str | None = None
+    controllers: list[str] = field(default_factory=list)
+    failures: dict[str, str | None] = field(default_factory=dict)
 
 
 def _arrays(batches: list[Batch]) -> dict[str, dict[str, np.ndarray]]:
@@ -100,8 +110,9 @@ def _arrays(batches: list[Batch]) -> dict[str, dict[str, np.ndarray]]:
     return out
 
 
-def _read_log(path: Path) -> tuple[dict[str, dict[str, np.ndarray]], bool, str | None]:
-    """The arrays of a log, whether it is complete, and where it stops when it is not.
+def _read_log(path: Path) -> tuple[dict[str, dict[str, np.ndarray]], LogReader, str | None]:
+    """The arrays of a log, its reader (``complete``, ``cut_at``, ``metadata``) and the
+    error that stopped the reading (None when none did).
 
     A corrupt chunk ends the reading: the batches before it are kept. A log with nothing
     readable raises RunFileError."""
@@ -115,15 +126,39 @@ def _read_log(path: Path) -> tuple[dict[str, dict[str, np.ndarray]], bool, str |
         if not batches:
             raise
         stopped = str(exc)
-    arrays = _arrays(batches)
-    if stopped is None and not reader.complete:
-        ends = max((a["t"][-1] for a in arrays.values() if len(a.get("t", ()))), default=0.0)
-        stopped = (f"{path}: the log has no footer (a run that did not finish): read up to "
-                   f"byte {reader.cut_at} of {reader.size}, t = {ends:.6g} s")
-    elif stopped is not None:
-        ends = max((a["t"][-1] for a in arrays.values() if len(a.get("t", ()))), default=0.0)
-        stopped += f"; read up to t = {ends:.6g} s"
-    return arrays, stopped is None and reader.complete, stopped
+    return _arrays(batches), reader, stopped
+
+
+def _logged(names: list[str], arrays: dict[str, dict[str, np.ndarray]],
+            ticks: int | None) -> dict[str, tuple[str, str | None]]:
+    """Controller -> (where its series stops, its failure when the run left no
+    summary.json: None when it ran all its ticks). Controllers are logged one after
+    another, so one cut short while a later one has ticks stopped on its own (failed)."""
+    out: dict[str, tuple[str, str | None]] = {}
+    counts = {n: len(arrays.get(n, {}).get("t", ())) for n in names}
+    for i, name in enumerate(names):
+        n = counts[name]
+        later = any(counts[m] for m in names[i + 1:])
+        of = f" of {ticks}" if ticks is not None else ""
+        if n == 0:
+            out[name] = ("not in the log", "not in the log: the run was killed before this "
+                         "controller began (no summary.json)")
+            continue
+        end = f"t = {arrays[name]['t'][-1]:.6g} s"
+        if ticks is not None and n >= ticks:
+            out[name] = (f"all {n} ticks, to {end}", None)
+        elif ticks is None:
+            out[name] = (f"read up to {end} ({n} ticks)", "no summary.json (the run did not "
+                         "finish); the log does not say whether this controller ran to its end")
+        elif later:
+            out[name] = (f"read up to {end} ({n}{of} ticks)",
+                         f"stopped at {end} (tick {n}{of}) and the next controller ran: it "
+                         f"failed, and why was in the summary.json the killed run never wrote")
+        else:
+            out[name] = (f"read up to {end} ({n}{of} ticks)",
+                         f"no summary.json (the run was killed): its series stops at {end} "
+                         f"(tick {n}{of})")
+    return out
 
 
 def read_folder(path: str | Path) -> StoredRun:
@@ -168,14 +203,48 @@ def read_folder(path: str | Path) -> StoredRun:
         what = ("summary.json but no run.mcap" if summary is not None
                 else "neither summary.json nor run.mcap")
         raise RunInputError(f"{given}: not a folder written by marc run ({what})")
-    arrays, complete, stopped = _read_log(log)
+    arrays, reader, error = _read_log(log)
+    meta = reader.metadata.get("marc", {})
+    ticks = int(meta["ticks"]) if meta.get("ticks", "").isdigit() else None
     if summary is not None:
-        scenario = summary.scenario
+        names = list(summary.controllers)
+        ticks = summary.ticks
     else:
-        m = _PARTIAL.match(folder.name)
-        scenario = m.group("name") if m else folder.name
+        names = _meta_names(meta)
+    names += [n for n in arrays if n not in names]
+    logged = _logged(names, arrays, ticks)
+    complete = error is None and reader.complete
+    stopped = None
+    if not complete:
+        if error is not None:
+            stopped = error
+        elif summary is None:
+            stopped = (f"{log}: the log has no footer (a run that did not finish): read up to "
+                       f"byte {reader.cut_at} of {reader.size}")
+        else:
+            stopped = (f"{log}: the log has no footer although summary.json says the run "
+                       f"finished (the file was cut or damaged after it was written): read "
+                       f"up to byte {reader.cut_at} of {reader.size}")
+        stopped += "; per controller: " + "; ".join(f"{n} {w}" for n, (w, _) in logged.items())
+    scenario = summary.scenario if summary is not None else _scenario_name(folder, meta)
     return StoredRun(folder=folder, scenario=scenario, summary=summary, arrays=arrays,
-                     complete=complete, stopped=stopped)
+                     complete=complete, stopped=stopped, controllers=names,
+                     failures={n: f for n, (_, f) in logged.items()} if summary is None else {})
+
+
+def _meta_names(meta: dict[str, str]) -> list[str]:
+    """The controllers the log's metadata lists (logs of marc 0.5.0 and earlier: none)."""
+    try:
+        names = json.loads(meta.get("controllers", "[]"))
+    except ValueError:
+        return []
+    return [str(n) for n in names] if isinstance(names, list) else []
+
+
+def _scenario_name(folder: Path, meta: dict[str, str]) -> str:
+    """A killed run's scenario name: the log's metadata, else its hidden folder's name."""
+    m = _PARTIAL.match(folder.name)
+    return m.group("name") if m else folder.name
 
 
 def tick_columns(arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:

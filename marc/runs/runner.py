@@ -13,6 +13,7 @@ says where and why, and the folder is replaced.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 from pathlib import Path
 from typing import Any, Callable
@@ -80,7 +81,9 @@ def run(built: BuiltRun, out_dir: str | Path | None = None, extra_sinks: tuple =
     if out is not None:
         log = McapLog(out / "run.mcap", Tu,
                       metadata={"scenario": scenario.name, "plant": plant.kind,
-                                "Tu": repr(Tu), "ticks": str(n_ticks)})
+                                "Tu": repr(Tu), "ticks": str(n_ticks),
+                                "controllers": json.dumps([b.config.name
+                                                           for b in built.controllers])})
     reversals = trajectory.reversal_times(scenario.duration)
     period = trajectory.period                  # settled: after the first period, if any
     settle_tick = round(period / Tu) if period is not None else 0

@@ -1,0 +1,57 @@
+"""marc.read_run of killed and damaged runs, described per controller: controllers are logged
+one after another, so each series stops at its own t, and some may be missing (issue 23's
+trial)."""
+
+from __future__ import annotations
+
+import shutil
+
+import pytest
+
+import marc
+from conftest import REPO
+
+
+@pytest.fixture(scope="module")
+def three(tmp_path_factory):
+    """table3_ideal over 0.5 s (PID, I, II: 5 chunks each), run and written."""
+    out = tmp_path_factory.mktemp("k") / "t3"
+    sc = marc.load_scenario(REPO / "scenarios" / "table3_ideal.yaml",
+                            overrides={"duration": 0.5})
+    return marc.run(sc, out=out), out
+
+
+def _cut(src, dst, fraction):
+    dst.mkdir()
+    data = (src / "run.mcap").read_bytes()
+    (dst / "run.mcap").write_bytes(data[:int(len(data) * fraction)])
+    return dst
+
+
+def test_a_killed_run_is_described_per_controller(three, tmp_path):
+    full, out = three
+    ticks = len(full.controllers["PID"].t)
+    r = marc.read_run(_cut(out, tmp_path / ".t3.partial-abcd", 0.5))
+    assert list(r.controllers) == ["PID", "I", "II"]            # II too, though not logged
+    pid, one, two = (r.controllers[n] for n in ("PID", "I", "II"))
+    assert len(pid.t) == ticks and 0 < len(one.t) < ticks and len(two.t) == 0
+    assert pid.failure is None                                  # it ran to its end
+    assert f"all {ticks} ticks, to t = {pid.t[-1]:.6g} s" in r.stopped
+    assert f"I read up to t = {one.t[-1]:.6g} s ({len(one.t)} of {ticks} ticks)" in r.stopped
+    assert "II not in the log" in r.stopped
+    assert "killed" in one.failure and f"t = {one.t[-1]:.6g} s" in one.failure
+    assert "not in the log" in two.failure
+    with pytest.raises(AttributeError, match="ran to its end, but the run was killed"):
+        pid.rmsd
+
+
+def test_a_cut_log_beside_its_summary_is_not_called_unfinished(three, tmp_path):
+    full, out = three
+    folder = _cut(out, tmp_path / "cut", 0.5)
+    shutil.copy(out / "summary.json", folder)
+    r = marc.read_run(folder)
+    assert not r.complete and "did not finish" not in r.stopped
+    assert "although summary.json says the run finished" in r.stopped
+    assert "II not in the log" in r.stopped
+    assert r.controllers["II"].rmsd == full.controllers["II"].rmsd     # its metrics stand
+    assert r.controllers["PID"].failure is None
