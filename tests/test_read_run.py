@@ -131,7 +131,7 @@ def test_a_killed_run_reads_up_to_its_last_chunk(fresh, tmp_path):
     data = (long / "run.mcap").read_bytes()
     (partial / "run.mcap").write_bytes(data[:len(data) // 2])
     r = marc.read_run(partial)
-    assert not r.complete and r.summary is None and r.scenario == "pid"
+    assert not r.complete and r.summary is None and r.scenario == "pid_ideal"
     assert "no footer" in r.stopped and "read up to byte" in r.stopped
     pid, exact = r.controllers["PID"], full.controllers["PID"]
     n = len(pid.t)

@@ -55,3 +55,8 @@ def test_a_cut_log_beside_its_summary_is_not_called_unfinished(three, tmp_path):
     assert "II not in the log" in r.stopped
     assert r.controllers["II"].rmsd == full.controllers["II"].rmsd     # its metrics stand
     assert r.controllers["PID"].failure is None
+
+
+def test_a_killed_runs_scenario_is_the_scenarios_name_not_the_folders(three, tmp_path):
+    r = marc.read_run(_cut(three[1], tmp_path / ".myout.partial-x1y2", 0.3))
+    assert r.summary is None and r.scenario == "table3_ideal"

@@ -22,7 +22,6 @@ frame's ``attrs["units"]`` maps every column (and the index ``t``) to its SI uni
 from __future__ import annotations
 
 import json
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -42,9 +41,6 @@ LOG_PRECISION = 2.0**-21
 :data:`marc.results.log_format.SIGNIFICANT_BITS`). Logs of marc 0.3 stored single precision
 (2**-24) and those of 0.3.0 and earlier full doubles."""
 
-_PARTIAL = re.compile(r"^\.(?P<name>.+)\.partial-[^.]+$")
-
-
 class RunInputError(ValueError):
     """A path that is not a run marc can read (a folder without its files, a compare or
     study folder given where one run is expected), or a controller the run does not have:
@@ -60,7 +56,8 @@ class StoredRun:
     folder : Path
         The run folder.
     scenario : str
-        Scenario name (from summary.json; for a killed run, from its folder's name).
+        Scenario name (from summary.json; for a killed run, from the log's metadata, else
+        "unknown").
     summary : RunSummary or None
         The summary (None for a run that was killed before writing it).
     arrays : dict of str to dict of str to ndarray
@@ -242,9 +239,9 @@ def _meta_names(meta: dict[str, str]) -> list[str]:
 
 
 def _scenario_name(folder: Path, meta: dict[str, str]) -> str:
-    """A killed run's scenario name: the log's metadata, else its hidden folder's name."""
-    m = _PARTIAL.match(folder.name)
-    return m.group("name") if m else folder.name
+    """A killed run's scenario name: the log's metadata record (written before the first
+    chunk), else "unknown" (the folder is named for ``--out``, not for the scenario)."""
+    return meta.get("scenario") or "unknown"
 
 
 def tick_columns(arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
