@@ -34,7 +34,7 @@ import numpy as np
 
 from marc.config import Scenario, load
 from marc.results.stored import (RunInputError, estimator_columns, frame, read_folder,
-                                 tick_columns)
+                                 run_folder, tick_columns)
 from marc.results.summary import (ControllerSummary, FailedController, RunSummary, StudySummary,
                                   read_summary)
 from marc.runs.runner import run_study
@@ -373,7 +373,7 @@ def _stored(name: str, arrays: dict[str, np.ndarray], entry: Any) -> ControllerR
         **series)
 
 
-def read_run(path: str | Path, controllers: list[str] | None = None) -> RunResult:
+def read_run(path: str | Path, controllers: list[str] | str | None = None) -> RunResult:
     """Read a run folder back: the same :class:`RunResult` as :func:`run` returns.
 
     Reads runs of every marc version (:mod:`marc.results.legacy`), a killed run's hidden
@@ -383,9 +383,10 @@ def read_run(path: str | Path, controllers: list[str] | None = None) -> RunResul
     Parameters
     ----------
     path : str or Path
-        A folder written by ``marc run`` (or ``marc.run(..., out=...)``), or its run.mcap.
-    controllers : list of str, optional
-        Only these controllers (default: all).
+        A folder written by ``marc run`` (or ``marc.run(..., out=...)``), or its run.mcap
+        or summary.json.
+    controllers : list of str, or str, optional
+        Only these controllers (default: all); a str is one name.
 
     Returns
     -------
@@ -403,7 +404,9 @@ def read_run(path: str | Path, controllers: list[str] | None = None) -> RunResul
     OSError
         If a file cannot be read.
     """
-    folder = Path(path)
+    if isinstance(controllers, str):                  # one name, not its characters
+        controllers = [controllers]
+    folder = run_folder(path)
     if (folder / "summary.json").is_file() and not (folder / "compare.json").is_file():
         study = read_summary(folder / "summary.json")
         if isinstance(study, StudySummary):
@@ -413,7 +416,7 @@ def read_run(path: str | Path, controllers: list[str] | None = None) -> RunResul
                              complete=all(v.complete for v in variants.values()),
                              stopped=next((v.stopped for v in variants.values() if v.stopped),
                                           None))
-    stored = read_folder(folder)
+    stored = read_folder(path)
     entries: dict[str, Any] = dict(stored.summary.controllers) if stored.summary else {}
     if stored.summary is None:
         entries = dict(stored.failures)

@@ -10,6 +10,7 @@ import pytest
 
 import marc
 from conftest import REPO
+from marc.results.stored import RunInputError
 
 
 @pytest.fixture(scope="module")
@@ -60,3 +61,17 @@ def test_a_cut_log_beside_its_summary_is_not_called_unfinished(three, tmp_path):
 def test_a_killed_runs_scenario_is_the_scenarios_name_not_the_folders(three, tmp_path):
     r = marc.read_run(_cut(three[1], tmp_path / ".myout.partial-x1y2", 0.3))
     assert r.summary is None and r.scenario == "table3_ideal"
+
+
+def test_a_runs_summary_json_reads_as_its_folder_and_one_name_is_a_name(three, tmp_path):
+    full, out = three
+    for given in (out / "summary.json", out / "run.mcap", out):
+        r = marc.read_run(given)
+        assert r.complete and list(r.controllers) == ["PID", "I", "II"]
+        assert r.controllers["I"].rmsd == full.controllers["I"].rmsd
+    assert list(marc.read_run(out, controllers="PID").controllers) == ["PID"]
+    assert list(marc.read_run(out / "summary.json", controllers="II").controllers) == ["II"]
+    other = tmp_path / "notes.txt"
+    other.write_text("x")
+    with pytest.raises(RunInputError, match="notes.txt: a file, not a run"):
+        marc.read_run(other)

@@ -34,7 +34,7 @@ from marc.results.mcap_file import RunFileError
 from marc.results.summary import RunSummary, StudySummary, read_summary
 
 __all__ = ["StoredRun", "RunInputError", "read_folder", "frame", "tick_columns",
-           "estimator_columns", "column_units", "LOG_PRECISION"]
+           "estimator_columns", "column_units", "LOG_PRECISION", "run_folder"]
 
 LOG_PRECISION = 2.0**-21
 """Relative precision of marc's own signals in the log (21 significant bits; see
@@ -158,14 +158,37 @@ def _logged(names: list[str], arrays: dict[str, dict[str, np.ndarray]],
     return out
 
 
+def run_folder(path: str | Path) -> Path:
+    """The run folder of a path given for a run: the folder itself, or the folder of its
+    ``run.mcap`` or ``summary.json``.
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    Path
+    """
+    given = Path(path)
+    return given.parent if _a_runs_file(given) else given
+
+
+def _a_runs_file(path: Path) -> bool:
+    """Whether ``path`` is a run's own file (its log or its summary.json): the run is its
+    folder."""
+    return path.is_file() and (path.suffix == ".mcap" or path.name == "summary.json")
+
+
 def read_folder(path: str | Path) -> StoredRun:
-    """Read one run folder (or its ``run.mcap``): summary and log.
+    """Read one run folder (or its ``run.mcap`` or ``summary.json``): summary and log.
 
     Parameters
     ----------
     path : str or Path
         A folder written by ``marc run`` (or a variant's folder, or the hidden
-        ``.NAME.partial-XXXX`` folder of a killed run), or its ``run.mcap``.
+        ``.NAME.partial-XXXX`` folder of a killed run), or its ``run.mcap`` (read
+        instead of the folder's) or its ``summary.json``.
 
     Returns
     -------
@@ -182,7 +205,10 @@ def read_folder(path: str | Path) -> StoredRun:
         If a file cannot be read.
     """
     given = Path(path)
-    folder = given.parent if given.suffix == ".mcap" and given.is_file() else given
+    folder = given.parent if _a_runs_file(given) else given
+    if given.is_file() and folder == given:
+        raise RunInputError(f"{given}: a file, not a run (give the run folder, its run.mcap "
+                            f"or its summary.json)")
     if not folder.is_dir():
         raise RunInputError(f"{given}: no such run folder")
     if (folder / "compare.json").is_file():
