@@ -396,11 +396,14 @@ def read_run(path: str | Path, controllers: list[str] | str | None = None) -> Ru
 
     Raises
     ------
-    marc.results.stored.RunInputError
-        If ``path`` is not a run folder (a marc compare folder: the message names its
-        bench/ and ideal/ runs), or a controller is not in the run.
-    marc.results.RunFileError
-        If summary.json or the log is unusable (nothing readable).
+    marc.RunInputError
+        If ``path`` is not a run folder, its run.mcap or summary.json (a marc compare
+        folder: the message names its bench/ and ideal/ runs), or a controller is not in
+        the run.
+    marc.RunFileError
+        If summary.json or the log is unusable (nothing readable: empty, not MCAP, cut or
+        damaged before its first complete chunk). A log damaged later is read up to there
+        (``complete`` False, ``stopped`` saying where).
     OSError
         If a file cannot be read.
     """

@@ -75,3 +75,17 @@ def test_a_runs_summary_json_reads_as_its_folder_and_one_name_is_a_name(three, t
     other.write_text("x")
     with pytest.raises(RunInputError, match="notes.txt: a file, not a run"):
         marc.read_run(other)
+
+
+def test_the_errors_are_marcs_own_names_and_dir_lists_the_api(tmp_path):
+    import marc.results.mcap_file as mcap_file
+    import marc.results.stored as stored
+    assert marc.RunFileError is mcap_file.RunFileError
+    assert marc.RunInputError is stored.RunInputError
+    assert set(marc.__all__) <= set(dir(marc))
+    (tmp_path / "r").mkdir()
+    (tmp_path / "r" / "run.mcap").write_bytes(b"not a log")
+    with pytest.raises(marc.RunFileError, match="not an MCAP file"):
+        marc.read_run(tmp_path / "r")
+    guide = (REPO / "docs" / "guide" / "results.md").read_text()
+    assert "`marc.RunInputError`" in guide and "`marc.RunFileError`" in guide
