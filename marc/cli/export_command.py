@@ -140,8 +140,14 @@ def export_run(run_dir: Path, out: Path, fmt: str, controllers: list[str] | None
     existing = next(p for p in target.parents if p.exists())
     if not existing.is_dir():
         raise NotADirectoryError(errno.ENOTDIR, os.strerror(errno.ENOTDIR), str(existing))
-    target.parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=f".{target.name}.partial-", dir=target.parent))
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        stage = Path(tempfile.mkdtemp(prefix=f".{target.name}.partial-", dir=target.parent))
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(stage, 0o777 & ~umask)      # mkdtemp makes 0700; a run folder's mode
+    except OSError as exc:
+        raise _unwritable(exc, out) from None
     try:
         files = {}
         for variant, r in runs.items():
@@ -160,12 +166,21 @@ def export_run(run_dir: Path, out: Path, fmt: str, controllers: list[str] | None
             shutil.rmtree(old, ignore_errors=True)
         else:
             os.rename(stage, target)
+    except OSError as exc:
+        shutil.rmtree(stage, ignore_errors=True)
+        raise _unwritable(exc, out) from None
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)
         raise
     written = [out / name for name in files] + [out / "units.json"]
     stopped = next((r.stopped for r in runs.values() if r.stopped), None)
     return written, stopped
+
+
+def _unwritable(exc: OSError, out: Path) -> OSError:
+    """The OSError of an output that cannot be written, naming the path the user gave (not
+    the hidden folder the export is staged in) and the cause."""
+    return OSError(exc.errno, f"cannot write an export here ({exc.strerror or exc})", str(out))
 
 
 def _is_export(folder: Path) -> bool:
