@@ -52,12 +52,12 @@ def test_commands_has_a_panel_per_quantity(user_run):
     titles = [ax.get_title(loc="left") for ax in fig.axes]
     assert titles == ["(a) torque command applied", "(b) feedforward part of the command",
                       "(c) feedback part of the command",
-                      "(d) signal e of Mine (in the controller's unit)",
-                      "(e) signal de of Mine (in the controller's unit)"]
+                      "(d) signal e of Mine (its own unit)",
+                      "(e) signal de of Mine (its own unit)"]
     assert [ax.get_ylabel() for ax in fig.axes[:3]] == [
         "$u$ [mN m]", "$u_{ff}$ [mN m]", "$u_{fb}$ [mN m]"]
     assert list(_lines(fig.axes[0])) == ["PID", "IIa", "Mine"]
-    assert list(_lines(fig.axes[1])) == ["PID", "IIa"]       # Mine reports no u_ff
+    assert list(_lines(fig.axes[1])) == ["IIa"]          # PID and Mine report no u_ff
     assert list(_lines(fig.axes[3])) == ["Mine"]
     # the torque limit: two lines at +-u_max [mN m], which the commands reach, not cross
     limit = [ln.get_ydata()[0] for ln in fig.axes[0].get_lines()
@@ -68,7 +68,7 @@ def test_commands_has_a_panel_per_quantity(user_run):
     assert 0.5 * 16.0 <= peak <= 16.0 * (1 + 2**-20)
     legend = [t.get_text() for t in fig.legends[0].get_texts()]
     assert legend[:3] == ["PID", "IIa", "Mine"] and r"torque limit $\pm u_{max}$" in legend
-    assert r"$\tau_c$ = 0: not drawn" in legend           # a symmetric bench: roundoff only
+    assert "coupling torque = 0: not drawn" in legend     # a symmetric bench: roundoff only
 
 
 def test_commands_draws_the_logs_values(user_run):
@@ -134,6 +134,9 @@ def test_every_title_of_every_figure_fits_inside_it(tmp_path, monkeypatch):
         """))
     commands = [
         ["run", str(tmp_path / "s.yaml"), "--out", str(tmp_path / "user"), "--plot"],
+        # long controller and signal names (the fixture's "Mine" and "e" fit anywhere)
+        ["run", str(REPO / "examples" / "gravity_pid.yaml"), "--set", "duration=0.1",
+         "--out", str(tmp_path / "gravity"), "--plot"],
         ["run", str(REPO / "scenarios" / "friction_study.yaml"), "--set", "duration=0.1",
          "--out", str(tmp_path / "fs"), "--plot"],
         ["compare", str(REPO / "scenarios" / "pid_bench.yaml"), "--set", "duration=0.1",
@@ -151,6 +154,7 @@ def test_every_title_of_every_figure_fits_inside_it(tmp_path, monkeypatch):
             "study.png", "compare.png", "sweep.png"} <= names, names
     assert any(n.startswith("frf") for n in names), names
     assert sum("/fs/coulomb_" in p for p in checked) >= 5 * 4         # every variant's
+    assert str(tmp_path / "gravity" / "commands.png") in checked
     assert not cut, "\n".join(cut)
 
 

@@ -82,7 +82,7 @@ def test_the_figures_read_decimated_series_with_exact_extremes(tmp_path):
     read = read_series(tmp_path / "run.mcap", summary, buckets=25)
     series = read.signals
     drawn = {"error", "u", "u_ff", "u_fb", "coupling_torque", "disturbance"}    # and no more
-    assert set(series["PID"]) == drawn
+    assert set(series["PID"]) == drawn - {"u_ff"}                # PID reports none
     assert set(series["Ia"]) == drawn | {"J", "D", "U", "kappa", "held", "updated"}
     assert set(read.reference) == {"theta_d", "omega_d", "alpha_d"}
     for t, y in [*read.reference.values(), *series["PID"].values(), *series["Ia"].values()]:

@@ -261,7 +261,7 @@ def test_the_schemas_describe_the_messages_as_foxglove_decodes_them(every_channe
         substeps = np.stack([ticks[f"theta1_substep_{j}"] for j in (1, 2, 3, 4)], axis=1)
         assert np.array_equal(log[name]["theta1_substeps"], substeps)
         assert np.array_equal(substeps[:-1, -1], log[name]["theta1"][1:])   # zstd's match
-    assert (log["Mine"]["u_ff"] == 0).all() and np.isfinite(log["IIa"]["u_ff"]).all()
+    assert np.isnan(log["Mine"]["u_ff"]).all() and np.isfinite(log["IIa"]["u_ff"]).all()
     est = ref["/IIa/estimator"]
     assert np.array_equal(log["IIa"]["t_estimator"], est["t_ns"] * 1e-9)
     for f in ("J", "D", "U", "Fc", "kappa", "gate", "updated"):

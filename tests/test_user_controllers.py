@@ -201,7 +201,7 @@ def test_a_builtin_loaded_as_a_user_controller_gives_the_same_numbers(builtin, e
     result = marc.run(sc)
     a, b = result.controllers["builtin"], result.controllers["user"]
     assert a.rmsd == b.rmsd and a.max_abs_error == b.max_abs_error
-    assert np.array_equal(a.u, b.u) and np.array_equal(a.u_ff, b.u_ff)
+    assert np.array_equal(a.u, b.u) and np.array_equal(a.u_ff, b.u_ff, equal_nan=True)
 
 
 @pytest.mark.slow

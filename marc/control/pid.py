@@ -130,13 +130,14 @@ class PidController:
     Attributes
     ----------
     u_ff, u_fb : float
-        Feedforward (always 0) and feedback torque of the last command [N m].
+        Feedforward (NaN: PID has none, so it reports none and the figures draw none) and
+        feedback torque of the last command [N m].
     """
 
     def __init__(self, pole: float = 10 * math.pi, derivative_tau: float = 1e-3) -> None:
         self.pole = pole
         self.derivative_tau = derivative_tau
-        self.u_ff = self.u_fb = 0.0
+        self.u_ff, self.u_fb = math.nan, 0.0
 
     def reset(self, context: Context) -> None:
         """Place the poles on the nominal model at Ty; clear the PID state.
@@ -149,7 +150,7 @@ class PidController:
         n = context.nominal
         self.pid = Pid.from_poles(n.J, n.D, self.pole, context.Ty, self.derivative_tau,
                                   context.torque_limit)
-        self.u_ff = self.u_fb = 0.0
+        self.u_ff, self.u_fb = math.nan, 0.0
 
     def update(self, obs: Observation) -> float:
         """PID on a fresh sample, the held feedback otherwise.

@@ -36,6 +36,14 @@ _PANELS = {"u": (r"$u$", "torque command applied"),
            "disturbance": (r"$\tau_d$", "external disturbance torque")}
 """Field -> (symbol, what the panel's title says)."""
 
+_ZERO = {"coupling_torque": "coupling torque", "disturbance": "disturbance torque"}
+"""How the legend names a torque that is zero throughout (the figure defines no symbol for
+a panel it leaves out)."""
+
+_LEFT = 0.75
+"""Room the y axis's labels take left of a panel's title [in]: a title is wrapped to the
+figure's width minus this."""
+
 _LIMIT = {"color": "#B2182B", "linestyle": "--", "linewidth": 0.9, "label": "_torque_limit"}
 """How the torque limit +-u_max is drawn (red dashes: a bound, as kappa_min in ``pe``)."""
 
@@ -95,8 +103,8 @@ def _quantities(summary: RunSummary, series: RunSeries
     for s in signals:
         curves = {n: series.signals[n][s] for n in names if s in series.signals[n]}
         owners = ", ".join(curves)
-        panels.append((s, f"signal {s.removeprefix('signals.')} of {owners} (in the "
-                          f"controller's unit)", curves))
+        panels.append((s, f"signal {s.removeprefix('signals.')} of {owners} (its own "
+                          f"unit)", curves))
     return panels
 
 
@@ -139,11 +147,13 @@ def commands_figure(summary: RunSummary, series: RunSeries,
             q = _torque(max(peak, limit) if drawn else peak)
             label = f"{_PANELS[field][0]} [{q.unit}]"
         for z, (name, (t, v)) in enumerate(curves.items()):
-            ax.plot(t, q.scale * v, zorder=3 + z, label=name, **styles[name].line(0.9))
+            ax.plot(t, q.scale * v, zorder=3 + z, label=name,
+                    **styles[name].line(_width(z, len(curves))))
         ax.ticklabel_format(axis="y", useOffset=False)
         ax.set_ylabel(label, fontsize=FONT)
         note = _limit(ax, limit, drawn, q)
-        ax.set_title(f"{panel_letter(i)} {what}{note}", fontsize=FONT, loc="left", pad=2)
+        ax.set_title(fit(f"{panel_letter(i)} {what}{note}", fig.get_figwidth() - _LEFT),
+                     fontsize=FONT, loc="left", pad=2)
         limit_drawn |= drawn
     axes[0].set_xlim(0.0, summary.duration)
     axes[-1].set_xlabel(TIME.label, fontsize=FONT)
@@ -161,5 +171,12 @@ def commands_figure(summary: RunSummary, series: RunSeries,
 def _zero_entries(series: RunSeries, drawn: list[str]) -> list[tuple[Line2D, str]]:
     """Legend entries for the torques the log has but the figure leaves out (roundoff)."""
     logged = {f for s in series.signals.values() for f in s}
-    return [(Line2D([], [], linestyle="none"), f"{_PANELS[f][0]} = 0: not drawn")
+    return [(Line2D([], [], linestyle="none"), f"{_ZERO[f]} = 0: not drawn")
             for f in ("coupling_torque", "disturbance") if f in logged and f not in drawn]
+
+
+def _width(z: int, n: int) -> float:
+    """Line width [pt] of the ``z``-th of ``n`` curves of a panel: each drawn over the
+    ones before it and thinner, so that equal commands (I and II on the ideal model) stay
+    visible, the earlier as a wider band around the later."""
+    return 1.0 if n == 1 else 1.5 - 0.9 * z / (n - 1)
