@@ -65,7 +65,8 @@ def controller_option(p: argparse.ArgumentParser) -> None:
     """
     p.add_argument("--controller", dest="controllers", action="append", default=None,
                    metavar="NAME", help="run only this controller (repeatable; default: "
-                                        "all); the baseline is kept, and the table says so")
+                                        "all); the baseline is kept, and a note on stderr "
+                                        "says so")
 
 
 def only_controllers(scenario: Scenario, names: Sequence[str]) -> tuple[Scenario, str]:
