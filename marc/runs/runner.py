@@ -79,11 +79,10 @@ def run(built: BuiltRun, out_dir: str | Path | None = None, extra_sinks: tuple =
     out = Path(out_dir) if out_dir is not None else None
     log = None
     if out is not None:
-        log = McapLog(out / "run.mcap", Tu,
-                      metadata={"scenario": scenario.name, "plant": plant.kind,
-                                "Tu": repr(Tu), "ticks": str(n_ticks),
-                                "controllers": json.dumps([b.config.name
-                                                           for b in built.controllers])})
+        names = json.dumps([b.config.name for b in built.controllers])
+        log = McapLog(out / "run.mcap", Tu, metadata={
+            "scenario": scenario.name, "plant": plant.kind, "Tu": repr(Tu),
+            "ticks": str(n_ticks), "controllers": names})
     reversals = trajectory.reversal_times(scenario.duration)
     period = trajectory.period                  # settled: after the first period, if any
     settle_tick = round(period / Tu) if period is not None else 0
