@@ -89,3 +89,36 @@ def test_the_errors_are_marcs_own_names_and_dir_lists_the_api(tmp_path):
         marc.read_run(tmp_path / "r")
     guide = (REPO / "docs" / "guide" / "results.md").read_text()
     assert "`marc.RunInputError`" in guide and "`marc.RunFileError`" in guide
+
+
+def test_a_controller_that_stopped_before_a_later_one_is_said_to_have_failed(tmp_path):
+    """Without summary.json, a series cut short that a later controller's follows stopped
+    on its own (the loop moved on): the failure says so, rather than 'killed'."""
+    import textwrap
+    (tmp_path / "boom.py").write_text(textwrap.dedent("""\
+        class Boom:
+            def reset(self, context):
+                self.n = 0
+
+            def update(self, obs):
+                self.n += 1
+                if self.n > 300:
+                    raise RuntimeError("boom")
+                return 0.0
+        """))
+    (tmp_path / "s.yaml").write_text(textwrap.dedent("""\
+        name: boom_then_pid
+        duration: 0.2
+        plant: {kind: ideal}
+        controllers:
+          - {name: PID, kind: pid}
+          - {name: Boom, kind: python, entry: "boom.py:Boom"}
+          - {name: PID2, kind: pid}
+        """))
+    marc.run(tmp_path / "s.yaml", out=tmp_path / "run")
+    (tmp_path / "run" / "summary.json").unlink()                 # as if killed at the end
+    r = marc.read_run(tmp_path / "run")
+    boom = r.controllers["Boom"]
+    assert 0 < len(boom.t) < len(r.controllers["PID"].t)
+    assert "the next controller ran: it failed" in boom.failure
+    assert r.controllers["PID"].failure is None and r.controllers["PID2"].failure is None
