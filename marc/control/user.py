@@ -4,13 +4,18 @@ find its class and construct it.
 The entry was resolved when the scenario loaded (:func:`marc.registry.entries.resolve_entry`:
 its file's source read, carried with the scenario). It runs here, when a run is built: a
 file entry is executed afresh under a private name, so module-level state does not outlive
-a run and two entry files may both be ``ctrl.py``; modules it imports from its own folder
-("neighbours") are imported normally.
+a run and two entry files may both be ``ctrl.py``. Modules it imports from its own folder
+("neighbours") are imported normally, and afresh for each run too: the neighbours an
+execution imported are dropped from ``sys.modules`` before the next execution of an entry in
+that folder, so two identical variants, or two runs, cannot share a neighbour's state. The
+folder stays on ``sys.path`` (at its end) after the execution, so a neighbour imported
+inside a method is found; such an import gets the neighbour of the latest execution.
 """
 
 from __future__ import annotations
 
 import importlib
+import os
 import sys
 import types
 from pathlib import Path
@@ -25,8 +30,24 @@ class ParamsError(EntryError):
     """The class rejected the scenario's ``params``."""
 
 
+_NEIGHBOURS: dict[str, set[str]] = {}
+"""Folder of entry files -> the modules from that folder their executions imported."""
+
+
+def _neighbours_imported(folder: str, before: set[str]) -> set[str]:
+    """The modules imported since ``before`` whose file lies in ``folder``."""
+    inside = folder.rstrip(os.sep) + os.sep
+    found = set()
+    for name in set(sys.modules) - before:
+        file = getattr(sys.modules.get(name), "__file__", None)
+        if isinstance(file, str) and file.startswith(inside):
+            found.add(name)
+    return found
+
+
 def _file_module(e: UserEntry) -> types.ModuleType:
-    """Execute an entry file afresh (module-level state does not outlive a run)."""
+    """Execute an entry file afresh (module-level state does not outlive a run), with
+    fresh neighbours."""
     name = f"marc_user_{Path(e.path).stem}_{e.digest[:12]}"
     if not name.isidentifier():
         name = f"marc_user_{e.digest[:16]}"
@@ -34,7 +55,12 @@ def _file_module(e: UserEntry) -> types.ModuleType:
     module.__file__ = e.path
     sys.modules[name] = module                      # dataclasses and pickle look it up
     folder = str(Path(e.path).parent)
+    for old in _NEIGHBOURS.pop(folder, ()):         # an earlier run's neighbours
+        sys.modules.pop(old, None)
+    while folder in sys.path:
+        sys.path.remove(folder)
     sys.path.insert(0, folder)                      # so it can import its neighbours
+    before = set(sys.modules)
     try:
         exec(compile(e.source, e.path, "exec"), module.__dict__)
     except BaseException as exc:
@@ -47,8 +73,10 @@ def _file_module(e: UserEntry) -> types.ModuleType:
             text = f"{' '.join(str(exc).split())}{_line(exc, e.path)}"
         raise EntryError(f"{e.path}: running it raised {type(exc).__name__}: {text}") from None
     finally:
-        if folder in sys.path:
+        _NEIGHBOURS.setdefault(folder, set()).update(_neighbours_imported(folder, before))
+        while folder in sys.path:
             sys.path.remove(folder)
+        sys.path.append(folder)                     # a neighbour imported in a method
     return module
 
 
@@ -108,8 +136,8 @@ def _find_class(module: types.ModuleType, cls: str, where: str) -> type:
     obj: Any = module
     for part in cls.split("."):
         if not hasattr(obj, part):
-            classes = sorted(n for n, v in vars(module).items()
-                             if isinstance(v, type) and getattr(v, "__module__", "") == module.__name__)
+            classes = sorted(n for n, v in vars(module).items() if isinstance(v, type)
+                             and getattr(v, "__module__", "") == module.__name__)
             raise EntryError(f"{where} has no class {cls!r} (it defines "
                              f"{', '.join(classes) or 'no classes'})")
         obj = getattr(obj, part)

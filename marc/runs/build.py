@@ -31,6 +31,7 @@ from marc.registry.controllers import KINDS, check_timing, load_class
 from marc.sim.description import PlantDescription, describe_plant
 from marc.sim.plant import Plant, make_plant
 from marc.sim.trajectory import Reference, make_reference
+from marc.system.supervise import activity, guard
 
 __all__ = ["BuiltController", "BuiltRun", "build_run", "controller_class", "construct",
            "context_for", "with_plant"]
@@ -208,10 +209,14 @@ def build_run(scenario: Scenario, plant_kind: str | None = None,
     built, classes = [], {}
     for i, cfg in enumerate(scenario.controllers):
         where = f"controllers[{i}]"
+        activity(f"loading {where} ({cfg.name}) of {scenario.name}")
         cls = controller_class(cfg, where)
         check_timing(cls, rates, cfg.kind, where)
         classes[cfg.name] = cls
+        activity(f"constructing {where} ({cfg.name}) of {scenario.name}")
         built.append(BuiltController(cfg, construct(cfg, cls, where)))
+        guard()                                     # a copy the constructor forked ends here
+    activity("")
     check_metric_names(scenario, lambda cfg: callable(getattr(classes[cfg.name], "estimate",
                                                               None)))
     return BuiltRun(scenario, description, plant, reference, tuple(built))

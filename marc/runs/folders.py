@@ -23,6 +23,8 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
 
+from marc.system.supervise import stage as tell_stage
+
 __all__ = ["staged", "RunFolderError", "RUN_MARKER", "FIGURES"]
 
 
@@ -123,6 +125,7 @@ def staged(out: str | Path) -> Iterator[Path]:
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(stage, 0o777 & ~umask)             # mkdtemp makes 0700; use the usual mode
+        tell_stage(str(stage))                      # named if the process ends meanwhile
         try:
             yield stage
         except BaseException as exc:
@@ -144,5 +147,6 @@ def staged(out: str | Path) -> Iterator[Path]:
         except OSError as exc:
             raise RunFolderError(f"{given}: the finished run cannot be moved into place "
                                  f"({exc.strerror}); it is complete in {stage}") from None
+        tell_stage(None)
     finally:
         lock.close()

@@ -29,6 +29,7 @@ from marc.runs.limits import Progress, estimate
 from marc.sim.description import PlantError, PlantParams
 from marc.sim.scheduler import Divergence, simulate
 from marc.system.files import write_json_atomic
+from marc.system.supervise import activity, guard
 
 __all__ = ["run", "run_study", "build_study"]
 
@@ -80,6 +81,7 @@ def run(built: BuiltRun, out_dir: str | Path | None = None, extra_sinks: tuple =
         What ``summary.json`` holds: the plant's effective parameters and per controller
         its metrics, or the error (naming the time) of a run that stopped.
     """
+    guard()                                         # a copy the user's code forked ends here
     scenario, plant = built.scenario, built.plant
     Tu = scenario.timing.Tu
     trajectory = built.reference
@@ -107,14 +109,19 @@ def run(built: BuiltRun, out_dir: str | Path | None = None, extra_sinks: tuple =
     try:
         for b in built.controllers:
             name = b.config.name
+            activity(f"running controller {name} of {scenario.name}")
             try:
                 stats = simulate(plant, b.controller, trajectory, scenario.rates, n_ticks,
                                  sinks, context=context, name=name,
                                  record_substeps=scenario.analysis.record_substeps,
                                  initial=built.initial)
             except (Divergence, ControllerError, PlantError) as exc:
+                guard()
                 results[name] = FailedController(error=str(exc))
                 continue
+            finally:
+                activity("")
+            guard()
             fields: dict[str, Any] = {}
             for sink in metrics:
                 fields.update(sink.summary(name))

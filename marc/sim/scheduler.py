@@ -41,6 +41,7 @@ from marc.sim.description import PlantError
 from marc.sim.hooks import (Divergence, as_record, as_torque, controller_failure, one_line, short,
                             signal_names, signal_table)
 from marc.sim.plant import Plant
+from marc.system.supervise import guard
 
 __all__ = ["Divergence", "RunStats", "simulate", "CHUNK_TICKS", "DIVERGENCE_ANGLE",
            "TORQUE_BOUND"]
@@ -343,5 +344,6 @@ class _Loop:
         stats.samples = -(-stats.ticks // rates.ny)
         stats.frames = -(-stats.ticks // rates.nr)
         stats.estimates = (-(-stats.ticks // rates.n_rls) if "estimate" in self.hooks else 0)
+        guard()                                     # a copy the controller forked ends here
         for sink in self.sinks:
             sink.write(self.name, chunk)

@@ -1,4 +1,13 @@
-"""Running one point of a sweep, in a worker process (or Dask worker)."""
+"""Running one point of a sweep, in a worker process (or Dask worker).
+
+Each point's user code runs in a child of the worker (:func:`marc.system.supervise.call`):
+the worker keeps its compiled bench, reconfigured for the point before the child forks,
+and never runs a user's code itself, so a point starts from the same state on any worker
+(results do not depend on ``--workers``), and a controller that ends its process, leaves a
+thread running or forks ends only that point, as a failed point naming it. A Dask worker
+runs its tasks in threads, where forking is not safe: there the point runs in the task's
+thread (Dask restarts a worker that exits).
+"""
 
 
 from __future__ import annotations
@@ -9,8 +18,10 @@ from marc.results.summary import FailedController
 from marc.runs.build import build_run
 from marc.runs.runner import run
 from marc.sim.description import PlantDescription
+from marc.sim.description import describe_plant
 from marc.sim.plant import BenchPlant, Plant, make_plant
 from marc.sweep.points import METRICS, Point, failure_text
+from marc.system import supervise
 
 __all__ = ["run_point", "error_rows"]
 
@@ -67,8 +78,24 @@ def run_point(point: Point) -> list[dict[str, Any]]:
     """
     if point.scenario is None:
         return error_rows(point, point.error)
+    if not supervise.available():
+        return _run_here(point, _plant)
+    scenario = point.scenario
+    try:                                              # no user code: the worker's bench
+        plant = _plant(scenario.plant.kind, describe_plant(scenario.plant, scenario.timing.Tu),
+                       scenario.timing.Tu, scenario.seed)
+    except Exception as exc:                          # noqa: BLE001 - the point fails, not the sweep
+        return error_rows(point, failure_text(exc))
     try:
-        summary = run(build_run(point.scenario, plant_for=_plant))
+        return supervise.call(_run_here, point, lambda *args: plant)
+    except supervise.Ended as exc:
+        return error_rows(point, str(exc))
+
+
+def _run_here(point: Point, plant_for) -> list[dict[str, Any]]:
+    """The rows of a point, run in this process on the plant ``plant_for`` gives."""
+    try:
+        summary = run(build_run(point.scenario, plant_for=plant_for))
     except Exception as exc:                          # noqa: BLE001 - the point fails, not the sweep
         return error_rows(point, failure_text(exc))
     rows = []

@@ -1,0 +1,307 @@
+"""User code that misbehaves (issue 24): a controller's thread, ``os._exit``, a fork, a
+program's child that leaves its session. Each attack runs the ``marc`` command in a
+subprocess, as a user would, and checks that marc ends, says what happened in one line and
+leaves no process behind."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+
+from conftest import REPO
+from marc.system import supervise
+
+pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"),
+                                reason="process supervision is Linux's")
+
+MARC = [sys.executable, "-m", "marc"]
+
+CONTROLLERS = '''\
+import os
+import threading
+import time
+
+
+class Thread:
+    """Starts a thread that never ends (a logger, a socket, a plot window)."""
+
+    def reset(self, context):
+        threading.Thread(target=time.sleep, args=(3600,), name="user").start()
+
+    def update(self, obs):
+        return 2.0 * (obs.theta_d - obs.y)
+
+
+class ExitInUpdate:
+    def reset(self, context):
+        pass
+
+    def update(self, obs):
+        if obs.k == 50:
+            os._exit(0)
+        return 0.0
+
+
+class ExitInConstructor:
+    def __init__(self):
+        os._exit(7)
+
+    def reset(self, context):
+        pass
+
+    def update(self, obs):
+        return 0.0
+
+
+class Fork:
+    """Forks in reset(); both copies return into marc."""
+
+    def reset(self, context):
+        os.fork()
+
+    def update(self, obs):
+        return 2.0 * (obs.theta_d - obs.y)
+
+
+class Deaf:
+    """Ignores Ctrl-C: update() sleeps on through every KeyboardInterrupt."""
+
+    def reset(self, context):
+        threading.Thread(target=time.sleep, args=(3600,), name="user").start()
+
+    def update(self, obs):
+        if obs.k == 10:
+            print("deaf: sleeping", flush=True)
+            while True:
+                try:
+                    time.sleep(3600)
+                except BaseException:
+                    pass
+        return 0.0
+'''
+
+
+def _marc(*args, cwd=None, timeout=120):
+    return subprocess.run([*MARC, *map(str, args)], capture_output=True, text=True,
+                          cwd=cwd or REPO, timeout=timeout)
+
+
+def _scenario(folder, cls, name=None, duration=0.2, extra=""):
+    path = folder / f"{name or cls}.yaml"
+    path.write_text(textwrap.dedent(f"""\
+        name: {name or cls}
+        duration: {duration}
+        plant: {{kind: ideal}}
+        controllers:
+          - {{name: M, kind: python, entry: "c.py:{cls}"}}
+        expect:
+          - {{metric: M.rmsd, max: 1.0}}
+        """) + extra)
+    return path
+
+
+@pytest.fixture
+def lab(tmp_path):
+    (tmp_path / "c.py").write_text(CONTROLLERS)
+    return tmp_path
+
+
+def _sweep(folder, base, name="sw"):
+    path = folder / f"{name}.yaml"
+    path.write_text(f"name: {name}\nbase: {base.name}\naxes:\n  plant.J: [0.002, 0.003]\n")
+    return path
+
+
+# -- failure 1: a user's thread -----------------------------------------------------------
+
+def test_a_thread_that_never_ends_does_not_hang_run_check_or_a_sweep(lab):
+    s = _scenario(lab, "Thread")
+    r = _marc("run", s, "--out", lab / "o", timeout=60)
+    assert r.returncode == 0 and "wrote" in r.stdout, r.stderr
+    r = _marc("check", s, timeout=60)
+    assert r.returncode == 0 and "ok   " in r.stdout, r.stderr
+    for workers in ("2", "1"):
+        out = lab / f"sw{workers}"
+        r = _marc("sweep", _sweep(lab, s), "--workers", workers, "--out", out, timeout=60)
+        assert r.returncode == 0, r.stderr
+        assert len((out / "results.csv").read_text().splitlines()) == 3
+
+
+def test_ctrl_c_ends_a_run_whose_controller_ignores_it_with_one_line(lab):
+    """update() swallows every KeyboardInterrupt and a thread of its own lives on: the
+    supervisor passes Ctrl-C on, then kills the run after its grace period."""
+    s = _scenario(lab, "Deaf", duration=2.0)
+    proc = subprocess.Popen([*MARC, "run", str(s), "--out", str(lab / "o")], cwd=REPO,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    assert proc.stdout.readline().strip() == "deaf: sleeping"
+    os.killpg(proc.pid, signal.SIGINT)                   # what a terminal's Ctrl-C does
+    try:
+        out, err = proc.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        pytest.fail("Ctrl-C did not end the run")
+    assert proc.returncode == 130, err
+    assert err.strip().splitlines() == [err.strip()] and "Traceback" not in err
+    assert err.startswith("marc: interrupted (it did not stop within")
+    assert not (lab / "o").exists()
+    with pytest.raises(ProcessLookupError):              # the whole group is gone
+        os.killpg(proc.pid, 0)
+
+
+def test_ctrl_c_ends_a_sweep_whose_points_leave_threads(lab):
+    s = _scenario(lab, "Deaf", duration=2.0)
+    proc = subprocess.Popen([*MARC, "sweep", str(_sweep(lab, s)), "--workers", "2", "--out",
+                             str(lab / "o")], cwd=REPO, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    proc.stdout.readline()                               # "sweep sw: ..."
+    assert proc.stdout.readline().strip() == "deaf: sleeping"
+    os.killpg(proc.pid, signal.SIGINT)
+    try:
+        out, err = proc.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        pytest.fail("Ctrl-C did not end the sweep")
+    assert proc.returncode == 130 and "Traceback" not in err, err
+    assert "run the same command again to resume" in err
+    time.sleep(0.5)
+    with pytest.raises(ProcessLookupError):
+        os.killpg(proc.pid, 0)
+
+
+# -- failure 2: os._exit, a fork -------------------------------------------------------------
+
+def test_os_exit_in_update_fails_check_run_and_sweep_naming_the_controller(lab):
+    s = _scenario(lab, "ExitInUpdate")
+    for command in (("check", s), ("run", s, "--out", lab / "o")):
+        r = _marc(*command)
+        assert r.returncode == 1, (command, r.stdout, r.stderr)
+        line, = r.stderr.strip().splitlines()
+        assert line.startswith(f"marc: error: marc {command[0]}: ")
+        assert "exited with status 0" in line
+        assert "while running controller M of ExitInUpdate" in line
+        assert "ok   " not in r.stdout
+    assert not (lab / "o").exists()                      # no run folder reported or made
+    for workers in ("1", "2"):
+        out = lab / f"sw{workers}"
+        r = _marc("sweep", _sweep(lab, s), "--workers", workers, "--out", out)
+        assert r.returncode == 1 and "2 rows (2 failed)" in r.stdout, r.stderr
+        rows = [json.loads(line)["rows"][0] for line in
+                (out / "points.jsonl").read_text().splitlines()]
+        assert all("exited with status 0" in row["error"]
+                   and "running controller M" in row["error"] for row in rows)
+
+
+def test_os_exit_in_a_constructor_is_a_failure_naming_it(lab):
+    r = _marc("run", _scenario(lab, "ExitInConstructor"), "--out", lab / "o")
+    assert r.returncode == 1
+    line, = r.stderr.strip().splitlines()
+    assert "exited with status 7" in line and "constructing controllers[0] (M)" in line
+
+
+def test_a_forking_controller_gives_one_run_and_a_folder_that_exists(lab):
+    r = _marc("run", _scenario(lab, "Fork"), "--out", lab / "o")
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.count("wrote") == 1 and r.stdout.count("\nM ") == 1, r.stdout
+    summary = json.loads((lab / "o" / "summary.json").read_text())
+    assert summary["controllers"]["M"]["ticks"] == 500
+    r = _marc("check", _scenario(lab, "Fork"))
+    assert r.returncode == 0 and r.stdout.count("ok   ") == 1, r.stdout
+
+
+def test_call_returns_the_value_or_says_how_the_child_ended():
+    assert supervise.call(sum, [1, 2, 3]) == 6
+    with pytest.raises(ZeroDivisionError):
+        supervise.call(lambda: 1 / 0)
+    with pytest.raises(supervise.Ended, match="exited with status 3 before finishing"):
+        supervise.call(os._exit, 3)
+    with pytest.raises(supervise.Ended, match=r"killed by signal 9 \(SIGKILL\)"):
+        supervise.call(lambda: os.kill(os.getpid(), signal.SIGKILL))
+
+
+# -- failure 4: a program's child that calls setsid() ---------------------------------------
+
+SETSID_PROGRAM = '''\
+import json, os, struct, sys, time
+hello = json.loads(sys.stdin.buffer.readline())
+pid = os.fork()
+if pid == 0:                                  # the grandchild leaves the session and lives on
+    os.setsid()
+    os.closerange(0, 3)
+    time.sleep(600)
+    os._exit(0)
+with open(sys.argv[1], "w") as f:
+    f.write(str(pid))
+if len(sys.argv) > 2:
+    time.sleep(600)                           # hold marc in the hello
+os.write(1, b'{"protocol": "marc-sil/1", "name": "setsid"}\\n')
+while len(msg := sys.stdin.buffer.read(48)) == 48:
+    os.write(1, struct.pack("<d", 0.0))
+'''
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def _sil_scenario(folder, *args, timeout=1.0):
+    (folder / "setsid.py").write_text(SETSID_PROGRAM)
+    path = folder / "sil.yaml"
+    command = json.dumps([sys.executable, "setsid.py", *args])
+    path.write_text(f"name: sil\nduration: 0.2\nplant: {{kind: ideal}}\ncontrollers:\n"
+                    f"  - {{name: S, kind: external, command: {command}, timeout: {timeout}}}\n")
+    return path
+
+
+def test_a_programs_setsid_child_does_not_outlive_marc(tmp_path):
+    r = _marc("run", _sil_scenario(tmp_path, "pid"), "--out", tmp_path / "o")
+    assert r.returncode == 0, r.stderr
+    grandchild = int((tmp_path / "pid").read_text())
+    alive = _alive(grandchild)
+    if alive:
+        os.kill(grandchild, signal.SIGKILL)
+    assert not alive
+
+
+def test_what_a_sigkilled_marc_leaves_behind_is_only_the_setsid_child(tmp_path):
+    """The limit docs/reference/sil.md states: SIGKILL of marc ends marc's own child and
+    the program (their parent-death signal), not a program's child that left the session."""
+    proc = subprocess.Popen([*MARC, "run", str(_sil_scenario(tmp_path, "pid", "hold",
+                                                             timeout=60)),
+                             "--out", str(tmp_path / "o")], cwd=REPO, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.monotonic() + 60
+    while not (tmp_path / "pid").exists() or not (tmp_path / "pid").read_text():
+        assert time.monotonic() < deadline and proc.poll() is None
+        time.sleep(0.05)
+    grandchild = int((tmp_path / "pid").read_text())
+    ours = [p for p, _ in supervise._parents() if p != proc.pid
+            and _session(p) == proc.pid]                # marc's child and the program
+    proc.kill()
+    proc.wait()
+    time.sleep(0.5)
+    survivors = [p for p in ours if _alive(p)]
+    alive = _alive(grandchild)
+    for p in survivors + [grandchild] * alive:
+        os.kill(p, signal.SIGKILL)
+    assert len(ours) >= 2 and survivors == []
+    assert alive                                          # the documented limit
+
+
+def _session(pid: int) -> int:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return int(f.read().rsplit(")", 1)[1].split()[3])
+    except (OSError, ValueError, IndexError):
+        return -1
