@@ -305,3 +305,161 @@ def _session(pid: int) -> int:
             return int(f.read().rsplit(")", 1)[1].split()[3])
     except (OSError, ValueError, IndexError):
         return -1
+
+
+# -- weak: a timeout for Python controllers ---------------------------------------------------
+
+STALLING = '''\
+import time
+
+
+class Sleeps:
+    def reset(self, context):
+        pass
+
+    def update(self, obs):
+        if obs.k == 30:
+            time.sleep(3600)
+        return 0.0
+
+
+class Spins:
+    """A loop that swallows every Exception."""
+
+    def reset(self, context):
+        pass
+
+    def estimate(self, obs):
+        while obs.k == 40:
+            try:
+                pass
+            except Exception:
+                pass
+        return None
+
+    def update(self, obs):
+        return 0.0
+
+
+class SlowReset:
+    def reset(self, context):
+        time.sleep(3600)
+
+    def update(self, obs):
+        return 0.0
+
+
+class Deaf:
+    """Swallows even the watchdog's interruption."""
+
+    def reset(self, context):
+        pass
+
+    def update(self, obs):
+        while obs.k == 10:
+            try:
+                time.sleep(3600)
+            except BaseException:
+                pass
+        return 0.0
+'''
+
+
+def _stalling(folder, *names, timeout=0.5):
+    (folder / "st.py").write_text(STALLING)
+    path = folder / "st.yaml"
+    path.write_text("name: st\nduration: 0.2\nplant: {kind: ideal}\ncontrollers:\n"
+                    + "".join(f'  - {{name: {n}, kind: python, entry: "st.py:{n}", '
+                              f'timeout: {timeout}}}\n' for n in names)
+                    + "  - {name: PID}\n")
+    return path
+
+
+def test_a_stalled_controller_fails_alone_naming_the_call_in_process(tmp_path):
+    """In-process (marc.run, no supervisor): the watchdog interrupts sleep, a loop that
+    swallows Exception, and reset(); the other controllers run on."""
+    import marc
+    sc = marc.load_scenario(_stalling(tmp_path, "Sleeps", "Spins", "SlowReset"))
+    summary = marc.run(sc)
+    c = summary.controllers
+    assert c["Sleeps"].error == ("t = 0.0120 s (tick 30): update() did not return within "
+                                 "0.5 s (the controller's timeout)")
+    assert c["Spins"].error.startswith("t = 0.0160 s (tick 40): estimate() did not return")
+    assert c["SlowReset"].error.startswith("t = 0.0000 s (tick 0): reset() did not return")
+    assert c["PID"].ticks == 500
+
+
+def test_a_controller_that_swallows_the_interruption_ends_its_process_and_is_named(tmp_path):
+    s = _stalling(tmp_path, "Deaf")
+    r = _marc("run", s, "--out", tmp_path / "o", timeout=60)
+    assert r.returncode == 1
+    line, = r.stderr.strip().splitlines()
+    assert ("update() did not return within 0.5 s (the controller's timeout); it did not stop "
+            "when interrupted, so its process was ended (while running controller Deaf of st)"
+            in line)
+    (tmp_path / "sw.yaml").write_text("name: sw\nbase: st.yaml\nseeds: [1, 2]\n")
+    r = _marc("sweep", tmp_path / "sw.yaml", "--workers", "2", "--out", tmp_path / "sw",
+              timeout=60)
+    assert r.returncode == 1 and "4 rows (4 failed)" in r.stdout, r.stderr   # the point ends
+    rows = [row for line in (tmp_path / "sw" / "points.jsonl").read_text().splitlines()
+            for row in json.loads(line)["rows"]]
+    assert all("update() did not return within 0.5 s" in row["error"]
+               and "while running controller Deaf of st" in row["error"] for row in rows)
+
+
+# -- weak: state in a neighbour module ----------------------------------------------------------
+
+COUNTED = '''\
+import counter
+
+
+class Counted:
+    """Its gain grows with every run that shares the neighbour's state."""
+
+    def reset(self, context):
+        counter.CALLS.append(1)
+        self.gain = 5.0 * len(counter.CALLS)
+
+    def update(self, obs):
+        import lazy                                  # a neighbour imported in a method
+        return lazy.scale(self.gain) * (obs.theta_d - obs.y)
+'''
+
+
+def _counted(folder):
+    (folder / "counter.py").write_text("CALLS = []\n")
+    (folder / "lazy.py").write_text("def scale(g):\n    return g\n")
+    (folder / "n.py").write_text(COUNTED)
+    path = folder / "n.yaml"
+    path.write_text("name: n\nduration: 0.2\nplant: {kind: ideal}\ncontrollers:\n"
+                    '  - {name: A, kind: python, entry: "n.py:Counted"}\n'
+                    '  - {name: B, kind: python, entry: "n.py:Counted"}\n'
+                    "variants:\n  - {name: one, set: {seed: 0}}\n"
+                    "  - {name: two, set: {seed: 0}}\n")
+    return path
+
+
+def test_neighbour_state_does_not_leak_across_controllers_variants_or_runs(tmp_path):
+    import marc
+    sc = marc.load_scenario(_counted(tmp_path))
+    first, second = marc.run(sc), marc.run(sc)
+    rmsd = {(run, v, c): s.controllers[c].rmsd for run, summary in enumerate((first, second))
+            for v, s in summary.variants.items() for c in "AB"}
+    assert len(set(rmsd.values())) == 1, rmsd
+
+
+def test_sweep_results_do_not_depend_on_the_worker_count(tmp_path):
+    _counted(tmp_path)
+    text = (tmp_path / "n.yaml").read_text()
+    (tmp_path / "n.yaml").write_text(text[:text.index("variants:")])
+    (tmp_path / "sw.yaml").write_text("name: sw\nbase: n.yaml\nseeds: [1, 2, 3]\n")
+    tables = []
+    for workers in ("1", "2"):
+        r = _marc("sweep", tmp_path / "sw.yaml", "--workers", workers, "--out",
+                  tmp_path / workers)
+        assert r.returncode == 0, r.stderr
+        rows = [row for line in (tmp_path / workers / "points.jsonl").read_text().splitlines()
+                for row in json.loads(line)["rows"]]
+        tables.append(sorted((row["point"], row["controller"], row["rmsd"]) for row in rows))
+    assert tables[0] == tables[1]
+    assert len({rmsd for _, _, rmsd in tables[0]}) == 1     # the seed moves nothing here

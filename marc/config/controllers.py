@@ -64,6 +64,10 @@ class PythonConfig(_Entry):
                        "file)")
     params: dict[str, Any] = _spec("keyword arguments of the class's constructor",
                                    factory=dict, convert=_keyword_arguments)
+    timeout: float | None = _spec("longest reset(), tick (its estimate(), frame() and "
+                                  "update()) or close(); one that takes longer stops the "
+                                  "controller's run, naming the call (null: no limit)", "s",
+                                  "positive", None, bounds=(1e-3, 3600.0))
     source: UserEntry | None = dataclasses.field(default=None, metadata={"internal": True})
     """The resolved entry (its file's source), filled in at load."""
 

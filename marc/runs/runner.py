@@ -19,7 +19,7 @@ from typing import Any, Callable
 
 from marc.analysis.metrics import (CouplingLoad, EstimatorTrace, IntersampleError,
                                    ReversalWindows, TrackingError, response_sinks)
-from marc.config import Scenario, ScenarioError
+from marc.config import PythonConfig, Scenario, ScenarioError
 from marc.control.interface import ControllerError
 from marc.results import McapLog
 from marc.results.summary import ControllerSummary, FailedController, RunSummary, StudySummary
@@ -114,7 +114,9 @@ def run(built: BuiltRun, out_dir: str | Path | None = None, extra_sinks: tuple =
                 stats = simulate(plant, b.controller, trajectory, scenario.rates, n_ticks,
                                  sinks, context=context, name=name,
                                  record_substeps=scenario.analysis.record_substeps,
-                                 initial=built.initial)
+                                 initial=built.initial,
+                                 timeout=(b.config.timeout if isinstance(b.config, PythonConfig)
+                                          else None))
             except (Divergence, ControllerError, PlantError) as exc:
                 guard()
                 results[name] = FailedController(error=str(exc))

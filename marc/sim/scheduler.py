@@ -41,6 +41,7 @@ from marc.sim.description import PlantError
 from marc.sim.hooks import (Divergence, as_record, as_torque, controller_failure, one_line, short,
                             signal_names, signal_table)
 from marc.sim.plant import Plant
+from marc.sim.watchdog import UNWATCHED, Watchdog
 from marc.system.supervise import guard
 
 __all__ = ["Divergence", "RunStats", "simulate", "CHUNK_TICKS", "DIVERGENCE_ANGLE",
@@ -89,7 +90,8 @@ def simulate(plant: Plant, controller: Controller, trajectory: Trajectory, rates
              n_ticks: int, sinks: tuple[Sink, ...] = (), *, context: Context | None = None,
              name: str = "controller", chunk_ticks: int = CHUNK_TICKS,
              record_substeps: bool = False,
-             initial: tuple[float, float] | None = None) -> RunStats:
+             initial: tuple[float, float] | None = None,
+             timeout: float | None = None) -> RunStats:
     """Run one controller against one plant in the multirate loop.
 
     The plant is reset to rest at theta_d(0); the controller is reset with ``context``
@@ -124,6 +126,10 @@ def simulate(plant: Plant, controller: Controller, trajectory: Trajectory, rates
         The plant's angle [rad] and velocity [rad/s] at t = 0; None: at rest at
         theta_d(0).
 
+    timeout : float, optional
+        Longest ``reset()``, tick or ``close()`` of the controller [s], watched by a
+        :class:`~marc.sim.watchdog.Watchdog` (None: no limit).
+
     Returns
     -------
     RunStats
@@ -139,7 +145,7 @@ def simulate(plant: Plant, controller: Controller, trajectory: Trajectory, rates
         If a hook of the controller raised, ``update`` returned something that is not a
         number, or ``estimate`` something that is not an EstimatorRecord or None; or if
         its ``close`` raised after the last tick (after a run that stopped, ``close`` is
-        called and what it raises is ignored).
+        called and what it raises is ignored); or if a call took longer than ``timeout``.
     marc.sim.plant.PlantError
         If MuJoCo raised a warning (checked after every chunk).
     """
@@ -152,6 +158,26 @@ def simulate(plant: Plant, controller: Controller, trajectory: Trajectory, rates
                           nominal=Model(n.J, n.D, n.U), torque_limit=plant.u_max, seed=0)
     context = dataclasses.replace(context, trajectory=trajectory)
     close = getattr(controller, "close", None)
+    watch = (Watchdog(timeout, rates.Tu, lambda: _Loop._ticks.__code__).start()
+             if timeout is not None else UNWATCHED)
+    try:
+        stats = _run(plant, controller, trajectory, rates, n_ticks, sinks, context, name,
+                     chunk_ticks, record_substeps, close, watch)
+    except BaseException:
+        watch.stop()
+        if watch.message:
+            raise ControllerError(watch.message) from None
+        raise
+    watch.stop()
+    if watch.message:
+        raise ControllerError(watch.message)
+    return stats
+
+
+def _run(plant: Plant, controller: Controller, trajectory: Trajectory, rates: Rates,
+         n_ticks: int, sinks: tuple[Sink, ...], context: Context, name: str, chunk_ticks: int,
+         record_substeps: bool, close: object, watch: Watchdog) -> RunStats:
+    """:func:`simulate` after its defaults: reset, the loop, close; ``watch`` told of each."""
     try:
         try:
             controller.reset(context)
@@ -161,8 +187,11 @@ def simulate(plant: Plant, controller: Controller, trajectory: Trajectory, rates
             text = one_line(exc)
             raise ControllerError(f"t = 0.0000 s (tick 0): reset() raised "
                                   f"{type(exc).__name__}" + (f": {text}" if text else "")) from None
-        stats = _Loop(plant, controller, trajectory, rates, sinks, context.torque_limit, name,
-                      chunk_ticks, record_substeps).run(n_ticks)
+        loop = _Loop(plant, controller, trajectory, rates, sinks, context.torque_limit, name,
+                     chunk_ticks, record_substeps)
+        watch.follow("the loop", loop.obs)
+        stats = loop.run(n_ticks)
+        watch.follow("close()")
     except BaseException:
         if callable(close):
             try:

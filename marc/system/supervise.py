@@ -49,7 +49,8 @@ from typing import Any, Callable
 from marc.system.process import _prctl, die_with_parent
 
 __all__ = ["supervise", "call", "Ended", "guard", "activity", "stage", "fail", "finish",
-           "available", "kill_descendants", "set_subreaper", "GRACE", "PR_SET_CHILD_SUBREAPER"]
+           "available", "supervised", "kill_descendants", "set_subreaper", "GRACE",
+           "PR_SET_CHILD_SUBREAPER"]
 
 PR_SET_CHILD_SUBREAPER = 36
 """The ``prctl`` option of ``<linux/prctl.h>``."""
@@ -96,6 +97,16 @@ def _start(channel: int) -> None:
     """Make the calling process the supervised one, talking on ``channel``."""
     global _OWNER, _CHANNEL
     _OWNER, _CHANNEL = os.getpid(), channel
+
+
+def supervised() -> bool:
+    """Whether the calling process is a supervised child (not a copy the user forked).
+
+    Returns
+    -------
+    bool
+    """
+    return _OWNER is not None and os.getpid() == _OWNER
 
 
 def guard() -> None:
@@ -283,7 +294,7 @@ class _Records:
     def ending(self, status: int) -> str:
         """How a child that did not finish ended, and while doing what."""
         if self.failure:
-            return self.failure
+            return self.failure + (f" (while {self.activity})" if self.activity else "")
         if os.WIFSIGNALED(status):
             number = os.WTERMSIG(status)
             try:
