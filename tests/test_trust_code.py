@@ -17,6 +17,7 @@ import pytest
 
 from conftest import REPO
 from marc.system import supervise
+from marc.system.process import _parents
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"),
                                 reason="process supervision is Linux's")
@@ -162,7 +163,7 @@ def test_ctrl_c_ends_a_sweep_whose_points_leave_threads(lab):
                              str(lab / "o")], cwd=REPO, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
     proc.stdout.readline()                               # "sweep sw: ..."
-    assert proc.stdout.readline().strip() == "deaf: sleeping"
+    assert "deaf: sleeping" in proc.stdout.readline()    # (two points may print at once)
     os.killpg(proc.pid, signal.SIGINT)
     try:
         out, err = proc.communicate(timeout=60)
@@ -286,7 +287,7 @@ def test_what_a_sigkilled_marc_leaves_behind_is_only_the_setsid_child(tmp_path):
         assert time.monotonic() < deadline and proc.poll() is None
         time.sleep(0.05)
     grandchild = int((tmp_path / "pid").read_text())
-    ours = [p for p, _ in supervise._parents() if p != proc.pid
+    ours = [p for p, _ in _parents() if p != proc.pid
             and _session(p) == proc.pid]                # marc's child and the program
     proc.kill()
     proc.wait()
@@ -463,3 +464,73 @@ def test_sweep_results_do_not_depend_on_the_worker_count(tmp_path):
         tables.append(sorted((row["point"], row["controller"], row["rmsd"]) for row in rows))
     assert tables[0] == tables[1]
     assert len({rmsd for _, _, rmsd in tables[0]}) == 1     # the seed moves nothing here
+
+
+# -- weak: messages that named the wrong cause --------------------------------------------------
+
+HELLO = '''\
+import json, os, struct, sys, time
+json.loads(sys.stdin.buffer.readline())
+os.write(1, b'{"protocol": "marc-sil/1", "name": "p"}\\n')
+'''
+
+PROGRAMS = {
+    "closes_stdin": HELLO + "os.close(0)\ntime.sleep(30)\n",
+    "surplus": HELLO + ("while len(sys.stdin.buffer.read(48)) == 48:\n"
+                        "    os.write(1, struct.pack('<d', 0.0))\n"
+                        "sys.stdout.buffer.write(bytes(1 << 20))\n"),
+}
+
+
+def _program_run(folder, name, source, first_line=None):
+    script = folder / f"{name}.py"
+    script.write_text((first_line or "") + source)
+    script.chmod(0o755)
+    command = ([f"./{name}.py"] if first_line else [sys.executable, f"{name}.py"])
+    path = folder / f"{name}.yaml"
+    path.write_text(f"name: {name}\nduration: 0.2\nplant: {{kind: ideal}}\ncontrollers:\n"
+                    f"  - {{name: P, kind: external, command: {json.dumps(command)}, "
+                    f"timeout: 0.5}}\n")
+    import marc
+    return marc.run(marc.load_scenario(path)).controllers["P"].error
+
+
+def test_a_program_that_closes_its_stdin_is_not_said_to_close_its_stdout(tmp_path):
+    error = _program_run(tmp_path, "closes_stdin", PROGRAMS["closes_stdin"])
+    assert ("the program closed its stdin before reading its message" in error
+            or "no answer within 0.5 s (it closed its stdin)" in error), error
+
+
+def test_a_missing_shebang_interpreter_is_named(tmp_path):
+    error = _program_run(tmp_path, "shebang", HELLO, first_line="#!/nonexistent/python9\n")
+    assert "its interpreter /nonexistent/python9 does not exist" in error, error
+
+
+def test_a_program_blocked_writing_surplus_bytes_is_said_to_write_them(tmp_path):
+    error = _program_run(tmp_path, "surplus", PROGRAMS["surplus"])
+    assert f"the program wrote {1 << 20} bytes beyond its answers" in error, error
+
+
+def test_a_constructor_without_params_is_blamed_not_its_params(tmp_path):
+    import marc
+    from marc.config import ScenarioError
+    (tmp_path / "k.py").write_text("class K:\n    def __init__(self):\n"
+                                   "        raise ValueError('no sensor')\n"
+                                   "    def reset(self, c):\n        pass\n"
+                                   "    def update(self, o):\n        return 0.0\n")
+    (tmp_path / "k.yaml").write_text('name: k\ncontrollers:\n'
+                                     '  - {name: K, kind: python, entry: "k.py:K"}\n')
+    with pytest.raises(ScenarioError) as e:
+        marc.run(marc.load_scenario(tmp_path / "k.yaml"))
+    assert str(e.value) == ("controllers[0]: its constructor K() raised ValueError: no sensor "
+                            "(it was given no params)")
+
+
+def test_a_controller_that_closes_fd_1_names_stdout(lab):
+    (lab / "c.py").write_text(CONTROLLERS + "\n\nclass CloseOut:\n"
+                              "    def reset(self, context):\n        os.close(1)\n\n"
+                              "    def update(self, obs):\n        return 0.0\n")
+    r = _marc("run", _scenario(lab, "CloseOut"), "--out", lab / "o")
+    assert r.returncode == 1
+    assert r.stderr.strip() == ("marc: error: stdout: Bad file descriptor (closed while marc "
+                                "ran: by a controller's code?)")

@@ -14,6 +14,7 @@ Each command imports what it needs when it runs (MuJoCo, matplotlib, meshcat, Da
 from __future__ import annotations
 
 import argparse
+import errno
 import os
 import sys
 from typing import Sequence
@@ -39,7 +40,7 @@ def parser() -> argparse.ArgumentParser:
                     "table: MuJoCo two-motor bench and the ideal model of eq. 2.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="examples:\n"
-               "  marc run scenarios/table3_bench.yaml --plot      the paper's Table 3 on the bench\n"
+               "  marc run scenarios/table3_bench.yaml --plot      the paper's Table 3 on the bench\n"  # noqa: E501
                "  marc compare scenarios/table3_bench.yaml         the same on bench and eq. 2\n"
                "  marc check scenarios/*.yaml                      every study's expectations\n"
                "  marc sweep sweeps/degradation.yaml               200 points on every core\n"
@@ -124,11 +125,26 @@ def _status(exc: Exception) -> int | None:
     if isinstance(exc, (RunFileError, RunFolderError)):
         print(f"marc: error: {exc}", file=sys.stderr)
         return EXIT_FAILED
+    if isinstance(exc, OSError) and exc.errno == errno.EBADF and exc.filename is None:
+        closed = [name for fd, name in ((1, "stdout"), (2, "stderr"), (0, "stdin"))
+                  if not _is_open(fd)]
+        print(f"marc: error: {', '.join(closed) or 'a file'}: Bad file descriptor (closed "
+              f"while marc ran: by a controller's code?)", file=sys.stderr)
+        return EXIT_FAILED
     if isinstance(exc, OSError):
         where = f"{exc.filename}: " if exc.filename is not None else ""
         print(f"marc: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return EXIT_FAILED
     return None
+
+
+def _is_open(fd: int) -> bool:
+    """Whether the file descriptor ``fd`` is open."""
+    try:
+        os.fstat(fd)
+    except OSError:
+        return False
+    return True
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,8 +1,8 @@
 """A program in the loop (``kind: external``, software in the loop): marc starts a command
 and exchanges fixed-size binary messages with it over its stdin and stdout, in lockstep.
 
-The protocol, ``marc-sil/1``, is specified in ``docs/reference/sil.md`` (enough to write a client from
-it alone); in short:
+The protocol, ``marc-sil/1``, is specified in ``docs/reference/sil.md`` (enough to write a
+client from it alone); in short:
 
 * **hello**: marc writes one line of JSON (the :class:`~marc.control.interface.Context`
   and the trajectory's parameters); the program answers one line of JSON with
@@ -29,6 +29,7 @@ docs/reports/performance.md). A program that wants more cores sets its own affin
 
 from __future__ import annotations
 
+import errno
 import json
 import math
 import os
@@ -79,6 +80,29 @@ def _pending(fd: int) -> int:
     except BlockingIOError:
         pass
     return count
+
+
+def _start_failure(path: str, exc: BaseException) -> str:
+    """Why ``path`` could not be executed: a missing ``#!`` interpreter, a file the kernel
+    cannot run, or the system's own words."""
+    if isinstance(exc, OSError) and exc.errno in (errno.ENOENT, errno.ENOEXEC, errno.EACCES):
+        try:
+            with open(path, "rb") as f:
+                first = f.readline(256)
+        except OSError:
+            first = None
+        if first is not None and first.startswith(b"#!"):
+            words = first[2:].split()
+            interpreter = words[0].decode("utf-8", "replace") if words else ""
+            if exc.errno == errno.ENOENT:
+                return (f"its interpreter {interpreter or '(none)'} does not exist: its first "
+                        f"line is {first.rstrip()[:80]!r}")
+            return (f"its interpreter {interpreter or '(none)'} cannot be run "
+                    f"({os.strerror(exc.errno)})")
+        if first is not None and exc.errno == errno.ENOEXEC:
+            return ("not a program the system can run: no #! line and not a binary of this "
+                    "machine")
+    return " ".join(str(exc).split())
 
 
 def _status(code: int) -> str:
@@ -174,7 +198,8 @@ class ExternalController:
                 process_group=0, preexec_fn=child_setup(self._pin()))
         except (OSError, subprocess.SubprocessError) as exc:
             self._stop()
-            raise self._error(0, f"cannot start {self.program.argv[0]} ({exc})") from None
+            raise self._error(0, f"cannot start {self.program.argv[0]} "
+                                 f"({_start_failure(self.program.argv[0], exc)})") from None
         self._w = self._proc.stdin.fileno()
         self._r = self._proc.stdout.fileno()
         os.set_blocking(self._w, False)               # a full pipe is a timeout, not a hang
@@ -209,9 +234,9 @@ class ExternalController:
             except BlockingIOError:
                 self._write_slow(k, message)
             except BrokenPipeError:
-                raise self._died(k, "before reading its message") from None
+                raise self._died(k, "before reading its message", pipe="stdin") from None
             if not self._readable.poll(self._ms):
-                raise self._fail(k, f"no answer within {self.timeout:g} s")
+                raise self._fail(k, f"no answer within {self.timeout:g} s{self._stdin_closed()}")
             data = os.read(self._r, 8)
             if len(data) != 8:
                 data = self._read_rest(k, data)
@@ -234,19 +259,46 @@ class ExternalController:
         if proc is None:
             return
         proc.stdin.close()
-        try:
-            code = proc.wait(self.timeout)
-        except subprocess.TimeoutExpired:
+        code, extra = self._wait_exit(proc)
+        if code is None:
+            blocked = (f" (it was still writing: {extra} bytes beyond its answers so far, "
+                       f"each answer is 8 bytes)" if extra else "")
             raise self._fail(self._k, f"after the last message the program did not exit "
                                       f"within {self.timeout:g} s of marc closing its stdin"
-                             ) from None
+                                      f"{blocked}")
         if code != 0:
             raise self._fail(self._k, f"after the last message the program {_status(code)}")
-        extra = _pending(proc.stdout.fileno())
+        extra += _pending(proc.stdout.fileno())
         if extra:
             raise self._fail(self._k, f"the program wrote {extra} bytes beyond its answers "
                                       f"(each answer is 8 bytes: one float64)")
         self._stop()
+
+    def _wait_exit(self, proc: subprocess.Popen) -> tuple[int | None, int]:
+        """Wait up to ``timeout`` for the program to exit, reading what it still writes (a
+        program blocked writing bytes nobody reads would never exit): its status (None if
+        it did not exit) and the bytes it wrote."""
+        deadline = time.monotonic() + self.timeout
+        fd, extra = proc.stdout.fileno(), 0
+        os.set_blocking(fd, False)
+        poller = select.poll()
+        poller.register(fd, select.POLLIN)
+        while (code := proc.poll()) is None:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return None, extra
+            if poller.poll(min(left, 0.05) * 1e3):
+                try:
+                    chunk = os.read(fd, 1 << 16)
+                except BlockingIOError:
+                    continue
+                if not chunk:                       # it closed its stdout: only the exit
+                    try:
+                        return proc.wait(max(0.0, deadline - time.monotonic())), extra
+                    except subprocess.TimeoutExpired:
+                        return None, extra
+                extra += len(chunk)
+        return code, extra
 
     # -- the hello -------------------------------------------------------------------
 
@@ -265,7 +317,8 @@ class ExternalController:
             except BlockingIOError:
                 self._wait(self._w, select.POLLOUT, deadline, 0, "reading the hello")
             except BrokenPipeError:
-                raise self._died(0, "before reading the hello", "bad hello: ") from None
+                raise self._died(0, "before reading the hello", "bad hello: ",
+                                 pipe="stdin") from None
         got = b""
         while not got.endswith(b"\n"):
             self._wait(self._r, select.POLLIN, deadline, 0, "answering the hello",
@@ -308,7 +361,7 @@ class ExternalController:
         try:
             os.write(self._w, data)
         except BrokenPipeError:
-            raise self._died(k, "before reading its message") from None
+            raise self._died(k, "before reading its message", pipe="stdin") from None
 
     def _read_rest(self, k: int, data: bytes) -> bytes:
         """The rest of a torque that came in pieces, or fail at end of file."""
@@ -325,14 +378,22 @@ class ExternalController:
             data += chunk
         return data
 
-    def _died(self, k: int, when: str, prefix: str = "") -> Exception:
-        """The error of a program that closed its end of a pipe: it ended, or only closed
-        its stdout (then it is killed)."""
+    def _stdin_closed(self) -> str:
+        """`` (it closed its stdin)`` if the program closed the pipe marc writes, else ""."""
+        poller = select.poll()
+        poller.register(self._w, select.POLLOUT)
+        events = poller.poll(0)
+        return " (it closed its stdin)" if events and events[0][1] & select.POLLERR else ""
+
+    def _died(self, k: int, when: str, prefix: str = "", pipe: str = "stdout") -> Exception:
+        """The error of a program that closed its end of a pipe (``pipe``: its stdin, which
+        marc writes, or its stdout, which marc reads): it ended, or only closed that pipe
+        (then it is killed)."""
         try:
             code = self._proc.wait(self.timeout)
             what = f"the program {_status(code)} {when}"
         except subprocess.TimeoutExpired:
-            what = f"the program closed its stdout {when}"
+            what = f"the program closed its {pipe} {when}"
         return self._fail(k, prefix + what)
 
     def _fail(self, k: int, cause: str) -> Exception:

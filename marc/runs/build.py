@@ -156,7 +156,8 @@ def construct(cfg: ControllerConfig, cls: type, where: str) -> Controller:
     ------
     ScenarioError
         ``controllers[1].params: ...`` if the constructor raises (parameters it does not
-        take among the causes).
+        take among the causes); ``controllers[1]: its constructor ...`` if it raises
+        without any.
     """
     if isinstance(cfg, ExternalConfig):
         return ExternalController(cfg.program, cfg.timeout, f"{cfg.name}.stderr")
@@ -167,8 +168,12 @@ def construct(cfg: ControllerConfig, cls: type, where: str) -> Controller:
     except KeyboardInterrupt:
         raise
     except BaseException as exc:                    # noqa: BLE001 - the user's code failed
-        raise ScenarioError(f"{where}.params: {name}(**params) raised {type(exc).__name__}: "
-                            f"{' '.join(str(exc).split())}") from None
+        text = " ".join(str(exc).split())
+        text = f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+        if not params:                              # its params are not the cause
+            raise ScenarioError(f"{where}: its constructor {name}() raised {text} (it was "
+                                f"given no params)") from None
+        raise ScenarioError(f"{where}.params: {name}(**params) raised {text}") from None
 
 
 def build_run(scenario: Scenario, plant_kind: str | None = None,

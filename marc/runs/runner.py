@@ -20,14 +20,14 @@ from typing import Any, Callable
 from marc.analysis.metrics import (CouplingLoad, EstimatorTrace, IntersampleError,
                                    ReversalWindows, TrackingError, response_sinks)
 from marc.config import PythonConfig, Scenario, ScenarioError
-from marc.control.interface import ControllerError
+from marc.control.interface import Context, ControllerError
 from marc.results import McapLog
 from marc.results.summary import ControllerSummary, FailedController, RunSummary, StudySummary
-from marc.runs.build import BuiltRun, build_run, context_for
+from marc.runs.build import BuiltController, BuiltRun, build_run, context_for
 from marc.runs.folders import staged
 from marc.runs.limits import Progress, estimate
 from marc.sim.description import PlantError, PlantParams
-from marc.sim.scheduler import Divergence, simulate
+from marc.sim.scheduler import Divergence, RunStats, simulate
 from marc.system.files import write_json_atomic
 from marc.system.supervise import activity, guard
 
@@ -60,6 +60,23 @@ def _estimate_summary(estimates: dict[str, float] | None, params: PlantParams) -
     return {"estimates": estimates,
             "estimate_error": {k: (v - truth[k]) / truth[k] if truth[k] else None
                                for k, v in estimates.items()}}
+
+
+def _simulate(built: BuiltRun, b: BuiltController, sinks: tuple, context: Context
+              ) -> RunStats:
+    """One controller's run of :func:`run`, told to its supervisor (marc.system.supervise)."""
+    scenario = built.scenario
+    activity(f"running controller {b.config.name} of {scenario.name}")
+    try:
+        return simulate(built.plant, b.controller, built.reference, scenario.rates,
+                        scenario.n_ticks, sinks, context=context, name=b.config.name,
+                        record_substeps=scenario.analysis.record_substeps,
+                        initial=built.initial,
+                        timeout=(b.config.timeout if isinstance(b.config, PythonConfig)
+                                 else None))
+    finally:
+        guard()                                     # a copy the controller forked ends here
+        activity("")
 
 
 def run(built: BuiltRun, out_dir: str | Path | None = None, extra_sinks: tuple = ()
@@ -109,21 +126,11 @@ def run(built: BuiltRun, out_dir: str | Path | None = None, extra_sinks: tuple =
     try:
         for b in built.controllers:
             name = b.config.name
-            activity(f"running controller {name} of {scenario.name}")
             try:
-                stats = simulate(plant, b.controller, trajectory, scenario.rates, n_ticks,
-                                 sinks, context=context, name=name,
-                                 record_substeps=scenario.analysis.record_substeps,
-                                 initial=built.initial,
-                                 timeout=(b.config.timeout if isinstance(b.config, PythonConfig)
-                                          else None))
+                stats = _simulate(built, b, sinks, context)
             except (Divergence, ControllerError, PlantError) as exc:
-                guard()
                 results[name] = FailedController(error=str(exc))
                 continue
-            finally:
-                activity("")
-            guard()
             fields: dict[str, Any] = {}
             for sink in metrics:
                 fields.update(sink.summary(name))

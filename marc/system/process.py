@@ -6,6 +6,10 @@ and exits at once if the parent died before it asked. The signal is kept across 
 so it also covers a program that :mod:`marc.control.external` starts. The kernel sends it
 when the *thread* that started the child ends, so start children from a thread that lives
 as long as they should (marc's main thread, a sweep worker's).
+
+A process that supervises user code is a subreaper (``PR_SET_CHILD_SUBREAPER``): a
+descendant orphaned below it (a program's child that called ``setsid()``, which no
+parent-death signal covers) becomes its child, and :func:`kill_descendants` ends them all.
 """
 
 from __future__ import annotations
@@ -16,9 +20,13 @@ import signal
 import sys
 from typing import Callable
 
-__all__ = ["die_with_parent", "child_setup", "current_cpu", "PR_SET_PDEATHSIG"]
+__all__ = ["die_with_parent", "child_setup", "current_cpu", "set_subreaper",
+           "kill_descendants", "PR_SET_PDEATHSIG", "PR_SET_CHILD_SUBREAPER"]
 
 PR_SET_PDEATHSIG = 1
+"""The ``prctl`` option of ``<linux/prctl.h>``."""
+
+PR_SET_CHILD_SUBREAPER = 36
 """The ``prctl`` option of ``<linux/prctl.h>``."""
 
 
@@ -107,3 +115,70 @@ def child_setup(cpu: int | None = None) -> Callable[[], None]:
             except OSError:
                 pass
     return preexec
+
+
+def set_subreaper() -> bool:
+    """Make the calling process the subreaper of its descendants (Linux).
+
+    Returns
+    -------
+    bool
+        Whether the kernel accepted it.
+    """
+    prctl = _prctl()
+    return prctl is not None and prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0) == 0
+
+
+def _children() -> list[int]:
+    """The calling process's children, from /proc (every thread's)."""
+    me = os.getpid()
+    try:
+        tasks = os.listdir(f"/proc/{me}/task")
+        found = []
+        for task in tasks:
+            with open(f"/proc/{me}/task/{task}/children") as f:
+                found += [int(p) for p in f.read().split()]
+        return found
+    except (OSError, ValueError):                     # no CONFIG_PROC_CHILDREN: scan
+        return [pid for pid, ppid in _parents() if ppid == me]
+
+
+def _parents() -> list[tuple[int, int]]:
+    """(pid, parent pid) of every process, from /proc/*/stat."""
+    pairs = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as f:
+                    pairs.append((int(entry), int(f.read().rsplit(")", 1)[1].split()[1])))
+            except (OSError, IndexError, ValueError):
+                continue
+    return pairs
+
+
+def kill_descendants() -> int:
+    """Kill (SIGKILL) and reap every child of the calling process, and every descendant
+    that is orphaned meanwhile (a subreaper inherits them), until none is left.
+
+    Returns
+    -------
+    int
+        How many were killed.
+    """
+    killed = 0
+    for _ in range(1000):
+        kids = _children()
+        if not kids:
+            break
+        for pid in kids:
+            try:
+                os.kill(pid, signal.SIGKILL)
+                killed += 1
+            except ProcessLookupError:
+                pass
+        for pid in kids:
+            try:
+                os.waitpid(pid, 0)
+            except ChildProcessError:
+                pass
+    return killed

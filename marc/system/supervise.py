@@ -46,14 +46,10 @@ import threading
 import time
 from typing import Any, Callable
 
-from marc.system.process import _prctl, die_with_parent
+from marc.system.process import die_with_parent, kill_descendants, set_subreaper
 
 __all__ = ["supervise", "call", "Ended", "guard", "activity", "stage", "fail", "finish",
-           "available", "supervised", "kill_descendants", "set_subreaper", "GRACE",
-           "PR_SET_CHILD_SUBREAPER"]
-
-PR_SET_CHILD_SUBREAPER = 36
-"""The ``prctl`` option of ``<linux/prctl.h>``."""
+           "available", "supervised", "kill_descendants", "set_subreaper", "GRACE"]
 
 GRACE = 5.0
 """How long the supervisor waits for a command to end after passing on Ctrl-C [s]."""
@@ -77,18 +73,6 @@ def available() -> bool:
     """
     return (sys.platform.startswith("linux") and hasattr(os, "fork")
             and hasattr(os, "pidfd_open"))
-
-
-def set_subreaper() -> bool:
-    """Make the calling process the subreaper of its descendants (Linux).
-
-    Returns
-    -------
-    bool
-        Whether the kernel accepted it.
-    """
-    prctl = _prctl()
-    return prctl is not None and prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0) == 0
 
 
 # -- the child's side -------------------------------------------------------------------
@@ -189,63 +173,6 @@ def finish(code: int) -> None:
             pass
     _send(b"d", str(int(code)).encode())
     os._exit(code)
-
-
-# -- descendants ------------------------------------------------------------------------
-
-def _children() -> list[int]:
-    """The calling process's children, from /proc (every thread's)."""
-    me = os.getpid()
-    try:
-        tasks = os.listdir(f"/proc/{me}/task")
-        found = []
-        for task in tasks:
-            with open(f"/proc/{me}/task/{task}/children") as f:
-                found += [int(p) for p in f.read().split()]
-        return found
-    except (OSError, ValueError):                     # no CONFIG_PROC_CHILDREN: scan
-        return [pid for pid, ppid in _parents() if ppid == me]
-
-
-def _parents() -> list[tuple[int, int]]:
-    """(pid, parent pid) of every process, from /proc/*/stat."""
-    pairs = []
-    for entry in os.listdir("/proc"):
-        if entry.isdigit():
-            try:
-                with open(f"/proc/{entry}/stat") as f:
-                    pairs.append((int(entry), int(f.read().rsplit(")", 1)[1].split()[1])))
-            except (OSError, IndexError, ValueError):
-                continue
-    return pairs
-
-
-def kill_descendants() -> int:
-    """Kill (SIGKILL) and reap every child of the calling process, and every descendant
-    that is orphaned meanwhile (a subreaper inherits them), until none is left.
-
-    Returns
-    -------
-    int
-        How many were killed.
-    """
-    killed = 0
-    for _ in range(1000):
-        kids = _children()
-        if not kids:
-            break
-        for pid in kids:
-            try:
-                os.kill(pid, signal.SIGKILL)
-                killed += 1
-            except ProcessLookupError:
-                pass
-        for pid in kids:
-            try:
-                os.waitpid(pid, 0)
-            except ChildProcessError:
-                pass
-    return killed
 
 
 # -- the supervisor's side --------------------------------------------------------------
