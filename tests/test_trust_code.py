@@ -534,3 +534,82 @@ def test_a_controller_that_closes_fd_1_names_stdout(lab):
     assert r.returncode == 1
     assert r.stderr.strip() == ("marc: error: stdout: Bad file descriptor (closed while marc "
                                 "ran: by a controller's code?)")
+
+
+# -- weak: the program's stderr ---------------------------------------------------------------
+
+def test_a_programs_stderr_keeps_its_last_mebibyte(tmp_path):
+    import marc
+    from marc.control.external import STDERR_KEEP
+    chatty = HELLO + ("n = 0\n"
+                      "while len(sys.stdin.buffer.read(48)) == 48:\n"
+                      "    n += 1\n"
+                      "    sys.stderr.write(f'line {n} ' + 'x' * 20000 + '\\n')\n"
+                      "    sys.stderr.flush()\n"
+                      "    os.write(1, struct.pack('<d', 0.0))\n"
+                      "sys.stderr.write(f'last line after {n}\\n')\n")
+    (tmp_path / "chatty.py").write_text(chatty)
+    (tmp_path / "ch.yaml").write_text(
+        "name: ch\nduration: 0.2\nplant: {kind: ideal}\ncontrollers:\n"
+        f"  - {{name: P, kind: external, command: [{sys.executable}, chatty.py]}}\n")
+    summary = marc.run(marc.load_scenario(tmp_path / "ch.yaml"), out=tmp_path / "o")
+    assert summary.controllers["P"].ticks == 500
+    data = (tmp_path / "o" / "P.stderr").read_bytes()
+    first, rest = data.split(b"\n", 1)
+    assert len(rest) <= STDERR_KEEP and rest.endswith(b"last line after 500\n")
+    assert first.startswith(b"[marc: ") and b"earlier bytes of this program's stderr were " \
+        b"dropped" in first
+    assert rest.startswith(b"line ")                     # cut at a line's start
+
+
+# -- weak: failed points and resume ----------------------------------------------------------
+
+GAINS = '''\
+import json
+
+
+class FromFile:
+    """Reads its gain from a file beside it (not yet written on the first run)."""
+
+    def __init__(self):
+        with open(__file__.rsplit("/", 1)[0] + "/gains.json") as f:
+            self.kp = json.load(f)["kp"]
+
+    def reset(self, context):
+        pass
+
+    def update(self, obs):
+        return self.kp * (obs.theta_d - obs.y)
+
+
+class Diverges:
+    def reset(self, context):
+        pass
+
+    def update(self, obs):
+        return 0.0 if obs.k < 20 else 1e300
+'''
+
+
+def test_resume_retries_failures_from_the_environment_and_keeps_divergences(tmp_path):
+    (tmp_path / "g.py").write_text(GAINS)
+    for name in ("FromFile", "Diverges"):
+        (tmp_path / f"{name}.yaml").write_text(
+            f"name: {name}\nduration: 0.2\nplant: {{kind: ideal}}\ncontrollers:\n"
+            f'  - {{name: C, kind: python, entry: "g.py:{name}"}}\n')
+        (tmp_path / f"sw{name}.yaml").write_text(f"name: sw{name}\nbase: {name}.yaml\n"
+                                                 "seeds: [1, 2]\n")
+    out = tmp_path / "file"
+    r = _marc("sweep", tmp_path / "swFromFile.yaml", "--workers", "1", "--out", out)
+    assert r.returncode == 1 and "2 rows (2 failed)" in r.stdout
+    assert "raised FileNotFoundError" in (out / "results.csv").read_text()
+    (tmp_path / "gains.json").write_text('{"kp": 2.0}')
+    r = _marc("sweep", tmp_path / "swFromFile.yaml", "--workers", "1", "--out", out)
+    assert r.returncode == 0 and "2 rows (0 failed)" in r.stdout, r.stdout + r.stderr
+    assert "2 points failed for a reason outside the scenario" in r.stderr
+    out = tmp_path / "diverges"
+    for _ in range(2):
+        r = _marc("sweep", tmp_path / "swDiverges.yaml", "--workers", "1", "--out", out)
+        assert r.returncode == 1 and "2 rows (2 failed)" in r.stdout
+    assert "2 of 2 points already done; nothing to run" in r.stderr
+    assert len((out / "points.jsonl").read_text().splitlines()) == 2

@@ -64,6 +64,14 @@ MAX_HELLO = 1 << 16
 STDERR_TAIL = 4096
 """Bytes at the end of the program's stderr searched for its last line (failures)."""
 
+STDERR_KEEP = 1 << 20
+"""Most bytes of the program's stderr kept [bytes]: when its file grows beyond twice this
+(checked every :data:`STDERR_CHECK` samples and when the program ends), the earlier part is
+dropped and the last ``STDERR_KEEP`` bytes are kept, after a line that says so."""
+
+STDERR_CHECK = 1024
+"""Samples between two checks of the stderr file's size (a power of 2)."""
+
 
 def _where(k: int, Tu: float) -> str:
     return f"t = {k * Tu:.4f} s (tick {k})"
@@ -153,6 +161,7 @@ class ExternalController:
         self._ms = timeout * 1e3
         self._pack, self._unpack = MESSAGE.pack, ANSWER.unpack
         self._affinity: set[int] | None = None          # marc's own, while it is pinned
+        self._check = STDERR_CHECK - 1
 
     # -- the run ---------------------------------------------------------------------
 
@@ -190,7 +199,8 @@ class ExternalController:
         self.stderr = (Path(context.folder) / self.stderr_name if context.folder is not None
                        else None)
         self._err = (open(self.stderr, "ab+") if self.stderr is not None
-                     else tempfile.TemporaryFile())
+                     else tempfile.TemporaryFile("ab+"))      # appended: it can be cut
+        self._bound_stderr()
         try:
             self._proc = subprocess.Popen(
                 self.program.argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
@@ -228,6 +238,8 @@ class ExternalController:
         """
         if obs.fresh:
             k = self._k = obs.k
+            if not k & self._check:
+                self._bound_stderr()
             message = self._pack(k, obs.t, obs.y, obs.theta_d, obs.omega_d, obs.alpha_d)
             try:
                 os.write(self._w, message)
@@ -422,10 +434,32 @@ class ExternalController:
         if self._affinity is not None:                 # marc may use every CPU again
             os.sched_setaffinity(0, self._affinity)
             self._affinity = None
+        self._bound_stderr()
         self._stderr_tail = self._tail()
         if self._err is not None:
             self._err.close()
             self._err = None
+
+    def _bound_stderr(self) -> None:
+        """Keep the stderr file at most about 2 :data:`STDERR_KEEP` bytes: beyond, cut it to
+        its last ``STDERR_KEEP`` bytes after one line saying how much went (the program
+        appends, so its next line lands after them)."""
+        if self._err is None:
+            return
+        fd = self._err.fileno()
+        try:
+            size = os.fstat(fd).st_size
+            if size <= 2 * STDERR_KEEP:
+                return
+            last = os.pread(fd, STDERR_KEEP, size - STDERR_KEEP)
+            cut = last.find(b"\n") + 1                 # from a line's start, if there is one
+            kept = last[cut:] if 0 < cut < len(last) else last
+            note = (f"[marc: {size - len(kept)} earlier bytes of this program's stderr were "
+                    f"dropped; its last {len(kept)} bytes follow]\n").encode()
+            os.ftruncate(fd, 0)
+            os.write(fd, note + kept)
+        except OSError:                                # a full disk: the run says so later
+            pass
 
     def _tail(self) -> str:
         """The last line the program wrote to stderr, at most 200 characters."""

@@ -1,4 +1,5 @@
-"""The journal of a sweep: ``points.jsonl``, a record per finished point, appended as it finishes."""
+"""The journal of a sweep: ``points.jsonl``, a record per finished point, appended as it
+finishes."""
 
 
 from __future__ import annotations
@@ -46,7 +47,9 @@ def read_journal(path: Path, note: Callable[[str], None],
     Returns
     -------
     dict
-        Point id -> rows; a later record of an id wins.
+        Point id -> rows; a later record of an id wins. A record with a row marked
+        ``"retry": true`` (a failure from the environment,
+        :func:`marc.sweep.worker.from_environment`) is left out: its point runs again.
     int or None
         Where the next record must start [bytes from the file's start] if the file does
         not end with a newline: after a whole last record, or where a cut-off last line
@@ -63,6 +66,7 @@ def read_journal(path: Path, note: Callable[[str], None],
         return {}, None
     done: dict[str, list[dict]] = {}
     bad = []
+    retry: set[str] = set()
     required = tuple(required)
     lines = raw.split(b"\n")
     for number, line in enumerate(lines, 1):
@@ -77,7 +81,16 @@ def read_journal(path: Path, note: Callable[[str], None],
                 and all(_row_ok(r, required) for r in entry["rows"])):
             bad.append(number)
             continue
+        if any(isinstance(r, dict) and r.get("retry") is True for r in entry["rows"]):
+            retry.add(entry["point"])                 # a later record of it may be whole
+            done.pop(entry["point"], None)
+            continue
+        retry.discard(entry["point"])
         done[entry["point"]] = entry["rows"]
+    if retry:
+        note(f"{path}: {len(retry)} point{'s' if len(retry) > 1 else ''} failed for a reason "
+             f"outside the scenario (an import, a file, a program that cannot start); "
+             f"running {'them' if len(retry) > 1 else 'it'} again")
     resume_at = None
     if raw and not raw.endswith(b"\n"):
         torn = bad[-1:] == [len(lines)]

@@ -12,6 +12,7 @@ thread (Dask restarts a worker that exits).
 
 from __future__ import annotations
 
+import re
 from typing import Any
 
 from marc.results.summary import FailedController
@@ -23,7 +24,39 @@ from marc.sim.plant import BenchPlant, Plant, make_plant
 from marc.sweep.points import METRICS, Point, failure_text
 from marc.system import supervise
 
-__all__ = ["run_point", "error_rows"]
+__all__ = ["run_point", "error_rows", "from_environment"]
+
+_ENVIRONMENT = re.compile(r"cannot import |raised (ModuleNotFoundError|ImportError|"
+                          r"FileNotFoundError|PermissionError|IsADirectoryError)\b|"
+                          r"\(tick 0\): cannot start |: no such file \(|not found in PATH")
+"""A failure that comes from the machine, not from the scenario: an import, a file, a
+program that cannot start (the messages of :mod:`marc.control.user`, :mod:`marc.runs.build`
+and :mod:`marc.control.external`)."""
+
+
+def from_environment(error: str) -> bool:
+    """Whether a point's failure comes from the environment (retried on resume), not from
+    the scenario (a divergence: a result).
+
+    Parameters
+    ----------
+    error : str
+        A row's ``error``.
+
+    Returns
+    -------
+    bool
+    """
+    return bool(error) and _ENVIRONMENT.search(error) is not None
+
+
+def _marked(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """``rows``, each whose failure comes from the environment marked ``"retry": True``
+    (the journal's reader runs its point again on resume)."""
+    for row in rows:
+        if from_environment(row.get("error") or ""):
+            row["retry"] = True
+    return rows
 
 
 
@@ -76,6 +109,11 @@ def run_point(point: Point) -> list[dict[str, Any]]:
     list of dict
         One row per controller (axis columns, then :data:`COLUMNS`).
     """
+    return _marked(_rows(point))
+
+
+def _rows(point: Point) -> list[dict[str, Any]]:
+    """The rows of :func:`run_point`, unmarked."""
     if point.scenario is None:
         return error_rows(point, point.error)
     if not supervise.available():
