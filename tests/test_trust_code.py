@@ -613,3 +613,28 @@ def test_resume_retries_failures_from_the_environment_and_keeps_divergences(tmp_
         assert r.returncode == 1 and "2 rows (2 failed)" in r.stdout
     assert "2 of 2 points already done; nothing to run" in r.stderr
     assert len((out / "points.jsonl").read_text().splitlines()) == 2
+
+
+# -- weak: a failed program must not replace a good run -----------------------------------------
+
+def test_a_program_that_cannot_start_or_says_a_bad_hello_keeps_the_earlier_run(tmp_path):
+    (tmp_path / "good.py").write_text(HELLO + "while len(sys.stdin.buffer.read(48)) == 48:\n"
+                                              "    os.write(1, struct.pack('<d', 0.0))\n")
+    (tmp_path / "bad.py").write_text("import sys\nsys.stdin.readline()\nprint('hello?')\n")
+    (tmp_path / "nointerp.py").write_text("#!/nonexistent/python9\n")
+    (tmp_path / "nointerp.py").chmod(0o755)
+    (tmp_path / "p.yaml").write_text(
+        "name: p\nduration: 0.2\nplant: {kind: ideal}\ncontrollers:\n"
+        f"  - {{name: P, kind: external, command: [{sys.executable}, good.py]}}\n")
+    out = tmp_path / "o"
+    r = _marc("run", tmp_path / "p.yaml", "--out", out)
+    assert r.returncode == 0, r.stderr
+    good = (out / "summary.json").read_bytes()
+    for command in (f"[{sys.executable}, bad.py]", "[./nointerp.py]"):
+        r = _marc("run", tmp_path / "p.yaml", "--out", out, "--set",
+                  f"controllers.P.command={command}")
+        assert r.returncode == 1, r.stderr
+        line, = r.stderr.strip().splitlines()
+        assert "no controller ran a tick (P: t = 0.0000 s (tick 0): " in line
+        assert "the earlier run there is kept, this one is in" in line
+        assert (out / "summary.json").read_bytes() == good

@@ -24,14 +24,17 @@ from marc.control.interface import Context, ControllerError
 from marc.results import McapLog
 from marc.results.summary import ControllerSummary, FailedController, RunSummary, StudySummary
 from marc.runs.build import BuiltController, BuiltRun, build_run, context_for
-from marc.runs.folders import staged
+from marc.runs.folders import RunFolderError, staged
 from marc.runs.limits import Progress, estimate
 from marc.sim.description import PlantError, PlantParams
 from marc.sim.scheduler import Divergence, RunStats, simulate
 from marc.system.files import write_json_atomic
 from marc.system.supervise import activity, guard
 
-__all__ = ["run", "run_study", "build_study"]
+__all__ = ["run", "run_study", "build_study", "NOTHING_RAN"]
+
+NOTHING_RAN = "t = 0.0000 s (tick 0): "
+"""How the error of a controller that failed before its first tick starts."""
 
 
 def _kappa_min(controller: object) -> float | None:
@@ -235,10 +238,27 @@ def run_study(scenario: Scenario, out_dir: str | Path | None = None,
         if out_dir is None:
             return _study(scenario, built, None, sinks, more)
         with staged(out_dir) as stage:
-            return _study(scenario, built, stage, sinks, more)
+            summary = _study(scenario, built, stage, sinks, more)
+            _keep_earlier(Path(out_dir), stage, summary)
+            return summary
     finally:
         if bar is not None:
             bar.close()
+
+
+def _keep_earlier(out: Path, stage: Path, summary: RunSummary | StudySummary) -> None:
+    """Refuse to replace an earlier run in ``out`` with one in which no controller ran a
+    tick (a program that cannot start or says a bad hello, a reset() that raises): the
+    earlier run is kept, this one stays in ``stage``."""
+    runs = summary.runs().values()
+    failed = [(name, r.error) for s in runs for name, r in s.controllers.items()
+              if isinstance(r, FailedController) and r.error.startswith(NOTHING_RAN)]
+    if not (out / "summary.json").is_file() or len(failed) < sum(len(s.controllers)
+                                                                  for s in runs):
+        return
+    name, error = failed[0]
+    raise RunFolderError(f"{out}: no controller ran a tick ({name}: {error}); the earlier run "
+                         f"there is kept, this one is in {stage}")
 
 
 def _study(scenario: Scenario, built: dict[str, BuiltRun], out: Path | None, sinks: tuple,

@@ -1,6 +1,8 @@
 """Running one point of a sweep, in a worker process (or Dask worker).
 
-Each point's user code runs in a child of the worker (:func:`marc.system.supervise.call`):
+Each point's user code (a ``kind: python`` or ``kind: external`` controller) runs in a child
+of the worker (:func:`marc.system.supervise.call`; a fork costs 15-50 ms per point on this
+project's machine, so a point of marc's own controllers runs in the worker itself):
 the worker keeps its compiled bench, reconfigured for the point before the child forks,
 and never runs a user's code itself, so a point starts from the same state on any worker
 (results do not depend on ``--workers``), and a controller that ends its process, leaves a
@@ -15,6 +17,7 @@ from __future__ import annotations
 import re
 from typing import Any
 
+from marc.config import ExternalConfig, PythonConfig
 from marc.results.summary import FailedController
 from marc.runs.build import build_run
 from marc.runs.runner import run
@@ -116,8 +119,9 @@ def _rows(point: Point) -> list[dict[str, Any]]:
     """The rows of :func:`run_point`, unmarked."""
     if point.scenario is None:
         return error_rows(point, point.error)
-    if not supervise.available():
-        return _run_here(point, _plant)
+    if not supervise.available() or not any(isinstance(c, (PythonConfig, ExternalConfig))
+                                            for c in point.scenario.controllers):
+        return _run_here(point, _plant)                # marc's own controllers only
     scenario = point.scenario
     try:                                              # no user code: the worker's bench
         plant = _plant(scenario.plant.kind, describe_plant(scenario.plant, scenario.timing.Tu),

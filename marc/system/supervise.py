@@ -236,9 +236,10 @@ class _Records:
                 f"end its process (os._exit, exit() in a thread, a signal)")
 
 
-def _wait(pid: int, fd: int, records: _Records, on_tick: Callable[[], None] | None = None
-          ) -> int:
-    """Read ``records`` from ``fd`` until the child ``pid`` ends; its wait status."""
+def _wait(pid: int, fd: int, records: _Records, on_tick: Callable[[], None] | None = None,
+          until_result: bool = False) -> int | None:
+    """Read ``records`` from ``fd`` until the child ``pid`` ends; its wait status (None if
+    ``until_result`` and its result came first: the child is not reaped)."""
     pidfd = os.pidfd_open(pid)
     watched = [fd, pidfd]
     try:
@@ -252,6 +253,8 @@ def _wait(pid: int, fd: int, records: _Records, on_tick: Callable[[], None] | No
                     watched.remove(fd)
             if pidfd in ready:
                 break
+            if until_result and records.result is not None:
+                return None
             if on_tick is not None:
                 on_tick()
         return os.waitpid(pid, 0)[1]
@@ -402,6 +405,7 @@ def call(fn: Callable[..., Any], *args: Any) -> Any:
     if not available() or threading.current_thread() is not threading.main_thread():
         return fn(*args)
     import pickle
+    _reap_late()
     read, write = os.pipe()
     parent = os.getpid()
     pid = os.fork()
@@ -410,7 +414,9 @@ def call(fn: Callable[..., Any], *args: Any) -> Any:
     os.close(write)
     records = _Records()
     try:
-        status = _wait(pid, read, records)
+        status = _wait(pid, read, records, until_result=True)
+        if status is None:                             # it is ending: reaped later
+            _LATE.append(pid)
     except BaseException:
         os.kill(pid, signal.SIGKILL)
         os.waitpid(pid, 0)
@@ -418,12 +424,27 @@ def call(fn: Callable[..., Any], *args: Any) -> Any:
     finally:
         records.drain(read)
     if records.result is None:
-        raise Ended(records.ending(status))
+        raise Ended(records.ending(status or 0))
     kind, payload = records.result
     value = pickle.loads(payload)
     if kind == b"e":
         raise value
     return value
+
+
+_LATE: list[int] = []
+"""Children of :func:`call` that had sent their value and were still ending."""
+
+
+def _reap_late() -> None:
+    """Reap the children of :func:`call` that have ended since (without waiting)."""
+    for pid in list(_LATE):
+        try:
+            done, _ = os.waitpid(pid, os.WNOHANG)
+        except ChildProcessError:
+            done = pid
+        if done:
+            _LATE.remove(pid)
 
 
 def _call_child(fn: Callable[..., Any], args: tuple, read: int, write: int,
@@ -441,6 +462,7 @@ def _call_child(fn: Callable[..., Any], args: tuple, read: int, write: int,
             payload = (b"e", pickle.dumps(exc))
         except Exception:                             # noqa: BLE001 - not picklable
             payload = (b"e", pickle.dumps(RuntimeError(f"{type(exc).__name__}: {exc}")))
+    guard()
+    kill_descendants()                                # what the point left running
     _send(*payload)
-    kill_descendants()
     os._exit(0)
