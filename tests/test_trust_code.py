@@ -638,3 +638,30 @@ def test_a_program_that_cannot_start_or_says_a_bad_hello_keeps_the_earlier_run(t
         assert "no controller ran a tick (P: t = 0.0000 s (tick 0): " in line
         assert "the earlier run there is kept, this one is in" in line
         assert (out / "summary.json").read_bytes() == good
+
+
+def test_a_full_disk_is_named_and_its_partial_run_removed(tmp_path, monkeypatch, capsys):
+    """ENOSPC while the log is written (simulated: this machine's disk cannot be filled in
+    a test): the message says the disk is full, not that the log is bad, and the partial
+    folder, which would hold the space, is gone; an earlier run stays."""
+    import errno
+
+    from marc.cli.main import main
+    from marc.results.log_writer import McapLog
+    (tmp_path / "s.yaml").write_text("name: s\nduration: 0.2\nplant: {kind: ideal}\n"
+                                     "controllers:\n  - {name: PID}\n")
+    out = tmp_path / "o"
+    assert main(["run", str(tmp_path / "s.yaml"), "--out", str(out)]) == 0
+    good = (out / "summary.json").read_bytes()
+    capsys.readouterr()
+
+    def full(self, *args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(McapLog, "write", full)
+    assert main(["run", str(tmp_path / "s.yaml"), "--out", str(out)]) == 1
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("marc: error: the disk is full (No space left on device) writing ")
+    assert "was removed to free its space (an earlier complete run there is untouched)" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".o.lock", "o", "s.yaml"]
+    assert (out / "summary.json").read_bytes() == good

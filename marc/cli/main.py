@@ -131,6 +131,13 @@ def _status(exc: Exception) -> int | None:
         print(f"marc: error: {', '.join(closed) or 'a file'}: Bad file descriptor (closed "
               f"while marc ran: by a controller's code?)", file=sys.stderr)
         return EXIT_FAILED
+    if isinstance(exc, OSError) and exc.errno == errno.ENOSPC:
+        removed = getattr(exc, "marc_removed", None)
+        where = f" writing {exc.filename}" if exc.filename is not None else ""
+        print(f"marc: error: the disk is full (No space left on device){where}"
+              + (f"; the partial run {removed} was removed to free its space (an earlier "
+                 f"complete run there is untouched)" if removed else ""), file=sys.stderr)
+        return EXIT_FAILED
     if isinstance(exc, OSError):
         where = f"{exc.filename}: " if exc.filename is not None else ""
         print(f"marc: error: {where}{exc.strerror or exc}", file=sys.stderr)

@@ -5,7 +5,8 @@ only when it is complete.
   one: stale variant folders and logs of the earlier run go with it;
 * a run that fails (an exception, Ctrl-C) or is killed leaves the earlier run untouched;
   its partial results stay in the hidden ``.NAME.partial-XXXX`` folder (the MCAP log there
-  is readable up to its last 0.1 s chunk); an empty one is removed;
+  is readable up to its last 0.1 s chunk); an empty one is removed, and so is one whose
+  run failed on a full disk (it would hold the space);
 * a second run into the same folder while one runs is refused (an advisory lock on
   ``.NAME.lock`` beside the folder);
 * the two renames that swap a finished run in leave, if the process dies between them, the
@@ -14,6 +15,7 @@ only when it is complete.
 
 from __future__ import annotations
 
+import errno
 import fcntl
 import os
 import shutil
@@ -129,7 +131,10 @@ def staged(out: str | Path) -> Iterator[Path]:
         try:
             yield stage
         except BaseException as exc:
-            if any(p.name != RUN_MARKER for p in stage.iterdir()):
+            full = isinstance(exc, OSError) and exc.errno == errno.ENOSPC
+            if full:                                    # a partial run would hold the space
+                exc.marc_removed = stage
+            if not full and any(p.name != RUN_MARKER for p in stage.iterdir()):
                 exc.marc_partial = stage                # for the CLI's message
             else:
                 shutil.rmtree(stage, ignore_errors=True)
