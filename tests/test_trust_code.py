@@ -461,7 +461,7 @@ def test_sweep_results_do_not_depend_on_the_worker_count(tmp_path):
         assert r.returncode == 0, r.stderr
         rows = [row for line in (tmp_path / workers / "points.jsonl").read_text().splitlines()
                 for row in json.loads(line)["rows"]]
-        tables.append(sorted((row["point"], row["controller"], row["rmsd"]) for row in rows))
+        tables.append(sorted((row["seed"], row["controller"], row["rmsd"]) for row in rows))
     assert tables[0] == tables[1]
     assert len({rmsd for _, _, rmsd in tables[0]}) == 1     # the seed moves nothing here
 

@@ -25,7 +25,9 @@ lives (the child of a program in the loop that called ``setsid()``) becomes its 
 every descendant left when the command or the point ends is killed (:func:`kill_descendants`).
 The command's child runs in its own process group: the terminal's Ctrl-C reaches only the
 supervisor, which passes one SIGINT on and kills the child if it has not ended
-:data:`GRACE` seconds later (at once on a second Ctrl-C).
+:data:`GRACE` seconds later (at once on a second Ctrl-C); Ctrl-Z stops both. The child
+ignores SIGTTOU and SIGTTIN, so that it writes to the terminal from its background group
+even under ``stty tostop`` (and a read of the terminal fails instead of stopping it).
 
 What remains when the supervisor itself is killed with SIGKILL: the child and the programs it
 started die with it (their parent-death signal), but a program's own child that called
@@ -285,7 +287,7 @@ def supervise(command: Callable[[], int], what: str) -> int:
     read, write = os.pipe()
     for stream in (sys.stdout, sys.stderr):
         stream.flush()
-    signals = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP}
+    signals = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGTSTP}
     mask = signal.pthread_sigmask(signal.SIG_BLOCK, signals)
     parent = os.getpid()
     pid = os.fork()
@@ -329,6 +331,8 @@ def _child(command: Callable[[], int], read: int, write: int, parent: int,
     try:
         os.close(read)
         os.setpgid(0, 0)
+        for number in (signal.SIGTTOU, signal.SIGTTIN):  # a background group may write to
+            signal.signal(number, signal.SIG_IGN)        # the terminal even with tostop
         signal.pthread_sigmask(signal.SIG_SETMASK, mask)
         die_with_parent(parent)
         _start(write)
@@ -353,7 +357,9 @@ class _Signals:
 
     def check(self) -> None:
         info = signal.sigtimedwait(self.signals, 0)
-        if info is not None:
+        if info is not None and info.si_signo == signal.SIGTSTP:
+            self._suspend()
+        elif info is not None:
             if self.number is None:
                 self.number = info.si_signo
                 self.deadline = time.monotonic() + GRACE
@@ -367,6 +373,18 @@ class _Signals:
             except OSError:
                 pass
             self._send(signal.SIGKILL)
+
+    def _suspend(self) -> None:
+        """Ctrl-Z: stop the child's group, then this process; continue both after ``fg``."""
+        try:
+            os.killpg(self.pid, signal.SIGSTOP)
+        except OSError:
+            pass
+        os.kill(os.getpid(), signal.SIGSTOP)
+        try:
+            os.killpg(self.pid, signal.SIGCONT)
+        except OSError:
+            pass
 
     def _send(self, number: int) -> None:
         try:
