@@ -665,3 +665,29 @@ def test_a_full_disk_is_named_and_its_partial_run_removed(tmp_path, monkeypatch,
     assert "was removed to free its space (an earlier complete run there is untouched)" in err
     assert sorted(p.name for p in tmp_path.iterdir()) == [".o.lock", "o", "s.yaml"]
     assert (out / "summary.json").read_bytes() == good
+
+
+def test_a_package_imported_before_is_not_taken_for_a_neighbour(tmp_path, monkeypatch):
+    """A submodule of a package the process had imported (marc's own, when an entry file
+    lies beside marc's checkout) is imported once, not afresh: only neighbours are."""
+    import importlib
+
+    import marc
+    (tmp_path / "pkga").mkdir()
+    (tmp_path / "pkga" / "__init__.py").write_text("")
+    (tmp_path / "pkga" / "sub.py").write_text("OBJECT = object()\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    importlib.import_module("pkga")
+    (tmp_path / "e.py").write_text("import pkga.sub\nimport counter\n\nclass E:\n"
+                                   "    def reset(self, c):\n        pass\n"
+                                   "    def update(self, o):\n        return 0.0\n")
+    (tmp_path / "counter.py").write_text("CALLS = []\n")
+    (tmp_path / "e.yaml").write_text("name: e\nduration: 0.01\nplant: {kind: ideal}\n"
+                                     'controllers:\n  - {name: E, kind: python, entry: "e.py:E"}\n')
+    sc = marc.load_scenario(tmp_path / "e.yaml")
+    marc.run(sc)
+    sub, counter = sys.modules["pkga.sub"], sys.modules["counter"]
+    marc.run(sc)
+    assert sys.modules["pkga.sub"] is sub and sys.modules["counter"] is not counter
+    for name in ("pkga", "pkga.sub", "counter"):
+        sys.modules.pop(name, None)

@@ -6,8 +6,9 @@ its file's source read, carried with the scenario). It runs here, when a run is 
 file entry is executed afresh under a private name, so module-level state does not outlive
 a run and two entry files may both be ``ctrl.py``. Modules it imports from its own folder
 ("neighbours") are imported normally, and afresh for each run too: the neighbours an
-execution imported are dropped from ``sys.modules`` before the next execution of an entry in
-that folder, so two identical variants, or two runs, cannot share a neighbour's state. The
+execution imported are dropped from ``sys.modules`` before the next execution of an entry,
+so two identical variants, or two runs, cannot share a neighbour's state (nor can two
+folders' neighbours of the same name). The
 folder stays on ``sys.path`` (at its end) after the execution, so a neighbour imported
 inside a method is found; such an import gets the neighbour of the latest execution.
 """
@@ -30,15 +31,18 @@ class ParamsError(EntryError):
     """The class rejected the scenario's ``params``."""
 
 
-_NEIGHBOURS: dict[str, set[str]] = {}
-"""Folder of entry files -> the modules from that folder their executions imported."""
+_NEIGHBOURS: set[str] = set()
+"""The modules that executions of entry files imported from their folders."""
 
 
 def _neighbours_imported(folder: str, before: set[str]) -> set[str]:
-    """The modules imported since ``before`` whose file lies in ``folder``."""
+    """The modules imported since ``before`` whose file lies in ``folder`` (a submodule of a
+    package imported earlier, marc's own among them, is not one)."""
     inside = folder.rstrip(os.sep) + os.sep
     found = set()
     for name in set(sys.modules) - before:
+        if name.partition(".")[0] in before:
+            continue
         file = getattr(sys.modules.get(name), "__file__", None)
         if isinstance(file, str) and file.startswith(inside):
             found.add(name)
@@ -55,8 +59,9 @@ def _file_module(e: UserEntry) -> types.ModuleType:
     module.__file__ = e.path
     sys.modules[name] = module                      # dataclasses and pickle look it up
     folder = str(Path(e.path).parent)
-    for old in _NEIGHBOURS.pop(folder, ()):         # an earlier run's neighbours
+    for old in _NEIGHBOURS:                         # every earlier execution's neighbours
         sys.modules.pop(old, None)
+    _NEIGHBOURS.clear()
     while folder in sys.path:
         sys.path.remove(folder)
     sys.path.insert(0, folder)                      # so it can import its neighbours
@@ -73,7 +78,7 @@ def _file_module(e: UserEntry) -> types.ModuleType:
             text = f"{' '.join(str(exc).split())}{_line(exc, e.path)}"
         raise EntryError(f"{e.path}: running it raised {type(exc).__name__}: {text}") from None
     finally:
-        _NEIGHBOURS.setdefault(folder, set()).update(_neighbours_imported(folder, before))
+        _NEIGHBOURS.update(_neighbours_imported(folder, before))
         while folder in sys.path:
             sys.path.remove(folder)
         sys.path.append(folder)                     # a neighbour imported in a method
