@@ -290,7 +290,13 @@ def supervise(command: Callable[[], int], what: str) -> int:
     signals = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGTSTP}
     mask = signal.pthread_sigmask(signal.SIG_BLOCK, signals)
     parent = os.getpid()
-    pid = os.fork()
+    try:
+        pid = os.fork()
+    except OSError:                                    # no process to spare: unsupervised
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+        os.close(read)
+        os.close(write)
+        return command()
     if pid == 0:                                       # pragma: no cover - the child
         _child(command, read, write, parent, mask)
     try:
@@ -426,7 +432,12 @@ def call(fn: Callable[..., Any], *args: Any) -> Any:
     _reap_late()
     read, write = os.pipe()
     parent = os.getpid()
-    pid = os.fork()
+    try:
+        pid = os.fork()
+    except OSError:                                    # no process to spare: run it here
+        os.close(read)
+        os.close(write)
+        return fn(*args)
     if pid == 0:                                       # pragma: no cover - the child
         _call_child(fn, args, read, write, parent)
     os.close(write)
