@@ -691,3 +691,19 @@ def test_a_package_imported_before_is_not_taken_for_a_neighbour(tmp_path, monkey
     assert sys.modules["pkga.sub"] is sub and sys.modules["counter"] is not counter
     for name in ("pkga", "pkga.sub", "counter"):
         sys.modules.pop(name, None)
+
+
+def test_off_the_main_thread_the_watchdog_interrupts_a_python_loop(tmp_path):
+    """As in a Dask worker's task thread: an asynchronous exception, which stops a loop of
+    Python code (a blocking call there is not interrupted)."""
+    import threading
+
+    import marc
+    sc = marc.load_scenario(_stalling(tmp_path, "Spins"))
+    got = {}
+    thread = threading.Thread(target=lambda: got.update(s=marc.run(sc)))
+    thread.start()
+    thread.join(60)
+    assert not thread.is_alive()
+    assert got["s"].controllers["Spins"].error.startswith(
+        "t = 0.0160 s (tick 40): estimate() did not return within 0.5 s")
