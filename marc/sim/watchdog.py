@@ -5,9 +5,10 @@ The loop costs nothing more: the watchdog reads the tick the loop is at (``obs.k
 quarter of the timeout. When ``reset()``, one tick (its ``estimate()``, ``frame()`` and
 ``update()``) or ``close()`` has not returned within the timeout, it
 
-1. interrupts the thread that runs the loop with :class:`Stalled` (an asynchronous
-   exception, and in the main thread a signal that ends a blocking call such as
-   ``time.sleep``); the loop stops, and the controller's run fails with one line
+1. interrupts the thread that runs the loop with :class:`Stalled` (in the main thread by a
+   signal, SIGUSR2, whose handler marc holds while such a controller runs, which also ends
+   a blocking call such as ``time.sleep``; elsewhere an asynchronous exception, which stops
+   Python code but not a blocking call); the loop stops, and the controller's run fails with one line
    (:attr:`Watchdog.message`) naming the time, the tick and the call;
 2. if the thread still has not moved after a second timeout (a C call that holds on),
    ends the process when it runs supervised (:mod:`marc.system.supervise`: a sweep point's
