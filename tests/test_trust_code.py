@@ -707,3 +707,13 @@ def test_off_the_main_thread_the_watchdog_interrupts_a_python_loop(tmp_path):
     assert not thread.is_alive()
     assert got["s"].controllers["Spins"].error.startswith(
         "t = 0.0160 s (tick 40): estimate() did not return within 0.5 s")
+
+
+def test_a_controller_that_closes_every_file_does_not_lose_the_checks_result(lab):
+    """closerange() (as daemonizing code does) closes marc's pipe to its supervisor too; the
+    child's "finished" is kept in shared memory as well."""
+    (lab / "c.py").write_text(CONTROLLERS + "\n\nclass Closer:\n"
+                              "    def reset(self, context):\n        os.closerange(3, 65536)\n\n"
+                              "    def update(self, obs):\n        return 0.0\n")
+    r = _marc("check", _scenario(lab, "Closer"))
+    assert r.returncode == 0 and "ok   " in r.stdout, r.stdout + r.stderr

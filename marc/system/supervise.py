@@ -60,6 +60,7 @@ _HEADER = struct.Struct("<cI")                 # kind, payload length
 _OWNER: int | None = None                      # the supervised process (not a stray copy)
 _CHANNEL: int | None = None                    # its pipe to the supervisor
 _LOCK = threading.Lock()                       # the watchdog's thread writes too
+_DONE: Any = None                              # shared memory: "D" and the exit status
 
 
 class Ended(Exception):
@@ -173,6 +174,8 @@ def finish(code: int) -> None:
             stream.flush()
         except (OSError, ValueError, AttributeError):
             pass
+    if _DONE is not None:                             # kept even if the pipe was closed
+        _DONE[:5] = b"D" + struct.pack("<i", int(code))
     _send(b"d", str(int(code)).encode())
     os._exit(code)
 
@@ -290,7 +293,9 @@ def supervise(command: Callable[[], int], what: str) -> int:
     signals = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGTSTP}
     mask = signal.pthread_sigmask(signal.SIG_BLOCK, signals)
     parent = os.getpid()
-    try:
+    import mmap
+    done = mmap.mmap(-1, 8)                            # shared: a user's closerange()
+    try:                                               # cannot lose the child's "done"
         pid = os.fork()
     except OSError:                                    # no process to spare: unsupervised
         signal.pthread_sigmask(signal.SIG_SETMASK, mask)
@@ -298,6 +303,8 @@ def supervise(command: Callable[[], int], what: str) -> int:
         os.close(write)
         return command()
     if pid == 0:                                       # pragma: no cover - the child
+        global _DONE
+        _DONE = done
         _child(command, read, write, parent, mask)
     try:
         os.setpgid(pid, pid)
@@ -309,6 +316,8 @@ def supervise(command: Callable[[], int], what: str) -> int:
     status = _wait(pid, read, records, signalled.check)
     records.drain(read)
     kill_descendants()
+    if records.done is None and done[:1] == b"D":
+        records.done = struct.unpack("<i", done[1:5])[0]
     if records.done is not None:
         return records.done
     partial = records.stage if records.stage and _has_results(records.stage) else ""
