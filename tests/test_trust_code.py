@@ -16,7 +16,7 @@ import time
 import pytest
 
 from conftest import REPO
-from marc.system import supervise
+from marc.system import isolate, supervise
 from marc.system.process import _parents
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"),
@@ -218,13 +218,13 @@ def test_a_forking_controller_gives_one_run_and_a_folder_that_exists(lab):
 
 
 def test_call_returns_the_value_or_says_how_the_child_ended():
-    assert supervise.call(sum, [1, 2, 3]) == 6
+    assert isolate.call(sum, [1, 2, 3]) == 6
     with pytest.raises(ZeroDivisionError):
-        supervise.call(lambda: 1 / 0)
+        isolate.call(lambda: 1 / 0)
     with pytest.raises(supervise.Ended, match="exited with status 3 before finishing"):
-        supervise.call(os._exit, 3)
+        isolate.call(os._exit, 3)
     with pytest.raises(supervise.Ended, match=r"killed by signal 9 \(SIGKILL\)"):
-        supervise.call(lambda: os.kill(os.getpid(), signal.SIGKILL))
+        isolate.call(lambda: os.kill(os.getpid(), signal.SIGKILL))
 
 
 # -- failure 4: a program's child that calls setsid() ---------------------------------------

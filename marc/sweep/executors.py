@@ -13,6 +13,7 @@ from typing import Any, Iterable, Iterator
 
 from marc.sweep.points import Point, SweepExecutorError, failure_text
 from marc.sweep.worker import run_point
+from marc.system import supervise
 from marc.system.process import die_with_parent
 
 __all__ = ["LocalPool", "DaskPool", "sigint_blocked", "START_METHOD"]
@@ -22,6 +23,7 @@ __all__ = ["LocalPool", "DaskPool", "sigint_blocked", "START_METHOD"]
 def _worker_init(parent: int) -> None:
     """Tie a local worker to the sweep process: die with it, leave Ctrl-C to it."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)     # the parent stops the sweep
+    supervise.adopt()                                 # a fork of marc's, not a stray copy
     if not die_with_parent(parent):                   # pragma: no cover - not Linux
         def watch() -> None:
             while os.getppid() == parent:

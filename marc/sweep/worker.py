@@ -1,7 +1,7 @@
 """Running one point of a sweep, in a worker process (or Dask worker).
 
 Each point's user code (a ``kind: python`` or ``kind: external`` controller) runs in a child
-of the worker (:func:`marc.system.supervise.call`; a fork costs 15-50 ms per point on this
+of the worker (:func:`marc.system.isolate.call`; a fork costs 15-50 ms per point on this
 project's machine, so a point of marc's own controllers runs in the worker itself):
 the worker keeps its compiled bench, reconfigured for the point before the child forks,
 and never runs a user's code itself, so a point starts from the same state on any worker
@@ -25,7 +25,7 @@ from marc.sim.description import PlantDescription
 from marc.sim.description import describe_plant
 from marc.sim.plant import BenchPlant, Plant, make_plant
 from marc.sweep.points import METRICS, Point, failure_text
-from marc.system import supervise
+from marc.system import isolate, supervise
 
 __all__ = ["run_point", "error_rows", "from_environment"]
 
@@ -129,7 +129,7 @@ def _rows(point: Point) -> list[dict[str, Any]]:
     except Exception as exc:                          # noqa: BLE001 - the point fails, not the sweep
         return error_rows(point, failure_text(exc))
     try:
-        return supervise.call(_run_here, point, lambda *args: plant)
+        return isolate.call(_run_here, point, lambda *args: plant)
     except supervise.Ended as exc:
         return error_rows(point, str(exc))
 
