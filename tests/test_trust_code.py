@@ -717,3 +717,12 @@ def test_a_controller_that_closes_every_file_does_not_lose_the_checks_result(lab
                               "    def update(self, obs):\n        return 0.0\n")
     r = _marc("check", _scenario(lab, "Closer"))
     assert r.returncode == 0 and "ok   " in r.stdout, r.stdout + r.stderr
+
+
+def test_a_point_that_closes_every_file_keeps_its_rows(lab):
+    (lab / "c.py").write_text(CONTROLLERS + "\n\nclass Closer:\n"
+                              "    def reset(self, context):\n        os.closerange(3, 65536)\n\n"
+                              "    def update(self, obs):\n        return 0.0\n")
+    out = lab / "sw"
+    r = _marc("sweep", _sweep(lab, _scenario(lab, "Closer")), "--workers", "1", "--out", out)
+    assert r.returncode == 0 and "2 rows (0 failed)" in r.stdout, r.stdout + r.stderr

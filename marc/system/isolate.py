@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 import signal
+import struct
 import threading
 from typing import Any, Callable
 
@@ -13,7 +14,10 @@ from marc.system.process import die_with_parent, kill_descendants, set_subreaper
 from marc.system.supervise import (Ended, _Records, _send, _start, _wait, available,
                                    guard)
 
-__all__ = ["call", "Ended"]
+__all__ = ["call", "Ended", "SPARE"]
+
+SPARE = 1 << 20
+"""Bytes of shared memory that also carry the value back (a larger one only by the pipe)."""
 
 
 def call(fn: Callable[..., Any], *args: Any) -> Any:
@@ -45,10 +49,12 @@ def call(fn: Callable[..., Any], *args: Any) -> Any:
     """
     if not available() or threading.current_thread() is not threading.main_thread():
         return fn(*args)
+    import mmap
     import pickle
     _reap_late()
     read, write = os.pipe()
     parent = os.getpid()
+    spare = mmap.mmap(-1, SPARE)                       # the value, should the pipe be closed
     try:
         pid = os.fork()
     except OSError:                                    # no process to spare: run it here
@@ -56,7 +62,7 @@ def call(fn: Callable[..., Any], *args: Any) -> Any:
         os.close(write)
         return fn(*args)
     if pid == 0:                                       # pragma: no cover - the child
-        _call_child(fn, args, read, write, parent)
+        _call_child(fn, args, read, write, parent, spare)
     os.close(write)
     records = _Records()
     try:
@@ -69,6 +75,10 @@ def call(fn: Callable[..., Any], *args: Any) -> Any:
         raise
     finally:
         records.drain(read)
+    if records.result is None and spare[:1] in (b"r", b"e"):
+        n = struct.unpack("<I", spare[1:5])[0]
+        records.result = (spare[:1], spare[5:5 + n])
+    spare.close()
     if records.result is None:
         raise Ended(records.ending(status or 0))
     kind, payload = records.result
@@ -93,8 +103,8 @@ def _reap_late() -> None:
             _LATE.remove(pid)
 
 
-def _call_child(fn: Callable[..., Any], args: tuple, read: int, write: int,
-                parent: int) -> None:                 # pragma: no cover - runs in the child
+def _call_child(fn: Callable[..., Any], args: tuple, read: int, write: int, parent: int,
+                spare: Any) -> None:                  # pragma: no cover - runs in the child
     """The child of :func:`call`: the value (or the exception) pickled back, then the end."""
     import pickle
     os.close(read)
@@ -110,5 +120,9 @@ def _call_child(fn: Callable[..., Any], args: tuple, read: int, write: int,
             payload = (b"e", pickle.dumps(RuntimeError(f"{type(exc).__name__}: {exc}")))
     guard()
     kill_descendants()                                # what the point left running
-    _send(*payload)
+    kind, data = payload
+    if len(data) + 5 <= SPARE:                        # a closerange() of the user's code
+        spare[5:5 + len(data)] = data                 # cannot lose it
+        spare[:5] = kind + struct.pack("<I", len(data))
+    _send(kind, data)
     os._exit(0)
