@@ -142,13 +142,14 @@ def test_ctrl_c_ends_a_run_whose_controller_ignores_it_with_one_line(lab):
     proc = subprocess.Popen([*MARC, "run", str(s), "--out", str(lab / "o")], cwd=REPO,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
-    assert proc.stdout.readline().strip() == "deaf: sleeping"
-    os.killpg(proc.pid, signal.SIGINT)                   # what a terminal's Ctrl-C does
     try:
+        assert proc.stdout.readline().strip() == "deaf: sleeping"
+        os.killpg(proc.pid, signal.SIGINT)               # what a terminal's Ctrl-C does
         out, err = proc.communicate(timeout=60)
-    except subprocess.TimeoutExpired:
+    except BaseException:                                # leave nothing running
         os.killpg(proc.pid, signal.SIGKILL)
-        pytest.fail("Ctrl-C did not end the run")
+        proc.communicate()
+        raise
     assert proc.returncode == 130, err
     assert err.strip().splitlines() == [err.strip()] and "Traceback" not in err
     assert err.startswith("marc: interrupted (it did not stop within")
@@ -162,14 +163,15 @@ def test_ctrl_c_ends_a_sweep_whose_points_leave_threads(lab):
     proc = subprocess.Popen([*MARC, "sweep", str(_sweep(lab, s)), "--workers", "2", "--out",
                              str(lab / "o")], cwd=REPO, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
-    proc.stdout.readline()                               # "sweep sw: ..."
-    assert "deaf: sleeping" in proc.stdout.readline()    # (two points may print at once)
-    os.killpg(proc.pid, signal.SIGINT)
     try:
+        proc.stdout.readline()                           # "sweep sw: ..."
+        assert "deaf: sleeping" in proc.stdout.readline()    # (two points may print at once)
+        os.killpg(proc.pid, signal.SIGINT)
         out, err = proc.communicate(timeout=60)
-    except subprocess.TimeoutExpired:
+    except BaseException:                                # leave nothing running
         os.killpg(proc.pid, signal.SIGKILL)
-        pytest.fail("Ctrl-C did not end the sweep")
+        proc.communicate()
+        raise
     assert proc.returncode == 130 and "Traceback" not in err, err
     assert "run the same command again to resume" in err
     time.sleep(0.5)
