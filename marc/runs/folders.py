@@ -5,7 +5,8 @@ only when it is complete.
   one: stale variant folders and logs of the earlier run go with it;
 * a run that fails (an exception, Ctrl-C) or is killed leaves the earlier run untouched;
   its partial results stay in the hidden ``.NAME.partial-XXXX`` folder (the MCAP log there
-  is readable up to its last 0.1 s chunk); an empty one is removed;
+  is readable up to its last 0.1 s chunk); an empty one is removed, and so is one whose
+  run failed on a full disk (it would hold the space);
 * a second run into the same folder while one runs is refused (an advisory lock on
   ``.NAME.lock`` beside the folder);
 * the two renames that swap a finished run in leave, if the process dies between them, the
@@ -14,6 +15,7 @@ only when it is complete.
 
 from __future__ import annotations
 
+import errno
 import fcntl
 import os
 import shutil
@@ -22,6 +24,8 @@ import time
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
+
+from marc.system.supervise import stage as tell_stage
 
 __all__ = ["staged", "RunFolderError", "RUN_MARKER", "FIGURES"]
 
@@ -123,10 +127,14 @@ def staged(out: str | Path) -> Iterator[Path]:
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(stage, 0o777 & ~umask)             # mkdtemp makes 0700; use the usual mode
+        tell_stage(str(stage))                      # named if the process ends meanwhile
         try:
             yield stage
         except BaseException as exc:
-            if any(p.name != RUN_MARKER for p in stage.iterdir()):
+            full = isinstance(exc, OSError) and exc.errno == errno.ENOSPC
+            if full:                                    # a partial run would hold the space
+                exc.marc_removed = stage
+            if not full and any(p.name != RUN_MARKER for p in stage.iterdir()):
                 exc.marc_partial = stage                # for the CLI's message
             else:
                 shutil.rmtree(stage, ignore_errors=True)
@@ -144,5 +152,6 @@ def staged(out: str | Path) -> Iterator[Path]:
         except OSError as exc:
             raise RunFolderError(f"{given}: the finished run cannot be moved into place "
                                  f"({exc.strerror}); it is complete in {stage}") from None
+        tell_stage(None)
     finally:
         lock.close()

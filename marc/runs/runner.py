@@ -19,19 +19,23 @@ from typing import Any, Callable
 
 from marc.analysis.metrics import (CouplingLoad, EstimatorTrace, IntersampleError,
                                    ReversalWindows, TrackingError, response_sinks)
-from marc.config import Scenario, ScenarioError
-from marc.control.interface import ControllerError
+from marc.config import PythonConfig, Scenario, ScenarioError
+from marc.control.interface import Context, ControllerError
 from marc.results import McapLog
 from marc.results.foxglove_layout import write_layout
 from marc.results.summary import ControllerSummary, FailedController, RunSummary, StudySummary
-from marc.runs.build import BuiltRun, build_run, context_for
-from marc.runs.folders import staged
+from marc.runs.build import BuiltController, BuiltRun, build_run, context_for
+from marc.runs.folders import RunFolderError, staged
 from marc.runs.limits import Progress, estimate
 from marc.sim.description import PlantError, PlantParams
-from marc.sim.scheduler import Divergence, simulate
+from marc.sim.scheduler import Divergence, RunStats, simulate
 from marc.system.files import write_json_atomic
+from marc.system.supervise import activity, guard
 
-__all__ = ["run", "run_study", "build_study"]
+__all__ = ["run", "run_study", "build_study", "NOTHING_RAN"]
+
+NOTHING_RAN = "t = 0.0000 s (tick 0): "
+"""How the error of a controller that failed before its first tick starts."""
 
 
 def _kappa_min(controller: object) -> float | None:
@@ -50,6 +54,23 @@ def _estimate_summary(estimates: dict[str, float] | None, params: PlantParams) -
     return {"estimates": estimates,
             "estimate_error": {k: (v - truth[k]) / truth[k] if truth[k] else None
                                for k, v in estimates.items()}}
+
+
+def _simulate(built: BuiltRun, b: BuiltController, sinks: tuple, context: Context
+              ) -> RunStats:
+    """One controller's run of :func:`run`, told to its supervisor (marc.system.supervise)."""
+    scenario = built.scenario
+    activity(f"running controller {b.config.name} of {scenario.name}")
+    try:
+        return simulate(built.plant, b.controller, built.reference, scenario.rates,
+                        scenario.n_ticks, sinks, context=context, name=b.config.name,
+                        record_substeps=scenario.analysis.record_substeps,
+                        initial=built.initial,
+                        timeout=(b.config.timeout if isinstance(b.config, PythonConfig)
+                                 else None))
+    finally:
+        guard()                                     # a copy the controller forked ends here
+        activity("")
 
 
 def run(built: BuiltRun, out_dir: str | Path | None = None, extra_sinks: tuple = ()
@@ -71,6 +92,7 @@ def run(built: BuiltRun, out_dir: str | Path | None = None, extra_sinks: tuple =
         What ``summary.json`` holds: the plant's effective parameters and per controller
         its metrics, or the error (naming the time) of a run that stopped.
     """
+    guard()                                         # a copy the user's code forked ends here
     scenario, plant = built.scenario, built.plant
     Tu = scenario.timing.Tu
     trajectory = built.reference
@@ -99,10 +121,7 @@ def run(built: BuiltRun, out_dir: str | Path | None = None, extra_sinks: tuple =
         for b in built.controllers:
             name = b.config.name
             try:
-                stats = simulate(plant, b.controller, trajectory, scenario.rates, n_ticks,
-                                 sinks, context=context, name=name,
-                                 record_substeps=scenario.analysis.record_substeps,
-                                 initial=built.initial)
+                stats = _simulate(built, b, sinks, context)
             except (Divergence, ControllerError, PlantError) as exc:
                 results[name] = FailedController(error=str(exc))
                 continue
@@ -211,10 +230,27 @@ def run_study(scenario: Scenario, out_dir: str | Path | None = None,
         if out_dir is None:
             return _study(scenario, built, None, sinks, more)
         with staged(out_dir) as stage:
-            return _study(scenario, built, stage, sinks, more)
+            summary = _study(scenario, built, stage, sinks, more)
+            _keep_earlier(Path(out_dir), stage, summary)
+            return summary
     finally:
         if bar is not None:
             bar.close()
+
+
+def _keep_earlier(out: Path, stage: Path, summary: RunSummary | StudySummary) -> None:
+    """Refuse to replace an earlier run in ``out`` with one in which no controller ran a
+    tick (a program that cannot start or says a bad hello, a reset() that raises): the
+    earlier run is kept, this one stays in ``stage``."""
+    runs = summary.runs().values()
+    failed = [(name, r.error) for s in runs for name, r in s.controllers.items()
+              if isinstance(r, FailedController) and r.error.startswith(NOTHING_RAN)]
+    if not (out / "summary.json").is_file() or len(failed) < sum(len(s.controllers)
+                                                                  for s in runs):
+        return
+    name, error = failed[0]
+    raise RunFolderError(f"{out}: no controller ran a tick ({name}: {error}); the earlier run "
+                         f"there is kept, this one is in {stage}")
 
 
 def _study(scenario: Scenario, built: dict[str, BuiltRun], out: Path | None, sinks: tuple,
