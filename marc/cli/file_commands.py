@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from marc.cli.common import EXIT_OK, EXIT_USAGE, serve
+from marc.system.terminal import printable
 
 __all__ = ["register", "LOOPBACK"]
 
@@ -69,28 +70,30 @@ def _cmd_view(args: argparse.Namespace) -> int:
         print(f"marc: error: --twist-gain: {args.twist_gain} is outside 0 .. 1e6",
               file=sys.stderr)
         return EXIT_USAGE
+    notes: list[str] = []
     try:
-        log, title = load_run(args.run, speed=args.speed)
+        log, title = load_run(args.run, speed=args.speed, notes=notes)
     except FileNotFoundError as exc:
         if exc.filename is not None:                 # an OS error reading it: see main
             raise
-        print(f"marc: error: {exc}", file=sys.stderr)
+        print(f"marc: error: {printable(exc)}", file=sys.stderr)
         return EXIT_USAGE
     except StudyFolderError as exc:
-        print(f"marc: error: {exc}", file=sys.stderr)
+        print(f"marc: error: {printable(exc)}", file=sys.stderr)
         return EXIT_USAGE
+    _print_notes(notes)
     names = args.controller or list(log)
     missing = [n for n in names if n not in log]
     if missing:
-        print(f"marc: error: --controller: {', '.join(missing)} not in the log "
-              f"(it has {', '.join(log)})", file=sys.stderr)
+        print(f"marc: error: --controller: {printable(', '.join(missing))} not in the log "
+              f"(it has {printable(', '.join(log))})", file=sys.stderr)
         return EXIT_USAGE
     viewer = Viewer(names, twist_gain=args.twist_gain, host=args.host, colour=colours(list(log)))
     try:
         viewer.animate({n: log[n] for n in names}, speed=args.speed)
         peak = viewer.peak_error
-        legend = (f"{title}: " + ", ".join(names) + " (named on their benches, coloured as "
-                  + "in errors.png)\n"
+        legend = (f"{printable(title)}: " + printable(", ".join(names))
+                  + " (named on their benches, coloured as in errors.png)\n"
                   + "ghost: desired angle; bar: |error| (value on the label), "
                   + (f"full sleeve: {peak * 1e3:.3g} mrad, the run's largest" if peak > 0
                      else "zero throughout")
@@ -117,6 +120,15 @@ def _cmd_plot(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return EXIT_USAGE
     from marc.plots import plot_run
-    for path in plot_run(args.run_dir):
+    notes: list[str] = []
+    written = plot_run(args.run_dir, notes=notes)
+    _print_notes(notes)
+    for path in written:
         print(f"wrote {path}")
     return EXIT_OK
+
+
+def _print_notes(notes: list[str]) -> None:
+    """Each note on stderr, ``marc: note: ...``, control characters escaped."""
+    for note in notes:
+        print(f"marc: note: {printable(note)}", file=sys.stderr)

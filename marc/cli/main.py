@@ -22,6 +22,7 @@ from marc._version import __version__
 from marc.cli import (analysis_commands, file_commands, run_commands, study_commands,
                       sweep_command)
 from marc.cli.common import EXIT_FAILED, EXIT_OK, EXIT_USAGE
+from marc.system.terminal import printable
 
 __all__ = ["main", "parser"]
 
@@ -119,14 +120,15 @@ def _status(exc: Exception) -> int | None:
     from marc.runs.folders import RunFolderError
     from marc.sim.description import PlantError
     if isinstance(exc, (ScenarioError, PlantError)):
-        print(f"marc: error: {exc}", file=sys.stderr)
+        print(f"marc: error: {printable(exc)}", file=sys.stderr)
         return EXIT_USAGE
     if isinstance(exc, (RunFileError, RunFolderError)):
-        print(f"marc: error: {exc}", file=sys.stderr)
+        print(f"marc: error: {printable(exc)}", file=sys.stderr)
         return EXIT_FAILED
     if isinstance(exc, OSError):
         where = f"{exc.filename}: " if exc.filename is not None else ""
-        print(f"marc: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        print(f"marc: error: {printable(where)}{printable(exc.strerror or exc)}",
+              file=sys.stderr)
         return EXIT_FAILED
     return None
 

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -330,7 +331,8 @@ def run_figures(summary: RunSummary, series: RunSeries) -> dict[str, Figure]:
     return {stem: fig for stem, fig in figures.items() if fig is not None}
 
 
-def plot_run(run_dir: str | Path, buckets: int = BUCKETS) -> list[Path]:
+def plot_run(run_dir: str | Path, buckets: int = BUCKETS,
+             notes: list[str] | None = None) -> list[Path]:
     """Make the figures of one run (or of every variant and the study) in its folder.
 
     The log is streamed and every series decimated to at most 4 * ``buckets`` points
@@ -343,6 +345,9 @@ def plot_run(run_dir: str | Path, buckets: int = BUCKETS) -> list[Path]:
         Folder with ``summary.json`` and ``run.mcap`` (as written by ``marc run``).
     buckets : int
         Time buckets per series.
+    notes : list of str, optional
+        Receives a line for each part of a log not read (a run cut short, a chunk out of
+        order).
 
     Returns
     -------
@@ -366,16 +371,17 @@ def plot_run(run_dir: str | Path, buckets: int = BUCKETS) -> list[Path]:
             values = ", ".join(f"{k} = {v}" for k, v in summary.sets.get(name, {}).items())
             titled = dataclasses.replace(variant, scenario=f"{summary.scenario} [{name}"
                                          + (f": {values}]" if values else "]"))
-            written += _plot_one(run_dir / name, titled, buckets)
+            written += _plot_one(run_dir / name, titled, buckets, notes)
         return written + plot_study(summary, run_dir)
-    return _plot_one(run_dir, summary, buckets)
+    return _plot_one(run_dir, summary, buckets, notes)
 
 
-def _plot_one(run_dir: Path, summary: RunSummary, buckets: int) -> list[Path]:
+def _plot_one(run_dir: Path, summary: RunSummary, buckets: int,
+              notes: list[str] | None = None) -> list[Path]:
     """The figures of one run folder (not a study's)."""
     mcap = run_dir / "run.mcap"
-    if not mcap.exists():
+    if not os.path.lexists(mcap):
         raise RunFileError(f"{mcap}: missing, though {run_dir / 'summary.json'} is there "
                            f"(the run's log was moved or deleted)")
-    figures = run_figures(summary, read_series(mcap, summary, buckets))
+    figures = run_figures(summary, read_series(mcap, summary, buckets, notes))
     return [p for stem, fig in figures.items() for p in save(fig, run_dir / stem)]

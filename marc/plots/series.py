@@ -83,7 +83,8 @@ def _extreme(into: dict[str, float], key: str, values: np.ndarray, largest: bool
         into[key] = v if key not in into else (max if largest else min)(into[key], v)
 
 
-def read_series(path: str | Path, summary: RunSummary, buckets: int = BUCKETS) -> RunSeries:
+def read_series(path: str | Path, summary: RunSummary, buckets: int = BUCKETS,
+                notes: list[str] | None = None) -> RunSeries:
     """Stream the signals the run figures show from a log, decimated.
 
     Reads the tracking error of every controller, the reference of one, and for the
@@ -99,6 +100,9 @@ def read_series(path: str | Path, summary: RunSummary, buckets: int = BUCKETS) -
         Its summary (one run, not variants).
     buckets : int
         Time buckets per series (:class:`marc.plots.decimate.MinMaxDecimator`).
+    notes : list of str, optional
+        Receives a line for each part of the log not read (see
+        :attr:`marc.results.LogReader.notes`).
 
     Returns
     -------
@@ -123,7 +127,8 @@ def read_series(path: str | Path, summary: RunSummary, buckets: int = BUCKETS) -
 
     decimators: dict[tuple[str, str], MinMaxDecimator] = {}
     out = RunSeries(signals={})
-    for batch in LogReader(path).batches(_READ, pick):
+    reader = LogReader(path)
+    for batch in reader.batches(_READ, pick):
         values = batch.values
         if batch.channel == "ticks":
             values = {f: v for f, v in values.items()
@@ -139,6 +144,8 @@ def read_series(path: str | Path, summary: RunSummary, buckets: int = BUCKETS) -
             if key not in decimators:
                 decimators[key] = MinMaxDecimator(buckets)
             decimators[key].add(batch.t, v)
+    if notes is not None:
+        notes.extend(reader.notes)
     plotted = {c for (c, f), d in decimators.items() if f == "error" and d.count >= 2}
     if not plotted:
         raise RunFileError(f"{path}: nothing to plot: no controller of the summary has two "

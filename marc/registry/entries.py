@@ -19,6 +19,7 @@ its arguments name (:class:`Program`).
 from __future__ import annotations
 
 import ast
+import errno
 import functools
 import hashlib
 import importlib.util
@@ -28,6 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
 
+from marc.system.files import FileRefused, read_regular
 from marc.typed import InputError, read_text
 
 __all__ = ["UserEntry", "EntryError", "resolve_entry", "Program", "ProgramError",
@@ -103,12 +105,25 @@ def resolve_entry(entry: Any, base: Path | None) -> UserEntry:
     if not path.is_absolute():
         path = (base if base is not None else Path.cwd()) / path
     try:
-        path = Path(path.resolve())
+        path = _resolved(path)
         source = read_text(path, MAX_SOURCE_BYTES)
     except (InputError, ValueError) as exc:
         raise EntryError(str(exc)) from None
     return UserEntry(entry=entry, cls=cls, path=str(path), source=source,
                      digest=_digest(source, _neighbours(source, path)))
+
+
+def _resolved(path: Path) -> Path:
+    """``path`` with its symbolic links resolved; ValueError naming a link loop (Python
+    3.11 raises RuntimeError for one, 3.13 OSError)."""
+    try:
+        return Path(path.resolve())
+    except RuntimeError:
+        raise ValueError(f"{path}: a symbolic-link loop, not a file") from None
+    except OSError as exc:
+        raise ValueError(f"{path}: " + ("a symbolic-link loop, not a file"
+                                        if exc.errno == errno.ELOOP else
+                                        f"cannot be resolved ({exc.strerror})")) from None
 
 
 def _neighbours(source: str, path: Path) -> list[Path]:
@@ -138,8 +153,8 @@ def _digest(source: str, files: list[Path]) -> str:
     digest = hashlib.sha256(source.encode())
     for f in files:
         try:
-            digest.update(str(f).encode() + b"\0" + f.read_bytes())
-        except OSError:
+            digest.update(str(f).encode() + b"\0" + read_regular(f, MAX_SOURCE_BYTES))
+        except FileRefused:
             continue
     return digest.hexdigest()
 
@@ -214,7 +229,10 @@ def resolve_command(command: Sequence[str], base: Path | None) -> Program:
     cwd = Path(base if base is not None else Path.cwd()).resolve()
     first = command[0]
     if "/" in first:
-        path = (cwd / Path(first).expanduser()).resolve()
+        try:
+            path = _resolved(cwd / Path(first).expanduser())
+        except ValueError as exc:
+            raise ProgramError(f"{first}: {exc}") from None
         if not path.exists():
             raise ProgramError(f"{first}: no such file ({path}; build it first)")
         if not path.is_file() or not os.access(path, os.X_OK):
@@ -224,7 +242,10 @@ def resolve_command(command: Sequence[str], base: Path | None) -> Program:
         if found is None:
             raise ProgramError(f"{first}: not found in PATH (write ./{first} for a file in "
                                f"the scenario's folder)")
-        path = Path(found).resolve()
+        try:
+            path = _resolved(Path(found))
+        except ValueError as exc:
+            raise ProgramError(f"{first}: {exc}") from None
     digest = hashlib.sha256()
     for i, item in enumerate((str(path), *command[1:])):
         f = cwd / item

@@ -68,6 +68,10 @@ class _OlderFormat(Exception):
     """A channel of an older log: :mod:`marc.results.legacy` reads the file."""
 
 
+class _Disorder(Exception):
+    """A chunk whose ticks do not follow in time those read before: it is dropped."""
+
+
 class LogReader(McapFile):
     """Stream a marc MCAP log chunk by chunk, also one cut short by a crash.
 
@@ -80,6 +84,7 @@ class LogReader(McapFile):
     def __init__(self, path: str | Path) -> None:
         super().__init__(path)
         self._fields: dict[int, dict[int, tuple[str, int, bool]]] = {}
+        self._t_end: dict[int, float] = {}
 
     def batches(self, channels: Channels | None = None,
                 pick: Pick | None = None) -> Iterator[Batch]:
@@ -106,9 +111,14 @@ class LogReader(McapFile):
         OSError
             If the file cannot be opened or read.
         """
+        self._t_end: dict[int, float] = {}
         for i, chunk in enumerate(self.chunks()):
             try:
                 batches = list(self._decoded(chunk, channels, pick))
+            except _Disorder as exc:
+                self.notes.append(f"{self.path}: byte {chunk.offset}: a chunk dropped, {exc} "
+                                  f"(its ticks disagree with its log times)")
+                continue
             except _OlderFormat:
                 if i:
                     raise self.error("messages of an older log after marc's own: not a log "
@@ -120,7 +130,8 @@ class LogReader(McapFile):
 
     def _decoded(self, chunk: Chunk, channels: Channels | None,
                  pick: Pick | None) -> Iterator[Batch]:
-        for cid, (_, starts, ends) in chunk.located.items():
+        ends_now = {}
+        for cid, (stamps, starts, ends) in chunk.located.items():
             controller, channel = self.topics[cid]
             if channel in LEGACY_CHANNELS or self.encodings.get(cid) != "protobuf":
                 raise _OlderFormat
@@ -128,6 +139,7 @@ class LogReader(McapFile):
                 continue
             try:
                 t, values = self._columns(chunk, cid, starts, ends, channel == "ticks")
+                ends_now[cid] = self._in_order(cid, t, stamps, starts, ends)
             except (OverflowError, TypeError, ValueError, IndexError, KeyError) as exc:
                 raise self.error(f"a chunk holds records marc cannot decode "
                                  f"({type(exc).__name__}): the file is corrupt",
@@ -144,6 +156,22 @@ class LogReader(McapFile):
             if len(t[keep]):
                 yield Batch(controller, channel, t[keep],
                             {f: v[keep].astype(float) for f, v in values.items()})
+        self._t_end.update(ends_now)
+
+    def _in_order(self, cid: int, t: np.ndarray, stamps: np.ndarray, starts: np.ndarray,
+                  ends: np.ndarray) -> float:
+        """The last of ``t`` [s] if the ticks rise, each message's first at its log time and
+        all after those read before; :class:`_Disorder` otherwise."""
+        topic = "/".join(("",) + self.topics[cid])
+        if len(t) > 1 and not (np.diff(t) > 0).all():
+            raise _Disorder(f"{topic}: its ticks go back in time")
+        if cid in self._t_end and t[0] <= self._t_end[cid]:
+            raise _Disorder(f"{topic}: its ticks start at t = {t[0]:.4f} s, not after "
+                            f"t = {self._t_end[cid]:.4f} s read before")
+        if len(stamps) == 1 and round(t[0] * 1e9) != stamps[0]:
+            raise _Disorder(f"{topic}: its first tick at t = {t[0]:.6f} s is not its log "
+                            f"time {stamps[0] * 1e-9:.6f} s")
+        return float(t[-1])
 
     def message_fields(self, cid: int, offset: int) -> dict[int, tuple[str, int, bool]]:
         """Field number -> (name, protobuf type, repeated) of a protobuf channel's message,
@@ -233,7 +261,8 @@ def _joined(batches: Iterator[Batch]) -> dict[tuple[str, str], tuple[np.ndarray,
 
 
 def read_log(path: str | Path, channels: Channels | None = None,
-             pick: Pick | None = None) -> dict[str, dict[str, np.ndarray]]:
+             pick: Pick | None = None, notes: list[str] | None = None
+             ) -> dict[str, dict[str, np.ndarray]]:
     """Read a marc MCAP log into arrays, also one cut short by a crash.
 
     A file without footer (a killed run) is read up to its last complete chunk.
@@ -248,6 +277,9 @@ def read_log(path: str | Path, channels: Channels | None = None,
     pick : callable, optional
         ``pick(controller, channel, t)`` -> bool mask of the ticks to keep (see
         :class:`LogReader`).
+    notes : list of str, optional
+        Receives one line for each thing not read: a chunk dropped out of time order or
+        repeated, and where reading stopped in a file cut short (:attr:`McapFile.notes`).
 
     Returns
     -------
@@ -265,7 +297,10 @@ def read_log(path: str | Path, channels: Channels | None = None,
     OSError
         If it cannot be read.
     """
-    joined = _joined(LogReader(path).batches(channels, pick))
+    reader = LogReader(path)
+    joined = _joined(reader.batches(channels, pick))
+    if notes is not None:
+        notes.extend(reader.notes)
     out: dict[str, dict[str, np.ndarray]] = {}
     for (controller, channel), (t, fields) in joined.items():
         arrays = out.setdefault(controller, {})

@@ -23,7 +23,7 @@ from typing import Iterator
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
-__all__ = ["McapFile", "Chunk", "RunFileError"]
+__all__ = ["McapFile", "Chunk", "RunFileError", "MAX_CHUNK", "MAX_RATIO"]
 
 
 class RunFileError(Exception):
@@ -40,7 +40,17 @@ _FOOTER, _SCHEMA, _CHANNEL, _MESSAGE, _CHUNK, _MESSAGE_INDEX, _STATISTICS, _DATA
     0x02, 0x03, 0x04, 0x05, 0x06, 0x07, 0x0B, 0x0F)
 _FOOTER_SIZE = 1 + 8 + 20                   # opcode, length, summary_start, offset, crc
 _MESSAGE_HEADER = 1 + 8 + 2 + 4 + 8 + 8     # opcode, length, channel, sequence, 2 times
-_MAX_CHUNK = 1 << 30                        # bound on a chunk's uncompressed size [bytes]
+_CHUNK_INDEX = 0x08
+_IN_CHUNK = (_SCHEMA, _CHANNEL, _MESSAGE)   # the records a chunk may hold (the MCAP spec)
+MAX_CHUNK = 64 << 20
+"""Largest uncompressed chunk read [bytes]. marc's largest is a few MB: a chunk holds at
+most 250 ticks, 14 doubles and 1000 substeps a tick in ``ticks`` (2 MB), and a controller's
+own signals (at most :data:`marc.sim.hooks.MAX_SIGNALS`, 2 MB)."""
+MAX_RATIO = 4096
+"""Largest ratio of a chunk's uncompressed to its stored bytes. Every field of a marc
+message is a packed array of at most 250 values behind its own tag, which zstd stores in a
+few bytes at best: a chunk of nothing but zeros reaches about 700 (3000 signals that
+never change); a compressed bomb (1 GiB of zeros in 40 kB) reaches 25,000."""
 
 
 
@@ -91,7 +101,11 @@ class McapFile:
     schemas : dict of int to (str, str, bytes)
         Schema id -> (name, encoding, data).
     counts : dict of int to int
-        Channel id -> messages found so far.
+        Channel id -> messages found so far (also those of chunks dropped).
+    notes : list of str
+        After reading: what was dropped and where (a chunk out of time order or repeated,
+        a chunk index that disagrees), and where reading stopped in a file cut short, each
+        one line naming the byte.
     """
 
     def __init__(self, path: str | Path) -> None:
@@ -104,6 +118,10 @@ class McapFile:
         self.channel_schemas: dict[int, int] = {}
         self.schemas: dict[int, tuple[str, str, bytes]] = {}
         self.counts: dict[int, int] = {}
+        self.notes: list[str] = []
+        self._last: dict[int, int] = {}             # channel -> its last log time read [ns]
+        self._index: dict[int, tuple[int, int]] = {}  # chunk offset -> (start, end) [ns]
+        self._moved = False
         self._zstd = None
 
     def error(self, cause: str, offset: int | None = None) -> RunFileError:
@@ -139,7 +157,13 @@ class McapFile:
         OSError
             If the file cannot be opened or read.
         """
-        with open(self.path, "rb") as f:
+        from marc.system.files import FileRefused, open_regular
+        self.notes, self._last, self._index, self._moved = [], {}, {}, False
+        try:
+            f = open_regular(self.path)
+        except FileRefused as exc:
+            raise RunFileError(str(exc)) from None
+        with f:
             self.size = os.fstat(f.fileno()).st_size
             head = f.read(len(_MAGIC))
             if self.size == 0:
@@ -149,6 +173,11 @@ class McapFile:
             expected = self._read_summary(f)
             f.seek(len(_MAGIC))
             yield from self._data_section(f, finished=expected is not None)
+        if self.cut_at is not None and self.cut_at < self.size:
+            self.notes.append(f"{self.path}: reading stopped at byte {self.cut_at} of "
+                              f"{self.size} (a run that did not finish, or a damaged record "
+                              f"there): the last {self.size - self.cut_at} bytes are not "
+                              f"read")
         if expected is not None:
             for channel, count in expected.items():
                 found = self.counts.get(channel, 0)
@@ -186,6 +215,9 @@ class McapFile:
                     (size,) = struct.unpack_from("<I", summary, pos + 9 + 42)
                     entries = summary[pos + 9 + 46:pos + 9 + 46 + size]
                     counts = {c: m for c, m in struct.iter_unpack("<HQ", entries)}
+                elif op == _CHUNK_INDEX:
+                    begin, end, at = struct.unpack_from("<QQQ", summary, pos + 9)
+                    self._index[at] = (begin, end)
                 pos += 9 + n
         except struct.error:
             raise self.error("the summary's statistics are corrupt", start) from None
@@ -211,8 +243,8 @@ class McapFile:
                     # channel id, then the (log time, offset) pairs after their length
                     indexes[struct.unpack_from("<H", body)[0]] = body[6:]
             elif op in (_CHUNK, _DATA_END, _FOOTER):
-                if pending is not None:
-                    yield self._chunk(*pending, indexes)
+                if pending is not None and (chunk := self._chunk(*pending, indexes)):
+                    yield chunk
                 pending, indexes = None, {}
                 if op == _CHUNK:
                     pending = (pos, body)
@@ -225,8 +257,8 @@ class McapFile:
             elif op == _MESSAGE:
                 raise self.error("a message outside a chunk: not a log written by marc", pos)
             pos += 9 + length
-        if pending is not None:                  # the last chunk is whole; its index may not be
-            yield self._chunk(*pending, indexes)
+        if pending is not None and (chunk := self._chunk(*pending, indexes)):
+            yield chunk                          # the last chunk is whole; its index may not be
         self.cut_at = pos
         if not self.counts:
             raise self.error(f"the log ends at byte {pos} of {self.size}, before its first "
@@ -254,36 +286,51 @@ class McapFile:
             raise self.error("a schema record is corrupt", offset) from None
         self.schemas[sid] = (name, encoding, bytes(buf[at + 4:at + 4 + n]))
 
-    def _chunk(self, offset: int, body: bytes, indexes: dict[int, bytes]) -> "Chunk":
+    def _chunk(self, offset: int, body: bytes, indexes: dict[int, bytes]) -> Chunk | None:
+        """The chunk, checked and located; None (and a note) for one out of time order."""
         buf = self._decompress(offset, body)
         located = self._indexed(buf, indexes) if indexes else None
         if located is None:
             located = self._walk(buf, offset)
         for cid, (times, _, _) in located.items():
             self.counts[cid] = self.counts.get(cid, 0) + len(times)
+        if not located:
+            return Chunk(offset, buf, located)
+        stated = struct.unpack_from("<QQ", body)             # its message start and end time
+        found = (min(int(t[0]) for t, _, _ in located.values()),
+                 max(int(t[-1]) for t, _, _ in located.values()))
+        if self._index and self._index.get(offset) != stated and not self._moved:
+            self._moved = True
+            self.notes.append(f"{self.path}: byte {offset}: the summary's chunk index does "
+                              f"not list this chunk at its times (chunks moved)")
+        why = self._out_of_order(located)
+        if why is None and stated != found:
+            why = (f"its header states log times {stated[0] * 1e-9:.4f} .. "
+                   f"{stated[1] * 1e-9:.4f} s, its messages {found[0] * 1e-9:.4f} .. "
+                   f"{found[1] * 1e-9:.4f} s")
+        if why is not None:
+            n = sum(len(t) for t, _, _ in located.values())
+            self.notes.append(f"{self.path}: byte {offset}: a chunk dropped, {why} (chunks "
+                              f"out of order or repeated); its {n} messages are not read")
+            return None
+        self._last.update({cid: int(t[-1]) for cid, (t, _, _) in located.items()})
         return Chunk(offset, buf, located)
 
-    def _channel(self, buf: bytes, at: int, offset: int) -> None:
-        try:
-            cid, sid = struct.unpack_from("<HH", buf, at)
-            topic, at = _string(buf, at + 4)
-            encoding, _ = _string(buf, at)
-        except (struct.error, UnicodeDecodeError):
-            raise self.error("a channel record is corrupt", offset) from None
-        controller, _, channel = topic[1:].rpartition("/")
-        self.topics[cid] = (controller, channel)
-        self.encodings[cid] = encoding
-        self.channel_schemas[cid] = sid
+    def _out_of_order(self, located) -> str | None:
+        """Why a chunk's messages do not follow those read before, per channel; None if
+        they do."""
+        for cid, (times, _, _) in located.items():
+            topic = "/".join(("",) + self.topics.get(cid, ("?", "?")))
+            if len(times) > 1 and (np.diff(times) <= 0).any():
+                return f"{topic} goes back in time within it"
+            if cid in self._last and times[0] <= self._last[cid]:
+                return (f"{topic} starts at t = {times[0] * 1e-9:.4f} s, not after "
+                        f"t = {self._last[cid] * 1e-9:.4f} s read before")
+        return None
 
-    def _schema(self, buf: bytes, at: int, offset: int) -> None:
-        try:
-            (sid,) = struct.unpack_from("<H", buf, at)
-            name, at = _string(buf, at + 2)
-            encoding, at = _string(buf, at)
-            (n,) = struct.unpack_from("<I", buf, at)
-        except (struct.error, UnicodeDecodeError):
-            raise self.error("a schema record is corrupt", offset) from None
-        self.schemas[sid] = (name, encoding, bytes(buf[at + 4:at + 4 + n]))
+    def _note_once(self, text: str) -> None:
+        if not any(n.endswith(text[-40:]) for n in self.notes):
+            self.notes.append(f"{self.path}: {text}")
 
     def _decompress(self, offset: int, body: bytes) -> bytes:
         try:
@@ -293,8 +340,15 @@ class McapFile:
         except (struct.error, UnicodeDecodeError):
             raise self.error("a chunk header is corrupt", offset) from None
         data = body[40 + n:40 + n + length]
-        if len(data) != length or size > _MAX_CHUNK:
+        if len(data) != length:
             raise self.error("a chunk header is corrupt", offset)
+        if size > MAX_CHUNK:
+            raise self.error(f"a chunk states {size} bytes uncompressed, more than marc "
+                             f"writes ({MAX_CHUNK >> 20} MiB): not a log marc wrote", offset)
+        if size > MAX_RATIO * max(length, 1):
+            raise self.error(f"a chunk states {size} bytes uncompressed from {length} "
+                             f"stored, a ratio beyond {MAX_RATIO} (a compression bomb, not a "
+                             f"log marc wrote)", offset)
         try:
             if compression == "zstd":
                 import zstandard
@@ -305,7 +359,7 @@ class McapFile:
                 buf = self._zstd.decompress(data, max_output_size=size)
             elif compression == "lz4":
                 import lz4.frame
-                buf = lz4.frame.decompress(data)
+                buf = lz4.frame.LZ4FrameDecompressor().decompress(data, max_length=size + 1)
             elif compression == "":
                 buf = data
             else:
@@ -362,6 +416,9 @@ class McapFile:
         try:
             while pos < n:
                 op, length = unpack("<BQ", buf, pos)
+                if op not in _IN_CHUNK or op == _MESSAGE and length < _MESSAGE_HEADER - 9:
+                    raise self.error(f"record {op:#04x} of {length} bytes inside a chunk, at "
+                                     f"byte {pos} of its {n}: the file is corrupt", offset)
                 if op == _MESSAGE:
                     cid, _, stamp = unpack("<HIQ", buf, pos + 9)
                     times, starts, ends = found.setdefault(cid, ([], [], []))

@@ -12,8 +12,10 @@ them. The metrics are computed by :mod:`marc.analysis.metrics`; units are SI (ra
 from __future__ import annotations
 
 import dataclasses
+import errno
 import inspect
 import json
+import os
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -25,6 +27,9 @@ from marc.results.mcap_file import RunFileError
 
 __all__ = ["ControllerSummary", "FailedController", "RunSummary", "StudySummary", "from_json",
            "read_summary", "schema", "attribute_docs", "SummaryError"]
+
+MAX_SUMMARY_BYTES = 64 << 20
+"""Largest ``summary.json`` read [bytes] (64 MiB; a run's is about 1 kB a controller)."""
 
 
 
@@ -393,8 +398,14 @@ def read_summary(path: str | Path) -> RunSummary | StudySummary:
     OSError
         If it cannot be read.
     """
+    from marc.system.files import FileRefused, read_regular
     path = Path(path)
-    data = path.read_bytes()
+    try:
+        data = read_regular(path, MAX_SUMMARY_BYTES, " (a summary marc writes is far smaller)")
+    except FileRefused as exc:
+        if not os.path.lexists(path):
+            raise FileNotFoundError(errno.ENOENT, "no such file", str(path)) from None
+        raise RunFileError(str(exc)) from None
     if not data.strip():
         raise RunFileError(f"{path}: empty file, not a summary written by marc run")
     try:

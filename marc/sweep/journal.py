@@ -1,16 +1,24 @@
-"""The journal of a sweep: ``points.jsonl``, a record per finished point, appended as it finishes."""
+"""The journal of a sweep: ``points.jsonl``, a record per finished point, appended as it
+finishes."""
 
 
 from __future__ import annotations
 
+import errno
 import json
 import math
+import os
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
 from marc.sweep.points import COLUMNS, METRICS
+from marc.system.files import FileRefused, read_regular
 
-__all__ = ["read_journal"]
+__all__ = ["read_journal", "MAX_JOURNAL_BYTES"]
+
+MAX_JOURNAL_BYTES = 1 << 30
+"""Largest ``points.jsonl`` read [bytes] (1 GiB; 100,000 points of 4 controllers take
+about 400 MB)."""
 
 
 
@@ -57,10 +65,12 @@ def read_journal(path: Path, note: Callable[[str], None],
     OSError
         If the file exists but cannot be read.
     """
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
+    if not os.path.lexists(path):
         return {}, None
+    try:
+        raw = read_regular(path, MAX_JOURNAL_BYTES)
+    except FileRefused as exc:
+        raise OSError(errno.EINVAL, str(exc).removeprefix(f"{path}: "), str(path)) from None
     done: dict[str, list[dict]] = {}
     bad = []
     required = tuple(required)

@@ -3,15 +3,16 @@ at all (JSON through a temporary file and a rename)."""
 
 from __future__ import annotations
 
+import errno
 import json
 import math
 import os
 import stat
 import tempfile
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
-__all__ = ["read_regular", "FileRefused", "write_json_atomic", "finite"]
+__all__ = ["read_regular", "open_regular", "FileRefused", "write_json_atomic", "finite"]
 
 
 class FileRefused(ValueError):
@@ -29,13 +30,71 @@ def _kind(mode: int) -> str:
     return "not a regular file"
 
 
-def read_regular(path: str | Path, limit: int, hint: str = "") -> bytes:
-    """The bytes of a regular file of at most ``limit`` bytes.
+def _cannot(path: str | Path, exc: OSError) -> FileRefused:
+    """The refusal of a file the system will not open: a link loop said as one."""
+    if exc.errno == errno.ELOOP:
+        return FileRefused(f"{path}: a symbolic-link loop, not a file")
+    return FileRefused(f"{path}: cannot read ({exc.strerror})")
+
+
+def open_regular(path: str | Path, limit: int | None = None, hint: str = "") -> BinaryIO:
+    """Open a regular file for reading in binary, refusing anything else.
 
     The file is inspected before it is opened (opening a device can have effects), and
     again once open: it is opened without blocking, so a FIFO put in its place meanwhile is
-    refused instead of waited on. At most ``limit + 1`` bytes are read, so a file that never
-    ends (``/dev/zero`` linked in its place) costs nothing.
+    refused instead of waited on.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    limit : int, optional
+        Largest size accepted [bytes] (as the file system states it); None: any.
+    hint : str
+        Appended to the message of a file that is too large.
+
+    Returns
+    -------
+    file object
+        Open for reading in binary; the caller closes it.
+
+    Raises
+    ------
+    FileRefused
+        ``PATH: cause`` if it does not exist, cannot be read, is a symbolic-link loop, is
+        not a regular file (a FIFO, a device such as ``/dev/zero``, a socket, a folder) or
+        is larger than ``limit``.
+    """
+    try:
+        mode = os.stat(path).st_mode
+    except OSError as exc:
+        raise _cannot(path, exc) from None
+    except ValueError as exc:                       # a NUL in the path
+        raise FileRefused(f"{str(path)!r}: not a usable path ({exc})") from None
+    if not stat.S_ISREG(mode):
+        raise FileRefused(f"{path}: {_kind(mode)}, not a regular file (marc reads input "
+                          f"from regular files only)")
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except OSError as exc:
+        raise _cannot(path, exc) from None
+    f = os.fdopen(fd, "rb")
+    info = os.fstat(f.fileno())
+    if not stat.S_ISREG(info.st_mode):
+        f.close()
+        raise FileRefused(f"{path}: {_kind(info.st_mode)}, not a regular file (marc "
+                          f"reads input from regular files only)")
+    if limit is not None and info.st_size > limit:
+        f.close()
+        raise FileRefused(f"{path}: larger than {_size(limit)}{hint}")
+    return f
+
+
+def read_regular(path: str | Path, limit: int, hint: str = "") -> bytes:
+    """The bytes of a regular file of at most ``limit`` bytes.
+
+    The rules are :func:`open_regular`'s. At most ``limit + 1`` bytes are read, so a file
+    that grows while it is read costs nothing beyond the limit.
 
     Parameters
     ----------
@@ -56,24 +115,7 @@ def read_regular(path: str | Path, limit: int, hint: str = "") -> bytes:
         ``PATH: cause`` if it does not exist, cannot be read, is not a regular file or is
         larger than ``limit``.
     """
-    try:
-        mode = os.stat(path).st_mode
-    except OSError as exc:
-        raise FileRefused(f"{path}: cannot read ({exc.strerror})") from None
-    except ValueError as exc:                       # a NUL in the path
-        raise FileRefused(f"{str(path)!r}: not a usable path ({exc})") from None
-    if not stat.S_ISREG(mode):
-        raise FileRefused(f"{path}: {_kind(mode)}, not a regular file (marc reads input "
-                          f"from regular files only)")
-    try:
-        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
-    except OSError as exc:
-        raise FileRefused(f"{path}: cannot read ({exc.strerror})") from None
-    with os.fdopen(fd, "rb") as f:
-        info = os.fstat(f.fileno())
-        if not stat.S_ISREG(info.st_mode):
-            raise FileRefused(f"{path}: {_kind(info.st_mode)}, not a regular file (marc "
-                              f"reads input from regular files only)")
+    with open_regular(path, limit, hint) as f:
         raw = f.read(limit + 1)
     if len(raw) > limit:
         raise FileRefused(f"{path}: larger than {_size(limit)}{hint}")

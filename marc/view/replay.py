@@ -4,6 +4,7 @@ refusal of a folder that holds variants."""
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -124,8 +125,8 @@ def _refuse_a_study(folder: Path) -> None:
         raise StudyFolderError(folder, summary)
 
 
-def load_run(path: str | Path, speed: float | None = None, fps: int = FPS
-             ) -> tuple[dict[str, dict[str, np.ndarray]], str]:
+def load_run(path: str | Path, speed: float | None = None, fps: int = FPS,
+             notes: list[str] | None = None) -> tuple[dict[str, dict[str, np.ndarray]], str]:
     """Read the log of a run folder or an ``.mcap`` file for a replay.
 
     Parameters
@@ -138,6 +139,9 @@ def load_run(path: str | Path, speed: float | None = None, fps: int = FPS
         proportion to its frames, not its ticks. Every tick when None.
     fps : int
         Animation frames per second.
+    notes : list of str, optional
+        Receives a line for each part of the log not read (see
+        :attr:`marc.results.LogReader.notes`).
 
     Returns
     -------
@@ -160,16 +164,16 @@ def load_run(path: str | Path, speed: float | None = None, fps: int = FPS
     path = Path(path)
     folder = path if path.is_dir() else path.parent
     mcap = path / "run.mcap" if path.is_dir() else path
-    if not mcap.is_file():
+    if not os.path.lexists(mcap):                    # there but not a file: the reader says what
         _refuse_a_study(folder)
         if (folder / "summary.json").is_file():
             raise RunFileError(f"{mcap}: missing, though {folder / 'summary.json'} is there "
                                f"(the run's log was moved or deleted)")
         raise FileNotFoundError(f"{path}: no run.mcap (not a folder written by marc run)")
     if speed is None:
-        log = read_log(mcap)
+        log = read_log(mcap, notes=notes)
     else:
-        log = read_log(mcap, _SHOWN, frame_picker(speed / fps))
+        log = read_log(mcap, _SHOWN, frame_picker(speed / fps), notes)
     log = {name: a for name, a in log.items() if len(a["t"])}
     if not log:
         why = ""

@@ -1,0 +1,287 @@
+"""Issue 24, files, logs and names: a log that lies (a compression bomb, chunks out of order
+or repeated), files that never end (``/dev/zero``, a FIFO), sweep folders marc did not make,
+names matplotlib or a terminal would read as commands, values that pass validation and then
+crash. Each attack ends in one line (or a note saying what was not read), never a traceback
+or a hang."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import struct
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import REPO
+from marc.results import LogReader, RunFileError, read_log
+from marc.results.mcap_file import MAX_CHUNK, MAX_RATIO
+
+SCENARIO = "name: t\nduration: 0.4\ncontrollers: [{name: PID}]\n"
+MAGIC = b"\x89MCAP0\r\n"
+
+
+def _marc(*args: str, cwd: Path = REPO, timeout: float = 120, **kw):
+    return subprocess.run([sys.executable, "-m", "marc", *map(str, args)], capture_output=True,
+                          text=True, cwd=cwd, timeout=timeout, **kw)
+
+
+def _one_line(r, code: int, *words: str) -> str:
+    """The one ``marc: error:`` line of a refusal with exit status ``code``."""
+    assert r.returncode == code, (r.returncode, r.stderr)
+    assert "Traceback" not in r.stderr + r.stdout, r.stderr
+    lines = [ln for ln in r.stderr.splitlines() if ln.startswith("marc: error:")]
+    assert len(lines) == 1 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    for w in words:
+        assert w in lines[0], (w, lines[0])
+    return lines[0]
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory) -> Path:
+    """A finished run of 0.4 s: four chunks of 250 ticks."""
+    base = tmp_path_factory.mktemp("run")
+    (base / "s.yaml").write_text(SCENARIO)
+    r = _marc("run", base / "s.yaml", "--out", base / "r")
+    assert r.returncode == 0, r.stderr
+    return base / "r"
+
+
+def _records(raw: bytes) -> list[tuple[int, int, int]]:
+    """(opcode, start, end) of each record after the magic, up to the footer's end."""
+    out, pos = [], len(MAGIC)
+    while pos + 9 <= len(raw) - len(MAGIC) + 1:
+        op, n = struct.unpack_from("<BQ", raw, pos)
+        out.append((op, pos, pos + 9 + n))
+        pos += 9 + n
+        if op == 0x02:
+            break
+    return out
+
+
+def _parts(raw: bytes) -> tuple[bytes, list[bytes], bytes]:
+    """The bytes before the first chunk, each chunk with its message indexes, the rest
+    (data end, summary, footer, magic)."""
+    recs = _records(raw)
+    chunks = [i for i, (op, _, _) in enumerate(recs) if op == 0x06]
+    head = raw[:recs[chunks[0]][1]]
+    groups = []
+    for j, i in enumerate(chunks):
+        stop = next(k for k in range(i + 1, len(recs)) if recs[k][0] != 0x07)
+        groups.append(raw[recs[i][1]:recs[stop][1]])
+        if j == len(chunks) - 1:
+            tail = raw[recs[stop][1]:]
+    return head, groups, tail
+
+
+def _zstd_zeros(size: int) -> bytes:
+    import zstandard
+    c = zstandard.ZstdCompressor(level=3).compressobj()
+    block = bytes(1 << 20)
+    out = [c.compress(block) for _ in range(size >> 20)]
+    return b"".join(out) + c.compress(bytes(size % (1 << 20))) + c.flush()
+
+
+def _chunk(size: int, data: bytes, compression: bytes = b"zstd") -> bytes:
+    body = (struct.pack("<QQQI", 0, 0, size, 0) + struct.pack("<I", len(compression))
+            + compression + struct.pack("<Q", len(data)) + data)
+    return struct.pack("<BQ", 0x06, len(body)) + body
+
+
+def _peak(args, cwd=REPO) -> tuple[subprocess.CompletedProcess, float]:
+    """``marc ARGS`` and the peak resident memory of that process [MiB] (os.wait4)."""
+    with tempfile.TemporaryFile("w+") as e, open(os.devnull, "w") as o:
+        proc = subprocess.Popen([sys.executable, "-m", "marc", *map(str, args)], stdout=o,
+                                stderr=e, cwd=cwd)
+        _, status, usage = os.wait4(proc.pid, 0)
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        e.seek(0)
+        err = e.read()
+    return subprocess.CompletedProcess(args, proc.returncode, "", err), usage.ru_maxrss / 1024
+
+
+# -- failure 5: a compressed-chunk bomb -------------------------------------------------------
+
+def test_a_chunk_bomb_is_refused_at_its_first_chunk_in_little_memory(run_dir, tmp_path):
+    """The attack: a small run.mcap whose chunks each expand to 1 GiB of zeros. The stated
+    size is beyond what marc writes; one just under the bound is beyond the ratio; one
+    under both is zeros, which are no records."""
+    head, _, _ = _parts((run_dir / "run.mcap").read_bytes())
+    gib = _zstd_zeros(1 << 30)
+    cases = {"gib": _chunk(1 << 30, gib) * 4,
+             "ratio": _chunk(MAX_CHUNK, _zstd_zeros(MAX_CHUNK)) * 4,
+             "zeros": _chunk(1 << 16, bytes(1 << 16), b"") * 4}
+    assert len(cases["gib"]) < 200_000 and (1 << 30) / len(gib) > MAX_RATIO
+    for name, chunks in cases.items():
+        bomb = tmp_path / name
+        shutil.copytree(run_dir, bomb)
+        (bomb / "run.mcap").write_bytes(head + chunks)
+        for command in (["view", bomb, "--html", tmp_path / "v.html"], ["plot", bomb]):
+            r, peak = _peak(command)
+            line = _one_line(r, 1, str(bomb / "run.mcap"), "byte")
+            assert {"gib": "more than marc writes", "ratio": "compression bomb",
+                    "zeros": "inside a chunk"}[name] in line
+            assert peak < 400, (command, peak)          # the attack took 1.15 GB
+        assert not (bomb / "errors.png").exists()
+
+
+def test_the_bounds_hold_marcs_own_worst_chunk(tmp_path):
+    """A chunk of nothing but zeros as marc writes it (3000 signals that never change, a
+    table at rest) stays far inside the ratio bound: the bound refuses bombs, not logs."""
+    (tmp_path / "z.py").write_text(
+        "class Z:\n    signals = tuple(f's{i}' for i in range(3000))\n"
+        "    def __init__(self):\n        for n in self.signals: setattr(self, n, 0.0)\n"
+        "    def reset(self, ctx): pass\n    def update(self, obs): return 0.0\n")
+    (tmp_path / "z.yaml").write_text(
+        "name: z\nduration: 0.3\ntrajectory: {amplitude_deg: 0}\nplant: {kind: ideal}\n"
+        "controllers: [{name: Z, kind: python, entry: 'z.py:Z'}]\n")
+    r = _marc("run", tmp_path / "z.yaml", "--out", tmp_path / "out")
+    assert r.returncode == 0, r.stderr
+    raw = (tmp_path / "out" / "run.mcap").read_bytes()
+    _, chunks, _ = _parts(raw)
+    worst = 0.0
+    for c in chunks:
+        _, _, size, _, n = struct.unpack_from("<QQQII", c, 9)
+        (stored,) = struct.unpack_from("<Q", c, 9 + 32 + n)
+        worst = max(worst, size / stored)
+        assert size < MAX_CHUNK
+    assert 100 < worst < MAX_RATIO / 4, worst
+    assert len(read_log(tmp_path / "out" / "run.mcap")["Z"]["t"]) == 750
+
+
+# -- failure 6: files that never end ------------------------------------------------------------
+
+@pytest.mark.parametrize("name", ["summary.json", "run.mcap"])
+@pytest.mark.parametrize("kind", ["dev-zero", "fifo"])
+def test_a_device_or_fifo_in_a_run_folder_is_one_line(run_dir, tmp_path, name, kind):
+    folder = tmp_path / "r"
+    shutil.copytree(run_dir, folder)
+    (folder / name).unlink()
+    if kind == "fifo":
+        os.mkfifo(folder / name)
+    else:
+        os.symlink("/dev/zero", folder / name)
+    what = "a FIFO" if kind == "fifo" else "a character device"
+    for command in (["plot", folder], ["view", folder, "--html", tmp_path / "v.html"]):
+        if command[0] == "view" and name == "summary.json":
+            continue                                  # view reads the log, not the summary
+        r = _marc(*command, timeout=60)
+        line = _one_line(r, 1, str(folder / name), what)
+        assert "not a regular file" in line and "missing" not in line
+
+
+def test_a_journal_that_never_ends_is_one_line(tmp_path):
+    (tmp_path / "sw.yaml").write_text(
+        f"name: sw\nbase: {REPO / 'scenarios' / 'pid_ideal.yaml'}\n"
+        "set: {duration: 0.2}\naxes: {plant.J: [0.002]}\ncontrollers: [PID]\n")
+    out = tmp_path / "out"
+    r = _marc("sweep", tmp_path / "sw.yaml", "--out", out, "--workers", "1")
+    assert r.returncode == 0, r.stderr
+    (out / "points.jsonl").unlink()
+    os.symlink("/dev/zero", out / "points.jsonl")
+    r = _marc("sweep", tmp_path / "sw.yaml", "--out", out, "--workers", "1", timeout=60)
+    _one_line(r, 1, str(out / "points.jsonl"), "a character device")
+
+
+def test_a_link_loop_as_the_log_is_named_a_loop(run_dir, tmp_path):
+    folder = tmp_path / "r"
+    shutil.copytree(run_dir, folder)
+    (folder / "run.mcap").unlink()
+    os.symlink("run.mcap", folder / "run.mcap")
+    r = _marc("view", folder, "--html", tmp_path / "v.html")
+    _one_line(r, 1, str(folder / "run.mcap"), "symbolic-link loop")
+
+
+# -- failure 9: chunks out of order or repeated ---------------------------------------------------
+
+def _t(path: Path) -> np.ndarray:
+    return read_log(path)["PID"]["t"]
+
+
+@pytest.mark.parametrize("finished", [True, False])
+@pytest.mark.parametrize("how", ["swapped", "repeated"])
+def test_chunks_out_of_order_are_dropped_and_named(run_dir, tmp_path, how, finished):
+    raw = (run_dir / "run.mcap").read_bytes()
+    head, chunks, tail = _parts(raw)
+    assert len(chunks) == 4
+    if how == "swapped":
+        chunks = [chunks[0], chunks[2], chunks[1], chunks[3]]
+    else:
+        chunks = [chunks[0], chunks[1], chunks[1], chunks[2], chunks[3]]
+    log = tmp_path / "run.mcap"
+    log.write_bytes(head + b"".join(chunks) + (tail if finished else b""))
+    reader = LogReader(log)
+    if finished and how == "repeated":
+        # the inserted bytes move the summary off where the footer says: a damaged file
+        with pytest.raises(RunFileError, match="the file is corrupt"):
+            list(reader.batches())
+        return
+    t = np.concatenate([b.t for b in reader.batches() if b.channel == "ticks"])
+    assert (np.diff(t) > 0).all()                        # time never runs backwards
+    dropped = [n for n in reader.notes if "a chunk dropped" in n]
+    assert len(dropped) == 1 and "out of order or repeated" in dropped[0], reader.notes
+    assert f"byte {len(head) + len(chunks[0]) + len(chunks[1])}" in dropped[0]
+    expected = 1000 if how == "repeated" else 750      # swapped: the late chunk is lost
+    assert len(t) == expected
+    full = _t(run_dir / "run.mcap")
+    assert set(np.round(t * 1e9)) <= set(np.round(full * 1e9))
+    # marc view and marc plot say so, and draw what is valid
+    folder = tmp_path / "r"
+    shutil.copytree(run_dir, folder)
+    shutil.copy(log, folder / "run.mcap")
+    for command in (["plot", folder], ["view", folder, "--html", tmp_path / "v.html"]):
+        r = _marc(*command)
+        assert r.returncode == 0, r.stderr
+        assert "marc: note:" in r.stderr and "a chunk dropped" in r.stderr, r.stderr
+        assert "Traceback" not in r.stderr
+
+
+def test_a_chunk_whose_header_times_lie_is_dropped(run_dir, tmp_path):
+    raw = bytearray((run_dir / "run.mcap").read_bytes())
+    head, chunks, _ = _parts(bytes(raw))
+    second = bytearray(chunks[1])
+    struct.pack_into("<Q", second, 9 + 8, 10**12)        # message_end_time: 1000 s
+    log = tmp_path / "run.mcap"
+    log.write_bytes(head + chunks[0] + bytes(second) + chunks[2] + chunks[3])
+    notes: list[str] = []
+    t = read_log(log, notes=notes)["PID"]["t"]
+    assert len(t) == 750 and (np.diff(t) > 0).all()
+    assert len(notes) == 1 and "its header states log times" in notes[0]
+
+
+def test_a_killed_runs_log_says_where_reading_stopped(run_dir, tmp_path):
+    raw = (run_dir / "run.mcap").read_bytes()
+    head, chunks, _ = _parts(raw)
+    log = tmp_path / "run.mcap"
+    cut = head + chunks[0] + chunks[1] + chunks[2][: len(chunks[2]) // 2]
+    log.write_bytes(cut)
+    notes: list[str] = []
+    assert len(read_log(log, notes=notes)["PID"]["t"]) == 500
+    where = len(head) + len(chunks[0]) + len(chunks[1])
+    assert notes == [f"{log}: reading stopped at byte {where} of {len(cut)} (a run that did "
+                     f"not finish, or a damaged record there): the last {len(cut) - where} "
+                     f"bytes are not read"]
+    # a bad record header in the middle: the rest (60 % of the file) is said, not hidden
+    bad = bytearray(head + chunks[0] + chunks[1] + chunks[2] + chunks[3])
+    at = len(head) + len(chunks[0])
+    struct.pack_into("<Q", bad, at + 1, 1 << 40)
+    log.write_bytes(bytes(bad))
+    notes = []
+    assert len(read_log(log, notes=notes)["PID"]["t"]) == 250
+    assert f"reading stopped at byte {at} of {len(bad)}" in notes[0]
+
+
+def test_the_crc_still_refuses_a_damaged_chunk(run_dir, tmp_path):
+    """Dropping out-of-order chunks is not a way around corruption checks."""
+    raw = bytearray((run_dir / "run.mcap").read_bytes())
+    head, chunks, _ = _parts(bytes(raw))
+    c = bytearray(chunks[1])
+    c[-40] ^= 0xFF
+    log = tmp_path / "run.mcap"
+    log.write_bytes(head + chunks[0] + bytes(c))
+    with pytest.raises(RunFileError, match="CRC|decompress|corrupt"):
+        read_log(log)
