@@ -345,7 +345,7 @@ def test_an_output_folder_that_cannot_be_made_is_one_line_exit_1(tmp_path, capsy
     status = main(["sweep", str(tmp_path / "sweep.yaml"), "--out", str(tmp_path / "file"),
                    "--workers", "1"])
     err = capsys.readouterr().err
-    assert status == 1 and err == f"marc: error: {tmp_path / 'file' / 'points.jsonl'}: Not a directory\n"
+    assert status == 1 and err == f"marc: error: {tmp_path / 'file'}: exists and is not a folder\n"
 
 
 # --------------------------------------------------------------------------------------

@@ -285,3 +285,147 @@ def test_the_crc_still_refuses_a_damaged_chunk(run_dir, tmp_path):
     log.write_bytes(head + chunks[0] + bytes(c))
     with pytest.raises(RunFileError, match="CRC|decompress|corrupt"):
         read_log(log)
+
+
+# -- failure 3: marc sweep --out follows marc run's rules ---------------------------------------
+
+SWEEP = ("name: sw\nbase: {base}\nset: {{duration: 0.2}}\naxes: {{plant.J: [0.002]}}\n"
+         "controllers: [PID]\n")
+
+
+def _sweep_file(tmp_path: Path) -> Path:
+    path = tmp_path / "sw.yaml"
+    path.write_text(SWEEP.format(base=REPO / "scenarios" / "pid_ideal.yaml"))
+    return path
+
+
+def _sweep(tmp_path: Path, out, cwd: Path = REPO, **kw):
+    return _marc("sweep", _sweep_file(tmp_path), "--out", out, "--workers", "1", cwd=cwd, **kw)
+
+
+def test_a_sweep_writes_its_marker_and_resumes_into_its_own_folder(tmp_path):
+    out = tmp_path / "out"
+    assert _sweep(tmp_path, out).returncode == 0
+    assert (out / ".marc-sweep").is_file() and (out / "results.csv").is_file()
+    r = _sweep(tmp_path, out)
+    assert r.returncode == 0 and "nothing to run" in r.stderr, r.stderr
+    # a sweep folder of an older marc (no marker) is still resumed
+    (out / ".marc-sweep").unlink()
+    assert _sweep(tmp_path, out).returncode == 0 and (out / ".marc-sweep").is_file()
+
+
+def test_a_sweep_never_replaces_a_users_results(tmp_path):
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "results.csv").write_text("my,own\n1,2\n")
+    line = _one_line(_sweep(tmp_path, mine), 1, str(mine), "not a marc sweep folder")
+    assert "results.csv" in line
+    assert (mine / "results.csv").read_text() == "my,own\n1,2\n"
+    assert sorted(p.name for p in mine.iterdir()) == ["results.csv"]
+
+
+def test_a_sweep_into_the_current_folder_is_refused(tmp_path):
+    (tmp_path / "results.csv").write_text("mine\n")
+    for out in (".", "..", "/"):
+        _one_line(_sweep(tmp_path, out, cwd=tmp_path), 1, "cannot be a sweep folder")
+    assert (tmp_path / "results.csv").read_text() == "mine\n"
+
+
+def test_a_planted_link_is_never_written_through(tmp_path):
+    out = tmp_path / "out"
+    assert _sweep(tmp_path, out).returncode == 0
+    victim = tmp_path / "victim.csv"
+    victim.write_text("precious\n")
+    (out / "results.csv").unlink()
+    os.symlink(victim, out / "results.csv")
+    _one_line(_sweep(tmp_path, out), 1, str(out / "results.csv"), "symbolic link")
+    assert victim.read_text() == "precious\n"
+    link = tmp_path / "link"
+    os.symlink(out, link)
+    _one_line(_sweep(tmp_path, link), 1, str(link), "symbolic link")
+
+
+def test_sweeps_and_runs_do_not_share_folders(tmp_path):
+    (tmp_path / "s.yaml").write_text(SCENARIO)
+    run = tmp_path / "run"
+    assert _marc("run", tmp_path / "s.yaml", "--out", run).returncode == 0
+    before = sorted(p.name for p in run.iterdir())
+    _one_line(_sweep(tmp_path, run), 1, str(run), "marc run folder")
+    _one_line(_sweep(tmp_path, run / "inner"), 1, "inside the run folder")
+    assert sorted(p.name for p in run.iterdir()) == before
+    sweep = tmp_path / "sweep"
+    assert _sweep(tmp_path, sweep).returncode == 0
+    journal = (sweep / "points.jsonl").read_bytes()
+    _one_line(_marc("run", tmp_path / "s.yaml", "--out", sweep), 1, str(sweep),
+              "marc sweep folder")
+    assert (sweep / "points.jsonl").read_bytes() == journal
+
+
+def test_two_sweeps_into_one_folder_are_locked(tmp_path):
+    import fcntl
+    out = tmp_path / "out"
+    assert _sweep(tmp_path, out).returncode == 0
+    with open(out / ".marc-sweep") as held:
+        fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)   # as a running sweep holds it
+        _one_line(_sweep(tmp_path, out), 1, str(out), "another marc sweep is writing it")
+
+
+# -- failure 7: names matplotlib reads as mathtext; an estimator at 1e308 --------------------------
+
+MATH = "PID $5_$10"
+ESTIMATOR = '''from marc.control.interface import EstimatorRecord
+
+
+class Wild:
+    def reset(self, ctx):
+        self.k = 0
+
+    def update(self, obs):
+        return 0.0
+
+    def estimate(self, obs):
+        self.k += 1
+        return EstimatorRecord(J=1e308 * (self.k % 2), D=-1e308, U=1e300, kappa=1e308,
+                               gate=True, updated=True)
+'''
+
+
+def test_mathtext_names_and_a_1e308_estimator_draw_every_figure(tmp_path):
+    (tmp_path / "wild.py").write_text(ESTIMATOR)
+    (tmp_path / "m.yaml").write_text(
+        "name: m\nduration: 0.2\nplant: {kind: ideal}\n"
+        f"controllers: [{{name: '{MATH}', kind: pid}}, "
+        "{name: '$x^$', kind: python, entry: 'wild.py:Wild'}]\n"
+        "variants: [{name: '$a_$', set: {plant.J: 0.003}}, {name: b, set: {}}]\n")
+    study = tmp_path / "study"
+    r = subprocess.run([sys.executable, "-W", "error", "-m", "marc", "run", tmp_path / "m.yaml",
+                        "--out", study, "--plot"], capture_output=True, text=True, cwd=REPO,
+                       timeout=180)
+    assert r.returncode == 0 and "Traceback" not in r.stderr, r.stderr
+    for figure in ("study.png", "$a_$/errors.png", "$a_$/estimates.png", "$a_$/pe.png"):
+        assert (study / figure).stat().st_size > 10_000, figure
+    r = _marc("plot", study / "b")
+    assert r.returncode == 0 and "Traceback" not in r.stderr, r.stderr
+    r = _marc("compare", tmp_path / "m.yaml", "--out", tmp_path / "cmp", "--set",
+              "variants=[]")
+    assert r.returncode == 0 and (tmp_path / "cmp" / "compare.png").is_file(), r.stderr
+    base = tmp_path / "m1.yaml"
+    base.write_text((tmp_path / "m.yaml").read_text().split("variants")[0])
+    (tmp_path / "sw.yaml").write_text(f"name: sw\nbase: {base}\naxes: {{plant.J: [0.002, "
+                                      f"0.003]}}\ncontrollers: ['{MATH}']\n")
+    r = _marc("sweep", tmp_path / "sw.yaml", "--out", tmp_path / "sw", "--workers", "1")
+    assert r.returncode == 0 and (tmp_path / "sw" / "sweep.png").is_file(), r.stderr
+
+
+def test_plain_text_keeps_marcs_own_mathtext():
+    """Only a text mathtext cannot parse is drawn as written."""
+    import matplotlib
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+    from marc.plots.style import plain_text
+    fig = Figure()
+    ax = fig.subplots()
+    ours = ax.set_title(r"$\kappa$ of PID")
+    theirs = ax.set_xlabel(rf"$\kappa$ of {MATH}")
+    plain_text(fig)
+    assert ours.get_parse_math() and not theirs.get_parse_math()

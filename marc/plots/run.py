@@ -39,7 +39,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.ticker import MaxNLocator
 
-from marc.plots.series import RunSeries, estimated, read_series
+from marc.plots.series import DRAWN_MAX, RunSeries, estimated, read_series
 from marc.plots.study import plot_study
 from marc.plots.style import (BANDS, BUCKETS, COLUMN_WIDTH, ERROR, ESTIMATES, FONT, SMALL, TIME,
                               TRUTH, LineStyle, Quantity, band_handles, controller_styles, legend,
@@ -276,6 +276,7 @@ def _pe(summary: RunSummary, series: RunSeries, styles: dict[str, LineStyle]) ->
         drawn += [*kappa[positive], *(v for v in (refused, updated, kappa_min)
                                       if v is not None and v > 0)]
     if drawn:
+        drawn = np.minimum(drawn, DRAWN_MAX)         # finite margins, also for kappa = 1e308
         top_kappa = 3.0 * max(drawn)
         floor = max(min(drawn) / 3.0, top_kappa * KAPPA_DECADES)
         kappa_axes[0].set_ylim(floor, top_kappa)

@@ -25,6 +25,11 @@ _READ = {"ticks": ("error", *REFERENCE),
 Series = dict[str, dict[str, tuple[np.ndarray, np.ndarray]]]
 """controller -> field -> (t [s], values), decimated."""
 
+DRAWN_MAX = 1e100
+"""Largest magnitude drawn: a value beyond it (an estimator that diverged to 1e308) is drawn
+at +-1e100, where the axis limits, their margins and a log axis's ticks stay finite; NaN
+stays a gap."""
+
 
 @dataclass
 class RunSeries:
@@ -129,7 +134,7 @@ def read_series(path: str | Path, summary: RunSummary, buckets: int = BUCKETS,
     out = RunSeries(signals={})
     reader = LogReader(path)
     for batch in reader.batches(_READ, pick):
-        values = batch.values
+        values = {f: np.clip(v, -DRAWN_MAX, DRAWN_MAX) for f, v in batch.values.items()}
         if batch.channel == "ticks":
             values = {f: v for f, v in values.items()
                       if f == "error" or batch.controller == source}

@@ -15,7 +15,9 @@ Only :class:`matplotlib.figure.Figure` objects are used (no pyplot, no backend c
 
 from __future__ import annotations
 
+import os
 import re
+import tempfile
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
@@ -377,6 +379,15 @@ def band_handles(shown: Iterable[str] = (),
     return out
 
 
+def _width(text: str, size: float) -> float:
+    """Width of ``text`` drawn at ``size`` [pt]: as mathtext, or as written where mathtext
+    cannot parse it (see :func:`plain_text`)."""
+    try:
+        return TextPath((0, 0), text, size=size).get_extents().width
+    except ValueError:
+        return TextPath((0, 0), text.replace("$", r"\$"), size=size).get_extents().width
+
+
 def legend(fig: Figure, entries: list[tuple[Any, str]], ncol: int = 3) -> None:
     """One legend for the whole figure, below the panels (never over a curve), in as many
     columns (up to ``ncol``) as the figure's width holds.
@@ -393,12 +404,44 @@ def legend(fig: Figure, entries: list[tuple[Any, str]], ncol: int = 3) -> None:
     if not entries:
         return
     handles, labels = zip(*entries)
-    text = max(TextPath((0, 0), label, size=SMALL).get_extents().width for label in labels)
+    text = max(_width(label, SMALL) for label in labels)
     column = (text + 3.4 * SMALL) / 72.0       # text, handle (2.2 em) and pads (1.2 em) [in]
     fits = int((fig.get_figwidth() - 0.2) // (column + SMALL / 72.0))
     fig.legend(handles, labels, loc="outside lower center", fontsize=SMALL, frameon=False,
                ncol=max(1, min(ncol, len(entries), fits)), handlelength=2.2,
                columnspacing=1.0)
+
+
+def plain_text(fig: Figure) -> None:
+    """Draw as plain text every text of ``fig`` that mathtext cannot parse.
+
+    marc's own labels use mathtext (``$\\kappa$``); a name a user chose may hold dollar
+    signs (a controller ``PID $5_$10``), which matplotlib would read as mathtext and fail
+    on when it draws. Such a text, and only such a one, is drawn as it is written. The tick
+    labels are made at drawing time, so the figure is drawn once first.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure, changed in place.
+    """
+    from matplotlib.mathtext import MathTextParser
+    from matplotlib.text import Text
+    parser = MathTextParser("path")
+    for drawn in (False, True):
+        if drawn:
+            try:
+                fig.canvas.draw()
+            except ValueError:            # a tick label; the texts are there now
+                pass
+        for text in fig.findobj(Text):
+            s = text.get_text()
+            if "$" not in s or not text.get_parse_math():
+                continue
+            try:
+                parser.parse(s, 72, text.get_fontproperties())
+            except ValueError:
+                text.set_parse_math(False)
 
 
 def save(fig: Figure, stem: Path) -> list[Path]:
@@ -418,6 +461,20 @@ def save(fig: Figure, stem: Path) -> list[Path]:
         The PNG, then the SVG.
     """
     paths = [stem.with_suffix(".png"), stem.with_suffix(".svg")]
-    fig.savefig(paths[0], dpi=DPI, metadata={"Software": None})
-    fig.savefig(paths[1], metadata={"Date": None, "Creator": None})
+    plain_text(fig)
+    for path, options in zip(paths, ({"dpi": DPI, "metadata": {"Software": None}},
+                                     {"metadata": {"Date": None, "Creator": None}})):
+        # through a temporary file: a symbolic link planted as the figure is replaced,
+        # never written through, and no half figure is left
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "wb") as f:
+                fig.savefig(f, format=path.suffix[1:], **options)
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(tmp, 0o666 & ~umask)
+            os.replace(tmp, path)
+        except BaseException:
+            os.unlink(tmp)
+            raise
     return paths

@@ -45,7 +45,7 @@ _IN_CHUNK = (_SCHEMA, _CHANNEL, _MESSAGE)   # the records a chunk may hold (the 
 MAX_CHUNK = 64 << 20
 """Largest uncompressed chunk read [bytes]. marc's largest is a few MB: a chunk holds at
 most 250 ticks, 14 doubles and 1000 substeps a tick in ``ticks`` (2 MB), and a controller's
-own signals (at most :data:`marc.sim.hooks.MAX_SIGNALS`, 2 MB)."""
+own signals (at most :data:`marc.sim.hooks.MAX_SIGNALS`, 8 MB)."""
 MAX_RATIO = 4096
 """Largest ratio of a chunk's uncompressed to its stored bytes. Every field of a marc
 message is a packed array of at most 250 values behind its own tag, which zstd stores in a

@@ -23,12 +23,23 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
 
-__all__ = ["staged", "RunFolderError", "RUN_MARKER", "FIGURES"]
+__all__ = ["staged", "RunFolderError", "RUN_MARKER", "FIGURES", "SWEEP_MARKER", "SWEEP_FILES",
+           "sweep_folder", "check_sweep_folder"]
 
 
 RUN_MARKER = ".marc-run"
 """File in every run folder marc writes: marc replaces only folders that have it (or are
 empty, or hold an older marc's summary.json or compare.json)."""
+
+
+SWEEP_MARKER = ".marc-sweep"
+"""File in every sweep folder marc writes (and the sweep's lock): ``marc sweep`` writes only
+into folders that have it (or are empty, or hold an older marc's sweep), ``marc run`` never
+replaces one."""
+
+SWEEP_FILES = frozenset({SWEEP_MARKER, "points.jsonl", "results.csv", "results.parquet",
+                         "sweep.png", "sweep.svg"})
+"""What ``marc sweep`` writes into its folder."""
 
 
 class RunFolderError(Exception):
@@ -60,6 +71,9 @@ def _check_target(given: Path, out: Path) -> None:
                              f"parent, the root or a mount point; name a folder inside it)")
     if out.exists() and not out.is_dir():
         raise RunFolderError(f"{given}: exists and is not a folder")
+    if out.is_dir() and (out / SWEEP_MARKER).exists():
+        raise RunFolderError(f"{given}: is a marc sweep folder (its journal and tables); marc "
+                             f"run replaces a folder whole, so choose another --out")
     if out.is_dir() and not _is_run_folder(out):
         raise RunFolderError(f"{given}: exists and is not a marc run folder (it holds "
                              f"{', '.join(sorted(p.name for p in out.iterdir())[:3])}...); "
@@ -146,3 +160,95 @@ def staged(out: str | Path) -> Iterator[Path]:
                                  f"({exc.strerror}); it is complete in {stage}") from None
     finally:
         lock.close()
+
+
+def _check_sweep_target(given: Path, out: Path) -> None:
+    """Refuse a folder ``marc sweep`` may not write into (see :func:`sweep_folder`)."""
+    if given.is_symlink():
+        raise RunFolderError(f"{given}: is a symbolic link (give the folder itself)")
+    if out.parent == out or given.name in ("", ".", "..") or os.path.ismount(out):
+        raise RunFolderError(f"{given}: cannot be a sweep folder (it is the current folder, a "
+                             f"parent, the root or a mount point; name a folder inside it)")
+    if out.exists() and not out.is_dir():
+        raise RunFolderError(f"{given}: exists and is not a folder")
+    for ancestor in out.parents:
+        if (ancestor / RUN_MARKER).is_file():
+            raise RunFolderError(f"{given}: is inside the run folder {ancestor}, which a rerun "
+                                 f"replaces whole; choose a folder outside it")
+    if not out.is_dir():
+        return
+    names = {p.name for p in out.iterdir()}
+    if RUN_MARKER in names:
+        raise RunFolderError(f"{given}: is a marc run folder, which marc run replaces whole; "
+                             f"choose another --out for the sweep")
+    older = "points.jsonl" in names and names <= SWEEP_FILES      # a sweep of marc <= 0.9
+    if names and SWEEP_MARKER not in names and not older:
+        raise RunFolderError(f"{given}: exists and is not a marc sweep folder (it holds "
+                             f"{', '.join(sorted(names)[:3])}...); marc writes its journal "
+                             f"and tables there, so choose another --out")
+    for name in sorted(names & SWEEP_FILES):
+        if (out / name).is_symlink():
+            raise RunFolderError(f"{given / name}: is a symbolic link; marc writes its sweep "
+                                 f"files itself, so remove it or choose another --out")
+
+
+def check_sweep_folder(out: str | Path) -> None:
+    """Refuse a folder ``marc sweep`` may not write into, before anything runs.
+
+    Parameters
+    ----------
+    out : str or Path
+        The sweep folder.
+
+    Raises
+    ------
+    RunFolderError
+        As :func:`sweep_folder` (but for the lock).
+    """
+    _check_sweep_target(Path(out), Path(os.path.abspath(out)))
+
+
+@contextmanager
+def sweep_folder(out: str | Path) -> Iterator[Path]:
+    """The folder of a sweep, checked, marked and locked while the sweep writes it.
+
+    Parameters
+    ----------
+    out : str or Path
+        The sweep folder (created with its marker :data:`SWEEP_MARKER`).
+
+    Yields
+    ------
+    Path
+        The folder.
+
+    Raises
+    ------
+    RunFolderError
+        If ``out`` is a file, a symbolic link, the current folder, the root or a mount point,
+        a run folder or inside one, a folder marc did not make as a sweep's, holds one of
+        :data:`SWEEP_FILES` as a symbolic link, or another sweep writes it.
+    OSError
+        If the folder cannot be created or written.
+    """
+    given = Path(out)
+    out = Path(os.path.abspath(given))
+    _check_sweep_target(given, out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        fd = os.open(out / SWEEP_MARKER, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0),
+                     0o666)
+    except OSError as exc:
+        raise RunFolderError(f"{given}: cannot write a sweep folder here "
+                             f"({exc.strerror})") from None
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise RunFolderError(f"{given}: another marc sweep is writing it (lock "
+                                 f"{out / SWEEP_MARKER})") from None
+        if os.fstat(fd).st_size == 0:
+            os.write(fd, b"a marc sweep folder: its journal points.jsonl and its tables\n")
+        yield out
+    finally:
+        os.close(fd)

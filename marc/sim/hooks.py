@@ -12,8 +12,12 @@ import numpy as np
 from marc.control.interface import LOG_TIME, ControllerError, EstimatorRecord
 from marc.sim.description import PlantError
 
-__all__ = ["Divergence", "is_number", "fits", "short", "as_torque", "as_record", "signal_names", "signal_table", "one_line",
-           "controller_failure"]
+__all__ = ["Divergence", "is_number", "fits", "short", "as_torque", "as_record", "signal_names",
+           "signal_table", "one_line", "controller_failure", "MAX_SIGNALS"]
+
+MAX_SIGNALS = 4096
+"""Most signals a controller may log: 250 ticks of 4096 doubles are 8 MB a chunk, within
+what the log's reader accepts (:data:`marc.results.mcap_file.MAX_CHUNK`)."""
 
 
 class Divergence(RuntimeError):
@@ -135,6 +139,9 @@ def signal_names(controller: object) -> tuple[str, ...]:
         raise ControllerError(f"t = 0.0000 s (tick 0): signals is {short(names)}, not a "
                               f"tuple of attribute names")
     names = listed
+    if len(names) > MAX_SIGNALS:
+        raise ControllerError(f"t = 0.0000 s (tick 0): signals names {len(names)} attributes, "
+                              f"more than {MAX_SIGNALS} (the log's chunks are bounded)")
     for n in names:
         if not _NAME.fullmatch(n):
             raise ControllerError(f"t = 0.0000 s (tick 0): signals names {n!r}, not a name "

@@ -4,10 +4,14 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
+import tempfile
+from contextlib import ExitStack, contextmanager
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
+from marc.runs.folders import check_sweep_folder, sweep_folder
 from marc.sweep.executors import START_METHOD, DaskPool, LocalPool, sigint_blocked
 from marc.sweep.journal import read_journal
 from marc.sweep.points import COLUMNS, DASK_CONNECT_TIMEOUT, Point, Sweep, failure_text
@@ -58,6 +62,10 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, workers: int | None = None,
 
     Raises
     ------
+    marc.runs.folders.RunFolderError
+        If ``out_dir`` is not a folder a sweep may write (see
+        :func:`marc.runs.folders.sweep_folder`: a user's folder, ``.``, a symbolic link, a
+        run folder) or another sweep writes it.
     SweepExecutorError
         If the Dask scheduler cannot be reached.
     OSError
@@ -65,8 +73,23 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, workers: int | None = None,
     KeyboardInterrupt
         On Ctrl-C, after the workers are killed; finished points stay journaled.
     """
-    from tqdm import tqdm
     out = Path(out_dir)
+    check_sweep_folder(out)
+    folder = ExitStack()
+    if out.is_dir():                 # lock it before reading its journal; a new one is made
+        folder.enter_context(sweep_folder(out))     # only once the workers are there
+    try:
+        return _run(sweep, out, workers, dask, progress, on_point, note, dask_timeout, folder)
+    finally:
+        folder.close()
+
+
+def _run(sweep: Sweep, out: Path, workers: int | None, dask: str | None, progress: bool,
+         on_point: Callable[[int], None] | None, note: Callable[[str], None],
+         dask_timeout: float, folder: ExitStack) -> list[dict[str, Any]]:
+    """:func:`run_sweep` in its checked folder (locked in ``folder``, or locked there once
+    made)."""
+    from tqdm import tqdm
     points = sweep.points()
     journal = out / "points.jsonl"
     done, resume_at = _resumed(journal, points, sweep, note)
@@ -86,10 +109,12 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, workers: int | None = None,
                 pool = (DaskPool(dask, workers, dask_timeout) if dask is not None
                         else LocalPool(workers))
                 futures = {pool.submit(p): p for p in runnable}
-        out.mkdir(parents=True, exist_ok=True)
+        if not out.is_dir():
+            folder.enter_context(sweep_folder(out))     # made, marked and locked
         if resume_at is not None:
             _cut_to_a_whole_record(journal, resume_at)
-        with open(journal, "a", encoding="utf-8") as log:
+        append = os.O_WRONLY | os.O_APPEND | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0)
+        with open(os.open(journal, append, 0o666), "a", encoding="utf-8") as log:
 
             def save(point: Point, rows: list[dict]) -> None:
                 done[point.id] = rows
@@ -169,7 +194,7 @@ def _cut_to_a_whole_record(journal: Path, resume_at: int) -> None:
 def _write_tables(sweep: Sweep, rows: list[dict], out: Path) -> None:
     import csv
     columns = sweep.axis_names + list(COLUMNS)
-    with open(out / "results.csv", "w", newline="") as f:
+    with _replacing(out / "results.csv") as tmp, open(tmp, "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=columns, extrasaction="ignore")
         writer.writeheader()
         for row in rows:
@@ -181,6 +206,24 @@ def _write_tables(sweep: Sweep, rows: list[dict], out: Path) -> None:
         pass                                          # Parquet only where pyarrow is installed
     else:
         table = pa.table({c: [row.get(c) for row in rows] for c in columns})
-        pq.write_table(table, out / "results.parquet")
+        with _replacing(out / "results.parquet") as tmp:
+            pq.write_table(table, tmp)
     from marc.plots import plot_sweep
     plot_sweep(sweep, rows, out / "sweep.png")
+
+
+@contextmanager
+def _replacing(path: Path) -> Iterator[str]:
+    """A temporary file beside ``path`` that replaces it when written: a symbolic link
+    planted as ``path`` is replaced, never written through, and no half table is left."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        yield tmp
+        os.replace(tmp, path)
+    except BaseException:
+        os.unlink(tmp)
+        raise
