@@ -184,7 +184,11 @@ def test_a_journal_that_never_ends_is_one_line(tmp_path):
     (out / "points.jsonl").unlink()
     os.symlink("/dev/zero", out / "points.jsonl")
     r = _marc("sweep", tmp_path / "sw.yaml", "--out", out, "--workers", "1", timeout=60)
-    _one_line(r, 1, str(out / "points.jsonl"), "a character device")
+    _one_line(r, 1, str(out / "points.jsonl"), "symbolic link")
+    (out / "points.jsonl").unlink()
+    os.mkfifo(out / "points.jsonl")
+    r = _marc("sweep", tmp_path / "sw.yaml", "--out", out, "--workers", "1", timeout=60)
+    _one_line(r, 1, str(out / "points.jsonl"), "a FIFO, not a regular file")
 
 
 def test_a_link_loop_as_the_log_is_named_a_loop(run_dir, tmp_path):
@@ -429,3 +433,256 @@ def test_plain_text_keeps_marcs_own_mathtext():
     theirs = ax.set_xlabel(rf"$\kappa$ of {MATH}")
     plain_text(fig)
     assert ours.get_parse_math() and not theirs.get_parse_math()
+
+
+# -- failure 8: values that pass validation and then crash -----------------------------------------
+
+@pytest.mark.parametrize("override, field, cause", [
+    ("timing.Tu=5e-324", "timing.Tu", "subnormal"),
+    ("plant.J=5e-324", "plant.J", "subnormal"),
+    ("trajectory.move_time=1e308", "trajectory.move_time", "outside"),
+    ("trajectory.dwell=1e308", "trajectory.dwell", "outside"),
+    ("trajectory.move_time=1e300", "trajectory.move_time", "outside"),
+    ("seed=" + "9" * 4301, "seed", "more digits than marc reads"),
+    ('name="a\\ud800"', "name", "lone surrogate"),
+    ('controllers=[{name: "P\\ud800"}]', "controllers", "lone surrogate"),
+])
+def test_extreme_values_are_one_line_exit_2_and_leave_nothing(tmp_path, override, field, cause):
+    (tmp_path / "s.yaml").write_text(SCENARIO)
+    r = _marc("run", tmp_path / "s.yaml", "--out", tmp_path / "out", "--set", override)
+    line = _one_line(r, 2, cause)
+    assert f"marc: error: {field}" in line
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.yaml"]   # no partial folder
+
+
+@pytest.mark.parametrize("where", ["name", "controllers[0].name", "variants[0].name"])
+def test_a_lone_surrogate_in_any_name_of_a_file_is_one_line(tmp_path, where):
+    text = {"name": 'name: "a\\ud800"\nduration: 0.4\ncontrollers: [{name: PID}]\n',
+            "controllers[0].name": 'name: t\nduration: 0.4\ncontrollers: [{name: "P\\ud800"}]\n',
+            "variants[0].name": SCENARIO + 'variants: [{name: "v\\ud800", set: {}}]\n'}[where]
+    (tmp_path / "u.yaml").write_text(text)
+    r = _marc("run", tmp_path / "u.yaml", "--out", tmp_path / "out")
+    _one_line(r, 2, f"{tmp_path / 'u.yaml'}: {where}: ", "lone surrogate")
+    (tmp_path / "sw.yaml").write_text(f'name: "s\\ud800"\nbase: {tmp_path / "u.yaml"}\n'
+                                      "axes: {plant.J: [0.002]}\ncontrollers: [PID]\n")
+    r = _marc("sweep", tmp_path / "sw.yaml", "--out", tmp_path / "sw", "--workers", "1")
+    _one_line(r, 2, "lone surrogate")
+
+
+@pytest.mark.parametrize("kind", ["entry", "command"])
+def test_a_link_loop_as_an_entry_or_a_command_is_one_line(tmp_path, kind):
+    os.symlink("b.py", tmp_path / "a.py")
+    os.symlink("a.py", tmp_path / "b.py")
+    spec = ('{name: Z, kind: python, entry: "a.py:Z"}' if kind == "entry"
+            else '{name: Z, kind: external, command: ["./a.py"]}')
+    (tmp_path / "s.yaml").write_text(f"name: t\nduration: 0.4\ncontrollers: [{spec}]\n")
+    r = _marc("run", tmp_path / "s.yaml", "--out", tmp_path / "out")
+    _one_line(r, 2, f"controllers[0].{kind}", "symbolic-link loop")
+
+
+# -- weak cases: names --------------------------------------------------------------------------
+
+@pytest.mark.parametrize("name", ["off", "on", "yes", "no", "Off", "NO"])
+def test_yaml_1_1_boolean_words_are_names(tmp_path, name):
+    from marc.config import load
+    (tmp_path / "s.yaml").write_text(SCENARIO + f"variants: [{{name: {name}, set: {{}}}}]\n")
+    assert load(tmp_path / "s.yaml").variants[0].name == name
+    (tmp_path / "t.yaml").write_text("name: t\nduration: 0.4\ncontrollers: [{name: " + name
+                                     + "}]\n")
+    assert load(tmp_path / "t.yaml").controllers[0].name == name
+
+
+@pytest.mark.parametrize("names, cause", [
+    (["summary.json"], "name of a file marc writes"),
+    ([".marc-run"], "name of a file marc writes"),
+    (["study.png"], "name of a file marc writes"),
+    (["Summary.JSON"], "name of a file marc writes"),
+    (["Fast", "fast"], "in case only"),
+])
+def test_variant_names_that_collide_are_refused_at_load(tmp_path, names, cause):
+    variants = ", ".join(f"{{name: '{n}', set: {{}}}}" for n in names)
+    (tmp_path / "s.yaml").write_text(SCENARIO + f"variants: [{variants}]\n")
+    r = _marc("run", tmp_path / "s.yaml", "--out", tmp_path / "out")
+    _one_line(r, 2, f"variants[{len(names) - 1}].name", cause)
+    assert not (tmp_path / "out").exists()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+def test_marcs_own_files_are_all_reserved():
+    from marc.config.names import MARC_FILES
+    from marc.runs.folders import FIGURES, RUN_MARKER, SWEEP_FILES
+    assert {f"{s}.{e}" for s in FIGURES for e in ("png", "svg")} <= MARC_FILES
+    assert {RUN_MARKER} | SWEEP_FILES <= MARC_FILES
+
+
+def test_control_characters_from_a_log_reach_the_terminal_escaped(run_dir, tmp_path):
+    """A crafted log whose controller is named with an OSC sequence (it would set the
+    terminal's title) is shown with the sequence escaped."""
+    raw = (run_dir / "run.mcap").read_bytes()
+    evil = b"\x1b]0;pwned\x07"
+    assert raw.count(b"/PID/") > 0
+    # a chunk's CRC covers its records: rebuild the file through marc's writer instead
+    from marc.results import McapLog
+    from marc.sim.chunks import Chunk
+    n = 10
+    z = np.zeros(n)
+    chunk = Chunk(t=np.arange(n) * 4e-4, theta_d=z, omega_d=z, alpha_d=z, y=z, theta1=z,
+                  theta2=z, coupling_torque=z, u=z, u_ff=z, u_fb=z, disturbance=z, k0=0,
+                  estimator=(), signals={})
+    log = tmp_path / "evil" / "run.mcap"
+    with McapLog(log, 4e-4) as w:
+        w.write(f"PID{evil.decode()}", chunk)
+    r = _marc("view", log, "--html", tmp_path / "v.html")
+    assert r.returncode == 0, r.stderr
+    assert "\x1b" not in r.stdout + r.stderr and "\\x1b]0;pwned\\x07" in r.stdout
+    r = _marc("view", log, "--controller", "nope")
+    assert "\x1b" not in r.stderr and "\\x1b" in r.stderr
+
+
+def test_the_viewer_answers_loopback_host_names_only():
+    import http.client
+    import urllib.parse
+    from marc.view.meshcat_server import start
+    server = start()
+    try:
+        url = urllib.parse.urlparse(server.web_url)
+        status = {}
+        for host in ("evil.example", "127.0.0.1.evil.example", "localhost.", "[::2]",
+                     f"localhost:{url.port}", f"127.0.0.1:{url.port}", f"[::1]:{url.port}"):
+            c = http.client.HTTPConnection(url.hostname, url.port, timeout=30)
+            c.putrequest("GET", "/static/", skip_host=True)
+            c.putheader("Host", host)
+            c.endheaders()
+            response = c.getresponse()
+            status[host] = response.status
+            response.read()
+            c.close()
+    finally:
+        server.stop()
+    assert [h for h, s in status.items() if s == 200] == [
+        f"localhost:{url.port}", f"127.0.0.1:{url.port}", f"[::1]:{url.port}"], status
+    assert all(s == 403 for h, s in status.items() if ":" not in h or "evil" in h), status
+
+
+# -- weak cases: what the log loses ----------------------------------------------------------------
+
+@pytest.mark.parametrize("Tu, ticks", [(4e-4, 250), (1e-3, 100), (1e-4, 250), (0.1, 1)])
+def test_a_chunk_covers_at_most_a_tenth_of_a_second(Tu, ticks):
+    from marc.sim.scheduler import chunk_ticks_for
+    assert chunk_ticks_for(Tu) == ticks
+    assert chunk_ticks_for(Tu) * Tu <= 0.1 * (1 + 1e-9) or ticks == 1
+
+
+def test_a_killed_run_at_tu_1ms_loses_at_most_a_tenth_of_a_second(tmp_path):
+    (tmp_path / "s.yaml").write_text(SCENARIO)
+    r = _marc("run", tmp_path / "s.yaml", "--out", tmp_path / "r", "--set", "timing.Tu=1e-3",
+              "--set", "timing.Ty=1e-3", "--set", "timing.Tr=1e-3", "--set",
+              "timing.T_rls=1e-3")
+    assert r.returncode == 0, r.stderr
+    spans = [b.t[-1] - b.t[0] for b in LogReader(tmp_path / "r" / "run.mcap").batches()
+             if b.channel == "ticks"]
+    assert len(spans) == 4 and max(spans) < 0.1
+
+
+BAD_SIGNAL = '''class B:
+    signals = ("s",)
+
+    def reset(self, ctx):
+        self.k, self.s = 0, 0.0
+
+    def update(self, obs):
+        self.k += 1
+        self.s = "bad" if self.k == 380 else float(self.k)
+        return 0.0
+'''
+
+
+def test_a_bad_signal_keeps_the_good_ticks_of_its_chunk(tmp_path):
+    (tmp_path / "bad.py").write_text(BAD_SIGNAL)
+    (tmp_path / "b.yaml").write_text("name: b\nduration: 0.4\nplant: {kind: ideal}\n"
+                                     "controllers: [{name: B, kind: python, entry: 'bad.py:B'}]\n")
+    r = _marc("run", tmp_path / "b.yaml", "--out", tmp_path / "b")
+    assert r.returncode == 1 and "tick 379" in r.stdout + r.stderr
+    log = read_log(tmp_path / "b" / "run.mcap")["B"]
+    assert len(log["t"]) == 379                      # ticks 0 .. 378, not the 250 before
+    assert list(log["signals.s"][-2:]) == [378.0, 379.0]
+
+
+# -- weak cases: litter, partial folders -----------------------------------------------------------
+
+def test_litter_of_dead_runs_is_cleaned_by_the_next_complete_run(tmp_path):
+    (tmp_path / "s.yaml").write_text(SCENARIO)
+    # what a SIGKILLed run leaves: its lock and its partial folder (with a log)
+    (tmp_path / ".r.lock").write_text("")
+    dead = tmp_path / ".r.partial-dead"
+    dead.mkdir()
+    (dead / ".marc-run").write_text("")
+    (dead / "run.mcap").write_bytes(b"\x89MCAP0\r\n")
+    (tmp_path / ".other.partial-x").mkdir()                      # another folder's: kept
+    r = _marc("run", tmp_path / "s.yaml", "--out", tmp_path / "r")
+    assert r.returncode == 0, r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".other.partial-x", "r", "s.yaml"]
+    # a failed run keeps its partial folder (the message names it) and no lock
+    r = _marc("run", tmp_path / "s.yaml", "--out", tmp_path / "r", "--set",
+              "controllers=[{name: P, kind: python, entry: 'nope.py:X'}]")
+    assert r.returncode == 2
+    assert not (tmp_path / ".r.lock").exists()
+
+
+def test_plot_draws_a_killed_runs_partial_folder_that_view_shows(run_dir, tmp_path):
+    partial = tmp_path / ".r.partial-x"
+    partial.mkdir()
+    shutil.copy(run_dir / ".marc-run", partial)
+    raw = (run_dir / "run.mcap").read_bytes()
+    (partial / "run.mcap").write_bytes(raw[: len(raw) * 2 // 3])    # no footer: killed
+    r = _marc("view", partial, "--html", tmp_path / "v.html")
+    assert r.returncode == 0 and "reading stopped at byte" in r.stderr, r.stderr
+    r = _marc("plot", partial)
+    assert r.returncode == 0, r.stderr
+    assert "no summary.json (a run that did not finish)" in r.stderr
+    assert "reading stopped at byte" in r.stderr
+    assert (partial / "errors.png").stat().st_size > 10_000
+
+
+# -- weak cases: stray states ---------------------------------------------------------------------
+
+def test_an_impossible_dask_port_is_named_before_anything_runs(tmp_path):
+    r = _marc("sweep", _sweep_file(tmp_path), "--out", tmp_path / "o", "--dask",
+              "tcp://127.0.0.1:99999")
+    _one_line(r, 2, "--dask", "99999", "1 .. 65535")
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_null_section_is_refused_not_read_as_the_defaults(tmp_path):
+    (tmp_path / "s.yaml").write_text(SCENARIO + "nominal: null\n")
+    r = _marc("run", tmp_path / "s.yaml", "--out", tmp_path / "out")
+    _one_line(r, 2, "nominal: null, not a mapping")
+
+
+def test_a_sweep_into_a_non_utf8_folder_writes_its_tables(tmp_path):
+    out = os.fsencode(tmp_path) + b"/out\xff"
+    r = subprocess.run([sys.executable, "-m", "marc", "sweep", str(_sweep_file(tmp_path)),
+                        "--out", out, "--workers", "1"], capture_output=True, cwd=REPO,
+                       timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert {b"results.csv", b"results.parquet", b"points.jsonl"} <= set(os.listdir(out))
+
+
+@pytest.mark.parametrize("delay", [0.3, 0.6, 1.0, 2.0])
+def test_ctrl_c_early_in_a_sweep_and_twice_is_one_line(tmp_path, delay):
+    """From marc's first line of code on (``marc/__main__.py``), a Ctrl-C is one line. Before
+    it, inside Python's own start (``site`` reading the virtual environment's .pth files:
+    about 50 ms, 0.2 s on a loaded machine), Python prints its traceback; no code of marc
+    runs yet to prevent it."""
+    import signal
+    import time
+    proc = subprocess.Popen([sys.executable, "-m", "marc", "sweep", str(_sweep_file(tmp_path)),
+                             "--out", str(tmp_path / "o"), "--workers", "2"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
+    time.sleep(delay)
+    proc.send_signal(signal.SIGINT)
+    time.sleep(0.001)
+    proc.send_signal(signal.SIGINT)                 # a double Ctrl-C
+    out, err = proc.communicate(timeout=120)
+    assert "Traceback" not in err and len(err.strip().splitlines()) <= 1, err
+    assert proc.returncode in (0, 130, -signal.SIGINT), (proc.returncode, err)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -115,7 +116,8 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
-    if not (args.run_dir / "summary.json").exists():
+    if not (os.path.lexists(args.run_dir / "summary.json")
+            or (args.run_dir / ".marc-run").is_file()):
         print(f"marc: error: {args.run_dir}: no summary.json (not a folder written by marc run)",
               file=sys.stderr)
         return EXIT_USAGE

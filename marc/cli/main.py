@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 from typing import Sequence
 
@@ -40,7 +41,8 @@ def parser() -> argparse.ArgumentParser:
                     "table: MuJoCo two-motor bench and the ideal model of eq. 2.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="examples:\n"
-               "  marc run scenarios/table3_bench.yaml --plot      the paper's Table 3 on the bench\n"
+               "  marc run scenarios/table3_bench.yaml --plot      "
+               "the paper's Table 3 on the bench\n"
                "  marc compare scenarios/table3_bench.yaml         the same on bench and eq. 2\n"
                "  marc check scenarios/*.yaml                      every study's expectations\n"
                "  marc sweep sweeps/degradation.yaml               200 points on every core\n"
@@ -99,6 +101,9 @@ def main(argv: Sequence[str] | None = None) -> int:
               file=sys.stderr)
         return EXIT_FAILED
     except KeyboardInterrupt as exc:
+        # a second Ctrl-C (within a millisecond, say) must not interrupt the exit: Python's
+        # threading shutdown would print its traceback
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
         partial = getattr(exc, "marc_partial", None)
         print("marc: interrupted" + (f"; the partial results are in {partial} (an earlier "
                                      f"complete run there, if any, is untouched)"
@@ -115,14 +120,12 @@ def main(argv: Sequence[str] | None = None) -> int:
 def _status(exc: Exception) -> int | None:
     """Print the one line of a failure marc knows and return its exit status; None for
     anything else (a bug: its traceback is the report)."""
-    from marc.config import ScenarioError  # imported only when one is raised
-    from marc.results import RunFileError
-    from marc.runs.folders import RunFolderError
-    from marc.sim.description import PlantError
-    if isinstance(exc, (ScenarioError, PlantError)):
+    if _raised(exc, "marc.typed.build", "InputError",          # ScenarioError
+               "marc.sim.description", "PlantError"):
         print(f"marc: error: {printable(exc)}", file=sys.stderr)
         return EXIT_USAGE
-    if isinstance(exc, (RunFileError, RunFolderError)):
+    if _raised(exc, "marc.results.mcap_file", "RunFileError",
+               "marc.runs.folders", "RunFolderError"):
         print(f"marc: error: {printable(exc)}", file=sys.stderr)
         return EXIT_FAILED
     if isinstance(exc, OSError):
@@ -131,6 +134,15 @@ def _status(exc: Exception) -> int | None:
               file=sys.stderr)
         return EXIT_FAILED
     return None
+
+
+def _raised(exc: Exception, *where: str) -> bool:
+    """Whether ``exc`` is one of the classes named as (module, class) pairs; a module not
+    imported yet cannot have raised it, and is not imported for the question (importing
+    marc's stages takes seconds on a loaded machine)."""
+    pairs = zip(where[::2], where[1::2])
+    return any(isinstance(exc, getattr(sys.modules[m], c)) for m, c in pairs
+               if m in sys.modules)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -47,6 +47,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
+    if args.dask not in (None, "local"):
+        _check_address(args.dask)                    # at once, before anything slow
     from marc.config import ScenarioError
     from marc.sweep import SweepExecutorError, check_workers, load_sweep, run_sweep
     workers = check_workers(args.workers)
@@ -66,6 +68,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         rows = run_sweep(sweep, out, workers=workers, dask=args.dask,
                          progress=sys.stderr.isatty())
     except KeyboardInterrupt:
+        import signal
+        signal.signal(signal.SIGINT, signal.SIG_IGN)     # a second Ctrl-C: no traceback
         print(f"interrupted: finished points are in {out / 'points.jsonl'}; run the same "
               f"command again to resume", file=sys.stderr)
         return 130
@@ -80,3 +84,18 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     print(f"{len(rows)} rows ({failed} failed) in {time.perf_counter() - start:.1f} s; wrote "
           f"{out / 'results.csv'}, {out / 'sweep.png'}")
     return EXIT_FAILED if failed else EXIT_OK
+
+
+def _check_address(address: str) -> None:
+    """Refuse at once a Dask address whose port cannot exist (``tcp://127.0.0.1:99999``),
+    instead of waiting for the connection to time out."""
+    from urllib.parse import urlsplit
+    from marc.config import ScenarioError
+    parts = urlsplit(address if "://" in address else f"tcp://{address}")
+    try:
+        port = parts.port
+    except ValueError:                               # beyond 65535, or not a number
+        port = 0
+    if not parts.hostname or port is not None and not 0 < port < 65536:
+        raise ScenarioError(f"--dask: {address!r} is not an address HOST:PORT with a port "
+                            f"1 .. 65535 (e.g. tcp://10.0.0.5:8786), nor 'local'")

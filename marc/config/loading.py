@@ -24,7 +24,7 @@ from marc.config.checks import check_expectations_form, check_scenario
 from marc.config.controllers import ExternalConfig, PythonConfig
 from marc.config.disturbance import CsvTorqueConfig
 from marc.config.reference import CsvConfig, read_table
-from marc.config.names import check_name
+from marc.config.names import check_folder_names, check_name
 from marc.config.schema import Scenario, Variant
 from marc.registry.entries import EntryError, ProgramError, resolve_command, resolve_entry
 from marc.typed import (InputError, apply_override, build, describe, parse_override,
@@ -107,6 +107,7 @@ def from_dict(data: Any, base: str | Path | None = None) -> Scenario:
         except ScenarioError as exc:
             raise ScenarioError(f"{where} ({name}): {exc}") from None
         variants.append(Variant(name, variant_sc, copy.deepcopy(overrides)))
+    check_folder_names([v.name for v in variants], "variants")
     sc = dataclasses.replace(sc, variants=tuple(variants))
     check_expectations_form(sc)
     return sc

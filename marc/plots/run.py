@@ -46,6 +46,7 @@ from marc.plots.style import (BANDS, BUCKETS, COLUMN_WIDTH, ERROR, ESTIMATES, FO
                               mark_reversals, panel_letter, save, set_log, shade, tidy)
 from marc.results import RunFileError, read_summary
 from marc.results.summary import RunSummary, StudySummary
+from marc.runs.folders import RUN_MARKER
 
 __all__ = ["run_figures", "plot_run", "KAPPA_DECADES"]
 
@@ -365,7 +366,13 @@ def plot_run(run_dir: str | Path, buckets: int = BUCKETS,
         ``run.mcap``) or a figure cannot be written.
     """
     run_dir = Path(run_dir)
-    summary = read_summary(run_dir / "summary.json")
+    if not os.path.lexists(run_dir / "summary.json") and (run_dir / RUN_MARKER).is_file():
+        summary = partial_summary(run_dir / "run.mcap")      # a killed run's partial folder
+        if notes is not None:
+            notes.append(f"{run_dir}: no summary.json (a run that did not finish): drawn "
+                         f"from its log alone, every controller marked as stopped")
+    else:
+        summary = read_summary(run_dir / "summary.json")
     if isinstance(summary, StudySummary):
         written = []
         for name, variant in summary.variants.items():
@@ -375,6 +382,47 @@ def plot_run(run_dir: str | Path, buckets: int = BUCKETS,
             written += _plot_one(run_dir / name, titled, buckets, notes)
         return written + plot_study(summary, run_dir)
     return _plot_one(run_dir, summary, buckets, notes)
+
+
+def partial_summary(mcap: Path) -> RunSummary:
+    """A summary for the log of a run that did not finish (a partial folder): its scenario,
+    plant and period from the log's metadata, each controller stopped where its log ends.
+
+    Parameters
+    ----------
+    mcap : Path
+        The partial folder's ``run.mcap``.
+
+    Returns
+    -------
+    RunSummary
+
+    Raises
+    ------
+    marc.results.RunFileError
+        If the log cannot be read or holds no tick.
+    """
+    from marc.results import LogReader
+    from marc.results.summary import FailedController
+    reader = LogReader(mcap)
+    ends: dict[str, float] = {}
+    for batch in reader.batches({"ticks": ("error",)}):
+        ends[batch.controller] = float(batch.t[-1])
+    if not ends:
+        raise RunFileError(f"{mcap}: nothing to plot: no controller has a logged tick")
+    meta = reader.metadata.get("marc", {})
+    try:
+        Tu, ticks = float(meta.get("Tu", "nan")), int(meta.get("ticks", "0"))
+    except ValueError:
+        Tu, ticks = math.nan, 0
+    duration = Tu * ticks if math.isfinite(Tu) and ticks > 0 else max(ends.values())
+    return RunSummary(
+        scenario=f"{meta.get('scenario', mcap.parent.name)} (did not finish)",
+        plant="ideal" if meta.get("plant") == "ideal" else "bench", ticks=ticks, wall_s=0.0,
+        duration=duration, seed=0, plant_params={}, coupling_frequency_hz=None,
+        settle_time=0.0, baseline=next(iter(ends)), reversals=[],
+        controllers={n: FailedController(error=f"the run did not finish: its log ends at "
+                                                 f"t = {t:.4f} s") for n, t in ends.items()})
 
 
 def _plot_one(run_dir: Path, summary: RunSummary, buckets: int,

@@ -1,7 +1,8 @@
 """The MCAP log's format: its channels, their fields with units, and the encoding of a
 message (a packed array per field, doubles rounded to :data:`SIGNIFICANT_BITS`).
 
-Per controller and chunk of the run (250 ticks: 0.1 s at the default Tu = 0.4 ms) one
+Per controller and chunk of the run (at most 250 ticks and 0.1 s of simulated time: 250 at the
+default Tu = 0.4 ms, 100 at Tu = 1 ms) one
 message on ``/<name>/ticks``: an array per signal, one value per tick, and ``t_ns``, the
 simulated time of each tick [ns]; the message's ``log_time`` is that of its first tick. The
 estimator's calls of the chunk go to one message on ``/<name>/estimator`` the same way.

@@ -24,6 +24,7 @@ from google.protobuf import descriptor_pb2
 from marc.results.log_format import (DIFFERENCE_FIELDS, MESSAGES, TIME, UNITS, descriptor, rounded,
                                      substep_field, varint)
 from marc.sim.chunks import Chunk
+from marc.sim.scheduler import chunk_ticks_for
 
 __all__ = ["McapLog"]
 
@@ -161,7 +162,7 @@ class McapLog:
         self._sdk(self._writer.flush)
 
     def write_difference(self, controller: str, columns: dict[str, np.ndarray],
-                         chunk_ticks: int = 250) -> None:
+                         chunk_ticks: int | None = None) -> None:
         """Write a bench-minus-ideal trace (:data:`DIFFERENCE_FIELDS`) from tick 0.
 
         Parameters
@@ -170,10 +171,11 @@ class McapLog:
             Controller name (the topic's first part).
         columns : dict of str to ndarray
             Each of :data:`DIFFERENCE_FIELDS`, one value per tick.
-        chunk_ticks : int
-            Ticks per message.
+        chunk_ticks : int, optional
+            Ticks per message (default: at most 0.1 s of them, as the run's chunks).
         """
         n = len(columns[DIFFERENCE_FIELDS[0]])
+        chunk_ticks = chunk_ticks or chunk_ticks_for(self.Tu)
         channel = self._channel(controller, "bench_minus_ideal")
         for k0 in range(0, n, chunk_ticks):
             part = slice(k0, k0 + chunk_ticks)

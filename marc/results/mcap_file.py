@@ -40,7 +40,7 @@ _FOOTER, _SCHEMA, _CHANNEL, _MESSAGE, _CHUNK, _MESSAGE_INDEX, _STATISTICS, _DATA
     0x02, 0x03, 0x04, 0x05, 0x06, 0x07, 0x0B, 0x0F)
 _FOOTER_SIZE = 1 + 8 + 20                   # opcode, length, summary_start, offset, crc
 _MESSAGE_HEADER = 1 + 8 + 2 + 4 + 8 + 8     # opcode, length, channel, sequence, 2 times
-_CHUNK_INDEX = 0x08
+_CHUNK_INDEX, _METADATA = 0x08, 0x0C
 _IN_CHUNK = (_SCHEMA, _CHANNEL, _MESSAGE)   # the records a chunk may hold (the MCAP spec)
 MAX_CHUNK = 64 << 20
 """Largest uncompressed chunk read [bytes]. marc's largest is a few MB: a chunk holds at
@@ -100,6 +100,9 @@ class McapFile:
         Channel id -> its schema id.
     schemas : dict of int to (str, str, bytes)
         Schema id -> (name, encoding, data).
+    metadata : dict of str to dict of str to str
+        The metadata records outside chunks read so far, by name (marc's: ``marc``, with
+        ``scenario``, ``plant``, ``Tu``, ``ticks``).
     counts : dict of int to int
         Channel id -> messages found so far (also those of chunks dropped).
     notes : list of str
@@ -119,6 +122,7 @@ class McapFile:
         self.schemas: dict[int, tuple[str, str, bytes]] = {}
         self.counts: dict[int, int] = {}
         self.notes: list[str] = []
+        self.metadata: dict[str, dict[str, str]] = {}
         self._last: dict[int, int] = {}             # channel -> its last log time read [ns]
         self._index: dict[int, tuple[int, int]] = {}  # chunk offset -> (start, end) [ns]
         self._moved = False
@@ -254,6 +258,8 @@ class McapFile:
                 self._channel(body, 0, pos)
             elif op == _SCHEMA:
                 self._schema(body, 0, pos)
+            elif op == _METADATA:
+                self._metadata(body)
             elif op == _MESSAGE:
                 raise self.error("a message outside a chunk: not a log written by marc", pos)
             pos += 9 + length
@@ -275,6 +281,19 @@ class McapFile:
         self.topics[cid] = (controller, channel)
         self.encodings[cid] = encoding
         self.channel_schemas[cid] = sid
+
+    def _metadata(self, buf: bytes) -> None:
+        """A metadata record: its name and string map (a corrupt one is left out)."""
+        try:
+            name, at = _string(buf, 0)
+            (n,) = struct.unpack_from("<I", buf, at)
+            at, end, pairs = at + 4, at + 4 + n, {}
+            while at < end:
+                key, at = _string(buf, at)
+                pairs[key], at = _string(buf, at)
+        except (struct.error, UnicodeDecodeError):
+            return
+        self.metadata[name] = pairs
 
     def _schema(self, buf: bytes, at: int, offset: int) -> None:
         try:

@@ -9,12 +9,16 @@ only when it is complete.
 * a second run into the same folder while one runs is refused (an advisory lock on
   ``.NAME.lock`` beside the folder);
 * the two renames that swap a finished run in leave, if the process dies between them, the
-  earlier run in ``.NAME.old-XXXX``.
+  earlier run in ``.NAME.old-XXXX``;
+* litter is cleaned when it is provably dead: the lock file goes when its run ends, and the
+  next run into the folder that completes removes the partial and old folders earlier runs
+  left (its lock proves no process writes them).
 """
 
 from __future__ import annotations
 
 import fcntl
+import glob
 import os
 import shutil
 import tempfile
@@ -122,12 +126,15 @@ def staged(out: str | Path) -> Iterator[Path]:
         lock = open(parent / f".{out.name}.lock", "a")
     except OSError as exc:
         raise RunFolderError(f"{given}: cannot write a run folder here ({exc.strerror})") from None
+    lock_path = parent / f".{out.name}.lock"
     try:
         try:
             fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
+            if not os.path.samestat(os.fstat(lock.fileno()), os.stat(lock_path)):
+                raise BlockingIOError            # removed by the run that held it: retry
+        except (BlockingIOError, FileNotFoundError):
             raise RunFolderError(f"{given}: another marc run is writing it (lock "
-                                 f"{parent / f'.{out.name}.lock'})") from None
+                                 f"{lock_path})") from None
         try:
             stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=parent))
             (stage / RUN_MARKER).write_text("a marc run folder: marc replaces it whole\n")
@@ -158,8 +165,26 @@ def staged(out: str | Path) -> Iterator[Path]:
         except OSError as exc:
             raise RunFolderError(f"{given}: the finished run cannot be moved into place "
                                  f"({exc.strerror}); it is complete in {stage}") from None
+        _clean_litter(parent, out.name, stage)
     finally:
+        try:
+            os.unlink(lock_path)             # held: no run writes here now, none can start
+        except OSError:
+            pass
         lock.close()
+
+
+def _clean_litter(parent: Path, name: str, stage: Path) -> None:
+    """Remove what earlier runs into ``name`` left and no process can still write: their
+    partial folders (killed or failed; the lock held now proves them over) and the earlier
+    runs a crash between the two renames left in ``.NAME.old-*``. Called once the new run
+    is complete in place, so it supersedes them."""
+    for left in parent.glob(f".{glob.escape(name)}.partial-*"):
+        if left != stage and left.is_dir() and not left.is_symlink():
+            shutil.rmtree(left, ignore_errors=True)
+    for left in parent.glob(f".{glob.escape(name)}.old-*"):
+        if left.is_dir() and not left.is_symlink():
+            shutil.rmtree(left, ignore_errors=True)
 
 
 def _check_sweep_target(given: Path, out: Path) -> None:

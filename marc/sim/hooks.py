@@ -190,8 +190,10 @@ def signal_table(rows: list, names: tuple[str, ...], k0: int, Tu: float) -> np.n
         for name, value in zip(names, row):
             if type(value) is not float and not (is_number(value) and fits(value)):
                 k = k0 + j
-                raise ControllerError(f"t = {k * Tu:.4f} s (tick {k}): {name} is "
-                                      f"{short(value)}, not a number")
+                error = ControllerError(f"t = {k * Tu:.4f} s (tick {k}): {name} is "
+                                        f"{short(value)}, not a number")
+                error.tick = k                  # the ticks before it are good: the log keeps them
+                raise error
     return np.array(rows, dtype=float).reshape(len(rows), len(names))
 
 

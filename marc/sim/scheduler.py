@@ -42,11 +42,30 @@ from marc.sim.hooks import (Divergence, as_record, as_torque, controller_failure
                             signal_names, signal_table)
 from marc.sim.plant import Plant
 
-__all__ = ["Divergence", "RunStats", "simulate", "CHUNK_TICKS", "DIVERGENCE_ANGLE",
-           "TORQUE_BOUND"]
+__all__ = ["Divergence", "RunStats", "simulate", "CHUNK_TICKS", "CHUNK_SECONDS",
+           "chunk_ticks_for", "DIVERGENCE_ANGLE", "TORQUE_BOUND"]
 
 CHUNK_TICKS = 250
-"""Ticks per recorded chunk (0.1 s at Tu = 0.4 ms): the most a killed run can lose."""
+"""Most ticks per recorded chunk (0.1 s at Tu = 0.4 ms)."""
+
+CHUNK_SECONDS = 0.1
+"""Most simulated time per recorded chunk [s]: the most a killed run can lose."""
+
+
+def chunk_ticks_for(Tu: float) -> int:
+    """Ticks per recorded chunk at tick period ``Tu``: :data:`CHUNK_TICKS`, fewer where
+    they would cover more than :data:`CHUNK_SECONDS` (100 at Tu = 1 ms), at least 1.
+
+    Parameters
+    ----------
+    Tu : float
+        Tick period [s].
+
+    Returns
+    -------
+    int
+    """
+    return max(1, min(CHUNK_TICKS, math.floor(CHUNK_SECONDS / Tu * (1 + 1e-9))))
 
 DIVERGENCE_ANGLE = 100.0
 """|theta| [rad] beyond which a run is declared diverged (about 16 turns)."""
@@ -86,7 +105,7 @@ class RunStats:
 
 def simulate(plant: Plant, controller: Controller, trajectory: Trajectory, rates: Rates,
              n_ticks: int, sinks: tuple[Sink, ...] = (), *, context: Context | None = None,
-             name: str = "controller", chunk_ticks: int = CHUNK_TICKS,
+             name: str = "controller", chunk_ticks: int | None = None,
              record_substeps: bool = False,
              initial: tuple[float, float] | None = None) -> RunStats:
     """Run one controller against one plant in the multirate loop.
@@ -114,8 +133,8 @@ def simulate(plant: Plant, controller: Controller, trajectory: Trajectory, rates
         model (Table 2), the plant's torque limit and seed 0.
     name : str
         The controller's name, for the sinks.
-    chunk_ticks : int
-        Ticks per chunk.
+    chunk_ticks : int, optional
+        Ticks per chunk (default :func:`chunk_ticks_for` ``Tu``: at most 0.1 s each).
     record_substeps : bool
         Also record motor 1's angle after every physics substep
         (:attr:`Chunk.theta1_substeps`).
@@ -161,7 +180,7 @@ def simulate(plant: Plant, controller: Controller, trajectory: Trajectory, rates
             raise ControllerError(f"t = 0.0000 s (tick 0): reset() raised "
                                   f"{type(exc).__name__}" + (f": {text}" if text else "")) from None
         stats = _Loop(plant, controller, trajectory, rates, sinks, context.torque_limit, name,
-                      chunk_ticks, record_substeps).run(n_ticks)
+                      chunk_ticks or chunk_ticks_for(rates.Tu), record_substeps).run(n_ticks)
     except BaseException:
         if callable(close):
             try:
@@ -314,8 +333,26 @@ class _Loop:
             self.y = y
 
     def _publish(self, k0: int, done: int, ref: tuple, ext: np.ndarray | None) -> None:
-        """Make the chunk of ticks ``k0 .. k0 + done - 1`` and hand it to every sink."""
-        Tu, margin, stats, rates = self.rates.Tu, REFERENCE_MARGIN, self.stats, self.rates
+        """Make the chunk of ticks ``k0 .. k0 + done - 1`` and hand it to every sink; a
+        signal that is not a number at tick k hands over the ticks before k, then raises."""
+        try:
+            chunk = self._chunk(k0, done, ref, ext)
+        except ControllerError as exc:
+            good = getattr(exc, "tick", k0) - k0
+            if 0 < good < done:
+                self._publish(k0, good, ref, ext)
+            raise
+        stats, rates = self.stats, self.rates
+        stats.ticks += done                         # blocks fired: multiples of their period
+        stats.samples = -(-stats.ticks // rates.ny)
+        stats.frames = -(-stats.ticks // rates.nr)
+        stats.estimates = (-(-stats.ticks // rates.n_rls) if "estimate" in self.hooks else 0)
+        for sink in self.sinks:
+            sink.write(self.name, chunk)
+
+    def _chunk(self, k0: int, done: int, ref: tuple, ext: np.ndarray | None) -> Chunk:
+        """The chunk of ticks ``k0 .. k0 + done - 1``."""
+        Tu, margin = self.rates.Tu, REFERENCE_MARGIN
         buf, split = self.buf, self.split
         values = {b: np.array(v[:done]) for b, v in buf.items()
                   if split or b not in ("u_ff", "u_fb")}
@@ -339,9 +376,4 @@ class _Loop:
                       alpha_d=ref[2][margin:margin + done],
                       estimator=tuple(e for e in self.events if e.k < k0 + done),
                       signals=signals, theta1_substeps=substeps, **values)
-        stats.ticks += done                         # blocks fired: multiples of their period
-        stats.samples = -(-stats.ticks // rates.ny)
-        stats.frames = -(-stats.ticks // rates.nr)
-        stats.estimates = (-(-stats.ticks // rates.n_rls) if "estimate" in self.hooks else 0)
-        for sink in self.sinks:
-            sink.write(self.name, chunk)
+        return chunk

@@ -206,8 +206,8 @@ def _write_tables(sweep: Sweep, rows: list[dict], out: Path) -> None:
         pass                                          # Parquet only where pyarrow is installed
     else:
         table = pa.table({c: [row.get(c) for row in rows] for c in columns})
-        with _replacing(out / "results.parquet") as tmp:
-            pq.write_table(table, tmp)
+        with _replacing(out / "results.parquet") as tmp, open(tmp, "wb") as f:
+            pq.write_table(table, f)         # a file, not a path: pyarrow cannot take every path
     from marc.plots import plot_sweep
     plot_sweep(sweep, rows, out / "sweep.png")
 

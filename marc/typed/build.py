@@ -19,6 +19,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import sys
 import types
 import typing
 from dataclasses import dataclass, field
@@ -94,7 +95,9 @@ class Check:
 
 
 CHECKS: dict[str, Check] = {c.name: c for c in (
-    Check("positive", lambda v: "" if v > 0 else "must be positive"),
+    Check("positive", lambda v: "must be positive" if not v > 0 else
+          "" if v >= sys.float_info.min else
+          f"is subnormal (below {sys.float_info.min:.3g}), too small to compute with"),
     Check("nonnegative", lambda v: "" if v >= 0 else "must be zero or positive"),
     Check("fraction", lambda v: "" if 0 < v < 1 else "must be strictly between 0 and 1"),
     Check("factor", lambda v: "" if 0 < v <= 1 else "must be in (0, 1]"),
@@ -296,6 +299,9 @@ def convert(tp: Any, value: Any, path: str, meta: typing.Mapping[str, Any] | Non
             raise InputError(f"{path}: {describe(value)} is not a list")
         return tuple(convert(item_tp, v, f"{path}[{i}]") for i, v in enumerate(value))
     if dataclasses.is_dataclass(tp):
+        if value is None:                 # `nominal: null` or `nominal:` is not the defaults
+            raise InputError(f"{path}: null, not a mapping (leave the key out for the "
+                             f"defaults, or write {{}})")
         return build(tp, value, path)
     if tp is bool:
         if not isinstance(value, bool):

@@ -7,6 +7,7 @@ string; this loader reads it as a float, in files and in :func:`parse_value`.
 from __future__ import annotations
 
 import re
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -58,6 +59,13 @@ for _first in "-+0123456789.":
     resolvers = _Loader.yaml_implicit_resolvers.setdefault(_first, [])
     resolvers.insert(0, ("tag:yaml.org,2002:float", _FLOAT))
     resolvers.insert(0, ("tag:yaml.org,2002:str", _BASE_60))   # YAML 1.1 read 1:30 as 90
+# Booleans as YAML 1.2 has them, true and false only: YAML 1.1 also read yes, no, on and off
+# as booleans, so a variant named off became False.
+_BOOL = re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$")
+for _first, _resolvers in _Loader.yaml_implicit_resolvers.items():
+    _resolvers[:] = [(tag, _BOOL if tag == "tag:yaml.org,2002:bool" else regexp)
+                     for tag, regexp in _resolvers
+                     if tag != "tag:yaml.org,2002:bool" or _first in "tTfF"]
 
 
 def _expanded_size(node: yaml.Node, memo: dict[int, int], open_: set[int]) -> int:
@@ -90,12 +98,35 @@ def _load_yaml(text: str) -> Any:
         if _expanded_size(node, {}, set()) > MAX_YAML_NODES:
             raise InputError(f"aliases expand to more than {MAX_YAML_NODES} YAML nodes "
                              f"(an input file has a few hundred)")
-        return loader.construct_document(node)
+        data = loader.construct_document(node)
+        _no_surrogates(data, "")
+        return data
     except RecursionError:
         raise InputError("nested deeper than marc reads (an input file is a few levels "
                          "deep)") from None
+    except ValueError as exc:            # Python's limit on integer digits (4300)
+        if "digits" not in str(exc):
+            raise
+        raise InputError(f"an integer of more digits than marc reads "
+                         f"({sys.get_int_max_str_digits()})") from None
     finally:
         loader.dispose()
+
+
+def _no_surrogates(data: Any, path: str) -> None:
+    """Refuse a string (a key or a value) holding a lone surrogate (YAML's ``"\\ud800"``):
+    no file name, log topic or table can carry it."""
+    items = (data.items() if isinstance(data, dict) else enumerate(data)
+             if isinstance(data, list) else ())
+    if isinstance(data, str):
+        items = ()
+        if any("\ud800" <= c <= "\udfff" for c in data):
+            where = f"{path.lstrip('.')}: " if path else ""
+            shown = data.encode("utf-8", "backslashreplace").decode()
+            raise InputError(f"{where}'{shown}' holds a lone surrogate, not text")
+    for key, value in items:
+        _no_surrogates(key, path)
+        _no_surrogates(value, f"{path}.{key}" if isinstance(key, str) else f"{path}[{key}]")
 
 
 def _one_line(exc: Exception) -> str:

@@ -21,7 +21,8 @@ uses meshcat's own :class:`ZMQWebSocketBridge` with
 The server prints ``zmq_url=...`` and ``web_url=...`` on stdout, as meshcat's does, then
 nothing more on stdout.
 
-The page it serves is meshcat's with :data:`LABELS` added, as :meth:`marc.view.viewer.Viewer.static_html`
+The page it serves is meshcat's with :data:`LABELS` added, as
+:meth:`marc.view.viewer.Viewer.static_html`
 adds it to the self-contained page: the name of each controller on its bench, as text.
 """
 
@@ -39,10 +40,13 @@ from typing import Sequence
 
 from marc.system.process import die_with_parent
 
-__all__ = ["LOOPBACK", "LABELS", "with_labels", "ServerProcess", "start", "main"]
+__all__ = ["LOOPBACK", "HOSTS", "LABELS", "with_labels", "ServerProcess", "start", "main"]
 
 LOOPBACK = ("127.0.0.1", "::1")
 """The addresses the web server may listen on."""
+
+HOSTS = r"(127\.0\.0\.1|localhost|\[::1\])"
+"""The Host names the web server answers (without the port); any other gets 403."""
 
 LABELS = """<style>
 .marc-label {position:absolute; transform:translate(-50%, 0); pointer-events:none;
@@ -74,7 +78,8 @@ LABELS = """<style>
         document.body.appendChild(label);
       }
       if (scale > 0 && bar) {
-        label.lastChild.textContent = "  |e| " + (1e3 * bar.object.scale.z / scale).toFixed(2) + " mrad";
+        label.lastChild.textContent = "  |e| "
+          + (1e3 * bar.object.scale.z / scale).toFixed(2) + " mrad";
       }
       point.fromArray(bench.marc_label_at).applyMatrix4(bench.matrixWorld).project(viewer.camera);
       label.style.left = ((point.x + 1) / 2 * canvas.clientWidth) + "px";
@@ -216,6 +221,11 @@ def _bridge(host: str):
                 self.write(with_labels(f.read()))
             self.set_header("Cache-Control", "no-store")
 
+    class Refused(tornado.web.RequestHandler):
+        def prepare(self) -> None:                          # any method, any path
+            self.set_status(403)
+            self.finish("marc's viewer answers only 127.0.0.1, localhost and [::1]\n")
+
     class LoopbackBridge(z.ZMQWebSocketBridge):
         # The body of ZMQWebSocketBridge.__init__ (meshcat 0.3.2) without certificates and
         # ngrok, with an address for tornado's listen.
@@ -233,11 +243,16 @@ def _bridge(host: str):
             self.tree = SceneTree()
 
         def make_app(self) -> tornado.web.Application:
+            # Answered only for a Host of loopback: a page from elsewhere whose name was
+            # rebound to 127.0.0.1 (DNS rebinding) sends its own name, and is refused.
+            from tornado.routing import AnyMatches, HostMatches, Rule
             return tornado.web.Application([
-                (r"/static/(?:index\.html)?", Page),
-                (r"/static/(.*)", z.StaticFileHandlerNoCache,
-                 {"path": z.VIEWER_ROOT, "default_filename": z.VIEWER_HTML}),
-                (r"/", z.WebSocketHandler, {"bridge": self})])
+                Rule(HostMatches(HOSTS), [
+                    (r"/static/(?:index\.html)?", Page),
+                    (r"/static/(.*)", z.StaticFileHandlerNoCache,
+                     {"path": z.VIEWER_ROOT, "default_filename": z.VIEWER_HTML}),
+                    (r"/", z.WebSocketHandler, {"bridge": self})]),
+                Rule(AnyMatches(), [(r".*", Refused)])])
 
     return LoopbackBridge()
 
