@@ -211,7 +211,7 @@ def test_a_failed_rerun_keeps_the_earlier_run_whole(tmp_path):
               "--set", "plant.J=1e-5")                 # the plant cannot be built
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
-    assert sorted(p.name for p in tmp_path.iterdir()) == [".run.lock", "run"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]   # the lock goes with its run
 
 
 def test_a_killed_rerun_leaves_the_earlier_run_and_a_readable_partial_log(tmp_path):
