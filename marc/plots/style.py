@@ -412,36 +412,36 @@ def legend(fig: Figure, entries: list[tuple[Any, str]], ncol: int = 3) -> None:
                columnspacing=1.0)
 
 
-def plain_text(fig: Figure) -> None:
+def plain_text(fig: Figure, draw: bool = False) -> None:
     """Draw as plain text every text of ``fig`` that mathtext cannot parse.
 
     marc's own labels use mathtext (``$\\kappa$``); a name a user chose may hold dollar
     signs (a controller ``PID $5_$10``), which matplotlib would read as mathtext and fail
-    on when it draws. Such a text, and only such a one, is drawn as it is written. The tick
-    labels are made at drawing time, so the figure is drawn once first.
+    on when it draws. Such a text, and only such a one, is drawn as it is written.
 
     Parameters
     ----------
     fig : matplotlib.figure.Figure
         The figure, changed in place.
+    draw : bool
+        Draw the figure first: tick labels (a sweep's categories) are made at drawing time.
     """
     from matplotlib.mathtext import MathTextParser
     from matplotlib.text import Text
     parser = MathTextParser("path")
-    for drawn in (False, True):
-        if drawn:
-            try:
-                fig.canvas.draw()
-            except ValueError:            # a tick label; the texts are there now
-                pass
-        for text in fig.findobj(Text):
-            s = text.get_text()
-            if "$" not in s or not text.get_parse_math():
-                continue
-            try:
-                parser.parse(s, 72, text.get_fontproperties())
-            except ValueError:
-                text.set_parse_math(False)
+    if draw:
+        try:
+            fig.canvas.draw()
+        except ValueError:                # a text mathtext cannot parse; it is there now
+            pass
+    for text in fig.findobj(Text):
+        s = text.get_text()
+        if "$" not in s or not text.get_parse_math():
+            continue
+        try:
+            parser.parse(s, 72, text.get_fontproperties())
+        except ValueError:
+            text.set_parse_math(False)
 
 
 def save(fig: Figure, stem: Path) -> list[Path]:
@@ -469,7 +469,13 @@ def save(fig: Figure, stem: Path) -> list[Path]:
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
         try:
             with os.fdopen(fd, "wb") as f:
-                fig.savefig(f, format=path.suffix[1:], **options)
+                try:
+                    fig.savefig(f, format=path.suffix[1:], **options)
+                except ValueError:        # a tick label mathtext cannot parse: once more
+                    plain_text(fig, draw=True)
+                    f.seek(0)
+                    f.truncate()
+                    fig.savefig(f, format=path.suffix[1:], **options)
             umask = os.umask(0)
             os.umask(umask)
             os.chmod(tmp, 0o666 & ~umask)
