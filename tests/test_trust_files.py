@@ -686,3 +686,16 @@ def test_ctrl_c_early_in_a_sweep_and_twice_is_one_line(tmp_path, delay):
     out, err = proc.communicate(timeout=120)
     assert "Traceback" not in err and len(err.strip().splitlines()) <= 1, err
     assert proc.returncode in (0, 130, -signal.SIGINT), (proc.returncode, err)
+
+
+@pytest.mark.parametrize("kind", ["fifo", "dev-zero"])
+def test_an_entry_file_that_never_ends_is_one_line(tmp_path, kind):
+    entry = tmp_path / "mine.py"
+    if kind == "fifo":
+        os.mkfifo(entry)
+    else:
+        os.symlink("/dev/zero", entry)
+    (tmp_path / "s.yaml").write_text("name: t\nduration: 0.4\ncontrollers: [{name: Z, kind: "
+                                     "python, entry: 'mine.py:Z'}]\n")
+    r = _marc("run", tmp_path / "s.yaml", "--out", tmp_path / "out", timeout=60)
+    _one_line(r, 2, "controllers[0].entry", "not a regular file")
