@@ -14,7 +14,9 @@ Each command imports what it needs when it runs (MuJoCo, matplotlib, meshcat, Da
 from __future__ import annotations
 
 import argparse
+import errno
 import os
+import signal
 import sys
 from typing import Sequence
 
@@ -22,6 +24,7 @@ from marc._version import __version__
 from marc.cli import (analysis_commands, export_command, file_commands, run_commands,
                       study_commands, sweep_command, uncertainty_command)
 from marc.cli.common import EXIT_FAILED, EXIT_OK, EXIT_USAGE
+from marc.system.terminal import printable
 
 __all__ = ["main", "parser"]
 
@@ -102,6 +105,9 @@ def main(argv: Sequence[str] | None = None) -> int:
               file=sys.stderr)
         return EXIT_FAILED
     except KeyboardInterrupt as exc:
+        # a second Ctrl-C (within a millisecond, say) must not interrupt the exit: Python's
+        # threading shutdown would print its traceback
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
         partial = getattr(exc, "marc_partial", None)
         print("marc: interrupted" + (f"; the partial results are in {partial} (an earlier "
                                      f"complete run there, if any, is untouched)"
@@ -118,22 +124,49 @@ def main(argv: Sequence[str] | None = None) -> int:
 def _status(exc: Exception) -> int | None:
     """Print the one line of a failure marc knows and return its exit status; None for
     anything else (a bug: its traceback is the report)."""
-    from marc.config import ScenarioError  # imported only when one is raised
-    from marc.results import RunFileError
-    from marc.results.stored import RunInputError
-    from marc.runs.folders import RunFolderError
-    from marc.sim.description import PlantError
-    if isinstance(exc, (ScenarioError, PlantError, RunInputError)):
-        print(f"marc: error: {exc}", file=sys.stderr)
+    if _raised(exc, "marc.typed.build", "InputError",          # ScenarioError
+               "marc.sim.description", "PlantError"):
+        print(f"marc: error: {printable(exc)}", file=sys.stderr)
         return EXIT_USAGE
-    if isinstance(exc, (RunFileError, RunFolderError)):
-        print(f"marc: error: {exc}", file=sys.stderr)
+    if _raised(exc, "marc.results.mcap_file", "RunFileError",
+               "marc.runs.folders", "RunFolderError"):
+        print(f"marc: error: {printable(exc)}", file=sys.stderr)
+        return EXIT_FAILED
+    if isinstance(exc, OSError) and exc.errno == errno.EBADF and exc.filename is None:
+        closed = [name for fd, name in ((1, "stdout"), (2, "stderr"), (0, "stdin"))
+                  if not _is_open(fd)]
+        print(f"marc: error: {', '.join(closed) or 'a file'}: Bad file descriptor (closed "
+              f"while marc ran: by a controller's code?)", file=sys.stderr)
+        return EXIT_FAILED
+    if isinstance(exc, OSError) and exc.errno == errno.ENOSPC:
+        removed = getattr(exc, "marc_removed", None)
+        where = f" writing {exc.filename}" if exc.filename is not None else ""
+        print(f"marc: error: the disk is full (No space left on device){where}"
+              + (f"; the partial run {removed} was removed to free its space (an earlier "
+                 f"complete run there is untouched)" if removed else ""), file=sys.stderr)
         return EXIT_FAILED
     if isinstance(exc, OSError):
         where = f"{exc.filename}: " if exc.filename is not None else ""
-        print(f"marc: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        print(f"marc: error: {printable(where)}{printable(exc.strerror or exc)}",
+              file=sys.stderr)
         return EXIT_FAILED
     return None
+
+
+def _is_open(fd: int) -> bool:
+    """Whether the file descriptor ``fd`` is open."""
+    try:
+        os.fstat(fd)
+    except OSError:
+        return False
+    return True
+def _raised(exc: Exception, *where: str) -> bool:
+    """Whether ``exc`` is one of the classes named as (module, class) pairs; a module not
+    imported yet cannot have raised it, and is not imported for the question (importing
+    marc's stages takes seconds on a loaded machine)."""
+    pairs = zip(where[::2], where[1::2])
+    return any(isinstance(exc, getattr(sys.modules[m], c)) for m, c in pairs
+               if m in sys.modules)
 
 
 if __name__ == "__main__":  # pragma: no cover
