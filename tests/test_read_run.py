@@ -223,6 +223,6 @@ def test_marcs_reader_reads_what_the_mcap_package_cannot(tmp_path):
     assert 0 < n < 2500 and n % 250 == 0 and marc_cut.endswith("(says where the log stops)")
     assert seeking_cut.endswith("after 0 messages")
     lie = found["chunk size lie (1 TiB)"]
-    assert "chunk header is corrupt" in lie[0]
+    assert "a chunk states 1099511627776 bytes uncompressed" in lie[0]
     assert lie[1:] == ("MemoryError after 0 messages",) * 2
     assert all("CRC" in f for f in found["a flipped byte"])
