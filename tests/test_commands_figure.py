@@ -4,9 +4,12 @@ distinct style per controller across every figure of a run, hash collisions incl
 
 from __future__ import annotations
 
+import os
+import re
 import shutil
 import textwrap
 import zlib
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -113,6 +116,13 @@ def test_every_title_of_every_figure_fits_inside_it(tmp_path, monkeypatch):
 
     def checking(fig, fname, *args, **kwargs):
         save(fig, fname, *args, **kwargs)
+        # marc saves through a temporary file .NAME.XXXX.tmp opened beside NAME
+        name = getattr(fname, "name", fname)
+        if isinstance(name, int):                                 # os.fdopen's file
+            name = os.readlink(f"/proc/self/fd/{name}")
+        path = Path(str(name))
+        staged = re.match(r"^\.(.+)\.[^.]+\.tmp$", path.name)
+        fname = path.parent / staged.group(1) if staged else path
         if str(fname).endswith(".png"):
             canvas = FigureCanvasAgg(fig)
             canvas.draw()

@@ -125,7 +125,7 @@ def _status(exc: Exception) -> int | None:
     """Print the one line of a failure marc knows and return its exit status; None for
     anything else (a bug: its traceback is the report)."""
     if _raised(exc, "marc.typed.build", "InputError",          # ScenarioError
-               "marc.sim.description", "PlantError"):
+               "marc.sim.description", "PlantError", "marc.results.stored", "RunInputError"):
         print(f"marc: error: {printable(exc)}", file=sys.stderr)
         return EXIT_USAGE
     if _raised(exc, "marc.results.mcap_file", "RunFileError",
