@@ -385,10 +385,10 @@ def test_a_stalled_controller_fails_alone_naming_the_call_in_process(tmp_path):
     sc = marc.load_scenario(_stalling(tmp_path, "Sleeps", "Spins", "SlowReset"))
     summary = marc.run(sc)
     c = summary.controllers
-    assert c["Sleeps"].error == ("t = 0.0120 s (tick 30): update() did not return within "
+    assert c["Sleeps"].failure == ("t = 0.0120 s (tick 30): update() did not return within "
                                  "0.5 s (the controller's timeout)")
-    assert c["Spins"].error.startswith("t = 0.0160 s (tick 40): estimate() did not return")
-    assert c["SlowReset"].error.startswith("t = 0.0000 s (tick 0): reset() did not return")
+    assert c["Spins"].failure.startswith("t = 0.0160 s (tick 40): estimate() did not return")
+    assert c["SlowReset"].failure.startswith("t = 0.0000 s (tick 0): reset() did not return")
     assert c["PID"].ticks == 500
 
 
@@ -494,7 +494,7 @@ def _program_run(folder, name, source, first_line=None):
                     f"  - {{name: P, kind: external, command: {json.dumps(command)}, "
                     f"timeout: 0.5}}\n")
     import marc
-    return marc.run(marc.load_scenario(path)).controllers["P"].error
+    return marc.run(marc.load_scenario(path)).controllers["P"].failure
 
 
 def test_a_program_that_closes_its_stdin_is_not_said_to_close_its_stdout(tmp_path):
@@ -665,7 +665,7 @@ def test_a_full_disk_is_named_and_its_partial_run_removed(tmp_path, monkeypatch,
     err = capsys.readouterr().err.strip()
     assert err.startswith("marc: error: the disk is full (No space left on device) writing ")
     assert "was removed to free its space (an earlier complete run there is untouched)" in err
-    assert sorted(p.name for p in tmp_path.iterdir()) == [".o.lock", "o", "s.yaml"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["o", "s.yaml"]   # no partial run, no lock
     assert (out / "summary.json").read_bytes() == good
 
 
@@ -707,7 +707,7 @@ def test_off_the_main_thread_the_watchdog_interrupts_a_python_loop(tmp_path):
     thread.start()
     thread.join(60)
     assert not thread.is_alive()
-    assert got["s"].controllers["Spins"].error.startswith(
+    assert got["s"].controllers["Spins"].failure.startswith(
         "t = 0.0160 s (tick 40): estimate() did not return within 0.5 s")
 
 

@@ -116,6 +116,10 @@ def test_a_chunk_bomb_is_refused_at_its_first_chunk_in_little_memory(run_dir, tm
              "ratio": _chunk(MAX_CHUNK, _zstd_zeros(MAX_CHUNK)) * 4,
              "zeros": _chunk(1 << 16, bytes(1 << 16), b"") * 4}
     assert len(cases["gib"]) < 200_000 and (1 << 30) / len(gib) > MAX_RATIO
+    # what the same commands cost on the intact run: the attack may add buffers, not 1 GiB
+    intact = shutil.copytree(run_dir, tmp_path / "intact")
+    baseline = {command: _peak([command, intact, *extra])[1] for command, extra in
+                (("view", ["--html", tmp_path / "ok.html"]), ("plot", []))}
     for name, chunks in cases.items():
         bomb = tmp_path / name
         shutil.copytree(run_dir, bomb)
@@ -125,7 +129,7 @@ def test_a_chunk_bomb_is_refused_at_its_first_chunk_in_little_memory(run_dir, tm
             line = _one_line(r, 1, str(bomb / "run.mcap"), "byte")
             assert {"gib": "more than marc writes", "ratio": "compression bomb",
                     "zeros": "inside a chunk"}[name] in line
-            assert peak < 400, (command, peak)          # the attack took 1.15 GB
+            assert peak < baseline[command[0]] + 150, (command, peak, baseline)  # was 1.15 GB
         assert not (bomb / "errors.png").exists()
 
 

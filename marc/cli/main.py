@@ -115,10 +115,26 @@ def main(argv: Sequence[str] | None = None) -> int:
               file=sys.stderr)
         return 130
     except Exception as exc:
+        if _interrupted(exc):       # Ctrl-C inside an import: ImportError, caused by it
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+            print("marc: interrupted", file=sys.stderr)
+            return 130
         status = _status(exc)
         if status is None:
             raise
         return status
+
+
+def _interrupted(exc: BaseException) -> bool:
+    """Whether a KeyboardInterrupt is among the causes of ``exc`` (an extension module whose
+    initialization Ctrl-C interrupted raises ImportError from it)."""
+    seen: set[int] = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
 
 
 def _status(exc: Exception) -> int | None:

@@ -21,9 +21,11 @@ siblings add about 25."""
 MARC_FILES = frozenset({
     ".marc-run", ".marc-sweep", "summary.json", "run.mcap", "compare.json", "compare.mcap",
     "bench", "ideal", "ideal_frictionless", "points.jsonl", "results.csv", "results.parquet",
-    "certificate.json", "frf.json",
+    "certificate.json", "frf.json", "foxglove_layout.json", "csv", "parquet", "study.csv",
+    "study.parquet",
     *(f"{stem}.{ext}" for stem in ("trajectory", "errors", "errors_adaptive", "estimates", "pe",
-                                   "study", "compare", "sweep", "certificate", "bode")
+                                   "commands", "response", "study", "compare", "sweep",
+                                   "certificate", "bode")
       for ext in ("png", "svg"))})
 """Names of the files and folders marc writes beside a variant's folder: a variant may not
 take one (a test keeps this equal to what :mod:`marc.runs.folders` writes)."""

@@ -24,7 +24,7 @@ from google.protobuf import descriptor_pb2
 from marc.results.log_format import (DIFFERENCE_FIELDS, MESSAGES, TIME, UNITS, descriptor, rounded,
                                      substep_field, varint)
 from marc.sim.chunks import Chunk
-from marc.sim.scheduler import chunk_ticks_for
+from marc.sim.chunks import chunk_ticks_for
 
 __all__ = ["McapLog"]
 

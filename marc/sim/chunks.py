@@ -9,6 +9,7 @@ keep it without copying and cannot change what the next sink sees.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -17,7 +18,31 @@ import numpy as np
 from marc.control.interface import EstimatorRecord
 from marc.typed import spec
 
-__all__ = ["EstimatorEvent", "Series", "Chunk", "SIGNALS", "Sink"]
+__all__ = ["EstimatorEvent", "Series", "Chunk", "SIGNALS", "Sink", "CHUNK_TICKS", "CHUNK_SECONDS",
+           "chunk_ticks_for"]
+
+CHUNK_TICKS = 250
+"""Most ticks per recorded chunk (0.1 s at Tu = 0.4 ms)."""
+
+CHUNK_SECONDS = 0.1
+"""Most simulated time per recorded chunk [s]: the most a killed run can lose."""
+
+
+def chunk_ticks_for(Tu: float) -> int:
+    """Ticks per recorded chunk at tick period ``Tu``: :data:`CHUNK_TICKS`, fewer where
+    they would cover more than :data:`CHUNK_SECONDS` (100 at Tu = 1 ms), at least 1.
+
+    Parameters
+    ----------
+    Tu : float
+        Tick period [s].
+
+    Returns
+    -------
+    int
+    """
+    return max(1, min(CHUNK_TICKS, math.floor(CHUNK_SECONDS / Tu * (1 + 1e-9))))
+
 
 
 @dataclass(slots=True)

@@ -36,7 +36,7 @@ from marc.config.plant import Nominal
 from marc.control.interface import (Context, Controller, ControllerError, Model, Observation,
                                     Reference, Trajectory)
 from marc.registry.rates import Rates
-from marc.sim.chunks import Chunk, EstimatorEvent, Sink
+from marc.sim.chunks import CHUNK_SECONDS, CHUNK_TICKS, Chunk, EstimatorEvent, Sink, chunk_ticks_for
 from marc.sim.description import PlantError
 from marc.sim.hooks import (Divergence, as_record, as_torque, controller_failure, one_line, short,
                             signal_names, signal_table)
@@ -46,28 +46,6 @@ from marc.system.supervise import guard
 
 __all__ = ["Divergence", "RunStats", "simulate", "CHUNK_TICKS", "CHUNK_SECONDS",
            "chunk_ticks_for", "DIVERGENCE_ANGLE", "TORQUE_BOUND"]
-
-CHUNK_TICKS = 250
-"""Most ticks per recorded chunk (0.1 s at Tu = 0.4 ms)."""
-
-CHUNK_SECONDS = 0.1
-"""Most simulated time per recorded chunk [s]: the most a killed run can lose."""
-
-
-def chunk_ticks_for(Tu: float) -> int:
-    """Ticks per recorded chunk at tick period ``Tu``: :data:`CHUNK_TICKS`, fewer where
-    they would cover more than :data:`CHUNK_SECONDS` (100 at Tu = 1 ms), at least 1.
-
-    Parameters
-    ----------
-    Tu : float
-        Tick period [s].
-
-    Returns
-    -------
-    int
-    """
-    return max(1, min(CHUNK_TICKS, math.floor(CHUNK_SECONDS / Tu * (1 + 1e-9))))
 
 DIVERGENCE_ANGLE = 100.0
 """|theta| [rad] beyond which a run is declared diverged (about 16 turns)."""
