@@ -117,6 +117,7 @@ def test_mutated_scenarios_load_or_fail_with_one_line(mutations):
     _exercise(data)
 
 
+@pytest.mark.slow
 @settings(derandomize=True, database=None, max_examples=300, deadline=None,
           suppress_health_check=list(HealthCheck))
 @given(st.sampled_from(PATHS), st.text(max_size=12))

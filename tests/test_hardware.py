@@ -267,6 +267,7 @@ def test_paper_hardware_coupling_torque_is_the_two_inertia_balance(paper_hardwar
         assert summary.controllers[name].coupling_torque_rms > 1e-3
 
 
+@pytest.mark.slow
 def test_paper_hardware_has_four_error_peaks_per_period_at_the_direction_changes(paper_hardware):
     """Paper 5.2.2: four peaks of the error per period, with the moves: every prominent peak
     of |e| (scipy.signal.find_peaks, prominence above a third of the largest) lies within

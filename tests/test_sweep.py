@@ -519,6 +519,7 @@ def test_an_edit_of_marcs_code_or_model_reruns_the_points(tmp_path, monkeypatch)
     assert {p.id for p in _sweep(tmp_path, "axes: {plant.coulomb: [0.0]}\n").points()} != before
 
 
+@pytest.mark.slow
 def test_points_with_a_failed_controller_are_journaled_whole_and_resume(tmp_path):
     """A controller that diverges at a point is a result: its row (metrics null, the error)
     is a whole journal record, so a rerun finds the point done instead of running it again."""

@@ -78,6 +78,7 @@ def _marc(*args, cwd=None):
     return marc_main(*args, cwd=cwd or REPO)
 
 
+@pytest.mark.slow
 def test_run_writes_summary_log_and_plots(outside, tmp_path):
     out = tmp_path / "run"
     r = _marc("run", outside / "s.yaml", "--out", out, "--plot")
