@@ -1,6 +1,6 @@
 """The ``marc`` command: one argparse program and its commands (``run``, ``check``,
-``compare``, ``sweep``, ``plot``, ``view``, ``calibrate``, ``budget``, ``frf``, ``certify``,
-``schema``).
+``compare``, ``sweep``, ``study``, ``plot``, ``view``, ``export``, ``calibrate``, ``budget``,
+``frf``, ``certify``, ``schema``).
 
 Exit status: 0 success; 1 a controller's run failed or an expectation missed, or a file
 could not be used (an OS error, a corrupt, empty or cut log or summary, a run with nothing
@@ -19,8 +19,8 @@ import sys
 from typing import Sequence
 
 from marc._version import __version__
-from marc.cli import (analysis_commands, file_commands, run_commands, study_commands,
-                      sweep_command)
+from marc.cli import (analysis_commands, export_command, file_commands, run_commands,
+                      study_commands, sweep_command, uncertainty_command)
 from marc.cli.common import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 
 __all__ = ["main", "parser"]
@@ -39,10 +39,12 @@ def parser() -> argparse.ArgumentParser:
                     "table: MuJoCo two-motor bench and the ideal model of eq. 2.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="examples:\n"
-               "  marc run scenarios/table3_bench.yaml --plot      the paper's Table 3 on the bench\n"
+               "  marc run scenarios/table3_bench.yaml --plot      the paper's Table 3 (bench)\n"
+               "  marc export runs/table3_bench --format csv       its series as CSV files\n"
                "  marc compare scenarios/table3_bench.yaml         the same on bench and eq. 2\n"
                "  marc check scenarios/*.yaml                      every study's expectations\n"
                "  marc sweep sweeps/degradation.yaml               200 points on every core\n"
+               "  marc study studies/table3.yaml                   Table 3 over the hardware\n"
                "  marc view runs/table3_bench --html run.html      a replay to share\n\n"
                "Units are SI (rad, s, N m); scenario keys: marc schema.\n"
                "Exit status: 0 fine, 1 a run failed or an expectation missed, 2 bad input.")
@@ -50,19 +52,21 @@ def parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(required=True, metavar="COMMAND")
     run_commands.register(sub)
     sweep_command.register(sub)
+    uncertainty_command.register(sub)
     file_commands.register(sub)
+    export_command.register(sub)
     study_commands.register(sub)
     analysis_commands.register(sub)
     p_schema = sub.add_parser(
         "schema", help="print a file format: the scenario's keys (default), a sweep's, "
-                       "summary.json's or the log's",
+                       "a study's, summary.json's or the log's",
         description="Print a format marc reads or writes as Markdown, generated from the "
                     "records that define it: scenario (every key: dotted path, type, default, "
-                    "SI unit, meaning, check and bounds), sweep, summary (summary.json's "
+                    "SI unit, meaning, check and bounds), sweep, study, summary (summary.json's "
                     "records), summary.json (its JSON Schema) or log (run.mcap's channels "
                     "and fields with units). docs/reference/ holds each.")
     p_schema.add_argument("page", nargs="?", default="scenario",
-                          choices=("scenario", "sweep", "summary", "summary.json", "log"),
+                          choices=("scenario", "sweep", "study", "summary", "summary.json", "log"),
                           help="the format (default: scenario)")
     p_schema.set_defaults(func=_cmd_schema)
     return p
@@ -116,9 +120,10 @@ def _status(exc: Exception) -> int | None:
     anything else (a bug: its traceback is the report)."""
     from marc.config import ScenarioError  # imported only when one is raised
     from marc.results import RunFileError
+    from marc.results.stored import RunInputError
     from marc.runs.folders import RunFolderError
     from marc.sim.description import PlantError
-    if isinstance(exc, (ScenarioError, PlantError)):
+    if isinstance(exc, (ScenarioError, PlantError, RunInputError)):
         print(f"marc: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     if isinstance(exc, (RunFileError, RunFolderError)):

@@ -229,6 +229,8 @@ class RunSummary:
         Velocity reversal instants of the reference [s].
     controllers : dict of str to ControllerSummary or FailedController
         By name, in the scenario's order.
+    torque_limit : float or None
+        The plant's torque bound u_max [N m] (None in summaries written before it).
     """
 
     __pydantic_config__ = _RECORD
@@ -245,6 +247,7 @@ class RunSummary:
     baseline: str
     reversals: list[float]
     controllers: dict[str, ControllerSummary | FailedController]
+    torque_limit: float | None = None
 
     def to_json(self) -> dict[str, Any]:
         """The JSON object of ``summary.json`` (keys in this record's order)."""
@@ -340,7 +343,8 @@ def _run(data: Any, where: str) -> RunSummary:
     for name, c in controllers.items():
         failed = isinstance(c, dict) and "error" in c
         record = FailedController if failed else ControllerSummary
-        entries[name] = _validated(record, _fill(c, record), f"{where}.controllers.{name}".lstrip("."))
+        entries[name] = _validated(record, _fill(c, record),
+                                   f"{where}.controllers.{name}".lstrip("."))
     fields = {**_fill(data, RunSummary), "controllers": {}}
     run = _validated(RunSummary, fields, where)
     return dataclasses.replace(run, controllers=entries)

@@ -22,6 +22,7 @@ from marc.analysis.metrics import (CouplingLoad, EstimatorTrace, IntersampleErro
 from marc.config import Scenario, ScenarioError
 from marc.control.interface import ControllerError
 from marc.results import McapLog
+from marc.results.foxglove_layout import write_layout
 from marc.results.summary import ControllerSummary, FailedController, RunSummary, StudySummary
 from marc.runs.build import BuiltRun, build_run, context_for
 from marc.runs.folders import staged
@@ -124,8 +125,9 @@ def run(built: BuiltRun, out_dir: str | Path | None = None, extra_sinks: tuple =
         plant_params=dataclasses.asdict(plant.params),     # at the end (after a load change)
         coupling_frequency_hz=plant.coupling_frequency,
         settle_time=settle_tick * Tu, baseline=scenario.baseline_name,
-        reversals=reversals.tolist(), controllers=results)
+        reversals=reversals.tolist(), controllers=results, torque_limit=plant.u_max)
     if out is not None:
+        write_layout(out, list(results))
         write_json_atomic(out / "summary.json", summary.to_json())
     return summary
 
