@@ -10,7 +10,7 @@ import sys
 
 import pytest
 
-from conftest import REPO, SCENARIOS
+from conftest import REPO, SCENARIOS, marc_main
 from marc.cli.main import main
 from marc.cli.table import ROUNDOFF, WIDTH, _number
 
@@ -56,9 +56,7 @@ def tables(tmp_path_factory):
     out = {}
     for path in SCENARIOS:
         folder = tmp_path_factory.mktemp(path.stem)
-        r = subprocess.run([sys.executable, "-m", "marc", "run", str(path), "--set",
-                            "duration=0.2", "--out", str(folder / "r")], capture_output=True,
-                           text=True, cwd=REPO, timeout=600)
+        r = marc_main("run", path, "--set", "duration=0.2", "--out", folder / "r")
         out[path.stem] = r.stdout
     return out
 
@@ -108,10 +106,8 @@ def test_controller_keeps_the_baseline_and_says_so(tmp_path, capsys):
 
 
 def test_an_unknown_controller_is_one_line_and_runs_nothing(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "marc", "run",
-                        str(REPO / "scenarios" / "pid_ideal.yaml"), "--controller", "nope",
-                        "--out", str(tmp_path / "r")], capture_output=True, text=True,
-                       cwd=REPO, timeout=120)
+    r = marc_main("run", REPO / "scenarios" / "pid_ideal.yaml", "--controller", "nope",
+                  "--out", tmp_path / "r")
     assert r.returncode == 2 and r.stderr == (
         "marc: error: --controller: 'nope' is not a controller of pid_ideal (it has PID)\n")
     assert not (tmp_path / "r").exists()
@@ -122,8 +118,7 @@ def test_plot_and_view_of_a_compare_folder_name_its_runs(tmp_path):
     assert main(["compare", str(REPO / "scenarios" / "pid_ideal.yaml"), "--set",
                  "duration=0.05", "--out", str(out)]) == 0
     for args in (["plot", str(out)], ["view", str(out), "--html", str(tmp_path / "v.html")]):
-        r = subprocess.run([sys.executable, "-m", "marc", *args], capture_output=True,
-                           text=True, cwd=REPO, timeout=120)
+        r = marc_main(*args)
         assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
         assert f"give one of its runs: {out / 'bench'}, {out / 'ideal'}" in r.stderr
     assert not (tmp_path / "v.html").exists()

@@ -37,7 +37,7 @@ def test_version_and_help():
 
 
 @pytest.mark.slow
-def test_run_then_plot_and_view_its_folder(short, tmp_path):
+def test_run_then_plot_view_and_export_its_folder(short, tmp_path):
     out = tmp_path / "run"
     assert "PID" in _ok(marc_process("run", short, "--out", out))
     assert json.loads((out / "summary.json").read_text())["controllers"]["PID"]["ticks"] == 1000
@@ -45,6 +45,8 @@ def test_run_then_plot_and_view_its_folder(short, tmp_path):
     assert (out / "errors.png").stat().st_size > 10_000
     _ok(marc_process("view", out, "--html", tmp_path / "run.html"))
     assert (tmp_path / "run.html").stat().st_size > 100_000
+    _ok(marc_process("export", out, "--out", tmp_path / "e"))
+    assert (tmp_path / "e" / "PID.csv").stat().st_size > 10_000
 
 
 @pytest.mark.slow
@@ -65,6 +67,15 @@ def test_sweep(short, tmp_path):
     out = _ok(marc_process("sweep", tmp_path / "sweep.yaml", "--out", tmp_path / "o",
                            "--workers", "1"))
     assert "2 rows (0 failed)" in out
+
+
+@pytest.mark.slow
+def test_study(short, tmp_path):
+    (tmp_path / "st.yaml").write_text(f"name: st\nbase: {short}\n"
+                                      "vary: {plant.J: {uniform: [20e-4, 80e-4]}}\n"
+                                      "samples: 2\nsampler: sobol\nseed: 3\n")
+    _ok(marc_process("study", tmp_path / "st.yaml", "--out", tmp_path / "o", "--workers", "1"))
+    assert (tmp_path / "o" / "report.md").exists()
 
 
 def test_schema():

@@ -15,7 +15,7 @@ import pandas as pd
 import pytest
 
 import marc
-from conftest import REPO
+from conftest import REPO, marc_main
 from marc.cli.main import main
 from marc.results.log_format import SIGNIFICANT_BITS
 
@@ -37,8 +37,10 @@ def fresh(tmp_path_factory):
 
 
 def _marc(*args: str, code: str | None = None) -> subprocess.CompletedProcess:
-    head = ["-c", code] if code else ["-m", "marc"]
-    return subprocess.run([sys.executable, *head, *args], capture_output=True, text=True,
+    """marc in this process, or ``code`` (a Python without pyarrow) in its own."""
+    if not code:
+        return marc_main(*args)
+    return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
                           cwd=REPO, timeout=300)
 
 

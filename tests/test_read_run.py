@@ -6,14 +6,13 @@ from __future__ import annotations
 
 import json
 import shutil
-import subprocess
 import sys
 
 import numpy as np
 import pytest
 
 import marc
-from conftest import REPO
+from conftest import REPO, marc_main
 from marc.results import RunFileError
 from marc.results.log_format import SIGNIFICANT_BITS
 from marc.results.stored import LOG_PRECISION, RunInputError
@@ -186,10 +185,8 @@ def test_bad_input_is_one_line(tmp_path, fresh):
 
 def test_a_compare_folder_names_its_runs(tmp_path):
     out = tmp_path / "cmp"
-    r = subprocess.run([sys.executable, "-m", "marc", "compare",
-                        str(REPO / "scenarios" / "pid_bench.yaml"), "--set", "duration=0.05",
-                        "--out", str(out)], capture_output=True, text=True, cwd=REPO,
-                       timeout=300)
+    r = marc_main("compare", REPO / "scenarios" / "pid_bench.yaml", "--set", "duration=0.05",
+                  "--out", out)
     assert r.returncode == 0, r.stderr
     with pytest.raises(RunInputError, match=f"a folder of marc compare, not one run: read its "
                                             f"runs {out / 'bench'}, {out / 'ideal'}"):
