@@ -40,6 +40,7 @@ def test_quick_commands_import_no_heavy_module(args):
     assert not loaded & set(HEAVY), sorted(loaded & set(HEAVY))
 
 
+@pytest.mark.slow
 def test_the_probe_sees_a_heavy_import():
     """The probe above can fail: `marc plot --help` is fine, but importing marc.plots is
     seen."""

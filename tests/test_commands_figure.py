@@ -46,6 +46,7 @@ def user_run(tmp_path_factory):
     return root / "run"
 
 
+@pytest.mark.slow
 def test_commands_has_a_panel_per_quantity(user_run):
     summary, figures = _figures(user_run)
     fig = figures["commands"]
@@ -71,6 +72,7 @@ def test_commands_has_a_panel_per_quantity(user_run):
     assert r"$\tau_c$ = 0: not drawn" in legend           # a symmetric bench: roundoff only
 
 
+@pytest.mark.slow
 def test_commands_draws_the_logs_values(user_run):
     """The curves are the log's u and u_fb (the figures decimate only beyond 2000 buckets)."""
     _, figures = _figures(user_run)
@@ -103,6 +105,7 @@ def _title_texts(fig: Figure) -> list:
     return [t for t in texts if t.get_text() and t.get_visible()]
 
 
+@pytest.mark.slow
 def test_every_title_of_every_figure_fits_inside_it(tmp_path, monkeypatch):
     """Every figure marc writes (run figures with a user controller's signals, a study's
     variants and its figure, compare, sweep, frf's Bode plot) is drawn once more and each
@@ -166,6 +169,7 @@ def _colliding(n: int) -> list[str]:
     return out
 
 
+@pytest.mark.slow
 def test_colliding_names_get_distinct_styles_in_every_figure(tmp_path):
     names = _colliding(3)
     styles = controller_styles(["PID", *names])

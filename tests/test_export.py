@@ -158,6 +158,7 @@ def test_a_killed_run_exports_what_is_readable(tmp_path):
     assert json.loads((tmp_path / "e" / "units.json").read_text())["complete"] is False
 
 
+@pytest.mark.slow
 def test_a_sweep_says_when_it_writes_no_parquet(tmp_path):
     (tmp_path / "base.yaml").write_text(textwrap.dedent("""\
         name: base

@@ -8,12 +8,14 @@ import warnings
 
 import nbclient
 import nbformat
+import pytest
 
 from conftest import REPO
 
 NOTEBOOK = REPO / "examples" / "results.ipynb"
 
 
+@pytest.mark.slow
 def test_the_results_notebook_runs_and_draws_inline():
     nb = nbformat.read(NOTEBOOK, as_version=4)
     assert all(not c.get("outputs") for c in nb.cells if c.cell_type == "code")   # stored clean

@@ -194,6 +194,7 @@ def test_a_compare_folder_names_its_runs(tmp_path):
     assert marc.read_run(out / "bench").summary.plant == "bench"
 
 
+@pytest.mark.slow
 def test_marcs_reader_reads_what_the_mcap_package_cannot(tmp_path):
     """The reliability bounds (issue 23's clarification): a killed run's log, a chunk that
     lies about its size. The mcap package's seeking reader reads nothing of a cut log, and

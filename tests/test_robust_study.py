@@ -143,6 +143,7 @@ def test_claim_values_count_failed_rows_as_failures():
 # A study end to end, and the inert-key warning
 # --------------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_a_study_writes_its_table_and_warns_on_equal_sides(tmp_path, capsys):
     path = _study(tmp_path, SMALL + "expect: [{metric: I.rmsd / PID.rmsd, max: 1.0, "
                                     "probability: 0.5}]\n")
@@ -258,6 +259,7 @@ def test_a_study_resumed_after_sigkill_equals_one_run_whole(tmp_path):
     pd.testing.assert_frame_equal(a, b)
 
 
+@pytest.mark.slow
 def test_marc_sweep_warns_of_an_inert_axis_known_and_found(tmp_path, capsys):
     (tmp_path / "sw.yaml").write_text(textwrap.dedent(f"""\
         name: sw
@@ -321,6 +323,7 @@ def test_a_64_plant_study_on_a_dask_cluster_equals_local_workers(tmp_path):
                                   local.drop(columns=["wall_s"]))
 
 
+@pytest.mark.slow
 def test_morris_screening_ranks_the_keys_and_finds_the_inert_one(tmp_path):
     body = SMALL.replace("plant.coupling.stiffness: {log_uniform: [400, 1600]}",
                          "plant.encoder.dropout_samples: {choice: [1, 5]}").replace(
@@ -335,6 +338,7 @@ def test_morris_screening_ranks_the_keys_and_finds_the_inert_one(tmp_path):
     assert [w["key"] for w in report["inert"]] == ["plant.encoder.dropout_samples"]
 
 
+@pytest.mark.slow
 def test_a_choice_of_strings_is_sampled_reported_and_conditioned_on(tmp_path, capsys):
     body = SMALL.replace("plant.coupling.stiffness: {log_uniform: [400, 1600]}",
                          "plant.kind: {choice: [bench, ideal]}") + \
