@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -46,13 +47,14 @@ from matplotlib.ticker import MaxNLocator
 
 from marc.plots.commands import commands_figure
 from marc.plots.response import read_response, response_figure
-from marc.plots.series import RunSeries, estimated, read_series
+from marc.plots.series import DRAWN_MAX, RunSeries, estimated, read_series
 from marc.plots.study import plot_study
 from marc.plots.style import (BANDS, BUCKETS, COLUMN_WIDTH, ERROR, ESTIMATES, FONT, SMALL, TIME,
                               TRUTH, LineStyle, Quantity, band_handles, controller_styles, fit,
                               legend, mark_reversals, panel_letter, save, set_log, shade, tidy)
 from marc.results import RunFileError, read_summary
 from marc.results.summary import RunSummary, StudySummary
+from marc.runs.folders import RUN_MARKER
 
 __all__ = ["run_figures", "plot_run", "KAPPA_DECADES"]
 
@@ -286,6 +288,7 @@ def _pe(summary: RunSummary, series: RunSeries, styles: dict[str, LineStyle]) ->
         drawn += [*kappa[positive], *(v for v in (refused, updated, kappa_min)
                                       if v is not None and v > 0)]
     if drawn:
+        drawn = np.minimum(drawn, DRAWN_MAX)         # finite margins, also for kappa = 1e308
         top_kappa = 3.0 * max(drawn)
         floor = max(min(drawn) / 3.0, top_kappa * KAPPA_DECADES)
         kappa_axes[0].set_ylim(floor, top_kappa)
@@ -342,7 +345,8 @@ def run_figures(summary: RunSummary, series: RunSeries) -> dict[str, Figure]:
     return {stem: fig for stem, fig in figures.items() if fig is not None}
 
 
-def plot_run(run_dir: str | Path, buckets: int = BUCKETS) -> list[Path]:
+def plot_run(run_dir: str | Path, buckets: int = BUCKETS,
+             notes: list[str] | None = None) -> list[Path]:
     """Make the figures of one run (or of every variant and the study) in its folder.
 
     The log is streamed and every series decimated to at most 4 * ``buckets`` points
@@ -355,6 +359,9 @@ def plot_run(run_dir: str | Path, buckets: int = BUCKETS) -> list[Path]:
         Folder with ``summary.json`` and ``run.mcap`` (as written by ``marc run``).
     buckets : int
         Time buckets per series.
+    notes : list of str, optional
+        Receives a line for each part of a log not read (a run cut short, a chunk out of
+        order).
 
     Returns
     -------
@@ -371,25 +378,73 @@ def plot_run(run_dir: str | Path, buckets: int = BUCKETS) -> list[Path]:
         ``run.mcap``) or a figure cannot be written.
     """
     run_dir = Path(run_dir)
-    summary = read_summary(run_dir / "summary.json")
+    if not os.path.lexists(run_dir / "summary.json") and (run_dir / RUN_MARKER).is_file():
+        summary = partial_summary(run_dir / "run.mcap")      # a killed run's partial folder
+        if notes is not None:
+            notes.append(f"{run_dir}: no summary.json (a run that did not finish): drawn "
+                         f"from its log alone, every controller marked as stopped")
+    else:
+        summary = read_summary(run_dir / "summary.json")
     if isinstance(summary, StudySummary):
         written = []
         for name, variant in summary.variants.items():
             values = ", ".join(f"{k} = {v}" for k, v in summary.sets.get(name, {}).items())
             titled = dataclasses.replace(variant, scenario=f"{summary.scenario} [{name}"
                                          + (f": {values}]" if values else "]"))
-            written += _plot_one(run_dir / name, titled, buckets)
+            written += _plot_one(run_dir / name, titled, buckets, notes)
         return written + plot_study(summary, run_dir)
-    return _plot_one(run_dir, summary, buckets)
+    return _plot_one(run_dir, summary, buckets, notes)
 
 
-def _plot_one(run_dir: Path, summary: RunSummary, buckets: int) -> list[Path]:
+def partial_summary(mcap: Path) -> RunSummary:
+    """A summary for the log of a run that did not finish (a partial folder): its scenario,
+    plant and period from the log's metadata, each controller stopped where its log ends.
+
+    Parameters
+    ----------
+    mcap : Path
+        The partial folder's ``run.mcap``.
+
+    Returns
+    -------
+    RunSummary
+
+    Raises
+    ------
+    marc.results.RunFileError
+        If the log cannot be read or holds no tick.
+    """
+    from marc.results import LogReader
+    from marc.results.summary import FailedController
+    reader = LogReader(mcap)
+    ends: dict[str, float] = {}
+    for batch in reader.batches({"ticks": ("error",)}):
+        ends[batch.controller] = float(batch.t[-1])
+    if not ends:
+        raise RunFileError(f"{mcap}: nothing to plot: no controller has a logged tick")
+    meta = reader.metadata.get("marc", {})
+    try:
+        Tu, ticks = float(meta.get("Tu", "nan")), int(meta.get("ticks", "0"))
+    except ValueError:
+        Tu, ticks = math.nan, 0
+    duration = Tu * ticks if math.isfinite(Tu) and ticks > 0 else max(ends.values())
+    return RunSummary(
+        scenario=f"{meta.get('scenario', mcap.parent.name)} (did not finish)",
+        plant="ideal" if meta.get("plant") == "ideal" else "bench", ticks=ticks, wall_s=0.0,
+        duration=duration, seed=0, plant_params={}, coupling_frequency_hz=None,
+        settle_time=0.0, baseline=next(iter(ends)), reversals=[],
+        controllers={n: FailedController(error=f"the run did not finish: its log ends at "
+                                                 f"t = {t:.4f} s") for n, t in ends.items()})
+
+
+def _plot_one(run_dir: Path, summary: RunSummary, buckets: int,
+              notes: list[str] | None = None) -> list[Path]:
     """The figures of one run folder (not a study's)."""
     mcap = run_dir / "run.mcap"
-    if not mcap.exists():
+    if not os.path.lexists(mcap):
         raise RunFileError(f"{mcap}: missing, though {run_dir / 'summary.json'} is there "
                            f"(the run's log was moved or deleted)")
-    figures = run_figures(summary, read_series(mcap, summary, buckets))
+    figures = run_figures(summary, read_series(mcap, summary, buckets, notes))
     response = response_figure(summary, read_response(mcap, summary, buckets),
                                controller_styles(summary.controllers))
     if response is not None:

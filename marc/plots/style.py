@@ -16,7 +16,9 @@ Only :class:`matplotlib.figure.Figure` objects are used (no pyplot, no backend c
 from __future__ import annotations
 
 import itertools
+import os
 import re
+import tempfile
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,10 +29,10 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
-from matplotlib.textpath import TextPath
 from matplotlib.ticker import NullFormatter
 
 from marc.config.keys import schema_unit
+from marc.plots.text import plain_text, text_width
 
 __all__ = ["LineStyle", "Quantity", "controller_styles", "KNOWN_STYLES", "schema_unit",
            "math_unit", "log_scale", "tidy", "legend", "panel_letter", "mark_reversals",
@@ -405,7 +407,7 @@ def legend(fig: Figure, entries: list[tuple[Any, str]], ncol: int = 3) -> None:
     if not entries:
         return
     handles, labels = zip(*entries)
-    text = max(TextPath((0, 0), label, size=SMALL).get_extents().width for label in labels)
+    text = max(text_width(label, SMALL) for label in labels)
     column = (text + 3.4 * SMALL) / 72.0       # text, handle (2.2 em) and pads (1.2 em) [in]
     fits = int((fig.get_figwidth() - 0.2) // (column + SMALL / 72.0))
     fig.legend(handles, labels, loc="outside lower center", fontsize=SMALL, frameon=False,
@@ -433,7 +435,7 @@ def fit(text: str, width: float, size: float = FONT) -> str:
     str
     """
     def wide(line: str) -> float:
-        return TextPath((0, 0), line, size=size).get_extents().width / 72.0
+        return text_width(line, size) / 72.0
 
     out = []
     for line in text.split("\n"):
@@ -467,6 +469,26 @@ def save(fig: Figure, stem: Path) -> list[Path]:
         The PNG, then the SVG.
     """
     paths = [stem.with_suffix(".png"), stem.with_suffix(".svg")]
-    fig.savefig(paths[0], dpi=DPI, metadata={"Software": None})
-    fig.savefig(paths[1], metadata={"Date": None, "Creator": None})
+    plain_text(fig)
+    for path, options in zip(paths, ({"dpi": DPI, "metadata": {"Software": None}},
+                                     {"metadata": {"Date": None, "Creator": None}})):
+        # through a temporary file: a symbolic link planted as the figure is replaced,
+        # never written through, and no half figure is left
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "wb") as f:
+                try:
+                    fig.savefig(f, format=path.suffix[1:], **options)
+                except ValueError:        # a tick label mathtext cannot parse: once more
+                    plain_text(fig, draw=True)
+                    f.seek(0)
+                    f.truncate()
+                    fig.savefig(f, format=path.suffix[1:], **options)
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(tmp, 0o666 & ~umask)
+            os.replace(tmp, path)
+        except BaseException:
+            os.unlink(tmp)
+            raise
     return paths

@@ -31,6 +31,7 @@ from marc.registry.controllers import KINDS, check_timing, load_class
 from marc.sim.description import PlantDescription, describe_plant
 from marc.sim.plant import Plant, make_plant
 from marc.sim.trajectory import Reference, make_reference
+from marc.system.supervise import activity, guard
 
 __all__ = ["BuiltController", "BuiltRun", "build_run", "controller_class", "construct",
            "context_for", "with_plant"]
@@ -155,7 +156,8 @@ def construct(cfg: ControllerConfig, cls: type, where: str) -> Controller:
     ------
     ScenarioError
         ``controllers[1].params: ...`` if the constructor raises (parameters it does not
-        take among the causes).
+        take among the causes); ``controllers[1]: its constructor ...`` if it raises
+        without any.
     """
     if isinstance(cfg, ExternalConfig):
         return ExternalController(cfg.program, cfg.timeout, f"{cfg.name}.stderr")
@@ -166,8 +168,12 @@ def construct(cfg: ControllerConfig, cls: type, where: str) -> Controller:
     except KeyboardInterrupt:
         raise
     except BaseException as exc:                    # noqa: BLE001 - the user's code failed
-        raise ScenarioError(f"{where}.params: {name}(**params) raised {type(exc).__name__}: "
-                            f"{' '.join(str(exc).split())}") from None
+        text = " ".join(str(exc).split())
+        text = f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+        if not params:                              # its params are not the cause
+            raise ScenarioError(f"{where}: its constructor {name}() raised {text} (it was "
+                                f"given no params)") from None
+        raise ScenarioError(f"{where}.params: {name}(**params) raised {text}") from None
 
 
 def build_run(scenario: Scenario, plant_kind: str | None = None,
@@ -208,10 +214,14 @@ def build_run(scenario: Scenario, plant_kind: str | None = None,
     built, classes = [], {}
     for i, cfg in enumerate(scenario.controllers):
         where = f"controllers[{i}]"
+        activity(f"loading {where} ({cfg.name}) of {scenario.name}")
         cls = controller_class(cfg, where)
         check_timing(cls, rates, cfg.kind, where)
         classes[cfg.name] = cls
+        activity(f"constructing {where} ({cfg.name}) of {scenario.name}")
         built.append(BuiltController(cfg, construct(cfg, cls, where)))
+        guard()                                     # a copy the constructor forked ends here
+    activity("")
     check_metric_names(scenario, lambda cfg: callable(getattr(classes[cfg.name], "estimate",
                                                               None)))
     return BuiltRun(scenario, description, plant, reference, tuple(built))

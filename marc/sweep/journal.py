@@ -1,16 +1,24 @@
-"""The journal of a sweep: ``points.jsonl``, a record per finished point, appended as it finishes."""
+"""The journal of a sweep: ``points.jsonl``, a record per finished point, appended as it
+finishes."""
 
 
 from __future__ import annotations
 
+import errno
 import json
 import math
+import os
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
 from marc.sweep.points import COLUMNS, METRICS
+from marc.system.files import FileRefused, read_regular
 
-__all__ = ["read_journal"]
+__all__ = ["read_journal", "MAX_JOURNAL_BYTES"]
+
+MAX_JOURNAL_BYTES = 1 << 30
+"""Largest ``points.jsonl`` read [bytes] (1 GiB; 100,000 points of 4 controllers take
+about 400 MB)."""
 
 
 
@@ -46,7 +54,9 @@ def read_journal(path: Path, note: Callable[[str], None],
     Returns
     -------
     dict
-        Point id -> rows; a later record of an id wins.
+        Point id -> rows; a later record of an id wins. A record with a row marked
+        ``"retry": true`` (a failure from the environment,
+        :func:`marc.sweep.worker.from_environment`) is left out: its point runs again.
     int or None
         Where the next record must start [bytes from the file's start] if the file does
         not end with a newline: after a whole last record, or where a cut-off last line
@@ -57,12 +67,15 @@ def read_journal(path: Path, note: Callable[[str], None],
     OSError
         If the file exists but cannot be read.
     """
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
+    if not os.path.lexists(path):
         return {}, None
+    try:
+        raw = read_regular(path, MAX_JOURNAL_BYTES)
+    except FileRefused as exc:
+        raise OSError(errno.EINVAL, str(exc).removeprefix(f"{path}: "), str(path)) from None
     done: dict[str, list[dict]] = {}
     bad = []
+    retry: set[str] = set()
     required = tuple(required)
     lines = raw.split(b"\n")
     for number, line in enumerate(lines, 1):
@@ -77,7 +90,16 @@ def read_journal(path: Path, note: Callable[[str], None],
                 and all(_row_ok(r, required) for r in entry["rows"])):
             bad.append(number)
             continue
+        if any(isinstance(r, dict) and r.get("retry") is True for r in entry["rows"]):
+            retry.add(entry["point"])                 # a later record of it may be whole
+            done.pop(entry["point"], None)
+            continue
+        retry.discard(entry["point"])
         done[entry["point"]] = entry["rows"]
+    if retry:
+        note(f"{path}: {len(retry)} point{'s' if len(retry) > 1 else ''} failed for a reason "
+             f"outside the scenario (an import, a file, a program that cannot start); "
+             f"running {'them' if len(retry) > 1 else 'it'} again")
     resume_at = None
     if raw and not raw.endswith(b"\n"):
         torn = bad[-1:] == [len(lines)]
