@@ -34,7 +34,7 @@ import numpy as np
 
 from marc.config import Scenario, load
 from marc.results.stored import (RunInputError, estimator_columns, frame, read_folder,
-                                 tick_columns)
+                                 run_folder, tick_columns)
 from marc.results.summary import (ControllerSummary, FailedController, RunSummary, StudySummary,
                                   read_summary)
 from marc.runs.runner import run_study
@@ -119,7 +119,9 @@ class ControllerResult(Series):
     name : str
         Controller name.
     failure : str or None
-        Why the run stopped (None when it completed). ``error``, its former name, still
+        Why the run stopped (None when it completed; read from a killed run, None when its
+        series holds every tick, else where it stops and why, or that it is not in the
+        log). ``error``, its former name, still
         works for one release, with a DeprecationWarning.
     metrics : ControllerSummary or None
         The metrics (None when the run stopped, or a killed run has no summary.json).
@@ -164,9 +166,14 @@ class ControllerResult(Series):
     def __getattr__(self, name: str) -> Any:
         if name in _METRICS:
             metrics = self.__dict__.get("metrics")
+            failure = self.__dict__.get("failure")
+            if metrics is None and failure is None:       # read from a killed run
+                raise AttributeError(f"{self.__dict__.get('name')}: no {name}: it ran to its "
+                                     f"end, but the run was killed before it wrote "
+                                     f"summary.json")
             if metrics is None:
                 raise AttributeError(f"{self.__dict__.get('name')}: no {name}, the run "
-                                     f"stopped ({self.__dict__.get('failure')})")
+                                     f"stopped ({failure})")
             return getattr(metrics, name)
         raise AttributeError(name)
 
@@ -366,7 +373,7 @@ def _stored(name: str, arrays: dict[str, np.ndarray], entry: Any) -> ControllerR
         **series)
 
 
-def read_run(path: str | Path, controllers: list[str] | None = None) -> RunResult:
+def read_run(path: str | Path, controllers: list[str] | str | None = None) -> RunResult:
     """Read a run folder back: the same :class:`RunResult` as :func:`run` returns.
 
     Reads runs of every marc version (:mod:`marc.results.legacy`), a killed run's hidden
@@ -376,9 +383,10 @@ def read_run(path: str | Path, controllers: list[str] | None = None) -> RunResul
     Parameters
     ----------
     path : str or Path
-        A folder written by ``marc run`` (or ``marc.run(..., out=...)``), or its run.mcap.
-    controllers : list of str, optional
-        Only these controllers (default: all).
+        A folder written by ``marc run`` (or ``marc.run(..., out=...)``), or its run.mcap
+        or summary.json.
+    controllers : list of str, or str, optional
+        Only these controllers (default: all); a str is one name.
 
     Returns
     -------
@@ -388,15 +396,20 @@ def read_run(path: str | Path, controllers: list[str] | None = None) -> RunResul
 
     Raises
     ------
-    marc.results.stored.RunInputError
-        If ``path`` is not a run folder (a marc compare folder: the message names its
-        bench/ and ideal/ runs), or a controller is not in the run.
-    marc.results.RunFileError
-        If summary.json or the log is unusable (nothing readable).
+    marc.RunInputError
+        If ``path`` is not a run folder, its run.mcap or summary.json (a marc compare
+        folder: the message names its bench/ and ideal/ runs), or a controller is not in
+        the run.
+    marc.RunFileError
+        If summary.json or the log is unusable (nothing readable: empty, not MCAP, cut or
+        damaged before its first complete chunk). A log damaged later is read up to there
+        (``complete`` False, ``stopped`` saying where).
     OSError
         If a file cannot be read.
     """
-    folder = Path(path)
+    if isinstance(controllers, str):                  # one name, not its characters
+        controllers = [controllers]
+    folder = run_folder(path)
     if (folder / "summary.json").is_file() and not (folder / "compare.json").is_file():
         study = read_summary(folder / "summary.json")
         if isinstance(study, StudySummary):
@@ -406,12 +419,11 @@ def read_run(path: str | Path, controllers: list[str] | None = None) -> RunResul
                              complete=all(v.complete for v in variants.values()),
                              stopped=next((v.stopped for v in variants.values() if v.stopped),
                                           None))
-    stored = read_folder(folder)
+    stored = read_folder(path)
     entries: dict[str, Any] = dict(stored.summary.controllers) if stored.summary else {}
     if stored.summary is None:
-        why = f"; {stored.stopped}" if stored.stopped else ""
-        entries = {n: f"no summary.json (the run did not finish){why}" for n in stored.arrays}
-    for n in stored.arrays:
+        entries = dict(stored.failures)
+    for n in stored.controllers:
         entries.setdefault(n, None)
     names = list(entries)
     unknown = [n for n in controllers or () if n not in entries]

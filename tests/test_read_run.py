@@ -130,14 +130,14 @@ def test_a_killed_run_reads_up_to_its_last_chunk(fresh, tmp_path):
     data = (long / "run.mcap").read_bytes()
     (partial / "run.mcap").write_bytes(data[:len(data) // 2])
     r = marc.read_run(partial)
-    assert not r.complete and r.summary is None and r.scenario == "pid"
+    assert not r.complete and r.summary is None and r.scenario == "pid_ideal"
     assert "no footer" in r.stopped and "read up to byte" in r.stopped
     pid, exact = r.controllers["PID"], full.controllers["PID"]
     n = len(pid.t)
     assert 0 < n < len(exact.t) and n % 250 == 0                 # whole 0.1 s chunks
     _close(pid.theta1, exact.theta1[:n])
     assert f"t = {pid.t[-1]:.6g} s" in r.stopped
-    with pytest.raises(AttributeError, match="did not finish"):
+    with pytest.raises(AttributeError, match="no summary.json"):
         pid.rmsd
 
 
@@ -149,7 +149,7 @@ def test_a_damaged_chunk_keeps_what_comes_before_it(tmp_path):
     data[len(data) // 2] ^= 0xFF                          # inside a chunk in the middle
     log.write_bytes(bytes(data))
     r = marc.read_run(tmp_path / "r")
-    assert not r.complete and "the file is corrupt; read up to t =" in r.stopped
+    assert not r.complete and "the file is corrupt; per controller: PID read up to t =" in r.stopped
     pid = r.controllers["PID"]
     assert 0 < len(pid.t) < len(full.controllers["PID"].t)
     assert pid.rmsd == full.controllers["PID"].rmsd        # the summary is intact
@@ -221,6 +221,6 @@ def test_marcs_reader_reads_what_the_mcap_package_cannot(tmp_path):
     assert 0 < n < 2500 and n % 250 == 0 and marc_cut.endswith("(says where the log stops)")
     assert seeking_cut.endswith("after 0 messages")
     lie = found["chunk size lie (1 TiB)"]
-    assert "chunk header is corrupt" in lie[0]
+    assert "a chunk states 1099511627776 bytes uncompressed" in lie[0]
     assert lie[1:] == ("MemoryError after 0 messages",) * 2
     assert all("CRC" in f for f in found["a flipped byte"])

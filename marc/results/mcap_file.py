@@ -102,7 +102,7 @@ class McapFile:
         Schema id -> (name, encoding, data).
     metadata : dict of str to dict of str to str
         The metadata records outside chunks read so far, by name (marc's: ``marc``, with
-        ``scenario``, ``plant``, ``Tu``, ``ticks``).
+        ``scenario``, ``plant``, ``Tu``, ``ticks``, ``controllers``).
     counts : dict of int to int
         Channel id -> messages found so far (also those of chunks dropped).
     notes : list of str
