@@ -122,6 +122,7 @@ def _sweep(folder, base, name="sw"):
 
 # -- failure 1: a user's thread -----------------------------------------------------------
 
+@pytest.mark.slow
 def test_a_thread_that_never_ends_does_not_hang_run_check_or_a_sweep(lab):
     s = _scenario(lab, "Thread")
     r = _marc("run", s, "--out", lab / "o", timeout=60)
@@ -181,6 +182,7 @@ def test_ctrl_c_ends_a_sweep_whose_points_leave_threads(lab):
 
 # -- failure 2: os._exit, a fork -------------------------------------------------------------
 
+@pytest.mark.slow
 def test_os_exit_in_update_fails_check_run_and_sweep_naming_the_controller(lab):
     s = _scenario(lab, "ExitInUpdate")
     for command in (("check", s), ("run", s, "--out", lab / "o")):
@@ -392,6 +394,7 @@ def test_a_stalled_controller_fails_alone_naming_the_call_in_process(tmp_path):
     assert c["PID"].ticks == 500
 
 
+@pytest.mark.slow
 def test_a_controller_that_swallows_the_interruption_ends_its_process_and_is_named(tmp_path):
     s = _stalling(tmp_path, "Deaf")
     r = _marc("run", s, "--out", tmp_path / "o", timeout=60)
@@ -593,6 +596,7 @@ class Diverges:
 '''
 
 
+@pytest.mark.slow
 def test_resume_retries_failures_from_the_environment_and_keeps_divergences(tmp_path):
     (tmp_path / "g.py").write_text(GAINS)
     for name in ("FromFile", "Diverges"):

@@ -174,6 +174,7 @@ def test_a_device_or_fifo_in_a_run_folder_is_one_line(run_dir, tmp_path, name, k
         assert "not a regular file" in line and "missing" not in line
 
 
+@pytest.mark.slow
 def test_a_journal_that_never_ends_is_one_line(tmp_path):
     (tmp_path / "sw.yaml").write_text(
         f"name: sw\nbase: {REPO / 'scenarios' / 'pid_ideal.yaml'}\n"
@@ -206,6 +207,7 @@ def _t(path: Path) -> np.ndarray:
     return read_log(path)["PID"]["t"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("finished", [True, False])
 @pytest.mark.parametrize("how", ["swapped", "repeated"])
 def test_chunks_out_of_order_are_dropped_and_named(run_dir, tmp_path, how, finished):
@@ -307,6 +309,7 @@ def _sweep(tmp_path: Path, out, cwd: Path = REPO, **kw):
     return _marc("sweep", _sweep_file(tmp_path), "--out", out, "--workers", "1", cwd=cwd, **kw)
 
 
+@pytest.mark.slow
 def test_a_sweep_writes_its_marker_and_resumes_into_its_own_folder(tmp_path):
     out = tmp_path / "out"
     assert _sweep(tmp_path, out).returncode == 0
@@ -335,6 +338,7 @@ def test_a_sweep_into_the_current_folder_is_refused(tmp_path):
     assert (tmp_path / "results.csv").read_text() == "mine\n"
 
 
+@pytest.mark.slow
 def test_a_planted_link_is_never_written_through(tmp_path):
     out = tmp_path / "out"
     assert _sweep(tmp_path, out).returncode == 0
@@ -349,6 +353,7 @@ def test_a_planted_link_is_never_written_through(tmp_path):
     _one_line(_sweep(tmp_path, link), 1, str(link), "symbolic link")
 
 
+@pytest.mark.slow
 def test_sweeps_and_runs_do_not_share_folders(tmp_path):
     (tmp_path / "s.yaml").write_text(SCENARIO)
     run = tmp_path / "run"
@@ -394,6 +399,7 @@ class Wild:
 '''
 
 
+@pytest.mark.slow
 def test_mathtext_names_and_a_1e308_estimator_draw_every_figure(tmp_path):
     (tmp_path / "wild.py").write_text(ESTIMATOR)
     (tmp_path / "m.yaml").write_text(
