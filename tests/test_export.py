@@ -15,7 +15,7 @@ import pandas as pd
 import pytest
 
 import marc
-from conftest import REPO
+from conftest import REPO, marc_main
 from marc.cli.main import main
 from marc.results.log_format import SIGNIFICANT_BITS
 
@@ -37,8 +37,10 @@ def fresh(tmp_path_factory):
 
 
 def _marc(*args: str, code: str | None = None) -> subprocess.CompletedProcess:
-    head = ["-c", code] if code else ["-m", "marc"]
-    return subprocess.run([sys.executable, *head, *args], capture_output=True, text=True,
+    """marc in this process, or ``code`` (a Python without pyarrow) in its own."""
+    if not code:
+        return marc_main(*args)
+    return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
                           cwd=REPO, timeout=300)
 
 
@@ -156,6 +158,7 @@ def test_a_killed_run_exports_what_is_readable(tmp_path):
     assert json.loads((tmp_path / "e" / "units.json").read_text())["complete"] is False
 
 
+@pytest.mark.slow
 def test_a_sweep_says_when_it_writes_no_parquet(tmp_path):
     (tmp_path / "base.yaml").write_text(textwrap.dedent("""\
         name: base
