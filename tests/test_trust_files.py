@@ -709,3 +709,13 @@ def test_an_entry_file_that_never_ends_is_one_line(tmp_path, kind):
                                      "python, entry: 'mine.py:Z'}]\n")
     r = _marc("run", tmp_path / "s.yaml", "--out", tmp_path / "out", timeout=60)
     _one_line(r, 2, "controllers[0].entry", "not a regular file")
+
+
+def test_json_nested_too_deep_is_one_line_not_a_recursion_error(run_dir, tmp_path):
+    """summary.json of 100000 nested lists (an attacker's file): read_summary refuses it as
+    a RunFileError, as marc export and marc.read_run report it, not a RecursionError."""
+    from marc.results import RunFileError, read_summary
+    bad = shutil.copytree(run_dir, tmp_path / "deep")
+    (bad / "summary.json").write_text("[" * 100_000 + "]" * 100_000)
+    with pytest.raises(RunFileError, match="nested deeper than Python can read"):
+        read_summary(bad / "summary.json")

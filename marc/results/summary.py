@@ -421,6 +421,9 @@ def read_summary(path: str | Path) -> RunSummary | StudySummary:
         early = "; the file ends early" if exc.pos >= len(text.rstrip()) else ""
         raise RunFileError(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno} column "
                            f"{exc.colno}{early})") from None
+    except RecursionError:
+        raise RunFileError(f"{path}: JSON nested deeper than Python can read (not a summary "
+                           f"written by marc run)") from None
     try:
         return from_json(summary)
     except SummaryError as exc:

@@ -83,7 +83,7 @@ def read_journal(path: Path, note: Callable[[str], None],
             continue
         try:
             entry = json.loads(line)
-        except ValueError:                            # JSON or UTF-8
+        except (ValueError, RecursionError):          # JSON or UTF-8, or nested too deep
             entry = None
         if not (isinstance(entry, dict) and isinstance(entry.get("point"), str)
                 and isinstance(entry.get("rows"), list) and entry["rows"]
