@@ -222,4 +222,4 @@ def test_two_cli_runs_write_the_same_summary_and_log(tmp_path):
     assert summaries[0] == summaries[1]
     for name in ("PID", "IIa"):
         for key, values in logs[0][name].items():
-            assert np.array_equal(values, logs[1][name][key]), (name, key)
+            assert np.array_equal(values, logs[1][name][key], equal_nan=True), (name, key)
