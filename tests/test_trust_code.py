@@ -136,6 +136,7 @@ def test_a_thread_that_never_ends_does_not_hang_run_check_or_a_sweep(lab):
         assert len((out / "results.csv").read_text().splitlines()) == 3
 
 
+@pytest.mark.slow
 def test_ctrl_c_ends_a_run_whose_controller_ignores_it_with_one_line(lab):
     """update() swallows every KeyboardInterrupt and a thread of its own lives on: the
     supervisor passes Ctrl-C on, then kills the run after its grace period."""
@@ -454,6 +455,7 @@ def test_neighbour_state_does_not_leak_across_controllers_variants_or_runs(tmp_p
     assert len(set(rmsd.values())) == 1, rmsd
 
 
+@pytest.mark.slow
 def test_sweep_results_do_not_depend_on_the_worker_count(tmp_path):
     _counted(tmp_path)
     text = (tmp_path / "n.yaml").read_text()
@@ -623,6 +625,7 @@ def test_resume_retries_failures_from_the_environment_and_keeps_divergences(tmp_
 
 # -- weak: a failed program must not replace a good run -----------------------------------------
 
+@pytest.mark.slow
 def test_a_program_that_cannot_start_or_says_a_bad_hello_keeps_the_earlier_run(tmp_path):
     (tmp_path / "good.py").write_text(HELLO + "while len(sys.stdin.buffer.read(48)) == 48:\n"
                                               "    os.write(1, struct.pack('<d', 0.0))\n")
@@ -725,6 +728,7 @@ def test_a_controller_that_closes_every_file_does_not_lose_the_checks_result(lab
     assert r.returncode == 0 and "ok   " in r.stdout, r.stdout + r.stderr
 
 
+@pytest.mark.slow
 def test_a_point_that_closes_every_file_keeps_its_rows(lab):
     (lab / "c.py").write_text(CONTROLLERS + "\n\nclass Closer:\n"
                               "    def reset(self, context):\n        os.closerange(3, 65536)\n\n"

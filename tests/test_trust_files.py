@@ -106,6 +106,7 @@ def _peak(args, cwd=REPO) -> tuple[subprocess.CompletedProcess, float]:
 
 # -- failure 5: a compressed-chunk bomb -------------------------------------------------------
 
+@pytest.mark.slow
 def test_a_chunk_bomb_is_refused_at_its_first_chunk_in_little_memory(run_dir, tmp_path):
     """The attack: a small run.mcap whose chunks each expand to 1 GiB of zeros. The stated
     size is beyond what marc writes; one just under the bound is beyond the ratio; one
@@ -155,6 +156,7 @@ def test_the_bounds_hold_marcs_own_worst_chunk(tmp_path):
 
 # -- failure 6: files that never end ------------------------------------------------------------
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["summary.json", "run.mcap"])
 @pytest.mark.parametrize("kind", ["dev-zero", "fifo"])
 def test_a_device_or_fifo_in_a_run_folder_is_one_line(run_dir, tmp_path, name, kind):
@@ -331,6 +333,7 @@ def test_a_sweep_never_replaces_a_users_results(tmp_path):
     assert sorted(p.name for p in mine.iterdir()) == ["results.csv"]
 
 
+@pytest.mark.slow
 def test_a_sweep_into_the_current_folder_is_refused(tmp_path):
     (tmp_path / "results.csv").write_text("mine\n")
     for out in (".", "..", "/"):
@@ -370,6 +373,7 @@ def test_sweeps_and_runs_do_not_share_folders(tmp_path):
     assert (sweep / "points.jsonl").read_bytes() == journal
 
 
+@pytest.mark.slow
 def test_two_sweeps_into_one_folder_are_locked(tmp_path):
     import fcntl
     out = tmp_path / "out"
@@ -461,6 +465,7 @@ def test_extreme_values_are_one_line_exit_2_and_leave_nothing(tmp_path, override
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.yaml"]   # no partial folder
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("where", ["name", "controllers[0].name", "variants[0].name"])
 def test_a_lone_surrogate_in_any_name_of_a_file_is_one_line(tmp_path, where):
     text = {"name": 'name: "a\\ud800"\nduration: 0.4\ncontrollers: [{name: PID}]\n',
@@ -521,6 +526,7 @@ def test_marcs_own_files_are_all_reserved():
     assert {RUN_MARKER} | SWEEP_FILES <= MARC_FILES
 
 
+@pytest.mark.slow
 def test_control_characters_from_a_log_reach_the_terminal_escaped(run_dir, tmp_path):
     """A crafted log whose controller is named with an OSC sequence (it would set the
     terminal's title) is shown with the sequence escaped."""
@@ -616,6 +622,7 @@ def test_a_bad_signal_keeps_the_good_ticks_of_its_chunk(tmp_path):
 
 # -- weak cases: litter, partial folders -----------------------------------------------------------
 
+@pytest.mark.slow
 def test_litter_of_dead_runs_is_cleaned_by_the_next_complete_run(tmp_path):
     (tmp_path / "s.yaml").write_text(SCENARIO)
     # what a SIGKILLed run leaves: its lock and its partial folder (with a log)
@@ -635,6 +642,7 @@ def test_litter_of_dead_runs_is_cleaned_by_the_next_complete_run(tmp_path):
     assert not (tmp_path / ".r.lock").exists()
 
 
+@pytest.mark.slow
 def test_plot_draws_a_killed_runs_partial_folder_that_view_shows(run_dir, tmp_path):
     partial = tmp_path / ".r.partial-x"
     partial.mkdir()
@@ -665,6 +673,7 @@ def test_a_null_section_is_refused_not_read_as_the_defaults(tmp_path):
     _one_line(r, 2, "nominal: null, not a mapping")
 
 
+@pytest.mark.slow
 def test_a_sweep_into_a_non_utf8_folder_writes_its_tables(tmp_path):
     out = os.fsencode(tmp_path) + b"/out\xff"
     r = subprocess.run([sys.executable, "-m", "marc", "sweep", str(_sweep_file(tmp_path)),
