@@ -70,12 +70,20 @@ def _read_table(study, out: Path):
     return table
 
 
+def _study_folder(out: Path):
+    """The study folder checked, marked and locked (as a sweep's) while its report is
+    written."""
+    from marc.runs.folders import sweep_folder
+    return sweep_folder(out)
+
+
 def _cmd_study(args: argparse.Namespace) -> int:
     from marc.config import ScenarioError
     from marc.plots.uncertainty import plot_uncertainty
     from marc.studies.study_file import load_study
     from marc.studies.study_report import report_markdown, study_report, write_report
     from marc.studies.study_run import run_study
+    from marc.runs.folders import check_sweep_folder
     from marc.sweep import SweepExecutorError, check_workers
     workers = check_workers(args.workers)
     study = load_study(args.study)
@@ -86,6 +94,7 @@ def _cmd_study(args: argparse.Namespace) -> int:
             raise ScenarioError("--dask: dask.distributed is not installed (pip install "
                                 "'dask[distributed]')") from None
     out = args.out if args.out is not None else Path("runs") / study.name
+    check_sweep_folder(out)                           # a study folder is a sweep folder
     print(f"study {study.name}: {study.sweep.size} points x {len(study.controllers)} "
           f"controllers -> {out}", flush=True)
     start = time.perf_counter()
@@ -94,9 +103,9 @@ def _cmd_study(args: argparse.Namespace) -> int:
                  run_study(study, out, workers=workers, dask=args.dask,
                            progress=sys.stderr.isatty()))
         report = study_report(study, table)
-        write_report(report, out)
-        rows = table[table["design"] == study.kind]
-        plot_uncertainty(rows, report, out)
+        with _study_folder(out):
+            write_report(report, out)
+            plot_uncertainty(table[table["design"] == study.kind], report, out)
     except KeyboardInterrupt:
         print(f"interrupted: finished points are in {out / 'points.jsonl'}; run the same "
               f"command again to resume", file=sys.stderr)

@@ -32,7 +32,7 @@ from typing import Iterator
 from marc.system.supervise import stage as tell_stage
 
 __all__ = ["staged", "RunFolderError", "RUN_MARKER", "FIGURES", "SWEEP_MARKER", "SWEEP_FILES",
-           "sweep_folder", "check_sweep_folder"]
+           "STUDY_FILES", "sweep_folder", "check_sweep_folder"]
 
 
 RUN_MARKER = ".marc-run"
@@ -48,6 +48,11 @@ replaces one."""
 SWEEP_FILES = frozenset({SWEEP_MARKER, "points.jsonl", "results.csv", "results.parquet",
                          "sweep.png", "sweep.svg"})
 """What ``marc sweep`` writes into its folder."""
+
+STUDY_FILES = frozenset({"study.csv", "study.parquet", "report.json", "report.md"} | {
+    f"{stem}.{ext}" for stem in ("distribution", "sobol", "influence") for ext in ("png", "svg")})
+"""What ``marc study`` writes into its folder besides the sweep's files (a study folder is a
+sweep folder plus these)."""
 
 
 class RunFolderError(Exception):
@@ -221,15 +226,16 @@ def _check_sweep_target(given: Path, out: Path) -> None:
     if RUN_MARKER in names:
         raise RunFolderError(f"{given}: is a marc run folder, which marc run replaces whole; "
                              f"choose another --out for the sweep")
-    older = "points.jsonl" in names and names <= SWEEP_FILES      # a sweep of marc <= 0.9
+    accepted = SWEEP_FILES | STUDY_FILES
+    older = "points.jsonl" in names and names <= accepted    # a sweep or study of marc <= 0.9
     if names and SWEEP_MARKER not in names and not older:
         raise RunFolderError(f"{given}: exists and is not a marc sweep folder (it holds "
                              f"{', '.join(sorted(names)[:3])}...); marc writes its journal "
                              f"and tables there, so choose another --out")
-    for name in sorted(names & SWEEP_FILES):
+    for name in sorted(names & accepted):
         if (out / name).is_symlink():
             raise RunFolderError(f"{given / name}: is a symbolic link; marc writes its sweep "
-                                 f"files itself, so remove it or choose another --out")
+                                 f"and study files itself, so remove it or choose another --out")
 
 
 def check_sweep_folder(out: str | Path) -> None:
@@ -267,7 +273,7 @@ def sweep_folder(out: str | Path) -> Iterator[Path]:
     RunFolderError
         If ``out`` is a file, a symbolic link, the current folder, the root or a mount point,
         a run folder or inside one, a folder marc did not make as a sweep's, holds one of
-        :data:`SWEEP_FILES` as a symbolic link, or another sweep writes it.
+        :data:`SWEEP_FILES` or :data:`STUDY_FILES` as a symbolic link, or another sweep writes it.
     OSError
         If the folder cannot be created or written.
     """

@@ -16,6 +16,7 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
+from marc.runs.folders import sweep_folder
 from marc.studies.study_file import Study
 from marc.sweep import METRICS, run_sweep
 
@@ -128,5 +129,6 @@ def run_study(study: Study, out_dir: str | Path, workers: int | None = None,
     rows = run_sweep(study.sweep, out, workers=workers, dask=dask, progress=progress,
                      tables=False, **kwargs)
     table = study_table(study, rows)
-    write_table(table, out)
+    with sweep_folder(out):                           # checked again and locked: no symlinks
+        write_table(table, out)
     return table

@@ -1,0 +1,81 @@
+"""Guards against inputs an attacker found: a study's folder, frf's sizes, CSV fields."""
+
+from __future__ import annotations
+
+import pytest
+
+from conftest import REPO, marc_main
+
+BASE = REPO / "scenarios" / "pid_ideal.yaml"
+
+
+FOLDER = 1
+"""Exit status of a refused folder, as for ``marc run`` and ``marc sweep`` (RunFolderError)."""
+
+
+def _study(tmp_path, name="s"):
+    """A tiny study (4 samples of 0.2 s on the ideal plant) in ``tmp_path``."""
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(f"name: {name}\nbase: {BASE}\nset: {{duration: 0.2}}\nmetrics: [rmsd]\n"
+                    "vary:\n  plant.J: {uniform: [15e-4, 25e-4]}\nsamples: 4\n"
+                    "sampler: sobol\nseed: 1\ninert_check: false\n")
+    return path
+
+
+def _refused(result, *words, code=2):
+    """One line ``marc: error: ...`` naming ``words``, exit ``code``, no traceback."""
+    lines = result.stderr.strip().splitlines()
+    assert result.returncode == code, result.stderr
+    assert len(lines) == 1 and lines[0].startswith("marc: error: "), result.stderr
+    assert "Traceback" not in result.stderr
+    for w in words:
+        assert w in lines[0], lines[0]
+
+
+@pytest.mark.parametrize("report", [False, True])
+def test_a_study_never_writes_into_a_users_folder(tmp_path, report):
+    study = _study(tmp_path)
+    user = tmp_path / "user"
+    user.mkdir()
+    (user / "study.csv").write_text("mine\n")
+    (user / "report.md").write_text("mine\n")
+    args = ["--report"] if report else []
+    _refused(marc_main("study", study, "--out", user, "--workers", "1", *args), str(user),
+             code=FOLDER)
+    assert sorted(p.name for p in user.iterdir()) == ["report.md", "study.csv"]
+    assert (user / "report.md").read_text() == "mine\n"
+
+
+def test_a_study_refuses_a_run_folder_dot_a_link_and_a_file(tmp_path):
+    study = _study(tmp_path)
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / ".marc-run").write_text("")
+    real = tmp_path / "real"
+    real.mkdir()
+    (tmp_path / "link").symlink_to(real)
+    (tmp_path / "file").write_text("f\n")
+    for out in ("run", ".", "link", "file"):
+        _refused(marc_main("study", study, "--out", out, "--workers", "1", cwd=tmp_path), out,
+                 code=FOLDER)
+    assert not list(real.iterdir()) and (tmp_path / "file").read_text() == "f\n"
+    assert [p.name for p in run.iterdir()] == [".marc-run"]
+
+
+def test_a_study_writes_no_study_file_through_a_planted_link(tmp_path):
+    study = _study(tmp_path)
+    out = tmp_path / "out"
+    assert marc_main("study", study, "--out", out, "--workers", "1").returncode == 0
+    victim = tmp_path / "victim.md"
+    victim.write_text("victim\n")
+    for name in ("report.md", "study.csv"):
+        keep = out / f"{name}.keep"
+        (out / name).rename(keep)
+        (out / name).symlink_to(victim)
+        for args in ([], ["--report"]):
+            _refused(marc_main("study", study, "--out", out, "--workers", "1", *args), name,
+                     code=FOLDER)
+        (out / name).unlink()
+        keep.rename(out / name)
+    assert victim.read_text() == "victim\n"
+    assert marc_main("study", study, "--out", out, "--workers", "1", "--report").returncode == 0
