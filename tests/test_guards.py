@@ -79,3 +79,29 @@ def test_a_study_writes_no_study_file_through_a_planted_link(tmp_path):
         keep.rename(out / name)
     assert victim.read_text() == "victim\n"
     assert marc_main("study", study, "--out", out, "--workers", "1", "--report").returncode == 0
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--points-per-decade", "1000000"], ["--points-per-decade", "1000000", "10000"]),
+    (["--periods", "1000000000"], ["--periods", "1000000000", "1e+08"]),
+    (["--band", "1e-300", "1e-299"], ["--band", "1e-300", "1e+08"]),
+    (["--band", "1e-310", "1e-309"], ["--band", "1e+08"]),
+    (["--amplitude", "1e308"], ["--amplitude", "1e+308", "30.54"]),
+])
+def test_frf_refuses_a_measurement_over_the_limits_before_it_runs(tmp_path, args, words):
+    out = tmp_path / "frf"
+    _refused(marc_main("frf", BASE, "--out", out, *args), *words)
+    assert not out.exists()
+
+
+def test_the_frf_limits_leave_the_default_measurement_alone():
+    from marc.runs.limits import MAX_RUN_TICKS
+    from marc.studies.frf import measurement_grid
+    from marc.studies.frf_limits import MAX_LINES, check_size
+    grid = measurement_grid((1.0, 200.0), 20, 4e-4, 8e-4)
+    assert len(grid.freqs_hz) < MAX_LINES and grid.period == 10.0
+    check_size(2, grid.period, 4e-4, 16, 0.2, 30.54)          # 1.2e6 ticks: runs
+    per_test = round(grid.period / 4e-4) * 3
+    check_size(2, grid.period, 4e-4, int(MAX_RUN_TICKS // per_test), 30.54, 30.54)
+    with pytest.raises(Exception, match="--periods"):
+        check_size(2, grid.period, 4e-4, int(MAX_RUN_TICKS // per_test) + 1, 0.2, 30.54)

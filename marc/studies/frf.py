@@ -52,6 +52,7 @@ from marc.runs.build import BuiltRun, build_run, context_for
 from marc.sim.excitations import Multisine
 from marc.sim.references import Step
 from marc.sim.scheduler import simulate
+from marc.studies.frf_limits import check_grid
 
 __all__ = ["FrfOptions", "Grid", "measurement_grid", "zoom_grid", "frictionless_plant", "Test",
            "run_test", "input_test", "reference_test", "torque_amplitudes", "torque_excitation",
@@ -167,7 +168,8 @@ def measurement_grid(band_hz: tuple[float, float], points_per_decade: int, Tu: f
     ------
     ScenarioError
         ``band_hz (--band): ...`` if f0 <= 0, f0 >= f1 or f1 >= 1 / (2 Tu);
-        ``points_per_decade (--points-per-decade): ...`` if it is not a whole number >= 1.
+        ``points_per_decade (--points-per-decade): ...`` if it is not a whole number >= 1;
+        or as :func:`marc.studies.frf_limits.check_grid` (too many lines or ticks).
     """
     f0, f1 = (float(f) for f in band_hz)
     nyquist = 0.5 / Tu
@@ -182,11 +184,12 @@ def measurement_grid(band_hz: tuple[float, float], points_per_decade: int, Tu: f
             or points_per_decade < 1:
         raise ScenarioError(f"points_per_decade (--points-per-decade): {points_per_decade!r} "
                             f"must be a whole number >= 1")
+    at_least = check_grid(f0, f1, points_per_decade, Tu)
     n = math.floor(points_per_decade * math.log10(f1 / f0) + 1e-9)
     nominal = f0 * 10.0 ** (np.arange(n + 1) / points_per_decade)
     if nominal[-1] < f1 * (1.0 - 1e-9):
         nominal = np.append(nominal, f1)
-    period = _nice_period(1.0 / (f0 * (10.0 ** (1.0 / points_per_decade) - 1.0)), Tr)
+    period = _nice_period(at_least, Tr)
     bins = np.unique(np.round(nominal * period).astype(int))
     return Grid(freqs_hz=bins / period, period=period)
 

@@ -25,6 +25,7 @@ from marc.config import Scenario, ScenarioError
 from marc.control.interface import Model
 from marc.runs.build import BuiltRun
 from marc.studies import frf
+from marc.studies.frf_limits import check_size
 from marc.studies.frf_models import (PlantModels, cogging_stiffness, pid_loops, pid_of,
                                      plant_models, response)
 
@@ -468,6 +469,9 @@ def frf_study(scenario: Scenario, options: frf.FrfOptions, names: Sequence[str] 
     grid = frf.measurement_grid(options.band_hz, options.points_per_decade, t.Tu, t.Tr)
     indices = selected(scenario, names)
     builts = {k: frf.build(scenario, k, options.frictionless) for k in options.plants}
+    check_size(options.periods, grid.period, t.Tu, len(options.plants) * len(options.angles_deg)
+               * len(indices) * 4, options.torque_amplitude,
+               min(b.plant.u_max for b in builts.values()))
     n = scenario.nominal
     models = {(k, math.radians(a)): plant_models(b.description, k, Model(n.J, n.D, n.U),
                                                   math.radians(a))
