@@ -105,3 +105,23 @@ def test_the_frf_limits_leave_the_default_measurement_alone():
     check_size(2, grid.period, 4e-4, int(MAX_RUN_TICKS // per_test), 30.54, 30.54)
     with pytest.raises(Exception, match="--periods"):
         check_size(2, grid.period, 4e-4, int(MAX_RUN_TICKS // per_test) + 1, 0.2, 30.54)
+
+
+@pytest.mark.parametrize("row", ["0.0," + "1" * 200_000, '0.0,"' + "1" * 200_000])
+def test_a_csv_field_over_the_csv_limit_is_one_line_naming_the_file_and_line(tmp_path, row):
+    from marc.sim.inputs import read_columns
+    path = tmp_path / "ref.csv"
+    path.write_text(f"t,theta\n{row}\n1.0,0.0\n")
+    with pytest.raises(ValueError) as caught:
+        read_columns(path, {"t": {"s": 1.0}, "theta": {"rad": 1.0}}, ("t", "theta"), 2)
+    message = str(caught.value)
+    assert message.startswith(f"{path}: line 2") and "\n" not in message
+    assert len(message) < 300, message
+
+
+def test_a_long_field_that_is_not_a_number_is_named_short(tmp_path):
+    from marc.sim.inputs import read_columns
+    path = tmp_path / "ref.csv"
+    path.write_text("t,theta\n0.0," + "x" * 100_000 + "\n1.0,0.0\n")
+    with pytest.raises(ValueError, match=r"line 2, column theta: 'x+'\.\.\. \(100000 char"):
+        read_columns(path, {"t": {"s": 1.0}, "theta": {"rad": 1.0}}, ("t", "theta"), 2)

@@ -26,8 +26,9 @@ from __future__ import annotations
 
 import csv
 import re
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -146,7 +147,7 @@ def read_columns(path: str | Path, columns: Mapping[str, Mapping[str, float]],
     values: list[list[float]] = []
     lines: list[int] = []
     reader = csv.reader(text.splitlines())
-    for cells in reader:
+    for cells in _rows(path, reader):
         number = reader.line_num
         if not cells or (len(cells) == 1 and not cells[0].strip()) \
                 or cells[0].lstrip().startswith("#"):
@@ -167,8 +168,11 @@ def read_columns(path: str | Path, columns: Mapping[str, Mapping[str, float]],
             try:
                 value = float(cell)
             except ValueError:
-                raise ValueError(f"{path}: line {number}, column {name}: {cell.strip()!r} is "
-                                 f"not a number") from None
+                shown = cell.strip()
+                shown = repr(shown) if len(shown) <= 40 else f"{shown[:40]!r}... ({len(shown)} "\
+                    f"characters)"
+                raise ValueError(f"{path}: line {number}, column {name}: {shown} is not a "
+                                 f"number") from None
             row.append(value * factor)
         values.append(row)
         lines.append(number)
@@ -180,6 +184,20 @@ def read_columns(path: str | Path, columns: Mapping[str, Mapping[str, float]],
     t = data.pop("t")
     check_samples(str(path), t, data, min_rows, lambda i: f"line {lines[i]}")
     return {"t": t, **data}
+
+
+def _rows(path: str | Path, reader: Any) -> Iterator[list[str]]:
+    """The rows of a ``csv.reader``, its errors (a field over the csv module's field limit,
+    a NUL byte) as one ValueError naming the file and line."""
+    while True:
+        try:
+            cells = next(reader)
+        except StopIteration:
+            return
+        except csv.Error as exc:
+            raise ValueError(f"{path}: line {reader.line_num}: not a CSV row ({exc}); expected "
+                             f"numbers separated by commas") from None
+        yield cells
 
 
 def check_samples(source: str, t: np.ndarray, values: Mapping[str, np.ndarray],
