@@ -125,3 +125,28 @@ def test_a_long_field_that_is_not_a_number_is_named_short(tmp_path):
     path.write_text("t,theta\n0.0," + "x" * 100_000 + "\n1.0,0.0\n")
     with pytest.raises(ValueError, match=r"line 2, column theta: 'x+'\.\.\. \(100000 char"):
         read_columns(path, {"t": {"s": 1.0}, "theta": {"rad": 1.0}}, ("t", "theta"), 2)
+
+
+@pytest.mark.parametrize("kind", ["binary", "latin1", "fifo", "columns", "empty"])
+def test_report_reads_study_csv_only_as_a_regular_utf8_table(tmp_path, kind):
+    import os
+    study = _study(tmp_path)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / ".marc-sweep").write_text("")
+    path = out / "study.csv"
+    if kind == "fifo":
+        os.mkfifo(path)
+    else:
+        path.write_bytes({"binary": bytes(range(256)) * 8, "latin1": b"sample,design\n\xe9,1\n",
+                          "columns": b"a,b\n1,2\n", "empty": b""}[kind])
+    result = marc_main("study", study, "--out", out, "--report", timeout=60)
+    _refused(result, str(path), code=1)
+    assert sorted(p.name for p in out.iterdir()) == [".marc-sweep", "study.csv"]
+
+
+def test_a_study_seed_of_more_digits_than_python_reads_is_one_line(tmp_path):
+    study = _study(tmp_path)
+    study.write_text(study.read_text().replace("seed: 1\n", f"seed: 1{'0' * 5000}\n"))
+    _refused(marc_main("study", study, "--out", tmp_path / "out", "--workers", "1"), "4300")
+    assert not (tmp_path / "out").exists()

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import io
+import os
 import sys
 import time
 from pathlib import Path
@@ -46,18 +48,39 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_cmd_study)
 
 
+MAX_STUDY_BYTES = 1 << 30
+"""Largest ``study.csv`` that ``marc study --report`` reads [bytes]."""
+
+
 def _read_table(study, out: Path):
     """DIR/study.csv, checked to be this study's design (RunFileError otherwise)."""
     import numpy as np
     import pandas as pd
 
     from marc.results import RunFileError
+    from marc.system.files import FileRefused, read_regular
     path = out / "study.csv"
-    try:
-        table = pd.read_csv(path, keep_default_na=False, na_values=[""])
-    except FileNotFoundError:
+    if not os.path.lexists(path):
         raise RunFileError(f"{path}: no study table (run the study first, without "
-                           f"--report)") from None
+                           f"--report)")
+    try:
+        raw = read_regular(path, MAX_STUDY_BYTES)
+        text = raw.decode("utf-8")
+        table = pd.read_csv(io.StringIO(text), keep_default_na=False, na_values=[""])
+    except FileRefused as exc:
+        raise RunFileError(str(exc)) from None
+    except UnicodeDecodeError as exc:
+        raise RunFileError(f"{path}: byte {exc.start} is not UTF-8 text (not a study table "
+                           f"written by marc study)") from None
+    except (ValueError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise RunFileError(f"{path}: not a CSV table ({first[:200]}); not a study table "
+                           f"written by marc study") from None
+    missing = [c for c in ("sample", "design", *study.keys, "controller", "error")
+               if c not in table]
+    if missing:
+        raise RunFileError(f"{path}: no column {', '.join(missing)} (not a study table "
+                           f"written by marc study)")
     table["error"] = [v if isinstance(v, str) else "" for v in table["error"]]
     design = study.design[["sample", "design", *study.keys]]
     mine = table[["sample", "design", *study.keys]].drop_duplicates("sample")
