@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import io
+import os
 import sys
 import time
 from pathlib import Path
@@ -46,18 +48,39 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_cmd_study)
 
 
+MAX_STUDY_BYTES = 1 << 30
+"""Largest ``study.csv`` that ``marc study --report`` reads [bytes]."""
+
+
 def _read_table(study, out: Path):
     """DIR/study.csv, checked to be this study's design (RunFileError otherwise)."""
     import numpy as np
     import pandas as pd
 
     from marc.results import RunFileError
+    from marc.system.files import FileRefused, read_regular
     path = out / "study.csv"
-    try:
-        table = pd.read_csv(path, keep_default_na=False, na_values=[""])
-    except FileNotFoundError:
+    if not os.path.lexists(path):
         raise RunFileError(f"{path}: no study table (run the study first, without "
-                           f"--report)") from None
+                           f"--report)")
+    try:
+        raw = read_regular(path, MAX_STUDY_BYTES)
+        text = raw.decode("utf-8")
+        table = pd.read_csv(io.StringIO(text), keep_default_na=False, na_values=[""])
+    except FileRefused as exc:
+        raise RunFileError(str(exc)) from None
+    except UnicodeDecodeError as exc:
+        raise RunFileError(f"{path}: byte {exc.start} is not UTF-8 text (not a study table "
+                           f"written by marc study)") from None
+    except (ValueError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise RunFileError(f"{path}: not a CSV table ({first[:200]}); not a study table "
+                           f"written by marc study") from None
+    missing = [c for c in ("sample", "design", *study.keys, "controller", "error")
+               if c not in table]
+    if missing:
+        raise RunFileError(f"{path}: no column {', '.join(missing)} (not a study table "
+                           f"written by marc study)")
     table["error"] = [v if isinstance(v, str) else "" for v in table["error"]]
     design = study.design[["sample", "design", *study.keys]]
     mine = table[["sample", "design", *study.keys]].drop_duplicates("sample")
@@ -70,12 +93,20 @@ def _read_table(study, out: Path):
     return table
 
 
+def _study_folder(out: Path):
+    """The study folder checked, marked and locked (as a sweep's) while its report is
+    written."""
+    from marc.runs.folders import sweep_folder
+    return sweep_folder(out)
+
+
 def _cmd_study(args: argparse.Namespace) -> int:
     from marc.config import ScenarioError
     from marc.plots.uncertainty import plot_uncertainty
     from marc.studies.study_file import load_study
     from marc.studies.study_report import report_markdown, study_report, write_report
     from marc.studies.study_run import run_study
+    from marc.runs.folders import check_sweep_folder
     from marc.sweep import SweepExecutorError, check_workers
     workers = check_workers(args.workers)
     study = load_study(args.study)
@@ -86,6 +117,7 @@ def _cmd_study(args: argparse.Namespace) -> int:
             raise ScenarioError("--dask: dask.distributed is not installed (pip install "
                                 "'dask[distributed]')") from None
     out = args.out if args.out is not None else Path("runs") / study.name
+    check_sweep_folder(out)                           # a study folder is a sweep folder
     print(f"study {study.name}: {study.sweep.size} points x {len(study.controllers)} "
           f"controllers -> {out}", flush=True)
     start = time.perf_counter()
@@ -94,9 +126,9 @@ def _cmd_study(args: argparse.Namespace) -> int:
                  run_study(study, out, workers=workers, dask=args.dask,
                            progress=sys.stderr.isatty()))
         report = study_report(study, table)
-        write_report(report, out)
-        rows = table[table["design"] == study.kind]
-        plot_uncertainty(rows, report, out)
+        with _study_folder(out):
+            write_report(report, out)
+            plot_uncertainty(table[table["design"] == study.kind], report, out)
     except KeyboardInterrupt:
         print(f"interrupted: finished points are in {out / 'points.jsonl'}; run the same "
               f"command again to resume", file=sys.stderr)
