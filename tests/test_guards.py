@@ -150,3 +150,13 @@ def test_a_study_seed_of_more_digits_than_python_reads_is_one_line(tmp_path):
     study.write_text(study.read_text().replace("seed: 1\n", f"seed: 1{'0' * 5000}\n"))
     _refused(marc_main("study", study, "--out", tmp_path / "out", "--workers", "1"), "4300")
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("ppd", [1, 2, 3])
+def test_a_coarse_grid_keeps_its_lowest_line_above_0_hz(ppd):
+    """At 3 lines a decade or fewer the spacing exceeds f0; the period's resolution must
+    still be at most f0, or f0 rounds to 0 Hz (a traceback before)."""
+    from marc.studies.frf import measurement_grid
+    grid = measurement_grid((1.0, 200.0), ppd, 4e-4, 8e-4)
+    assert grid.freqs_hz[0] == pytest.approx(1.0, rel=0.5) and (grid.freqs_hz > 0).all()
+    assert len(set(grid.freqs_hz)) == len(grid.freqs_hz)

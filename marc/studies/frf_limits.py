@@ -42,7 +42,9 @@ def check_grid(f0: float, f1: float, points_per_decade: int, Tu: float) -> float
         raise ScenarioError(f"points_per_decade (--points-per-decade): {points_per_decade} "
                             f"makes {lines:.3g} lines over {f0:g}-{f1:g} Hz; expected at most "
                             f"{MAX_LINES} lines")
-    at_least = 1.0 / (f0 * (10.0 ** (1.0 / points_per_decade) - 1.0))
+    # the resolution 1 / period is at most the smallest spacing and at most f0 itself (at
+    # 3 lines a decade or fewer the spacing exceeds f0, and f0 would round to 0 Hz)
+    at_least = 1.0 / (f0 * min(1.0, 10.0 ** (1.0 / points_per_decade) - 1.0))
     if not at_least / Tu <= MAX_RUN_TICKS:
         raise ScenarioError(f"band_hz (--band): f0 = {f0:g} Hz at {points_per_decade} lines "
                             f"per decade needs a period of {at_least:.3g} s, over the run "
