@@ -58,7 +58,10 @@ def test_the_wheel_installs_in_a_fresh_venv_and_runs(tmp_path):
                           capture_output=True, text=True, check=True, env=clean).stdout.strip()
     (env / "lib" / site.split("/lib/", 1)[1] / "zz_deps.pth").write_text(
         sysconfig.get_paths()["purelib"] + "\n")
-    r = subprocess.run([str(py), "-m", "pip", "install", "--no-deps", "-q", str(wheel)],
+    # --ignore-installed: a non-editable marc among those dependencies (CI's .venv) would
+    # otherwise count as installed already, and the wheel would not be installed at all
+    r = subprocess.run([str(py), "-m", "pip", "install", "--no-deps", "--ignore-installed",
+                        "-q", str(wheel)],
                        capture_output=True, text=True, timeout=300, env=clean)
     assert r.returncode == 0, r.stderr
     # the sdist, by the build backend pyproject.toml names, in the fresh venv
