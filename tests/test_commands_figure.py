@@ -115,10 +115,7 @@ def test_every_title_of_every_figure_fits_inside_it(tmp_path, monkeypatch):
     title's text extent must lie inside the canvas."""
     checked: list[str] = []
     cut: list[str] = []
-    save = Figure.savefig
-
     def checking(fig, fname, *args, **kwargs):
-        save(fig, fname, *args, **kwargs)
         # marc saves through a temporary file .NAME.XXXX.tmp opened beside NAME
         name = getattr(fname, "name", fname)
         if isinstance(name, int):                                 # os.fdopen's file
@@ -136,6 +133,8 @@ def test_every_title_of_every_figure_fits_inside_it(tmp_path, monkeypatch):
                     cut.append(f"{fname}: {text.get_text()!r} spans x {box.x0:.0f}..{box.x1:.0f}"
                                f" of {width:.0f}")
             checked.append(str(fname))
+        # nothing is written: what is drawn is checked on the canvas, and PNGs at 300 dpi
+        # and SVGs cost most of this test's time (tests/test_figures.py writes them)
 
     monkeypatch.setattr(Figure, "savefig", checking)
     for name in ("s.yaml", "my_ctrl.py"):
