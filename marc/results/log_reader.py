@@ -14,7 +14,7 @@ import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Collection, Iterator, Mapping
+from typing import Callable, Collection, Iterable, Iterator, Mapping
 
 import numpy as np
 from google.protobuf import descriptor_pb2
@@ -22,7 +22,7 @@ from google.protobuf import descriptor_pb2
 from marc.results.log_format import CHANNELS, ESTIMATOR_FIELDS, TIME, packed_fields
 from marc.results.mcap_file import Chunk, McapFile, RunFileError
 
-__all__ = ["Batch", "Pick", "Channels", "LogReader", "read_log", "RunFileError",
+__all__ = ["Batch", "Pick", "Channels", "LogReader", "read_log", "arrays_of", "RunFileError",
            "LEGACY_CHANNELS"]
 
 _T = descriptor_pb2.FieldDescriptorProto
@@ -298,11 +298,27 @@ def read_log(path: str | Path, channels: Channels | None = None,
         If it cannot be read.
     """
     reader = LogReader(path)
-    joined = _joined(reader.batches(channels, pick))
+    out = arrays_of(reader.batches(channels, pick))
     if notes is not None:
         notes.extend(reader.notes)
+    return out
+
+
+def arrays_of(batches: Iterable[Batch]) -> dict[str, dict[str, np.ndarray]]:
+    """Join a log's batches into arrays per controller, as :func:`read_log` returns them.
+
+    Parameters
+    ----------
+    batches : iterable of Batch
+        As :meth:`LogReader.batches` yields them.
+
+    Returns
+    -------
+    dict
+        ``{controller: {field: ndarray}}`` (see :func:`read_log`).
+    """
     out: dict[str, dict[str, np.ndarray]] = {}
-    for (controller, channel), (t, fields) in joined.items():
+    for (controller, channel), (t, fields) in _joined(iter(batches)).items():
         arrays = out.setdefault(controller, {})
         if channel == "ticks":
             arrays["t"] = t

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from marc.results.log_format import ESTIMATOR_FIELDS, TICK_FIELDS, UNITS
-from marc.results.log_reader import Batch, LogReader, _joined
+from marc.results.log_reader import Batch, LogReader, arrays_of
 from marc.results.mcap_file import RunFileError
 from marc.results.summary import RunSummary, StudySummary, read_summary
 
@@ -87,26 +87,6 @@ class StoredRun:
     failures: dict[str, str | None] = field(default_factory=dict)
 
 
-def _arrays(batches: list[Batch]) -> dict[str, dict[str, np.ndarray]]:
-    """Controller -> arrays, from a log's batches (as :func:`read_log` joins them)."""
-    out: dict[str, dict[str, np.ndarray]] = {}
-    for (controller, channel), (t, fields) in _joined(iter(batches)).items():
-        arrays = out.setdefault(controller, {})
-        if channel == "ticks":
-            arrays["t"] = t
-            arrays.update(fields)
-        elif channel == "estimator":
-            arrays["t_estimator"] = t
-            arrays.update({f: v for f, v in fields.items() if f in ESTIMATOR_FIELDS})
-        else:
-            arrays.update({f"{channel}.{f}": v for f, v in fields.items()})
-    for arrays in out.values():                # signals: as many ticks as the ticks channel
-        n = len(arrays.get("t", ()))
-        for f in [f for f in arrays if f.startswith("signals.")]:
-            arrays[f] = arrays[f][:n]
-    return out
-
-
 def _read_log(path: Path) -> tuple[dict[str, dict[str, np.ndarray]], LogReader, str | None]:
     """The arrays of a log, its reader (``complete``, ``cut_at``, ``metadata``) and the
     error that stopped the reading (None when none did).
@@ -123,7 +103,7 @@ def _read_log(path: Path) -> tuple[dict[str, dict[str, np.ndarray]], LogReader, 
         if not batches:
             raise
         stopped = str(exc)
-    return _arrays(batches), reader, stopped
+    return arrays_of(batches), reader, stopped
 
 
 def _logged(names: list[str], arrays: dict[str, dict[str, np.ndarray]],
