@@ -63,6 +63,7 @@ from marc.studies.sampling import METHODS, draw, morris, noise_seeds, saltelli
 from marc.studies.sensitivity import MIN_BASE_SAMPLES
 from marc.studies.statistics import check_probability
 from marc.sweep import METRICS, MAX_POINTS, Sweep
+from marc.sweep.spec import select_controllers
 from marc.typed import build, describe, mapping, read_yaml_mapping, spec
 
 __all__ = ["Claim", "Study", "load_study", "STUDY_METRICS", "PROBE_QUANTILES"]
@@ -370,19 +371,6 @@ def _check_keys(base_data: dict, fixed: dict, design: pd.DataFrame, keys: list[s
             raise ScenarioError(f"vary.{key}: {text}") from None
 
 
-def _controllers(value: Any, names: tuple[str, ...]) -> tuple[str, ...]:
-    if value is None:
-        return names
-    if not isinstance(value, list) or not value or not all(isinstance(c, str) for c in value):
-        raise ScenarioError(f"controllers: {describe(value)} is not a non-empty list of "
-                            f"controller names of the base ({', '.join(names)})")
-    unknown = [c for c in value if c not in names]
-    if unknown or len(set(value)) != len(value):
-        raise ScenarioError(f"controllers: {describe(value)} names a controller twice or "
-                            f"one not in the base ({', '.join(names)})")
-    return tuple(n for n in names if n in value)
-
-
 def load_study(path: str | Path) -> Study:
     """Read and validate a study file, its base scenario and its design.
 
@@ -411,7 +399,7 @@ def load_study(path: str | Path) -> Study:
     base_sc = from_dict(with_fixed, base.parent)
     if base_sc.variants:
         raise ScenarioError(f"base: {base} has variants; a study's base must not")
-    controllers = _controllers(file.controllers, tuple(c.name for c in base_sc.controllers))
+    controllers = select_controllers(file.controllers, tuple(c.name for c in base_sc.controllers))
     baseline = file.baseline if file.baseline is not None else base_sc.baseline_name
     if baseline not in controllers:
         raise ScenarioError(f"baseline: {describe(baseline)} is not among the controllers "

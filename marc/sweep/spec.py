@@ -204,8 +204,27 @@ class _SweepFile:
     metric: str = spec("metric plotted in sweep.png", default="rmsd", convert=_metric)
 
 
-def _controllers(value: Any, names: tuple[str, ...]) -> tuple[str, ...]:
-    """``controllers`` against the base's controller ``names``: in the base's order."""
+def select_controllers(value: Any, names: tuple[str, ...]) -> tuple[str, ...]:
+    """The ``controllers`` key of a sweep or study against the base's controller ``names``.
+
+    Parameters
+    ----------
+    value : list of str or None
+        The key as read (None: every controller of the base).
+    names : tuple of str
+        The base scenario's controllers.
+
+    Returns
+    -------
+    tuple of str
+        The chosen ones, in the base's order.
+
+    Raises
+    ------
+    ScenarioError
+        For a value that is not a non-empty list of names, a name not in the base, or one
+        named twice.
+    """
     if value is None:
         return names
     if not isinstance(value, list) or not value or not all(isinstance(c, str) for c in value):
@@ -266,7 +285,7 @@ def load_sweep(path: str | Path) -> Sweep:
     base_sc = from_dict(with_fixed, Path(base).parent)   # the base must be valid on its own
     if base_sc.variants:
         raise ScenarioError(f"base: {base} has variants; a sweep's base must not")
-    controllers = _controllers(file.controllers, tuple(c.name for c in base_sc.controllers))
+    controllers = select_controllers(file.controllers, tuple(c.name for c in base_sc.controllers))
     sweep = Sweep(name=file.name, base=base, fixed=file.set, axes=axes, random_ranges=ranges,
                   samples=samples, random_seed=file.random.seed, seeds=seeds,
                   controllers=controllers, metric=file.metric, base_data=base_data)
