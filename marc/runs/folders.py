@@ -75,15 +75,21 @@ FIGURES = ("trajectory", "errors", "errors_adaptive", "estimates", "pe", "comman
 """Figures marc writes into a run folder (as PNG and SVG)."""
 
 
-def _check_target(given: Path, out: Path) -> None:
-    """Refuse a run folder marc may not replace (see :func:`staged`)."""
+def _refuse_odd(given: Path, out: Path, kind: str) -> None:
+    """Refuse what can be no ``kind`` folder: a symbolic link, the current folder, a
+    parent, the root or a mount point, a file."""
     if given.is_symlink():
         raise RunFolderError(f"{given}: is a symbolic link (give the folder itself)")
     if out.parent == out or given.name in ("", ".", "..") or os.path.ismount(out):
-        raise RunFolderError(f"{given}: cannot be a run folder (it is the current folder, a "
-                             f"parent, the root or a mount point; name a folder inside it)")
+        raise RunFolderError(f"{given}: cannot be a {kind} folder (it is the current folder, "
+                             f"a parent, the root or a mount point; name a folder inside it)")
     if out.exists() and not out.is_dir():
         raise RunFolderError(f"{given}: exists and is not a folder")
+
+
+def _check_target(given: Path, out: Path) -> None:
+    """Refuse a run folder marc may not replace (see :func:`staged`)."""
+    _refuse_odd(given, out, "run")
     if out.is_dir() and (out / SWEEP_MARKER).exists():
         raise RunFolderError(f"{given}: is a marc sweep folder (its journal and tables); marc "
                              f"run replaces a folder whole, so choose another --out")
@@ -209,13 +215,7 @@ def _clean_litter(parent: Path, name: str, stage: Path) -> None:
 
 def _check_sweep_target(given: Path, out: Path) -> None:
     """Refuse a folder ``marc sweep`` may not write into (see :func:`sweep_folder`)."""
-    if given.is_symlink():
-        raise RunFolderError(f"{given}: is a symbolic link (give the folder itself)")
-    if out.parent == out or given.name in ("", ".", "..") or os.path.ismount(out):
-        raise RunFolderError(f"{given}: cannot be a sweep folder (it is the current folder, a "
-                             f"parent, the root or a mount point; name a folder inside it)")
-    if out.exists() and not out.is_dir():
-        raise RunFolderError(f"{given}: exists and is not a folder")
+    _refuse_odd(given, out, "sweep")
     for ancestor in out.parents:
         if (ancestor / RUN_MARKER).is_file():
             raise RunFolderError(f"{given}: is inside the run folder {ancestor}, which a rerun "
