@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import REPO
+from conftest import REPO, marc_main, marc_process
 from marc.results import LogReader, RunFileError, read_log
 from marc.results.mcap_file import MAX_CHUNK, MAX_RATIO
 
@@ -25,9 +25,12 @@ SCENARIO = "name: t\nduration: 0.4\ncontrollers: [{name: PID}]\n"
 MAGIC = b"\x89MCAP0\r\n"
 
 
-def _marc(*args: str, cwd: Path = REPO, timeout: float = 120, **kw):
-    return subprocess.run([sys.executable, "-m", "marc", *map(str, args)], capture_output=True,
-                          text=True, cwd=cwd, timeout=timeout, **kw)
+def _marc(*args: str, cwd: Path = REPO, timeout: float | None = None, **kw):
+    """``marc ARGS`` in this process; in its own process when a ``timeout`` [s] is given
+    (an attack that could hang marc must fail the test, not stop the suite)."""
+    if timeout is None:
+        return marc_main(*args, cwd=cwd, **kw)
+    return marc_process(*args, cwd=cwd, timeout=timeout, **kw)
 
 
 def _one_line(r, code: int, *words: str) -> str:

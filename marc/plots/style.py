@@ -469,7 +469,6 @@ def save(fig: Figure, stem: Path) -> list[Path]:
         The PNG, then the SVG.
     """
     paths = [stem.with_suffix(".png"), stem.with_suffix(".svg")]
-    plain_text(fig)
     for path, options in zip(paths, ({"dpi": DPI, "metadata": {"Software": None}},
                                      {"metadata": {"Date": None, "Creator": None}})):
         # through a temporary file: a symbolic link planted as the figure is replaced,
@@ -479,7 +478,7 @@ def save(fig: Figure, stem: Path) -> list[Path]:
             with os.fdopen(fd, "wb") as f:
                 try:
                     fig.savefig(f, format=path.suffix[1:], **options)
-                except ValueError:        # a tick label mathtext cannot parse: once more
+                except ValueError:        # a name mathtext cannot parse: once more
                     plain_text(fig, draw=True)
                     f.seek(0)
                     f.truncate()

@@ -3,8 +3,12 @@ cannot parse drawn as written."""
 
 from __future__ import annotations
 
+import functools
+
+from matplotlib import cbook
 from matplotlib.figure import Figure
-from matplotlib.textpath import TextPath
+from matplotlib.font_manager import FontProperties
+from matplotlib.textpath import text_to_path
 
 __all__ = ["text_width", "plain_text"]
 
@@ -12,6 +16,9 @@ __all__ = ["text_width", "plain_text"]
 def text_width(text: str, size: float) -> float:
     """Width of ``text`` drawn at ``size`` [pt]: as mathtext, or as written where mathtext
     cannot parse it (see :func:`plain_text`).
+
+    The advance width from the font's metrics (what matplotlib lays text out by), not the
+    extent of the glyphs' outlines, which costs a hundred times more to compute.
 
     Parameters
     ----------
@@ -25,10 +32,19 @@ def text_width(text: str, size: float) -> float:
     float
         Width [pt].
     """
+    prop = FontProperties(size=size)
     try:
-        return TextPath((0, 0), text, size=size).get_extents().width
+        return text_to_path.get_text_width_height_descent(text, prop,
+                                                          cbook.is_math_text(text))[0]
     except ValueError:
-        return TextPath((0, 0), text.replace("$", r"\$"), size=size).get_extents().width
+        return text_to_path.get_text_width_height_descent(text, prop, False)[0]
+
+
+@functools.cache
+def _parser():
+    """One mathtext parser for every figure: matplotlib caches its parses per parser."""
+    from matplotlib.mathtext import MathTextParser
+    return MathTextParser("path")
 
 
 def plain_text(fig: Figure, draw: bool = False) -> None:
@@ -45,9 +61,8 @@ def plain_text(fig: Figure, draw: bool = False) -> None:
     draw : bool
         Draw the figure first: tick labels (a sweep's categories) are made at drawing time.
     """
-    from matplotlib.mathtext import MathTextParser
     from matplotlib.text import Text
-    parser = MathTextParser("path")
+    parser = _parser()
     if draw:
         try:
             fig.canvas.draw()
