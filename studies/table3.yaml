@@ -1,6 +1,6 @@
 # Table 3 as a distribution (issue 20): the paper's five controllers over the hardware the
 # paper's numbers leave plausible, around the one calibrated plant of paper_hardware.yaml.
-#   marc study studies/table3.yaml                 (every core; docs/robust.md has the report)
+#   marc study studies/table3.yaml    (every core, about 40 min on 2; docs/reports/robust.md has the report)
 # The prior (each range argued in docs/robust.md, "The prior"):
 #   J, U, Coulomb, breakaway, move time, cogging: the values calibration.py fitted, about
 #     +-20 % (J, U, Coulomb), the fitted breakaway ratio and the move time's +-5 %;
@@ -29,7 +29,7 @@ vary:
   plant.motor1_share: {uniform: [0.4, 0.6]}
   plant.side1.torque_gain: {truncated_normal: [1.0, 0.02, 0.95, 1.05]}
   plant.coupling.stiffness: {log_uniform: [400, 1600]}
-samples: 256
+samples: 2048
 sampler: sobol
 seed: 20
 accept:

@@ -1,7 +1,8 @@
-# Two start-up remedies for the adaptive controllers (issue 20, item 5), measured on the same
-# 256 plants as table3.yaml (its prior, samples and seed, so sample i is the same plant in
-# both), not on one plant. The base is paper_hardware.yaml; `set` turns two of its controllers
-# into variants of I-adaptive (its expect block, which names them, is dropped):
+# Two start-up remedies for the adaptive controllers (issue 20, item 5), measured on the
+# first 256 plants of table3.yaml (its prior and seed; Sobol' points are a prefix, so sample i
+# is the same plant in both), not on one plant. The base is paper_hardware.yaml; `set` turns
+# two of its controllers into variants of I-adaptive (its expect block, which names them, is
+# dropped):
 #   I-adaptive-P0:   an initial covariance scaled to each parameter instead of P0 = 100 I:
 #                    Table 2's value as one standard deviation per 0.01 N m of torque error,
 #                    p0_J = (20e-4 / 0.01)^2 = 0.04, p0_D = (10e-3 / 0.01)^2 = 1,
