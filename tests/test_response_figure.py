@@ -9,7 +9,8 @@ import pytest
 
 import marc
 from conftest import REPO
-from marc.plots.response import read_response, response_figure
+from marc.plots.response import response_figure
+from marc.plots.series import read_series
 from marc.plots.style import controller_styles
 from marc.results import read_summary
 
@@ -25,18 +26,18 @@ def _figure(tmp_path, overrides):
     sc = marc.load_scenario(HARDWARE, overrides={**TWO, **overrides})
     result = marc.run(sc, plant="ideal", out=tmp_path / "run")
     summary = read_summary(tmp_path / "run" / "summary.json")
-    response = read_response(tmp_path / "run" / "run.mcap", summary)
-    return result, response, response_figure(summary, response,
-                                             controller_styles(summary.controllers))
+    series = read_series(tmp_path / "run" / "run.mcap", summary)
+    return result, series, response_figure(summary, series,
+                                           controller_styles(summary.controllers))
 
 
 def test_a_step_run_draws_theta_and_the_error_of_every_controller(tmp_path):
-    result, response, fig = _figure(tmp_path, STEP)
+    result, series, fig = _figure(tmp_path, STEP)
     top, error = fig.axes[:2]
     assert len(fig.axes) == 2                      # no torque panel without a torque
     assert len(top.lines) == 1 + 2 and len(error.lines) == 2
     c = result.controllers["PID"]
-    t, theta = response.theta["PID"]
+    t, theta = series.signals["PID"]["theta"]
     # decimation keeps exact samples: each drawn point is theta1 at its tick
     ticks = np.rint(t / 4e-4).astype(int)            # the ticks of Tu = 0.4 ms
     assert np.allclose(theta, c.theta1[ticks], rtol=0, atol=1e-6)
@@ -46,12 +47,12 @@ def test_a_step_run_draws_theta_and_the_error_of_every_controller(tmp_path):
 
 
 def test_a_torque_adds_its_panel_and_the_s_curve_alone_has_no_figure(tmp_path):
-    _, response, fig = _figure(tmp_path / "a", TORQUE)
+    _, series, fig = _figure(tmp_path / "a", TORQUE)
     assert len(fig.axes) == 3
-    t, torque = response.disturbance
+    t, torque = series.signals["PID"]["disturbance"]
     assert torque[t < 0.099].max() == 0.0 and torque[t > 0.101].min() == pytest.approx(0.05)
-    _, response, fig = _figure(tmp_path / "b", {})
-    assert response.disturbance is None and fig is None
+    _, series, fig = _figure(tmp_path / "b", {})
+    assert not np.any(series.signals["PID"]["disturbance"][1]) and fig is None
 
 
 def test_the_table_has_a_step_line_per_controller_within_120_columns(tmp_path):

@@ -11,50 +11,23 @@ b                      the tracking error theta_d - theta [mrad]
 c                      the external torque of ``plant.disturbances`` [N m], when any
 =====================  ==================================================================
 
-It reads only ``run.mcap`` (channel ``ticks``: ``theta_d``, ``error``, ``disturbance``) and the
-summary, streamed and decimated as the other run figures are.
+It draws the signals the other run figures draw (:func:`marc.plots.series.read_series`:
+``theta_d``, ``theta``, ``error`` and ``disturbance`` of the channel ``ticks``).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
 
-from marc.plots.decimate import MinMaxDecimator
-from marc.plots.style import (BUCKETS, COLUMN_WIDTH, ERROR, FONT, TIME, LineStyle, legend,
+from marc.plots.series import RunSeries, reference_source
+from marc.plots.style import (COLUMN_WIDTH, ERROR, FONT, TIME, LineStyle, legend,
                               panel_letter, tidy)
-from marc.results import LogReader
 from marc.results.summary import ControllerSummary, RunSummary
 
-__all__ = ["Response", "read_response", "response_figure"]
-
-_FIELDS = {"ticks": ("theta_d", "error", "disturbance")}
-
-
-@dataclass
-class Response:
-    """Decimated signals of the ``response`` figure.
-
-    Attributes
-    ----------
-    theta : dict of str to (ndarray, ndarray)
-        Controller -> (t [s], theta = theta_d - e [rad]).
-    error : dict of str to (ndarray, ndarray)
-        Controller -> (t [s], theta_d - theta [rad]).
-    reference : tuple of ndarray or None
-        (t [s], theta_d [rad]) of one controller (the same for all).
-    disturbance : tuple of ndarray or None
-        (t [s], external torque [N m]) of one controller, None when it is zero throughout.
-    """
-
-    theta: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
-    error: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
-    reference: tuple[np.ndarray, np.ndarray] | None = None
-    disturbance: tuple[np.ndarray, np.ndarray] | None = None
+__all__ = ["response_figure"]
 
 
 def _shows_response(summary: RunSummary) -> bool:
@@ -64,58 +37,14 @@ def _shows_response(summary: RunSummary) -> bool:
                for r in summary.controllers.values())
 
 
-def read_response(path: str | Path, summary: RunSummary, buckets: int = BUCKETS) -> Response:
-    """Stream theta, the error, theta_d and the disturbance torque from a run's log.
-
-    Parameters
-    ----------
-    path : str or Path
-        The run's ``run.mcap``.
-    summary : RunSummary
-        Its summary (one run, not variants).
-    buckets : int
-        Time buckets per series (:class:`marc.plots.decimate.MinMaxDecimator`).
-
-    Returns
-    -------
-    Response
-        At most 4 * ``buckets`` points a series.
-
-    Raises
-    ------
-    marc.results.RunFileError
-        If the log is empty, not MCAP or corrupt.
-    OSError
-        If the log cannot be read.
-    """
-    decimators: dict[tuple[str, str], MinMaxDecimator] = {}
-    loudest: dict[str, float] = {}
-    for batch in LogReader(path).batches(_FIELDS):
-        if batch.channel != "ticks" or batch.controller not in summary.controllers:
-            continue
-        v = batch.values
-        series = {"theta": v["theta_d"] - v["error"], "error": v["error"],
-                  "theta_d": v["theta_d"]}
-        if "disturbance" in v:      # absent from logs older than plant.disturbances
-            series["disturbance"] = v["disturbance"]
-            finite = v["disturbance"][np.isfinite(v["disturbance"])]
-            loudest[batch.controller] = max(loudest.get(batch.controller, 0.0),
-                                            float(np.abs(finite).max(initial=0.0)))
-        for name, values in series.items():
-            key = (batch.controller, name)
-            decimators.setdefault(key, MinMaxDecimator(buckets)).add(batch.t, values)
-    out = Response()
-    drawn = [c for c in summary.controllers if decimators.get((c, "error")) is not None
-             and decimators[(c, "error")].count >= 2]
-    for c in drawn:
-        out.theta[c] = decimators[(c, "theta")].result()
-        out.error[c] = decimators[(c, "error")].result()
-    if drawn:
-        source = next((c for c in drawn if c not in summary.failed()), drawn[0])
-        out.reference = decimators[(source, "theta_d")].result()
-        if loudest.get(source, 0.0) > 0.0:
-            out.disturbance = decimators[(source, "disturbance")].result()
-    return out
+def _disturbance(summary: RunSummary, series: RunSeries) -> tuple | None:
+    """(t [s], external torque [N m]) of the reference's controller, None when zero
+    throughout (a min/max decimation keeps every bucket's extremes, so a torque that is
+    nonzero anywhere is nonzero in the decimated series)."""
+    d = series.signals.get(reference_source(summary), {}).get("disturbance")
+    if d is None or not np.any(np.nan_to_num(d[1]) != 0.0):
+        return None
+    return d
 
 
 def _metrics_note(r: ControllerSummary) -> str:
@@ -134,7 +63,7 @@ def _metrics_note(r: ControllerSummary) -> str:
     return f": RMSD {ERROR.scale * r.rmsd:.3g} {ERROR.unit}"
 
 
-def response_figure(summary: RunSummary, response: Response,
+def response_figure(summary: RunSummary, series: RunSeries,
                     styles: dict[str, LineStyle]) -> Figure | None:
     """The ``response`` figure, or None for a run with neither a step or sine reference nor a
     disturbance (the S-curve runs have ``errors`` for that).
@@ -143,8 +72,8 @@ def response_figure(summary: RunSummary, response: Response,
     ----------
     summary : RunSummary
         The run's summary.
-    response : Response
-        Its signals, as :func:`read_response` gives them.
+    series : RunSeries
+        Its signals, as :func:`marc.plots.series.read_series` gives them.
     styles : dict of str to LineStyle
         One style per controller (:func:`marc.plots.style.controller_styles`).
 
@@ -152,26 +81,27 @@ def response_figure(summary: RunSummary, response: Response,
     -------
     matplotlib.figure.Figure or None
     """
-    if not response.theta or not (_shows_response(summary) or response.disturbance):
+    names = [n for n in summary.controllers if "theta" in series.signals.get(n, {})]
+    disturbance = _disturbance(summary, series)
+    if not names or "theta_d" not in series.reference \
+            or not (_shows_response(summary) or disturbance is not None):
         return None
-    rows = 3 if response.disturbance is not None else 2
+    rows = 3 if disturbance is not None else 2
     fig = Figure(figsize=(COLUMN_WIDTH, 1.5 + 1.25 * rows), layout="constrained")
     axes = list(fig.subplots(rows, 1, sharex=True))
     for ax in axes:
         tidy(ax)
-    names = list(response.theta)
-    t, ref = response.reference
+    t, ref = series.reference["theta_d"]
     axes[0].plot(t, np.degrees(ref), color="0.55", linewidth=2.0, label="_reference")
     for z, n in enumerate(names):
-        axes[0].plot(response.theta[n][0], np.degrees(response.theta[n][1]), zorder=2 + z,
-                     **styles[n].line())
-        axes[1].plot(response.error[n][0], ERROR.scale * response.error[n][1], zorder=2 + z,
-                     **styles[n].line())
+        theta, error = series.signals[n]["theta"], series.signals[n]["error"]
+        axes[0].plot(theta[0], np.degrees(theta[1]), zorder=2 + z, **styles[n].line())
+        axes[1].plot(error[0], ERROR.scale * error[1], zorder=2 + z, **styles[n].line())
     axes[0].set_ylabel(r"$\theta$ [deg]", fontsize=FONT)
     axes[1].set_ylabel(ERROR.label, fontsize=FONT)
     titles = [r"$\theta_d$ (grey) and $\theta$", "tracking error"]
-    if response.disturbance is not None:
-        axes[2].plot(*response.disturbance, color="0.15", linewidth=1.0)
+    if disturbance is not None:
+        axes[2].plot(*disturbance, color="0.15", linewidth=1.0)
         axes[2].set_ylabel(r"$\tau_{ext}$ [N m]", fontsize=FONT)
         titles.append("external torque (plant.disturbances)")
     for i, (ax, title) in enumerate(zip(axes, titles)):

@@ -46,7 +46,7 @@ from matplotlib.lines import Line2D
 from matplotlib.ticker import MaxNLocator
 
 from marc.plots.commands import commands_figure
-from marc.plots.response import read_response, response_figure
+from marc.plots.response import response_figure
 from marc.plots.series import DRAWN_MAX, RunSeries, estimated, read_series
 from marc.plots.study import plot_study
 from marc.plots.style import (BANDS, BUCKETS, COLUMN_WIDTH, ERROR, ESTIMATES, FONT, SMALL, TIME,
@@ -444,9 +444,9 @@ def _plot_one(run_dir: Path, summary: RunSummary, buckets: int,
     if not os.path.lexists(mcap):
         raise RunFileError(f"{mcap}: missing, though {run_dir / 'summary.json'} is there "
                            f"(the run's log was moved or deleted)")
-    figures = run_figures(summary, read_series(mcap, summary, buckets, notes))
-    response = response_figure(summary, read_response(mcap, summary, buckets),
-                               controller_styles(summary.controllers))
+    series = read_series(mcap, summary, buckets, notes)
+    figures = run_figures(summary, series)
+    response = response_figure(summary, series, controller_styles(summary.controllers))
     if response is not None:
         figures["response"] = response
     return [p for stem, fig in figures.items() for p in save(fig, run_dir / stem)]

@@ -13,7 +13,8 @@ from marc.plots.style import BUCKETS, ESTIMATES
 from marc.results import LogReader, RunFileError
 from marc.results.summary import RunSummary
 
-__all__ = ["RunSeries", "Series", "read_series", "estimated", "REFERENCE", "COMMANDS"]
+__all__ = ["RunSeries", "Series", "read_series", "estimated", "reference_source",
+           "REFERENCE", "COMMANDS"]
 
 REFERENCE = ("theta_d", "omega_d", "alpha_d")
 """The reference's signals a figure draws (of one controller: the same for all)."""
@@ -43,9 +44,10 @@ class RunSeries:
     ----------
     signals : dict
         controller -> field -> (t [s], values): ``error`` [rad] of every controller with
-        two logged ticks, its torques (:data:`COMMANDS` [N m]; ``u_ff`` and ``u_fb`` only
-        where the controller reports them) and its own signals as ``signals.<name>``; for
-        the adaptive ones the estimates (``J``, ``D``, ``U``, ``Fc``),
+        two logged ticks, its angle ``theta`` = theta_d - error [rad], its torques
+        (:data:`COMMANDS` [N m]; ``u_ff`` and ``u_fb`` only where the controller reports
+        them) and its own signals as ``signals.<name>``; for the adaptive ones the
+        estimates (``J``, ``D``, ``U``, ``Fc``),
         ``kappa`` and the disjoint 0/1 flags ``held`` ((18) held, no update) and
         ``updated``, at the estimator's calls.
     reference : dict
@@ -79,8 +81,18 @@ def estimated(summary: RunSummary) -> list[str]:
     return [n for n, r in summary.controllers.items() if getattr(r, "estimates", None)]
 
 
-def _reference_source(summary: RunSummary) -> str:
-    """The controller whose reference is read: the first that did not stop, else the first."""
+def reference_source(summary: RunSummary) -> str:
+    """The controller whose reference is read: the first that did not stop, else the first.
+
+    Parameters
+    ----------
+    summary : RunSummary
+        A run's summary.
+
+    Returns
+    -------
+    str
+    """
     failed = summary.failed()
     return next((n for n in summary.controllers if n not in failed),
                 next(iter(summary.controllers)))
@@ -130,7 +142,7 @@ def read_series(path: str | Path, summary: RunSummary, buckets: int = BUCKETS,
         If the log cannot be read.
     """
     adaptive = estimated(summary)
-    source = _reference_source(summary)
+    source = reference_source(summary)
     wanted = {"ticks": set(summary.controllers), "estimator": set(adaptive),
               "signals": set(summary.controllers)}
 
@@ -143,9 +155,10 @@ def read_series(path: str | Path, summary: RunSummary, buckets: int = BUCKETS,
     for batch in reader.batches(_READ, pick):
         values = {f: np.clip(v, -DRAWN_MAX, DRAWN_MAX) for f, v in batch.values.items()}
         if batch.channel == "ticks":
+            theta = {"theta": values["theta_d"] - values["error"]} if "theta_d" in values else {}
             values = {f: v for f, v in values.items()
                       if f == "error" or f in COMMANDS and not np.isnan(v).all()
-                      or f in REFERENCE and batch.controller == source}
+                      or f in REFERENCE and batch.controller == source} | theta
         elif batch.channel == "signals":
             values = {f"signals.{f}": v for f, v in values.items()}
         else:
