@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 from scipy import signal
 
-from marc.sim.inputs import check_samples, read_columns
+from marc.sim.inputs import Limit, check_samples, read_columns
 from marc.typed.arguments import finite, positive
 
 __all__ = ["StepTorque", "SineTorque", "NoiseTorque", "TabulatedTorque"]
@@ -248,6 +248,12 @@ class NoiseTorque:
 
 _TORQUE_COLUMNS = {"t": {"s": 1.0, "ms": 1e-3}, "torque": {"N m": 1.0}}
 
+_TORQUE_LIMIT = Limit(1e4, "N m", "every disturbance's bound: 2000 times a bench motor's "
+                      "rated 5.09 N m")
+_TORQUE_LIMITS = {"t": Limit(1e7, "s", "116 days: beyond any run marc allows"),
+                  "torque": _TORQUE_LIMIT, "d": _TORQUE_LIMIT}
+"""Largest magnitude of a table's columns [s, N m], checked at load."""
+
 
 @dataclass(frozen=True, eq=False)
 class TabulatedTorque:
@@ -271,7 +277,8 @@ class TabulatedTorque:
 
     def __post_init__(self) -> None:
         t, d = np.array(self.t, dtype=float), np.array(self.d, dtype=float)
-        check_samples("TabulatedTorque", t, {"d": d}, self.MIN_ROWS, lambda i: f"row {i}")
+        check_samples("TabulatedTorque", t, {"d": d}, self.MIN_ROWS, lambda i: f"row {i}",
+                      _TORQUE_LIMITS)
         for name, value in (("t", t), ("d", d)):
             value.setflags(write=False)
             object.__setattr__(self, name, value)
@@ -298,9 +305,11 @@ class TabulatedTorque:
         ------
         ValueError
             One line naming the file, and the line and column where there is one (see
-            :func:`marc.sim.inputs.read_columns`), also for fewer than 2 rows.
+            :func:`marc.sim.inputs.read_columns`), also for fewer than 2 rows and a torque
+            beyond +-1e4 N m or a time beyond 1e7 s.
         """
-        data = read_columns(path, _TORQUE_COLUMNS, ("t", "torque"), cls.MIN_ROWS, text)
+        data = read_columns(path, _TORQUE_COLUMNS, ("t", "torque"), cls.MIN_ROWS, text,
+                            _TORQUE_LIMITS)
         return cls(t=data["t"], d=data["torque"])
 
     def torque(self, t: np.ndarray) -> np.ndarray:

@@ -28,17 +28,29 @@ import csv
 import re
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from marc.system.files import read_regular
 
 __all__ = ["MAX_TABLE_BYTES", "read_input_file",
-           "read_columns", "check_samples"]
+           "read_columns", "check_samples", "Limit"]
 
 MAX_TABLE_BYTES = 64 << 20
 """Largest table file read [bytes] (64 MiB)."""
+
+
+class Limit(NamedTuple):
+    """The largest magnitude a column may have: a bound checked at load, so a value that
+    would overflow later (a spline's slope, the loop's arithmetic) is named where it is."""
+
+    value: float
+    """The bound [SI unit of the column]."""
+    unit: str
+    """The SI unit, for the message."""
+    why: str
+    """Why the bound, for the message."""
 
 
 _HEADER = re.compile(r"^\s*([A-Za-z]+)\s*(?:\[([^\]]*)\]|_(\S+))?\s*$")
@@ -107,7 +119,8 @@ def _parse_header(path: str | Path, cells: Sequence[str],
 
 def read_columns(path: str | Path, columns: Mapping[str, Mapping[str, float]],
                  required: Sequence[str], min_rows: int,
-                 text: str | None = None) -> dict[str, np.ndarray]:
+                 text: str | None = None,
+                 limits: Mapping[str, Limit] | None = None) -> dict[str, np.ndarray]:
     """Read a numeric CSV table with an increasing ``t`` column.
 
     Parameters
@@ -126,6 +139,8 @@ def read_columns(path: str | Path, columns: Mapping[str, Mapping[str, float]],
         Fewest rows accepted.
     text : str, optional
         The file's text, read already (a scenario's table travels with it to workers).
+    limits : mapping of str to Limit, optional
+        The largest magnitude of a column, in SI units (see :func:`check_samples`).
 
     Returns
     -------
@@ -138,8 +153,8 @@ def read_columns(path: str | Path, columns: Mapping[str, Mapping[str, float]],
         One line naming the file, and the line and column where there is one: the file
         cannot be read (:func:`read_input_file`), no header, a column not in ``columns``,
         twice or missing, a unit not understood, a row with too few or too many values, a
-        value that is not a finite number, ``t`` not strictly increasing, fewer than
-        ``min_rows`` rows.
+        value that is not a finite number or is beyond its limit, ``t`` not strictly
+        increasing, fewer than ``min_rows`` rows.
     """
     if text is None:
         text = read_input_file(path)
@@ -182,7 +197,7 @@ def read_columns(path: str | Path, columns: Mapping[str, Mapping[str, float]],
     table = np.array(values, dtype=float).reshape(len(values), len(header))
     data = {name: table[:, i] for i, (name, _) in enumerate(header)}
     t = data.pop("t")
-    check_samples(str(path), t, data, min_rows, lambda i: f"line {lines[i]}")
+    check_samples(str(path), t, data, min_rows, lambda i: f"line {lines[i]}", limits)
     return {"t": t, **data}
 
 
@@ -201,8 +216,9 @@ def _rows(path: str | Path, reader: Any) -> Iterator[list[str]]:
 
 
 def check_samples(source: str, t: np.ndarray, values: Mapping[str, np.ndarray],
-                  min_rows: int, row: Callable[[int], str]) -> None:
-    """Check sampled columns: finite, one length, ``t`` increasing.
+                  min_rows: int, row: Callable[[int], str],
+                  limits: Mapping[str, Limit] | None = None) -> None:
+    """Check sampled columns: finite, within their limits, one length, ``t`` increasing.
 
     Parameters
     ----------
@@ -216,13 +232,15 @@ def check_samples(source: str, t: np.ndarray, values: Mapping[str, np.ndarray],
         Fewest rows accepted.
     row : callable
         ``row(i)`` names row ``i`` in a message (``"line 7"``, ``"row 3"``).
+    limits : mapping of str to Limit, optional
+        Column name -> the largest magnitude it may have (SI units), its unit and why.
 
     Raises
     ------
     ValueError
-        ``SOURCE: ROW, column NAME: ...`` for a value that is not finite or a time not
-        after the previous one, ``SOURCE: ...`` for a column that is not one-dimensional
-        or not as long as ``t`` and for fewer than ``min_rows`` rows.
+        ``SOURCE: ROW, column NAME: ...`` for a value that is not finite or beyond its
+        limit, or a time not after the previous one, ``SOURCE: ...`` for a column that is
+        not one-dimensional or not as long as ``t`` and for fewer than ``min_rows`` rows.
     """
     for name, column in {"t": t, **values}.items():
         if np.ndim(column) != 1:
@@ -236,6 +254,14 @@ def check_samples(source: str, t: np.ndarray, values: Mapping[str, np.ndarray],
             i = bad[0]
             raise ValueError(f"{source}: {row(i)}, column {name}: {float(column[i])!r} is not "
                              f"finite (expected a finite number)")
+        if limits and name in limits:
+            bound = limits[name]
+            bad = np.flatnonzero(np.abs(column) > bound.value)
+            if bad.size:
+                i = bad[0]
+                raise ValueError(f"{source}: {row(i)}, column {name}: {float(column[i]):g} "
+                                 f"{bound.unit} is beyond +-{bound.value:g} {bound.unit} "
+                                 f"({bound.why})")
     bad = np.flatnonzero(np.diff(t) <= 0.0)
     if bad.size:
         i = bad[0] + 1

@@ -11,7 +11,8 @@ from pathlib import Path
 import numpy as np
 from scipy.interpolate import CubicSpline, PPoly
 
-from marc.sim.inputs import check_samples, read_columns
+from marc.config.reference import MAX_ANGLE_DEG, MAX_TIME
+from marc.sim.inputs import Limit, check_samples, read_columns
 from marc.sim.references import Reference, Samples, inside
 
 __all__ = ["Tabulated"]
@@ -24,6 +25,58 @@ _REFERENCE_COLUMNS = {
     "alpha": {"rad/s^2": 1.0, "rad/s2": 1.0, "deg/s^2": math.pi / 180.0,
               "deg/s2": math.pi / 180.0},
 }
+
+_LIMITS = {
+    "t": Limit(MAX_TIME, "s", "116 days: beyond any run marc allows"),
+    "theta": Limit(math.radians(MAX_ANGLE_DEG), "rad",
+                   f"{MAX_ANGLE_DEG:g} deg, ten turns; a table tilts by less than one"),
+    "omega": Limit(math.radians(1e5), "rad/s", "1e5 deg/s, a ramp's limit: 278 turns a "
+                   "second, beyond any motor of a tilting table"),
+    "alpha": Limit(math.radians(1e8), "rad/s^2", "1e8 deg/s^2: 5 N m on 3e-6 kg m^2, far "
+                   "beyond any table"),
+}
+"""Largest magnitude of each column [SI units]: a table beyond them is refused at load,
+not left to overflow in the spline or the loop."""
+
+_UNITS = {"theta": "rad", "omega": "rad/s", "alpha": "rad/s^2"}
+
+
+def _checked(spline: PPoly, source: str, t: np.ndarray, name: str) -> PPoly:
+    """``spline`` if its coefficients are finite, else a ValueError naming the first
+    interval whose are not."""
+    bad = np.flatnonzero(~np.isfinite(spline.c).all(axis=0))
+    if bad.size:
+        i = bad[0]
+        raise ValueError(f"{source}: between t = {float(t[i])!r} s and "
+                         f"{float(t[i + 1])!r} s, the cubic spline of {name} overflows "
+                         f"(samples {t[i + 1] - t[i]:g} s apart); expected samples far enough "
+                         f"apart for the change between them")
+    return spline
+
+
+def _spline(source: str, t: np.ndarray, y: np.ndarray, name: str) -> PPoly:
+    """The not-a-knot cubic spline through (t, y), its failures (a slope that overflows: two
+    samples too close for their change) as one ValueError naming the place."""
+    with np.errstate(all="ignore"):
+        slope = np.diff(y) / np.diff(t)
+        try:
+            spline = CubicSpline(t, y)
+        except (ValueError, np.linalg.LinAlgError) as exc:
+            bad = np.flatnonzero(~np.isfinite(slope))
+            if not bad.size:
+                i = int(np.argmin(np.diff(t)))
+                raise ValueError(f"{source}: the cubic spline of {name} cannot be built "
+                                 f"({exc}); its closest samples are between t = "
+                                 f"{float(t[i])!r} s and {float(t[i + 1])!r} s; expected "
+                                 f"samples far enough apart for the change between them"
+                                 ) from None
+            i = bad[0]
+            raise ValueError(f"{source}: between t = {float(t[i])!r} s and "
+                             f"{float(t[i + 1])!r} s, {name} changes by "
+                             f"{y[i + 1] - y[i]:g} {_UNITS[name]}: its slope overflows; "
+                             f"expected samples far enough apart for the change between "
+                             f"them") from None
+    return _checked(spline, source, t, name)
 
 
 @dataclass(frozen=True, eq=False)
@@ -66,17 +119,22 @@ class Tabulated(Reference):
         columns = {name: np.array(v, dtype=float) for name, v in columns.items()
                    if v is not None}
         t = columns.pop("t")
-        check_samples("Tabulated", t, columns, self.MIN_ROWS, lambda i: f"row {i}")
+        check_samples("Tabulated", t, columns, self.MIN_ROWS, lambda i: f"row {i}", _LIMITS)
         if t[0] < 0.0:
             raise ValueError(f"Tabulated: row 0, column t: {float(t[0])!r} s must be >= 0 (a "
                              f"reference holds its t = 0 value before t = 0)")
         for name, value in {"t": t, **columns}.items():
             value.setflags(write=False)
             object.__setattr__(self, name, value)
-        theta = CubicSpline(t, columns["theta"])
-        omega = CubicSpline(t, columns["omega"]) if "omega" in columns else theta.derivative()
-        alpha = CubicSpline(t, columns["alpha"]) if "alpha" in columns else omega.derivative()
-        object.__setattr__(self, "_splines", (theta, omega, alpha))
+        splines = {"theta": _spline("Tabulated", t, columns["theta"], "theta")}
+        for name, of in (("omega", "theta"), ("alpha", "omega")):
+            if name in columns:
+                splines[name] = _spline("Tabulated", t, columns[name], name)
+            else:
+                with np.errstate(all="ignore"):
+                    splines[name] = _checked(splines[of].derivative(), "Tabulated", t,
+                                             f"{name} (the derivative of {of}'s)")
+        object.__setattr__(self, "_splines", tuple(splines.values()))
 
     @classmethod
     def from_csv(cls, path: str | Path, text: str | None = None) -> "Tabulated":
@@ -103,14 +161,19 @@ class Tabulated(Reference):
         ------
         ValueError
             One line naming the file, and the line and column where there is one (see
-            :func:`marc.sim.inputs.read_columns`), also for fewer than 4 rows and a first
-            time below 0.
+            :func:`marc.sim.inputs.read_columns`), also for fewer than 4 rows, a first
+            time below 0, a value beyond its column's limit (ten turns, 1e5 deg/s, 1e8
+            deg/s^2, 1e7 s) and samples so close that the spline overflows.
         """
-        data = read_columns(path, _REFERENCE_COLUMNS, ("t", "theta"), cls.MIN_ROWS, text)
+        data = read_columns(path, _REFERENCE_COLUMNS, ("t", "theta"), cls.MIN_ROWS, text,
+                            _LIMITS)
         if data["t"][0] < 0.0:
             raise ValueError(f"{path}: first row, column t: {float(data['t'][0])!r} s must be "
                              f">= 0 (a reference holds its t = 0 value before t = 0)")
-        return cls(**data)
+        try:
+            return cls(**data)
+        except ValueError as exc:
+            raise ValueError(f"{path}: {str(exc).removeprefix('Tabulated: ')}") from None
 
     @property
     def period(self) -> None:
