@@ -113,3 +113,92 @@ def test_a_csv_table_within_the_limits_still_runs(tmp_path):
                   "--out", tmp_path / "r")
     assert "Warning" not in r.stderr and "Traceback" not in r.stderr, r.stderr
     assert (tmp_path / "r" / "summary.json").exists()
+
+
+# -- 3, 4, 11: study files that cannot mean what they say -------------------------------------
+
+@pytest.mark.parametrize("vary, body, words", [
+    (None, "expect: [{metric: PID.rmsd, min: 2.0, max: 1.0}]\n",
+     ["expect[0].max: 1.0 is below min (2.0)", "expected min <= max"]),
+    (None, "accept: [{metric: PID.rmsd, min: 0.5, max: 0.1}]\n",
+     ["accept[0].max: 0.1 is below min (0.5)"]),
+    ("plant.J: {uniform: [-1, 1]}", "",
+     ["vary.plant.J: -1.0 kg m^2", "at the range's low end, -1.0", "expected a distribution"]),
+    ("trajectory.amplitude_deg: {uniform: [10, 4000]}", "",
+     ["vary.trajectory.amplitude_deg", "the range's high end, 4000.0"]),
+    ("plant.J: {normal: [0.002, 1.0]}", "", ["vary.plant.J", "its lowest sample"]),
+    ("plant.J: {dist: choice, values: [0.002, -1], weights: [1, 1e-9]}", "",
+     ["vary.plant.J", "its choice, -1"]),
+    ("plant.J: {log_uniform: [-1, 1]}", "", ["vary.plant.J.low: -1.0 is not positive"]),
+    ("plant.J: {uniform: [-1e308, 1e308]}", "",
+     ["vary.plant.J.high: 1e+308", "width overflows", "expected high - low below"]),
+    ("plant.J: {truncated_normal: [0, 1, -1e308, 1e308]}", "", ["width overflows"]),
+    (None, "set: {duration: 0.2, plant.J: 0.002}\n",
+     ["set.plant.J: sets plant.J, which vary.plant.J varies", "not both"]),
+    (None, "set: {duration: 0.2, plant: {J: 0.002}}\n", ["set.plant: sets plant.J"]),
+])
+def test_a_study_that_cannot_mean_what_it_says_is_one_line(tmp_path, vary, body, words):
+    """Before: min > max accepted (the claim never holds); a range of J through -1 ran,
+    its negative points failing as rows (exit 1); uniform over +-1e308 gave scipy's
+    RuntimeWarning; a key both set and varied ran silently with one of the two."""
+    path = _study(tmp_path, **({"vary": vary} if vary else {}))
+    if body.startswith("set:"):
+        path.write_text(path.read_text().replace("set: {duration: 0.2}\n", body))
+    else:
+        path.write_text(path.read_text() + body)
+    r = marc_main("study", path, "--out", tmp_path / "o", "--workers", "1")
+    _one_line(r, 2, *words)
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_set_key_beside_a_varied_one_is_no_overlap(tmp_path):
+    path = _study(tmp_path)
+    path.write_text(path.read_text().replace("set: {duration: 0.2}",
+                                             "set: {duration: 0.2, plant: {D: 0.01}}"))
+    from marc.studies.study_file import load_study
+    assert load_study(path).sweep.size == 4
+
+
+# -- 12: a study of a study ---------------------------------------------------------------------
+
+@pytest.mark.parametrize("given, words", [
+    ("", ["is a study folder (marc study's output), not a study file",
+          "expected a study YAML file", "--report"]),
+    ("study.csv", ["is a table marc study or marc sweep writes, not a study file"]),
+    ("points.jsonl", ["is a journal marc study or marc sweep writes"]),
+    ("report.md", ["is a report"]),
+])
+def test_a_study_of_a_study_says_what_it_was_given(study_dir, tmp_path, given, words):
+    """Before: "o: a directory, not a regular file", "the top level is not a mapping",
+    "not valid YAML (expected '<document start>' ...)"."""
+    r = marc_main("study", study_dir / given if given else study_dir, "--out", tmp_path / "o")
+    _one_line(r, 2, str(study_dir / given if given else study_dir), *words)
+    assert not (tmp_path / "o").exists()
+
+
+# -- 5. a tampered study.csv ------------------------------------------------------------------
+
+@pytest.mark.parametrize("where, words", [
+    (0, ["line 2 repeats the header"]),
+    (3, ["line 4 repeats the header"]),
+    (None, ["line 6 repeats the header"]),
+    ("row", ["line 4 repeats line 3 (sample 1, controller PID)",
+             "expected one row per sample and controller"]),
+])
+def test_a_tampered_study_table_is_refused_naming_the_line(study_dir, tmp_path, where, words):
+    """Before: a data row pasted twice was read as a fifth sample (exit 0, the statistics
+    over it), a header repeated said only "is not this study's table"."""
+    out = tmp_path / "o"
+    out.mkdir()
+    for f in study_dir.iterdir():
+        (out / f.name).write_bytes(f.read_bytes())
+    lines = (out / "study.csv").read_text().splitlines(True)
+    if where == "row":
+        lines.insert(3, lines[2])
+    else:
+        lines.insert(len(lines) if where is None else where, lines[0])
+    (out / "study.csv").write_text("".join(lines))
+    report = (out / "report.md").read_bytes()
+    r = marc_main("study", study_dir.parent / "s.yaml", "--out", out, "--report")
+    _one_line(r, 1, str(out / "study.csv"), *words)
+    assert (out / "report.md").read_bytes() == report

@@ -81,6 +81,7 @@ def _read_table(study, out: Path):
     if missing:
         raise RunFileError(f"{path}: no column {', '.join(missing)} (not a study table "
                            f"written by marc study)")
+    _check_rows(path, text, table)
     table["error"] = [v if isinstance(v, str) else "" for v in table["error"]]
     design = study.design[["sample", "design", *study.keys]]
     mine = table[["sample", "design", *study.keys]].drop_duplicates("sample")
@@ -91,6 +92,27 @@ def _read_table(study, out: Path):
         raise RunFileError(f"{path}: is not this study's table (other samples, keys or "
                            f"controllers); run the study without --report")
     return table
+
+
+def _check_rows(path: Path, text: str, table) -> None:
+    """Refuse a table with its header again in a later line, or a sample's row for a
+    controller twice (a table pasted into itself): each would count a sample twice."""
+    import numpy as np
+
+    from marc.results import RunFileError
+    lines = text.splitlines()
+    again = [n for n, line in enumerate(lines[1:], 2) if line == lines[0]]
+    if again:
+        raise RunFileError(f"{path}: line {again[0]} repeats the header (a table written "
+                           f"twice); expected one header line, then one row per sample and "
+                           f"controller")
+    twice = table.duplicated(["sample", "controller"], keep=False).to_numpy()
+    if twice.any():
+        first, second = np.flatnonzero(twice)[:2]
+        row = table.iloc[second]
+        raise RunFileError(f"{path}: line {second + 2} repeats line {first + 2} (sample "
+                           f"{row['sample']}, controller {row['controller']}); expected one "
+                           f"row per sample and controller")
 
 
 def _study_folder(out: Path):

@@ -48,6 +48,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import numbers
+import sys
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -79,6 +80,9 @@ def _check_order(low: float, high: float) -> None:
     """Raise a ValueError naming ``high`` unless ``low < high``."""
     if not low < high:
         raise ValueError(f"high: {high!r} is not above low ({low!r}); expected low < high")
+    if not math.isfinite(high - low):
+        raise ValueError(f"high: {high!r} is so far from low ({low!r}) that the width "
+                         f"overflows; expected high - low below {sys.float_info.max:.4g}")
 
 
 def _check_std(std: float) -> None:

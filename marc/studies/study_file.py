@@ -62,6 +62,7 @@ from marc.studies.distributions import Dist, from_spec
 from marc.studies.sampling import METHODS, draw, morris, noise_seeds, saltelli
 from marc.studies.sensitivity import MIN_BASE_SAMPLES
 from marc.studies.statistics import check_probability
+from marc.studies.study_checks import check_keys, check_overlap, plain as _plain, refuse_output
 from marc.sweep import METRICS, MAX_POINTS, Sweep
 from marc.sweep.spec import select_controllers
 from marc.typed import build, describe, mapping, read_yaml_mapping, spec
@@ -192,6 +193,9 @@ def _claims(value: Any, path: str, condition: bool = False) -> tuple[Claim, ...]
                                     f"the table (expected one of {', '.join(STUDY_METRICS)})")
         if c.min is None and c.max is None:
             raise ScenarioError(f"{where}: needs min or max")
+        if c.min is not None and c.max is not None and c.min > c.max:
+            raise ScenarioError(f"{where}.max: {c.max!r} is below min ({c.min!r}), so the "
+                                f"claim can never hold; expected min <= max")
         if condition and c.probability is not None:
             raise ScenarioError(f"{where}.probability: {c.probability!r} on a condition; "
                                 f"expected none (a condition holds or not in each sample)")
@@ -349,28 +353,6 @@ def _design(file: _StudyFile) -> tuple[pd.DataFrame, dict | None, Any]:
     return out[["sample", "design", *dists, "seed"]], problem, unit
 
 
-def _plain(v: Any) -> Any:
-    """A table cell as a plain Python value (JSON, the journal, the identity)."""
-    return v.item() if isinstance(v, np.generic) else v
-
-
-def _check_keys(base_data: dict, fixed: dict, design: pd.DataFrame, keys: list[str],
-                where: Path) -> None:
-    """Each varied key exists in the scenario: set alone to its median value, it loads."""
-    for key in keys:
-        data = copy.deepcopy(base_data)
-        for k, v in fixed.items():
-            override(data, k, copy.deepcopy(v))
-        value = _plain(design[key].iloc[len(design) // 2])
-        try:
-            override(data, key, value)
-            from_dict(data, where)
-        except ScenarioError as exc:
-            text = str(exc)
-            text = text[len(key) + 2:] if text.startswith(f"{key}: ") else text
-            raise ScenarioError(f"vary.{key}: {text}") from None
-
-
 def load_study(path: str | Path) -> Study:
     """Read and validate a study file, its base scenario and its design.
 
@@ -389,6 +371,7 @@ def load_study(path: str | Path) -> Study:
         One line naming the field, the value and what was expected.
     """
     path = Path(path)
+    refuse_output(path)
     file = build(_StudyFile, read_yaml_mapping(path))
     _check_counts(file)
     base = (path.parent / file.base).resolve()
@@ -411,8 +394,9 @@ def load_study(path: str | Path) -> Study:
                     raise ScenarioError(f"{field_name}[{i}].metric: controller {name!r} is "
                                         f"not among the controllers run "
                                         f"({', '.join(controllers)})")
+    check_overlap(file.set, file.vary)
     design, problem, unit = _design(file)
-    _check_keys(base_data, file.set, design, list(file.vary), base.parent)
+    check_keys(base_data, file.set, file.vary, design, base.parent)
     explicit = tuple({c: _plain(v) for c, v in row.items()}
                      for row in design.to_dict(orient="records"))
     sweep = Sweep(name=file.name, base=base, fixed=file.set, axes=[], random_ranges=[],

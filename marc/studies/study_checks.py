@@ -1,0 +1,149 @@
+"""Checks of a study file beyond its fields: a key both set and varied, a range whose ends
+the scenario refuses, and marc's own output given where a study file is expected. Each
+refusal is one :class:`~marc.config.ScenarioError` line naming the field, the value and what
+was expected."""
+
+from __future__ import annotations
+
+import copy
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from marc.config import ScenarioError, from_dict, override
+from marc.runs.folders import RUN_MARKER, STUDY_FILES, SWEEP_FILES
+from marc.studies.distributions import Choice, Dist
+
+__all__ = ["plain", "check_keys", "check_overlap", "refuse_output"]
+
+
+def plain(v: Any) -> Any:
+    """A table cell ``v`` as a plain Python value (JSON, the journal, the identity)."""
+    return v.item() if isinstance(v, np.generic) else v
+
+
+def _ends(dist: Dist, values: pd.Series) -> list[tuple[str, Any]]:
+    """The values of a key to try the scenario at: each choice, or the range's ends (its
+    lowest and highest samples if it has none) and its middle sample."""
+    middle = [("its middle sample", plain(values.iloc[len(values) // 2]))]
+    if isinstance(dist, Choice):
+        return middle + [("its choice", plain(v)) for v in dist.support]
+    low, high = dist.support
+    if not (math.isfinite(low) and math.isfinite(high)):
+        return middle + [("its lowest sample", plain(values.min())),
+                         ("its highest sample", plain(values.max()))]
+    return middle + [("the range's low end", low), ("the range's high end", high)]
+
+
+def check_keys(base_data: dict, fixed: dict, vary: dict[str, Dist], design: pd.DataFrame,
+               where: Path) -> None:
+    """Check that each varied key exists in the scenario and takes its whole range: set
+    alone to its middle sample, to each end of its range (its lowest and highest samples if
+    unbounded) or to each of its choices, the scenario loads.
+
+    Parameters
+    ----------
+    base_data : dict
+        The base scenario as read.
+    fixed : dict
+        The study's ``set``: dotted keys to values.
+    vary : dict of str to Dist
+        The study's ``vary``.
+    design : pandas.DataFrame
+        The points, a column per key.
+    where : Path
+        The base scenario's folder (its relative paths).
+
+    Raises
+    ------
+    ScenarioError
+        ``vary.KEY: ...`` naming the value the scenario refuses and where in the range it
+        is, or a sample that is not finite.
+    """
+    for key, dist in vary.items():
+        values = design[key]
+        bad = values[~np.isfinite(values)] if values.dtype.kind == "f" else values[:0]
+        if len(bad):
+            raise ScenarioError(f"vary.{key}: sample {plain(design['sample'][bad.index[0]])} "
+                                f"is {plain(bad.iloc[0])!r} (the distribution overflows); "
+                                f"expected finite values: narrow the distribution")
+        for which, value in _ends(dist, values):
+            data = copy.deepcopy(base_data)
+            for k, v in fixed.items():
+                override(data, k, copy.deepcopy(v))
+            try:
+                override(data, key, value)
+                from_dict(data, where)
+            except ScenarioError as exc:
+                text = str(exc)
+                text = text[len(key) + 2:] if text.startswith(f"{key}: ") else text
+                tail = "" if which == "its middle sample" else (
+                    f" (at {which}, {value!r}; expected a distribution whose every value the "
+                    f"key can take)")
+                raise ScenarioError(f"vary.{key}: {text}{tail}") from None
+
+
+def check_overlap(fixed_keys: dict[str, Any], vary: dict[str, Dist]) -> None:
+    """Refuse a key both set and varied: one would silently undo the other.
+
+    Parameters
+    ----------
+    fixed_keys : dict
+        The study's ``set``: dotted keys to values (a mapping value may set the key inside).
+    vary : dict of str to Dist
+        The study's ``vary``.
+
+    Raises
+    ------
+    ScenarioError
+        ``set.KEY: sets KEY, which vary.KEY varies; ...``.
+    """
+    for key in vary:
+        for fixed, value in fixed_keys.items():
+            inner = key.removeprefix(f"{fixed}.").split(".") if key.startswith(
+                f"{fixed}.") else None
+            while inner and isinstance(value, dict) and inner[0] in value:
+                value, inner = value[inner[0]], inner[1:]
+            if fixed == key or fixed.startswith(f"{key}.") or inner == []:
+                raise ScenarioError(f"set.{fixed}: sets {key}, which vary.{key} varies; "
+                                    f"expected each key in set or in vary, not both")
+
+
+def refuse_output(path: Path) -> None:
+    """Refuse what marc wrote (a study, sweep or run folder, a study's table or journal)
+    given where a study file is expected, saying what it is.
+
+    Parameters
+    ----------
+    path : Path
+        What was given as the study file.
+
+    Raises
+    ------
+    ScenarioError
+        ``PATH: is a study folder ..., not a study file; expected a study YAML file ...``.
+    """
+    expected = "expected a study YAML file such as studies/table3.yaml"
+    if path.is_dir():
+        names = {p.name for p in path.iterdir()}
+        if "study.csv" in names:
+            raise ScenarioError(f"{path}: is a study folder (marc study's output), not a study "
+                                f"file; {expected} (to rebuild this folder's report: marc "
+                                f"study STUDY.yaml --out {path} --report)")
+        what = ("a sweep folder (marc sweep's output)" if names & SWEEP_FILES else
+                "a run folder (marc run's output)" if names & {RUN_MARKER, "summary.json"}
+                else None)
+        if what:
+            raise ScenarioError(f"{path}: is {what}, not a study file; {expected}")
+        return
+    kinds = {".csv": "a table", ".parquet": "a table", ".jsonl": "a journal",
+             ".png": "a figure", ".svg": "a figure", ".md": "a report", ".json": "a report"}
+    if path.name in STUDY_FILES | SWEEP_FILES:
+        raise ScenarioError(f"{path}: is {kinds.get(path.suffix, 'a file')} marc study or "
+                            f"marc sweep writes, not a study file; {expected}")
+    if path.suffix in (".csv", ".jsonl", ".parquet"):
+        raise ScenarioError(f"{path}: is {kinds[path.suffix]} ({path.suffix}), not a study "
+                            f"file; {expected}")
