@@ -202,3 +202,65 @@ def test_a_tampered_study_table_is_refused_naming_the_line(study_dir, tmp_path, 
     r = marc_main("study", study_dir.parent / "s.yaml", "--out", out, "--report")
     _one_line(r, 1, str(out / "study.csv"), *words)
     assert (out / "report.md").read_bytes() == report
+
+
+# -- 6. --dask at a server that is not Dask's ---------------------------------------------------
+
+@pytest.fixture
+def garbage_server():
+    """A TCP server on a loopback port that answers every connection with bytes (seeded
+    random ones, then 0xff) until the peer goes."""
+    import random
+    import socket
+    import threading
+    server = socket.create_server(("127.0.0.1", 0))
+    rng = random.Random(24)
+
+    def serve(conn):
+        with conn:
+            try:
+                conn.sendall(rng.randbytes(1 << 16) + b"\xff" * (1 << 16))
+                conn.recv(1 << 16)
+            except OSError:
+                pass
+
+    def accept():
+        while True:
+            try:
+                conn, _ = server.accept()
+            except OSError:
+                return
+            threading.Thread(target=serve, args=(conn,), daemon=True).start()
+
+    threading.Thread(target=accept, daemon=True).start()
+    yield server.getsockname()[1]
+    server.close()
+
+
+@pytest.mark.parametrize("command", ["study", "sweep"])
+def test_dask_at_a_server_that_answers_garbage_is_one_line(tmp_path, garbage_server, command):
+    """Before: "MemoryError: Unable to allocate 6.33 EiB ..." or "not a Dask scheduler
+    address (Maximum allowed dimension exceeded)"."""
+    import time
+    given = (_study(tmp_path) if command == "study" else
+             tmp_path / "sw.yaml")
+    if command == "sweep":
+        given.write_text(f"name: sw\nbase: {PID_IDEAL}\nset: {{duration: 0.2}}\n"
+                         "axes: {plant.J: [0.002]}\ncontrollers: [PID]\n")
+    start = time.monotonic()
+    r = marc_process(command, given, "--out", tmp_path / "o", "--dask",
+                     f"tcp://127.0.0.1:{garbage_server}", timeout=60)
+    assert time.monotonic() - start < 25
+    _one_line(r, 1, f"--dask tcp://127.0.0.1:{garbage_server}",
+              "answered with bytes that are not Dask's protocol", "expected a Dask scheduler")
+    assert not (tmp_path / "o" / "study.csv").exists()
+
+
+@pytest.mark.parametrize("address", ["tcp://127.0.0.1:99999", "tcp://127.0.0.1:abc",
+                                     "udp://127.0.0.1:8786", ":8786"])
+def test_a_dask_address_that_cannot_be_one_is_exit_2_at_once(tmp_path, address):
+    """Before (marc study): exit 1 after 10 s ("no Dask scheduler answered") for 99999, exit
+    1 "invalid literal for int()" for abc."""
+    r = marc_main("study", _study(tmp_path), "--out", tmp_path / "o", "--dask", address)
+    _one_line(r, 2, "--dask", repr(address), "1 .. 65535")
+    assert not (tmp_path / "o").exists()

@@ -20,7 +20,7 @@ if TYPE_CHECKING:
 
 __all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_USAGE", "scenario_options", "controller_option",
            "only_controllers", "load", "bar",
-           "bar_sinks", "print_study", "serve", "show_progress"]
+           "bar_sinks", "print_study", "serve", "show_progress", "check_dask_address"]
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 
@@ -255,3 +255,35 @@ def serve(viewer) -> None:
         pass
 
 
+DASK_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx", "inproc")
+"""The address schemes of Dask's communication backends."""
+
+
+def check_dask_address(address: str) -> None:
+    """Refuse at once a Dask scheduler ``address`` that cannot be one: no host, a port
+    beyond 1 .. 65535 or not a number (``tcp://127.0.0.1:99999``, ``tcp://host:abc``), a
+    scheme no Dask backend has; instead of waiting for the connection to time out.
+
+    Parameters
+    ----------
+    address : str
+        The ``--dask`` value, other than ``local``.
+
+    Raises
+    ------
+    marc.config.ScenarioError
+        One line naming ``--dask``, the value and what was expected.
+    """
+    from urllib.parse import urlsplit
+
+    from marc.config import ScenarioError
+    parts = urlsplit(address if "://" in address else f"tcp://{address}")
+    try:
+        port = parts.port
+    except ValueError:                               # beyond 65535, or not a number
+        port = 0
+    if not parts.hostname or port is not None and not 0 < port < 65536 \
+            or parts.scheme not in DASK_SCHEMES:
+        raise ScenarioError(f"--dask: {address!r} is not an address [SCHEME://]HOST:PORT with "
+                            f"a port 1 .. 65535 and a scheme {', '.join(DASK_SCHEMES)} (e.g. "
+                            f"tcp://10.0.0.5:8786), nor 'local'")

@@ -7,7 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from marc.cli.common import EXIT_FAILED, EXIT_OK
+from marc.cli.common import EXIT_FAILED, EXIT_OK, check_dask_address
 
 __all__ = ["register"]
 
@@ -49,7 +49,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
     if args.dask not in (None, "local"):
-        _check_address(args.dask)                    # at once, before anything slow
+        check_dask_address(args.dask)                # at once, before anything slow
     from marc.config import ScenarioError
     from marc.sweep import SweepExecutorError, check_workers, load_sweep, run_sweep
     workers = check_workers(args.workers)
@@ -124,18 +124,3 @@ def _inert_axes(sweep, rows: list[dict]) -> list[str]:
         return [k for k in inert_keys(samples, metrics) if k in axes]
     except ValueError:                                # an axis with no pair (random ranges)
         return []
-
-
-def _check_address(address: str) -> None:
-    """Refuse at once a Dask address whose port cannot exist (``tcp://127.0.0.1:99999``),
-    instead of waiting for the connection to time out."""
-    from urllib.parse import urlsplit
-    from marc.config import ScenarioError
-    parts = urlsplit(address if "://" in address else f"tcp://{address}")
-    try:
-        port = parts.port
-    except ValueError:                               # beyond 65535, or not a number
-        port = 0
-    if not parts.hostname or port is not None and not 0 < port < 65536:
-        raise ScenarioError(f"--dask: {address!r} is not an address HOST:PORT with a port "
-                            f"1 .. 65535 (e.g. tcp://10.0.0.5:8786), nor 'local'")

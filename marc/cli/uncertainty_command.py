@@ -9,7 +9,7 @@ import sys
 import time
 from pathlib import Path
 
-from marc.cli.common import EXIT_FAILED, EXIT_OK
+from marc.cli.common import EXIT_FAILED, EXIT_OK, check_dask_address
 
 __all__ = ["register"]
 
@@ -123,6 +123,8 @@ def _study_folder(out: Path):
 
 
 def _cmd_study(args: argparse.Namespace) -> int:
+    if args.dask not in (None, "local"):
+        check_dask_address(args.dask)                # at once, before anything slow
     from marc.config import ScenarioError
     from marc.plots.uncertainty import plot_uncertainty
     from marc.studies.study_file import load_study

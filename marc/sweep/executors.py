@@ -199,6 +199,11 @@ class DaskPool:
             cause = failure_text(exc)
             if isinstance(exc, (OSError, TimeoutError)):
                 cause = f"no Dask scheduler answered within {timeout:g} s ({cause})"
+            elif isinstance(exc, MemoryError) or "dimension" in str(exc):
+                # a length read from bytes that are not Dask's frames (EiB, or too many axes)
+                cause = (f"the server answered with bytes that are not Dask's protocol "
+                         f"({' '.join(str(exc).split())[:120]}); expected a Dask scheduler "
+                         f"(dask scheduler prints its address)")
             elif isinstance(exc, ValueError):
                 cause = f"not a Dask scheduler address ({' '.join(str(exc).split())})"
             raise SweepExecutorError(f"--dask {address}: {cause}") from None
