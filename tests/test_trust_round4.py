@@ -5,6 +5,7 @@ bad input, 1 for an OS error), with no traceback, no warning and no earlier resu
 
 from __future__ import annotations
 
+import errno
 import os
 from pathlib import Path
 
@@ -264,3 +265,90 @@ def test_a_dask_address_that_cannot_be_one_is_exit_2_at_once(tmp_path, address):
     r = marc_main("study", _study(tmp_path), "--out", tmp_path / "o", "--dask", address)
     _one_line(r, 2, "--dask", repr(address), "1 .. 65535")
     assert not (tmp_path / "o").exists()
+
+
+# -- 7, 10. exports and studies on a damaged log or a full disk ---------------------------------
+
+@pytest.fixture
+def exported(tmp_path):
+    """A run of 0.4 s and its CSV export (RUN/csv)."""
+    (tmp_path / "s.yaml").write_text("name: t\nduration: 0.4\ncontrollers: [{name: PID}]\n")
+    assert marc_main("run", tmp_path / "s.yaml", "--out", tmp_path / "r").returncode == 0
+    assert marc_main("export", tmp_path / "r").returncode == 0
+    return tmp_path / "r"
+
+
+def _files(folder: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in folder.iterdir()}
+
+
+def _full(*args, **kwargs):
+    raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+
+def test_a_cut_log_does_not_replace_an_earlier_export(exported):
+    """Before: the export of the first half of the log replaced the whole one (exit 1)."""
+    before = _files(exported / "csv")
+    log = exported / "run.mcap"
+    os.truncate(log, log.stat().st_size // 2)
+    r = marc_main("export", exported)
+    _one_line(r, 1, str(log), "read up to byte", f"the earlier export in {exported / 'csv'} "
+                                                 "is kept")
+    assert _files(exported / "csv") == before
+    assert sorted(p.name for p in exported.iterdir()) == sorted(
+        [".marc-run", "csv", "foxglove_layout.json", "run.mcap", "summary.json"])
+    r = marc_main("export", exported, "--out", exported.parent / "part")   # a new folder
+    assert r.returncode == 1 and (exported.parent / "part" / "PID.csv").exists()
+
+
+def test_an_export_on_a_full_disk_names_its_folder_and_keeps_the_earlier(exported,
+                                                                       monkeypatch):
+    import pandas as pd
+    before = _files(exported / "csv")
+    monkeypatch.setattr(pd.DataFrame, "to_csv", _full)
+    r = marc_main("export", exported)
+    _one_line(r, 1, "the disk is full (No space left on device)", f"writing {exported / 'csv'}")
+    assert _files(exported / "csv") == before
+    assert [p.name for p in exported.iterdir() if p.name.startswith(".csv")] == []
+
+
+class _FullDisk:
+    """A file whose writes fail as on a full disk."""
+
+    def __init__(self, f):
+        self.f = f
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.f.close()
+
+    write = flush = staticmethod(_full)
+
+
+def test_a_study_on_a_full_disk_names_the_file_and_keeps_its_table(study_dir, tmp_path,
+                                                                  monkeypatch):
+    """Before: "the disk is full (No space left on device)", naming no file; study.csv was
+    written in place, so a full disk left half a table."""
+    import builtins
+
+    import marc.sweep.runner as runner
+    import pandas as pd
+    monkeypatch.setattr(runner, "open", lambda *a, **k: _FullDisk(builtins.open(*a, **k)),
+                        raising=False)
+    r = marc_main("study", study_dir.parent / "s.yaml", "--out", tmp_path / "new",
+                  "--workers", "1")
+    _one_line(r, 1, "the disk is full", f"writing {tmp_path / 'new' / 'points.jsonl'}")
+    monkeypatch.undo()
+    out = tmp_path / "o"
+    out.mkdir()
+    for f in study_dir.iterdir():
+        (out / f.name).write_bytes(f.read_bytes())
+    monkeypatch.setattr(pd.DataFrame, "to_csv", _full)
+    r = marc_main("study", study_dir.parent / "s.yaml", "--out", out, "--workers", "1")
+    assert "nothing to run" in r.stderr
+    assert r.returncode == 1 and "Traceback" not in r.stderr, r.stderr
+    assert r.stderr.strip().splitlines()[-1] == (f"marc: error: the disk is full (No space "
+                                                 f"left on device) writing {out / 'study.csv'}")
+    assert _files(out) == _files(study_dir)

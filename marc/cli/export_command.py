@@ -10,7 +10,8 @@ Files (per run; a scenario with variants gets a folder per variant):
   precision and where the values come from.
 
 The export is written into a hidden sibling folder and renamed into place when complete:
-an earlier export in the folder is replaced whole; a failure leaves nothing half-written.
+an earlier export in the folder is replaced whole; a failure leaves nothing half-written,
+and the part of a damaged or cut log never replaces an earlier export.
 """
 
 from __future__ import annotations
@@ -125,7 +126,8 @@ def export_run(run_dir: Path, out: Path, fmt: str, controllers: list[str] | None
         If ``run_dir`` is not a run, a controller is not in it, or ``out`` holds something
         that is not an export.
     marc.results.RunFileError
-        If the run's files are unusable.
+        If the run's files are unusable, or its log stops early while ``out`` holds an
+        earlier export (kept).
     OSError
         If ``out`` cannot be written.
     """
@@ -140,6 +142,12 @@ def export_run(run_dir: Path, out: Path, fmt: str, controllers: list[str] | None
     existing = next(p for p in target.parents if p.exists())
     if not existing.is_dir():
         raise NotADirectoryError(errno.ENOTDIR, os.strerror(errno.ENOTDIR), str(existing))
+    stopped = next((r.stopped for r in runs.values() if r.stopped), None)
+    if stopped is not None and target.is_dir() and any(target.iterdir()):
+        from marc.results import RunFileError
+        raise RunFileError(f"{stopped}; the earlier export in {out} is kept (a part of a "
+                           f"log does not replace it; give another --out for what is "
+                           f"readable)")
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
         stage = Path(tempfile.mkdtemp(prefix=f".{target.name}.partial-", dir=target.parent))
@@ -173,7 +181,6 @@ def export_run(run_dir: Path, out: Path, fmt: str, controllers: list[str] | None
         shutil.rmtree(stage, ignore_errors=True)
         raise
     written = [out / name for name in files] + [out / "units.json"]
-    stopped = next((r.stopped for r in runs.values() if r.stopped), None)
     return written, stopped
 
 

@@ -29,6 +29,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
 
+from marc.system.files import naming
 from marc.system.supervise import stage as tell_stage
 
 __all__ = ["staged", "RunFolderError", "RUN_MARKER", "FIGURES", "SWEEP_MARKER", "SWEEP_FILES",
@@ -293,8 +294,9 @@ def sweep_folder(out: str | Path) -> Iterator[Path]:
         except BlockingIOError:
             raise RunFolderError(f"{given}: another marc sweep is writing it (lock "
                                  f"{out / SWEEP_MARKER})") from None
-        if os.fstat(fd).st_size == 0:
-            os.write(fd, b"a marc sweep folder: its journal points.jsonl and its tables\n")
-        yield out
+        with naming(given):                           # a full disk says where
+            if os.fstat(fd).st_size == 0:
+                os.write(fd, b"a marc sweep folder: its journal points.jsonl and its tables\n")
+            yield out
     finally:
         os.close(fd)

@@ -36,6 +36,7 @@ from marc.studies.statistics import claim_probability, inert_keys, summarize
 from marc.studies.study_file import Claim, Study
 from marc.studies.study_run import ratio_column
 from marc.sweep.inert import inert_reason
+from marc.system.files import replacing
 
 __all__ = ["study_report", "claim_values", "accepted_samples", "report_markdown",
            "write_report", "INERT_RTOL"]
@@ -409,6 +410,8 @@ def write_report(report: dict[str, Any], out: Path) -> list[Path]:
             return [clean(v) for v in node]
         return plain(node)
 
-    paths[0].write_text(json.dumps(clean(report), indent=2) + "\n", encoding="utf-8")
-    paths[1].write_text(report_markdown(report), encoding="utf-8")
+    for path, text in zip(paths, (json.dumps(clean(report), indent=2) + "\n",
+                                  report_markdown(report))):
+        with replacing(path) as tmp:                  # a failure keeps the earlier report
+            Path(tmp).write_text(text, encoding="utf-8")
     return paths

@@ -19,6 +19,7 @@ import pandas as pd
 from marc.runs.folders import sweep_folder
 from marc.studies.study_file import Study
 from marc.sweep import METRICS, run_sweep
+from marc.system.files import replacing
 
 __all__ = ["run_study", "study_table", "write_table", "ratio_column"]
 
@@ -85,12 +86,14 @@ def write_table(table: pd.DataFrame, out: Path) -> list[Path]:
         The files written.
     """
     written = [out / "study.csv"]
-    table.to_csv(written[0], index=False)
+    with replacing(written[0]) as tmp:                # a failure keeps the earlier table
+        table.to_csv(tmp, index=False)
     try:
         import pyarrow  # noqa: F401
     except ImportError:
         return written                                # Parquet only where pyarrow is installed
-    table.to_parquet(out / "study.parquet", index=False)
+    with replacing(out / "study.parquet") as tmp, open(tmp, "wb") as f:
+        table.to_parquet(f, index=False)
     return written + [out / "study.parquet"]
 
 

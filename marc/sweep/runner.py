@@ -6,10 +6,9 @@ from __future__ import annotations
 import json
 import os
 import sys
-import tempfile
-from contextlib import ExitStack, contextmanager
+from contextlib import ExitStack
 from pathlib import Path
-from typing import Any, Callable, Iterator
+from typing import Any, Callable
 
 from marc.runs.folders import check_sweep_folder, sweep_folder
 from marc.sweep.executors import START_METHOD, DaskPool, LocalPool, sigint_blocked
@@ -17,6 +16,7 @@ from marc.sweep.journal import read_journal
 from marc.sweep.points import COLUMNS, DASK_CONNECT_TIMEOUT, Point, Sweep, failure_text
 from marc.sweep.spec import cores
 from marc.sweep.worker import error_rows, run_point
+from marc.system.files import naming, replacing
 
 __all__ = ["run_sweep"]
 
@@ -123,8 +123,9 @@ def _run(sweep: Sweep, out: Path, workers: int | None, dask: str | None, progres
 
             def save(point: Point, rows: list[dict]) -> None:
                 done[point.id] = rows
-                log.write(json.dumps({"point": point.id, "rows": rows}) + "\n")
-                log.flush()
+                with naming(journal):                 # a full disk says where
+                    log.write(json.dumps({"point": point.id, "rows": rows}) + "\n")
+                    log.flush()
                 if bar is not None:
                     bar.update(1)
                 if on_point is not None:
@@ -200,7 +201,7 @@ def _cut_to_a_whole_record(journal: Path, resume_at: int) -> None:
 def _write_tables(sweep: Sweep, rows: list[dict], out: Path) -> None:
     import csv
     columns = sweep.axis_names + list(COLUMNS)
-    with _replacing(out / "results.csv") as tmp, open(tmp, "w", newline="") as f:
+    with replacing(out / "results.csv") as tmp, open(tmp, "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=columns, extrasaction="ignore")
         writer.writeheader()
         for row in rows:
@@ -212,24 +213,7 @@ def _write_tables(sweep: Sweep, rows: list[dict], out: Path) -> None:
         (out / "results.parquet").unlink(missing_ok=True)    # CLI says so; none left stale
     else:
         table = pa.table({c: [row.get(c) for row in rows] for c in columns})
-        with _replacing(out / "results.parquet") as tmp, open(tmp, "wb") as f:
+        with replacing(out / "results.parquet") as tmp, open(tmp, "wb") as f:
             pq.write_table(table, f)         # a file, not a path: pyarrow cannot take every path
     from marc.plots import plot_sweep
     plot_sweep(sweep, rows, out / "sweep.png")
-
-
-@contextmanager
-def _replacing(path: Path) -> Iterator[str]:
-    """A temporary file beside ``path`` that replaces it when written: a symbolic link
-    planted as ``path`` is replaced, never written through, and no half table is left."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        yield tmp
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise

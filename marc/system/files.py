@@ -9,10 +9,12 @@ import math
 import os
 import stat
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import Any, BinaryIO, Iterator
 
-__all__ = ["read_regular", "open_regular", "FileRefused", "write_json_atomic", "finite"]
+__all__ = ["read_regular", "open_regular", "FileRefused", "write_json_atomic", "finite",
+           "naming", "replacing"]
 
 
 class FileRefused(ValueError):
@@ -158,6 +160,56 @@ def write_json_atomic(path: Path, data: Any) -> None:
             json.dump(finite(data), f, indent=2, sort_keys=False)
             f.write("\n")
         os.replace(tmp, path)
+    except BaseException:
+        os.unlink(tmp)
+        raise
+
+
+@contextmanager
+def naming(path: str | Path) -> Iterator[None]:
+    """Give an OSError raised inside the block that names no file (a ``write`` on a full
+    disk: ``[Errno 28] No space left on device``) ``path`` as its file, so its message says
+    where.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file (or folder) being written in the block.
+    """
+    try:
+        yield
+    except OSError as exc:
+        if exc.filename is None:
+            exc.filename = str(path)
+        raise
+
+
+@contextmanager
+def replacing(path: Path) -> Iterator[str]:
+    """A temporary file beside ``path`` that replaces it when the block ends without an
+    error: a symbolic link planted as ``path`` is replaced, never written through, no half
+    file is left, and the earlier file stays whole if the block fails (a full disk); an
+    OSError of the block that names no file names ``path``.
+
+    Parameters
+    ----------
+    path : Path
+        The file to write.
+
+    Yields
+    ------
+    str
+        The temporary file's path, to write the whole file to.
+    """
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        with naming(path):
+            yield tmp
+            os.replace(tmp, path)
     except BaseException:
         os.unlink(tmp)
         raise
