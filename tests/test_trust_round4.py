@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import errno
 import os
+import struct
 from pathlib import Path
 
 import pytest
@@ -352,3 +353,111 @@ def test_a_study_on_a_full_disk_names_the_file_and_keeps_its_table(study_dir, tm
     assert r.stderr.strip().splitlines()[-1] == (f"marc: error: the disk is full (No space "
                                                  f"left on device) writing {out / 'study.csv'}")
     assert _files(out) == _files(study_dir)
+
+
+# -- 8. a run.mcap that is no file, or a file extended --------------------------------------------
+
+@pytest.mark.parametrize("name", ["run.mcap", "summary.json"])
+@pytest.mark.parametrize("kind, what", [("fifo", "a FIFO, not a regular file"),
+                                        ("dir", "a directory, not a regular file"),
+                                        ("/dev/zero", "a character device, not a regular file"),
+                                        ("loop", "a symbolic-link loop")])
+def test_a_run_file_that_is_no_file_is_named_for_what_it_is(exported, name, kind, what):
+    """Before: "not a folder written by marc run (summary.json but no run.mcap)", exit 2."""
+    import marc
+    from marc.results import RunFileError
+    path = exported / name
+    path.unlink()
+    {"fifo": os.mkfifo, "dir": os.mkdir}.get(kind, lambda p: os.symlink(
+        name if kind == "loop" else kind, p))(path)
+    before = _files(exported / "csv")
+    r = marc_main("export", exported)
+    _one_line(r, 1, str(path), what)
+    assert _files(exported / "csv") == before
+    with pytest.raises(RunFileError, match=f"{path}: {what}"):
+        marc.read_run(exported)
+
+
+def test_a_log_extended_with_zeros_says_where_its_data_end(exported, tmp_path):
+    """Before: "read up to byte None of 1073741824"."""
+    import marc
+    log = exported / "run.mcap"
+    size = log.stat().st_size
+    os.truncate(log, 1 << 30)                          # sparse: costs no disk
+    run = marc.read_run(exported)
+    assert run.stopped.startswith(f"{log}: the log's data end at byte ")
+    assert f"but the file goes on to byte {1 << 30}" in run.stopped
+    assert "None" not in run.stopped and "expected its footer at its end" in run.stopped
+    end = int(run.stopped.split("end at byte ")[1].split(",")[0])
+    assert size - 4096 < end < size                    # the summary and footer follow it
+    assert len(run.controllers["PID"].frames["ticks"]) == 1000     # every tick read
+
+
+# -- 9. a chunk bomb is refused before it is decompressed --------------------------------------
+
+def _bomb(content: int, declared: int, compression: str) -> bytes:
+    """A chunk record of ``content`` zero bytes, compressed, declaring ``declared``."""
+    if compression == "zstd":
+        import zstandard
+        c = zstandard.ZstdCompressor(write_content_size=False).compressobj()
+        data = b"".join(c.compress(bytes(1 << 20)) for _ in range(content >> 20)) + c.flush()
+    else:
+        import lz4.frame
+        data = lz4.frame.compress(bytes(content))
+    body = (struct.pack("<QQQI", 0, 0, declared, 0) + struct.pack("<I", len(compression))
+            + compression.encode() + struct.pack("<Q", len(data)) + data)
+    return struct.pack("<BQ", 0x06, len(body)) + body
+
+
+def _before_first_chunk(raw: bytes) -> bytes:
+    pos = 8
+    while raw[pos] != 0x06:
+        pos += 9 + struct.unpack_from("<Q", raw, pos + 1)[0]
+    return raw[:pos]
+
+
+@pytest.mark.parametrize("compression, content, declared, words", [
+    ("zstd", 256 << 20, 256 << 20, "more than marc writes (64 MiB)"),
+    ("lz4", 256 << 20, 256 << 20, "more than marc writes (64 MiB)"),
+    ("zstd", 64 << 20, 64 << 20, "a ratio beyond 4096"),   # zstd's zeros: 1 : 30,000
+    ("lz4", 64 << 20, 64 << 20, None),                     # lz4's best is 1 : 255: within
+    ("zstd", 80 << 20, 1 << 20, "does not decompress"),    # chunks that state less than
+    ("lz4", 80 << 20, 1 << 20, "fails its CRC"),           # they hold
+])
+def test_a_chunk_bomb_is_refused_before_it_is_decompressed(exported, monkeypatch, compression,
+                                                           content, declared, words):
+    """Held already: the stated size and the ratio are checked before any decompression,
+    and a chunk that states less than it holds is decompressed into at most what it states
+    (zstd's max_output_size, lz4's max_length); a spy on both decompressors shows it."""
+    import lz4.frame
+    import zstandard
+
+    import marc
+    from marc.results import RunFileError
+    log = exported / "run.mcap"
+    log.write_bytes(_before_first_chunk(log.read_bytes()) + _bomb(content, declared,
+                                                                   compression))
+    bounds: list[int] = []
+    real_z, real_l = zstandard.ZstdDecompressor, lz4.frame.LZ4FrameDecompressor
+
+    class Z:
+        def decompress(self, data, max_output_size=0):
+            bounds.append(max_output_size)
+            return real_z().decompress(data, max_output_size=max_output_size)
+
+    class L:
+        def decompress(self, data, max_length=-1):
+            bounds.append(max_length)
+            return real_l().decompress(data, max_length=max_length)
+
+    monkeypatch.setattr(zstandard, "ZstdDecompressor", Z)
+    monkeypatch.setattr(lz4.frame, "LZ4FrameDecompressor", L)
+    with pytest.raises(RunFileError) as error:
+        marc.read_run(exported)
+    message = str(error.value)
+    assert message.startswith(f"{log}: ") and "byte" in message, message
+    if words is not None and "decompress" not in words and "CRC" not in words:
+        assert bounds == [], bounds                    # refused before decompressing
+    else:
+        assert len(bounds) == 1 and 0 < bounds[0] <= declared + 1, bounds
+    assert words is None or words in message, message

@@ -89,7 +89,10 @@ class McapFile:
         finished), and every channel has the message count the summary states.
     cut_at : int or None
         After reading a file without a footer (a run that did not finish): the byte where
-        its last complete chunk ends.
+        its last complete chunk ends (or, if ``ended``, where its data end).
+    ended : bool
+        After reading a file without a footer at its end: its data end record was found
+        before the file's end (bytes added after the log, e.g. a file extended).
     size : int
         File size [bytes].
     topics : dict of int to (str, str)
@@ -115,6 +118,7 @@ class McapFile:
         self.path = Path(path)
         self.complete = False
         self.cut_at: int | None = None
+        self.ended = False
         self.size = 0
         self.topics: dict[int, tuple[str, str]] = {}
         self.encodings: dict[int, str] = {}
@@ -252,7 +256,10 @@ class McapFile:
                 pending, indexes = None, {}
                 if op == _CHUNK:
                     pending = (pos, body)
-                else:
+                elif finished:
+                    return
+                else:                                 # the log's end, but not the file's
+                    self.cut_at, self.ended = pos, True
                     return
             elif op == _CHANNEL:
                 self._channel(body, 0, pos)

@@ -22,6 +22,7 @@ frame's ``attrs["units"]`` maps every column (and the index ``t``) to its SI uni
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -160,6 +161,17 @@ def _a_runs_file(path: Path) -> bool:
     return path.is_file() and (path.suffix == ".mcap" or path.name == "summary.json")
 
 
+def _refuse_odd(path: Path) -> None:
+    """Refuse a run's file that exists but is no regular file (a FIFO, a device, a folder,
+    a link loop), saying what it is: not "missing"."""
+    if os.path.lexists(path) and not path.is_file():
+        from marc.system.files import FileRefused, open_regular
+        try:
+            open_regular(path).close()
+        except FileRefused as exc:
+            raise RunFileError(str(exc)) from None
+
+
 def read_folder(path: str | Path) -> StoredRun:
     """Read one run folder (or its ``run.mcap`` or ``summary.json``): summary and log.
 
@@ -186,6 +198,8 @@ def read_folder(path: str | Path) -> StoredRun:
     """
     given = Path(path)
     folder = given.parent if _a_runs_file(given) else given
+    if not given.is_dir():
+        _refuse_odd(given)                            # a FIFO, a device given as the run
     if given.is_file() and folder == given:
         raise RunInputError(f"{given}: a file, not a run (give the run folder, its run.mcap "
                             f"or its summary.json)")
@@ -196,12 +210,13 @@ def read_folder(path: str | Path) -> StoredRun:
                 if (folder / n / "summary.json").is_file()]
         raise RunInputError(f"{given}: a folder of marc compare, not one run: read its runs "
                             f"{', '.join(runs)}")
-    summary = read_summary(folder / "summary.json") if (folder / "summary.json").is_file() \
-        else None
+    summary = read_summary(folder / "summary.json") if os.path.lexists(
+        folder / "summary.json") else None            # a FIFO, a device: refused, named
     if isinstance(summary, StudySummary):
         raise RunInputError(f"{given}: a scenario with variants, not one run: read its "
                             f"variants {', '.join(str(folder / v) for v in summary.variants)}")
     log = given if given.suffix == ".mcap" and given.is_file() else folder / "run.mcap"
+    _refuse_odd(log)
     if not log.is_file():
         what = ("summary.json but no run.mcap" if summary is not None
                 else "neither summary.json nor run.mcap")
@@ -221,6 +236,10 @@ def read_folder(path: str | Path) -> StoredRun:
     if not complete:
         if error is not None:
             stopped = error
+        elif reader.ended:
+            stopped = (f"{log}: the log's data end at byte {reader.cut_at}, but the file goes "
+                       f"on to byte {reader.size} ({reader.size - reader.cut_at} bytes added "
+                       f"after the log, or a damaged footer; expected its footer at its end)")
         elif summary is None:
             stopped = (f"{log}: the log has no footer (a run that did not finish): read up to "
                        f"byte {reader.cut_at} of {reader.size}")
