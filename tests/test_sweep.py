@@ -346,9 +346,8 @@ def test_unreachable_or_malformed_dask_addresses_are_one_line(tmp_path, capsys):
     status = main(["sweep", str(tmp_path / "sweep.yaml"), "--out", str(tmp_path / "o"),
                    "--dask", "not an address"])
     err = capsys.readouterr().err
-    assert status == 1 and err == ("marc: error: --dask not an address: not a Dask scheduler "
-                                   "address (missing port number in address 'not an "
-                                   "address')\n")
+    assert status == 2 and err.startswith("marc: error: --dask: 'not an address' is not an "
+                                          "address [SCHEME://]HOST:PORT")
 
 
 def test_an_output_folder_that_cannot_be_made_is_one_line_exit_1(tmp_path, capsys):

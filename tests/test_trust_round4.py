@@ -259,7 +259,8 @@ def test_dask_at_a_server_that_answers_garbage_is_one_line(tmp_path, garbage_ser
 
 
 @pytest.mark.parametrize("address", ["tcp://127.0.0.1:99999", "tcp://127.0.0.1:abc",
-                                     "udp://127.0.0.1:8786", ":8786"])
+                                     "udp://127.0.0.1:8786", ":8786", "tcp://host",
+                                     "not an address"])
 def test_a_dask_address_that_cannot_be_one_is_exit_2_at_once(tmp_path, address):
     """Before (marc study): exit 1 after 10 s ("no Dask scheduler answered") for 99999, exit
     1 "invalid literal for int()" for abc."""

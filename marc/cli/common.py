@@ -260,9 +260,10 @@ DASK_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx", "inproc")
 
 
 def check_dask_address(address: str) -> None:
-    """Refuse at once a Dask scheduler ``address`` that cannot be one: no host, a port
-    beyond 1 .. 65535 or not a number (``tcp://127.0.0.1:99999``, ``tcp://host:abc``), a
-    scheme no Dask backend has; instead of waiting for the connection to time out.
+    """Refuse at once a Dask scheduler ``address`` that cannot be one: no host, a blank in
+    it, no port, a port beyond 1 .. 65535 or not a number (``tcp://127.0.0.1:99999``,
+    ``tcp://host:abc``), a scheme no Dask backend has; instead of waiting for the
+    connection to time out.
 
     Parameters
     ----------
@@ -282,8 +283,10 @@ def check_dask_address(address: str) -> None:
         port = parts.port
     except ValueError:                               # beyond 65535, or not a number
         port = 0
-    if not parts.hostname or port is not None and not 0 < port < 65536 \
-            or parts.scheme not in DASK_SCHEMES:
+    if parts.scheme == "inproc":                     # inproc://HOST/PID/N: no port
+        port = 1
+    if not parts.hostname or any(c.isspace() for c in address) \
+            or port is None or not 0 < port < 65536 or parts.scheme not in DASK_SCHEMES:
         raise ScenarioError(f"--dask: {address!r} is not an address [SCHEME://]HOST:PORT with "
                             f"a port 1 .. 65535 and a scheme {', '.join(DASK_SCHEMES)} (e.g. "
                             f"tcp://10.0.0.5:8786), nor 'local'")

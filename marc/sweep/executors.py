@@ -199,8 +199,10 @@ class DaskPool:
             cause = failure_text(exc)
             if isinstance(exc, (OSError, TimeoutError)):
                 cause = f"no Dask scheduler answered within {timeout:g} s ({cause})"
-            elif isinstance(exc, MemoryError) or "dimension" in str(exc):
-                # a length read from bytes that are not Dask's frames (EiB, or too many axes)
+            elif address != "local" and (not isinstance(exc, ValueError)
+                                         or "dimension" in str(exc)):
+                # a length read from bytes that are not Dask's frames (EiB, or too many
+                # axes), or a message that does not decode
                 cause = (f"the server answered with bytes that are not Dask's protocol "
                          f"({' '.join(str(exc).split())[:120]}); expected a Dask scheduler "
                          f"(dask scheduler prints its address)")
