@@ -387,7 +387,7 @@ def test_a_log_extended_with_zeros_says_where_its_data_end(exported, tmp_path):
     os.truncate(log, 1 << 30)                          # sparse: costs no disk
     run = marc.read_run(exported)
     assert run.stopped.startswith(f"{log}: the log's data end at byte ")
-    assert f"but the file goes on to byte {1 << 30}" in run.stopped
+    assert f"but no footer ends the file at byte {1 << 30}" in run.stopped
     assert "None" not in run.stopped and "expected its footer at its end" in run.stopped
     end = int(run.stopped.split("end at byte ")[1].split(",")[0])
     assert size - 4096 < end < size                    # the summary and footer follow it

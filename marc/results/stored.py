@@ -237,9 +237,10 @@ def read_folder(path: str | Path) -> StoredRun:
         if error is not None:
             stopped = error
         elif reader.ended:
-            stopped = (f"{log}: the log's data end at byte {reader.cut_at}, but the file goes "
-                       f"on to byte {reader.size} ({reader.size - reader.cut_at} bytes added "
-                       f"after the log, or a damaged footer; expected its footer at its end)")
+            stopped = (f"{log}: the log's data end at byte {reader.cut_at}, but no footer "
+                       f"ends the file at byte {reader.size} (its summary cut short, or "
+                       f"{reader.size - reader.cut_at} bytes added after the log; expected "
+                       f"its footer at its end)")
         elif summary is None:
             stopped = (f"{log}: the log has no footer (a run that did not finish): read up to "
                        f"byte {reader.cut_at} of {reader.size}")

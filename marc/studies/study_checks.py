@@ -127,6 +127,8 @@ def refuse_output(path: Path) -> None:
         ``PATH: is a study folder ..., not a study file; expected a study YAML file ...``.
     """
     expected = "expected a study YAML file such as studies/table3.yaml"
+    if not path.exists():
+        return                                        # said by the reader: no such file
     if path.is_dir():
         names = {p.name for p in path.iterdir()}
         if "study.csv" in names:
