@@ -9,7 +9,7 @@ import sys
 import time
 from pathlib import Path
 
-from marc.cli.common import EXIT_FAILED, EXIT_OK
+from marc.cli.common import EXIT_FAILED, EXIT_OK, check_dask_address
 
 __all__ = ["register"]
 
@@ -81,6 +81,7 @@ def _read_table(study, out: Path):
     if missing:
         raise RunFileError(f"{path}: no column {', '.join(missing)} (not a study table "
                            f"written by marc study)")
+    _check_rows(path, text, table)
     table["error"] = [v if isinstance(v, str) else "" for v in table["error"]]
     design = study.design[["sample", "design", *study.keys]]
     mine = table[["sample", "design", *study.keys]].drop_duplicates("sample")
@@ -93,6 +94,27 @@ def _read_table(study, out: Path):
     return table
 
 
+def _check_rows(path: Path, text: str, table) -> None:
+    """Refuse a table with its header again in a later line, or a sample's row for a
+    controller twice (a table pasted into itself): each would count a sample twice."""
+    import numpy as np
+
+    from marc.results import RunFileError
+    lines = text.splitlines()
+    again = [n for n, line in enumerate(lines[1:], 2) if line == lines[0]]
+    if again:
+        raise RunFileError(f"{path}: line {again[0]} repeats the header (a table written "
+                           f"twice); expected one header line, then one row per sample and "
+                           f"controller")
+    twice = table.duplicated(["sample", "controller"], keep=False).to_numpy()
+    if twice.any():
+        first, second = np.flatnonzero(twice)[:2]
+        row = table.iloc[second]
+        raise RunFileError(f"{path}: line {second + 2} repeats line {first + 2} (sample "
+                           f"{row['sample']}, controller {row['controller']}); expected one "
+                           f"row per sample and controller")
+
+
 def _study_folder(out: Path):
     """The study folder checked, marked and locked (as a sweep's) while its report is
     written."""
@@ -101,6 +123,8 @@ def _study_folder(out: Path):
 
 
 def _cmd_study(args: argparse.Namespace) -> int:
+    if args.dask not in (None, "local"):
+        check_dask_address(args.dask)                # at once, before anything slow
     from marc.config import ScenarioError
     from marc.plots.uncertainty import plot_uncertainty
     from marc.studies.study_file import load_study
