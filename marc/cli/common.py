@@ -69,6 +69,30 @@ def controller_option(p: argparse.ArgumentParser) -> None:
                                         "says so")
 
 
+def pool_options(p: argparse.ArgumentParser, what: str) -> None:
+    """Add ``--out DIR``, ``--workers N`` and ``--dask ADDRESS`` to a command that runs many
+    points through the sweep machinery (``sweep``, ``study``).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The command's parser.
+    what : str
+        What the command runs ("sweep", "study"), for the default folder.
+    """
+    p.add_argument("--out", type=Path, metavar="DIR",
+                   help=f"output folder (default: runs/<{what} name>/)")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="worker processes (default: every core; at most 4 per core; 1 runs "
+                        "in this process)")
+    p.add_argument("--dask", metavar="ADDRESS",
+                   help="send the runs to a Dask scheduler at ADDRESS (e.g. "
+                        "tcp://10.0.0.5:8786; exit 2 for an address that is not one, exit 1 "
+                        "if it does not answer within 10 s), or 'local' for a LocalCluster "
+                        "of --workers processes (needs Dask: pip install '.[dask]' in "
+                        "marc's checkout)")
+
+
 def only_controllers(scenario: Scenario, names: Sequence[str]) -> tuple[Scenario, str]:
     """The scenario with only the controllers ``names`` and its baseline (each variant's
     too), the expectations on the others left out; and a note that says what was kept.

@@ -7,7 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from marc.cli.common import EXIT_FAILED, EXIT_OK, check_dask_address
+from marc.cli.common import EXIT_FAILED, EXIT_OK, check_dask_address, pool_options
 
 __all__ = ["register"]
 
@@ -33,18 +33,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                                          "at most 100000 points; Ctrl-C stops it within 2 s "
                                          "(exit 130), what finished stays journaled.")
     p_sweep.add_argument("sweep", type=Path, help="sweep YAML file")
-    p_sweep.add_argument("--out", type=Path, metavar="DIR",
-                         help="output folder (default: runs/<sweep name>/)")
-    p_sweep.add_argument("--workers", type=int, metavar="N",
-                         help="worker processes (default: every core; at most 4 per core; "
-                              "1 runs in this process)")
-    p_sweep.add_argument("--dask", metavar="ADDRESS",
-                         help="send the runs to a Dask scheduler at ADDRESS (e.g. "
-                              "tcp://10.0.0.5:8786; exit 1 if it does not answer within "
-                              "10 s), or 'local' for a LocalCluster of --workers processes "
-                              "(needs Dask: pip install '.[dask]' in marc's checkout)")
+    pool_options(p_sweep, "sweep")
     p_sweep.set_defaults(func=_cmd_sweep)
-
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:

@@ -9,7 +9,7 @@ import sys
 import time
 from pathlib import Path
 
-from marc.cli.common import EXIT_FAILED, EXIT_OK, check_dask_address
+from marc.cli.common import EXIT_FAILED, EXIT_OK, check_dask_address, pool_options
 
 __all__ = ["register"]
 
@@ -34,14 +34,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "distribution, sobol and influence (PNG and SVG). Exit 1 "
                                    "if a point failed or a claim's probability is not met.")
     p.add_argument("study", type=Path, help="study YAML file (docs/guide/studies.md)")
-    p.add_argument("--out", type=Path, metavar="DIR",
-                   help="output folder (default: runs/<study name>/)")
-    p.add_argument("--workers", type=int, metavar="N",
-                   help="worker processes (default: every core; at most 4 per core; 1 runs "
-                        "in this process)")
-    p.add_argument("--dask", metavar="ADDRESS",
-                   help="send the runs to a Dask scheduler at ADDRESS, or 'local' for a "
-                        "LocalCluster of --workers processes")
+    pool_options(p, "study")
     p.add_argument("--report", action="store_true",
                    help="rebuild the report and figures from DIR/study.csv without running "
                         "anything (after a change to the report, not to the runs)")
