@@ -360,7 +360,8 @@ def long_run(duration: float, out_dir: Path, progress: bool = False) -> dict[str
             bar.close()
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     return {"duration_s": duration, "wall_s": stats.wall_s, "peak_rss_mib": peak,
-            "rmsd": tracking.summary(scenario.controllers[0].name)["rmsd"], **watch, "estimates": dict(zip("JDU", controller.adaptive.rls.estimate)),
+            "rmsd": tracking.summary(scenario.controllers[0].name)["rmsd"], **watch,
+            "estimates": dict(zip("JDU", controller.adaptive.rls.estimate)),
             "log_mib": (out_dir / "run.mcap").stat().st_size / 2**20}
 
 

@@ -80,8 +80,8 @@ def test_reference_to_error_of_pid_is_s_and_has_no_images():
 @pytest.mark.slow
 def test_coupling_resonance_on_the_hardware_bench():
     """With the paper's friction and cogging, the dense test about the largest peak of
-    |P| over the rigid model's finds the coupling mode within 5 % of coupling_mode_hz (the grid fit alone is
-    not asked to)."""
+    |P| over the rigid model's finds the coupling mode within 5 % of coupling_mode_hz (the
+    grid fit alone is not asked to)."""
     sc = load(HARDWARE)
     built, grid, _, got = _input_test(sc, "bench", (30.0, 200.0))
     nominal = Model(sc.nominal.J, sc.nominal.D, sc.nominal.U)

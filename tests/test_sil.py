@@ -47,7 +47,8 @@ if mode == "hello-exit":
     sys.exit("faulty: refusing the hello")
 if mode == "hello-silent":
     time.sleep(60)
-answer = {"hello-json": b"not json\\n", "hello-protocol": b'{"protocol": "marc-sil/0", "name": "x"}\\n',
+answer = {"hello-json": b"not json\\n",
+          "hello-protocol": b'{"protocol": "marc-sil/0", "name": "x"}\\n',
           "hello-name": b'{"protocol": "marc-sil/1"}\\n'}.get(
     mode, b'{"protocol": "marc-sil/1", "name": "faulty"}\\n')
 os.write(1, answer)
@@ -272,7 +273,8 @@ def _faulty_processes(folder: Path) -> list[int]:
             cwd = os.readlink(proc / "cwd")
         except OSError:
             continue
-        if b"faulty.py" in cmd and cwd == str(folder) and (proc / "stat").read_text().split()[2] != "Z":
+        if (b"faulty.py" in cmd and cwd == str(folder)
+                and (proc / "stat").read_text().split()[2] != "Z"):
             pids.append(int(proc.name))
     return pids
 

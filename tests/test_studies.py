@@ -76,7 +76,8 @@ def test_variants_run_in_turn_and_trends_are_checked(tmp_path):
                             {"metric": "PID.rmsd", "variant": "fast", "max": 1.0}])
     summary = run_study(sc, tmp_path)
     assert set(summary.variants) == {"slow", "fast"}
-    assert (tmp_path / "slow" / "run.mcap").exists() and (tmp_path / "fast" / "summary.json").exists()
+    assert ((tmp_path / "slow" / "run.mcap").exists()
+            and (tmp_path / "fast" / "summary.json").exists())
     ok = [o.ok for o in check_expectations(sc, summary)]
     assert ok == [True, False, True]
     assert json.loads((tmp_path / "summary.json").read_text())["variants"]["fast"]["controllers"]

@@ -113,7 +113,8 @@ def test_sobol_indices_refuse_outputs_that_do_not_fit(change, message):
 @pytest.mark.parametrize("options, message", [
     ({"conf_level": 1.0}, r"^conf_level: 1.0 is not in \(0, 1\)"),
     ({"num_resamples": 1}, r"^num_resamples: 1 is not an integer >= 2"),
-    ({"second_order": True}, r"^Y: 320 rows are not N \* 8 with N a power of two for 3 keys with second"),
+    ({"second_order": True},
+     r"^Y: 320 rows are not N \* 8 with N a power of two for 3 keys with second"),
 ])
 def test_sobol_indices_refuse_bad_options(options, message):
     design = saltelli(ISHIGAMI_KEYS, 64, seed=0)

@@ -54,7 +54,8 @@ def _table(rows):
 
 
 def test_points_are_the_product_with_stable_ids(tmp_path):
-    sweep = _sweep(tmp_path, GRID + "random: {samples: 2, seed: 3, ranges: {plant.D: [0.005, 0.02]}}\n")
+    sweep = _sweep(tmp_path,
+                   GRID + "random: {samples: 2, seed: 3, ranges: {plant.D: [0.005, 0.02]}}\n")
     points = sweep.points()
     assert len(points) == 2 * 3 * 2 * 2
     assert len({p.id for p in points}) == len(points)
@@ -64,7 +65,8 @@ def test_points_are_the_product_with_stable_ids(tmp_path):
 
 @pytest.mark.parametrize("body, message", [
     ("axes: {plant.J: 3}\n", r"^axes\.plant\.J: 3 is not a list of values"),
-    ("axes: {plant.J: {start: 1, stop: 2, num: 0}}\n", r"^axes\.plant\.J\.num: 0 is not a positive"),
+    ("axes: {plant.J: {start: 1, stop: 2, num: 0}}\n",
+     r"^axes\.plant\.J\.num: 0 is not a positive"),
     ("axes: {plant.J: [-1.0]}\n", r"^plant\.J: -1\.0 kg m\^2 must be positive$"),
     ("controllers: [LQR]\n", r"^controllers: LQR not in the base scenario"),
     ("seeds: -2\n", r"^seeds: -2 is not a count"),
@@ -72,13 +74,15 @@ def test_points_are_the_product_with_stable_ids(tmp_path):
     ("random: {ranges: {plant.D: [0.2, 0.1]}}\n", r"^random\.ranges\.plant\.D: 0\.2 is not below"),
     # issue 11: every key, type, name, metric, seed and count checked at load
     ("random: {sample: 2}\n", r"^random\.sample: unknown key"),
-    ("axes: {plant.J: {start: 1, stop: 2, num: 3, step: 1}}\n", r"^axes\.plant\.J\.step: unknown key"),
+    ("axes: {plant.J: {start: 1, stop: 2, num: 3, step: 1}}\n",
+     r"^axes\.plant\.J\.step: unknown key"),
     ("axes: 5\n", r"^axes: 5 is not a mapping"),
     ("set: [1]\n", r"^set: \[1\] is not a mapping"),
     ("random: {ranges: 5}\n", r"^random\.ranges: 5 is not a mapping"),
     ("axes: {plant.J: [20e-4, a]}\n", r"^axes\.plant\.J: .* mixes number and string values"),
     ("axes: {plant.J: [20e-4, 20e-4]}\n", r"^axes\.plant\.J: 0\.002 is given twice"),
-    ("axes: {plant.J: [2021-01-01]}\n", r"^axes\.plant\.J: datetime\.date.* is not a number, a string"),
+    ("axes: {plant.J: [2021-01-01]}\n",
+     r"^axes\.plant\.J: datetime\.date.* is not a number, a string"),
     ("description: 5\n", r"^description: 5 is not a string"),
     ("metric: rmsdd\n", r"^metric: 'rmsdd' is not a column of the table \(expected one of rmsd, "),
     ("random: {samples: 2, seed: 1.5, ranges: {plant.D: [0.005, 0.02]}}\n",
@@ -93,7 +97,8 @@ def test_points_are_the_product_with_stable_ids(tmp_path):
     ("seeds: 1.5\n", r"^seeds: 1\.5 is not a count"),
     ("axes: {plant.J: {start: 1e-3, stop: 2e-3, num: 1000000000}}\n",
      r"^axes\.plant\.J\.num: 1000000000 is more than the 100000 points"),
-    ("axes: {plant.J: {start: 1e-3, stop: 2e-3, num: 400}, plant.D: {start: 0, stop: 1e-2, num: 400}}\n",
+    ("axes: {plant.J: {start: 1e-3, stop: 2e-3, num: 400}, "
+     "plant.D: {start: 0, stop: 1e-2, num: 400}}\n",
      r"^axes: 400 \(plant\.J\) x 400 \(plant\.D\) x 1 random sample x 1 seed = 160000 points is "
      r"more than the 100000"),
 ])
@@ -175,8 +180,8 @@ def test_dask_scheduler_address(tmp_path):
 
 @pytest.mark.parametrize("name", ["", "a/b", "a\\\\b", "..", ".", "x" * 65, "a\\tb", " a"])
 def test_sweep_names_that_are_not_folder_names_are_refused(tmp_path, name):
-    with pytest.raises(ScenarioError, match=r"^name: .* (is not a non-empty name|characters "
-                                            r"long|bytes long|control characters|contains|is '\.')"):
+    with pytest.raises(ScenarioError, match=r"^name: .* (is not a non-empty name|characters long|"
+                                            r"bytes long|control characters|contains|is '\.')"):
         _sweep(tmp_path, f'name: "{name}"\n')
 
 
@@ -485,7 +490,8 @@ def test_a_string_axis_sweeps_and_plots_as_categories(tmp_path):
     (it raised 'could not convert string to float')."""
     sweep = _sweep(tmp_path, "axes: {plant.kind: [bench, ideal]}\n")
     rows = run_sweep(sweep, tmp_path / "out", workers=1, progress=False)
-    assert {r["plant.kind"] for r in rows} == {"bench", "ideal"} and not any(r["error"] for r in rows)
+    assert ({r["plant.kind"] for r in rows} == {"bench", "ideal"}
+            and not any(r["error"] for r in rows))
     assert (tmp_path / "out" / "sweep.png").stat().st_size > 5_000
 
 

@@ -10,7 +10,8 @@ import pytest
 from marc.sim.trajectory import SCurve
 
 
-@pytest.mark.parametrize("tr", [SCurve(), SCurve(start=0.2, amplitude=-1.0, move_time=0.7, dwell=0.3)])
+@pytest.mark.parametrize("tr", [SCurve(),
+                                SCurve(start=0.2, amplitude=-1.0, move_time=0.7, dwell=0.3)])
 def test_derivatives_are_the_derivatives(tr):
     t = np.linspace(0.001, 3 * tr.period, 20001)
     h = 1e-6

@@ -156,7 +156,8 @@ def test_expectations_are_checked_before_any_run():
         make_scenario(controllers=ctl, expect=[{"metric": "PID.rmsd", "min": 2, "max": 1}])
     for metric, message in (("PID.rmsdd", r"^expect\[0\]\.metric: 'rmsdd' is not a metric"),
                             ("PID.estimate_error.J", r"PID\.estimate_error\.J needs an adaptive"),
-                            ("PID.recovery_time", r"PID\.recovery_time needs a plant\.load_change")):
+                            ("PID.recovery_time",
+                             r"PID\.recovery_time needs a plant\.load_change")):
         sc = make_scenario(controllers=ctl, expect=[{"metric": metric, "max": 1}])
         with pytest.raises(ScenarioError, match=message):
             build_run(sc)

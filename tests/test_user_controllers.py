@@ -324,7 +324,8 @@ def test_hostile_controllers_fail_alone_with_one_line(tmp_path):
     lines = {line.split()[0]: line for line in r.stdout.splitlines()[2:-1]}
     assert "(tick 7): update() raised SystemExit" in lines["Exits"]
     assert "(tick 0): update() returned 1000" in lines["Huge"]
-    assert "signals names 'nope', an attribute the controller does not have" in lines["MissingSignal"]
+    assert ("signals names 'nope', an attribute the controller does not have"
+            in lines["MissingSignal"])
     assert "signals names 't_ns', the name the log gives simulated time" in lines["TimeSignal"]
     assert "signals names 'a b', not a name the log's schema can carry" in lines["OddSignal"]
     assert "u_ff is 'a' (str), not a number" in lines["BadPart"]
@@ -368,7 +369,8 @@ def test_module_state_does_not_leak_between_runs(tmp_path):
         '  - {name: B, kind: python, entry: "h.py:Counting"}\n')
     sc = marc.load_scenario(tmp_path / "c.yaml")
     first, second = marc.run(sc), marc.run(sc)
-    assert first.controllers["A"].rmsd == first.controllers["B"].rmsd == second.controllers["A"].rmsd
+    assert (first.controllers["A"].rmsd == first.controllers["B"].rmsd
+            == second.controllers["A"].rmsd)
 
 
 def test_sys_exit_at_import_is_an_entry_error(outside):

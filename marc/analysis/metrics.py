@@ -150,7 +150,8 @@ class ReversalWindows:
         inside = (idx >= 0) & (t < self.reversals[np.maximum(idx, 0)] + self.window) \
             if len(self.reversals) else np.zeros(len(e), dtype=bool)
         peaks = self._peaks.setdefault(controller, np.zeros(len(self.reversals)))
-        acc = self._acc.setdefault(controller, [0.0, 0.0, 0.0, 0.0])   # sq in, sq all, max in, max out
+        acc = self._acc.setdefault(controller, [0.0, 0.0, 0.0, 0.0])   # sq in, sq all,
+                                                                       # max in, max out
         if inside.any():
             np.maximum.at(peaks, idx[inside], e[inside])
             acc[0] += float(e[inside] @ e[inside])

@@ -119,9 +119,9 @@ def format_table(summary: RunSummary) -> str:
     J, D, U, friction and the coupling's mode); after it, for a step or sine reference, one
     line per controller with its step metrics (rise time, overshoot, settling time,
     steady-state error) or its sine tracking (gain and phase at the sine's frequency), then
-    one line per controller with an estimator giving its final J, D, U (and Fc) estimates with units. Values below
-    :data:`ROUNDOFF` print as 0; lines are at most :data:`WIDTH` wide unless a controller's
-    name is longer than 11 characters.
+    one line per controller with an estimator giving its final J, D, U (and Fc) estimates with
+    units. Values below :data:`ROUNDOFF` print as 0; lines are at most :data:`WIDTH` wide
+    unless a controller's name is longer than 11 characters.
 
     Parameters
     ----------

@@ -9,7 +9,8 @@ L, P                       : gain and covariance (eq. 6); lambda: forgetting fac
 Proj                       : projection onto [min, max] per parameter (eq. 7)
 M[k]                       : PE matrix, mean of phi phi^T over the last W regressors (eq. 8);
                              kappa = its smallest eigenvalue
-gate (18)                  : theta_d > 0.1 rad and |theta_d'| > 0.5 rad/s and |theta_d''| > 1 rad/s^2
+gate (18)                  : theta_d > 0.1 rad and |theta_d'| > 0.5 rad/s and
+                             |theta_d''| > 1 rad/s^2
 
 Regressor (the documented choice)
 ---------------------------------

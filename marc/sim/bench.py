@@ -32,9 +32,9 @@ class BenchPlant:
     """The MuJoCo two-motor bench of ``models/bench.xml``, stepped at Tu.
 
     The model is edited per scenario through :class:`mujoco.MjSpec`: each side gets its own
-    J, D, U, friction and motor torque gain (:class:`~marc.sim.description.PlantDescription`). U sets
-    the disc masses (m = U_side / (g 4R/(3 pi)), R from the disc mesh), the rotor inertia
-    makes up the rest of the side's J. Physics timestep = Tu / substeps.
+    J, D, U, friction and motor torque gain (:class:`~marc.sim.description.PlantDescription`).
+    U sets the disc masses (m = U_side / (g 4R/(3 pi)), R from the disc mesh), the rotor
+    inertia makes up the rest of the side's J. Physics timestep = Tu / substeps.
 
     Friction: each bearing is a MuJoCo ``frictionloss`` (dry friction as a constraint, made
     hard by ``noslip_iterations``, so a static load below the level does not creep). With

@@ -8,8 +8,8 @@ quarter of the timeout. When ``reset()``, one tick (its ``estimate()``, ``frame(
 1. interrupts the thread that runs the loop with :class:`Stalled` (in the main thread by a
    signal, SIGUSR2, whose handler marc holds while such a controller runs, which also ends
    a blocking call such as ``time.sleep``; elsewhere an asynchronous exception, which stops
-   Python code but not a blocking call); the loop stops, and the controller's run fails with one line
-   (:attr:`Watchdog.message`) naming the time, the tick and the call;
+   Python code but not a blocking call); the loop stops, and the controller's run fails with
+   one line (:attr:`Watchdog.message`) naming the time, the tick and the call;
 2. if the thread still has not moved after a second timeout (a C call that holds on),
    ends the process when it runs supervised (:mod:`marc.system.supervise`: a sweep point's
    child or a command's), telling the supervisor the same line.
