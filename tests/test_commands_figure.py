@@ -72,7 +72,7 @@ def test_commands_has_a_panel_per_quantity(user_run):
     assert 0.5 * 16.0 <= peak <= 16.0 * (1 + 2**-20)
     legend = [t.get_text() for t in fig.legends[0].get_texts()]
     assert legend[:3] == ["PID", "IIa", "Mine"] and r"torque limit $\pm u_{max}$" in legend
-    assert "coupling torque = 0: not drawn" in legend     # a symmetric bench: roundoff only
+    assert "coupling torque = 0: not drawn" in fig._suptitle.get_text()   # a symmetric bench
 
 
 @pytest.mark.slow

@@ -49,7 +49,9 @@ def test_equal_commands_stay_visible(table3):
 
 
 def test_left_out_torques_are_named_in_words(table3):
-    legend = [t.get_text() for t in _commands(table3).legends[0].get_texts()]
-    assert "coupling torque = 0: not drawn" in legend
-    assert "disturbance torque = 0: not drawn" in legend
-    assert not any("tau" in t for t in legend)
+    fig = _commands(table3)
+    title = fig._suptitle.get_text().splitlines()
+    assert "coupling torque = 0: not drawn" in title
+    assert "disturbance torque = 0: not drawn" in title
+    legend = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert not any("tau" in t or "not drawn" in t for t in title[:2] + legend)

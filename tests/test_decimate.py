@@ -81,7 +81,8 @@ def test_the_figures_read_decimated_series_with_exact_extremes(tmp_path):
                                                             "adaptive": True}]), tmp_path)
     read = read_series(tmp_path / "run.mcap", summary, buckets=25)
     series = read.signals
-    drawn = {"error", "u", "u_ff", "u_fb", "coupling_torque", "disturbance"}    # and no more
+    drawn = {"error", "theta", "u", "u_ff", "u_fb", "coupling_torque",
+             "disturbance"}                                              # and no more
     assert set(series["PID"]) == drawn - {"u_ff"}                # PID reports none
     assert set(series["Ia"]) == drawn | {"J", "D", "U", "kappa", "held", "updated"}
     assert set(read.reference) == {"theta_d", "omega_d", "alpha_d"}

@@ -157,21 +157,22 @@ def commands_figure(summary: RunSummary, series: RunSeries,
         limit_drawn |= drawn
     axes[0].set_xlim(0.0, summary.duration)
     axes[-1].set_xlabel(TIME.label, fontsize=FONT)
+    left_out = "".join(f"\n{n}" for n in _left_out(series, [p[0] for p in panels]))
     fig.suptitle(fit(f"Torque commands and torques\n{summary.scenario}, {summary.plant} "
-                     f"plant", fig.get_figwidth() - 0.2), fontsize=FONT)
+                     f"plant{left_out}", fig.get_figwidth() - 0.2), fontsize=FONT)
     shown = [n for n in summary.controllers if any(n in c for _, _, c in panels)]
     entries = [(Line2D([], [], **styles[n].line()), n) for n in shown]
     if limit_drawn:
         entries.append((Line2D([], [], **_LIMIT), r"torque limit $\pm u_{max}$"))
-    legend(fig, entries + band_handles(reversals=summary.reversals)
-           + _zero_entries(series, [p[0] for p in panels]))
+    legend(fig, entries + band_handles(reversals=summary.reversals))
     return fig
 
 
-def _zero_entries(series: RunSeries, drawn: list[str]) -> list[tuple[Line2D, str]]:
-    """Legend entries for the torques the log has but the figure leaves out (roundoff)."""
+def _left_out(series: RunSeries, drawn: list[str]) -> list[str]:
+    """A line for each torque the log has but the figure leaves out (zero to roundoff), for
+    the title: as a legend entry its width would hold the legend to one column."""
     logged = {f for s in series.signals.values() for f in s}
-    return [(Line2D([], [], linestyle="none"), f"{_ZERO[f]} = 0: not drawn")
+    return [f"{_ZERO[f]} = 0: not drawn"
             for f in ("coupling_torque", "disturbance") if f in logged and f not in drawn]
 
 
