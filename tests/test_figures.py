@@ -62,7 +62,7 @@ def test_a_run_has_the_paper_figures(table3):
     assert list(figures) == ["trajectory", "errors", "errors_adaptive", "estimates", "pe",
                              "commands"]
     for fig in figures.values():
-        assert fig.get_suptitle().endswith("figures, bench plant")
+        assert "figures, bench plant" in fig.get_suptitle().splitlines()
         assert fig.get_figwidth() == pytest.approx(3.5)            # one column
     assert "Fig. 6" in figures["trajectory"].get_suptitle()
     assert "Fig. 9" in figures["errors"].get_suptitle()
