@@ -83,8 +83,8 @@ def pool_options(p: argparse.ArgumentParser, what: str) -> None:
     p.add_argument("--out", type=Path, metavar="DIR",
                    help=f"output folder (default: runs/<{what} name>/)")
     p.add_argument("--workers", type=int, metavar="N",
-                   help="worker processes (default: every core; at most 4 per core; 1 runs "
-                        "in this process)")
+                   help="worker processes (default: every core; more than 4 per core is "
+                        "refused; 1 runs in this process)")
     p.add_argument("--dask", metavar="ADDRESS",
                    help="send the runs to a Dask scheduler at ADDRESS (e.g. "
                         "tcp://10.0.0.5:8786; exit 2 for an address that is not one, exit 1 "

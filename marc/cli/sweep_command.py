@@ -31,8 +31,13 @@ def register(sub: argparse._SubParsersAction) -> None:
                                          "changed set, base or controller list runs its "
                                          "points again. A sweep has "
                                          "at most 100000 points; Ctrl-C stops it within 2 s "
-                                         "(exit 130), what finished stays journaled.")
-    p_sweep.add_argument("sweep", type=Path, help="sweep YAML file")
+                                         "(exit 130), what finished stays journaled. Exit 0 "
+                                         "when every point ran, 1 if a point failed or a "
+                                         "file cannot be read or written, 2 for a sweep file "
+                                         "or option that is wrong.")
+    p_sweep.add_argument("sweep", type=Path,
+                         help="sweep YAML file (docs/guide/sweeps.md; an uncertainty study's "
+                              "file is for marc study)")
     pool_options(p_sweep, "sweep")
     p_sweep.set_defaults(func=_cmd_sweep)
 

@@ -28,12 +28,13 @@ _COLUMNS = (("RMSD", "[mrad]"), ("settled", "[mrad]"), ("max |e|", "[mrad]"),
 
 def _number(value: float | None, scale: float = 1.0, spec: str = "#.4g") -> str:
     """``value * scale`` formatted; "-" where the metric does not exist, "0" below
-    :data:`ROUNDOFF`."""
+    :data:`ROUNDOFF`. The ``#`` of ``spec`` keeps trailing zeros (0.4700), not a bare
+    trailing point (176 for 176.3 at three digits)."""
     if value is None or value != value:
         return "-"
     if abs(value) < ROUNDOFF:
         return "0"
-    return f"{value * scale:{spec}}"
+    return f"{value * scale:{spec}}".removesuffix(".")
 
 
 def _wrap(text: str) -> list[str]:

@@ -25,19 +25,24 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("study", help="an uncertainty study: every controller over "
                                      "distributions of the plant, with its spread",
                        description="Draw the samples of STUDY.yaml (Sobol' points, a Latin "
-                                   "hypercube, Morris's trajectories, or Saltelli's design when "
-                                   "indices are asked), "
+                                   "hypercube, random points, Morris's trajectories, or "
+                                   "Saltelli's design when indices are asked), "
                                    "run every chosen controller at each through the sweep "
                                    "machinery (resumable: points journaled in "
                                    "DIR/points.jsonl run once), and write DIR/study.csv, "
                                    "study.parquet, report.md, report.json and the figures "
-                                   "distribution, sobol and influence (PNG and SVG). Exit 1 "
-                                   "if a point failed or a claim's probability is not met.")
+                                   "distribution, influence and (when indices are asked) "
+                                   "sobol, as PNG and SVG. Exit 0 when every point ran and "
+                                   "every claim holds, 1 if a point failed, a claim's "
+                                   "probability is not met or a file cannot be read or "
+                                   "written, 2 for a study file or option that is wrong, "
+                                   "130 on Ctrl-C.")
     p.add_argument("study", type=Path, help="study YAML file (docs/guide/studies.md)")
     pool_options(p, "study")
     p.add_argument("--report", action="store_true",
                    help="rebuild the report and figures from DIR/study.csv without running "
-                        "anything (after a change to the report, not to the runs)")
+                        "anything (after a change to the report, not to the runs; give the "
+                        "run's --out, if it had one)")
     p.set_defaults(func=_cmd_study)
 
 
@@ -135,8 +140,11 @@ def _cmd_study(args: argparse.Namespace) -> int:
                                 "'dask[distributed]')") from None
     out = args.out if args.out is not None else Path("runs") / study.name
     check_sweep_folder(out)                           # a study folder is a sweep folder
-    print(f"study {study.name}: {study.sweep.size} points x {len(study.controllers)} "
-          f"controllers -> {out}", flush=True)
+    if args.report:
+        print(f"study {study.name}: the report of {out / 'study.csv'}", flush=True)
+    else:
+        print(f"study {study.name}: {study.sweep.size} points x {len(study.controllers)} "
+              f"controllers -> {out}", flush=True)
     start = time.perf_counter()
     try:
         table = (_read_table(study, out) if args.report else
@@ -144,8 +152,8 @@ def _cmd_study(args: argparse.Namespace) -> int:
                            progress=sys.stderr.isatty()))
         report = study_report(study, table)
         with _study_folder(out):
-            write_report(report, out)
-            plot_uncertainty(table[table["design"] == study.kind], report, out)
+            written = write_report(report, out)
+            written += plot_uncertainty(table[table["design"] == study.kind], report, out)
     except KeyboardInterrupt:
         print(f"interrupted: finished points are in {out / 'points.jsonl'}; run the same "
               f"command again to resume", file=sys.stderr)
@@ -158,6 +166,9 @@ def _cmd_study(args: argparse.Namespace) -> int:
         print(f"marc: warning: {w['key']} moves no metric: {w['reason']}", file=sys.stderr)
     failed = report["rows"]["failed"]
     missed = [c for c in report["claims"] if c["holds"] is False]
+    tables = [] if args.report else [n for n in ("study.csv", "study.parquet")
+                                     if (out / n).is_file()]
+    names = ", ".join(tables + [p.name for p in written])
     print(f"{len(table)} rows ({failed} failed) in {time.perf_counter() - start:.1f} s; "
-          f"wrote {out / 'study.csv'}, {out / 'report.md'}")
+          f"wrote in {out}: {names}")
     return EXIT_FAILED if failed or missed else EXIT_OK

@@ -33,7 +33,7 @@ _PANELS = {"u": (r"$u$", "torque command applied"),
            "u_ff": (r"$u_{ff}$", "feedforward part of the command"),
            "u_fb": (r"$u_{fb}$", "feedback part of the command"),
            "coupling_torque": (r"$\tau_c$", "coupling torque on motor 1"),
-           "disturbance": (r"$\tau_d$", "external disturbance torque")}
+           "disturbance": (r"$\tau_{ext}$", "external disturbance torque")}
 """Field -> (symbol, what the panel's title says)."""
 
 _ZERO = {"coupling_torque": "coupling torque", "disturbance": "disturbance torque"}

@@ -39,8 +39,8 @@ __all__ = ["StoredRun", "RunInputError", "read_folder", "frame", "tick_columns",
 
 LOG_PRECISION = 2.0**-21
 """Relative precision of marc's own signals in the log (21 significant bits; see
-:data:`marc.results.log_format.SIGNIFICANT_BITS`). Logs of marc 0.3 stored single precision
-(2**-24) and those of 0.3.0 and earlier full doubles."""
+:data:`marc.results.log_format.SIGNIFICANT_BITS`). Logs of marc 0.3.1 to 0.3.x stored single
+precision (2**-24) and those of 0.3.0 and earlier full doubles."""
 
 class RunInputError(ValueError):
     """A path that is not a run marc can read (a folder without its files, a compare or
