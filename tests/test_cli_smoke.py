@@ -90,10 +90,11 @@ def test_budget(short, tmp_path):
 
 @pytest.mark.slow
 def test_calibrate(tmp_path):
-    """On the paper's hardware scenario cut to 1.5 s (one optimizer step: its Jacobian)."""
+    """On the paper's hardware scenario cut to 0.6 s, one move (one optimizer step: its
+    Jacobian)."""
     text = (REPO / "scenarios" / "paper_hardware.yaml").read_text()
     assert "\nduration: 4.0\n" in text
-    (tmp_path / "hw.yaml").write_text(text.replace("\nduration: 4.0\n", "\nduration: 1.5\n"))
+    (tmp_path / "hw.yaml").write_text(text.replace("\nduration: 4.0\n", "\nduration: 0.6\n"))
     _ok(marc_process("calibrate", tmp_path / "hw.yaml", "--out", tmp_path / "c",
                      "--evaluations", "1"))
     assert json.loads((tmp_path / "c" / "calibration.json").read_text())

@@ -15,7 +15,7 @@ import time
 
 import pytest
 
-from conftest import REPO
+from conftest import REPO, marc_main
 from marc.system import isolate, supervise
 from marc.system.process import _parents
 
@@ -608,16 +608,17 @@ def test_resume_retries_failures_from_the_environment_and_keeps_divergences(tmp_
         (tmp_path / f"sw{name}.yaml").write_text(f"name: sw{name}\nbase: {name}.yaml\n"
                                                  "seeds: [1, 2]\n")
     out = tmp_path / "file"
-    r = _marc("sweep", tmp_path / "swFromFile.yaml", "--workers", "1", "--out", out)
+    # in this process: the journal's logic is the point, and these controllers behave
+    r = marc_main("sweep", tmp_path / "swFromFile.yaml", "--workers", "1", "--out", out)
     assert r.returncode == 1 and "2 rows (2 failed)" in r.stdout
     assert "raised FileNotFoundError" in (out / "results.csv").read_text()
     (tmp_path / "gains.json").write_text('{"kp": 2.0}')
-    r = _marc("sweep", tmp_path / "swFromFile.yaml", "--workers", "1", "--out", out)
+    r = marc_main("sweep", tmp_path / "swFromFile.yaml", "--workers", "1", "--out", out)
     assert r.returncode == 0 and "2 rows (0 failed)" in r.stdout, r.stdout + r.stderr
     assert "2 points failed for a reason outside the scenario" in r.stderr
     out = tmp_path / "diverges"
     for _ in range(2):
-        r = _marc("sweep", tmp_path / "swDiverges.yaml", "--workers", "1", "--out", out)
+        r = marc_main("sweep", tmp_path / "swDiverges.yaml", "--workers", "1", "--out", out)
         assert r.returncode == 1 and "2 rows (2 failed)" in r.stdout
     assert "2 of 2 points already done; nothing to run" in r.stderr
     assert len((out / "points.jsonl").read_text().splitlines()) == 2

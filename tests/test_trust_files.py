@@ -129,11 +129,14 @@ def test_a_chunk_bomb_is_refused_at_its_first_chunk_in_little_memory(run_dir, tm
         shutil.copytree(run_dir, bomb)
         (bomb / "run.mcap").write_bytes(head + chunks)
         for command in (["view", bomb, "--html", tmp_path / "v.html"], ["plot", bomb]):
-            r, peak = _peak(command)
+            if name == "zeros":                  # 256 KiB expanded: no memory to watch
+                r = marc_main(*command)
+            else:
+                r, peak = _peak(command)
+                assert peak < baseline[command[0]] + 150, (command, peak, baseline)  # 1.15 GB
             line = _one_line(r, 1, str(bomb / "run.mcap"), "byte")
             assert {"gib": "more than marc writes", "ratio": "compression bomb",
                     "zeros": "inside a chunk"}[name] in line
-            assert peak < baseline[command[0]] + 150, (command, peak, baseline)  # was 1.15 GB
         assert not (bomb / "errors.png").exists()
 
 
