@@ -40,6 +40,22 @@ def test_quick_commands_import_no_heavy_module(args):
     assert not loaded & set(HEAVY), sorted(loaded & set(HEAVY))
 
 
+def test_a_run_of_the_s_curve_imports_no_scipy(tmp_path):
+    """`marc run` of a PID on the S-curve needs NumPy and MuJoCo, not SciPy: scipy.signal
+    (noise disturbances) and scipy.interpolate (CSV tables) load only for those inputs;
+    eagerly they cost each run 0.7 s of start-up (docs/reports/performance.md)."""
+    (tmp_path / "s.yaml").write_text("name: s\nduration: 0.1\ncontrollers: [{name: PID}]\n")
+    # the run itself, in the probe's process (python -m marc would run it in a child)
+    probe = _PROBE.replace('runpy.run_module("marc", run_name="__main__")',
+                           'from marc.cli.main import main; main(sys.argv[1:])')
+    r = subprocess.run([sys.executable, "-c", probe, "run", str(tmp_path / "s.yaml"), "--out",
+                        str(tmp_path / "o")], capture_output=True, text=True, cwd=REPO,
+                       timeout=120)
+    loaded = set(next(x for x in r.stderr.splitlines() if x.startswith("MODULES")).split())
+    assert (tmp_path / "o" / "summary.json").is_file(), r.stderr
+    assert "mujoco" in loaded and "scipy" not in loaded
+
+
 @pytest.mark.slow
 def test_the_probe_sees_a_heavy_import():
     """The probe above can fail: `marc plot --help` is fine, but importing marc.plots is

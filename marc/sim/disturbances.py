@@ -22,7 +22,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from scipy import signal
 
 from marc.sim.inputs import Limit, check_samples, read_columns
 from marc.typed.arguments import finite, positive
@@ -173,6 +172,7 @@ class NoiseTorque:
             raise ValueError(f"band_hz: {self.band_hz!r} Hz must satisfy 0 <= f_lo < f_hi < "
                              f"1/(2 Tu) = {nyquist!r} Hz")
         width = min(f_hi - f_lo, f_lo if f_lo > 0.0 else math.inf) / 4.0
+        from scipy import signal        # here: scipy.signal costs every run 0.6 s to import
         numtaps, beta = signal.kaiserord(65.0, width / nyquist)
         numtaps |= 1                                  # odd: a whole-sample delay
         if numtaps > self.MAX_TAPS:
@@ -203,6 +203,7 @@ class NoiseTorque:
             white = np.concatenate((history, self._white(b)))
             if len(self._memo) >= self.MEMO_BLOCKS:
                 del self._memo[next(iter(self._memo))]            # the oldest
+            from scipy import signal
             self._memo[b] = self.rms * signal.fftconvolve(white, self.taps, mode="valid")
         return self._memo[b]
 

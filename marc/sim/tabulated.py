@@ -7,13 +7,16 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.interpolate import CubicSpline, PPoly
 
 from marc.config.reference import MAX_ANGLE_DEG, MAX_TIME
 from marc.sim.inputs import Limit, check_samples, read_columns
 from marc.sim.references import Reference, Samples, inside
+
+if TYPE_CHECKING:                # scipy.interpolate costs every run 0.3 s to import: a
+    from scipy.interpolate import PPoly           # CSV reference imports it when it is read
 
 __all__ = ["Tabulated"]
 
@@ -57,6 +60,7 @@ def _checked(spline: PPoly, source: str, t: np.ndarray, name: str) -> PPoly:
 def _spline(source: str, t: np.ndarray, y: np.ndarray, name: str) -> PPoly:
     """The not-a-knot cubic spline through (t, y), its failures (a slope that overflows: two
     samples too close for their change) as one ValueError naming the place."""
+    from scipy.interpolate import CubicSpline
     with np.errstate(all="ignore"):
         slope = np.diff(y) / np.diff(t)
         try:
