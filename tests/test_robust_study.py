@@ -300,16 +300,17 @@ def test_a_64_plant_study_on_a_dask_cluster_equals_local_workers(tmp_path):
     dask = os.path.join(os.path.dirname(sys.executable), "dask")
     info = tmp_path / "scheduler.json"
     logs = open(tmp_path / "dask.log", "w")
-    procs = [subprocess.Popen([dask, "scheduler", "--scheduler-file", str(info), "--port", "0",
-                               "--no-dashboard"], start_new_session=True, stdout=logs,
-                              stderr=logs)]
+    procs = [subprocess.Popen([dask, "scheduler", "--scheduler-file", str(info), "--host",
+                               "127.0.0.1", "--port", "0", "--no-dashboard"],
+                              start_new_session=True, stdout=logs, stderr=logs)]
     try:
         deadline = time.monotonic() + 60
         while not info.exists() and time.monotonic() < deadline:
             time.sleep(0.1)
         address = json.loads(info.read_text())["address"]
         procs.append(subprocess.Popen([dask, "worker", "--scheduler-file", str(info),
-                                       "--nworkers", "1", "--nthreads", "1", "--no-dashboard"],
+                                       "--host", "127.0.0.1", "--nworkers", "1",
+                                       "--nthreads", "1", "--no-dashboard"],
                                       start_new_session=True, stdout=logs, stderr=logs))
         on_dask = run_study(study, tmp_path / "dask", dask=address, workers=1, progress=False)
     finally:
