@@ -1,5 +1,5 @@
-"""The timing benchmark beside the package, ``benchmarks/loop.py``, runs as a script against
-the installed marc, from any folder. Its timings are not checked here (they are measured,
+"""The timing benchmarks beside the package, ``benchmarks/loop.py`` and ``study.py``, run as
+scripts against the installed marc, from any folder. Its timings are not checked here (they are measured,
 docs/reports/performance.md); only that it runs and prints its table."""
 
 from __future__ import annotations
@@ -86,3 +86,24 @@ def test_the_layouts_mode_compares_the_log_encodings(tmp_path):
             < sizes["doubles to 21 significant bits"] < sizes["float32, an array per signal"])
     assert (sizes["the log file marc writes (t_ns, estimator, MCAP records)"]
             > sizes["21 bits, 0 below 2^-50 (the log's values)"])
+
+
+@pytest.mark.slow
+def test_the_study_benchmark_times_local_workers_and_finds_equal_tables(tmp_path):
+    """benchmarks/study.py on a tiny study (2 plants of 0.1 s on the ideal plant): one row per
+    worker count with plants/s and the overhead, and the tables equal across them."""
+    (tmp_path / "tiny.yaml").write_text(
+        f"name: tiny\nbase: {REPO / 'scenarios' / 'paper_hardware.yaml'}\n"
+        "set: {duration: 0.1, plant.kind: ideal}\ncontrollers: [PID, I]\n"
+        "vary: {plant.J: {uniform: [60e-4, 90e-4]}}\nsamples: 2\n")
+    r = subprocess.run([sys.executable, str(REPO / "benchmarks" / "study.py"),
+                        str(tmp_path / "tiny.yaml"), "--samples", "2", "--workers", "1", "2"],
+                       capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[0] == "tiny.yaml: 2 plants x 2 controllers"
+    rows = [line.split(" | ") for line in lines[3:5]]
+    assert [row[0:2] for row in rows] == [["| local", "1"], ["| local", "2"]]
+    for row in rows:
+        assert float(row[2]) > 0 and row[4].endswith("%")
+    assert lines[5] == "tables equal across runs (wall_s aside): True"
