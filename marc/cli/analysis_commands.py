@@ -126,11 +126,13 @@ def _print_frf(summary: dict) -> None:
 
 def _cmd_frf(args: argparse.Namespace) -> int:
     from marc.plots.frf import plot_frf
-    from marc.runs.folders import staged
+    from marc.runs.folders import check_run_folder, staged
     from marc.studies.frf import FrfOptions
     from marc.studies.frf_study import frf_study
     from marc.system.files import write_json_atomic
     scenario = load(args.scenario, args)
+    out = args.out or Path("runs") / f"{scenario.name}-frf"
+    check_run_folder(out, "frf")                      # before the measurement, not after
     plants = ("bench", "ideal") if args.plant == "both" else (args.plant,)
     angles = (0.0,) if args.angle_deg == 0.0 else (0.0, args.angle_deg)
     options = FrfOptions(band_hz=tuple(args.band), points_per_decade=args.points_per_decade,
@@ -157,8 +159,7 @@ def _cmd_frf(args: argparse.Namespace) -> int:
         print("marc: error: a measurement failed; nothing written (an earlier result stays)",
               file=sys.stderr)
         return EXIT_FAILED
-    out = args.out or Path("runs") / f"{scenario.name}-frf"
-    with staged(out) as stage:
+    with staged(out, "frf") as stage:
         write_json_atomic(stage / "frf.json", json.loads(json.dumps(result.summary)))
         plot_frf(result.panels, stage)
     n = len(result.panels)
@@ -222,10 +223,12 @@ def _cmd_certify(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from marc.plots.certificate import plot_certificate
-    from marc.runs.folders import staged
+    from marc.runs.folders import check_run_folder, staged
     from marc.studies.certify import CertifyOptions, certify_study
     from marc.system.files import write_json_atomic
     scenario = load(args.scenario, args)
+    out = args.out or Path("runs") / f"{scenario.name}-certify"
+    check_run_folder(out, "certify")                  # before the bench runs, not after
     if args.steps < 1:
         print(f"marc: error: steps (--steps): {args.steps} must be at least 1", file=sys.stderr)
         return EXIT_USAGE
@@ -235,8 +238,7 @@ def _cmd_certify(args: argparse.Namespace) -> int:
               disable=not sys.stderr.isatty()) as bar:
         rec = certify_study(scenario, options, progress=lambda: bar.update(1))
     _print_certify(rec)
-    out = args.out or Path("runs") / f"{scenario.name}-certify"
-    with staged(out) as stage:
+    with staged(out, "certify") as stage:
         write_json_atomic(stage / "certificate.json", rec)
         plot_certificate(rec, stage)
     print(f"wrote {out / 'certificate.json'} and certificate.png/.svg")

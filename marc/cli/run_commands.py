@@ -122,7 +122,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     out = args.out if args.out is not None else Path("runs") / f"{scenario.name}-compare"
     progress = bar([scenario], runs=3)
     try:
-        with staged(out) as stage:
+        with staged(out, "compare") as stage:
             summary = compare(scenario, stage, bar_sinks(progress, scenario.name, " on "))
     finally:
         if progress is not None:

@@ -33,12 +33,20 @@ from marc.system.files import naming
 from marc.system.supervise import stage as tell_stage
 
 __all__ = ["staged", "RunFolderError", "RUN_MARKER", "FIGURES", "SWEEP_MARKER", "SWEEP_FILES",
-           "STUDY_FILES", "sweep_folder", "check_sweep_folder"]
+           "STUDY_FILES", "KINDS", "sweep_folder", "check_sweep_folder", "check_run_folder"]
 
 
 RUN_MARKER = ".marc-run"
-"""File in every run folder marc writes: marc replaces only folders that have it (or are
-empty, or hold an older marc's summary.json or compare.json)."""
+"""File in every run folder marc writes, naming the command that wrote it (``a marc frf
+folder: ...``): a command replaces only its own kind of folder (or an empty one, or one
+holding an older marc's summary.json or compare.json)."""
+
+KINDS = ("run", "compare", "frf", "certify")
+"""The commands that write run folders, each its own kind (``marc check`` writes ``run``)."""
+
+_OWN_FILE = {"compare": "compare.json", "frf": "frf.json", "certify": "certificate.json"}
+"""The file that tells a folder's kind where its marker does not (marc 0.5.0 and earlier
+wrote one marker for all)."""
 
 
 SWEEP_MARKER = ".marc-sweep"
@@ -88,7 +96,20 @@ def _refuse_odd(given: Path, out: Path, kind: str) -> None:
         raise RunFolderError(f"{given}: exists and is not a folder")
 
 
-def _check_target(given: Path, out: Path) -> None:
+def _kind_of(folder: Path) -> str:
+    """The kind of a run folder marc wrote: its marker's, else its own file's, else run."""
+    try:
+        with open(folder / RUN_MARKER, "rb") as f:
+            words = f.read(200).decode("utf-8", "replace").split()
+    except OSError:
+        words = []
+    if len(words) > 5 and words[:2] == ["a", "marc"] and words[2] in KINDS \
+            and words[4:6] == ["marc", words[2]]:           # "a marc frf folder: marc frf ..."
+        return words[2]
+    return next((k for k, name in _OWN_FILE.items() if (folder / name).exists()), "run")
+
+
+def _check_target(given: Path, out: Path, kind: str) -> None:
     """Refuse a run folder marc may not replace (see :func:`staged`)."""
     _refuse_odd(given, out, "run")
     if out.is_dir() and (out / SWEEP_MARKER).exists():
@@ -98,14 +119,35 @@ def _check_target(given: Path, out: Path) -> None:
         raise RunFolderError(f"{given}: exists and is not a marc run folder (it holds "
                              f"{', '.join(sorted(p.name for p in out.iterdir())[:3])}...); "
                              f"marc replaces a run folder whole, so choose another --out")
+    if out.is_dir() and any(out.iterdir()) and (found := _kind_of(out)) != kind:
+        raise RunFolderError(f"{given}: is the folder of a marc {found}; marc {kind} replaces "
+                             f"only its own folders whole, so choose another --out")
     for ancestor in out.parents:
         if (ancestor / RUN_MARKER).is_file():
             raise RunFolderError(f"{given}: is inside the run folder {ancestor}, which a rerun "
                                  f"replaces whole; choose a folder outside it")
 
 
+def check_run_folder(out: str | Path, kind: str) -> None:
+    """Refuse at once, before any work, a folder :func:`staged` would refuse to replace.
+
+    Parameters
+    ----------
+    out : str or Path
+        The run folder.
+    kind : str
+        The command that will write it, one of :data:`KINDS`.
+
+    Raises
+    ------
+    RunFolderError
+        As :func:`staged` (but not for its lock, which is taken when writing).
+    """
+    _check_target(Path(out), Path(os.path.abspath(out)), kind)
+
+
 @contextmanager
-def staged(out: str | Path) -> Iterator[Path]:
+def staged(out: str | Path, kind: str = "run") -> Iterator[Path]:
     """A hidden sibling folder to write a run into, renamed to ``out`` when complete.
 
     See the module docstring for what happens on failure, kill and concurrent runs.
@@ -114,6 +156,9 @@ def staged(out: str | Path) -> Iterator[Path]:
     ----------
     out : str or Path
         The run folder.
+    kind : str
+        The command writing it, one of :data:`KINDS`: a folder another kind wrote is
+        refused.
 
     Yields
     ------
@@ -130,9 +175,11 @@ def staged(out: str | Path) -> Iterator[Path]:
     OSError
         If the parent folder cannot be created or written.
     """
+    if kind not in KINDS:
+        raise ValueError(f"kind: {kind!r} is not one of {KINDS}")
     given = Path(out)
     out = Path(os.path.abspath(given))
-    _check_target(given, out)
+    _check_target(given, out, kind)
     parent = out.parent
     existing = next(p for p in out.parents if p.exists())
     if not existing.is_dir():
@@ -153,7 +200,8 @@ def staged(out: str | Path) -> Iterator[Path]:
                                  f"{lock_path})") from None
         try:
             stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=parent))
-            (stage / RUN_MARKER).write_text("a marc run folder: marc replaces it whole\n")
+            (stage / RUN_MARKER).write_text(f"a marc {kind} folder: marc {kind} replaces "
+                                            f"it whole\n")
         except OSError as exc:
             raise RunFolderError(f"{given}: cannot write a run folder here "
                                  f"({exc.strerror})") from None
