@@ -279,8 +279,9 @@ def serve(viewer) -> None:
         pass
 
 
-DASK_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx", "inproc")
-"""The address schemes of Dask's communication backends."""
+DASK_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx")
+"""The address schemes of Dask's communication backends that reach another process (not
+``inproc``, which is a scheduler inside marc's own process)."""
 
 
 def check_dask_address(address: str) -> None:
@@ -302,14 +303,13 @@ def check_dask_address(address: str) -> None:
     from urllib.parse import urlsplit
 
     from marc.config import ScenarioError
-    parts = urlsplit(address if "://" in address else f"tcp://{address}")
     try:
-        port = parts.port
-    except ValueError:                               # beyond 65535, or not a number
-        port = 0
-    if parts.scheme == "inproc":                     # inproc://HOST/PID/N: no port
-        port = 1
-    if not parts.hostname or any(c.isspace() for c in address) \
+        parts = urlsplit(address if "://" in address else f"tcp://{address}")
+        host, port = parts.hostname, parts.port
+    except ValueError:                   # a port beyond 65535 or not a number, bad brackets
+        parts, host, port = None, None, 0
+    if parts is None or not host or len(host) > 253 or any(c.isspace() for c in address) \
+            or parts.username is not None or parts.path not in ("", "/") \
             or port is None or not 0 < port < 65536 or parts.scheme not in DASK_SCHEMES:
         raise ScenarioError(f"--dask: {address!r} is not an address [SCHEME://]HOST:PORT with "
                             f"a port 1 .. 65535 and a scheme {', '.join(DASK_SCHEMES)} (e.g. "
