@@ -21,3 +21,29 @@ def test_an_address_that_cannot_be_a_schedulers_is_exit_2_at_once(tmp_path, addr
     line, = r.stderr.strip().splitlines()
     assert line.startswith("marc: error: --dask: ") and "is not an address" in line, line
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("band, per_decade", [(("30", "40"), "3"), (("10", "10.5"), "20")])
+def test_a_band_of_one_line_is_refused_before_it_runs(tmp_path, band, per_decade):
+    """A band narrower than one grid step rounded to a single line (the measurement then
+    failed inside python-control with a traceback)."""
+    (tmp_path / "f.yaml").write_text("name: f\nduration: 0.2\nplant: {kind: ideal}\n"
+                                     "controllers: [{name: PID}]\n")
+    r = marc_main("frf", tmp_path / "f.yaml", "--plant", "ideal", "--band", *band,
+                  "--points-per-decade", per_decade, "--periods", "1", "--out", tmp_path / "o")
+    assert r.returncode == 2, r.stdout + r.stderr
+    line, = r.stderr.strip().splitlines()
+    assert line.startswith("marc: error: band_hz (--band): ") and "one line" in line, line
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_band_just_under_nyquist_keeps_every_line_below_it():
+    """f1 = 1249.9 Hz at Tu = 0.4 ms rounded onto the grid's 1250 Hz, the Nyquist frequency,
+    which the measurement then refused; the top line is now the highest bin below it."""
+    from marc.studies.frf import measurement_grid
+    grid = measurement_grid((10.0, 1249.9), 20, 4e-4, 8e-4)
+    f = grid.freqs_hz
+    assert f.max() < 1250.0 and f.max() >= 1249.9 - 1.0 / grid.period
+    assert len(set(f)) == len(f) and f.min() == 10.0
+    same = measurement_grid((1.0, 200.0), 20, 4e-4, 8e-4).freqs_hz      # an ordinary band
+    assert same[-2:].tolist() == [199.5, 200.0] and len(same) == 48

@@ -190,7 +190,12 @@ def measurement_grid(band_hz: tuple[float, float], points_per_decade: int, Tu: f
     if nominal[-1] < f1 * (1.0 - 1e-9):
         nominal = np.append(nominal, f1)
     period = _nice_period(at_least, Tr)
-    bins = np.unique(np.round(nominal * period).astype(int))
+    below = math.ceil(nyquist * period) - 1             # the highest bin below Nyquist
+    bins = np.unique(np.minimum(np.round(nominal * period).astype(int), below))
+    if bins.size < 2:
+        raise ScenarioError(f"band_hz (--band): {f0:g} .. {f1:g} Hz at {points_per_decade} "
+                            f"per decade is one line on the grid of {1.0 / period:g} Hz; "
+                            f"widen the band or raise --points-per-decade")
     return Grid(freqs_hz=bins / period, period=period)
 
 
