@@ -47,3 +47,17 @@ def test_a_band_just_under_nyquist_keeps_every_line_below_it():
     assert len(set(f)) == len(f) and f.min() == 10.0
     same = measurement_grid((1.0, 200.0), 20, 4e-4, 8e-4).freqs_hz      # an ordinary band
     assert same[-2:].tolist() == [199.5, 200.0] and len(same) == 48
+
+
+def test_a_sweep_whose_points_all_fail_says_why_on_stderr(tmp_path):
+    """A CSV reference with a NaN, which marc run refuses at load, failed every point of a
+    sweep on it with nothing on stderr; now the first failure is named there."""
+    (tmp_path / "bad.csv").write_text("t,theta\n0,0\n0.1,nan\n0.2,0\n")
+    (tmp_path / "b.yaml").write_text("name: b\nduration: 0.2\nplant: {kind: ideal}\n"
+                                     "trajectory: {profile: csv, file: bad.csv}\n"
+                                     "controllers: [{name: PID}]\n")
+    (tmp_path / "sw.yaml").write_text("name: sw\nbase: b.yaml\naxes: {plant.J: [0.002, 0.003]}\n")
+    r = marc_main("sweep", tmp_path / "sw.yaml", "--workers", "1", "--out", tmp_path / "o")
+    assert r.returncode == 1 and "2 rows (2 failed)" in r.stdout, r.stdout + r.stderr
+    line, = r.stderr.strip().splitlines()
+    assert line.startswith("marc: error: 2 of 2 rows failed") and "bad.csv: line 3" in line

@@ -92,6 +92,12 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
           + f"{out / 'sweep.png'}"
           + ("" if parquet.is_file() else f"; not {parquet.name}: pyarrow is not installed "
                                            f"(pip install pyarrow)"))
+    if failed:
+        first = next(r for r in rows if r.get("error"))
+        cause = " ".join(str(first["error"]).split())
+        print(f"marc: error: {failed} of {len(rows)} rows failed (results.csv has each); the "
+              f"first, point {first.get('point')} {first.get('controller')}: "
+              f"{cause[:300]}{'...' if len(cause) > 300 else ''}", file=sys.stderr)
     return EXIT_FAILED if failed else EXIT_OK
 
 
