@@ -61,3 +61,13 @@ def test_a_sweep_whose_points_all_fail_says_why_on_stderr(tmp_path):
     assert r.returncode == 1 and "2 rows (2 failed)" in r.stdout, r.stdout + r.stderr
     line, = r.stderr.strip().splitlines()
     assert line.startswith("marc: error: 2 of 2 rows failed") and "bad.csv: line 3" in line
+
+
+def test_export_takes_a_runs_file_as_read_run_does(tmp_path):
+    (tmp_path / "s.yaml").write_text("name: s\nduration: 0.2\nplant: {kind: ideal}\n"
+                                     "controllers: [{name: PID}]\n")
+    assert marc_main("run", tmp_path / "s.yaml", "--out", tmp_path / "r").returncode == 0
+    r = marc_main("export", tmp_path / "r" / "run.mcap", "--out", tmp_path / "e")
+    assert r.returncode == 0 and (tmp_path / "e" / "PID.csv").is_file(), r.stderr
+    r = marc_main("export", "/dev/null")
+    assert r.returncode == 2 and r.stderr.startswith("marc: error: /dev/null: not a folder")

@@ -210,9 +210,13 @@ def _cmd_export(args: argparse.Namespace) -> int:
             print("marc: error: --format parquet: pyarrow is not installed (pip install "
                   "pyarrow)", file=sys.stderr)
             return EXIT_FAILED
+    if args.run.name in ("run.mcap", "summary.json") and args.run.is_file():
+        args.run = args.run.parent                   # a run's file names its folder, as in read_run
     out = args.out if args.out is not None else args.run / args.format
     if args.out is None and not args.run.is_dir():
-        print(f"marc: error: {args.run}: no such run folder", file=sys.stderr)
+        what = "not a folder" if args.run.exists() else "no such run folder"
+        print(f"marc: error: {args.run}: {what} (expected a run folder, or its run.mcap or "
+              f"summary.json)", file=sys.stderr)
         return EXIT_USAGE
     files, stopped = export_run(args.run, out, args.format, args.controller, args.long)
     for path in files:
