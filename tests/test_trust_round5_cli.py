@@ -71,3 +71,23 @@ def test_export_takes_a_runs_file_as_read_run_does(tmp_path):
     assert r.returncode == 0 and (tmp_path / "e" / "PID.csv").is_file(), r.stderr
     r = marc_main("export", "/dev/null")
     assert r.returncode == 2 and r.stderr.startswith("marc: error: /dev/null: not a folder")
+
+
+def test_export_keeps_a_users_files_and_refuses_a_link(tmp_path):
+    """A re-export replaces its folder whole, so a folder with a user's file beside an earlier
+    export is refused, and a symbolic link as --out is not replaced by a folder."""
+    (tmp_path / "s.yaml").write_text("name: s\nduration: 0.2\nplant: {kind: ideal}\n"
+                                     "controllers: [{name: PID}]\n")
+    assert marc_main("run", tmp_path / "s.yaml", "--out", tmp_path / "r").returncode == 0
+    e = tmp_path / "e"
+    assert marc_main("export", tmp_path / "r", "--out", e).returncode == 0
+    assert marc_main("export", tmp_path / "r", "--out", e).returncode == 0      # its own
+    (e / "mine.txt").write_text("mine")
+    r = marc_main("export", tmp_path / "r", "--out", e)
+    assert r.returncode == 2 and "not a folder of marc export alone" in r.stderr, r.stderr
+    assert (e / "mine.txt").read_text() == "mine"
+    (tmp_path / "real").mkdir()
+    (tmp_path / "link").symlink_to(tmp_path / "real")
+    r = marc_main("export", tmp_path / "r", "--out", tmp_path / "link")
+    assert r.returncode == 2 and "is a symbolic link" in r.stderr, r.stderr
+    assert (tmp_path / "link").is_symlink()

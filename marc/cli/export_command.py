@@ -136,9 +136,12 @@ def export_run(run_dir: Path, out: Path, fmt: str, controllers: list[str] | None
     result = marc.read_run(run_dir, controllers)
     runs = result.variants or {"": result}
     target = Path(os.path.abspath(out))
+    if Path(out).is_symlink():
+        raise RunInputError(f"{out}: is a symbolic link; marc export replaces its folder "
+                            f"whole, so give the folder itself")
     if target.exists() and not _is_export(target):
-        raise RunInputError(f"{out}: exists and is not a folder of marc export; choose "
-                            f"another --out")
+        raise RunInputError(f"{out}: exists and is not a folder of marc export alone (an "
+                            f"export replaces its folder whole); choose another --out")
     existing = next(p for p in target.parents if p.exists())
     if not existing.is_dir():
         raise NotADirectoryError(errno.ENOTDIR, os.strerror(errno.ENOTDIR), str(existing))
@@ -191,14 +194,19 @@ def _unwritable(exc: OSError, out: Path) -> OSError:
 
 
 def _is_export(folder: Path) -> bool:
-    """Whether ``folder`` is empty or an export marc wrote (its units.json says so)."""
+    """Whether ``folder`` is empty or an export marc wrote and nothing else: its units.json
+    says so, and lists every file and folder in it (a user's file beside an export would go
+    with the export when it is replaced whole)."""
     if not folder.is_dir():
         return False
-    if not any(folder.iterdir()):
+    names = {p.name for p in folder.iterdir()}
+    if not names:
         return True
     try:
-        return json.loads((folder / "units.json").read_text()).get("written_by") == MARKER
-    except (OSError, ValueError, AttributeError):
+        sidecar = json.loads((folder / "units.json").read_text())
+        listed = {Path(name).parts[0] for name in sidecar.get("files", {})}
+        return sidecar.get("written_by") == MARKER and names <= listed | {"units.json"}
+    except (OSError, ValueError, AttributeError, TypeError, IndexError):
         return False
 
 
