@@ -74,13 +74,16 @@ def _read_table(study, out: Path):
         first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise RunFileError(f"{path}: not a CSV table ({first[:200]}); not a study table "
                            f"written by marc study") from None
-    missing = [c for c in ("sample", "design", *study.keys, "controller", "error")
+    _check_cut(path, text)
+    metrics = _table_metrics(study)
+    missing = [c for c in ("sample", "design", *study.keys, "controller", *metrics, "error")
                if c not in table]
     if missing:
         raise RunFileError(f"{path}: no column {', '.join(missing)} (not a study table "
                            f"written by marc study)")
     _check_rows(path, text, table)
     table["error"] = [v if isinstance(v, str) else "" for v in table["error"]]
+    _check_values(path, table, metrics)
     design = study.design[["sample", "design", *study.keys]]
     mine = table[["sample", "design", *study.keys]].drop_duplicates("sample")
     same = (len(mine) == len(design) and (mine["sample"].to_numpy() == design["sample"]).all()
@@ -90,6 +93,72 @@ def _read_table(study, out: Path):
         raise RunFileError(f"{path}: is not this study's table (other samples, keys or "
                            f"controllers); run the study without --report")
     return table
+
+
+ALWAYS_MEASURED = ("rmsd", "max_abs_error", "intersample_max_abs_error", "wall_s")
+"""Metrics every successful run has (the others, estimates and peaks, may be empty)."""
+
+
+def _table_metrics(study) -> list[str]:
+    """The metric columns the study's report reads: its metrics, their ratios and the
+    metrics its claims name."""
+    from marc.studies.study_run import ratio_column
+    names = [*study.metrics, *(ratio_column(m) for m in study.metrics)]
+    for claim in (*study.file.expect, *study.file.accept):
+        names += [m for _, m in claim.terms()]
+    return list(dict.fromkeys(names))
+
+
+def _check_cut(path: Path, text: str) -> None:
+    """Refuse a table cut off: not ending in a newline, or a line with fewer values than
+    the header (marc writes every row whole, then a newline)."""
+    import csv
+
+    from marc.results import RunFileError
+    lines = text.splitlines()
+    if text and not text.endswith("\n"):
+        raise RunFileError(f"{path}: line {len(lines)} is cut off (the file does not end "
+                           f"with a newline; marc writes every row whole); run the study "
+                           f"without --report")
+    reader = csv.reader(io.StringIO(text))
+    width = None
+    for fields in reader:
+        if width is None:
+            width = len(fields)
+        elif len(fields) != width:
+            raise RunFileError(f"{path}: line {reader.line_num} is cut off ({len(fields)} "
+                               f"values, expected {width} as in the header); run the study "
+                               f"without --report")
+
+
+def _check_values(path: Path, table, metrics: list[str]) -> None:
+    """Refuse a metric column holding a value that is not a number, an infinite one, or no
+    value in a row whose run succeeded (for the metrics every run has)."""
+    import numpy as np
+    import pandas as pd
+
+    from marc.results import RunFileError
+    for name in metrics:
+        column = table[name]
+        values = pd.to_numeric(column, errors="coerce").astype(float)
+        bad = (values.isna() & column.notna()).to_numpy()
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise RunFileError(f"{path}: line {i + 2}, column {name}: {column.iloc[i]!r} is "
+                               f"not a number; expected a number (empty for no value)")
+        bad = np.isinf(values.to_numpy())
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise RunFileError(f"{path}: line {i + 2}, column {name}: {values.iloc[i]} is "
+                               f"not finite; expected a finite number (empty for no value)")
+        if name in ALWAYS_MEASURED:
+            bad = (values.isna() & (table["error"] == "")).to_numpy()
+            if bad.any():
+                i = int(np.flatnonzero(bad)[0])
+                raise RunFileError(f"{path}: line {i + 2}, column {name}: no value while "
+                                   f"the row's error is empty; expected a number (a run "
+                                   f"that succeeded has one)")
+        table[name] = values
 
 
 def _check_rows(path: Path, text: str, table) -> None:

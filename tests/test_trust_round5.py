@@ -1,0 +1,129 @@
+"""Issue 24, round 5: the failures an attacker's trial after round 4 found in ``marc study``.
+Each attack ends in one line ``marc: error: ...`` naming the file or field, the value and what
+was expected (exit 2 for a wrong study file or option, 1 for a damaged file marc wrote), with
+no traceback, no warning and no earlier result lost."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from conftest import REPO, marc_main
+
+PID_IDEAL = REPO / "scenarios" / "pid_ideal.yaml"
+
+
+def _one_line(r, code: int, *words: str) -> str:
+    """The one ``marc: error:`` line of a refusal with exit status ``code``."""
+    assert r.returncode == code, (r.returncode, r.stderr)
+    assert "Traceback" not in r.stderr + r.stdout, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("marc: error:"), r.stderr
+    for w in words:
+        assert w in lines[0], (w, lines[0])
+    return lines[0]
+
+
+def _study(tmp_path: Path, body: str = "", name: str = "s",
+           vary: str = "plant.J: {uniform: [0.002, 0.003]}") -> Path:
+    """A study of 4 Sobol' points of 0.2 s of PID on the ideal plant."""
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(f"name: {name}\nbase: {PID_IDEAL}\nset: {{duration: 0.2}}\n"
+                    f"controllers: [PID]\nvary:\n  {vary}\nsamples: 4\ninert_check: false\n"
+                    + body)
+    return path
+
+
+@pytest.fixture(scope="module")
+def study_dir(tmp_path_factory) -> Path:
+    """A finished study folder (study file s.yaml beside it)."""
+    base = tmp_path_factory.mktemp("study")
+    r = marc_main("study", _study(base), "--out", base / "o", "--workers", "1")
+    assert r.returncode == 0, r.stderr
+    return base / "o"
+
+
+def _copy(study_dir: Path, tmp_path: Path) -> Path:
+    out = tmp_path / "o"
+    out.mkdir()
+    for f in study_dir.iterdir():
+        (out / f.name).write_bytes(f.read_bytes())
+    return out
+
+
+def _column(text: str, name: str) -> int:
+    return text.splitlines()[0].split(",").index(name)
+
+
+def _set_value(text: str, line: int, name: str, value: str) -> str:
+    """``text`` with the value of column ``name`` on (1-based) ``line`` replaced."""
+    lines = text.splitlines(True)
+    fields = lines[line - 1].rstrip("\n").split(",")
+    fields[_column(text, name)] = value
+    lines[line - 1] = ",".join(fields) + "\n"
+    return "".join(lines)
+
+
+# -- A. a study.csv cut off ------------------------------------------------------------------
+
+def _cut_mid_value(text: str) -> str:
+    i = text.rindex("PID,") + 8                       # the last row ends ...,PID,0.00
+    return text[:i]
+
+
+def _cut_a_row_short(text: str) -> str:
+    lines = text.splitlines(True)
+    lines[2] = ",".join(lines[2].split(",")[:9]) + "\n"   # fewer fields, newline kept
+    return "".join(lines)
+
+
+@pytest.mark.parametrize("cut, words", [
+    (_cut_mid_value, ["line 5 is cut off", "does not end with a newline"]),
+    (lambda t: t[:-40], ["line 5 is cut off", "does not end with a newline"]),
+    (_cut_a_row_short, ["line 3 is cut off", "9 values", "expected 18"]),
+])
+def test_a_cut_study_table_is_refused_naming_the_line(study_dir, tmp_path, cut, words):
+    """Before: the cut row's rmsd (0.00) was read as a value, exit 0, report.md rewritten
+    with a wrong spread."""
+    out = _copy(study_dir, tmp_path)
+    (out / "study.csv").write_text(cut((out / "study.csv").read_text()))
+    report = (out / "report.md").read_bytes()
+    r = marc_main("study", study_dir.parent / "s.yaml", "--out", out, "--report")
+    _one_line(r, 1, str(out / "study.csv"), *words)
+    assert (out / "report.md").read_bytes() == report
+
+
+# -- B. a study.csv with a value or a column that is no metric --------------------------------
+
+@pytest.mark.parametrize("tamper, words", [
+    (lambda t: _set_value(t, 3, "rmsd", "inf"),
+     ["line 3, column rmsd: inf", "expected a finite number"]),
+    (lambda t: _set_value(t, 3, "rmsd", "abc"),
+     ["line 3, column rmsd: 'abc'", "expected a number"]),
+    (lambda t: _set_value(t, 4, "rmsd", ""),
+     ["line 4, column rmsd: no value", "error is empty"]),
+    (lambda t: _set_value(t, 2, "rmsd_ratio", "-inf"),
+     ["line 2, column rmsd_ratio: -inf", "expected a finite number"]),
+    (lambda t: "\n".join(",".join(f for i, f in enumerate(line.split(","))
+                                  if i != _column(t, "rmsd"))
+                         for line in t.splitlines()) + "\n",
+     ["no column rmsd"]),
+])
+def test_a_study_table_with_a_value_that_is_no_metric_is_one_line(study_dir, tmp_path, tamper,
+                                                                  words):
+    """Before: tracebacks (ValueError in statistics, could not convert string to float,
+    KeyError 'rmsd')."""
+    out = _copy(study_dir, tmp_path)
+    (out / "study.csv").write_text(tamper((out / "study.csv").read_text()))
+    report = (out / "report.md").read_bytes()
+    r = marc_main("study", study_dir.parent / "s.yaml", "--out", out, "--report")
+    _one_line(r, 1, str(out / "study.csv"), *words)
+    assert (out / "report.md").read_bytes() == report
+
+
+def test_an_untouched_study_table_still_reports(study_dir, tmp_path):
+    out = _copy(study_dir, tmp_path)
+    r = marc_main("study", study_dir.parent / "s.yaml", "--out", out, "--report")
+    assert r.returncode == 0 and r.stderr == "", r.stderr
+    assert (out / "report.md").read_bytes() == (study_dir / "report.md").read_bytes()
