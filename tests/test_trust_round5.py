@@ -127,3 +127,46 @@ def test_an_untouched_study_table_still_reports(study_dir, tmp_path):
     r = marc_main("study", study_dir.parent / "s.yaml", "--out", out, "--report")
     assert r.returncode == 0 and r.stderr == "", r.stderr
     assert (out / "report.md").read_bytes() == (study_dir / "report.md").read_bytes()
+
+
+# -- C. a journal record whose rows are not its point's ----------------------------------------
+
+def _tamper_record(text: str, how: str) -> str:
+    import json
+    lines = text.splitlines(True)
+    entry = json.loads(lines[1])
+    row = entry["rows"][0]
+    if how == "twice":
+        entry["rows"].append(dict(row))
+    elif how == "sample":
+        row["sample"] = 99
+    elif how == "value":
+        row["plant.J"] = 5.0
+    elif how == "controller":
+        row["controller"] = "I"
+    elif how == "design":
+        row["design"] = "probe"
+    lines[1] = json.dumps(entry) + "\n"
+    return "".join(lines)
+
+
+def _without_times(text: str) -> list[list[str]]:
+    at = _column(text, "wall_s")
+    return [[f for i, f in enumerate(line.split(",")) if i != at] for line in text.splitlines()]
+
+
+@pytest.mark.parametrize("how", ["twice", "sample", "value", "controller", "design"])
+def test_a_journal_record_that_is_not_its_point_runs_again(study_dir, tmp_path, how):
+    """Before: a row twice was a pandas InvalidIndexError traceback; a sample number, value or
+    controller not the point's was written into study.csv as is (exit 0)."""
+    out = _copy(study_dir, tmp_path)
+    journal = out / "points.jsonl"
+    journal.write_text(_tamper_record(journal.read_text(), how))
+    r = marc_main("study", study_dir.parent / "s.yaml", "--out", out, "--workers", "1")
+    assert r.returncode == 0, r.stderr
+    assert "Traceback" not in r.stderr
+    notes = [line for line in r.stderr.splitlines() if "do not match their point" in line]
+    assert len(notes) == 1 and str(journal) in notes[0], r.stderr
+    assert "3 of 4 points already done" in r.stderr, r.stderr
+    assert (_without_times((out / "study.csv").read_text())
+            == _without_times((study_dir / "study.csv").read_text()))

@@ -174,9 +174,18 @@ def _resumed(journal: Path, points: list[Point], sweep: Sweep, note: Callable[[s
     """The rows of the points the journal already holds under their current id, and where a
     cut-off last record starts (None: none); says what it keeps and ignores."""
     journaled, resume_at = read_journal(journal, note, sweep.axis_names)
-    current = {p.id for p in points}
+    current = {p.id: p for p in points}
     done = {pid: rows for pid, rows in journaled.items() if pid in current}
     stale = len(journaled) - len(done)
+    wrong = [pid for pid, rows in done.items() if not _rows_match(current[pid], rows)]
+    if wrong:
+        for pid in wrong:
+            del done[pid]
+        whose = "points'" if len(wrong) > 1 else "point's"
+        note(f"{journal}: {len(wrong)} journaled {whose} rows "
+             f"do not match their point (first {wrong[0]}: a row twice, or a value or "
+             f"controller not the point's); running {'them' if len(wrong) > 1 else 'it'} "
+             f"again")
     if stale:
         note(f"{journal}: {stale} journaled point{'s' if stale > 1 else ''} no longer in this "
              f"sweep (its set, base scenario, controllers or axes, or the marc version "
@@ -186,6 +195,15 @@ def _resumed(journal: Path, points: list[Point], sweep: Sweep, note: Callable[[s
         note(f"{journal}: {len(done)} of {len(points)} points already done; "
              + (f"running the other {rest}" if rest else "nothing to run"))
     return done, resume_at
+
+
+def _rows_match(point: Point, rows: list[dict]) -> bool:
+    """Whether a journaled record's rows are the point's: one per controller of the point,
+    in its order, each with the point's id and axis values (as JSON gives them back)."""
+    if [r["controller"] for r in rows] != list(point.controllers):
+        return False
+    values = json.loads(json.dumps({**point.values, "point": point.id}, default=str))
+    return all(r.get(k) == v for r in rows for k, v in values.items())
 
 
 def _cut_to_a_whole_record(journal: Path, resume_at: int) -> None:
