@@ -170,3 +170,43 @@ def test_a_journal_record_that_is_not_its_point_runs_again(study_dir, tmp_path, 
     assert "3 of 4 points already done" in r.stderr, r.stderr
     assert (_without_times((out / "study.csv").read_text())
             == _without_times((study_dir / "study.csv").read_text()))
+
+
+# -- E. choice weights whose sum overflows ------------------------------------------------------
+
+@pytest.mark.parametrize("weights", [[1e308, 1e308], [1e-320, 1e-320], [1.7e308, 1.7e308]])
+def test_huge_or_tiny_equal_weights_draw_both_values_without_a_warning(weights):
+    """Before: [1e308, 1e308] overflowed in numpy's cumsum (RuntimeWarning on stderr) and
+    every sample took the last value."""
+    import warnings
+
+    import numpy as np
+
+    from marc.studies.distributions import Choice
+    c = Choice(values=(0.002, 0.003), weights=weights)
+    u = (np.arange(1000) + 0.5) / 1000
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        x = c.ppf(u)
+    assert (x == 0.002).sum() == 500 and (x == 0.003).sum() == 500
+
+
+def test_huge_weights_in_a_study_run_without_a_warning(tmp_path):
+    r = marc_main("study", _study(tmp_path, vary="plant.J: {dist: choice, values: [0.002, "
+                                              "0.003], weights: [1e308, 1e308]}"),
+                  "--out", tmp_path / "o", "--workers", "1")
+    assert r.returncode == 0 and "Warning" not in r.stderr, r.stderr
+    text = (tmp_path / "o" / "study.csv").read_text()
+    js = {line.split(",")[_column(text, "plant.J")] for line in text.splitlines()[1:]}
+    assert js == {"0.002", "0.003"}
+
+
+# -- F. morris levels that size memory ---------------------------------------------------------
+
+@pytest.mark.parametrize("levels", [1_000_000_000_000, 1_000_000_000, 102])
+def test_morris_levels_beyond_a_grid_are_refused_at_load(tmp_path, levels):
+    """Before: levels 1e12 was a 3.64 TiB MemoryError traceback, 1e9 ran 14 s in 4 GB."""
+    r = marc_main("study", _study(tmp_path, f"sampler: morris\nlevels: {levels}\n"),
+                  "--out", tmp_path / "o")
+    _one_line(r, 2, f"levels: {levels}", "at most 100")
+    assert not (tmp_path / "o").exists()

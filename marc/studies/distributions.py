@@ -313,7 +313,11 @@ class Choice:
         object.__setattr__(self, "weights", weights)
 
     def _weights(self) -> np.ndarray:
-        return np.ones(len(self.values)) if self.weights is None else np.array(self.weights)
+        """The weights over the largest (so that their sum cannot overflow, nor vanish)."""
+        if self.weights is None:
+            return np.ones(len(self.values))
+        weights = np.array(self.weights, dtype=float)
+        return weights / weights.max()
 
     @property
     def support(self) -> tuple:

@@ -29,7 +29,7 @@ from scipy.stats import qmc
 
 from marc.studies.distributions import DISTRIBUTIONS, Dist
 
-__all__ = ["METHODS", "Design", "draw", "noise_seeds", "saltelli", "morris"]
+__all__ = ["METHODS", "MAX_MORRIS_LEVELS", "Design", "draw", "noise_seeds", "saltelli", "morris"]
 
 METHODS = ("sobol", "lhs", "random")
 """The sampling methods of :func:`draw`."""
@@ -220,6 +220,11 @@ def saltelli(dists: dict[str, Dist], n_base: int, seed: int,
     return Design(problem, unit, _table(dists, unit))
 
 
+MAX_MORRIS_LEVELS = 100
+"""Most grid levels p of Morris's design (SALib's examples use 4 to 10; SALib's sampler
+allocates memory with p, so 10^9 levels took 4 GB)."""
+
+
 def morris(dists: dict[str, Dist], trajectories: int, levels: int, seed: int) -> Design:
     """Morris's one-at-a-time trajectories for screening the keys.
 
@@ -253,6 +258,10 @@ def morris(dists: dict[str, Dist], trajectories: int, levels: int, seed: int) ->
     _check_dists(dists)
     trajectories = _check_integer("trajectories", trajectories, 2)
     levels = _check_integer("levels", levels, 2)
+    if levels > MAX_MORRIS_LEVELS:
+        raise ValueError(f"levels: {levels} is more than {MAX_MORRIS_LEVELS}; expected an even "
+                         f"number of grid levels, at most {MAX_MORRIS_LEVELS} (typically 4 "
+                         f"to 10)")
     if levels % 2:
         raise ValueError(f"levels: {levels} is odd; expected an even number of levels")
     rng = np.random.default_rng(_check_integer("seed", seed, 0))

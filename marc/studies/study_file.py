@@ -59,7 +59,7 @@ import pandas as pd
 from marc.config import ScenarioError, check_name, from_dict, override
 from marc.config.checks import METRIC_TERM
 from marc.studies.distributions import Dist, from_spec
-from marc.studies.sampling import METHODS, draw, morris, noise_seeds, saltelli
+from marc.studies.sampling import MAX_MORRIS_LEVELS, METHODS, draw, morris, noise_seeds, saltelli
 from marc.studies.sensitivity import MIN_BASE_SAMPLES
 from marc.studies.statistics import check_probability
 from marc.studies.study_checks import check_keys, check_overlap, plain as _plain, refuse_output
@@ -312,6 +312,10 @@ def _check_counts(file: _StudyFile) -> None:
         raise ScenarioError(f"samples: {n} base samples are fewer than SALib needs for the "
                             f"indices asked; expected at least {MIN_BASE_SAMPLES} (indices: "
                             f"true)")
+    if file.sampler == "morris" and file.levels > MAX_MORRIS_LEVELS:
+        raise ScenarioError(f"levels: {file.levels} is more than {MAX_MORRIS_LEVELS}; "
+                            f"expected an even number of grid levels of morris, at most "
+                            f"{MAX_MORRIS_LEVELS} (typically 4 to 10)")
     if file.sampler == "morris" and not file.indices:
         if n < 2 or file.levels % 2:
             raise ScenarioError(f"samples: {n} trajectories with {file.levels} levels; "
