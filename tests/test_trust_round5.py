@@ -210,3 +210,39 @@ def test_morris_levels_beyond_a_grid_are_refused_at_load(tmp_path, levels):
                   "--out", tmp_path / "o")
     _one_line(r, 2, f"levels: {levels}", "at most 100")
     assert not (tmp_path / "o").exists()
+
+
+# -- G. a claim on a metric its controller never produces ---------------------------------------
+
+FRICTION = REPO / "scenarios" / "friction_compensation.yaml"
+
+
+@pytest.mark.parametrize("field, claim, words", [
+    ("expect", "{metric: PID.J_estimate, max: 1, probability: 0.9}",
+     ["expect[0].metric: PID.J_estimate", "no estimator"]),
+    ("accept", "{metric: PID.D_estimate, max: 1}",
+     ["accept[0].metric: PID.D_estimate", "no estimator"]),
+    ("expect", "{metric: I-adaptive.Fc_estimate / PID.rmsd, max: 1}",
+     ["expect[0].metric: I-adaptive.Fc_estimate", "friction: true"]),
+])
+def test_a_claim_on_an_estimate_its_controller_lacks_is_refused_at_load(tmp_path, field, claim,
+                                                                          words):
+    """Before: the study ran, exit 1, the claim 0 % with the summary saying 0 failed and the
+    cause never named."""
+    path = tmp_path / "s.yaml"
+    path.write_text(f"name: s\nbase: {FRICTION}\nset: {{duration: 0.2}}\n"
+                    f"controllers: [PID, I-adaptive]\nvary:\n  plant.J: {{uniform: [0.002, "
+                    f"0.003]}}\nsamples: 4\ninert_check: false\n{field}: [{claim}]\n")
+    r = marc_main("study", path, "--out", tmp_path / "o")
+    _one_line(r, 2, *words)
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_claim_on_an_adaptive_controllers_estimate_still_loads(tmp_path):
+    from marc.studies.study_file import load_study
+    path = tmp_path / "s.yaml"
+    path.write_text(f"name: s\nbase: {FRICTION}\nset: {{duration: 0.2}}\n"
+                    f"controllers: [PID, I-adaptive-fc]\nvary:\n  plant.J: {{uniform: [0.002, "
+                    f"0.003]}}\nsamples: 4\ninert_check: false\nexpect: [{{metric: "
+                    f"I-adaptive-fc.Fc_estimate, max: 1}}]\n")
+    assert load_study(path).claims[0].metric == "I-adaptive-fc.Fc_estimate"

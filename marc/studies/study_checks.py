@@ -13,11 +13,12 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from marc.analysis.expect import _metric_missing
 from marc.config import ScenarioError, from_dict, override
 from marc.runs.folders import RUN_MARKER, STUDY_FILES, SWEEP_FILES
 from marc.studies.distributions import Choice, Dist
 
-__all__ = ["plain", "check_keys", "check_overlap", "refuse_output"]
+__all__ = ["plain", "check_keys", "check_overlap", "refuse_output", "check_claim_metrics"]
 
 
 def plain(v: Any) -> Any:
@@ -149,3 +150,35 @@ def refuse_output(path: Path) -> None:
     if path.suffix in (".csv", ".jsonl", ".parquet"):
         raise ScenarioError(f"{path}: is {kinds[path.suffix]} ({path.suffix}), not a study "
                             f"file; {expected}")
+
+
+def check_claim_metrics(claims: dict[str, tuple], base: Any) -> None:
+    """Refuse a claim on an estimate its controller never produces (a controller without an
+    estimator, or Fc without friction), as ``marc run`` refuses such an expectation.
+
+    Parameters
+    ----------
+    claims : dict
+        Field name (``expect``, ``accept``) -> its claims (each with ``terms()``).
+    base : Scenario
+        The study's base scenario with its ``set`` applied.
+
+    Raises
+    ------
+    ScenarioError
+        ``expect[0].metric: PID.J_estimate needs an adaptive controller (it has no
+        estimator)``.
+    """
+    configs = {c.name: c for c in base.controllers}
+    for field_name, items in claims.items():
+        for i, claim in enumerate(items):
+            for name, metric in claim.terms():
+                if not metric.endswith("_estimate"):
+                    continue
+                # a kind: python class is loaded only when a run is built: assume its hook
+                why = _metric_missing(base, configs[name],
+                                      f"estimates.{metric.removesuffix('_estimate')}",
+                                      lambda cfg: True)
+                if why:
+                    raise ScenarioError(f"{field_name}[{i}].metric: {name}.{metric} {why}; "
+                                        f"expected a metric the controller produces")

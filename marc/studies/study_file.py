@@ -62,7 +62,8 @@ from marc.studies.distributions import Dist, from_spec
 from marc.studies.sampling import MAX_MORRIS_LEVELS, METHODS, draw, morris, noise_seeds, saltelli
 from marc.studies.sensitivity import MIN_BASE_SAMPLES
 from marc.studies.statistics import check_probability
-from marc.studies.study_checks import check_keys, check_overlap, plain as _plain, refuse_output
+from marc.studies.study_checks import (check_claim_metrics, check_keys, check_overlap,
+    plain as _plain, refuse_output)
 from marc.sweep import METRICS, MAX_POINTS, Sweep
 from marc.sweep.spec import select_controllers
 from marc.typed import build, describe, mapping, read_yaml_mapping, spec
@@ -398,6 +399,7 @@ def load_study(path: str | Path) -> Study:
                     raise ScenarioError(f"{field_name}[{i}].metric: controller {name!r} is "
                                         f"not among the controllers run "
                                         f"({', '.join(controllers)})")
+    check_claim_metrics({"expect": file.expect, "accept": file.accept}, base_sc)
     check_overlap(file.set, file.vary)
     design, problem, unit = _design(file)
     check_keys(base_data, file.set, file.vary, design, base.parent)
