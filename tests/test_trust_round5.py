@@ -246,3 +246,37 @@ def test_a_claim_on_an_adaptive_controllers_estimate_still_loads(tmp_path):
                     f"0.003]}}\nsamples: 4\ninert_check: false\nexpect: [{{metric: "
                     f"I-adaptive-fc.Fc_estimate, max: 1}}]\n")
     assert load_study(path).claims[0].metric == "I-adaptive-fc.Fc_estimate"
+
+
+# -- D. range ends that marc run refuses when it builds the plant ----------------------------
+
+@pytest.mark.parametrize("vary, words", [
+    ("plant.J: {log_uniform: [1e-300, 1e-290]}",
+     ["vary.plant.J: plant.D:", "D/J * dt", "raise plant.substeps"]),   # its middle too
+    ("plant.J: {log_uniform: [1e-300, 1e300]}",
+     ["vary.plant.J: plant.D:", "D/J * dt", "at the range's low end, 1e-300"]),
+])
+def test_range_ends_marc_run_refuses_at_plant_build_are_refused_at_load(tmp_path, vary, words):
+    """Before: exit 1, nothing on stderr, every (or half of the) rows failed with the plant's
+    D/J * dt refusal that ``marc run --set plant.J=1e-300`` gives with exit 2."""
+    r = marc_main("study", _study(tmp_path, vary=vary), "--out", tmp_path / "o")
+    _one_line(r, 2, *words)
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_bad_csv_among_a_studys_choices_is_refused_at_load(tmp_path):
+    """Before: a choice of a CSV whose value is nan ran every point, exit 1, nothing on
+    stderr (the study caught a missing file, not a bad one)."""
+    (tmp_path / "good.csv").write_text("t,theta\n0,0\n0.1,0.1\n0.2,0.2\n0.3,0.3\n")
+    (tmp_path / "bad.csv").write_text("t,theta\n0,0\n0.1,nan\n0.2,0.2\n0.3,0.3\n")
+    (tmp_path / "base.yaml").write_text(
+        PID_IDEAL.read_text().replace(
+            "trajectory: {profile: quintic, start_deg: 0, amplitude_deg: 90, move_time: 1.0, "
+            "dwell: 0.0}", "trajectory: {profile: csv, file: good.csv}"))
+    path = tmp_path / "s.yaml"
+    path.write_text(f"name: s\nbase: {tmp_path / 'base.yaml'}\nset: {{duration: 0.2}}\n"
+                    f"controllers: [PID]\nvary:\n  trajectory.file: {{choice: [good.csv, "
+                    f"bad.csv]}}\nsamples: 4\ninert_check: false\n")
+    r = marc_main("study", path, "--out", tmp_path / "o")
+    _one_line(r, 2, "vary.trajectory.file", "bad.csv: line 3, column theta: nan is not finite")
+    assert not (tmp_path / "o").exists()

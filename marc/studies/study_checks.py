@@ -16,6 +16,8 @@ import pandas as pd
 from marc.analysis.expect import _metric_missing
 from marc.config import ScenarioError, from_dict, override
 from marc.runs.folders import RUN_MARKER, STUDY_FILES, SWEEP_FILES
+from marc.sim.description import PlantError, describe_plant
+from marc.sim.trajectory import make_reference
 from marc.studies.distributions import Choice, Dist
 
 __all__ = ["plain", "check_keys", "check_overlap", "refuse_output", "check_claim_metrics"]
@@ -39,11 +41,26 @@ def _ends(dist: Dist, values: pd.Series) -> list[tuple[str, Any]]:
     return middle + [("the range's low end", low), ("the range's high end", high)]
 
 
+def _built(data: dict, where: Path) -> None:
+    """Load a scenario and build what ``marc run`` builds before its first tick: the plant's
+    description (its physics' stability checks) and the reference (a CSV table read)."""
+    sc = from_dict(data, where)
+    try:
+        describe_plant(sc.plant, sc.timing.Tu)
+    except PlantError as exc:
+        raise ScenarioError(str(exc)) from None
+    try:
+        make_reference(sc.trajectory)
+    except ValueError as exc:
+        raise ScenarioError(f"trajectory: {exc}") from None
+
+
 def check_keys(base_data: dict, fixed: dict, vary: dict[str, Dist], design: pd.DataFrame,
                where: Path) -> None:
     """Check that each varied key exists in the scenario and takes its whole range: set
     alone to its middle sample, to each end of its range (its lowest and highest samples if
-    unbounded) or to each of its choices, the scenario loads.
+    unbounded) or to each of its choices, the scenario loads and its plant's description
+    and reference build (what ``marc run`` refuses before its first tick).
 
     Parameters
     ----------
@@ -77,7 +94,7 @@ def check_keys(base_data: dict, fixed: dict, vary: dict[str, Dist], design: pd.D
                 override(data, k, copy.deepcopy(v))
             try:
                 override(data, key, value)
-                from_dict(data, where)
+                _built(data, where)
             except ScenarioError as exc:
                 text = str(exc)
                 text = text[len(key) + 2:] if text.startswith(f"{key}: ") else text
