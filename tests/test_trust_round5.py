@@ -280,3 +280,33 @@ def test_a_bad_csv_among_a_studys_choices_is_refused_at_load(tmp_path):
     r = marc_main("study", path, "--out", tmp_path / "o")
     _one_line(r, 2, "vary.trajectory.file", "bad.csv: line 3, column theta: nan is not finite")
     assert not (tmp_path / "o").exists()
+
+
+# -- A (more). a study.csv value edited: not the journal's ------------------------------------
+
+@pytest.mark.parametrize("name, value", [("rmsd", "0.001"), ("reversal_peak", "0.5"),
+                                         ("error", "boom")])
+def test_a_study_table_value_that_is_not_the_journals_is_refused(study_dir, tmp_path, name,
+                                                                 value):
+    """Before: a value edited in study.csv (the file still whole) was reported as is."""
+    out = _copy(study_dir, tmp_path)
+    (out / "study.csv").write_text(_set_value((out / "study.csv").read_text(), 3, name, value))
+    report = (out / "report.md").read_bytes()
+    r = marc_main("study", study_dir.parent / "s.yaml", "--out", out, "--report")
+    _one_line(r, 1, f"{out / 'study.csv'}: line 3, column {name}", str(out / "points.jsonl"))
+    assert (out / "report.md").read_bytes() == report
+
+
+def test_a_study_table_without_its_journal_still_reports(study_dir, tmp_path):
+    out = _copy(study_dir, tmp_path)
+    (out / "points.jsonl").unlink()
+    r = marc_main("study", study_dir.parent / "s.yaml", "--out", out, "--report")
+    assert r.returncode == 0 and r.stderr == "", r.stderr
+
+
+def test_a_study_table_with_a_word_in_a_column_not_reported_is_one_line(study_dir, tmp_path):
+    out = _copy(study_dir, tmp_path)
+    (out / "study.csv").write_text(_set_value((out / "study.csv").read_text(), 2, "J_estimate",
+                                              "abc"))
+    r = marc_main("study", study_dir.parent / "s.yaml", "--out", out, "--report")
+    _one_line(r, 1, "line 2, column J_estimate: 'abc' is not a number")

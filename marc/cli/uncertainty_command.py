@@ -83,7 +83,10 @@ def _read_table(study, out: Path):
                            f"written by marc study)")
     _check_rows(path, text, table)
     table["error"] = [v if isinstance(v, str) else "" for v in table["error"]]
-    _check_values(path, table, metrics)
+    from marc.sweep import METRICS
+    _check_values(path, table, list(dict.fromkeys([*metrics, *(m for m in METRICS
+                                                                if m in table)])))
+    _check_journal(path, out / "points.jsonl", table)
     design = study.design[["sample", "design", *study.keys]]
     mine = table[["sample", "design", *study.keys]].drop_duplicates("sample")
     same = (len(mine) == len(design) and (mine["sample"].to_numpy() == design["sample"]).all()
@@ -159,6 +162,37 @@ def _check_values(path: Path, table, metrics: list[str]) -> None:
                                    f"the row's error is empty; expected a number (a run "
                                    f"that succeeded has one)")
         table[name] = values
+
+
+def _check_journal(path: Path, journal: Path, table) -> None:
+    """Refuse a table whose metric or error differs from the journal's record of its point
+    and controller (a table edited after the run); rows whose point the journal lacks, or a
+    missing journal, are not checked."""
+    import math
+
+    from marc.results import RunFileError
+    from marc.sweep import METRICS
+    from marc.sweep.journal import read_journal
+    records, _ = read_journal(journal, lambda text: None)
+    rows = {(pid, r["controller"]): r for pid, rs in records.items() for r in rs}
+    for i, row in enumerate(table.to_dict(orient="records")):
+        mine = rows.get((str(row.get("point")), row["controller"]))
+        if mine is None:
+            continue
+        for name in (*(m for m in METRICS if m in table), "error"):
+            a, b = row[name], mine[name]
+            if name == "error":
+                same = a == (b or "")
+            else:
+                a = float(a) if a is not None else math.nan
+                b = math.nan if b is None else float(b)
+                same = (math.isnan(a) and math.isnan(b)) or math.isclose(a, b, rel_tol=1e-12,
+                                                                         abs_tol=0.0)
+            if not same:
+                raise RunFileError(f"{path}: line {i + 2}, column {name}: {row[name]!r} is "
+                                   f"not {b!r} as in {journal} (the table edited after the "
+                                   f"run); run the study without --report to write the table "
+                                   f"from the journal")
 
 
 def _check_rows(path: Path, text: str, table) -> None:
