@@ -310,3 +310,22 @@ def test_a_study_table_with_a_word_in_a_column_not_reported_is_one_line(study_di
                                               "abc"))
     r = marc_main("study", study_dir.parent / "s.yaml", "--out", out, "--report")
     _one_line(r, 1, "line 2, column J_estimate: 'abc' is not a number")
+
+
+def test_a_claim_on_a_metric_not_measured_names_the_cause(tmp_path):
+    """``reversal_peak`` of PID on pid_ideal is never measured (no reversal): before, exit 1
+    with the claim at 0 % and "0 failed", the cause never named."""
+    import json
+    out = tmp_path / "o"
+    r = marc_main("study", _study(tmp_path, "expect: [{metric: PID.reversal_peak, max: 1, "
+                                            "probability: 0.5}]\n"), "--out", out,
+                  "--workers", "1")
+    assert r.returncode == 1, r.stderr
+    assert "Traceback" not in r.stderr
+    warned = [line for line in r.stderr.splitlines() if line.startswith("marc: warning:")]
+    assert warned == ["marc: warning: claim PID.reversal_peak: 4 of 4 samples ran without a "
+                      "value of it (the controller does not measure it there); they count as "
+                      "the claim not holding"], r.stderr
+    assert "4 without a value: the metric not measured there" in (out / "report.md").read_text()
+    claim = json.loads((out / "report.json").read_text())["claims"][0]
+    assert (claim["n_no_value"], claim["n_true"]) == (4, 0)

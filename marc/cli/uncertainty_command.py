@@ -267,6 +267,11 @@ def _cmd_study(args: argparse.Namespace) -> int:
     print(report_markdown(report), end="")
     for w in report["inert"]:
         print(f"marc: warning: {w['key']} moves no metric: {w['reason']}", file=sys.stderr)
+    for c in report["claims"]:
+        if c.get("n_no_value"):
+            print(f"marc: warning: claim {c['metric']}: {c['n_no_value']} of {c['n']} samples "
+                  f"ran without a value of it (the controller does not measure it there); "
+                  f"they count as the claim not holding", file=sys.stderr)
     failed = report["rows"]["failed"]
     missed = [c for c in report["claims"] if c["holds"] is False]
     tables = [] if args.report else [n for n in ("study.csv", "study.parquet")

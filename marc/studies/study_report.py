@@ -82,6 +82,10 @@ def _claim(claim: Claim, rows: pd.DataFrame) -> dict[str, Any]:
                                          and (claim.max is None or v <= claim.max))
           for v in values]
     p = claim_probability(ok)
+    failed = pd.Series(False, index=values.index)
+    for name, _ in claim.terms():
+        mine = rows[rows["controller"] == name].set_index("sample")["error"] != ""
+        failed = failed | mine.reindex(values.index, fill_value=True)
     bounds = " and ".join(b for b in (f">= {claim.min:g}" if claim.min is not None else "",
                                       f"<= {claim.max:g}" if claim.max is not None else "")
                           if b)
@@ -89,6 +93,7 @@ def _claim(claim: Claim, rows: pd.DataFrame) -> dict[str, Any]:
             "probability": claim.probability, "estimate": p.estimate, "low": p.low,
             "high": p.high, "n_true": p.n_true, "n": p.n,
             "n_failed": int(sum(v is None for v in ok)),
+            "n_no_value": int((values.isna() & ~failed).sum()),   # ran, metric not measured
             "holds": None if claim.probability is None else p.estimate >= claim.probability}
 
 
@@ -273,6 +278,12 @@ def _posterior(study: Study, rows: pd.DataFrame, others: list[str]) -> dict[str,
     return post
 
 
+def _no_value(c: dict[str, Any]) -> str:
+    """A claim's samples whose runs succeeded but measured no value of its metric."""
+    n = c.get("n_no_value", 0)
+    return f"; {n} without a value: the metric not measured there" if n else ""
+
+
 def _band(s: dict[str, Any], digits: int = 3) -> str:
     if s["n_ok"] == 0:
         return f"no value ({s['n_failed']} rows without one)"
@@ -324,8 +335,8 @@ def report_markdown(report: dict[str, Any]) -> str:
             asked = "-" if c["probability"] is None else f">= {c['probability']:.0%}"
             verdict = {None: "-", True: "holds", False: "FAILS"}[c["holds"]]
             lines.append(f"| {c['metric']} {c['bounds']} | {c['estimate']:.1%} "
-                         f"({c['n_true']}/{c['n']}) | [{c['low']:.1%}, {c['high']:.1%}] | "
-                         f"{asked} | {verdict} |")
+                         f"({c['n_true']}/{c['n']}{_no_value(c)}) | [{c['low']:.1%}, "
+                         f"{c['high']:.1%}] | {asked} | {verdict} |")
         lines.append("")
     for w in r["inert"]:
         lines.append(f"- warning: `{w['key']}` moves no metric: {w['reason']}")
