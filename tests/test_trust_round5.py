@@ -329,3 +329,12 @@ def test_a_claim_on_a_metric_not_measured_names_the_cause(tmp_path):
     assert "4 without a value: the metric not measured there" in (out / "report.md").read_text()
     claim = json.loads((out / "report.json").read_text())["claims"][0]
     assert (claim["n_no_value"], claim["n_true"]) == (4, 0)
+
+
+@pytest.mark.parametrize("levels", ["0", "true", "2.5"])
+def test_morris_levels_that_are_no_count_name_the_levels(tmp_path, levels):
+    """Before: "expected the number of samples" (levels are not samples)."""
+    r = marc_main("study", _study(tmp_path, f"sampler: morris\nlevels: {levels}\n"),
+                  "--out", tmp_path / "o")
+    line = _one_line(r, 2, "levels: ", "expected an even number of grid levels of morris")
+    assert "samples" not in line

@@ -114,6 +114,13 @@ def _count(value: Any, path: str) -> int:
     return int(value)
 
 
+def _levels(value: Any, path: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
+        raise ScenarioError(f"{path}: {describe(value)} is not a positive integer; expected "
+                            f"an even number of grid levels of morris (typically 4 to 10)")
+    return int(value)
+
+
 def _seed(value: Any, path: str) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 0:
         raise ScenarioError(f"{path}: {describe(value)} is not a non-negative integer")
@@ -229,7 +236,7 @@ class _StudyFile:
     sampler: str = spec("sobol, lhs, random, or morris (screening: r (D + 1) points, "
                         "Morris's mu_star and sigma of each ratio)", default="sobol",
                         convert=_sampler)
-    levels: int = spec("grid levels p of morris, even", default=4, convert=_count)
+    levels: int = spec("grid levels p of morris, even", default=4, convert=_levels)
     seed: int = spec("seed of the design and of the noise seeds", default=0, convert=_seed)
     indices: bool = spec("Sobol' indices of the ratios (Saltelli's design of samples * "
                          "(D + 2) rows)", default=False)
