@@ -338,3 +338,27 @@ def test_morris_levels_that_are_no_count_name_the_levels(tmp_path, levels):
                   "--out", tmp_path / "o")
     line = _one_line(r, 2, "levels: ", "expected an even number of grid levels of morris")
     assert "samples" not in line
+
+
+def test_a_sweep_journal_record_with_its_row_twice_runs_again(tmp_path):
+    """The check is the sweep's: before, a sweep's results.csv held that row twice (exit 0)."""
+    import csv
+    import json
+
+    from marc.sweep import load_sweep, run_sweep
+    (tmp_path / "sweep.yaml").write_text(f"name: w\nbase: {PID_IDEAL}\nset: {{duration: 0.2}}\n"
+                                         f"axes:\n  plant.J: [0.002, 0.003]\n")
+    sweep = load_sweep(tmp_path / "sweep.yaml")
+    out = tmp_path / "o"
+    run_sweep(sweep, out, workers=1, progress=False)
+    journal = out / "points.jsonl"
+    lines = journal.read_text().splitlines(True)
+    entry = json.loads(lines[0])
+    entry["rows"].append(entry["rows"][0])
+    journal.write_text(json.dumps(entry) + "\n" + "".join(lines[1:]))
+    notes: list[str] = []
+    rows = run_sweep(sweep, out, workers=1, progress=False, note=notes.append)
+    assert len(rows) == 2
+    assert sum("do not match their point" in n for n in notes) == 1, notes
+    with open(out / "results.csv") as f:
+        assert len(list(csv.DictReader(f))) == 2
