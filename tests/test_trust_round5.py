@@ -362,3 +362,29 @@ def test_a_sweep_journal_record_with_its_row_twice_runs_again(tmp_path):
     assert sum("do not match their point" in n for n in notes) == 1, notes
     with open(out / "results.csv") as f:
         assert len(list(csv.DictReader(f))) == 2
+
+
+# -- weak points of the same trial -----------------------------------------------------------
+
+def test_a_huge_sample_count_is_refused_by_the_cap_not_by_nearer_powers(tmp_path):
+    """Before: "not a power of two (nearest: 549755813888 or 1099511627776)", both over the
+    cap."""
+    path = _study(tmp_path)
+    path.write_text(path.read_text().replace("samples: 4", "samples: 1000000000000"))
+    r = marc_main("study", path, "--out", tmp_path / "o")
+    line = _one_line(r, 2, "samples: 1000000000000", "more than the 100000")
+    assert "nearest" not in line
+
+
+@pytest.mark.parametrize("what", ["study", "sweep"])
+def test_a_base_that_is_a_study_or_sweep_file_says_so(tmp_path, what):
+    """Before: "base: unknown key (expected one of name, ...)", naming no file."""
+    if what == "study":
+        other = _study(tmp_path, name="inner")
+    else:
+        other = tmp_path / "inner.yaml"
+        other.write_text(f"name: w\nbase: {PID_IDEAL}\naxes:\n  plant.J: [0.002, 0.003]\n")
+    path = tmp_path / "s.yaml"
+    path.write_text(_study(tmp_path, name="t").read_text().replace(str(PID_IDEAL), str(other)))
+    r = marc_main("study", path, "--out", tmp_path / "o")
+    _one_line(r, 2, f"base: {other}", f"is a {what} file, not a scenario")

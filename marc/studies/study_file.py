@@ -312,6 +312,9 @@ def _check_counts(file: _StudyFile) -> None:
     """The sample count against the sampler and the indices (one line naming ``samples``)."""
     n = file.samples
     sobol = file.sampler == "sobol" or file.indices
+    if n > MAX_POINTS:                                # before the nearest powers: both over
+        raise ScenarioError(f"samples: {n} is more than the {MAX_POINTS} points a study may "
+                            f"have")
     if sobol and n & (n - 1):
         lower = 1 << (n.bit_length() - 1)
         raise ScenarioError(f"samples: {n} is not a power of two; expected a power of two "
@@ -388,6 +391,10 @@ def load_study(path: str | Path) -> Study:
     _check_counts(file)
     base = (path.parent / file.base).resolve()
     base_data = read_yaml_mapping(base)
+    if "base" in base_data:                           # a scenario has no base
+        what = "study" if "vary" in base_data else "sweep"
+        raise ScenarioError(f"base: {base} is a {what} file, not a scenario; expected a "
+                            f"scenario YAML file such as scenarios/pid_ideal.yaml")
     with_fixed = copy.deepcopy(base_data)
     for key, value in file.set.items():
         override(with_fixed, key, copy.deepcopy(value))
