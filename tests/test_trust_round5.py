@@ -388,3 +388,15 @@ def test_a_base_that_is_a_study_or_sweep_file_says_so(tmp_path, what):
     path.write_text(_study(tmp_path, name="t").read_text().replace(str(PID_IDEAL), str(other)))
     r = marc_main("study", path, "--out", tmp_path / "o")
     _one_line(r, 2, f"base: {other}", f"is a {what} file, not a scenario")
+
+
+@pytest.mark.parametrize("check, warned", [("false", False), ("true", True)])
+def test_inert_check_false_silences_morris_inert_warning(tmp_path, check, warned):
+    """Before: ``inert_check: false`` did not silence morris's "moves no metric" warning
+    (cogging's periods on pid_ideal, whose cogging amplitude is 0, move nothing)."""
+    path = _study(tmp_path, "sampler: morris\n", vary="plant.actuator.cogging.periods_per_rev: "
+                                                     "{choice: [23, 24]}")
+    path.write_text(path.read_text().replace("inert_check: false", f"inert_check: {check}"))
+    r = marc_main("study", path, "--out", tmp_path / "o", "--workers", "1")
+    assert r.returncode == 0, r.stderr
+    assert ("moves no metric" in r.stderr) is warned, r.stderr

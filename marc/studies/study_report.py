@@ -143,7 +143,7 @@ def _inert(study: Study, table: pd.DataFrame) -> list[dict[str, str]]:
     """Keys that move no metric, with the reason marc knows (empty without a probe design)."""
     design = "probe" if study.kind == "draw" else study.kind
     rows = table[(table["design"] == design) & (table["error"] == "")]
-    if rows.empty:
+    if rows.empty or not study.file.inert_check:     # inert_check: false asks for no check
         return []
     samples = study.design[study.design["design"] == design][["sample", *study.keys]]
     metrics = rows[["sample", "controller", *study.metrics]]
