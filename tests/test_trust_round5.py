@@ -400,3 +400,15 @@ def test_inert_check_false_silences_morris_inert_warning(tmp_path, check, warned
     r = marc_main("study", path, "--out", tmp_path / "o", "--workers", "1")
     assert r.returncode == 0, r.stderr
     assert ("moves no metric" in r.stderr) is warned, r.stderr
+
+
+def test_a_condition_no_sample_meets_says_there_are_no_samples(tmp_path):
+    """Before: "PID | no value (0 rows without one) | 1": a ratio of 1 over no samples."""
+    out = tmp_path / "o"
+    r = marc_main("study", _study(tmp_path, "accept: [{metric: PID.reversal_peak, max: 1}]\n"),
+                  "--out", out, "--workers", "1")
+    assert r.returncode == 0, r.stderr
+    text = (out / "report.md").read_text()
+    assert "0 of 4 samples" in text
+    assert "| PID | no value (no samples) | - |" in text, text
+    assert "0 rows without one" not in text

@@ -284,9 +284,15 @@ def _no_value(c: dict[str, Any]) -> str:
     return f"; {n} without a value: the metric not measured there" if n else ""
 
 
+def _ratio_band(ratio: dict[str, Any] | None, s: dict[str, Any]) -> str:
+    """A ratio's band, or the baseline's own ratio: 1 where it has a value, else none."""
+    return _band(ratio) if ratio else "1" if s["n_ok"] else "-"
+
+
 def _band(s: dict[str, Any], digits: int = 3) -> str:
     if s["n_ok"] == 0:
-        return f"no value ({s['n_failed']} rows without one)"
+        return (f"no value ({s['n_failed']} rows without one)" if s["n_failed"] else
+                "no value (no samples)")
     text = f"{s['median']:.{digits}g} [{s['q05']:.{digits}g}, {s['q95']:.{digits}g}]"
     return text + (f" ({s['n_failed']} failed)" if s["n_failed"] else "")
 
@@ -313,7 +319,7 @@ def report_markdown(report: dict[str, Any]) -> str:
                   "|---|---|---|"]
         for c, s in per.items():
             ratio = r["ratios"][m].get(c)
-            lines.append(f"| {c} | {_band(s)} | {_band(ratio) if ratio else '1'} |")
+            lines.append(f"| {c} | {_band(s)} | {_ratio_band(ratio, s)} |")
         lines.append("")
         for c, key in r["influential"][m].items():
             if key:
@@ -373,7 +379,7 @@ def _posterior_markdown(r: dict[str, Any]) -> list[str]:
                   f"| controller | value | ratio to {r['baseline']} |", "|---|---|---|"]
         for c, s in per.items():
             ratio = p["ratios"][m].get(c)
-            lines.append(f"| {c} | {_band(s)} | {_band(ratio) if ratio else '1'} |")
+            lines.append(f"| {c} | {_band(s)} | {_ratio_band(ratio, s)} |")
     lines += ["", "Keys, prior and posterior:", "", "| key | prior | posterior |",
               "|---|---|---|"]
     lines += [f"| `{k}` | {_band(v['prior'])} | {_band(v['posterior'])} |" if "prior" in v
