@@ -285,7 +285,7 @@ def test_a_bad_csv_among_a_studys_choices_is_refused_at_load(tmp_path):
 # -- A (more). a study.csv value edited: not the journal's ------------------------------------
 
 @pytest.mark.parametrize("name, value", [("rmsd", "0.001"), ("reversal_peak", "0.5"),
-                                         ("error", "boom")])
+                                         ("wall_s", "1.5")])
 def test_a_study_table_value_that_is_not_the_journals_is_refused(study_dir, tmp_path, name,
                                                                  value):
     """Before: a value edited in study.csv (the file still whole) was reported as is."""
@@ -412,3 +412,15 @@ def test_a_condition_no_sample_meets_says_there_are_no_samples(tmp_path):
     assert "0 of 4 samples" in text
     assert "| PID | no value (no samples) | - |" in text, text
     assert "0 rows without one" not in text
+
+
+def test_a_study_table_row_with_an_error_and_values_is_refused(study_dir, tmp_path):
+    """Before (without the journal to compare with): counted as failed in the header while
+    its values stayed in the spread."""
+    out = _copy(study_dir, tmp_path)
+    (out / "points.jsonl").unlink()
+    (out / "study.csv").write_text(_set_value((out / "study.csv").read_text(), 3, "error",
+                                              "boom"))
+    r = marc_main("study", study_dir.parent / "s.yaml", "--out", out, "--report")
+    _one_line(r, 1, "line 3, column rmsd:", "in a row whose error is 'boom'",
+              "expected no value")

@@ -161,6 +161,12 @@ def _check_values(path: Path, table, metrics: list[str]) -> None:
                 raise RunFileError(f"{path}: line {i + 2}, column {name}: no value while "
                                    f"the row's error is empty; expected a number (a run "
                                    f"that succeeded has one)")
+        bad = (values.notna() & (table["error"] != "")).to_numpy()
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise RunFileError(f"{path}: line {i + 2}, column {name}: {values.iloc[i]:g} in a "
+                               f"row whose error is {table['error'].iloc[i]!r}; expected no "
+                               f"value (marc writes none for a failed row)")
         table[name] = values
 
 
