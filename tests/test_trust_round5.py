@@ -424,3 +424,16 @@ def test_a_study_table_row_with_an_error_and_values_is_refused(study_dir, tmp_pa
     r = marc_main("study", study_dir.parent / "s.yaml", "--out", out, "--report")
     _one_line(r, 1, "line 3, column rmsd:", "in a row whose error is 'boom'",
               "expected no value")
+
+
+@pytest.mark.parametrize("fixed, words", [
+    ("{duration: null}", ["set.duration: None is not a number in s"]),
+    ("{plant: {encoder: {noise: {deep: 1}}}}", ["set.plant.encoder.noise: "]),
+    ("{plant.encoder.noise: -1}", ["set.plant.encoder.noise: "]),
+])
+def test_a_refused_set_value_is_named_under_set(tmp_path, fixed, words):
+    """Before: the path lacked its ``set.`` prefix (vary's errors have ``vary.``)."""
+    path = _study(tmp_path)
+    path.write_text(path.read_text().replace("set: {duration: 0.2}", f"set: {fixed}"))
+    r = marc_main("study", path, "--out", tmp_path / "o")
+    _one_line(r, 2, *words)

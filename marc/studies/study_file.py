@@ -368,6 +368,23 @@ def _design(file: _StudyFile) -> tuple[pd.DataFrame, dict | None, Any]:
     return out[["sample", "design", *dists, "seed"]], problem, unit
 
 
+def _in_set(text: str, fixed: dict[str, Any]) -> str:
+    """A scenario's refusal ``text`` with ``set.`` before its path when the study's ``set``
+    gave the value it names (as ``vary.`` is put before a varied key's)."""
+    where = text.split(": ", 1)[0]
+    for key, value in fixed.items():
+        if where != key and not where.startswith((f"{key}.", f"{key}[")):
+            continue
+        for part in where[len(key):].lstrip(".").split("."):
+            if not part or "[" in part:
+                break                                 # into a list: the set gave it whole
+            if not (isinstance(value, dict) and part in value):
+                return text                           # the base's value, not the set's
+            value = value[part]
+        return f"set.{text}"
+    return text
+
+
 def load_study(path: str | Path) -> Study:
     """Read and validate a study file, its base scenario and its design.
 
@@ -398,7 +415,10 @@ def load_study(path: str | Path) -> Study:
     with_fixed = copy.deepcopy(base_data)
     for key, value in file.set.items():
         override(with_fixed, key, copy.deepcopy(value))
-    base_sc = from_dict(with_fixed, base.parent)
+    try:
+        base_sc = from_dict(with_fixed, base.parent)
+    except ScenarioError as exc:
+        raise ScenarioError(_in_set(str(exc), file.set)) from None
     if base_sc.variants:
         raise ScenarioError(f"base: {base} has variants; a study's base must not")
     controllers = select_controllers(file.controllers, tuple(c.name for c in base_sc.controllers))
