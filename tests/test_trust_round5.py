@@ -437,3 +437,14 @@ def test_a_refused_set_value_is_named_under_set(tmp_path, fixed, words):
     path.write_text(path.read_text().replace("set: {duration: 0.2}", f"set: {fixed}"))
     r = marc_main("study", path, "--out", tmp_path / "o")
     _one_line(r, 2, *words)
+
+
+def test_a_report_that_is_a_folder_is_named_not_its_temporary(study_dir, tmp_path):
+    """Before: ``DIR/.report.md.XXXX.tmp: Is a directory`` (the hidden temporary named)."""
+    out = _copy(study_dir, tmp_path)
+    (out / "report.md").unlink()
+    (out / "report.md").mkdir()
+    r = marc_main("study", study_dir.parent / "s.yaml", "--out", out, "--report")
+    line = _one_line(r, 1, str(out / "report.md"), "is a directory")
+    assert ".tmp" not in line
+    assert not [p for p in out.iterdir() if p.name.endswith(".tmp")]

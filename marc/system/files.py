@@ -201,6 +201,9 @@ def replacing(path: Path) -> Iterator[str]:
     str
         The temporary file's path, to write the whole file to.
     """
+    if path.is_dir() and not path.is_symlink():      # os.replace would name the temporary
+        raise IsADirectoryError(errno.EISDIR, "is a directory, not a file marc writes; "
+                                "remove it or choose another folder", str(path))
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     os.close(fd)
     try:
