@@ -448,3 +448,19 @@ def test_a_report_that_is_a_folder_is_named_not_its_temporary(study_dir, tmp_pat
     line = _one_line(r, 1, str(out / "report.md"), "is a directory")
     assert ".tmp" not in line
     assert not [p for p in out.iterdir() if p.name.endswith(".tmp")]
+
+
+def test_a_study_without_substeps_reports_again(tmp_path):
+    """intersample_max_abs_error is empty in rows that ran when substeps are not recorded:
+    the checks of --report must not take that for a damaged table."""
+    path = _study(tmp_path)
+    path.write_text(path.read_text().replace("set: {duration: 0.2}",
+                                             "set: {duration: 0.2, analysis.record_substeps: "
+                                             "false}"))
+    out = tmp_path / "o"
+    r = marc_main("study", path, "--out", out, "--workers", "1")
+    assert r.returncode == 0, r.stderr
+    text = (out / "study.csv").read_text()
+    assert text.splitlines()[1].split(",")[_column(text, "intersample_max_abs_error")] == ""
+    r = marc_main("study", path, "--out", out, "--report")
+    assert r.returncode == 0 and r.stderr == "", r.stderr

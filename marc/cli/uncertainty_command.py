@@ -98,7 +98,7 @@ def _read_table(study, out: Path):
     return table
 
 
-ALWAYS_MEASURED = ("rmsd", "max_abs_error", "intersample_max_abs_error", "wall_s")
+ALWAYS_MEASURED = ("rmsd", "max_abs_error", "wall_s")
 """Metrics every successful run has (the others, estimates and peaks, may be empty)."""
 
 
