@@ -464,3 +464,11 @@ def test_a_study_without_substeps_reports_again(tmp_path):
     assert text.splitlines()[1].split(",")[_column(text, "intersample_max_abs_error")] == ""
     r = marc_main("study", path, "--out", out, "--report")
     assert r.returncode == 0 and r.stderr == "", r.stderr
+
+
+@pytest.mark.parametrize("command", ["study", "sweep"])
+def test_a_dask_address_with_a_bad_ipv6_literal_is_one_line(tmp_path, command):
+    """Before: ``ValueError: ':::1' does not appear to be an IPv4 or IPv6 address``."""
+    r = marc_main(command, _study(tmp_path), "--dask", "tcp://[:::1]:8786",
+                  "--out", tmp_path / "o")
+    _one_line(r, 2, "--dask: 'tcp://[:::1]:8786' is not an address")

@@ -302,11 +302,11 @@ def check_dask_address(address: str) -> None:
     from urllib.parse import urlsplit
 
     from marc.config import ScenarioError
-    parts = urlsplit(address if "://" in address else f"tcp://{address}")
     try:
+        parts = urlsplit(address if "://" in address else f"tcp://{address}")
         port = parts.port
-    except ValueError:                               # beyond 65535, or not a number
-        port = 0
+    except ValueError:                               # beyond 65535, not a number, a bad [IPv6]
+        parts, port = urlsplit("tcp://"), 0
     if parts.scheme == "inproc":                     # inproc://HOST/PID/N: no port
         port = 1
     if not parts.hostname or any(c.isspace() for c in address) \
