@@ -1,6 +1,6 @@
 """The timing benchmarks beside the package, ``benchmarks/loop.py`` and ``study.py``, run as
-scripts against the installed marc, from any folder. Its timings are not checked here (they are measured,
-docs/reports/performance.md); only that it runs and prints its table."""
+scripts against the installed marc, from any folder. Their timings are not checked here (they
+are measured, docs/reports/performance.md); only that they run and print their tables."""
 
 from __future__ import annotations
 

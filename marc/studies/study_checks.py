@@ -13,11 +13,14 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from marc.analysis.expect import _metric_missing
 from marc.config import ScenarioError, from_dict, override
 from marc.runs.folders import RUN_MARKER, STUDY_FILES, SWEEP_FILES
+from marc.sim.description import PlantError, describe_plant
+from marc.sim.trajectory import make_reference
 from marc.studies.distributions import Choice, Dist
 
-__all__ = ["plain", "check_keys", "check_overlap", "refuse_output"]
+__all__ = ["plain", "check_keys", "check_overlap", "refuse_output", "check_claim_metrics"]
 
 
 def plain(v: Any) -> Any:
@@ -38,11 +41,26 @@ def _ends(dist: Dist, values: pd.Series) -> list[tuple[str, Any]]:
     return middle + [("the range's low end", low), ("the range's high end", high)]
 
 
+def _built(data: dict, where: Path) -> None:
+    """Load a scenario and build what ``marc run`` builds before its first tick: the plant's
+    description (its physics' stability checks) and the reference (a CSV table read)."""
+    sc = from_dict(data, where)
+    try:
+        describe_plant(sc.plant, sc.timing.Tu)
+    except PlantError as exc:
+        raise ScenarioError(str(exc)) from None
+    try:
+        make_reference(sc.trajectory)
+    except ValueError as exc:
+        raise ScenarioError(f"trajectory: {exc}") from None
+
+
 def check_keys(base_data: dict, fixed: dict, vary: dict[str, Dist], design: pd.DataFrame,
                where: Path) -> None:
     """Check that each varied key exists in the scenario and takes its whole range: set
     alone to its middle sample, to each end of its range (its lowest and highest samples if
-    unbounded) or to each of its choices, the scenario loads.
+    unbounded) or to each of its choices, the scenario loads and its plant's description
+    and reference build (what ``marc run`` refuses before its first tick).
 
     Parameters
     ----------
@@ -76,7 +94,7 @@ def check_keys(base_data: dict, fixed: dict, vary: dict[str, Dist], design: pd.D
                 override(data, k, copy.deepcopy(v))
             try:
                 override(data, key, value)
-                from_dict(data, where)
+                _built(data, where)
             except ScenarioError as exc:
                 text = str(exc)
                 text = text[len(key) + 2:] if text.startswith(f"{key}: ") else text
@@ -149,3 +167,35 @@ def refuse_output(path: Path) -> None:
     if path.suffix in (".csv", ".jsonl", ".parquet"):
         raise ScenarioError(f"{path}: is {kinds[path.suffix]} ({path.suffix}), not a study "
                             f"file; {expected}")
+
+
+def check_claim_metrics(claims: dict[str, tuple], base: Any) -> None:
+    """Refuse a claim on an estimate its controller never produces (a controller without an
+    estimator, or Fc without friction), as ``marc run`` refuses such an expectation.
+
+    Parameters
+    ----------
+    claims : dict
+        Field name (``expect``, ``accept``) -> its claims (each with ``terms()``).
+    base : Scenario
+        The study's base scenario with its ``set`` applied.
+
+    Raises
+    ------
+    ScenarioError
+        ``expect[0].metric: PID.J_estimate needs an adaptive controller (it has no
+        estimator)``.
+    """
+    configs = {c.name: c for c in base.controllers}
+    for field_name, items in claims.items():
+        for i, claim in enumerate(items):
+            for name, metric in claim.terms():
+                if not metric.endswith("_estimate"):
+                    continue
+                # a kind: python class is loaded only when a run is built: assume its hook
+                why = _metric_missing(base, configs[name],
+                                      f"estimates.{metric.removesuffix('_estimate')}",
+                                      lambda cfg: True)
+                if why:
+                    raise ScenarioError(f"{field_name}[{i}].metric: {name}.{metric} {why}; "
+                                        f"expected a metric the controller produces")

@@ -59,10 +59,11 @@ import pandas as pd
 from marc.config import ScenarioError, check_name, from_dict, override
 from marc.config.checks import METRIC_TERM
 from marc.studies.distributions import Dist, from_spec
-from marc.studies.sampling import METHODS, draw, morris, noise_seeds, saltelli
+from marc.studies.sampling import MAX_MORRIS_LEVELS, METHODS, draw, morris, noise_seeds, saltelli
 from marc.studies.sensitivity import MIN_BASE_SAMPLES
 from marc.studies.statistics import check_probability
-from marc.studies.study_checks import check_keys, check_overlap, plain as _plain, refuse_output
+from marc.studies.study_checks import (check_claim_metrics, check_keys, check_overlap,
+    plain as _plain, refuse_output)
 from marc.sweep import METRICS, MAX_POINTS, Sweep
 from marc.sweep.spec import select_controllers
 from marc.typed import build, describe, mapping, read_yaml_mapping, spec
@@ -110,6 +111,13 @@ def _count(value: Any, path: str) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
         raise ScenarioError(f"{path}: {describe(value)} is not a positive integer; expected "
                             f"the number of samples")
+    return int(value)
+
+
+def _levels(value: Any, path: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
+        raise ScenarioError(f"{path}: {describe(value)} is not a positive integer; expected "
+                            f"an even number of grid levels of morris (typically 4 to 10)")
     return int(value)
 
 
@@ -228,7 +236,7 @@ class _StudyFile:
     sampler: str = spec("sobol, lhs, random, or morris (screening: r (D + 1) points, "
                         "Morris's mu_star and sigma of each ratio)", default="sobol",
                         convert=_sampler)
-    levels: int = spec("grid levels p of morris, even", default=4, convert=_count)
+    levels: int = spec("grid levels p of morris, even", default=4, convert=_levels)
     seed: int = spec("seed of the design and of the noise seeds", default=0, convert=_seed)
     indices: bool = spec("Sobol' indices of the ratios (Saltelli's design of samples * "
                          "(D + 2) rows)", default=False)
@@ -304,6 +312,9 @@ def _check_counts(file: _StudyFile) -> None:
     """The sample count against the sampler and the indices (one line naming ``samples``)."""
     n = file.samples
     sobol = file.sampler == "sobol" or file.indices
+    if n > MAX_POINTS:                                # before the nearest powers: both over
+        raise ScenarioError(f"samples: {n} is more than the {MAX_POINTS} points a study may "
+                            f"have")
     if sobol and n & (n - 1):
         lower = 1 << (n.bit_length() - 1)
         raise ScenarioError(f"samples: {n} is not a power of two; expected a power of two "
@@ -312,6 +323,10 @@ def _check_counts(file: _StudyFile) -> None:
         raise ScenarioError(f"samples: {n} base samples are fewer than SALib needs for the "
                             f"indices asked; expected at least {MIN_BASE_SAMPLES} (indices: "
                             f"true)")
+    if file.sampler == "morris" and file.levels > MAX_MORRIS_LEVELS:
+        raise ScenarioError(f"levels: {file.levels} is more than {MAX_MORRIS_LEVELS}; "
+                            f"expected an even number of grid levels of morris, at most "
+                            f"{MAX_MORRIS_LEVELS} (typically 4 to 10)")
     if file.sampler == "morris" and not file.indices:
         if n < 2 or file.levels % 2:
             raise ScenarioError(f"samples: {n} trajectories with {file.levels} levels; "
@@ -353,6 +368,23 @@ def _design(file: _StudyFile) -> tuple[pd.DataFrame, dict | None, Any]:
     return out[["sample", "design", *dists, "seed"]], problem, unit
 
 
+def _in_set(text: str, fixed: dict[str, Any]) -> str:
+    """A scenario's refusal ``text`` with ``set.`` before its path when the study's ``set``
+    gave the value it names (as ``vary.`` is put before a varied key's)."""
+    where = text.split(": ", 1)[0]
+    for key, value in fixed.items():
+        if where != key and not where.startswith((f"{key}.", f"{key}[")):
+            continue
+        for part in where[len(key):].lstrip(".").split("."):
+            if not part or "[" in part:
+                break                                 # into a list: the set gave it whole
+            if not (isinstance(value, dict) and part in value):
+                return text                           # the base's value, not the set's
+            value = value[part]
+        return f"set.{text}"
+    return text
+
+
 def load_study(path: str | Path) -> Study:
     """Read and validate a study file, its base scenario and its design.
 
@@ -376,10 +408,17 @@ def load_study(path: str | Path) -> Study:
     _check_counts(file)
     base = (path.parent / file.base).resolve()
     base_data = read_yaml_mapping(base)
+    if "base" in base_data:                           # a scenario has no base
+        what = "study" if "vary" in base_data else "sweep"
+        raise ScenarioError(f"base: {base} is a {what} file, not a scenario; expected a "
+                            f"scenario YAML file such as scenarios/pid_ideal.yaml")
     with_fixed = copy.deepcopy(base_data)
     for key, value in file.set.items():
         override(with_fixed, key, copy.deepcopy(value))
-    base_sc = from_dict(with_fixed, base.parent)
+    try:
+        base_sc = from_dict(with_fixed, base.parent)
+    except ScenarioError as exc:
+        raise ScenarioError(_in_set(str(exc), file.set)) from None
     if base_sc.variants:
         raise ScenarioError(f"base: {base} has variants; a study's base must not")
     controllers = select_controllers(file.controllers, tuple(c.name for c in base_sc.controllers))
@@ -394,6 +433,7 @@ def load_study(path: str | Path) -> Study:
                     raise ScenarioError(f"{field_name}[{i}].metric: controller {name!r} is "
                                         f"not among the controllers run "
                                         f"({', '.join(controllers)})")
+    check_claim_metrics({"expect": file.expect, "accept": file.accept}, base_sc)
     check_overlap(file.set, file.vary)
     design, problem, unit = _design(file)
     check_keys(base_data, file.set, file.vary, design, base.parent)
