@@ -472,3 +472,21 @@ def test_a_dask_address_with_a_bad_ipv6_literal_is_one_line(tmp_path, command):
     r = marc_main(command, _study(tmp_path), "--dask", "tcp://[:::1]:8786",
                   "--out", tmp_path / "o")
     _one_line(r, 2, "--dask: 'tcp://[:::1]:8786' is not an address")
+
+
+@pytest.mark.parametrize("address", ["tcp://127.0.0.1:8786/path", "tcp://user:pw@127.0.0.1:8786",
+                                     "inproc://x", "tcp://" + "a" * 300 + ":8786",
+                                     "tcp://127.0.0.1:8786?x=1"])
+def test_a_dask_address_with_more_than_a_host_and_port_is_exit_2_at_once(tmp_path, address):
+    """Before: exit 1 after a Dask attempt (int() of '8786/path', 'ipv6 needs brackets', not
+    enough values to unpack, the idna codec's 'label too long')."""
+    r = marc_main("study", _study(tmp_path), "--dask", address, "--out", tmp_path / "o")
+    _one_line(r, 2, f"--dask: {address!r} is not an address")
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("address", ["tcp://127.0.0.1:8786", "tcp://[::1]:8786",
+                                     "inproc://10.0.0.1/123/4", "tls://host.example:8786/"])
+def test_a_dask_address_of_host_and_port_passes_the_check(address):
+    from marc.cli.common import check_dask_address
+    check_dask_address(address)

@@ -286,8 +286,9 @@ DASK_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx", "inproc")
 def check_dask_address(address: str) -> None:
     """Refuse at once a Dask scheduler ``address`` that cannot be one: no host, a blank in
     it, no port, a port beyond 1 .. 65535 or not a number (``tcp://127.0.0.1:99999``,
-    ``tcp://host:abc``), a scheme no Dask backend has; instead of waiting for the
-    connection to time out.
+    ``tcp://host:abc``), a scheme no Dask backend has, a path, a user or a query after the
+    host (``inproc://`` needs its ``HOST/PID/N``), a host name no resolver takes (a label
+    over 63 characters); instead of waiting for the connection to time out.
 
     Parameters
     ----------
@@ -309,7 +310,12 @@ def check_dask_address(address: str) -> None:
         parts, port = urlsplit("tcp://"), 0
     if parts.scheme == "inproc":                     # inproc://HOST/PID/N: no port
         port = 1
-    if not parts.hostname or any(c.isspace() for c in address) \
+    host = parts.hostname or ""
+    extra = (parts.username is not None or parts.password is not None or parts.query
+             or parts.fragment or (len(parts.path.strip("/").split("/")) != 2
+                                   if parts.scheme == "inproc" else parts.path not in ("", "/"))
+             or len(host) > 253 or any(len(label) > 63 for label in host.split(".")))
+    if not host or any(c.isspace() for c in address) or extra \
             or port is None or not 0 < port < 65536 or parts.scheme not in DASK_SCHEMES:
         raise ScenarioError(f"--dask: {address!r} is not an address [SCHEME://]HOST:PORT with "
                             f"a port 1 .. 65535 and a scheme {', '.join(DASK_SCHEMES)} (e.g. "
