@@ -490,3 +490,22 @@ def test_a_dask_address_with_more_than_a_host_and_port_is_exit_2_at_once(tmp_pat
 def test_a_dask_address_of_host_and_port_passes_the_check(address):
     from marc.cli.common import check_dask_address
     check_dask_address(address)
+
+
+def test_a_study_whose_every_point_fails_the_same_way_says_why_once(tmp_path):
+    """What the load cannot know (a user's controller that cannot be constructed): before,
+    exit 1 with nothing on stderr, the reason only in the table."""
+    (tmp_path / "bad.py").write_text("class Bad:\n    def __init__(self):\n"
+                                     "        raise RuntimeError('no licence')\n"
+                                     "    def reset(self, context):\n        pass\n"
+                                     "    def update(self, obs):\n        return 0.0\n")
+    (tmp_path / "base.yaml").write_text(
+        PID_IDEAL.read_text().split("controllers:")[0]
+        + 'controllers:\n  - {name: Bad, kind: python, entry: "bad.py:Bad"}\n')
+    path = tmp_path / "s.yaml"
+    path.write_text("name: s\nbase: base.yaml\nset: {duration: 0.2}\ncontrollers: [Bad]\n"
+                    "vary:\n  plant.J: {uniform: [0.002, 0.003]}\nsamples: 4\n"
+                    "inert_check: false\n")
+    r = marc_main("study", path, "--out", tmp_path / "o", "--workers", "1")
+    line = _one_line(r, 1, "every one of the 4 rows failed the same way", "no licence")
+    assert "Traceback" not in line

@@ -273,6 +273,10 @@ def _cmd_study(args: argparse.Namespace) -> int:
     print(report_markdown(report), end="")
     for w in report["inert"]:
         print(f"marc: warning: {w['key']} moves no metric: {w['reason']}", file=sys.stderr)
+    errors = set(table["error"])
+    if len(table) and len(errors) == 1 and "" not in errors:    # said once, not per row
+        print(f"marc: error: every one of the {len(table)} rows failed the same way: "
+              f"{errors.pop()}", file=sys.stderr)
     for c in report["claims"]:
         if c.get("n_no_value"):
             print(f"marc: warning: claim {c['metric']}: {c['n_no_value']} of {c['n']} samples "
