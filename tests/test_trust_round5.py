@@ -509,3 +509,24 @@ def test_a_study_whose_every_point_fails_the_same_way_says_why_once(tmp_path):
     r = marc_main("study", path, "--out", tmp_path / "o", "--workers", "1")
     line = _one_line(r, 1, "every one of the 4 rows failed the same way", "no licence")
     assert "Traceback" not in line
+
+
+@pytest.mark.parametrize("where", ["set", "base"])
+def test_a_bad_csv_in_a_studys_set_or_base_is_named_as_marc_run_names_it(tmp_path, where):
+    """Before this round: exit 1, nothing on stderr; then named under the first varied key
+    (``vary.plant.J: trajectory: ...``), which the CSV has nothing to do with."""
+    (tmp_path / "good.csv").write_text("t,theta\n0,0\n0.1,0.1\n0.2,0.2\n0.3,0.3\n")
+    (tmp_path / "bad.csv").write_text("t,theta\n0,0\n0.1,nan\n0.2,0.2\n0.3,0.3\n")
+    (tmp_path / "base.yaml").write_text(
+        PID_IDEAL.read_text().replace(
+            "trajectory: {profile: quintic, start_deg: 0, amplitude_deg: 90, move_time: 1.0, "
+            "dwell: 0.0}", "trajectory: {profile: csv, file: "
+            + ("good.csv" if where == "set" else "bad.csv") + "}"))
+    fixed = "{duration: 0.2, trajectory.file: bad.csv}" if where == "set" else "{duration: 0.2}"
+    path = tmp_path / "s.yaml"
+    path.write_text(f"name: s\nbase: {tmp_path / 'base.yaml'}\nset: {fixed}\n"
+                    f"controllers: [PID]\nvary:\n  plant.J: {{uniform: [0.002, 0.003]}}\n"
+                    f"samples: 4\ninert_check: false\n")
+    r = marc_main("study", path, "--out", tmp_path / "o")
+    line = _one_line(r, 2, "trajectory: ", "bad.csv: line 3, column theta: nan is not finite")
+    assert "vary." not in line

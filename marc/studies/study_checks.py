@@ -20,7 +20,7 @@ from marc.sim.description import PlantError, describe_plant
 from marc.sim.trajectory import make_reference
 from marc.studies.distributions import Choice, Dist
 
-__all__ = ["plain", "check_keys", "check_overlap", "refuse_output", "check_claim_metrics"]
+__all__ = ["plain", "built", "check_keys", "check_overlap", "refuse_output", "check_claim_metrics"]
 
 
 def plain(v: Any) -> Any:
@@ -41,7 +41,7 @@ def _ends(dist: Dist, values: pd.Series) -> list[tuple[str, Any]]:
     return middle + [("the range's low end", low), ("the range's high end", high)]
 
 
-def _built(data: dict, where: Path) -> None:
+def built(data: dict, where: Path) -> None:
     """Load a scenario and build what ``marc run`` builds before its first tick: the plant's
     description (its physics' stability checks) and the reference (a CSV table read)."""
     sc = from_dict(data, where)
@@ -94,7 +94,7 @@ def check_keys(base_data: dict, fixed: dict, vary: dict[str, Dist], design: pd.D
                 override(data, k, copy.deepcopy(v))
             try:
                 override(data, key, value)
-                _built(data, where)
+                built(data, where)
             except ScenarioError as exc:
                 text = str(exc)
                 text = text[len(key) + 2:] if text.startswith(f"{key}: ") else text

@@ -62,7 +62,7 @@ from marc.studies.distributions import Dist, from_spec
 from marc.studies.sampling import MAX_MORRIS_LEVELS, METHODS, draw, morris, noise_seeds, saltelli
 from marc.studies.sensitivity import MIN_BASE_SAMPLES
 from marc.studies.statistics import check_probability
-from marc.studies.study_checks import (check_claim_metrics, check_keys, check_overlap,
+from marc.studies.study_checks import (built, check_claim_metrics, check_keys, check_overlap,
     plain as _plain, refuse_output)
 from marc.sweep import METRICS, MAX_POINTS, Sweep
 from marc.sweep.spec import select_controllers
@@ -417,6 +417,7 @@ def load_study(path: str | Path) -> Study:
         override(with_fixed, key, copy.deepcopy(value))
     try:
         base_sc = from_dict(with_fixed, base.parent)
+        built(with_fixed, base.parent)                # the plant and reference marc run builds
     except ScenarioError as exc:
         raise ScenarioError(_in_set(str(exc), file.set)) from None
     if base_sc.variants:
