@@ -472,3 +472,61 @@ def test_a_dask_address_with_a_bad_ipv6_literal_is_one_line(tmp_path, command):
     r = marc_main(command, _study(tmp_path), "--dask", "tcp://[:::1]:8786",
                   "--out", tmp_path / "o")
     _one_line(r, 2, "--dask: 'tcp://[:::1]:8786' is not an address")
+
+
+@pytest.mark.parametrize("address", ["tcp://127.0.0.1:8786/path", "tcp://user:pw@127.0.0.1:8786",
+                                     "inproc://x", "tcp://" + "a" * 300 + ":8786",
+                                     "tcp://127.0.0.1:8786?x=1"])
+def test_a_dask_address_with_more_than_a_host_and_port_is_exit_2_at_once(tmp_path, address):
+    """Before: exit 1 after a Dask attempt (int() of '8786/path', 'ipv6 needs brackets', not
+    enough values to unpack, the idna codec's 'label too long')."""
+    r = marc_main("study", _study(tmp_path), "--dask", address, "--out", tmp_path / "o")
+    _one_line(r, 2, f"--dask: {address!r} is not an address")
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("address", ["tcp://127.0.0.1:8786", "tcp://[::1]:8786",
+                                     "inproc://10.0.0.1/123/4", "tls://host.example:8786/"])
+def test_a_dask_address_of_host_and_port_passes_the_check(address):
+    from marc.cli.common import check_dask_address
+    check_dask_address(address)
+
+
+def test_a_study_whose_every_point_fails_the_same_way_says_why_once(tmp_path):
+    """What the load cannot know (a user's controller that cannot be constructed): before,
+    exit 1 with nothing on stderr, the reason only in the table."""
+    (tmp_path / "bad.py").write_text("class Bad:\n    def __init__(self):\n"
+                                     "        raise RuntimeError('no licence')\n"
+                                     "    def reset(self, context):\n        pass\n"
+                                     "    def update(self, obs):\n        return 0.0\n")
+    (tmp_path / "base.yaml").write_text(
+        PID_IDEAL.read_text().split("controllers:")[0]
+        + 'controllers:\n  - {name: Bad, kind: python, entry: "bad.py:Bad"}\n')
+    path = tmp_path / "s.yaml"
+    path.write_text("name: s\nbase: base.yaml\nset: {duration: 0.2}\ncontrollers: [Bad]\n"
+                    "vary:\n  plant.J: {uniform: [0.002, 0.003]}\nsamples: 4\n"
+                    "inert_check: false\n")
+    r = marc_main("study", path, "--out", tmp_path / "o", "--workers", "1")
+    line = _one_line(r, 1, "every one of the 4 rows failed the same way", "no licence")
+    assert "Traceback" not in line
+
+
+@pytest.mark.parametrize("where", ["set", "base"])
+def test_a_bad_csv_in_a_studys_set_or_base_is_named_as_marc_run_names_it(tmp_path, where):
+    """Before this round: exit 1, nothing on stderr; then named under the first varied key
+    (``vary.plant.J: trajectory: ...``), which the CSV has nothing to do with."""
+    (tmp_path / "good.csv").write_text("t,theta\n0,0\n0.1,0.1\n0.2,0.2\n0.3,0.3\n")
+    (tmp_path / "bad.csv").write_text("t,theta\n0,0\n0.1,nan\n0.2,0.2\n0.3,0.3\n")
+    (tmp_path / "base.yaml").write_text(
+        PID_IDEAL.read_text().replace(
+            "trajectory: {profile: quintic, start_deg: 0, amplitude_deg: 90, move_time: 1.0, "
+            "dwell: 0.0}", "trajectory: {profile: csv, file: "
+            + ("good.csv" if where == "set" else "bad.csv") + "}"))
+    fixed = "{duration: 0.2, trajectory.file: bad.csv}" if where == "set" else "{duration: 0.2}"
+    path = tmp_path / "s.yaml"
+    path.write_text(f"name: s\nbase: {tmp_path / 'base.yaml'}\nset: {fixed}\n"
+                    f"controllers: [PID]\nvary:\n  plant.J: {{uniform: [0.002, 0.003]}}\n"
+                    f"samples: 4\ninert_check: false\n")
+    r = marc_main("study", path, "--out", tmp_path / "o")
+    line = _one_line(r, 2, "trajectory: ", "bad.csv: line 3, column theta: nan is not finite")
+    assert "vary." not in line
