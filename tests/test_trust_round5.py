@@ -486,7 +486,7 @@ def test_a_dask_address_with_more_than_a_host_and_port_is_exit_2_at_once(tmp_pat
 
 
 @pytest.mark.parametrize("address", ["tcp://127.0.0.1:8786", "tcp://[::1]:8786",
-                                     "inproc://10.0.0.1/123/4", "tls://host.example:8786/"])
+                                     "tls://host.example:8786/"])
 def test_a_dask_address_of_host_and_port_passes_the_check(address):
     from marc.cli.common import check_dask_address
     check_dask_address(address)

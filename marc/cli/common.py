@@ -309,12 +309,9 @@ def check_dask_address(address: str) -> None:
         port = parts.port
     except ValueError:                               # beyond 65535, not a number, a bad [IPv6]
         parts, port = urlsplit("tcp://"), 0
-    if parts.scheme == "inproc":                     # inproc://HOST/PID/N: no port
-        port = 1
     host = parts.hostname or ""
     extra = (parts.username is not None or parts.password is not None or parts.query
-             or parts.fragment or (len(parts.path.strip("/").split("/")) != 2
-                                   if parts.scheme == "inproc" else parts.path not in ("", "/"))
+             or parts.fragment or parts.path not in ("", "/")
              or len(host) > 253 or any(len(label) > 63 for label in host.split(".")))
     if not host or any(c.isspace() for c in address) or extra \
             or port is None or not 0 < port < 65536 or parts.scheme not in DASK_SCHEMES:
