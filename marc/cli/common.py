@@ -287,9 +287,9 @@ DASK_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx")
 def check_dask_address(address: str) -> None:
     """Refuse at once a Dask scheduler ``address`` that cannot be one: no host, a blank in
     it, no port, a port beyond 1 .. 65535 or not a number (``tcp://127.0.0.1:99999``,
-    ``tcp://host:abc``), a scheme no Dask backend has, a path, a user or a query after the
-    host (``inproc://`` needs its ``HOST/PID/N``), a host name no resolver takes (a label
-    over 63 characters); instead of waiting for the connection to time out.
+    ``tcp://host:abc``), a scheme not in :data:`DASK_SCHEMES`, a path, a user or a query
+    after the host, a host name no resolver takes (a label over 63 characters); instead of
+    waiting for the connection to time out.
 
     Parameters
     ----------
