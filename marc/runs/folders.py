@@ -58,6 +58,9 @@ SWEEP_FILES = frozenset({SWEEP_MARKER, "points.jsonl", "results.csv", "results.p
                          "sweep.png", "sweep.svg"})
 """What ``marc sweep`` writes into its folder."""
 
+LOCK_WAIT_S = 2.0
+"""How long a sweep waits for its folder's lock before it refuses the folder [s]."""
+
 STUDY_FILES = frozenset({"study.csv", "study.parquet", "report.json", "report.md"} | {
     f"{stem}.{ext}" for stem in ("distribution", "sobol", "influence") for ext in ("png", "svg")})
 """What ``marc study`` writes into its folder besides the sweep's files (a study folder is a
@@ -337,11 +340,18 @@ def sweep_folder(out: str | Path) -> Iterator[Path]:
         raise RunFolderError(f"{given}: cannot write a sweep folder here "
                              f"({exc.strerror})") from None
     try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            raise RunFolderError(f"{given}: another marc sweep is writing it (lock "
-                                 f"{out / SWEEP_MARKER})") from None
+        # a forked child of this process (a user-code point's) shares the lock of a sweep
+        # that has just ended until it exits: wait a moment for it, then refuse
+        deadline = time.monotonic() + LOCK_WAIT_S
+        while True:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                if time.monotonic() > deadline:
+                    raise RunFolderError(f"{given}: another marc sweep is writing it (lock "
+                                         f"{out / SWEEP_MARKER})") from None
+                time.sleep(0.05)
         with naming(given):                           # a full disk says where
             if os.fstat(fd).st_size == 0:
                 os.write(fd, b"a marc sweep folder: its journal points.jsonl and its tables\n")
