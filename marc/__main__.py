@@ -40,6 +40,8 @@ def _main() -> int:
 
     previous = signal.signal(signal.SIGINT, interrupted)
     from marc.cli.main import main as cli_main
+    from marc.system.interrupt import keep_interrupts
+    keep_interrupts()                  # a Ctrl-C inside a finalizer is not dropped
     signal.signal(signal.SIGINT, previous)
     return cli_main()
 
