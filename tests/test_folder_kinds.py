@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import pytest
 
-from conftest import marc_main
+from conftest import marc_main, marc_process
 from marc.runs.folders import RUN_MARKER, RunFolderError, staged
 
 SCENARIO = "name: k\nduration: 0.2\nplant: {kind: ideal}\ncontrollers: [{name: PID}]\n"
@@ -61,3 +61,33 @@ def test_an_unknown_kind_is_a_programming_error(tmp_path):
     with pytest.raises(ValueError, match="kind"):
         with staged(tmp_path / "x", "sweep"):
             pass
+
+
+@pytest.mark.parametrize("kind", ["fifo", "dev-zero"])
+def test_a_marker_that_never_ends_is_one_line(tmp_path, kind):
+    """A `.marc-run` that is a FIFO hung marc run and frf (the marker was opened as it is);
+    it is read as a regular file of at most 4 KiB."""
+    import os
+    (tmp_path / "s.yaml").write_text(SCENARIO)
+    run = tmp_path / "run"
+    assert marc_main("run", tmp_path / "s.yaml", "--out", run).returncode == 0
+    (run / RUN_MARKER).unlink()
+    if kind == "fifo":
+        os.mkfifo(run / RUN_MARKER)
+    else:
+        os.symlink("/dev/zero", run / RUN_MARKER)
+    r = marc_process("run", tmp_path / "s.yaml", "--out", run, timeout=60)
+    assert r.returncode == 1, r.stderr
+    line, = r.stderr.strip().splitlines()
+    assert str(run / RUN_MARKER) in line and "not a regular file" in line, line
+    assert (run / "summary.json").is_file()
+
+
+def test_an_export_folder_whose_units_json_never_ends_is_refused(tmp_path):
+    import os
+    (tmp_path / "s.yaml").write_text(SCENARIO)
+    assert marc_main("run", tmp_path / "s.yaml", "--out", tmp_path / "r").returncode == 0
+    (tmp_path / "d").mkdir()
+    os.mkfifo(tmp_path / "d" / "units.json")
+    r = marc_process("export", tmp_path / "r", "--out", tmp_path / "d", timeout=60)
+    assert r.returncode == 2 and "not a folder of marc export" in r.stderr, r.stderr

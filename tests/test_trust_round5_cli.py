@@ -45,6 +45,8 @@ def test_a_band_just_under_nyquist_keeps_every_line_below_it():
     f = grid.freqs_hz
     assert f.max() < 1250.0 and f.max() >= 1249.9 - 1.0 / grid.period
     assert len(set(f)) == len(f) and f.min() == 10.0
+    for band, per_decade in [((100.0, 1249.9), 1), ((600.0, 1249.99), 2)]:   # coarse grids
+        assert measurement_grid(band, per_decade, 4e-4, 8e-4).freqs_hz.max() < 1250.0
     same = measurement_grid((1.0, 200.0), 20, 4e-4, 8e-4).freqs_hz      # an ordinary band
     assert same[-2:].tolist() == [199.5, 200.0] and len(same) == 48
 
@@ -91,3 +93,30 @@ def test_export_keeps_a_users_files_and_refuses_a_link(tmp_path):
     r = marc_main("export", tmp_path / "r", "--out", tmp_path / "link")
     assert r.returncode == 2 and "is a symbolic link" in r.stderr, r.stderr
     assert (tmp_path / "link").is_symlink()
+
+
+def test_a_journal_sample_of_the_wrong_json_type_is_run_again(tmp_path):
+    """`"sample": true` (or 1.0) in points.jsonl equals the sample 1 in Python; it was kept,
+    and pyarrow then failed on the table with a traceback after study.csv was rewritten."""
+    (tmp_path / "st.yaml").write_text(
+        f"name: st\nbase: {REPO / 'scenarios' / 'pid_ideal.yaml'}\n"
+        "set: {duration: 0.1}\ncontrollers: [PID]\nvary: {plant.J: {uniform: [2e-3, 4e-3]}}\n"
+        "samples: 2\ninert_check: false\n")
+    out = tmp_path / "o"
+    assert marc_main("study", tmp_path / "st.yaml", "--out", out, "--workers", "1"
+                     ).returncode == 0
+    import pandas as pd
+
+    def table():                                         # wall_s is each run's own
+        return pd.read_csv(out / "study.csv").drop(columns=["wall_s"])
+
+    good, journal = table(), (out / "points.jsonl").read_text()
+    for wrong in ("true", "1.0"):
+        lines = journal.splitlines()
+        lines[1] = lines[1].replace('"sample": 1,', f'"sample": {wrong},')
+        assert f'"sample": {wrong},' in lines[1]
+        (out / "points.jsonl").write_text("\n".join(lines) + "\n")
+        r = marc_main("study", tmp_path / "st.yaml", "--out", out, "--workers", "1")
+        assert r.returncode == 0 and "Traceback" not in r.stderr, r.stderr
+        assert "do not match their point" in r.stderr
+        pd.testing.assert_frame_equal(table(), good)

@@ -26,11 +26,15 @@ import tempfile
 from pathlib import Path
 
 from marc.cli.common import EXIT_FAILED, EXIT_OK, EXIT_USAGE
+from marc.system.files import read_regular
 
 __all__ = ["register", "export_run", "MARKER"]
 
 MARKER = "marc export"
 """The ``written_by`` of every ``units.json`` of an export: marc replaces only such folders."""
+
+MAX_SIDECAR_BYTES = 16 << 20
+"""Largest ``units.json`` of an earlier export that is read [bytes] (marc's own are kB)."""
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -203,7 +207,7 @@ def _is_export(folder: Path) -> bool:
     if not names:
         return True
     try:
-        sidecar = json.loads((folder / "units.json").read_text())
+        sidecar = json.loads(read_regular(folder / "units.json", MAX_SIDECAR_BYTES))
         listed = {Path(name).parts[0] for name in sidecar.get("files", {})}
         return sidecar.get("written_by") == MARKER and names <= listed | {"units.json"}
     except (OSError, ValueError, AttributeError, TypeError, IndexError):

@@ -29,7 +29,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
 
-from marc.system.files import naming
+from marc.system.files import FileRefused, naming, read_regular
 from marc.system.supervise import stage as tell_stage
 
 __all__ = ["staged", "RunFolderError", "RUN_MARKER", "FIGURES", "SWEEP_MARKER", "SWEEP_FILES",
@@ -101,11 +101,14 @@ def _refuse_odd(given: Path, out: Path, kind: str) -> None:
 
 def _kind_of(folder: Path) -> str:
     """The kind of a run folder marc wrote: its marker's, else its own file's, else run."""
-    try:
-        with open(folder / RUN_MARKER, "rb") as f:
-            words = f.read(200).decode("utf-8", "replace").split()
-    except OSError:
-        words = []
+    marker = folder / RUN_MARKER
+    words: list[str] = []
+    if os.path.lexists(marker):
+        try:                             # a FIFO or /dev/zero as the marker would hang
+            words = read_regular(marker, 4096).decode("utf-8", "replace").split()
+        except FileRefused as exc:
+            raise RunFolderError(f"{exc}; marc marks its run folders with a small regular "
+                                 f"file, so choose another --out") from None
     if len(words) > 5 and words[:2] == ["a", "marc"] and words[2] in KINDS \
             and words[4:6] == ["marc", words[2]]:           # "a marc frf folder: marc frf ..."
         return words[2]

@@ -190,7 +190,9 @@ def measurement_grid(band_hz: tuple[float, float], points_per_decade: int, Tu: f
     if nominal[-1] < f1 * (1.0 - 1e-9):
         nominal = np.append(nominal, f1)
     period = _nice_period(at_least, Tr)
-    below = math.ceil(nyquist * period) - 1             # the highest bin below Nyquist
+    below = math.ceil(nyquist * period)                 # the highest bin below Nyquist,
+    while below / period >= nyquist:                    # to the float of bin / period
+        below -= 1
     bins = np.unique(np.minimum(np.round(nominal * period).astype(int), below))
     if bins.size < 2:
         raise ScenarioError(f"band_hz (--band): {f0:g} .. {f1:g} Hz at {points_per_decade} "

@@ -199,11 +199,13 @@ def _resumed(journal: Path, points: list[Point], sweep: Sweep, note: Callable[[s
 
 def _rows_match(point: Point, rows: list[dict]) -> bool:
     """Whether a journaled record's rows are the point's: one per controller of the point,
-    in its order, each with the point's id and axis values (as JSON gives them back)."""
+    in its order, each with the point's id and axis values (as JSON gives them back, of the
+    same JSON type: ``true`` or ``1.0`` is not the sample ``1``)."""
     if [r["controller"] for r in rows] != list(point.controllers):
         return False
     values = json.loads(json.dumps({**point.values, "point": point.id}, default=str))
-    return all(r.get(k) == v for r in rows for k, v in values.items())
+    return all(type(r.get(k)) is type(v) and r.get(k) == v
+               for r in rows for k, v in values.items())
 
 
 def _cut_to_a_whole_record(journal: Path, resume_at: int) -> None:
