@@ -93,6 +93,40 @@ def pool_options(p: argparse.ArgumentParser, what: str) -> None:
                         "marc's checkout)")
 
 
+def check_pool(args: argparse.Namespace) -> int | None:
+    """Check the options :func:`pool_options` added, before anything slow: the ``--dask``
+    address, that Dask is installed when asked for, and ``--workers``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The command's parsed arguments.
+
+    Returns
+    -------
+    int or None
+        The local worker processes (:func:`marc.sweep.check_workers`).
+
+    Raises
+    ------
+    marc.config.ScenarioError
+        One line naming the option, the value and what was expected.
+    """
+    if args.dask not in (None, "local"):
+        check_dask_address(args.dask)
+    from marc.config import ScenarioError
+    from marc.sweep import check_workers
+    workers = check_workers(args.workers)
+    if args.dask is not None:
+        try:
+            import dask.distributed  # noqa: F401
+        except ImportError:
+            raise ScenarioError("--dask: dask.distributed is not installed (in marc's "
+                                "checkout: pip install '.[dask]', or pip install "
+                                "'dask[distributed]')") from None
+    return workers
+
+
 def only_controllers(scenario: Scenario, names: Sequence[str]) -> tuple[Scenario, str]:
     """The scenario with only the controllers ``names`` and its baseline (each variant's
     too), the expectations on the others left out; and a note that says what was kept.

@@ -7,7 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from marc.cli.common import EXIT_FAILED, EXIT_OK, check_dask_address, pool_options
+from marc.cli.common import EXIT_FAILED, EXIT_OK, check_pool, pool_options
 
 __all__ = ["register"]
 
@@ -43,19 +43,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    if args.dask not in (None, "local"):
-        check_dask_address(args.dask)                # at once, before anything slow
-    from marc.config import ScenarioError
-    from marc.sweep import SweepExecutorError, check_workers, load_sweep, run_sweep
-    workers = check_workers(args.workers)
+    workers = check_pool(args)                       # at once, before anything slow
+    from marc.sweep import SweepExecutorError, load_sweep, run_sweep
     sweep = load_sweep(args.sweep)
-    if args.dask is not None:
-        try:
-            import dask.distributed  # noqa: F401
-        except ImportError:
-            raise ScenarioError("--dask: dask.distributed is not installed (in marc's "
-                                "checkout: pip install '.[dask]', or pip install "
-                                "'dask[distributed]')") from None
     from marc.sweep.inert import sweep_inert_axes
     known = sweep_inert_axes(sweep)
     for key, why in known.items():

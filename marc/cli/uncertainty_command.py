@@ -9,7 +9,7 @@ import sys
 import time
 from pathlib import Path
 
-from marc.cli.common import EXIT_FAILED, EXIT_OK, check_dask_address, pool_options
+from marc.cli.common import EXIT_FAILED, EXIT_OK, check_pool, pool_options
 
 __all__ = ["register"]
 
@@ -230,23 +230,14 @@ def _study_folder(out: Path):
 
 
 def _cmd_study(args: argparse.Namespace) -> int:
-    if args.dask not in (None, "local"):
-        check_dask_address(args.dask)                # at once, before anything slow
-    from marc.config import ScenarioError
+    workers = check_pool(args)                       # at once, before anything slow
     from marc.plots.uncertainty import plot_uncertainty
     from marc.studies.study_file import load_study
     from marc.studies.study_report import report_markdown, study_report, write_report
     from marc.studies.study_run import run_study
     from marc.runs.folders import check_sweep_folder
-    from marc.sweep import SweepExecutorError, check_workers
-    workers = check_workers(args.workers)
+    from marc.sweep import SweepExecutorError
     study = load_study(args.study)
-    if args.dask is not None:
-        try:
-            import dask.distributed  # noqa: F401
-        except ImportError:
-            raise ScenarioError("--dask: dask.distributed is not installed (pip install "
-                                "'dask[distributed]')") from None
     out = args.out if args.out is not None else Path("runs") / study.name
     check_sweep_folder(out)                           # a study folder is a sweep folder
     if args.report:
