@@ -84,7 +84,8 @@ def test_no_update_when_a_pe_condition_fails(recorder, est):
     records = recorder.events("Ia")
     assert len(records) == 1000 and not any(e.record.updated for e in records)
     assert ctrl.adaptive.rls.estimate == [20e-4, 10e-3, 10e-2]
-    assert ctrl.adaptive.rls.P == [[100.0, 0, 0], [0, 100.0, 0], [0, 0, 100.0]]
+    p0 = [getattr(EstimatorParams(), f"p0_{n}") for n in "JDU"]       # the defaults
+    assert ctrl.adaptive.rls.P == [[p0[i] if i == j else 0.0 for j in range(3)] for i in range(3)]
 
 
 def test_gate_18_follows_the_paper_thresholds():

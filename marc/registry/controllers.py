@@ -58,11 +58,15 @@ class EstimatorParams:
     lambda_D: float = _spec("forgetting factor of D (per_parameter, Table 2)", "", "factor", 0.950)
     lambda_U: float = _spec("forgetting factor of U (per_parameter, Table 2)", "", "factor", 0.900)
     lambda_scalar: float = _spec("forgetting factor of eq. 6 (scalar)", "", "factor", 0.995)
+    # P0 (eq. 6's start): each parameter's Table 2 value as one standard deviation of its
+    # prior, for an equation error of about 0.03 N m (the order of the Coulomb torque the
+    # model lacks); the paper leaves P0 open, and 100 I throws J, D and U onto their
+    # projection bounds on the first update of some plants (docs/reports/robust.md)
     p0_J: float = _spec("initial covariance of J (per torque^2)", "(kg m^2)^2/(N m)^2",
-                        "positive", 100.0)
+                        "positive", 0.004)
     p0_D: float = _spec("initial covariance of D (per torque^2)", "(N m s/rad)^2/(N m)^2",
-                        "positive", 100.0)
-    p0_U: float = _spec("initial covariance of U (per torque^2)", "-", "positive", 100.0)
+                        "positive", 0.1)
+    p0_U: float = _spec("initial covariance of U (per torque^2)", "-", "positive", 10.0)
     inflation: float = _spec("per_parameter: variance scale s, P_ii += (1/lambda_i - 1) s per "
                              "update", "-", "positive", 1e-4)
     J_min: float = _spec("projection bound (eq. 7)", "kg m^2", "positive", 2e-4)
