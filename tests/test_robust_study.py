@@ -24,7 +24,7 @@ from marc.studies.distributions import TruncatedNormal, Uniform
 from marc.studies.sampling import draw
 from marc.studies.statistics import summarize
 from marc.studies.study_file import load_study
-from marc.studies.study_report import claim_values, study_report
+from marc.studies.study_report import claim_values, report_markdown, study_report
 from marc.studies.study_run import run_study
 from marc.sweep.inert import inert_reason, sweep_inert_axes
 from marc.sweep import load_sweep
@@ -160,6 +160,9 @@ def test_a_study_writes_its_table_and_warns_on_equal_sides(tmp_path, capsys):
     assert (table[table["controller"] == "PID"]["rmsd_ratio"] == 1).all()
     for stem in ("distribution", "influence"):
         assert (tmp_path / "o" / f"{stem}.png").stat().st_size > 0
+        # report.md embeds each figure it wrote, by a link relative to itself
+        assert f"![{stem}]({stem}.png)" in (tmp_path / "o" / "report.md").read_text()
+    assert "![sobol]" not in (tmp_path / "o" / "report.md").read_text()     # none drawn
     assert "marc: warning: plant.coupling.stiffness moves no metric: the coupling carries no " \
            "torque: the sides are equal" in captured.err
     assert "plant.J moves" not in captured.err
@@ -190,6 +193,8 @@ def test_a_key_marc_knows_nothing_about_is_still_found_inert(tmp_path):
     study = load_study(_study(tmp_path, body))
     report = study_report(study, run_study(study, tmp_path / "o", workers=1, progress=False))
     assert [w["key"] for w in report["inert"]] == ["plant.encoder.dropout_samples"]
+    # a grid's quantiles are not a probability's, and the report says so
+    assert "not a random sample" in report_markdown(report)
     assert report["inert"][0]["reason"].startswith("marc knows no reason")
 
 

@@ -252,8 +252,9 @@ def _cmd_study(args: argparse.Namespace) -> int:
                            progress=sys.stderr.isatty()))
         report = study_report(study, table)
         with _study_folder(out):
-            written = write_report(report, out)
-            written += plot_uncertainty(table[table["design"] == study.kind], report, out)
+            figures = plot_uncertainty(table[table["design"] == study.kind], report, out)
+            written = write_report(report, out, [p.name for p in figures if p.suffix == ".png"])
+            written += figures
     except KeyboardInterrupt:
         print(f"interrupted: finished points are in {out / 'points.jsonl'}; run the same "
               f"command again to resume", file=sys.stderr)

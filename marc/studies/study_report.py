@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -297,23 +298,28 @@ def _band(s: dict[str, Any], digits: int = 3) -> str:
     return text + (f" ({s['n_failed']} failed)" if s["n_failed"] else "")
 
 
-def report_markdown(report: dict[str, Any]) -> str:
+def report_markdown(report: dict[str, Any], figures: Sequence[str] = ()) -> str:
     """The report as Markdown (``report.md``).
 
     Parameters
     ----------
     report : dict
         :func:`study_report`.
+    figures : sequence of str
+        File names of the study's PNG figures beside ``report.md``, embedded at the end.
 
     Returns
     -------
     str
     """
     r = report
+    over = ("over the points of the trajectories (a one-at-a-time grid, not a random sample: "
+            "the quantiles describe the grid, not a probability)" if r["design"] == "morris"
+            else "over the samples")
     lines = [f"# Study {r['name']}", "",
              f"{r['samples']} samples ({r['design']}) of {', '.join(r['keys'])}; "
              f"{r['rows']['total']} rows, {r['rows']['failed']} failed. Median [5 %, 95 %] "
-             f"over the samples; ratios to {r['baseline']} in the same sample.", ""]
+             f"{over}; ratios to {r['baseline']} in the same sample.", ""]
     for m, per in r["metrics"].items():
         lines += [f"## {m}", "", "| controller | value | ratio to " + r["baseline"] + " |",
                   "|---|---|---|"]
@@ -348,6 +354,8 @@ def report_markdown(report: dict[str, Any]) -> str:
         lines.append(f"- warning: `{w['key']}` moves no metric: {w['reason']}")
     if "posterior" in r:
         lines += [""] + _posterior_markdown(r)
+    if figures:
+        lines += ["", "## Figures", ""] + [f"![{Path(f).stem}]({f})" for f in figures]
     return "\n".join(lines).rstrip() + "\n"
 
 
@@ -399,7 +407,7 @@ def _posterior_markdown(r: dict[str, Any]) -> list[str]:
     return lines
 
 
-def write_report(report: dict[str, Any], out: Path) -> list[Path]:
+def write_report(report: dict[str, Any], out: Path, figures: Sequence[str] = ()) -> list[Path]:
     """Write ``report.json`` and ``report.md`` into the study folder.
 
     Parameters
@@ -408,6 +416,8 @@ def write_report(report: dict[str, Any], out: Path) -> list[Path]:
         :func:`study_report`.
     out : Path
         The study folder.
+    figures : sequence of str
+        File names of the PNG figures already in ``out``, which ``report.md`` embeds.
 
     Returns
     -------
@@ -428,7 +438,7 @@ def write_report(report: dict[str, Any], out: Path) -> list[Path]:
         return plain(node)
 
     for path, text in zip(paths, (json.dumps(clean(report), indent=2) + "\n",
-                                  report_markdown(report))):
+                                  report_markdown(report, figures))):
         with replacing(path) as tmp:                  # a failure keeps the earlier report
             Path(tmp).write_text(text, encoding="utf-8")
     return paths
