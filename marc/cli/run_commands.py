@@ -149,7 +149,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
             out = args.out / scenario.name if args.out is not None else None
             summary = run_study(scenario, out, args.plant, built=b, sinks_for=bar_sinks(
                 progress, f"[{i}/{len(scenarios)}] {scenario.name}", "/"))
-            if not _print_check(path, scenario, summary):
+            if not _print_check(path, scenario, summary, bool(args.overrides)):
                 status = EXIT_FAILED
     finally:
         if progress is not None:
@@ -157,9 +157,10 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return status
 
 
-def _print_check(path: Path, scenario, summary) -> bool:
+def _print_check(path: Path, scenario, summary, overridden: bool = False) -> bool:
     """Print the failed runs and the expectations of a checked scenario (above the progress
-    bar, if one shows); whether all ran and all were met."""
+    bar, if one shows); whether all ran and all were met. With ``--set`` (``overridden``)
+    each expectation's note is marked as written for the file as it stands."""
     from tqdm import tqdm
 
     from marc.analysis.expect import check_expectations
@@ -171,7 +172,8 @@ def _print_check(path: Path, scenario, summary) -> bool:
             print(f"FAIL {path}: {variant + '/' if variant else ''}{name}: {error}")
         for o in outcomes:
             print(f"{'ok  ' if o.ok else 'MISS'} {path}: {o.detail}"
-                  + (f"  [{o.expectation.why}]" if o.expectation.why else ""))
+                  + (f"  [{'the file, before --set: ' if overridden else ''}"
+                     f"{o.expectation.why}]" if o.expectation.why else ""))
         if not outcomes:
             print(f"note {path}: no expectations to check")
         sys.stdout.flush()
