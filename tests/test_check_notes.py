@@ -11,13 +11,13 @@ SCENARIO = REPO / "scenarios" / "pid_ideal.yaml"
 
 def _lines(capsys, *extra):
     main(["check", str(SCENARIO), *extra])
-    return [l for l in capsys.readouterr().out.splitlines() if l.startswith(("ok", "MISS"))]
+    return [line for line in capsys.readouterr().out.splitlines() if line.startswith(("ok", "MISS"))]
 
 
 def test_the_notes_are_marked_under_set_and_not_without(capsys):
     plain = _lines(capsys)
     changed = _lines(capsys, "--set", "seed=1")
     assert plain and len(plain) == len(changed)
-    noted = [l for l in plain if "  [" in l]
-    assert noted and not any("before --set" in l for l in plain)
-    assert all("[the file, before --set: " in l for l in changed if "  [" in l)
+    noted = [line for line in plain if "  [" in line]
+    assert noted and not any("before --set" in line for line in plain)
+    assert all("[the file, before --set: " in line for line in changed if "  [" in line)
