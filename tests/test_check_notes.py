@@ -11,7 +11,8 @@ SCENARIO = REPO / "scenarios" / "pid_ideal.yaml"
 
 def _lines(capsys, *extra):
     main(["check", str(SCENARIO), *extra])
-    return [line for line in capsys.readouterr().out.splitlines() if line.startswith(("ok", "MISS"))]
+    out = capsys.readouterr().out.splitlines()
+    return [line for line in out if line.startswith(("ok", "MISS"))]
 
 
 def test_the_notes_are_marked_under_set_and_not_without(capsys):
