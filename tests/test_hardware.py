@@ -348,8 +348,10 @@ def test_calibration_parameters_and_numbers():
     assert move.overrides(0.6) == {"trajectory.move_time": 0.6,
                                    "trajectory.dwell": pytest.approx(0.4)}
     friction = next(p for p in FREE if p.short == "Coulomb")
-    assert friction.overrides(0.04) == {"plant.coulomb": 0.04,
-                                        "plant.breakaway": pytest.approx(0.05)}
+    # the breakaway keeps the scenario's ratio to the Coulomb level (1.5 here)
+    sc = make_scenario(plant={"coulomb": 0.02, "breakaway": 0.03})
+    assert friction.bound_to(sc).overrides(0.04) == {"plant.coulomb": 0.04,
+                                                     "plant.breakaway": pytest.approx(0.06)}
     assert len(FREE) <= 5
     from types import SimpleNamespace
 

@@ -26,10 +26,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     """
     p_cal = sub.add_parser("calibrate", help="fit a scenario's free parameters to the paper's "
                                              "Table 3 (a calibration, not a prediction)",
-                           description="Fit a scenario's five free parameters (true J and U, "
-                                       "Coulomb friction, move time, cogging amplitude) to the "
-                                       "paper's Table 3 with scipy.optimize.least_squares; "
-                                       "print the fit and write DIR/calibration.json.")
+                           description="Fit a scenario's four free parameters (true J and U, "
+                                       "the Coulomb friction with the breakaway in its ratio, "
+                                       "the move time), starting from the file's values, to "
+                                       "the paper's Table 3 with scipy.optimize.least_squares; "
+                                       "print the fit, the sensitivities and what Table 3 "
+                                       "cannot identify, and write DIR/calibration.json.")
     p_cal.add_argument("scenario", type=Path,
                        help="scenario YAML (scenarios/paper_hardware.yaml)")
     p_cal.add_argument("--out", type=Path, default=Path("runs/calibration"), metavar="DIR",

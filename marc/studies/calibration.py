@@ -3,11 +3,11 @@
 The paper gives five numbers for its hardware (Table 3): the PID's RMSD, 0.0226 rad, and the
 RMSD of I, II, I-adaptive and II-adaptive relative to it, 0.717, 0.708, 0.473, 0.469. It
 does not give the true inertia, unbalance and friction of its bench, nor the timing of its
-S-curve. This module fits at most five such free parameters of a scenario to the five
-numbers with :func:`scipy.optimize.least_squares` (trust region on the logarithms of the
-parameters, each number's residual divided by its tolerance), then reports the fit, the
-sensitivity of every number to every parameter (d ln number / d ln parameter, central
-differences) and what the five numbers cannot identify (the singular values of the scaled
+S-curve. This module fits at most five such free parameters of a scenario (by default the
+four of :data:`FREE`) to the five numbers with :func:`scipy.optimize.least_squares` (trust
+region on the logarithms of the parameters, each number's residual divided by its
+tolerance), then reports the fit, the sensitivity of every number to every parameter
+(d ln number / d ln parameter, central differences) and what the five numbers cannot identify (the singular values of the scaled
 sensitivity matrix).
 
 Usage::
@@ -20,7 +20,7 @@ It prints the result and writes ``DIR/calibration.json`` (default ``runs/calibra
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Sequence
 
@@ -63,6 +63,9 @@ class Parameter:
         SI unit.
     offset : tuple of (str, float)
         Keys set to ``total - value`` (the dwell that keeps a move every second).
+    follow : tuple of str
+        Keys that keep their ratio to the first key as the scenario has it (the breakaway
+        to the Coulomb level); :meth:`bound_to` turns them into factors.
     """
 
     name: str
@@ -72,6 +75,23 @@ class Parameter:
     high: float
     unit: str
     offset: tuple[tuple[str, float], ...] = ()
+    follow: tuple[str, ...] = ()
+
+    def bound_to(self, scenario: Scenario) -> Parameter:
+        """This parameter with each ``follow`` key's factor its ratio in ``scenario``.
+
+        Parameters
+        ----------
+        scenario : Scenario
+            The scenario whose values give the ratios.
+
+        Returns
+        -------
+        Parameter
+        """
+        first = _value(scenario, self.keys[0][0])
+        keys = self.keys + tuple((k, _value(scenario, k) / first) for k in self.follow)
+        return replace(self, keys=keys, follow=())
 
     def overrides(self, value: float) -> dict[str, float]:
         """Scenario overrides for one value.
@@ -94,15 +114,15 @@ class Parameter:
 FREE = (
     Parameter("J (true inertia)", "J", (("plant.J", 1.0),), 20e-4, 120e-4, "kg m^2"),
     Parameter("U (true unbalance)", "U", (("plant.U", 1.0),), 0.05, 0.3, "N m"),
-    Parameter("Coulomb friction (breakaway 1.25x)", "Coulomb",
-              (("plant.coulomb", 1.0), ("plant.breakaway", 1.25)), 0.002, 0.1, "N m"),
+    Parameter("Coulomb friction (breakaway in its ratio)", "Coulomb",
+              (("plant.coulomb", 1.0),), 0.002, 0.1, "N m", follow=("plant.breakaway",)),
     Parameter("move time (a move every second)", "move time",
               (("trajectory.move_time", 1.0),), 0.35, 1.0, "s",
               offset=(("trajectory.dwell", 1.0),)),
-    Parameter("cogging amplitude per motor", "cogging",
-              (("plant.actuator.cogging.amplitude", 1.0),), 5e-4, 0.05, "N m"),
 )
-"""The five free parameters of ``scenarios/paper_hardware.yaml``."""
+"""The four free parameters of ``scenarios/paper_hardware.yaml`` that Table 3 sees. The
+cogging amplitude is not among them: over the Table 3 posterior (docs/reports/robust.md) a
+bench without cogging fits as well as one with it."""
 
 
 def table3_numbers(summary: dict) -> dict[str, float]:
@@ -175,6 +195,7 @@ def calibrate(path: Path, free: Sequence[Parameter] = FREE, evaluations: int = 1
     if len(free) > 5:
         raise ValueError("at most five free parameters")
     base = load(path)
+    free = [p.bound_to(base) for p in free]
     missing = [n for n in ("PID", "I", "II", "I-adaptive", "II-adaptive")
                if n not in {c.name for c in base.controllers}]
     if missing:
@@ -232,12 +253,16 @@ def calibrate(path: Path, free: Sequence[Parameter] = FREE, evaluations: int = 1
     }
 
 
-def _current(scenario: Scenario, p: Parameter) -> float:
-    key, factor = p.keys[0]
+def _value(scenario: Scenario, key: str) -> float:
     node = scenario
     for part in key.split("."):
         node = getattr(node, part)
-    return float(node) / factor
+    return float(node)
+
+
+def _current(scenario: Scenario, p: Parameter) -> float:
+    key, factor = p.keys[0]
+    return _value(scenario, key) / factor
 
 
 def format_report(result: dict) -> str:
