@@ -166,6 +166,28 @@ def marc_process(*args, cwd=None, timeout: float = 300, **kwargs) -> subprocess.
                           **kwargs)
 
 
+def one_error_line(r: subprocess.CompletedProcess, code: int, *words: str) -> str:
+    """The one ``marc: error:`` line of a refusal with exit status ``code``: nothing else on
+    stderr (no traceback, no warning), and each of ``words`` in it."""
+    assert r.returncode == code, (r.returncode, r.stderr)
+    assert "Traceback" not in r.stderr + r.stdout, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("marc: error:"), r.stderr
+    for w in words:
+        assert w in lines[0], (w, lines[0])
+    return lines[0]
+
+
+def tiny_study(tmp_path: Path, body: str = "", name: str = "s",
+               vary: str = "plant.J: {uniform: [0.002, 0.003]}") -> Path:
+    """A study file of 4 Sobol' points of 0.2 s of PID on the ideal plant, ``body`` appended."""
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(f"name: {name}\nbase: {REPO / 'scenarios' / 'pid_ideal.yaml'}\n"
+                    f"set: {{duration: 0.2}}\ncontrollers: [PID]\nvary:\n  {vary}\nsamples: 4\n"
+                    f"inert_check: false\n" + body)
+    return path
+
+
 def make_scenario(**overrides) -> Scenario:
     """A valid scenario (PID on the bench, 4 s) with top-level sections replaced."""
     data = {"name": "test", "controllers": [{"name": "PID", "kind": "pid"}]}

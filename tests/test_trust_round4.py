@@ -12,38 +12,16 @@ from pathlib import Path
 
 import pytest
 
-from conftest import REPO, marc_main, marc_process
+from conftest import REPO, marc_main, marc_process, one_error_line, tiny_study
 
 PID_IDEAL = REPO / "scenarios" / "pid_ideal.yaml"
-
-
-def _one_line(r, code: int, *words: str) -> str:
-    """The one ``marc: error:`` line of a refusal with exit status ``code``: nothing else on
-    stderr (no traceback, no warning)."""
-    assert r.returncode == code, (r.returncode, r.stderr)
-    assert "Traceback" not in r.stderr + r.stdout, r.stderr
-    lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("marc: error:"), r.stderr
-    for w in words:
-        assert w in lines[0], (w, lines[0])
-    return lines[0]
-
-
-def _study(tmp_path: Path, body: str = "", name: str = "s",
-           vary: str = "plant.J: {uniform: [0.002, 0.003]}") -> Path:
-    """A study of 4 Sobol' points of 0.2 s of PID on the ideal plant."""
-    path = tmp_path / f"{name}.yaml"
-    path.write_text(f"name: {name}\nbase: {PID_IDEAL}\nset: {{duration: 0.2}}\n"
-                    f"controllers: [PID]\nvary:\n  {vary}\nsamples: 4\ninert_check: false\n"
-                    + body)
-    return path
 
 
 @pytest.fixture(scope="module")
 def study_dir(tmp_path_factory) -> Path:
     """A finished study folder (study file s.yaml beside it)."""
     base = tmp_path_factory.mktemp("study")
-    r = marc_main("study", _study(base), "--out", base / "o", "--workers", "1")
+    r = marc_main("study", tiny_study(base), "--out", base / "o", "--workers", "1")
     assert r.returncode == 0, r.stderr
     return base / "o"
 
@@ -51,7 +29,7 @@ def study_dir(tmp_path_factory) -> Path:
 # -- 1. a study journal that never ends -------------------------------------------------------
 
 @pytest.mark.parametrize("kind", ["fifo", "/dev/zero"])
-def test_a_study_journal_that_never_ends_is_one_line(study_dir, tmp_path, kind):
+def test_a_study_journal_that_never_ends_isone_error_line(study_dir, tmp_path, kind):
     """Already held before this round (the study reads its journal through the sweep's
     read_journal, which uses read_regular): one line, exit 1, no hang."""
     out = tmp_path / "o"
@@ -65,7 +43,7 @@ def test_a_study_journal_that_never_ends_is_one_line(study_dir, tmp_path, kind):
         os.symlink(kind, out / "points.jsonl")
     r = marc_process("study", study_dir.parent / "s.yaml", "--out", out, "--workers", "1",
                      timeout=60)
-    _one_line(r, 1, str(out / "points.jsonl"),
+    one_error_line(r, 1, str(out / "points.jsonl"),
               "a FIFO, not a regular file" if kind == "fifo" else "symbolic link")
     assert (out / "study.csv").read_bytes() == (study_dir / "study.csv").read_bytes()
 
@@ -105,7 +83,7 @@ def test_a_csv_table_of_extreme_values_is_refused_at_load(tmp_path, table, distu
     """Before: accepted at load, then "the loop is unstable" with scipy's RuntimeWarnings on
     stderr, or scipy's "`dydx` must contain only finite values" naming no file."""
     r = marc_main("run", _csv_scenario(tmp_path, table, disturbance), "--out", tmp_path / "r")
-    line = _one_line(r, 2, str(tmp_path / "t.csv"), *words)
+    line = one_error_line(r, 2, str(tmp_path / "t.csv"), *words)
     assert "expected" in line or "beyond" in line
     assert not (tmp_path / "r").exists()
 
@@ -139,22 +117,22 @@ def test_a_csv_table_within_the_limits_still_runs(tmp_path):
      ["set.plant.J: sets plant.J, which vary.plant.J varies", "not both"]),
     (None, "set: {duration: 0.2, plant: {J: 0.002}}\n", ["set.plant: sets plant.J"]),
 ])
-def test_a_study_that_cannot_mean_what_it_says_is_one_line(tmp_path, vary, body, words):
+def test_a_study_that_cannot_mean_what_it_says_isone_error_line(tmp_path, vary, body, words):
     """Before: min > max accepted (the claim never holds); a range of J through -1 ran,
     its negative points failing as rows (exit 1); uniform over +-1e308 gave scipy's
     RuntimeWarning; a key both set and varied ran silently with one of the two."""
-    path = _study(tmp_path, **({"vary": vary} if vary else {}))
+    path = tiny_study(tmp_path, **({"vary": vary} if vary else {}))
     if body.startswith("set:"):
         path.write_text(path.read_text().replace("set: {duration: 0.2}\n", body))
     else:
         path.write_text(path.read_text() + body)
     r = marc_main("study", path, "--out", tmp_path / "o", "--workers", "1")
-    _one_line(r, 2, *words)
+    one_error_line(r, 2, *words)
     assert not (tmp_path / "o").exists()
 
 
 def test_a_set_key_beside_a_varied_one_is_no_overlap(tmp_path):
-    path = _study(tmp_path)
+    path = tiny_study(tmp_path)
     path.write_text(path.read_text().replace("set: {duration: 0.2}",
                                              "set: {duration: 0.2, plant: {D: 0.01}}"))
     from marc.studies.study_file import load_study
@@ -174,7 +152,7 @@ def test_a_study_of_a_study_says_what_it_was_given(study_dir, tmp_path, given, w
     """Before: "o: a directory, not a regular file", "the top level is not a mapping",
     "not valid YAML (expected '<document start>' ...)"."""
     r = marc_main("study", study_dir / given if given else study_dir, "--out", tmp_path / "o")
-    _one_line(r, 2, str(study_dir / given if given else study_dir), *words)
+    one_error_line(r, 2, str(study_dir / given if given else study_dir), *words)
     assert not (tmp_path / "o").exists()
 
 
@@ -202,7 +180,7 @@ def test_a_tampered_study_table_is_refused_naming_the_line(study_dir, tmp_path, 
     (out / "study.csv").write_text("".join(lines))
     report = (out / "report.md").read_bytes()
     r = marc_main("study", study_dir.parent / "s.yaml", "--out", out, "--report")
-    _one_line(r, 1, str(out / "study.csv"), *words)
+    one_error_line(r, 1, str(out / "study.csv"), *words)
     assert (out / "report.md").read_bytes() == report
 
 
@@ -240,11 +218,11 @@ def garbage_server():
 
 
 @pytest.mark.parametrize("command", ["study", "sweep"])
-def test_dask_at_a_server_that_answers_garbage_is_one_line(tmp_path, garbage_server, command):
+def test_dask_at_a_server_that_answers_garbage_isone_error_line(tmp_path, garbage_server, command):
     """Before: "MemoryError: Unable to allocate 6.33 EiB ..." or "not a Dask scheduler
     address (Maximum allowed dimension exceeded)"."""
     import time
-    given = (_study(tmp_path) if command == "study" else
+    given = (tiny_study(tmp_path) if command == "study" else
              tmp_path / "sw.yaml")
     if command == "sweep":
         given.write_text(f"name: sw\nbase: {PID_IDEAL}\nset: {{duration: 0.2}}\n"
@@ -253,7 +231,7 @@ def test_dask_at_a_server_that_answers_garbage_is_one_line(tmp_path, garbage_ser
     r = marc_process(command, given, "--out", tmp_path / "o", "--dask",
                      f"tcp://127.0.0.1:{garbage_server}", timeout=60)
     assert time.monotonic() - start < 25
-    _one_line(r, 1, f"--dask tcp://127.0.0.1:{garbage_server}",
+    one_error_line(r, 1, f"--dask tcp://127.0.0.1:{garbage_server}",
               "answered with bytes that are not Dask's protocol", "expected a Dask scheduler")
     assert not (tmp_path / "o" / "study.csv").exists()
 
@@ -264,8 +242,8 @@ def test_dask_at_a_server_that_answers_garbage_is_one_line(tmp_path, garbage_ser
 def test_a_dask_address_that_cannot_be_one_is_exit_2_at_once(tmp_path, address):
     """Before (marc study): exit 1 after 10 s ("no Dask scheduler answered") for 99999, exit
     1 "invalid literal for int()" for abc."""
-    r = marc_main("study", _study(tmp_path), "--out", tmp_path / "o", "--dask", address)
-    _one_line(r, 2, "--dask", repr(address), "1 .. 65535")
+    r = marc_main("study", tiny_study(tmp_path), "--out", tmp_path / "o", "--dask", address)
+    one_error_line(r, 2, "--dask", repr(address), "1 .. 65535")
     assert not (tmp_path / "o").exists()
 
 
@@ -294,7 +272,7 @@ def test_a_cut_log_does_not_replace_an_earlier_export(exported):
     log = exported / "run.mcap"
     os.truncate(log, log.stat().st_size // 2)
     r = marc_main("export", exported)
-    _one_line(r, 1, str(log), "read up to byte", f"the earlier export in {exported / 'csv'} "
+    one_error_line(r, 1, str(log), "read up to byte", f"the earlier export in {exported / 'csv'} "
                                                  "is kept")
     assert _files(exported / "csv") == before
     assert sorted(p.name for p in exported.iterdir()) == sorted(
@@ -309,7 +287,8 @@ def test_an_export_on_a_full_disk_names_its_folder_and_keeps_the_earlier(exporte
     before = _files(exported / "csv")
     monkeypatch.setattr(pd.DataFrame, "to_csv", _full)
     r = marc_main("export", exported)
-    _one_line(r, 1, "the disk is full (No space left on device)", f"writing {exported / 'csv'}")
+    one_error_line(r, 1, "the disk is full (No space left on device)",
+                   f"writing {exported / 'csv'}")
     assert _files(exported / "csv") == before
     assert [p.name for p in exported.iterdir() if p.name.startswith(".csv")] == []
 
@@ -341,7 +320,7 @@ def test_a_study_on_a_full_disk_names_the_file_and_keeps_its_table(study_dir, tm
                         raising=False)
     r = marc_main("study", study_dir.parent / "s.yaml", "--out", tmp_path / "new",
                   "--workers", "1")
-    _one_line(r, 1, "the disk is full", f"writing {tmp_path / 'new' / 'points.jsonl'}")
+    one_error_line(r, 1, "the disk is full", f"writing {tmp_path / 'new' / 'points.jsonl'}")
     monkeypatch.undo()
     out = tmp_path / "o"
     out.mkdir()
@@ -373,7 +352,7 @@ def test_a_run_file_that_is_no_file_is_named_for_what_it_is(exported, name, kind
         name if kind == "loop" else kind, p))(path)
     before = _files(exported / "csv")
     r = marc_main("export", exported)
-    _one_line(r, 1, str(path), what)
+    one_error_line(r, 1, str(path), what)
     assert _files(exported / "csv") == before
     with pytest.raises(RunFileError, match=f"{path}: {what}"):
         marc.read_run(exported)

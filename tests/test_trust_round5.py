@@ -9,37 +9,16 @@ from pathlib import Path
 
 import pytest
 
-from conftest import REPO, marc_main
+from conftest import REPO, marc_main, one_error_line, tiny_study
 
 PID_IDEAL = REPO / "scenarios" / "pid_ideal.yaml"
-
-
-def _one_line(r, code: int, *words: str) -> str:
-    """The one ``marc: error:`` line of a refusal with exit status ``code``."""
-    assert r.returncode == code, (r.returncode, r.stderr)
-    assert "Traceback" not in r.stderr + r.stdout, r.stderr
-    lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("marc: error:"), r.stderr
-    for w in words:
-        assert w in lines[0], (w, lines[0])
-    return lines[0]
-
-
-def _study(tmp_path: Path, body: str = "", name: str = "s",
-           vary: str = "plant.J: {uniform: [0.002, 0.003]}") -> Path:
-    """A study of 4 Sobol' points of 0.2 s of PID on the ideal plant."""
-    path = tmp_path / f"{name}.yaml"
-    path.write_text(f"name: {name}\nbase: {PID_IDEAL}\nset: {{duration: 0.2}}\n"
-                    f"controllers: [PID]\nvary:\n  {vary}\nsamples: 4\ninert_check: false\n"
-                    + body)
-    return path
 
 
 @pytest.fixture(scope="module")
 def study_dir(tmp_path_factory) -> Path:
     """A finished study folder (study file s.yaml beside it)."""
     base = tmp_path_factory.mktemp("study")
-    r = marc_main("study", _study(base), "--out", base / "o", "--workers", "1")
+    r = marc_main("study", tiny_study(base), "--out", base / "o", "--workers", "1")
     assert r.returncode == 0, r.stderr
     return base / "o"
 
@@ -90,7 +69,7 @@ def test_a_cut_study_table_is_refused_naming_the_line(study_dir, tmp_path, cut, 
     (out / "study.csv").write_text(cut((out / "study.csv").read_text()))
     report = (out / "report.md").read_bytes()
     r = marc_main("study", study_dir.parent / "s.yaml", "--out", out, "--report")
-    _one_line(r, 1, str(out / "study.csv"), *words)
+    one_error_line(r, 1, str(out / "study.csv"), *words)
     assert (out / "report.md").read_bytes() == report
 
 
@@ -110,7 +89,7 @@ def test_a_cut_study_table_is_refused_naming_the_line(study_dir, tmp_path, cut, 
                          for line in t.splitlines()) + "\n",
      ["no column rmsd"]),
 ])
-def test_a_study_table_with_a_value_that_is_no_metric_is_one_line(study_dir, tmp_path, tamper,
+def test_a_study_table_with_a_value_that_is_no_metric_isone_error_line(study_dir, tmp_path, tamper,
                                                                   words):
     """Before: tracebacks (ValueError in statistics, could not convert string to float,
     KeyError 'rmsd')."""
@@ -118,7 +97,7 @@ def test_a_study_table_with_a_value_that_is_no_metric_is_one_line(study_dir, tmp
     (out / "study.csv").write_text(tamper((out / "study.csv").read_text()))
     report = (out / "report.md").read_bytes()
     r = marc_main("study", study_dir.parent / "s.yaml", "--out", out, "--report")
-    _one_line(r, 1, str(out / "study.csv"), *words)
+    one_error_line(r, 1, str(out / "study.csv"), *words)
     assert (out / "report.md").read_bytes() == report
 
 
@@ -192,7 +171,7 @@ def test_huge_or_tiny_equal_weights_draw_both_values_without_a_warning(weights):
 
 
 def test_huge_weights_in_a_study_run_without_a_warning(tmp_path):
-    r = marc_main("study", _study(tmp_path, vary="plant.J: {dist: choice, values: [0.002, "
+    r = marc_main("study", tiny_study(tmp_path, vary="plant.J: {dist: choice, values: [0.002, "
                                               "0.003], weights: [1e308, 1e308]}"),
                   "--out", tmp_path / "o", "--workers", "1")
     assert r.returncode == 0 and "Warning" not in r.stderr, r.stderr
@@ -206,9 +185,9 @@ def test_huge_weights_in_a_study_run_without_a_warning(tmp_path):
 @pytest.mark.parametrize("levels", [1_000_000_000_000, 1_000_000_000, 102])
 def test_morris_levels_beyond_a_grid_are_refused_at_load(tmp_path, levels):
     """Before: levels 1e12 was a 3.64 TiB MemoryError traceback, 1e9 ran 14 s in 4 GB."""
-    r = marc_main("study", _study(tmp_path, f"sampler: morris\nlevels: {levels}\n"),
+    r = marc_main("study", tiny_study(tmp_path, f"sampler: morris\nlevels: {levels}\n"),
                   "--out", tmp_path / "o")
-    _one_line(r, 2, f"levels: {levels}", "at most 100")
+    one_error_line(r, 2, f"levels: {levels}", "at most 100")
     assert not (tmp_path / "o").exists()
 
 
@@ -234,7 +213,7 @@ def test_a_claim_on_an_estimate_its_controller_lacks_is_refused_at_load(tmp_path
                     f"controllers: [PID, I-adaptive]\nvary:\n  plant.J: {{uniform: [0.002, "
                     f"0.003]}}\nsamples: 4\ninert_check: false\n{field}: [{claim}]\n")
     r = marc_main("study", path, "--out", tmp_path / "o")
-    _one_line(r, 2, *words)
+    one_error_line(r, 2, *words)
     assert not (tmp_path / "o").exists()
 
 
@@ -259,8 +238,8 @@ def test_a_claim_on_an_adaptive_controllers_estimate_still_loads(tmp_path):
 def test_range_ends_marc_run_refuses_at_plant_build_are_refused_at_load(tmp_path, vary, words):
     """Before: exit 1, nothing on stderr, every (or half of the) rows failed with the plant's
     D/J * dt refusal that ``marc run --set plant.J=1e-300`` gives with exit 2."""
-    r = marc_main("study", _study(tmp_path, vary=vary), "--out", tmp_path / "o")
-    _one_line(r, 2, *words)
+    r = marc_main("study", tiny_study(tmp_path, vary=vary), "--out", tmp_path / "o")
+    one_error_line(r, 2, *words)
     assert not (tmp_path / "o").exists()
 
 
@@ -278,7 +257,7 @@ def test_a_bad_csv_among_a_studys_choices_is_refused_at_load(tmp_path):
                     f"controllers: [PID]\nvary:\n  trajectory.file: {{choice: [good.csv, "
                     f"bad.csv]}}\nsamples: 4\ninert_check: false\n")
     r = marc_main("study", path, "--out", tmp_path / "o")
-    _one_line(r, 2, "vary.trajectory.file", "bad.csv: line 3, column theta: nan is not finite")
+    one_error_line(r, 2, "vary.trajectory.file", "bad.csv: line 3, column theta: nan is not finite")
     assert not (tmp_path / "o").exists()
 
 
@@ -293,7 +272,7 @@ def test_a_study_table_value_that_is_not_the_journals_is_refused(study_dir, tmp_
     (out / "study.csv").write_text(_set_value((out / "study.csv").read_text(), 3, name, value))
     report = (out / "report.md").read_bytes()
     r = marc_main("study", study_dir.parent / "s.yaml", "--out", out, "--report")
-    _one_line(r, 1, f"{out / 'study.csv'}: line 3, column {name}", str(out / "points.jsonl"))
+    one_error_line(r, 1, f"{out / 'study.csv'}: line 3, column {name}", str(out / "points.jsonl"))
     assert (out / "report.md").read_bytes() == report
 
 
@@ -304,12 +283,12 @@ def test_a_study_table_without_its_journal_still_reports(study_dir, tmp_path):
     assert r.returncode == 0 and r.stderr == "", r.stderr
 
 
-def test_a_study_table_with_a_word_in_a_column_not_reported_is_one_line(study_dir, tmp_path):
+def test_a_study_table_with_a_word_in_a_column_not_reported_isone_error_line(study_dir, tmp_path):
     out = _copy(study_dir, tmp_path)
     (out / "study.csv").write_text(_set_value((out / "study.csv").read_text(), 2, "J_estimate",
                                               "abc"))
     r = marc_main("study", study_dir.parent / "s.yaml", "--out", out, "--report")
-    _one_line(r, 1, "line 2, column J_estimate: 'abc' is not a number")
+    one_error_line(r, 1, "line 2, column J_estimate: 'abc' is not a number")
 
 
 def test_a_claim_on_a_metric_not_measured_names_the_cause(tmp_path):
@@ -317,7 +296,7 @@ def test_a_claim_on_a_metric_not_measured_names_the_cause(tmp_path):
     with the claim at 0 % and "0 failed", the cause never named."""
     import json
     out = tmp_path / "o"
-    r = marc_main("study", _study(tmp_path, "expect: [{metric: PID.reversal_peak, max: 1, "
+    r = marc_main("study", tiny_study(tmp_path, "expect: [{metric: PID.reversal_peak, max: 1, "
                                             "probability: 0.5}]\n"), "--out", out,
                   "--workers", "1")
     assert r.returncode == 1, r.stderr
@@ -334,9 +313,9 @@ def test_a_claim_on_a_metric_not_measured_names_the_cause(tmp_path):
 @pytest.mark.parametrize("levels", ["0", "true", "2.5"])
 def test_morris_levels_that_are_no_count_name_the_levels(tmp_path, levels):
     """Before: "expected the number of samples" (levels are not samples)."""
-    r = marc_main("study", _study(tmp_path, f"sampler: morris\nlevels: {levels}\n"),
+    r = marc_main("study", tiny_study(tmp_path, f"sampler: morris\nlevels: {levels}\n"),
                   "--out", tmp_path / "o")
-    line = _one_line(r, 2, "levels: ", "expected an even number of grid levels of morris")
+    line = one_error_line(r, 2, "levels: ", "expected an even number of grid levels of morris")
     assert "samples" not in line
 
 
@@ -369,10 +348,10 @@ def test_a_sweep_journal_record_with_its_row_twice_runs_again(tmp_path):
 def test_a_huge_sample_count_is_refused_by_the_cap_not_by_nearer_powers(tmp_path):
     """Before: "not a power of two (nearest: 549755813888 or 1099511627776)", both over the
     cap."""
-    path = _study(tmp_path)
+    path = tiny_study(tmp_path)
     path.write_text(path.read_text().replace("samples: 4", "samples: 1000000000000"))
     r = marc_main("study", path, "--out", tmp_path / "o")
-    line = _one_line(r, 2, "samples: 1000000000000", "more than the 100000")
+    line = one_error_line(r, 2, "samples: 1000000000000", "more than the 100000")
     assert "nearest" not in line
 
 
@@ -380,21 +359,21 @@ def test_a_huge_sample_count_is_refused_by_the_cap_not_by_nearer_powers(tmp_path
 def test_a_base_that_is_a_study_or_sweep_file_says_so(tmp_path, what):
     """Before: "base: unknown key (expected one of name, ...)", naming no file."""
     if what == "study":
-        other = _study(tmp_path, name="inner")
+        other = tiny_study(tmp_path, name="inner")
     else:
         other = tmp_path / "inner.yaml"
         other.write_text(f"name: w\nbase: {PID_IDEAL}\naxes:\n  plant.J: [0.002, 0.003]\n")
     path = tmp_path / "s.yaml"
-    path.write_text(_study(tmp_path, name="t").read_text().replace(str(PID_IDEAL), str(other)))
+    path.write_text(tiny_study(tmp_path, name="t").read_text().replace(str(PID_IDEAL), str(other)))
     r = marc_main("study", path, "--out", tmp_path / "o")
-    _one_line(r, 2, f"base: {other}", f"is a {what} file, not a scenario")
+    one_error_line(r, 2, f"base: {other}", f"is a {what} file, not a scenario")
 
 
 @pytest.mark.parametrize("check, warned", [("false", False), ("true", True)])
 def test_inert_check_false_silences_morris_inert_warning(tmp_path, check, warned):
     """Before: ``inert_check: false`` did not silence morris's "moves no metric" warning
     (cogging's periods on pid_ideal, whose cogging amplitude is 0, move nothing)."""
-    path = _study(tmp_path, "sampler: morris\n", vary="plant.actuator.cogging.periods_per_rev: "
+    path = tiny_study(tmp_path, "sampler: morris\n", vary="plant.actuator.cogging.periods_per_rev: "
                                                      "{choice: [23, 24]}")
     path.write_text(path.read_text().replace("inert_check: false", f"inert_check: {check}"))
     r = marc_main("study", path, "--out", tmp_path / "o", "--workers", "1")
@@ -405,7 +384,7 @@ def test_inert_check_false_silences_morris_inert_warning(tmp_path, check, warned
 def test_a_condition_no_sample_meets_says_there_are_no_samples(tmp_path):
     """Before: "PID | no value (0 rows without one) | 1": a ratio of 1 over no samples."""
     out = tmp_path / "o"
-    r = marc_main("study", _study(tmp_path, "accept: [{metric: PID.reversal_peak, max: 1}]\n"),
+    r = marc_main("study", tiny_study(tmp_path, "accept: [{metric: PID.reversal_peak, max: 1}]\n"),
                   "--out", out, "--workers", "1")
     assert r.returncode == 0, r.stderr
     text = (out / "report.md").read_text()
@@ -422,7 +401,7 @@ def test_a_study_table_row_with_an_error_and_values_is_refused(study_dir, tmp_pa
     (out / "study.csv").write_text(_set_value((out / "study.csv").read_text(), 3, "error",
                                               "boom"))
     r = marc_main("study", study_dir.parent / "s.yaml", "--out", out, "--report")
-    _one_line(r, 1, "line 3, column rmsd:", "in a row whose error is 'boom'",
+    one_error_line(r, 1, "line 3, column rmsd:", "in a row whose error is 'boom'",
               "expected no value")
 
 
@@ -433,10 +412,10 @@ def test_a_study_table_row_with_an_error_and_values_is_refused(study_dir, tmp_pa
 ])
 def test_a_refused_set_value_is_named_under_set(tmp_path, fixed, words):
     """Before: the path lacked its ``set.`` prefix (vary's errors have ``vary.``)."""
-    path = _study(tmp_path)
+    path = tiny_study(tmp_path)
     path.write_text(path.read_text().replace("set: {duration: 0.2}", f"set: {fixed}"))
     r = marc_main("study", path, "--out", tmp_path / "o")
-    _one_line(r, 2, *words)
+    one_error_line(r, 2, *words)
 
 
 def test_a_report_that_is_a_folder_is_named_not_its_temporary(study_dir, tmp_path):
@@ -445,7 +424,7 @@ def test_a_report_that_is_a_folder_is_named_not_its_temporary(study_dir, tmp_pat
     (out / "report.md").unlink()
     (out / "report.md").mkdir()
     r = marc_main("study", study_dir.parent / "s.yaml", "--out", out, "--report")
-    line = _one_line(r, 1, str(out / "report.md"), "is a directory")
+    line = one_error_line(r, 1, str(out / "report.md"), "is a directory")
     assert ".tmp" not in line
     assert not [p for p in out.iterdir() if p.name.endswith(".tmp")]
 
@@ -453,7 +432,7 @@ def test_a_report_that_is_a_folder_is_named_not_its_temporary(study_dir, tmp_pat
 def test_a_study_without_substeps_reports_again(tmp_path):
     """intersample_max_abs_error is empty in rows that ran when substeps are not recorded:
     the checks of --report must not take that for a damaged table."""
-    path = _study(tmp_path)
+    path = tiny_study(tmp_path)
     path.write_text(path.read_text().replace("set: {duration: 0.2}",
                                              "set: {duration: 0.2, analysis.record_substeps: "
                                              "false}"))
@@ -467,11 +446,11 @@ def test_a_study_without_substeps_reports_again(tmp_path):
 
 
 @pytest.mark.parametrize("command", ["study", "sweep"])
-def test_a_dask_address_with_a_bad_ipv6_literal_is_one_line(tmp_path, command):
+def test_a_dask_address_with_a_bad_ipv6_literal_isone_error_line(tmp_path, command):
     """Before: ``ValueError: ':::1' does not appear to be an IPv4 or IPv6 address``."""
-    r = marc_main(command, _study(tmp_path), "--dask", "tcp://[:::1]:8786",
+    r = marc_main(command, tiny_study(tmp_path), "--dask", "tcp://[:::1]:8786",
                   "--out", tmp_path / "o")
-    _one_line(r, 2, "--dask: 'tcp://[:::1]:8786' is not an address")
+    one_error_line(r, 2, "--dask: 'tcp://[:::1]:8786' is not an address")
 
 
 @pytest.mark.parametrize("address", ["tcp://127.0.0.1:8786/path", "tcp://user:pw@127.0.0.1:8786",
@@ -480,8 +459,8 @@ def test_a_dask_address_with_a_bad_ipv6_literal_is_one_line(tmp_path, command):
 def test_a_dask_address_with_more_than_a_host_and_port_is_exit_2_at_once(tmp_path, address):
     """Before: exit 1 after a Dask attempt (int() of '8786/path', 'ipv6 needs brackets', not
     enough values to unpack, the idna codec's 'label too long')."""
-    r = marc_main("study", _study(tmp_path), "--dask", address, "--out", tmp_path / "o")
-    _one_line(r, 2, f"--dask: {address!r} is not an address")
+    r = marc_main("study", tiny_study(tmp_path), "--dask", address, "--out", tmp_path / "o")
+    one_error_line(r, 2, f"--dask: {address!r} is not an address")
     assert not (tmp_path / "o").exists()
 
 
@@ -507,7 +486,7 @@ def test_a_study_whose_every_point_fails_the_same_way_says_why_once(tmp_path):
                     "vary:\n  plant.J: {uniform: [0.002, 0.003]}\nsamples: 4\n"
                     "inert_check: false\n")
     r = marc_main("study", path, "--out", tmp_path / "o", "--workers", "1")
-    line = _one_line(r, 1, "every one of the 4 rows failed the same way", "no licence")
+    line = one_error_line(r, 1, "every one of the 4 rows failed the same way", "no licence")
     assert "Traceback" not in line
 
 
@@ -528,5 +507,5 @@ def test_a_bad_csv_in_a_studys_set_or_base_is_named_as_marc_run_names_it(tmp_pat
                     f"controllers: [PID]\nvary:\n  plant.J: {{uniform: [0.002, 0.003]}}\n"
                     f"samples: 4\ninert_check: false\n")
     r = marc_main("study", path, "--out", tmp_path / "o")
-    line = _one_line(r, 2, "trajectory: ", "bad.csv: line 3, column theta: nan is not finite")
+    line = one_error_line(r, 2, "trajectory: ", "bad.csv: line 3, column theta: nan is not finite")
     assert "vary." not in line
