@@ -16,6 +16,11 @@ from marc.sim.model_files import model_path
 
 __all__ = ["BenchPlant"]
 
+SUBSTEP_SENSOR = "marc_theta1_substeps"
+"""The jointpos sensor of theta1 whose history buffer (``nsample`` = substeps, no delay: the
+simulation is unaffected) keeps motor 1's angle at the start of each physics step of a tick,
+so that one ``mj_step(m, d, substeps)`` call records the substeps."""
+
 
 def _ignore(message: str) -> None:
     """MuJoCo warning callback: marc reads the warning counters instead (check_warnings)."""
@@ -43,6 +48,12 @@ class BenchPlant:
     a sliding side follows the Stribeck curve. A current loop is MuJoCo's exact first-order
     actuator filter (``dyntype="filterexact"``); cogging is a generalized force set before
     every physics step.
+
+    Substep recording (``step(u, substeps=...)``) is one C call per tick where no force is
+    set per physics step: a jointpos sensor of theta1 with a history of ``substeps`` samples
+    (:data:`SUBSTEP_SENSOR`, history only, so it does not act on the motion) holds the angle
+    before each of the tick's steps, i.e. after the previous one. The sensor is computed only
+    while a run records (switched off by :meth:`reset`, on by the first recording step).
 
     Parameters
     ----------
@@ -90,7 +101,43 @@ class BenchPlant:
         self._frictionloss = (self.model.dof_frictionloss, self.model.tendon_frictionloss)
         self._t2 = self.model.tendon("theta2").id
         self._coupling_dof = self.model.joint("coupling").dofadr[0]
+        self._history, self._recorded = self.data.history, self._history_slice(desc.substeps)
+        self._sensing = True
+        self._sense(False)
         self._apply(desc)
+
+    def _history_slice(self, n: int) -> slice | None:
+        """Where :data:`SUBSTEP_SENSOR`'s history holds the angles after physics steps
+        1 .. n - 1 of a tick, oldest first (step n's is qpos); None if the buffer is not
+        laid out as expected (the substeps are then recorded by stepping one at a time).
+
+        The buffer of a sensor is [user slot, cursor, n times, n values]; a tick of n steps
+        brings the cursor back to where :func:`mujoco.mj_resetData` puts it (the newest
+        sample last). Checked here on scratch data against single steps, bit for bit.
+        """
+        m = self.model
+        adr = int(m.sensor_historyadr[m.sensor(SUBSTEP_SENSOR).id])
+        where = slice(adr + 3 + n, adr + 2 + 2 * n)
+        a, b = mujoco.MjData(m), mujoco.MjData(m)
+        for d in (a, b):
+            d.qpos[0], d.qvel[0], d.ctrl[:] = 0.1, 1.0, 0.01
+        expected = []
+        for _ in range(2):                      # two ticks: the cursor comes back
+            mujoco.mj_step(m, a, n)
+            expected.clear()
+            for _ in range(n):
+                mujoco.mj_step(m, b)
+                expected.append(b.qpos.item(0))
+        ok = a.history[where].tolist() + [a.qpos.item(0)] == expected
+        return where if ok else None
+
+    def _sense(self, on: bool) -> None:
+        """Compute the sensors (the substep history) in every physics step, or not."""
+        if on != self._sensing:
+            self._sensing = on
+            bit = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+            flags = int(self.model.opt.disableflags)
+            self.model.opt.disableflags = (flags & ~bit) if on else (flags | bit)
 
     def _apply(self, desc: PlantDescription) -> None:
         """Python-side settings of desc: limits, friction law, cogging, delay, readouts."""
@@ -124,6 +171,9 @@ class BenchPlant:
         # Keep MuJoCo from silently resetting the state on a bad acceleration: the scheduler
         # sees the non-finite state and stops the run with the time.
         spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
+        sensor = spec.add_sensor(name=SUBSTEP_SENSOR, type=mujoco.mjtSensor.mjSENS_JOINTPOS,
+                                 objtype=mujoco.mjtObj.mjOBJ_JOINT, objname="theta1")
+        sensor.nsample = desc.substeps
         p = self._parameters(desc)
         for side in (1, 2):
             disc, rotor = spec.body(f"disc{side}"), spec.body(f"rotor{side}")
@@ -277,6 +327,7 @@ class BenchPlant:
             self._write_parameters(self._configured)
         self._change_at = load_change_time(self.desc.load_change, self.Tu)
         mujoco.mj_resetData(self.model, self.data)
+        self._sense(False)
         self._qpos[0] = theta0
         self._qvel[0] = omega0
         self._pending = 0.0
@@ -352,6 +403,12 @@ class BenchPlant:
                     forces()
                     step(m, d)
                     substeps[i] = q.item(0)
+        elif substeps is not None and self._recorded is not None:
+            if not self._sensing:
+                self._sense(True)
+            mujoco.mj_step(m, d, n)                    # one C call; the angles from history
+            substeps[:n - 1] = self._history[self._recorded].tolist()
+            substeps[n - 1] = self._qpos.item(0)
         elif substeps is not None:
             q, step = self._qpos, mujoco.mj_step
             for i in range(n):
