@@ -18,6 +18,10 @@ same loop on the ideal plant. Targets: PID loop <= 1.5x bare at the default subs
   recording the substeps as ``marc run`` does, and the log's size per simulated second.
   Targets (issue 14): <= 1.3x at the default substeps, <= 1.5x at 1 substep; <= 100 kB
   per simulated second.
+* **against the loop without recording**: the same ``marc run``, and a sweep's or study's
+  point (:func:`marc.runs.runner.run` without a folder: the metrics, no log), against the
+  loop without sinks and without substep recording, the four loops of a row taken in turns.
+  Target (issue 20): <= 1.3x at the default substeps, for both.
 
 Each timing is the best of ``--repeat`` runs (the least disturbed by the rest of the
 machine), the two of a ratio taken in turns; ratios compare the same model and substeps.
@@ -45,7 +49,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, NamedTuple, Sequence
 
 import mujoco
 import numpy as np
@@ -139,10 +143,26 @@ def loop_cost(scenario: Scenario, plant, ticks: int, repeat: int,
     return best
 
 
-def run_cost(scenario: Scenario, plant, ticks: int, repeat: int, out: Path
-             ) -> tuple[float, float, float]:
-    """End to end: ``marc run`` of the scenario's first controller against the same loop
-    without sinks, taken in turns (best of repeats each).
+class RunCost(NamedTuple):
+    """What :func:`run_cost` measures: wall seconds per tick, and the log's size."""
+
+    loop: float
+    """The loop without sinks, recording the substeps when the scenario does."""
+    plain: float
+    """The loop without sinks and without substep recording (issue 20's baseline)."""
+    logged: float
+    """:func:`marc.runs.runner.run` into a folder: metrics and MCAP log (``wall_s``)."""
+    point: float
+    """:func:`marc.runs.runner.run` without a folder, as a sweep's or a study's point runs:
+    the metrics, no log (``wall_s``)."""
+    log_bytes: float
+    """Size of the MCAP log per simulated second [bytes/s]."""
+
+
+def run_cost(scenario: Scenario, plant, ticks: int, repeat: int, out: Path) -> RunCost:
+    """End to end: ``marc run`` and a sweep point of the scenario's first controller against
+    the same loop without sinks, with and without substep recording, the four taken in turns
+    (best of repeats each).
 
     Parameters
     ----------
@@ -159,23 +179,22 @@ def run_cost(scenario: Scenario, plant, ticks: int, repeat: int, out: Path
 
     Returns
     -------
-    loop, logged : float
-        Wall seconds per tick of the loop without sinks (recording the substeps when the
-        scenario does) and of :func:`marc.runs.runner.run` with its metrics and MCAP log (the
-        summary's ``wall_s``).
-    log_bytes : float
-        Size of the MCAP log per simulated second [bytes/s].
+    RunCost
     """
     from marc.runs.runner import run
     scenario = dataclasses.replace(scenario, controllers=scenario.controllers[:1],
                                    duration=ticks * scenario.timing.Tu)
     record = scenario.analysis.record_substeps
-    loop = logged = float("inf")
+    loop = plain = logged = point = float("inf")
     for i in range(repeat):
         loop = min(loop, loop_cost(scenario, plant, ticks, 1, record_substeps=record))
+        plain = min(plain, loop_cost(scenario, plant, ticks, 1, record_substeps=False))
         built = build_run(scenario, plant_for=lambda *args: plant)
         logged = min(logged, run(built, out / f"run{i}").wall_s / ticks)
-    return loop, logged, (out / "run0" / "run.mcap").stat().st_size / scenario.duration
+        built = build_run(scenario, plant_for=lambda *args: plant)
+        point = min(point, run(built).wall_s / ticks)
+    return RunCost(loop, plain, logged, point,
+                   (out / "run0" / "run.mcap").stat().st_size / scenario.duration)
 
 
 CONTROLLERS = (
@@ -467,6 +486,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--layouts", action="store_true",
                         help="instead: bytes a tick of the log's signals in the layouts "
                              "docs/reports/performance.md compares (II-adaptive, 4 substeps)")
+    parser.add_argument("--end-to-end", action="store_true",
+                        help="only the end-to-end tables (marc run and a sweep point), not "
+                             "the loop's cost against bare mj_step")
     parser.add_argument("--long-child", type=float, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     progress = sys.stderr.isatty()
@@ -536,10 +558,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"cost per control tick, best of {args.repeat} runs of {args.ticks} ticks "
           f"(Tu = {base.timing.Tu * 1e3:g} ms, {what}; "
           f"ratio = loop / bare mj_step loop of the same model and substeps)")
-    print(f"{'controller':<12} {'substeps':>8} {'bare':>9} {'loop':>9} {'ratio':>6} "
-          f"{'target':>13} {'ideal':>9}")
     try:
-        _timing_rows(base, args, targets_apply=args.plant is None, progress=progress)
+        if not args.end_to_end:
+            print(f"{'controller':<12} {'substeps':>8} {'bare':>9} {'loop':>9} {'ratio':>6} "
+                  f"{'target':>13} {'ideal':>9}")
+            _timing_rows(base, args, targets_apply=args.plant is None, progress=progress)
         print(f"\nend to end: marc run (loop, metrics and MCAP log: the summary's wall_s) "
               f"against the same loop without sinks, recording the substeps; best of "
               f"{args.repeat} runs each, in turns")
@@ -615,8 +638,10 @@ LOG_TARGET = 100e3
 def _run_rows(base: Scenario, args: argparse.Namespace, targets_apply: bool,
               progress: bool) -> None:
     """Print the end-to-end rows at the scenario's substeps and at 1 (when that is valid),
-    with a progress bar over the rows on stderr when ``progress``."""
+    with a progress bar over the rows on stderr when ``progress``; then the same runs against
+    the loop without substep recording (:func:`_plain_rows`)."""
     plants = _plants(base)
+    costs = []
     with tempfile.TemporaryDirectory() as tmp, \
             _bar(len(plants) * len(base.controllers), progress) as bar:
         for substeps, column, plant_cfg in plants:
@@ -625,14 +650,40 @@ def _run_rows(base: Scenario, args: argparse.Namespace, targets_apply: bool,
                 bar.set_postfix_str(f"marc run {cfg.name}, {substeps} substep(s)")
                 scenario = dataclasses.replace(base, plant=plant_cfg, controllers=(cfg,))
                 out = Path(tmp) / f"{cfg.name}-{substeps}"
-                loop, logged, size = run_cost(scenario, bench, args.ticks, args.repeat, out)
-                target = _target(logged / loop, RUN_TARGETS[column] if targets_apply else None)
-                size_target = _target(size / 1e3, LOG_TARGET / 1e3 if targets_apply else None,
-                                      unit="")
-                bar.write(f"{cfg.name:<12} {substeps:>8} {loop * 1e6:>6.2f} us "
-                          f"{logged * 1e6:>6.2f} us {logged / loop:>5.2f}x {target:>13} "
-                          f"{size / 1e3:>9.0f} {size_target:>13}", file=sys.stdout)
+                c = run_cost(scenario, bench, args.ticks, args.repeat, out)
+                costs.append((cfg.name, substeps, column, c))
+                target = _target(c.logged / c.loop,
+                                 RUN_TARGETS[column] if targets_apply else None)
+                size_target = _target(c.log_bytes / 1e3,
+                                      LOG_TARGET / 1e3 if targets_apply else None, unit="")
+                bar.write(f"{cfg.name:<12} {substeps:>8} {c.loop * 1e6:>6.2f} us "
+                          f"{c.logged * 1e6:>6.2f} us {c.logged / c.loop:>5.2f}x {target:>13} "
+                          f"{c.log_bytes / 1e3:>9.0f} {size_target:>13}", file=sys.stdout)
                 bar.update()
+    _plain_rows(costs, args.repeat, targets_apply)
+
+
+PLAIN_TARGET = 1.3
+"""Most ``marc run`` and a sweep's or study's point may cost against the loop without substep
+recording, at the default substeps (issue 20)."""
+
+
+def _plain_rows(costs: list[tuple[str, int, int, RunCost]], repeat: int,
+                targets_apply: bool) -> None:
+    """Print ``marc run`` and a sweep point (:func:`marc.runs.runner.run` without a folder)
+    against the loop without sinks and without substep recording, from the runs of the
+    end-to-end table (the four of a row were taken in turns)."""
+    print(f"\nend to end against the loop without substep recording: marc run (as above) and "
+          f"a sweep or study point (the run without a folder: metrics, no log), each the "
+          f"summary's wall_s; best of {repeat} runs each, in turns with the loops above")
+    print(f"{'controller':<12} {'substeps':>8} {'loop':>9} {'marc run':>9} {'ratio':>6} "
+          f"{'point':>9} {'ratio':>6} {'target':>13}")
+    for name, substeps, column, c in costs:
+        worst = max(c.logged, c.point) / c.plain
+        target = _target(worst, PLAIN_TARGET if targets_apply and column == 0 else None)
+        print(f"{name:<12} {substeps:>8} {c.plain * 1e6:>6.2f} us {c.logged * 1e6:>6.2f} us "
+              f"{c.logged / c.plain:>5.2f}x {c.point * 1e6:>6.2f} us {c.point / c.plain:>5.2f}x "
+              f"{target:>13}")
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -33,8 +33,8 @@ def test_the_loop_benchmark_prints_a_row_per_controller_and_substeps(tmp_path):
     assert lines[12] == "" and lines[13].startswith("end to end: marc run (loop, metrics and MCAP")
     assert lines[14].split() == ["controller", "substeps", "loop", "marc", "run", "ratio",
                                  "target", "log", "kB/s", "target"]
-    assert [line.split()[:2] for line in lines[15:]] == rows
-    for line in lines[15:]:                     # the targets: 1.3x and 1.5x, 100 kB/s
+    assert [line.split()[:2] for line in lines[15:25]] == rows
+    for line in lines[15:25]:                   # the targets: 1.3x and 1.5x, 100 kB/s
         assert ("1.3x" if line.split()[1] == "4" else "1.5x") in line
         assert line.split()[-1] == "100" or line.split()[-2:] == ["100", "MISSED"]
 

@@ -171,3 +171,34 @@ def test_marc_run_reports_the_metric_by_default_and_null_without_recording():
     a, b = dataclasses.asdict(on), dataclasses.asdict(off)
     assert {k: v for k, v in a.items() if k not in skip} == \
         {k: v for k, v in b.items() if k not in skip}
+
+
+@pytest.mark.slow
+def test_the_benchmark_reports_marc_run_and_a_point_against_the_loop_without_recording(
+        tmp_path):
+    """`python -m marc.bench --end-to-end`: after the end-to-end table, a row per
+    controller and substeps of marc run and a sweep point against the loop without substep
+    recording, the target 1.3x at the default substeps only."""
+    import subprocess
+    import sys
+
+    from conftest import REPO
+    r = subprocess.run([sys.executable, str(REPO / "benchmarks" / "loop.py"), "--end-to-end",
+                        "--ticks", "20", "--repeat", "1"], capture_output=True, text=True,
+                       cwd=tmp_path, timeout=300)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    at = next(i for i, line in enumerate(lines)
+              if line.startswith("end to end against the loop without substep recording"))
+    assert lines[at + 1].split() == ["controller", "substeps", "loop", "marc", "run", "ratio",
+                                     "point", "ratio", "target"]
+    rows = lines[at + 2:]
+    names = ["PID", "I", "II", "I-adaptive", "II-adaptive"]
+    assert [line.split()[:2] for line in rows] == [[n, s] for s in ("4", "1") for n in names]
+    for line in rows:
+        cells = line.split()
+        loop, run_, point = float(cells[2]), float(cells[4]), float(cells[7])
+        # the ratios of the unrounded timings, the timings printed to 0.01 us
+        assert float(cells[6][:-1]) == pytest.approx(run_ / loop, abs=0.02)
+        assert float(cells[9][:-1]) == pytest.approx(point / loop, abs=0.02)
+        assert ("1.3x" in cells[10:]) == (cells[1] == "4")
