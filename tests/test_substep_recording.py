@@ -53,7 +53,7 @@ def test_recorded_substeps_equal_single_steps_bit_for_bit(substeps):
     """Every recorded angle equals the one after the same single physics step, and the
     state after the tick is the same, over ticks that reverse and stick (friction)."""
     fast, slow = _bench(substeps), _bench(substeps, python_loop=True)
-    assert fast._recorded is not None                      # the C path is the one tested
+    assert (fast._recorded is not None) == (substeps > 1)  # the C path, but at 1 substep
     a, b = [0.0] * substeps, [0.0] * substeps
     for k in range(600):
         u = _command(k)

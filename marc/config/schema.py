@@ -44,8 +44,8 @@ class AnalysisConfig:
                                    "reference in which the friction peak is measured", "s",
                                    "positive", 0.25)
     record_substeps: bool = _spec("record the angle at every physics substep, for the "
-                                  "inter-sample error (costs a Python loop over the substeps)",
-                                  default=True)
+                                  "inter-sample error (one C call a tick on the bench; off: "
+                                  "intersample_max_abs_error is null)", default=True)
 
 
 @dataclass(frozen=True)

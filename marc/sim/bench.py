@@ -50,10 +50,11 @@ class BenchPlant:
     every physics step.
 
     Substep recording (``step(u, substeps=...)``) is one C call per tick where no force is
-    set per physics step: a jointpos sensor of theta1 with a history of ``substeps`` samples
-    (:data:`SUBSTEP_SENSOR`, history only, so it does not act on the motion) holds the angle
-    before each of the tick's steps, i.e. after the previous one. The sensor is computed only
-    while a run records (switched off by :meth:`reset`, on by the first recording step).
+    set per physics step and there are several substeps: a jointpos sensor of theta1 with a
+    history of ``substeps`` samples (:data:`SUBSTEP_SENSOR`, history only, so it does not act
+    on the motion) holds the angle before each of the tick's steps, i.e. after the previous
+    one. The sensor is computed only while a run records (switched off by :meth:`reset`, on
+    by the first recording step).
 
     Parameters
     ----------
@@ -101,7 +102,9 @@ class BenchPlant:
         self._frictionloss = (self.model.dof_frictionloss, self.model.tendon_frictionloss)
         self._t2 = self.model.tendon("theta2").id
         self._coupling_dof = self.model.joint("coupling").dofadr[0]
-        self._history, self._recorded = self.data.history, self._history_slice(desc.substeps)
+        self._history = self.data.history
+        # At 1 substep a tick is one mj_step either way: the step records qpos itself.
+        self._recorded = self._history_slice(desc.substeps) if desc.substeps > 1 else None
         self._sensing = True
         self._sense(False)
         self._apply(desc)
@@ -171,9 +174,10 @@ class BenchPlant:
         # Keep MuJoCo from silently resetting the state on a bad acceleration: the scheduler
         # sees the non-finite state and stops the run with the time.
         spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
-        sensor = spec.add_sensor(name=SUBSTEP_SENSOR, type=mujoco.mjtSensor.mjSENS_JOINTPOS,
-                                 objtype=mujoco.mjtObj.mjOBJ_JOINT, objname="theta1")
-        sensor.nsample = desc.substeps
+        if desc.substeps > 1:
+            sensor = spec.add_sensor(name=SUBSTEP_SENSOR, type=mujoco.mjtSensor.mjSENS_JOINTPOS,
+                                     objtype=mujoco.mjtObj.mjOBJ_JOINT, objname="theta1")
+            sensor.nsample = desc.substeps
         p = self._parameters(desc)
         for side in (1, 2):
             disc, rotor = spec.body(f"disc{side}"), spec.body(f"rotor{side}")
