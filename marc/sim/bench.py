@@ -102,9 +102,10 @@ class BenchPlant:
         self._frictionloss = (self.model.dof_frictionloss, self.model.tendon_frictionloss)
         self._t2 = self.model.tendon("theta2").id
         self._coupling_dof = self.model.joint("coupling").dofadr[0]
-        self._history = self.data.history
-        # At 1 substep a tick is one mj_step either way: the step records qpos itself.
-        self._recorded = self._history_slice(desc.substeps) if desc.substeps > 1 else None
+        # The history's values after substeps 1 .. n - 1, a view kept for every tick. At 1
+        # substep a tick is one mj_step either way: the step records qpos itself.
+        where = self._history_slice(desc.substeps) if desc.substeps > 1 else None
+        self._recorded = self.data.history[where] if where is not None else None
         self._sensing = True
         self._sense(False)
         self._apply(desc)
@@ -411,7 +412,7 @@ class BenchPlant:
             if not self._sensing:
                 self._sense(True)
             mujoco.mj_step(m, d, n)                    # one C call; the angles from history
-            substeps[:n - 1] = self._history[self._recorded].tolist()
+            substeps[:n - 1] = self._recorded.tolist()
             substeps[n - 1] = self._qpos.item(0)
         elif substeps is not None:
             q, step = self._qpos, mujoco.mj_step
