@@ -202,3 +202,29 @@ def test_the_benchmark_reports_marc_run_and_a_point_against_the_loop_without_rec
         assert float(cells[6][:-1]) == pytest.approx(run_ / loop, abs=0.02)
         assert float(cells[9][:-1]) == pytest.approx(point / loop, abs=0.02)
         assert ("1.3x" in cells[10:]) == (cells[1] == "4")
+
+
+@pytest.mark.slow
+def test_the_recording_benchmark_times_both_ways_against_the_loop(tmp_path):
+    """benchmarks/substep_recording.py: a row per controller, marc run and a point with the
+    C recording and the Python one, each with its ratio to the loop; --ticks 0 is refused."""
+    import subprocess
+    import sys
+
+    from conftest import REPO
+    script = str(REPO / "benchmarks" / "substep_recording.py")
+    r = subprocess.run([sys.executable, script, "--ticks", "20", "--repeat", "1",
+                        "--cpu-time"], capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[0].startswith("the default bench, 4 substeps: us a tick (this thread's CPU")
+    assert [line.split()[0] for line in lines[2:]] == ["PID", "I", "II", "I-adaptive",
+                                                       "II-adaptive"]
+    for line in lines[2:]:
+        cells = line.split()
+        loop = float(cells[1])
+        for at in (3, 6, 9, 12):
+            assert float(cells[at + 2][:-1]) == pytest.approx(float(cells[at]) / loop, abs=0.02)
+    r = subprocess.run([sys.executable, script, "--ticks", "0"], capture_output=True,
+                       text=True, cwd=tmp_path, timeout=300)
+    assert r.returncode == 2 and r.stderr.startswith("marc: error: --ticks 0")
