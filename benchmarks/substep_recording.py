@@ -5,9 +5,10 @@ BenchPlant`) and one Python ``mj_step`` per substep (the way before it, kept as 
 fallback), against the loop without sinks and without recording.
 
 In one process, on the same compiled bench, per controller and in turns: the loop, then for
-each way of recording ``marc run`` into a folder (metrics and MCAP log) and the run without a
-folder (a point: the metrics, no log); each the best of ``--repeat`` runs of ``--ticks`` ticks,
-timed by the loop's own ``wall_s``. ``--cpu-time`` times the loop by this thread's CPU time
+each way of recording the loop recording, ``marc run`` into a folder (metrics and MCAP log)
+and the run without a folder (a point: the metrics, no log); each the best of ``--repeat``
+runs of ``--ticks`` ticks, timed by the loop's own ``wall_s``. A second table gives what
+recording adds to the loop alone. ``--cpu-time`` times the loop by this thread's CPU time
 instead of the wall clock: on a shared machine the time the process waits for a core then
 does not count, which steadies the ratios (what it still counts: the caches it shares).
 
@@ -46,12 +47,13 @@ CONTROLLERS = (
 """The built-in controllers, as the loop benchmark times them."""
 
 
-def _loop(scenario, plant, ticks: int) -> float:
-    """Seconds a tick of the loop without sinks and without recording."""
+def _loop(scenario, plant, ticks: int, record: bool = False) -> float:
+    """Seconds a tick of the loop without sinks, recording the substeps or not."""
     built = build_run(scenario, plant_for=lambda *args: plant)
     stats = scheduler.simulate(plant, built.controllers[0].controller,
                                SCurve.from_config(scenario.trajectory), scenario.rates, ticks,
-                               context=context_for(scenario, plant.u_max))
+                               context=context_for(scenario, plant.u_max),
+                               record_substeps=record)
     return stats.wall_s / ticks
 
 
@@ -70,18 +72,20 @@ def costs(scenario, ticks: int, repeat: int) -> dict[str, float]:
     Returns
     -------
     dict
-        ``loop``, ``run C``, ``point C``, ``run Python``, ``point Python`` -> s a tick.
+        ``loop``, and per way (``C``, ``Python``) ``loop W`` (the loop recording), ``run W``
+        and ``point W`` -> s a tick.
     """
     Tu = scenario.timing.Tu
     fast = BenchPlant(describe_plant(scenario.plant, Tu), Tu, scenario.seed)
     slow = BenchPlant(describe_plant(scenario.plant, Tu), Tu, scenario.seed)
     slow._recorded = None                       # one Python mj_step per substep
-    best = dict.fromkeys(("loop", "run C", "point C", "run Python", "point Python"),
-                         float("inf"))
+    best = dict.fromkeys(("loop", "loop C", "run C", "point C", "loop Python", "run Python",
+                          "point Python"), float("inf"))
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(repeat):
             best["loop"] = min(best["loop"], _loop(scenario, fast, ticks))
             for way, plant in (("C", fast), ("Python", slow)):
+                best[f"loop {way}"] = min(best[f"loop {way}"], _loop(scenario, plant, ticks, True))
                 built = build_run(scenario, plant_for=lambda *args: plant)
                 wall = run(built, Path(tmp) / f"{way}{i}").wall_s / ticks
                 best[f"run {way}"] = min(best[f"run {way}"], wall)
@@ -135,14 +139,23 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"turns of {args.ticks} ticks; ratios to the loop without sinks and recording")
     print(f"{'controller':<12} {'loop':>9} {'run C':>9} {'ratio':>6} {'run Py':>9} {'ratio':>6} "
           f"{'point C':>9} {'ratio':>6} {'point Py':>9} {'ratio':>6}")
+    rows = []
     for cfg in base.controllers:
         scenario = dataclasses.replace(base, controllers=(cfg,),
                                        duration=args.ticks * base.timing.Tu)
         c = costs(scenario, args.ticks, args.repeat)
+        rows.append((cfg.name, c))
         loop = c["loop"]
         cells = " ".join(f"{c[k] * 1e6:>6.2f} us {c[k] / loop:>5.2f}x"
                          for k in ("run C", "run Python", "point C", "point Python"))
         print(f"{cfg.name:<12} {loop * 1e6:>6.2f} us {cells}", flush=True)
+    print("\nthe loop alone (no sinks), from the same turns: what recording adds to it")
+    print(f"{'controller':<12} {'loop':>9} {'rec. C':>9} {'adds':>7} {'rec. Py':>9} {'adds':>7}")
+    for name, c in rows:
+        loop = c["loop"]
+        cells = " ".join(f"{c[k] * 1e6:>6.2f} us {100 * (c[k] / loop - 1):>+5.1f}%"
+                         for k in ("loop C", "loop Python"))
+        print(f"{name:<12} {loop * 1e6:>6.2f} us {cells}")
     return 0
 
 

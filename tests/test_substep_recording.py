@@ -218,13 +218,22 @@ def test_the_recording_benchmark_times_both_ways_against_the_loop(tmp_path):
     assert r.returncode == 0, r.stderr
     lines = r.stdout.splitlines()
     assert lines[0].startswith("the default bench, 4 substeps: us a tick (this thread's CPU")
-    assert [line.split()[0] for line in lines[2:]] == ["PID", "I", "II", "I-adaptive",
-                                                       "II-adaptive"]
-    for line in lines[2:]:
+    names = ["PID", "I", "II", "I-adaptive", "II-adaptive"]
+    assert [line.split()[0] for line in lines[2:7]] == names
+    loops = {}
+    for line in lines[2:7]:
         cells = line.split()
-        loop = float(cells[1])
+        loops[cells[0]] = loop = float(cells[1])
         for at in (3, 6, 9, 12):
             assert float(cells[at + 2][:-1]) == pytest.approx(float(cells[at]) / loop, abs=0.02)
+    assert lines[7] == "" and lines[8].startswith("the loop alone (no sinks)")
+    assert [line.split()[0] for line in lines[10:]] == names
+    for line in lines[10:]:                    # the same loop, and what recording adds to it
+        cells = line.split()
+        assert float(cells[1]) == loops[cells[0]]
+        for at in (3, 6):
+            assert float(cells[at + 2][:-1]) == pytest.approx(
+                100 * (float(cells[at]) / float(cells[1]) - 1), abs=0.2)
     r = subprocess.run([sys.executable, script, "--ticks", "0"], capture_output=True,
                        text=True, cwd=tmp_path, timeout=300)
     assert r.returncode == 2 and r.stderr.startswith("marc: error: --ticks 0")
