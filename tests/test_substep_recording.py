@@ -237,3 +237,15 @@ def test_the_recording_benchmark_times_both_ways_against_the_loop(tmp_path):
     r = subprocess.run([sys.executable, script, "--ticks", "0"], capture_output=True,
                        text=True, cwd=tmp_path, timeout=300)
     assert r.returncode == 2 and r.stderr.startswith("marc: error: --ticks 0")
+
+
+def test_an_expect_on_the_intersample_metric_needs_the_recording():
+    """An expect naming intersample_max_abs_error builds with recording on (the default) and
+    is refused, naming the switch, with it off: a claim is never checked against a null."""
+    from marc.config import ScenarioError
+    doc = {"name": "rec", "duration": 0.1, "controllers": PID,
+           "expect": [{"metric": "PID.intersample_max_abs_error", "max": 0.1}]}
+    build_run(from_dict(doc))
+    with pytest.raises(ScenarioError, match=r"intersample_max_abs_error.*needs "
+                                            r"analysis\.record_substeps: true"):
+        build_run(from_dict({**doc, "analysis": {"record_substeps": False}}))
