@@ -21,6 +21,10 @@ SUBSTEP_SENSOR = "marc_theta1_substeps"
 simulation is unaffected) keeps motor 1's angle at the start of each physics step of a tick,
 so that one ``mj_step(m, d, substeps)`` call records the substeps."""
 
+_LAYOUT_HOLDS: dict[int, bool] = {}
+"""Substeps -> whether the history buffer is laid out as :meth:`BenchPlant._history_slice`
+reads it (checked on the first plant of each)."""
+
 
 def _ignore(message: str) -> None:
     """MuJoCo warning callback: marc reads the warning counters instead (check_warnings)."""
@@ -117,23 +121,25 @@ class BenchPlant:
 
         The buffer of a sensor is [user slot, cursor, n times, n values]; a tick of n steps
         brings the cursor back to where :func:`mujoco.mj_resetData` puts it (the newest
-        sample last). Checked here on scratch data against single steps, bit for bit.
+        sample last). Checked on scratch data against single steps, bit for bit, once per
+        process and number of substeps (it is MuJoCo's layout, not the model's).
         """
         m = self.model
         adr = int(m.sensor_historyadr[m.sensor(SUBSTEP_SENSOR).id])
         where = slice(adr + 3 + n, adr + 2 + 2 * n)
-        a, b = mujoco.MjData(m), mujoco.MjData(m)
-        for d in (a, b):
-            d.qpos[0], d.qvel[0], d.ctrl[:] = 0.1, 1.0, 0.01
-        expected = []
-        for _ in range(2):                      # two ticks: the cursor comes back
-            mujoco.mj_step(m, a, n)
-            expected.clear()
-            for _ in range(n):
-                mujoco.mj_step(m, b)
-                expected.append(b.qpos.item(0))
-        ok = a.history[where].tolist() + [a.qpos.item(0)] == expected
-        return where if ok else None
+        if n not in _LAYOUT_HOLDS:
+            a, b = mujoco.MjData(m), mujoco.MjData(m)
+            for d in (a, b):
+                d.qpos[0], d.qvel[0], d.ctrl[:] = 0.1, 1.0, 0.01
+            expected = []
+            for _ in range(2):                  # two ticks: the cursor comes back
+                mujoco.mj_step(m, a, n)
+                expected.clear()
+                for _ in range(n):
+                    mujoco.mj_step(m, b)
+                    expected.append(b.qpos.item(0))
+            _LAYOUT_HOLDS[n] = a.history[where].tolist() + [a.qpos.item(0)] == expected
+        return where if _LAYOUT_HOLDS[n] else None
 
     def _sense(self, on: bool) -> None:
         """Compute the sensors (the substep history) in every physics step, or not."""
