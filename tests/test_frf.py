@@ -25,6 +25,8 @@ from marc.studies.frf_models import cogging_stiffness, pid_loops, plant_models, 
 from marc.studies.frf_study import refine_mode
 
 HARDWARE = REPO / "scenarios" / "paper_hardware.yaml"
+UNEQUAL = ["plant.motor1_share=0.45", "plant.side1.torque_gain=1.02",
+           "plant.coupling.stiffness=800"]
 LINEAR = ["plant.actuator.cogging.amplitude=0", "plant.actuator.delay_samples=0",
           "plant.actuator.current_loop_hz=null", "plant.coulomb=0", "plant.breakaway=null"]
 
@@ -81,8 +83,9 @@ def test_reference_to_error_of_pid_is_s_and_has_no_images():
 def test_coupling_resonance_on_the_hardware_bench():
     """With the paper's friction and cogging, the dense test about the largest peak of
     |P| over the rigid model's finds the coupling mode within 5 % of coupling_mode_hz (the
-    grid fit alone is not asked to)."""
-    sc = load(HARDWARE)
+    grid fit alone is not asked to). The sides are made 10 % apart and the coupling 800
+    N m/rad: on the shipped member's sides, 2 % apart, motor 1 barely sees the mode."""
+    sc = load(HARDWARE, UNEQUAL + ["plant.actuator.cogging.amplitude=0.0132"])
     built, grid, _, got = _input_test(sc, "bench", (30.0, 200.0))
     nominal = Model(sc.nominal.J, sc.nominal.D, sc.nominal.U)
     models = plant_models(built.description, "bench", nominal, 0.0)

@@ -193,8 +193,6 @@ def test_a_key_marc_knows_nothing_about_is_still_found_inert(tmp_path):
     study = load_study(_study(tmp_path, body))
     report = study_report(study, run_study(study, tmp_path / "o", workers=1, progress=False))
     assert [w["key"] for w in report["inert"]] == ["plant.encoder.dropout_samples"]
-    # a grid's quantiles are not a probability's, and the report says so
-    assert "not a random sample" in report_markdown(report)
     assert report["inert"][0]["reason"].startswith("marc knows no reason")
 
 
@@ -342,6 +340,8 @@ def test_morris_screening_ranks_the_keys_and_finds_the_inert_one(tmp_path):
     assert table["plant.encoder.dropout_samples"]["mu_star"] == 0
     assert report["influential"]["rmsd"]["I"] == "plant.J"
     assert [w["key"] for w in report["inert"]] == ["plant.encoder.dropout_samples"]
+    # a grid's quantiles are not a probability's, and the report says so
+    assert "not a random sample" in report_markdown(report)
 
 
 @pytest.mark.slow
