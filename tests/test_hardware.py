@@ -395,7 +395,10 @@ def test_error_budget_cases_and_shares(tmp_path):
     from marc.studies.budget import EFFECTS, baseline_plant, budget
     sc = dataclasses.replace(load(REPO / "scenarios" / "paper_hardware.yaml"), duration=1.2)
     result = budget(sc, ("PID",))
-    assert list(result["cases"]) == ["none", *(e.name for e in EFFECTS), "all"]
+    # the file has no cogging: that effect is not run, and said to be absent
+    assert result["absent"] == ["cogging"]
+    assert list(result["cases"]) == ["none", *(e.name for e in EFFECTS if e.name != "cogging"),
+                                     "all"]
     pid = dataclasses.replace(sc, controllers=sc.controllers[:1], expect=())
     assert result["cases"]["all"]["PID"]["rmsd"] == run(pid).controllers["PID"].rmsd
     none = dataclasses.replace(pid, plant=baseline_plant(sc.plant))
@@ -405,6 +408,12 @@ def test_error_budget_cases_and_shares(tmp_path):
     assert share == pytest.approx((r["Coulomb friction"] ** 2 - r["none"] ** 2)
                                   / (r["all"] ** 2 - r["none"] ** 2))
     assert share > 0.3                        # friction is a large part of the error
+    # with cogging on, the cogging case runs and nothing is absent
+    act = dataclasses.replace(sc.plant.actuator, cogging=Cogging(0.01, 24))
+    cogged = dataclasses.replace(sc, duration=0.2,
+                                 plant=dataclasses.replace(sc.plant, actuator=act))
+    result = budget(cogged, ("PID",))
+    assert result["absent"] == [] and "cogging" in result["cases"]
 
 
 @pytest.mark.parametrize("Plant", PLANTS)

@@ -88,11 +88,21 @@ class Effect:
     over : str
         The case this one adds the effect to ("none": the baseline); the share is the
         increase over that case, so that the shares do not count an effect twice.
+    inert : callable, optional
+        ``inert(full) -> bool``: the plant has the effect's keys but not the effect (cogging
+        of amplitude 0); by default, when its case's plant is the baseline's.
     """
 
     name: str
     on: Callable[[PlantConfig, PlantConfig], PlantConfig]
     over: str = "none"
+    inert: Callable[[PlantConfig], bool] | None = None
+
+    def present(self, baseline: PlantConfig, full: PlantConfig) -> bool:
+        """Whether ``full`` has this effect, so that its case differs from the baseline."""
+        if self.inert is not None and self.inert(full):
+            return False
+        return self.on(baseline, full) != baseline
 
 
 EFFECTS = (
@@ -110,7 +120,8 @@ EFFECTS = (
         b, actuator=dataclasses.replace(b.actuator, current_loop_hz=p.actuator.current_loop_hz))),
     Effect("quantization", lambda b, p: dataclasses.replace(b, encoder=p.encoder)),
     Effect("cogging", lambda b, p: dataclasses.replace(
-        b, actuator=dataclasses.replace(b.actuator, cogging=p.actuator.cogging))),
+        b, actuator=dataclasses.replace(b.actuator, cogging=p.actuator.cogging)),
+        inert=lambda p: p.actuator.cogging.amplitude == 0.0),
 )
 """The effects of the error budget, in order. "breakaway / Stribeck" runs the whole
 friction law (Coulomb with breakaway, the sides' totals, at plant.stribeck_velocity) and
@@ -136,8 +147,10 @@ def budget(scenario: Scenario, controllers: Sequence[str] = ("PID", "I-adaptive"
     -------
     dict
         ``{"scenario", "controllers", "cases": {case: {controller: {"rmsd",
-        "reversal_peak"}}}, "shares": {case: {controller: {"rmsd", "reversal_peak"}}}}``
-        with the shares of the module docstring ("none": the baseline's).
+        "reversal_peak"}}}, "shares": {case: {controller: {"rmsd", "reversal_peak"}}},
+        "absent": [effect, ...]}`` with the shares of the module docstring ("none": the
+        baseline's). An effect the scenario does not have (its case would be the baseline's
+        plant, e.g. cogging of amplitude 0) is not run and is listed in ``absent``.
     """
     controllers = tuple(dict.fromkeys(controllers))
     if scenario.variants:
@@ -150,7 +163,8 @@ def budget(scenario: Scenario, controllers: Sequence[str] = ("PID", "I-adaptive"
     chosen = tuple(c for c in scenario.controllers if c.name in controllers)
     full = scenario.plant
     base = baseline_plant(full)
-    cases = {"none": base, **{e.name: e.on(base, full) for e in EFFECTS}, "all": full}
+    present = [e for e in EFFECTS if e.present(base, full)]
+    cases = {"none": base, **{e.name: e.on(base, full) for e in present}, "all": full}
     results: dict[str, dict[str, dict[str, Any]]] = {}
     for name, plant in cases.items():
         if progress is not None:
@@ -169,7 +183,7 @@ def budget(scenario: Scenario, controllers: Sequence[str] = ("PID", "I-adaptive"
         return (value**power - over**power) / (full**power - none**power)
 
     def get(case: str, c: str, metric: str) -> float | None:
-        return results[case][c].get(metric)
+        return results[case if case in results else "none"][c].get(metric)
 
     shares: dict[str, dict[str, dict[str, float | None]]] = {"none": {}}
     for c in controllers:
@@ -177,13 +191,13 @@ def budget(scenario: Scenario, controllers: Sequence[str] = ("PID", "I-adaptive"
         p0, pa = get("none", c, "reversal_peak"), get("all", c, "reversal_peak")
         shares["none"][c] = {"rmsd": r0**2 / ra**2 if r0 is not None and ra else None,
                              "reversal_peak": p0 / pa if p0 is not None and pa else None}
-        for e in EFFECTS:
+        for e in present:
             shares.setdefault(e.name, {})[c] = {
                 "rmsd": share(get(e.name, c, "rmsd"), get(e.over, c, "rmsd"), ra, r0, 2),
                 "reversal_peak": share(get(e.name, c, "reversal_peak"),
                                        get(e.over, c, "reversal_peak"), pa, p0, 1)}
     return {"scenario": scenario.name, "controllers": list(controllers), "cases": results,
-            "shares": shares}
+            "shares": shares, "absent": [e.name for e in EFFECTS if e not in present]}
 
 
 def failed_cases(result: dict[str, Any]) -> list[str]:
@@ -235,11 +249,14 @@ def format_budget(result: dict[str, Any]) -> str:
                       mrad(r["reversal_peak"]), percent(share.get("reversal_peak"))]
         lines.append(f"| {case} | " + " | ".join(cells) + " |")
     cells = []
+    effects = [k for k in result["shares"] if k != "none"]
     for c in cs:
         for metric in ("rmsd", "reversal_peak"):
-            values = [result["shares"][e.name][c][metric] for e in EFFECTS]
+            values = [result["shares"][e][c][metric] for e in effects]
             cells += ["", percent(sum(values) if None not in values else None)]
     lines.append("| sum of the shares | " + " | ".join(cells) + " |")
+    if result.get("absent"):
+        lines.append(f"\nnot in the scenario, not run: {', '.join(result['absent'])}")
     return "\n".join(lines)
 
 
