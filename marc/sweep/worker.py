@@ -3,8 +3,9 @@
 Each point's user code (a ``kind: python`` or ``kind: external`` controller) runs in a child
 of the worker (:func:`marc.system.isolate.call`; a fork costs 15-50 ms per point on this
 project's machine, so a point of marc's own controllers runs in the worker itself):
-the worker keeps its compiled bench, reconfigured for the point before the child forks,
-and never runs a user's code itself, so a point starts from the same state on any worker
+the worker keeps its compiled bench (one per thread: a Dask worker may run several points
+at once), reconfigured for the point before the child forks, and never runs a user's code
+itself, so a point starts from the same state on any worker
 (results do not depend on ``--workers``), and a controller that ends its process, leaves a
 thread running or forks ends only that point, as a failed point naming it. A Dask worker
 runs its tasks in threads, where forking is not safe: there the point runs in the task's
@@ -15,6 +16,7 @@ thread (Dask restarts a worker that exits).
 from __future__ import annotations
 
 import re
+import threading
 from typing import Any
 
 from marc.config import ExternalConfig, PythonConfig
@@ -63,18 +65,22 @@ def _marked(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 
-_PLANTS: dict[tuple, BenchPlant] = {}
-"""Per-process plant cache: one compiled bench per (substeps, Tu), reconfigured per point."""
+_PLANTS = threading.local()
+"""Per-thread plant cache (``benches``): one compiled bench per (substeps, Tu) and thread,
+reconfigured per point. A Dask worker of several threads (``dask worker``'s default is one
+per core) runs several points at once in one process; a bench shared between them would mix
+their states."""
 
 
 def _plant(kind: str, desc: PlantDescription, Tu: float, seed: int) -> Plant:
-    """The plant of a point: the process's compiled bench, reconfigured, or a new plant."""
+    """The plant of a point: the thread's compiled bench, reconfigured, or a new plant."""
     if kind != "bench":
         return make_plant(kind, desc, Tu, seed)
+    benches: dict[tuple, BenchPlant] = _PLANTS.__dict__.setdefault("benches", {})
     key = (desc.substeps, Tu)
-    plant = _PLANTS.get(key)
+    plant = benches.get(key)
     if plant is None:
-        plant = _PLANTS[key] = BenchPlant(desc, Tu, seed)
+        plant = benches[key] = BenchPlant(desc, Tu, seed)
     else:
         plant.reconfigure(desc, seed)
     return plant
