@@ -1,6 +1,6 @@
 """Throughput of an uncertainty study (issue 20, "Scale and speed"): plants per second on
-local workers and on a real Dask cluster, the per-point overhead, and what 10^4 plants
-would take.
+local workers and on a real Dask cluster, the per-point overhead, and an extrapolation to
+10^4 plants.
 
 A point is one plant with every controller of the study. Its closed loops are the rows'
 ``wall_s`` (the scheduler's loop from the first tick to the last); everything else a point
@@ -9,14 +9,21 @@ the loop, the journal, the pool's traffic) is the overhead:
 
     overhead = 1 - sum(wall_s) / (elapsed * workers)
 
-so it also counts workers that wait at the end of the study for the last points. The Dask
-cluster is a ``dask scheduler`` and a ``dask worker`` process started here on 127.0.0.1 and
-killed at the end.
+so it also counts workers that wait at the end of the study for the last points, and a
+fresh worker's first point (a Dask worker imports marc and compiles its bench then; a local
+worker is forked from a process that has imported marc). The Dask cluster is a ``dask
+scheduler`` and a ``dask worker`` process of N worker processes (one thread each) started
+here on 127.0.0.1 and killed at the end; the clock starts once its N workers have
+registered, as a standing cluster's would, and the cluster's own start-up is reported
+beside it. The table also gives the closed loops per plant (a loop slowed by the cluster's
+own processes on the same cores shows there, not in the overhead) and the CPU time the
+client (this process: submitting, collecting, journaling) and the Dask scheduler spend per
+plant: they bound how many Dask workers the extrapolation holds for.
 
 Usage::
 
-    python benchmarks/study.py                      # table3.yaml, 32 plants, 1 and 2 workers
-    python benchmarks/study.py --samples 64 --dask  # also on a Dask cluster of 2 processes
+    python benchmarks/study.py                        # table3.yaml, 32 plants, 1 and 2 workers
+    python benchmarks/study.py --samples 64 --dask 2  # also on a Dask cluster of 2 processes
 """
 
 from __future__ import annotations
@@ -24,6 +31,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import signal
 import subprocess
 import sys
@@ -54,25 +62,55 @@ def _resized(study_path: Path, samples: int, folder: Path) -> Path:
     return out
 
 
+def _cpu_s(pid: int) -> float | None:
+    """CPU time (user + system) of process ``pid`` so far [s]; None without /proc."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return None
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _own_cpu_s() -> float:
+    """CPU time of this process so far [s]."""
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime
+
+
 class _Cluster:
     """A ``dask scheduler`` and one ``dask worker`` process of ``workers`` processes, on
-    127.0.0.1, killed on exit."""
+    127.0.0.1, killed on exit; made once its ``workers`` workers have registered
+    (``startup_s`` from the first process started to then)."""
 
-    def __init__(self, folder: Path, workers: int) -> None:
+    def __init__(self, folder: Path, workers: int, timeout: float = 120.0) -> None:
+        from dask.distributed import Client
+        start = time.perf_counter()
         dask = os.path.join(os.path.dirname(sys.executable), "dask")
         info = folder / "scheduler.json"
+        info.unlink(missing_ok=True)
         self._log = open(folder / "dask.log", "w")
         common = {"start_new_session": True, "stdout": self._log, "stderr": self._log}
         self._procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port",
                                          "0", "--no-dashboard", "--scheduler-file",
                                          str(info)], **common)]
-        deadline = time.monotonic() + 60
-        while not info.exists() and time.monotonic() < deadline:
-            time.sleep(0.1)
-        self.address = json.loads(info.read_text())["address"]
-        self._procs.append(subprocess.Popen(
-            [dask, "worker", "--scheduler-file", str(info), "--host", "127.0.0.1",
-             "--nworkers", str(workers), "--nthreads", "1", "--no-dashboard"], **common))
+        try:
+            deadline = time.monotonic() + timeout
+            while not info.exists() and time.monotonic() < deadline:
+                time.sleep(0.1)
+            self.address = json.loads(info.read_text())["address"]
+            self._procs.append(subprocess.Popen(
+                [dask, "worker", "--scheduler-file", str(info), "--host", "127.0.0.1",
+                 "--nworkers", str(workers), "--nthreads", "1", "--no-dashboard"], **common))
+            with Client(self.address, timeout=timeout) as client:
+                client.wait_for_workers(workers, timeout=timeout)
+        except BaseException:
+            self.__exit__()
+            raise
+        self.startup_s = time.perf_counter() - start
+
+    def scheduler_cpu_s(self) -> float | None:
+        """The scheduler process's CPU time so far [s]; None without /proc."""
+        return _cpu_s(self._procs[0].pid)
 
     def __enter__(self) -> _Cluster:
         return self
@@ -85,7 +123,7 @@ class _Cluster:
 
 
 def study_throughput(study_path: Path, samples: int, workers: tuple[int, ...] = (1, 2),
-                     dask: int = 0, progress: bool = False) -> list[dict]:
+                     dask: int = 0, progress: bool = False, repeat: int = 1) -> list[dict]:
     """Time the study at ``samples`` plants with each worker count (and on Dask).
 
     Parameters
@@ -100,38 +138,93 @@ def study_throughput(study_path: Path, samples: int, workers: tuple[int, ...] = 
         Dask worker processes (0: no Dask run).
     progress : bool
         Say on stderr what runs.
+    repeat : int
+        Rounds of all the runs, interleaved (local 1, local 2, Dask, local 1, ...), so that
+        a shared machine's load weighs on each alike.
 
     Returns
     -------
     list of dict
         One row per run: ``where``, ``workers``, ``plants``, ``elapsed_s``, ``plants_per_s``,
-        ``loop_s`` (sum of the closed loops), ``overhead`` (fraction), and the table.
+        ``loop_s`` (sum of the closed loops), ``overhead`` (fraction), ``client_cpu_s`` (this
+        process's CPU time in the run; None for 1 local worker, which runs the loops here),
+        ``scheduler_cpu_s`` (the Dask scheduler's, None elsewhere or without /proc),
+        ``startup_s`` (the Dask cluster's start-up, not in ``elapsed_s``), and the table.
     """
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         study = load_study(_resized(study_path, samples, Path(tmp)))
         runs = [("local", w) for w in workers] + ([("dask", dask)] if dask else [])
-        for where, w in runs:
+        for round_, (where, w) in ((r, run) for r in range(repeat) for run in runs):
             if progress:
                 print(f"{study_path.name}: {samples} plants, {where}, {w} worker(s)",
                       file=sys.stderr)
-            out = Path(tmp) / f"{where}{w}"
-            if where == "dask":
-                with _Cluster(Path(tmp), w) as cluster:
-                    start = time.perf_counter()
-                    table = run_study(study, out, dask=cluster.address, workers=w,
-                                      progress=progress)
-                    elapsed = time.perf_counter() - start
-            else:
-                start = time.perf_counter()
-                table = run_study(study, out, workers=w, progress=progress)
-                elapsed = time.perf_counter() - start
-            loop = float(table["wall_s"].sum())
-            rows.append({"where": where, "workers": w, "plants": samples,
-                         "elapsed_s": elapsed, "plants_per_s": samples / elapsed,
-                         "loop_s": loop, "overhead": 1.0 - loop / (elapsed * w),
-                         "table": table.drop(columns=["wall_s"])})
+            rows.append(_timed(study, Path(tmp), f"{where}{w}-{round_}", where, w, progress))
+    for r in rows:
+        r["plants"] = samples
+        r["plants_per_s"] = samples / r["elapsed_s"]
+        r["overhead"] = 1.0 - r["loop_s"] / (r["elapsed_s"] * r["workers"])
     return rows
+
+
+def _timed(study, tmp: Path, name: str, where: str, w: int, progress: bool) -> dict:
+    """One timed run of ``study`` in ``tmp/name``."""
+    row: dict = {"where": where, "workers": w, "scheduler_cpu_s": None, "startup_s": None}
+    if where == "dask":
+        with _Cluster(tmp, w) as cluster:
+            sched, cpu = cluster.scheduler_cpu_s(), _own_cpu_s()
+            start = time.perf_counter()
+            table = run_study(study, tmp / name, dask=cluster.address, workers=w,
+                              progress=progress)
+            row["elapsed_s"] = time.perf_counter() - start
+            row["client_cpu_s"] = _own_cpu_s() - cpu
+            if sched is not None:
+                row["scheduler_cpu_s"] = cluster.scheduler_cpu_s() - sched
+            row["startup_s"] = cluster.startup_s
+    else:
+        cpu = _own_cpu_s()
+        start = time.perf_counter()
+        table = run_study(study, tmp / name, workers=w, progress=progress)
+        row["elapsed_s"] = time.perf_counter() - start
+        row["client_cpu_s"] = _own_cpu_s() - cpu if w > 1 else None
+    row["loop_s"] = float(table["wall_s"].sum())
+    row["table"] = table.drop(columns=["wall_s"])
+    return row
+
+
+def _ms(seconds: float | None, plants: int) -> str:
+    return "-" if seconds is None else f"{1e3 * seconds / plants:.1f} ms"
+
+
+def _extrapolation(rows: list[dict], plants: float) -> list[str]:
+    """What ``plants`` plants would take, from the best run of each kind (lines to print)."""
+    lines = [f"extrapolated to {plants:.0e} plants (not measured: the rates above, times "
+             f"{plants:.0e} plants):"]
+    best: dict = {}
+    for r in rows:
+        key = (r["where"], r["workers"])
+        if key not in best or r["plants_per_s"] > best[key]["plants_per_s"]:
+            best[key] = r
+    for (where, w), r in best.items():
+        lines.append(f"  {where}, {w} worker{'s' if w > 1 else ''}: "
+                     f"{plants / r['plants_per_s'] / 3600:.2f} h")
+    dask = [r for (where, _), r in best.items() if where == "dask"]
+    if dask:
+        r = dask[0]
+        per_worker = r["elapsed_s"] * r["workers"] / r["plants"]     # s of a worker a plant
+        bounds = [(name, per_worker * r["plants"] / cpu) for name, cpu in
+                  (("scheduler", r["scheduler_cpu_s"]), ("client", r["client_cpu_s"]))
+                  if cpu]
+        limit = min(n for _, n in bounds) if bounds else None
+        lines.append(
+            f"  dask, N workers: {r['startup_s']:.0f} s start-up + "
+            f"{plants * per_worker / 3600:.2f} h / N ({per_worker:.2f} s of a worker a plant)"
+            + (", while the scheduler and the client keep up: one core each spends "
+               + " and ".join(f"{_ms(r[n + '_cpu_s'], r['plants'])} a plant ({n})"
+                              for n, _ in bounds)
+               + f", so up to N of about {limit:.0f} if each has its own core" if limit
+               else ""))
+    return lines
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -142,24 +235,31 @@ def main(argv: list[str] | None = None) -> int:
                         help="local worker counts (default 1 2)")
     parser.add_argument("--dask", type=int, nargs="?", const=2, default=0, metavar="N",
                         help="also on a Dask cluster of N worker processes (default 2)")
+    parser.add_argument("--repeat", type=int, default=1,
+                        help="rounds of all the runs, interleaved (default 1)")
     parser.add_argument("--plants", type=float, default=1e4,
                         help="extrapolate to this many plants (default 1e4)")
     args = parser.parse_args(argv)
     rows = study_throughput(args.study, args.samples, tuple(args.workers), args.dask,
-                            progress=sys.stderr.isatty())
+                            progress=sys.stderr.isatty(), repeat=args.repeat)
     print(f"{args.study.name}: {args.samples} plants x {rows[0]['table'].controller.nunique()} "
           f"controllers")
     print("| where | workers | plants/s | closed loops / (elapsed x workers) | overhead "
-          f"| {args.plants:.0e} plants |")
-    print("|---|---|---|---|---|---|")
+          "| loops a plant | client CPU | scheduler CPU | start-up |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for r in rows:
-        hours = args.plants / r["plants_per_s"] / 3600
         print(f"| {r['where']} | {r['workers']} | {r['plants_per_s']:.3f} | "
               f"{r['loop_s']:.1f} s / ({r['elapsed_s']:.1f} s x {r['workers']}) | "
-              f"{100 * r['overhead']:.1f} % | {hours:.2f} h |")
+              f"{100 * r['overhead']:.1f} % | {r['loop_s'] / r['plants']:.2f} s | "
+              f"{_ms(r['client_cpu_s'], r['plants'])} | {_ms(r['scheduler_cpu_s'], r['plants'])}"
+              f" | {'-' if r['startup_s'] is None else format(r['startup_s'], '.1f') + ' s'} |")
     first = rows[0]["table"].reset_index(drop=True)
     same = all(r["table"].reset_index(drop=True).equals(first) for r in rows[1:])
     print(f"tables equal across runs (wall_s aside): {same}")
+    print(f"(client and scheduler CPU: a plant's share; start-up: the Dask cluster's, from its "
+          f"first process to its workers registered, not in the time above; "
+          f"load average at the end {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
+    print("\n".join(_extrapolation(rows, args.plants)))
     return 0 if same else 1
 
 
