@@ -77,19 +77,27 @@ def _own_cpu_s() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
+PROFILER_OFF = "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED"
+"""The environment variable that, set to False, turns off a Dask worker's statistical profiler
+(it samples the running task's stack every 10 ms, under the GIL of the point's loop)."""
+
+
 class _Cluster:
     """A ``dask scheduler`` and one ``dask worker`` process of ``workers`` processes, on
     127.0.0.1, killed on exit; made once its ``workers`` workers have registered
     (``startup_s`` from the first process started to then)."""
 
-    def __init__(self, folder: Path, workers: int, timeout: float = 120.0) -> None:
+    def __init__(self, folder: Path, workers: int, timeout: float = 120.0,
+                 profiler: bool = True) -> None:
         from dask.distributed import Client
         start = time.perf_counter()
         dask = os.path.join(os.path.dirname(sys.executable), "dask")
         info = folder / "scheduler.json"
         info.unlink(missing_ok=True)
         self._log = open(folder / "dask.log", "w")
-        common = {"start_new_session": True, "stdout": self._log, "stderr": self._log}
+        env = {**os.environ, **({} if profiler else {PROFILER_OFF: "False"})}
+        common = {"start_new_session": True, "stdout": self._log, "stderr": self._log,
+                  "env": env}
         self._procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port",
                                          "0", "--no-dashboard", "--scheduler-file",
                                          str(info)], **common)]
@@ -123,7 +131,8 @@ class _Cluster:
 
 
 def study_throughput(study_path: Path, samples: int, workers: tuple[int, ...] = (1, 2),
-                     dask: int = 0, progress: bool = False, repeat: int = 1) -> list[dict]:
+                     dask: int = 0, progress: bool = False, repeat: int = 1,
+                     quiet_dask: bool = False) -> list[dict]:
     """Time the study at ``samples`` plants with each worker count (and on Dask).
 
     Parameters
@@ -141,6 +150,8 @@ def study_throughput(study_path: Path, samples: int, workers: tuple[int, ...] = 
     repeat : int
         Rounds of all the runs, interleaved (local 1, local 2, Dask, local 1, ...), so that
         a shared machine's load weighs on each alike.
+    quiet_dask : bool
+        Also a Dask run whose workers start with their profiler off (:data:`PROFILER_OFF`).
 
     Returns
     -------
@@ -155,6 +166,7 @@ def study_throughput(study_path: Path, samples: int, workers: tuple[int, ...] = 
     with tempfile.TemporaryDirectory() as tmp:
         study = load_study(_resized(study_path, samples, Path(tmp)))
         runs = [("local", w) for w in workers] + ([("dask", dask)] if dask else [])
+        runs += [("dask, profiler off", dask)] if dask and quiet_dask else []
         for round_, (where, w) in ((r, run) for r in range(repeat) for run in runs):
             if progress:
                 print(f"{study_path.name}: {samples} plants, {where}, {w} worker(s)",
@@ -170,8 +182,8 @@ def study_throughput(study_path: Path, samples: int, workers: tuple[int, ...] = 
 def _timed(study, tmp: Path, name: str, where: str, w: int, progress: bool) -> dict:
     """One timed run of ``study`` in ``tmp/name``."""
     row: dict = {"where": where, "workers": w, "scheduler_cpu_s": None, "startup_s": None}
-    if where == "dask":
-        with _Cluster(tmp, w) as cluster:
+    if where.startswith("dask"):
+        with _Cluster(tmp, w, profiler=where == "dask") as cluster:
             sched, cpu = cluster.scheduler_cpu_s(), _own_cpu_s()
             start = time.perf_counter()
             table = run_study(study, tmp / name, dask=cluster.address, workers=w,
@@ -208,22 +220,22 @@ def _extrapolation(rows: list[dict], plants: float) -> list[str]:
     for (where, w), r in best.items():
         lines.append(f"  {where}, {w} worker{'s' if w > 1 else ''}: "
                      f"{plants / r['plants_per_s'] / 3600:.2f} h")
-    dask = [r for (where, _), r in best.items() if where == "dask"]
+    dask = [r for (where, _), r in best.items() if where.startswith("dask")]
     if dask:
-        r = dask[0]
+        r = max(dask, key=lambda r: r["plants_per_s"])
         per_worker = r["elapsed_s"] * r["workers"] / r["plants"]     # s of a worker a plant
         bounds = [(name, per_worker * r["plants"] / cpu) for name, cpu in
                   (("scheduler", r["scheduler_cpu_s"]), ("client", r["client_cpu_s"]))
                   if cpu]
         limit = min(n for _, n in bounds) if bounds else None
         lines.append(
-            f"  dask, N workers: {r['startup_s']:.0f} s start-up + "
+            f"  {r['where']}, N workers: {r['startup_s']:.0f} s start-up + "
             f"{plants * per_worker / 3600:.2f} h / N ({per_worker:.2f} s of a worker a plant)"
-            + (", while the scheduler and the client keep up: one core each spends "
-               + " and ".join(f"{_ms(r[n + '_cpu_s'], r['plants'])} a plant ({n})"
+            + (", while the scheduler and the client keep up: they spent "
+               + " and ".join(f"{_ms(r[n + '_cpu_s'], r['plants'])} of CPU a plant ({n})"
                               for n, _ in bounds)
-               + f", so up to N of about {limit:.0f} if each has its own core" if limit
-               else ""))
+               + f" here, idle ticks included, so a core each keeps up with at least "
+                 f"N = {limit:.0f}" if limit else ""))
     return lines
 
 
@@ -235,13 +247,16 @@ def main(argv: list[str] | None = None) -> int:
                         help="local worker counts (default 1 2)")
     parser.add_argument("--dask", type=int, nargs="?", const=2, default=0, metavar="N",
                         help="also on a Dask cluster of N worker processes (default 2)")
+    parser.add_argument("--quiet-dask", action="store_true",
+                        help="also on Dask workers with their profiler off")
     parser.add_argument("--repeat", type=int, default=1,
                         help="rounds of all the runs, interleaved (default 1)")
     parser.add_argument("--plants", type=float, default=1e4,
                         help="extrapolate to this many plants (default 1e4)")
     args = parser.parse_args(argv)
     rows = study_throughput(args.study, args.samples, tuple(args.workers), args.dask,
-                            progress=sys.stderr.isatty(), repeat=args.repeat)
+                            progress=sys.stderr.isatty(), repeat=args.repeat,
+                            quiet_dask=args.quiet_dask)
     print(f"{args.study.name}: {args.samples} plants x {rows[0]['table'].controller.nunique()} "
           f"controllers")
     print("| where | workers | plants/s | closed loops / (elapsed x workers) | overhead "
