@@ -142,3 +142,15 @@ def test_the_study_benchmark_times_a_dask_cluster_apart_from_its_start_up(tmp_pa
     assert extrapolated[0].startswith("extrapolated to 1e+04 plants (not measured")
     assert [x.split(":")[0].strip() for x in extrapolated[1:]] == [
         "local, 1 worker", "dask, 2 workers", "dask, N workers"]
+
+
+@pytest.mark.slow
+def test_marcs_own_local_cluster_runs_its_workers_without_the_statistical_profiler():
+    from marc.sweep.executors import DaskPool
+    pool = DaskPool("local", 2, 30.0)
+    try:
+        profiling = pool.client.run(lambda dask_worker: "profile" in
+                                    dask_worker.periodic_callbacks)
+    finally:
+        pool.close(abort=False)
+    assert len(profiling) == 2 and not any(profiling.values())

@@ -178,18 +178,22 @@ class DaskPool:
     def __init__(self, address: str, workers: int, timeout: float) -> None:
         import logging
 
+        import dask
         from dask.distributed import Client, LocalCluster
         self.cluster = None
         try:
             if address == "local":
                 # no dashboard, and the scheduler's own HTTP server (which dashboard=None
                 # still starts, on 0.0.0.0:8787) on a free loopback port: two sweeps at
-                # once do not collide, and nothing listens beyond this machine
-                self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
-                                            processes=True, dashboard_address=None,
-                                            scheduler_kwargs={"dashboard_address":
-                                                              "127.0.0.1:0"},
-                                            silence_logs=logging.CRITICAL)
+                # once do not collide, and nothing listens beyond this machine; and no
+                # statistical profiler in the workers, which nothing here shows and which
+                # samples the running point's stack every 10 ms under its loop's GIL
+                with dask.config.set({"distributed.worker.profile.enabled": False}):
+                    self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
+                                                processes=True, dashboard_address=None,
+                                                scheduler_kwargs={"dashboard_address":
+                                                                  "127.0.0.1:0"},
+                                                silence_logs=logging.CRITICAL)
                 self.client = Client(self.cluster, timeout=timeout)
             else:
                 self.client = _connect(Client, address, timeout)
