@@ -82,10 +82,16 @@ PROFILER_OFF = "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED"
 (it samples the running task's stack every 10 ms, under the GIL of the point's loop)."""
 
 
+IDLE_S = 3.0
+"""How long the benchmark watches an idle Dask scheduler, its workers registered [s]."""
+
+
 class _Cluster:
     """A ``dask scheduler`` and one ``dask worker`` process of ``workers`` processes, on
     127.0.0.1, killed on exit; made once its ``workers`` workers have registered
-    (``startup_s`` from the first process started to then)."""
+    (``startup_s`` from the first process started to then), and the scheduler's CPU time a
+    second while it waits with them for :data:`IDLE_S` (``idle_cpu_per_s``: heartbeats and
+    ticks; None without /proc)."""
 
     def __init__(self, folder: Path, workers: int, timeout: float = 120.0,
                  profiler: bool = True) -> None:
@@ -115,6 +121,10 @@ class _Cluster:
             self.__exit__()
             raise
         self.startup_s = time.perf_counter() - start
+        idle, cpu = time.perf_counter(), self.scheduler_cpu_s()
+        time.sleep(IDLE_S)
+        self.idle_cpu_per_s = (None if cpu is None else
+                               (self.scheduler_cpu_s() - cpu) / (time.perf_counter() - idle))
 
     def scheduler_cpu_s(self) -> float | None:
         """The scheduler process's CPU time so far [s]; None without /proc."""
@@ -159,7 +169,8 @@ def study_throughput(study_path: Path, samples: int, workers: tuple[int, ...] = 
         One row per run: ``where``, ``workers``, ``plants``, ``elapsed_s``, ``plants_per_s``,
         ``loop_s`` (sum of the closed loops), ``overhead`` (fraction), ``client_cpu_s`` (this
         process's CPU time in the run; None for 1 local worker, which runs the loops here),
-        ``scheduler_cpu_s`` (the Dask scheduler's, None elsewhere or without /proc),
+        ``scheduler_cpu_s`` (the Dask scheduler's beyond its idle rate, None elsewhere or
+        without /proc), ``scheduler_idle`` (its idle rate, CPU s a second),
         ``startup_s`` (the Dask cluster's start-up, not in ``elapsed_s``), and the table.
     """
     rows = []
@@ -181,7 +192,8 @@ def study_throughput(study_path: Path, samples: int, workers: tuple[int, ...] = 
 
 def _timed(study, tmp: Path, name: str, where: str, w: int, progress: bool) -> dict:
     """One timed run of ``study`` in ``tmp/name``."""
-    row: dict = {"where": where, "workers": w, "scheduler_cpu_s": None, "startup_s": None}
+    row: dict = {"where": where, "workers": w, "scheduler_cpu_s": None, "startup_s": None,
+                 "scheduler_idle": None}
     if where.startswith("dask"):
         with _Cluster(tmp, w, profiler=where == "dask") as cluster:
             sched, cpu = cluster.scheduler_cpu_s(), _own_cpu_s()
@@ -190,8 +202,10 @@ def _timed(study, tmp: Path, name: str, where: str, w: int, progress: bool) -> d
                               progress=progress)
             row["elapsed_s"] = time.perf_counter() - start
             row["client_cpu_s"] = _own_cpu_s() - cpu
-            if sched is not None:
-                row["scheduler_cpu_s"] = cluster.scheduler_cpu_s() - sched
+            if sched is not None:               # beyond what it spends idle
+                row["scheduler_cpu_s"] = max(0.0, cluster.scheduler_cpu_s() - sched
+                                             - cluster.idle_cpu_per_s * row["elapsed_s"])
+                row["scheduler_idle"] = cluster.idle_cpu_per_s
             row["startup_s"] = cluster.startup_s
     else:
         cpu = _own_cpu_s()
@@ -234,8 +248,9 @@ def _extrapolation(rows: list[dict], plants: float) -> list[str]:
             + (", while the scheduler and the client keep up: they spent "
                + " and ".join(f"{_ms(r[n + '_cpu_s'], r['plants'])} of CPU a plant ({n})"
                               for n, _ in bounds)
-               + f" here, idle ticks included, so a core each keeps up with at least "
-                 f"N = {limit:.0f}" if limit else ""))
+               + f" here (fixed costs included), so a core each keeps up with N of at least "
+                 f"about {limit:.0f}" if limit
+               else ""))
     return lines
 
 
@@ -271,9 +286,13 @@ def main(argv: list[str] | None = None) -> int:
     first = rows[0]["table"].reset_index(drop=True)
     same = all(r["table"].reset_index(drop=True).equals(first) for r in rows[1:])
     print(f"tables equal across runs (wall_s aside): {same}")
-    print(f"(client and scheduler CPU: a plant's share; start-up: the Dask cluster's, from its "
-          f"first process to its workers registered, not in the time above; "
-          f"load average at the end {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
+    idle = [r["scheduler_idle"] for r in rows if r["scheduler_idle"] is not None]
+    print("(client CPU: this process's, a plant's share; scheduler CPU: a plant's share "
+          "beyond the scheduler's idle rate"
+          + (f" ({1e3 * min(idle):.0f}-{1e3 * max(idle):.0f} ms a second)" if idle else "")
+          + "; start-up: the Dask cluster's, from its first process to its workers "
+          f"registered, not in the time above; load average at the end "
+          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
     print("\n".join(_extrapolation(rows, args.plants)))
     return 0 if same else 1
 
