@@ -71,8 +71,9 @@ class _Cluster:
 
 
 def _journal_ids(folder) -> list[str]:
-    return [json.loads(line)["point"] for line in
-            (folder / "points.jsonl").read_text().splitlines() if line.strip()]
+    """The point of each whole record (a line a SIGKILL cut off has no newline)."""
+    lines = (folder / "points.jsonl").read_bytes().split(b"\n")[:-1]
+    return [json.loads(line)["point"] for line in lines if line.strip()]
 
 
 @pytest.mark.slow
