@@ -155,3 +155,17 @@ def test_marcs_own_local_cluster_runs_its_workers_without_the_statistical_profil
     finally:
         pool.close(abort=False)
     assert len(profiling) == 2 and not any(profiling.values())
+
+
+@pytest.mark.slow
+def test_the_dask_loop_benchmark_pairs_each_mode_with_a_local_loop(tmp_path):
+    path = _study(tmp_path, 2, 0.1, kind="bench")
+    r = subprocess.run([sys.executable, str(REPO / "benchmarks" / "dask_loop.py"), str(path),
+                        "--rounds", "2"], capture_output=True, text=True, cwd=tmp_path,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[0] == "s.yaml, its first plant: Dask loop / local loop, 2 rounds"
+    rows = [line.split(" | ") for line in lines[3:]]
+    assert [row[0] for row in rows] == ["| profiler on", "| profiler off", "| callbacks off"]
+    assert all(0.2 < float(row[1]) < 5 for row in rows)
