@@ -7,12 +7,12 @@
 #                  paper Table 3      this scenario (measured, bench)
 #   I / PID        0.717              0.703
 #   II / PID       0.708              0.703
-#   I-adaptive     0.473              0.472
-#   II-adaptive    0.469              0.473
+#   I-adaptive     0.473              0.487
+#   II-adaptive    0.469              0.487
 #
 # The absolute RMSDs are 7x smaller than the paper's (PID 3.2e-3 rad here, 0.0226 rad there):
-# with 1 s moves the 10 pi PID leaves only a few mrad. scenarios/paper_hardware.yaml is
-# calibrated to the absolute numbers as well (docs/hardware.md).
+# with 1 s moves the 10 pi PID leaves only a few mrad. scenarios/paper_hardware.yaml matches
+# the absolute numbers as well: a member of the plants that reproduce them (docs/reports/hardware.md).
 # Friction biases the RLS damping estimate upwards (D +17 % measured), as on the hardware
 # (paper Fig. 11: friction cannot be modelled by phi = [y'', y', sin y]).
 # MCAP: 7 channels (a ticks channel per controller, an estimator channel per adaptive one) x 40 messages (0.1 s each, 250 ticks).

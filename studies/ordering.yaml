@@ -3,9 +3,9 @@
 # plant anywhere in it while the controllers keep the nominal design model:
 #   J 0.5-5x and D 0.5-5x nominal (log-uniform: a factor is as likely as its inverse),
 #   U 0.5-3x (the unbalance grows with what is mounted on the table), Coulomb 0-0.1 N m
-#   (up to 1 % of a motor's 5.09 N m rated torque per side pair; paper_hardware.yaml's fitted
-#   0.0757 lies inside). The rest is paper_hardware.yaml's bench (unequal sides, cogging,
-#   delay, current loop), breakaway equal to Coulomb (so every Coulomb level is valid).
+#   (up to 1 % of a motor's 5.09 N m rated torque per side pair; paper_hardware.yaml's
+#   0.0763 lies inside). The rest is paper_hardware.yaml's bench (unequal sides, delay,
+#   current loop), breakaway equal to Coulomb (so every Coulomb level is valid).
 #   marc study studies/ordering.yaml               (docs/reports/robust.md has the report)
 name: ordering
 description: The paper's ordering PID > I ~ II > adaptive over Table 2's uncertainty box.

@@ -1,8 +1,11 @@
 # Table 3 as a distribution (issue 20): the paper's five controllers over the hardware the
-# paper's numbers leave plausible, around the one calibrated plant of paper_hardware.yaml.
-#   marc study studies/table3.yaml    (every core, about 40 min on 2; docs/reports/robust.md has the report)
+# paper's numbers leave plausible, around the least-squares fit of the five Table 3 numbers
+# that paper_hardware.yaml was until a5e45de (docs/reports/hardware.md); paper_hardware.yaml
+# is now accepted sample 263 of this study, without its cogging.
+#   marc study studies/table3.yaml    (every core; about 15 min on 2 idle cores, 40 min on 2
+#   shared ones; docs/reports/robust.md has the report)
 # The prior (each range argued in docs/robust.md, "The prior"):
-#   J, U, Coulomb, breakaway, move time, cogging: the values calibration.py fitted, about
+#   J, U, Coulomb, breakaway, move time, cogging: the values that fit had, about
 #     +-20 % (J, U, Coulomb), the fitted breakaway ratio and the move time's +-5 %;
 #   D: Table 2's 10e-3 to 2.5x (paper_hardware.yaml's 15e-3 is a guess, not a fit);
 #   the cogging's period count: 24 (detents at both dwell angles, 0 and 90 deg), its
