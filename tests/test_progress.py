@@ -92,7 +92,7 @@ def test_the_loop_benchmark_names_the_row_it_times(tmp_path):
         cwd=tmp_path)
     assert status == 0, terminal
     assert re.search(r"timing: +\d+%.*\| \d+/10 ", terminal), terminal
-    assert len(out.splitlines()) == 25 and "timing" not in out        # the two tables
+    assert len(out.splitlines()) == 38 and "timing" not in out        # the three tables
     status, out, terminal = _with_terminal_stderr(
         sys.executable, str(REPO / "benchmarks" / "loop.py"), "--long", "0.1", cwd=tmp_path)
     assert status == 0, terminal
