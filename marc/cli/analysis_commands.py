@@ -114,10 +114,14 @@ def _print_frf(summary: dict) -> None:
                   + ("  (not linear: friction or saturation)"
                      if max(c['linearity_error'].values()) > LINEARITY_WARNING else ""))
         r = case.get("resonance")
-        if r:
+        if r and r["refined_hz"] is not None:
             print(f"{head} coupling mode: {r['refined_hz']:.1f} Hz measured (dense test), "
                   f"{case['coupling_mode_hz']:.1f} Hz compiled "
                   f"({100 * (r['refined_hz'] / case['coupling_mode_hz'] - 1):+.1f} %)")
+        elif r:
+            print(f"{head} coupling mode: not resolved: |P| has no local maximum within "
+                  f"15 % of {r['peak_hz']:.1f} Hz (motor 1 barely sees the mode), "
+                  f"{case['coupling_mode_hz']:.1f} Hz compiled")
         for f in case.get("failed", []):
             print(f"{head} FAILED {f['controller']}: {f['error']}")
     for note in summary["notes"][:1]:

@@ -102,7 +102,9 @@ def bode_figure(panel: dict[str, Any]) -> Figure:
             z, = mag.semilogx(fz, 20.0 * np.log10(np.abs(Hz)), color="k", linewidth=0.8)
             near = np.interp(np.log(fz), np.log(reference[0]), reference[1])
             ph.semilogx(fz, _phase(Hz, near), color="k", linewidth=0.8)
-            entries.setdefault(f"measured, dense about the mode ({panel['refined_hz']:.1f} Hz)", z)
+            mode = panel["refined_hz"]
+            entries.setdefault("measured, dense about the mode " + (
+                f"({mode:.1f} Hz)" if mode is not None else "(none resolved)"), z)
         mag.set_title(_TITLES[key], fontsize=SMALL)
         mag.set_ylabel("magnitude [dB]" if col == 0 else "", fontsize=SMALL)
         ph.set_ylabel("phase [deg]" if col == 0 else "", fontsize=SMALL)

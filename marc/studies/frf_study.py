@@ -194,12 +194,14 @@ def _mode(desc, kind: str, theta0: float) -> float | None:
 
 
 def refine_mode(built: BuiltRun, index: int, P: control.FrequencyResponseData,
-                models: PlantModels, options: frf.FrfOptions,
-                sinks: tuple) -> dict[str, Any] | None:
+                models: PlantModels, options: frf.FrfOptions, sinks: tuple,
+                expected_hz: float | None = None) -> dict[str, Any] | None:
     """Locate the coupling's mode: the largest peak of |P| over the rigid model's (the
     rigid body's roll-off and its low resonance on the unbalance and cogging taken out),
-    then a dense test of 61 lines over +-15 % about it, 0.5 % apart, at the
-    top line's amplitude; the mode from :func:`~marc.analysis.frequency.resonance` on each.
+    within a factor 1.5 of ``expected_hz`` when given, then a dense test of 61 lines over
+    +-15 % about it, 0.5 % apart, at the top line's amplitude; the mode from
+    :func:`~marc.analysis.frequency.resonance` on each. Where |P| itself has no local
+    maximum (a mode motor 1 barely sees: sides nearly equal), that fit is None.
 
     Parameters
     ----------
@@ -215,12 +217,16 @@ def refine_mode(built: BuiltRun, index: int, P: control.FrequencyResponseData,
         Amplitude, periods, seed, frozen estimate.
     sinks : tuple
         More sinks (a progress bar).
+    expected_hz : float, optional
+        The compiled coupling mode [Hz]: peaks farther than a factor 1.5 from it are not
+        the coupling's (friction's at low frequency).
 
     Returns
     -------
     dict or None
-        ``peak_hz``, ``grid_fit_hz``, ``refined_hz``, ``damping_ratio``, ``zoom`` (the
-        dense response), ``controller``; None without an inner peak.
+        ``peak_hz``, ``grid_fit_hz``, ``refined_hz``, ``damping_ratio`` (each fit None when
+        |P| has no local maximum in its band), ``zoom`` (the dense response),
+        ``controller``; None without an inner peak near ``expected_hz``.
     """
     f = P.omega / (2.0 * math.pi)
     Tu, Tr = built.scenario.timing.Tu, built.scenario.timing.Tr
@@ -228,20 +234,32 @@ def refine_mode(built: BuiltRun, index: int, P: control.FrequencyResponseData,
     rigid = control.sample_system(models.rigid, Tu, method="zoh")
     weighted = np.abs(P.complex.ravel() / response(rigid, f))
     inner = 1 + np.flatnonzero((weighted[1:-1] > weighted[:-2]) & (weighted[1:-1] > weighted[2:]))
+    if expected_hz is not None:
+        inner = inner[np.abs(np.log(f[inner] / expected_hz)) <= math.log(1.5)]
     if not inner.size:
         return None
     peak = float(f[inner[np.argmax(weighted[inner])]])
-    grid_fit = resonance(P, 0.8 * peak, 1.25 * peak)
+    grid_fit = _resonance_or_none(P, 0.8 * peak, 1.25 * peak)
     zoom = frf.zoom_grid(peak, 0.15, 0.005, Tu, Tr)
     w = frf.torque_excitation(zoom, np.full(zoom.freqs_hz.size, options.torque_amplitude), Tu,
                               options.seed)
     test = frf.run_test(built, index, zoom, options.periods, theta0, frf.hold(theta0), w,
                         _frozen(built, index, options.estimate), sinks)
     Pz = frf.input_test(test, Tu)["P"]
-    fit = resonance(Pz, zoom.freqs_hz[0], zoom.freqs_hz[-1])
-    return {"peak_hz": peak, "grid_fit_hz": grid_fit.frequency_hz,
-            "refined_hz": fit.frequency_hz, "damping_ratio": fit.damping_ratio,
+    fit = _resonance_or_none(Pz, zoom.freqs_hz[0], zoom.freqs_hz[-1])
+    return {"peak_hz": peak, "grid_fit_hz": None if grid_fit is None else grid_fit.frequency_hz,
+            "refined_hz": None if fit is None else fit.frequency_hz,
+            "damping_ratio": None if fit is None else fit.damping_ratio,
             "zoom": Pz, "controller": built.controllers[index].config.name}
+
+
+def _resonance_or_none(H: control.FrequencyResponseData, f_lo_hz: float, f_hi_hz: float):
+    """:func:`~marc.analysis.frequency.resonance`, or None where |H| has no local maximum
+    in the band."""
+    try:
+        return resonance(H, f_lo_hz, f_hi_hz)
+    except ValueError:
+        return None
 
 
 def _departure(H: np.ndarray, model: np.ndarray) -> dict[str, float]:
@@ -422,7 +440,7 @@ def _case(b: BuiltRun, indices: list[int], theta0: float, m: PlantModels, grid: 
     first = min(results)
     P = results[first]["input"]["P"]
     if kind == "bench" and options.refine:
-        found = refine_mode(b, first, P, m, options, sinks)
+        found = refine_mode(b, first, P, m, options, sinks, expected_hz=mode)
         if found is not None:
             z = found.pop("zoom")
             extra.update(zoom=(z.omega / (2.0 * math.pi), z.complex.ravel()),
