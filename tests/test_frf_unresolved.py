@@ -12,7 +12,7 @@ import pytest
 
 from conftest import REPO, marc_process
 from marc.analysis.frequency import resonance
-from marc.studies.frf_study import _resonance_or_none
+from marc.analysis.frequency import resonance_or_none
 
 
 def test_a_response_without_a_local_maximum_has_no_resonance_rather_than_an_error():
@@ -21,11 +21,11 @@ def test_a_response_without_a_local_maximum_has_no_resonance_rather_than_an_erro
     falling = control.FrequencyResponseData(1.0 / (8e-3 * s**2), 2 * math.pi * f)
     with pytest.raises(ValueError, match="local maximum"):
         resonance(falling, 80.0, 160.0)
-    assert _resonance_or_none(falling, 80.0, 160.0) is None
+    assert resonance_or_none(falling, 80.0, 160.0) is None
     wn, zeta = 2 * math.pi * 120.0, 0.02                  # a lightly damped pair at 120 Hz
     peaked = control.FrequencyResponseData(wn**2 / (s**2 + 2 * zeta * wn * s + wn**2),
                                            2 * math.pi * f)
-    assert _resonance_or_none(peaked, 80.0, 160.0).frequency_hz == pytest.approx(120.0,
+    assert resonance_or_none(peaked, 80.0, 160.0).frequency_hz == pytest.approx(120.0,
                                                                                   rel=0.01)
 
 

@@ -20,7 +20,7 @@ from marc.analysis.linear import Margins
 from marc.typed.arguments import positive, require, whole_multiple
 
 __all__ = ["multisine", "chirp", "estimate_frf", "linearity_error", "nonexcited_ratio", "Resonance",
-           "resonance", "measured_margins", "image_ratio"]
+           "resonance", "resonance_or_none", "measured_margins", "image_ratio"]
 
 def _bins(freqs_hz: np.ndarray, period: float, n: int) -> np.ndarray:
     """DFT bin index of each frequency [Hz] on the grid k / ``period``, below Nyquist."""
@@ -382,6 +382,16 @@ def resonance(frf: control.FrequencyResponseData, f_lo_hz: float,
     return Resonance(frequency_hz=float(abs(p) / (2.0 * math.pi)),
                      damping_ratio=float(-p.real / abs(p)),
                      peak_hz=float(omega[i] / (2.0 * math.pi)))
+
+
+def resonance_or_none(H: control.FrequencyResponseData, f_lo_hz: float,
+                      f_hi_hz: float) -> Resonance | None:
+    """:func:`resonance`, or None where |H| has no local maximum in the band (a mode the
+    measured output barely sees)."""
+    try:
+        return resonance(H, f_lo_hz, f_hi_hz)
+    except ValueError:
+        return None
 
 
 def _interpolated_crossings(logf: np.ndarray, x: np.ndarray, level: float,

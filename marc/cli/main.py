@@ -94,8 +94,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     int
         Exit status.
     """
-    args = parser().parse_args(argv)
     try:
+        args = parser().parse_args(argv)    # inside: a Ctrl-C while argparse loads is one line
         return args.func(args)      # the command's _cmd_*, set by its subparser
     except BrokenPipeError:
         # the reader of stdout went away (``marc run ... | head -1``): say so once and keep

@@ -7,8 +7,8 @@ S-curve. This module fits at most five such free parameters of a scenario (by de
 four of :data:`FREE`) to the five numbers with :func:`scipy.optimize.least_squares` (trust
 region on the logarithms of the parameters, each number's residual divided by its
 tolerance), then reports the fit, the sensitivity of every number to every parameter
-(d ln number / d ln parameter, central differences) and what the five numbers cannot identify (the singular values of the scaled
-sensitivity matrix).
+(d ln number / d ln parameter, central differences) and what the five numbers cannot
+identify (the singular values of the scaled sensitivity matrix).
 
 Usage::
 

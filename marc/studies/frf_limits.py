@@ -1,14 +1,19 @@
 """The size limits of ``marc frf``, checked before anything runs: its line count, ticks
-(:data:`marc.runs.limits.MAX_RUN_TICKS`, the limit of a run) and line amplitude."""
+(:data:`marc.runs.limits.MAX_RUN_TICKS`, the limit of a run) and line amplitude; and
+the error of an amplitude predicted to saturate the drive."""
 
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 from marc.config import ScenarioError
 from marc.runs.limits import MAX_RUN_TICKS
 
-__all__ = ["MAX_LINES", "check_grid", "check_size"]
+if TYPE_CHECKING:                                  # frf imports this module
+    from marc.studies.frf import FrfOptions
+
+__all__ = ["MAX_LINES", "check_grid", "check_size", "refuse_saturation"]
 
 MAX_LINES = 10_000
 """Most lines of a measurement grid (``--points-per-decade`` over the band)."""
@@ -87,3 +92,18 @@ def check_size(periods: int, period: float, Tu: float, tests: int, amplitude: fl
     if not amplitude <= u_max:
         raise ScenarioError(f"torque_amplitude (--amplitude): {amplitude:g} N m is beyond the "
                             f"drive's torque bound u_max = {u_max:g} N m")
+
+
+def refuse_saturation(key: str, options: FrfOptions, kind: str, theta0: float, name: str,
+                      peak: float, lead: float, limit: float) -> None:
+    """Raise the one-line error of a test amplitude whose predicted command ``peak`` [N m]
+    exceeds the drive's ``limit`` [N m] (``key``: ``input`` or ``reference``)."""
+    field, flag, amp, unit = (("torque_amplitude", "--amplitude", options.torque_amplitude,
+                               "N m at the top line") if key == "input" else
+                              ("reference_amplitude", "--reference-amplitude",
+                               options.reference_amplitude, "rad per line"))
+    raise ScenarioError(
+        f"{field} ({flag}): {amp:g} {unit} saturates the drive in the {key} test of {name} on "
+        f"the {kind} plant at theta0 = {math.degrees(theta0):g} deg: the command is predicted to "
+        f"peak at {peak:.3g} N m, beyond the limit {limit:.3g} N m, led by the line at "
+        f"{lead:g} Hz (lower the amplitude, or pass --allow-saturation)")

@@ -19,13 +19,13 @@ from typing import Any, Sequence
 import control
 import numpy as np
 
-from marc.analysis.frequency import measured_margins, resonance
+from marc.analysis.frequency import measured_margins, resonance_or_none
 from marc.analysis.linear import coupling_mode_hz, margins
 from marc.config import Scenario, ScenarioError
 from marc.control.interface import Model
 from marc.runs.build import BuiltRun
 from marc.studies import frf
-from marc.studies.frf_limits import check_size
+from marc.studies.frf_limits import check_size, refuse_saturation
 from marc.studies.frf_models import (PlantModels, cogging_stiffness, pid_loops, pid_of,
                                      plant_models, response)
 
@@ -158,20 +158,6 @@ def predict(built: BuiltRun, index: int, grid: frf.Grid, signals: dict[str, np.n
     return out
 
 
-def _refuse(key: str, options: frf.FrfOptions, kind: str, theta0: float, name: str,
-            peak: float, lead: float, limit: float) -> None:
-    """Raise the one-line error of an amplitude that saturates the drive."""
-    field, flag, amp, unit = (("torque_amplitude", "--amplitude", options.torque_amplitude,
-                               "N m at the top line") if key == "input" else
-                              ("reference_amplitude", "--reference-amplitude",
-                               options.reference_amplitude, "rad per line"))
-    raise ScenarioError(
-        f"{field} ({flag}): {amp:g} {unit} saturates the drive in the {key} test of {name} on "
-        f"the {kind} plant at theta0 = {math.degrees(theta0):g} deg: the command is predicted to "
-        f"peak at {peak:.3g} N m, beyond the limit {limit:.3g} N m, led by the line at "
-        f"{lead:g} Hz (lower the amplitude, or pass --allow-saturation)")
-
-
 def _jsonable(H: np.ndarray) -> dict[str, list[float]]:
     """A response as magnitude [dB] and phase [deg], 4 significant digits."""
     return {"mag_db": [float(f"{v:.4g}") for v in 20.0 * np.log10(np.abs(H))],
@@ -200,7 +186,7 @@ def refine_mode(built: BuiltRun, index: int, P: control.FrequencyResponseData,
     rigid body's roll-off and its low resonance on the unbalance and cogging taken out),
     within a factor 1.5 of ``expected_hz`` when given, then a dense test of 61 lines over
     +-15 % about it, 0.5 % apart, at the top line's amplitude; the mode from
-    :func:`~marc.analysis.frequency.resonance` on each. Where |P| itself has no local
+    :func:`~marc.analysis.frequency.resonance_or_none` on each. Where |P| itself has no local
     maximum (a mode motor 1 barely sees: sides nearly equal), that fit is None.
 
     Parameters
@@ -239,27 +225,18 @@ def refine_mode(built: BuiltRun, index: int, P: control.FrequencyResponseData,
     if not inner.size:
         return None
     peak = float(f[inner[np.argmax(weighted[inner])]])
-    grid_fit = _resonance_or_none(P, 0.8 * peak, 1.25 * peak)
+    grid_fit = resonance_or_none(P, 0.8 * peak, 1.25 * peak)
     zoom = frf.zoom_grid(peak, 0.15, 0.005, Tu, Tr)
     w = frf.torque_excitation(zoom, np.full(zoom.freqs_hz.size, options.torque_amplitude), Tu,
                               options.seed)
     test = frf.run_test(built, index, zoom, options.periods, theta0, frf.hold(theta0), w,
                         _frozen(built, index, options.estimate), sinks)
     Pz = frf.input_test(test, Tu)["P"]
-    fit = _resonance_or_none(Pz, zoom.freqs_hz[0], zoom.freqs_hz[-1])
+    fit = resonance_or_none(Pz, zoom.freqs_hz[0], zoom.freqs_hz[-1])
     return {"peak_hz": peak, "grid_fit_hz": None if grid_fit is None else grid_fit.frequency_hz,
             "refined_hz": None if fit is None else fit.frequency_hz,
             "damping_ratio": None if fit is None else fit.damping_ratio,
             "zoom": Pz, "controller": built.controllers[index].config.name}
-
-
-def _resonance_or_none(H: control.FrequencyResponseData, f_lo_hz: float, f_hi_hz: float):
-    """:func:`~marc.analysis.frequency.resonance`, or None where |H| has no local maximum
-    in the band."""
-    try:
-        return resonance(H, f_lo_hz, f_hi_hz)
-    except ValueError:
-        return None
 
 
 def _departure(H: np.ndarray, model: np.ndarray) -> dict[str, float]:
@@ -412,8 +389,8 @@ def _predict_all(builts: dict[str, BuiltRun], models: dict, indices: list[int], 
             out[kind, theta0, i] = p
             for key, (peak, lead) in p.items():
                 if options.linear and peak > b.plant.u_max:
-                    _refuse(key, options, kind, theta0, b.controllers[i].config.name, peak,
-                            lead, b.plant.u_max)
+                    refuse_saturation(key, options, kind, theta0, b.controllers[i].config.name,
+                                      peak, lead, b.plant.u_max)
     return out
 
 
