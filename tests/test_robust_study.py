@@ -208,6 +208,26 @@ def test_inert_reason_of_the_coupling():
     assert inert_reason(gains, "plant.coupling.stiffness") == ""
 
 
+def test_inert_reason_of_the_cogging_holds_on_the_bench():
+    """The reason is checked against the physics: at zero amplitude two period counts give
+    the same error to the last bit; with an amplitude they do not (so the check can fail)."""
+    import marc
+    from marc.config import load
+
+    def rmsd(amplitude, periods):
+        sc = load(UNEQUAL, [f"plant.actuator.cogging.amplitude={amplitude}",
+                            f"plant.actuator.cogging.periods_per_rev={periods}", "duration=0.3",
+                            "expect=[]", "controllers=[{name: PID, kind: pid}]"])
+        return sc, marc.run(sc).controllers["PID"].rmsd
+
+    none, a = rmsd(0.0, 24)
+    assert "amplitude is 0" in inert_reason(none, "plant.actuator.cogging.periods_per_rev")
+    assert rmsd(0.0, 36)[1] == a
+    some, b = rmsd(0.02, 24)
+    assert inert_reason(some, "plant.actuator.cogging.periods_per_rev") == ""
+    assert rmsd(0.02, 36)[1] != b
+
+
 def test_the_shipped_degradation_sweep_has_no_inert_axis():
     assert sweep_inert_axes(load_sweep(REPO / "sweeps" / "degradation.yaml")) == {}
 

@@ -1,7 +1,8 @@
 """Keys marc knows can move nothing: why a swept or studied key may be inert.
 
 The check is static, on a point's resolved scenario: it names the reason where the physics
-makes a key inert (the coupling of a bench whose two sides are equal carries no torque), so
+makes a key inert (the coupling of a bench whose two sides are equal carries no torque; the
+cogging's period count at zero amplitude), so
 that a sweep or study can say why its axis measured nothing. A key it knows nothing about
 gets "" here; :func:`marc.studies.statistics.inert_keys` finds inert keys from the results.
 """
@@ -48,6 +49,9 @@ def inert_reason(scenario: Scenario, key: str) -> str:
         One clause, such as "the coupling carries no torque: the sides are equal
         (motor1_share 0.5, side1 = side2)".
     """
+    cogging = scenario.plant.actuator.cogging           # -amplitude sin(periods_per_rev theta)
+    if key == "plant.actuator.cogging.periods_per_rev" and cogging.amplitude == 0.0:
+        return "the cogging amplitude is 0 N m: there is no cogging torque"
     if not key.startswith("plant.coupling."):
         return ""
     if scenario.plant.kind == "ideal":
