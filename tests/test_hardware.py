@@ -372,6 +372,12 @@ def test_calibration_parameters_and_numbers():
     sc = make_scenario(plant={"coulomb": 0.02, "breakaway": 0.03})
     assert friction.bound_to(sc).overrides(0.04) == {"plant.coulomb": 0.04,
                                                      "plant.breakaway": pytest.approx(0.06)}
+    # breakaway null is the Coulomb level; a frictionless file starts without a ratio
+    for plant in ({"coulomb": 0.02}, {"coulomb": 0.0}, {"coulomb": 0.0, "breakaway": 0.0}):
+        assert friction.bound_to(make_scenario(plant=plant)).overrides(0.04) == {
+            "plant.coulomb": 0.04, "plant.breakaway": pytest.approx(0.04)}
+    with pytest.raises(ScenarioError, match="plant.breakaway: 0.03 N m with plant.coulomb 0"):
+        friction.bound_to(make_scenario(plant={"coulomb": 0.0, "breakaway": 0.03}))
     assert len(FREE) <= 5
     from types import SimpleNamespace
 

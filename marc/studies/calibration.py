@@ -88,10 +88,22 @@ class Parameter:
         Returns
         -------
         Parameter
+
+        Raises
+        ------
+        ScenarioError
+            If the first key is 0 while a follow key is not (no ratio to keep).
         """
-        first = _value(scenario, self.keys[0][0])
-        keys = self.keys + tuple((k, _value(scenario, k) / first) for k in self.follow)
-        return replace(self, keys=keys, follow=())
+        key = self.keys[0][0]
+        first = _value(scenario, key)
+        factors = []
+        for k in self.follow:
+            value = _value(scenario, k, default=first)     # null: equal to the first
+            if first == 0.0 and value != 0.0:
+                raise ScenarioError(f"{k}: {value:g} {self.unit} with {key} 0; expected {key} "
+                                    f"above 0, since calibrate keeps {k} in its ratio to it")
+            factors.append((k, 1.0 if first == 0.0 else value / first))
+        return replace(self, keys=self.keys + tuple(factors), follow=())
 
     def overrides(self, value: float) -> dict[str, float]:
         """Scenario overrides for one value.
@@ -253,11 +265,12 @@ def calibrate(path: Path, free: Sequence[Parameter] = FREE, evaluations: int = 1
     }
 
 
-def _value(scenario: Scenario, key: str) -> float:
+def _value(scenario: Scenario, key: str, default: float | None = None) -> float:
+    """A dotted key's value in ``scenario``; ``default`` where it is null."""
     node = scenario
     for part in key.split("."):
         node = getattr(node, part)
-    return float(node)
+    return float(default if node is None else node)
 
 
 def _current(scenario: Scenario, p: Parameter) -> float:
