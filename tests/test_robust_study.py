@@ -228,6 +228,16 @@ def test_inert_reason_of_the_cogging_holds_on_the_bench():
     assert rmsd(0.02, 36)[1] != b
 
 
+def test_every_shipped_study_loads_with_its_design():
+    """Each file under studies/ is valid, and every point of its design resolves to a
+    scenario (a user's controller found, the base's set applied)."""
+    paths = sorted((REPO / "studies").glob("*.yaml"))
+    assert len(paths) >= 6
+    for path in paths:
+        study = load_study(path)
+        assert all(p.scenario is not None for p in study.sweep.points()), path.name
+
+
 def test_the_shipped_degradation_sweep_has_no_inert_axis():
     assert sweep_inert_axes(load_sweep(REPO / "sweeps" / "degradation.yaml")) == {}
 
