@@ -6,8 +6,6 @@ from __future__ import annotations
 
 import json
 import shutil
-import subprocess
-import sys
 import textwrap
 
 import numpy as np
@@ -21,11 +19,6 @@ from marc.results.log_format import SIGNIFICANT_BITS
 
 USER = REPO / "tests" / "data" / "run_v0.3.0"
 
-NO_PYARROW = ("import sys; sys.modules['pyarrow'] = None; from marc.cli.main import main; "
-              "sys.exit(main(sys.argv[1:]))")
-"""A ``marc`` whose Python cannot import pyarrow."""
-
-
 @pytest.fixture(scope="module")
 def fresh(tmp_path_factory):
     """marc.run's result of the fixture scenario (PID, IIa with Fc, a user controller with
@@ -34,14 +27,6 @@ def fresh(tmp_path_factory):
     for name in ("s.yaml", "my_ctrl.py"):
         shutil.copy(USER / name, root)
     return marc.run(root / "s.yaml", out=root / "run"), root / "run"
-
-
-def _marc(*args: str, code: str | None = None) -> subprocess.CompletedProcess:
-    """marc in this process, or ``code`` (a Python without pyarrow) in its own."""
-    if not code:
-        return marc_main(*args)
-    return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
-                          cwd=REPO, timeout=300)
 
 
 def test_csv_rereads_to_the_runs_values(fresh, tmp_path):
@@ -108,14 +93,6 @@ def test_parquet_rereads_exactly(fresh, tmp_path):
     assert df.attrs["units"]["u"] == "N m"                  # pandas keeps attrs in Parquet
 
 
-def test_parquet_without_pyarrow_says_how_to_get_it(fresh, tmp_path):
-    r = _marc("export", str(fresh[1]), "--format", "parquet", "--out", str(tmp_path / "p"),
-              code=NO_PYARROW)
-    assert r.returncode == 1 and r.stderr == ("marc: error: --format parquet: pyarrow is not "
-                                              "installed (pip install pyarrow)\n")
-    assert not (tmp_path / "p").exists()
-
-
 def test_bad_input_is_one_line_and_leaves_nothing(fresh, tmp_path):
     (tmp_path / "notrun").mkdir()
     (tmp_path / "notrun" / "x.txt").write_text("")
@@ -128,7 +105,7 @@ def test_bad_input_is_one_line_and_leaves_nothing(fresh, tmp_path):
              (["export", str(fresh[1]), "--out", str(tmp_path / "notrun" / "x.txt" / "o")], 1,
               "Not a directory")]
     for args, status, text in cases:
-        r = _marc(*args)
+        r = marc_main(*args)
         assert r.returncode == status and r.stderr.count("\n") == 1, (args, r.stderr)
         assert r.stderr.startswith("marc: error: ") and text in r.stderr, r.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["notrun"]     # nothing else
@@ -150,7 +127,7 @@ def test_a_killed_run_exports_what_is_readable(tmp_path):
     partial.mkdir()
     data = (tmp_path / "r" / "run.mcap").read_bytes()
     (partial / "run.mcap").write_bytes(data[:len(data) // 2])
-    r = _marc("export", str(partial), "--out", str(tmp_path / "e"))
+    r = marc_main("export", str(partial), "--out", str(tmp_path / "e"))
     assert r.returncode == 1 and r.stderr.count("\n") == 1
     assert "the log has no footer" in r.stderr and "exported what is readable" in r.stderr
     df = pd.read_csv(tmp_path / "e" / "PID.csv", index_col="t")
@@ -159,7 +136,9 @@ def test_a_killed_run_exports_what_is_readable(tmp_path):
 
 
 @pytest.mark.slow
-def test_a_sweep_says_when_it_writes_no_parquet(tmp_path):
+def test_a_sweeps_parquet_holds_its_csv(tmp_path):
+    """pyarrow is a dependency: a sweep writes results.parquet beside results.csv, the same
+    rows and values, and says so."""
     (tmp_path / "base.yaml").write_text(textwrap.dedent("""\
         name: base
         duration: 0.05
@@ -169,10 +148,8 @@ def test_a_sweep_says_when_it_writes_no_parquet(tmp_path):
     (tmp_path / "sweep.yaml").write_text("name: s\nbase: base.yaml\n"
                                          "axes: {plant.coulomb: [0.0, 0.01]}\n")
     out = tmp_path / "o"
-    args = ("sweep", str(tmp_path / "sweep.yaml"), "--out", str(out), "--workers", "1")
-    r = _marc(*args)
+    r = marc_main("sweep", str(tmp_path / "sweep.yaml"), "--out", str(out), "--workers", "1")
     assert r.returncode == 0 and f"{out / 'results.parquet'}, " in r.stdout, r.stdout
-    r = _marc(*args, code=NO_PYARROW)
-    assert r.returncode == 0, r.stderr
-    assert "not results.parquet: pyarrow is not installed (pip install pyarrow)" in r.stdout
-    assert not (out / "results.parquet").exists()            # the earlier one is not left stale
+    csv, parquet = pd.read_csv(out / "results.csv"), pd.read_parquet(out / "results.parquet")
+    assert list(parquet.columns) == list(csv.columns) and len(parquet) == len(csv) == 2
+    assert np.array_equal(parquet["rmsd"].to_numpy(float), csv["rmsd"].to_numpy(float))

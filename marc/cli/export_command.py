@@ -59,7 +59,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="folder written by marc run (or a variant's folder, or the hidden "
                         ".NAME.partial-XXXX folder of a killed run)")
     p.add_argument("--format", choices=("csv", "parquet"), default="csv",
-                   help="file format (default csv; parquet needs pyarrow)")
+                   help="file format (default csv)")
     p.add_argument("--controller", action="append", default=None, metavar="NAME",
                    help="export this controller (repeatable; default: all)")
     p.add_argument("--long", action="store_true",
@@ -215,13 +215,6 @@ def _is_export(folder: Path) -> bool:
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
-    if args.format == "parquet":
-        try:
-            import pyarrow  # noqa: F401
-        except ImportError:
-            print("marc: error: --format parquet: pyarrow is not installed (pip install "
-                  "pyarrow)", file=sys.stderr)
-            return EXIT_FAILED
     if args.run.name in ("run.mcap", "summary.json") and args.run.is_file():
         args.run = args.run.parent                   # a run's file names its folder, as in read_run
     out = args.out if args.out is not None else args.run / args.format

@@ -23,8 +23,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p_sweep = sub.add_parser("sweep", help="run a parameter sweep on every core or on Dask",
                              description="Run every point of SWEEP.yaml (grid axes, random "
                                          "samples, seeds) with every chosen controller; write "
-                                         "DIR/results.csv, results.parquet (with pyarrow; "
-                                         "said when not), sweep.png and points.jsonl. "
+                                         "DIR/results.csv, results.parquet, sweep.png and "
+                                         "points.jsonl. "
                                          "Re-running into the same DIR runs only the points "
                                          "not journaled there under their current identity "
                                          "(resolved scenario, controllers, marc version): a "
@@ -76,12 +76,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
                   f"each metric's range at every pair of points that differ in it alone)",
                   file=sys.stderr)
     failed = sum(1 for r in rows if r.get("error"))
-    parquet = out / "results.parquet"
     print(f"{len(rows)} rows ({failed} failed) in {time.perf_counter() - start:.1f} s; wrote "
-          f"{out / 'results.csv'}, " + (f"{parquet}, " if parquet.is_file() else "")
-          + f"{out / 'sweep.png'}"
-          + ("" if parquet.is_file() else f"; not {parquet.name}: pyarrow is not installed "
-                                           f"(pip install pyarrow)"))
+          f"{out / 'results.csv'}, {out / 'results.parquet'}, {out / 'sweep.png'}")
     if failed:
         first = next(r for r in rows if r.get("error"))
         cause = " ".join(str(first["error"]).split())

@@ -1,6 +1,6 @@
 """Running an uncertainty study: its points through the sweep machinery, and its table.
 
-The table (``study.csv``, and ``study.parquet`` with pyarrow) is tidy: one row per point
+The table (``study.csv`` and ``study.parquet``) is tidy: one row per point
 and controller, with ``sample``, ``design`` (draw, saltelli or probe), each varied key,
 ``seed``, ``controller``, the sweep's metrics (:data:`marc.sweep.METRICS`), for each
 reported metric its ratio to the baseline controller in the same sample
@@ -71,7 +71,7 @@ def study_table(study: Study, rows: list[dict]) -> pd.DataFrame:
 
 
 def write_table(table: pd.DataFrame, out: Path) -> list[Path]:
-    """Write ``study.csv`` and, where pyarrow is installed, ``study.parquet``.
+    """Write ``study.csv`` and ``study.parquet``.
 
     Parameters
     ----------
@@ -88,10 +88,6 @@ def write_table(table: pd.DataFrame, out: Path) -> list[Path]:
     written = [out / "study.csv"]
     with replacing(written[0]) as tmp:                # a failure keeps the earlier table
         table.to_csv(tmp, index=False)
-    try:
-        import pyarrow  # noqa: F401
-    except ImportError:
-        return written                                # Parquet only where pyarrow is installed
     with replacing(out / "study.parquet") as tmp, open(tmp, "wb") as f:
         table.to_parquet(f, index=False)
     return written + [out / "study.parquet"]

@@ -226,14 +226,10 @@ def _write_tables(sweep: Sweep, rows: list[dict], out: Path) -> None:
         writer.writeheader()
         for row in rows:
             writer.writerow({c: ("" if row.get(c) is None else row.get(c, "")) for c in columns})
-    try:
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-    except ImportError:                     # Parquet only where pyarrow is installed: the
-        (out / "results.parquet").unlink(missing_ok=True)    # CLI says so; none left stale
-    else:
-        table = pa.table({c: [row.get(c) for row in rows] for c in columns})
-        with replacing(out / "results.parquet") as tmp, open(tmp, "wb") as f:
-            pq.write_table(table, f)         # a file, not a path: pyarrow cannot take every path
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    table = pa.table({c: [row.get(c) for row in rows] for c in columns})
+    with replacing(out / "results.parquet") as tmp, open(tmp, "wb") as f:
+        pq.write_table(table, f)             # a file, not a path: pyarrow cannot take every path
     from marc.plots import plot_sweep
     plot_sweep(sweep, rows, out / "sweep.png")
