@@ -196,6 +196,18 @@ def test_a_key_marc_knows_nothing_about_is_still_found_inert(tmp_path):
     assert report["inert"][0]["reason"].startswith("marc knows no reason")
 
 
+def test_a_key_of_one_value_does_not_turn_the_inert_check_off(tmp_path):
+    """A choice of one value has no pair of probes that differ in it: it is named as fixed,
+    and the other keys are still checked (the stiffness on equal sides is inert)."""
+    body = SMALL.replace("samples: 4", "  plant.encoder.noise: {choice: [0.0]}\nsamples: 4")
+    study = load_study(_study(tmp_path, body))
+    report = study_report(study, run_study(study, tmp_path / "o", workers=1, progress=False))
+    reasons = {w["key"]: w["reason"] for w in report["inert"]}
+    assert set(reasons) == {"plant.encoder.noise", "plant.coupling.stiffness"}
+    assert "one value" in reasons["plant.encoder.noise"]
+    assert "sides are equal" in reasons["plant.coupling.stiffness"]
+
+
 def test_inert_reason_of_the_coupling():
     equal = from_dict({"name": "x", "controllers": [{"name": "PID", "kind": "pid"}]})
     assert "sides are equal" in inert_reason(equal, "plant.coupling.stiffness")

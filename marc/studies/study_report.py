@@ -147,14 +147,17 @@ def _inert(study: Study, table: pd.DataFrame) -> list[dict[str, str]]:
     if rows.empty or not study.file.inert_check:     # inert_check: false asks for no check
         return []
     samples = study.design[study.design["design"] == design][["sample", *study.keys]]
+    fixed = [k for k in study.keys if samples[k].nunique(dropna=False) <= 1]
+    out = [{"key": k, "reason": "it takes one value in the whole design (a choice of one)"}
+           for k in fixed]                            # no pair differs in it: the check cannot
+    samples = samples.drop(columns=fixed)             # ask it, and must not stop on it
     metrics = rows[["sample", "controller", *study.metrics]]
     metrics = metrics.loc[:, metrics.notna().any()]
     try:
-        keys = inert_keys(samples, metrics, rtol=INERT_RTOL)
+        keys = inert_keys(samples, metrics, rtol=INERT_RTOL) if len(samples.columns) > 1 else []
     except ValueError:
-        return []
+        return out
     by_sample = {p.values["sample"]: p.scenario for p in study.sweep.points()}
-    out = []
     for key in keys:
         reasons = {inert_reason(by_sample[s], key) for s in samples["sample"]
                    if by_sample.get(s) is not None}
