@@ -208,6 +208,35 @@ def test_a_key_of_one_value_does_not_turn_the_inert_check_off(tmp_path):
     assert "sides are equal" in reasons["plant.coupling.stiffness"]
 
 
+def test_the_report_names_failed_rows_and_a_settled_window_a_run_is_too_short_for(tmp_path):
+    """A controller that raises: the report says which error and where study.csv has it. A
+    settled metric of runs shorter than the first period: the report says why it has none."""
+    (tmp_path / "boom.py").write_text(textwrap.dedent("""\
+        class Boom:
+            def reset(self, context):
+                pass
+
+            def update(self, obs):
+                if obs.t > 0.1:
+                    raise RuntimeError("boom | at t > 0.1 s")
+                return 0.0
+        """))
+    (tmp_path / "base.yaml").write_text(                  # table3_bench's plant, no expect
+        EQUAL.read_text().split("controllers:")[0]
+        + "controllers:\n  - {name: PID, kind: pid}\n"
+          "  - {name: Mine, kind: python, entry: \"boom.py:Boom\"}\n")
+    body = SMALL.replace("controllers: [PID, I]", "controllers: [PID, Mine]\n"
+                         "metrics: [rmsd, settled_rmsd]\ninert_check: false")
+    study = load_study(_study(tmp_path, body, base=tmp_path / "base.yaml"))
+    text = report_markdown(study_report(study, run_study(study, tmp_path / "o", workers=1,
+                                                         progress=False)))
+    assert "| Mine | no value (4 rows failed) |" in text, text
+    assert "## Failed rows" in text and "| Mine | 4 | " in text
+    assert "boom \\| at t > 0.1 s" in text                 # a | of the message escaped
+    assert "settled_rmsd is measured after the reference's first period" in text
+    assert "| PID | no value (not measured in the 4 rows that ran) |" in text
+
+
 def test_inert_reason_of_the_coupling():
     equal = from_dict({"name": "x", "controllers": [{"name": "PID", "kind": "pid"}]})
     assert "sides are equal" in inert_reason(equal, "plant.coupling.stiffness")

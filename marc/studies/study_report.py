@@ -194,11 +194,16 @@ def study_report(study: Study, table: pd.DataFrame) -> dict[str, Any]:
                  "statistics": len(rows)},
         "metrics": {}, "ratios": {}, "indices": {}, "screening": {},
         "influential": {}}
+    failed = {c: set(rows[(rows["controller"] == c) & (rows["error"] != "")]["sample"])
+              for c in study.controllers}             # a ratio fails with either term
+    errors = {c: len(failed[c]) for c in study.controllers}
+    ratio_errors = {c: len(failed[c] | failed[study.baseline]) for c in study.controllers}
     for m in study.metrics:
-        report["metrics"][m] = {c: _summary(rows[rows["controller"] == c][m])
-                                for c in study.controllers}
+        report["metrics"][m] = {c: dict(_summary(rows[rows["controller"] == c][m]),
+                                        n_error=errors[c]) for c in study.controllers}
         col = ratio_column(m)
-        report["ratios"][m] = {c: _summary(rows[rows["controller"] == c][col]) for c in others}
+        report["ratios"][m] = {c: dict(_summary(rows[rows["controller"] == c][col]),
+                                       n_error=ratio_errors[c]) for c in others}
         report["indices"][m] = ({c: _indices(study, rows, col, c) for c in others}
                                 if study.kind == "saltelli" else {})
         report["screening"][m] = ({c: _screening(study, rows, col, c) for c in others}
@@ -208,6 +213,7 @@ def study_report(study: Study, table: pd.DataFrame) -> dict[str, Any]:
                                                     or report["screening"][m].get(c))
                                     for c in others}
     report["claims"] = [_claim(c, rows) for c in study.claims]
+    report["failures"] = _failures(table)
     report["inert"] = _inert(study, table)
     if study.file.accept:
         report["posterior"] = _posterior(study, rows, others)
@@ -288,6 +294,25 @@ def _no_value(c: dict[str, Any]) -> str:
     return f"; {n} without a value: the metric not measured there" if n else ""
 
 
+def _failures(table: pd.DataFrame, most: int = 3) -> dict[str, dict[str, Any]]:
+    """Per controller with failed rows: their count and the ``most`` commonest errors, each
+    with its count and first sample (the error's first line, 200 characters at most)."""
+    failed = table[table["error"] != ""]
+    out = {}
+    for c, mine in failed.groupby("controller", sort=False):
+        first = mine["error"].map(lambda e: e.splitlines()[0][:200] if e.strip() else e)
+        common = first.value_counts(sort=True).head(most)
+        out[str(c)] = {"rows": len(mine), "errors": [
+            {"error": e, "rows": int(n), "sample": int(mine["sample"][first == e].iloc[0])}
+            for e, n in common.items()]}
+    return out
+
+
+def _cell(text: str) -> str:
+    """``text`` as one Markdown table cell: ``|`` escaped, line breaks as spaces."""
+    return " ".join(str(text).split()).replace("|", "\\|")
+
+
 def _ratio_band(ratio: dict[str, Any] | None, s: dict[str, Any]) -> str:
     """A ratio's band, or the baseline's own ratio: 1 where it has a value, else none."""
     return _band(ratio) if ratio else "1" if s["n_ok"] else "-"
@@ -295,8 +320,11 @@ def _ratio_band(ratio: dict[str, Any] | None, s: dict[str, Any]) -> str:
 
 def _band(s: dict[str, Any], digits: int = 3) -> str:
     if s["n_ok"] == 0:
-        return (f"no value ({s['n_failed']} rows without one)" if s["n_failed"] else
-                "no value (no samples)")
+        unmeasured = s["n_failed"] - s.get("n_error", 0)
+        return (f"no value ({s['n_failed']} rows failed)" if s["n_failed"] and not unmeasured
+                else f"no value (not measured in the {unmeasured} rows that ran"
+                     + (f", {s['n_error']} failed)" if s.get("n_error") else ")")
+                if s["n_failed"] else "no value (no samples)")
     text = f"{s['median']:.{digits}g} [{s['q05']:.{digits}g}, {s['q95']:.{digits}g}]"
     return text + (f" ({s['n_failed']} failed)" if s["n_failed"] else "")
 
@@ -328,8 +356,12 @@ def report_markdown(report: dict[str, Any], figures: Sequence[str] = ()) -> str:
                   "|---|---|---|"]
         for c, s in per.items():
             ratio = r["ratios"][m].get(c)
-            lines.append(f"| {c} | {_band(s)} | {_ratio_band(ratio, s)} |")
+            lines.append(f"| {_cell(c)} | {_band(s)} | {_ratio_band(ratio, s)} |")
         lines.append("")
+        if m.startswith("settled_") and any(s["n_ok"] == 0 and s["n_failed"] > s.get("n_error", 0)
+                                            for s in per.values()):
+            lines.append(f"- {m} is measured after the reference's first period: a run no "
+                         "longer than it measures none (raise `duration` in `set`)")
         for c, key in r["influential"][m].items():
             if key:
                 lines.append(f"- {c}/{r['baseline']}: most influential key `{key}`")
@@ -349,10 +381,18 @@ def report_markdown(report: dict[str, Any], figures: Sequence[str] = ()) -> str:
         for c in r["claims"]:
             asked = "-" if c["probability"] is None else f">= {c['probability']:.0%}"
             verdict = {None: "-", True: "holds", False: "FAILS"}[c["holds"]]
-            lines.append(f"| {c['metric']} {c['bounds']} | {c['estimate']:.1%} "
+            lines.append(f"| {_cell(c['metric'])} {c['bounds']} | {c['estimate']:.1%} "
                          f"({c['n_true']}/{c['n']}{_no_value(c)}) | [{c['low']:.1%}, "
                          f"{c['high']:.1%}] | {asked} | {verdict} |")
         lines.append("")
+    if r.get("failures"):
+        lines += ["## Failed rows", "", "| controller | failed rows | error (its rows, first "
+                  "sample) |", "|---|---|---|"]
+        for c, f in r["failures"].items():
+            for i, e in enumerate(f["errors"]):
+                lines.append(f"| {_cell(c) if i == 0 else ''} | {f['rows'] if i == 0 else ''} | "
+                             f"{_cell(e['error'])} ({e['rows']}, sample {e['sample']}) |")
+        lines += ["", "Every row's error is in `study.csv`'s `error` column.", ""]
     for w in r["inert"]:
         lines.append(f"- warning: `{w['key']}` moves no metric: {w['reason']}")
     if "posterior" in r:
@@ -390,7 +430,7 @@ def _posterior_markdown(r: dict[str, Any]) -> list[str]:
                   f"| controller | value | ratio to {r['baseline']} |", "|---|---|---|"]
         for c, s in per.items():
             ratio = p["ratios"][m].get(c)
-            lines.append(f"| {c} | {_band(s)} | {_ratio_band(ratio, s)} |")
+            lines.append(f"| {_cell(c)} | {_band(s)} | {_ratio_band(ratio, s)} |")
     lines += ["", "Keys, prior and posterior:", "", "| key | prior | posterior |",
               "|---|---|---|"]
     lines += [f"| `{k}` | {_band(v['prior'])} | {_band(v['posterior'])} |" if "prior" in v
@@ -399,7 +439,7 @@ def _posterior_markdown(r: dict[str, Any]) -> list[str]:
     if p["claims"]:
         lines += ["", "| claim over the accepted samples | holds in | 95 % interval |",
                   "|---|---|---|"]
-        lines += [f"| {c['metric']} {c['bounds']} | {c['estimate']:.1%} ({c['n_true']}/"
+        lines += [f"| {_cell(c['metric'])} {c['bounds']} | {c['estimate']:.1%} ({c['n_true']}/"
                   f"{c['n']}) | [{c['low']:.1%}, {c['high']:.1%}] |" for c in p["claims"]]
     if p["representative"]:
         rep = dict(p["representative"])
