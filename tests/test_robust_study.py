@@ -114,6 +114,15 @@ def test_bad_study_files_are_one_line_exit_2_and_write_nothing(tmp_path, capsys,
 # Statistics against closed forms
 # --------------------------------------------------------------------------------------
 
+def test_a_range_is_tried_at_its_ends_before_its_middle_sample():
+    """uniform [-1, 1] is refused at its low end whatever the draw's middle sample (the new-
+    user trial's -0.69 was named without the range's end, and only for some seeds)."""
+    from marc.studies.study_checks import _ends
+    tried = _ends(Uniform(-1.0, 1.0), pd.Series([0.5, -0.69, 0.1]))
+    assert tried == [("the range's low end", -1.0), ("the range's high end", 1.0),
+                     ("its middle sample", -0.69)]
+
+
 def test_quantiles_of_a_known_distribution():
     # 2^14 scrambled Sobol' points of a truncated normal: its median and 5 % and 95 %
     # quantiles against scipy's closed-form ppf, to the Sobol' design's resolution

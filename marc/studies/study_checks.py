@@ -30,15 +30,17 @@ def plain(v: Any) -> Any:
 
 def _ends(dist: Dist, values: pd.Series) -> list[tuple[str, Any]]:
     """The values of a key to try the scenario at: each choice, or the range's ends (its
-    lowest and highest samples if it has none) and its middle sample."""
+    lowest and highest samples if it has none), then its middle sample. The ends come
+    first, so a range that crosses what the key can take is named at its end whatever the
+    draw (the middle sample of uniform [-1, 1] may be either side of 0)."""
     middle = [("its middle sample", plain(values.iloc[len(values) // 2]))]
     if isinstance(dist, Choice):
-        return middle + [("its choice", plain(v)) for v in dist.support]
+        return [("its choice", plain(v)) for v in dist.support] + middle
     low, high = dist.support
     if not (math.isfinite(low) and math.isfinite(high)):
-        return middle + [("its lowest sample", plain(values.min())),
-                         ("its highest sample", plain(values.max()))]
-    return middle + [("the range's low end", low), ("the range's high end", high)]
+        return [("its lowest sample", plain(values.min())),
+                ("its highest sample", plain(values.max()))] + middle
+    return [("the range's low end", low), ("the range's high end", high)] + middle
 
 
 def built(data: dict, where: Path) -> None:
