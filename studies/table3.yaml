@@ -4,7 +4,7 @@
 # is now accepted sample 263 of this study, without its cogging.
 #   marc study studies/table3.yaml    (every core; about 14 min on 2 idle cores, 40 min on 2
 #   shared ones; docs/reports/robust.md has the report)
-# The prior (each range argued in docs/robust.md, "The prior"):
+# The prior (each range argued in docs/reports/robust.md, "The prior"):
 #   J, U, Coulomb, breakaway, move time, cogging: the values that fit had, about
 #     +-20 % (J, U, Coulomb), the fitted breakaway ratio and the move time's +-5 %;
 #   D: Table 2's 10e-3 to 2.5x (paper_hardware.yaml's 15e-3 is a guess, not a fit);

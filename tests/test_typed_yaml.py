@@ -87,7 +87,7 @@ def test_a_valid_mapping_builds_with_tags_converters_and_defaults():
     ({"name": "a", "vehicles": [{"wheels": [{"spokes": 31}]}]},
      r"^vehicles\[0\]\.wheels\[0\]\.spokes: 31 is odd$"),
     ({"name": "a", "vehicles": [{"wheels": [{"spokes": True}]}]},
-     r"^vehicles\[0\]\.wheels\[0\]\.spokes: True is not an integer$"),
+     r"^vehicles\[0\]\.wheels\[0\]\.spokes: True is not an integer; expected a whole number$"),
 ])
 def test_errors_name_the_dotted_path(data, message):
     with pytest.raises(InputError, match=message):

@@ -173,7 +173,8 @@ class Claim:
     min: float | None = spec("lower bound (inclusive)", default=None)
     max: float | None = spec("upper bound (inclusive)", default=None)
     probability: float | None = spec("least share of the samples in which the claim holds "
-                                     "(null: only report the share)", default=None,
+                                     "(null: only report the share; expect only, not "
+                                     "accept)", default=None,
                                      convert=_probability)
     why: str = spec("where the claim comes from", default="")
 
@@ -328,10 +329,11 @@ def _check_counts(file: _StudyFile) -> None:
                             f"expected an even number of grid levels of morris, at most "
                             f"{MAX_MORRIS_LEVELS} (typically 4 to 10)")
     if file.sampler == "morris" and not file.indices:
-        if n < 2 or file.levels % 2:
-            raise ScenarioError(f"samples: {n} trajectories with {file.levels} levels; "
-                                f"expected at least 2 trajectories and an even number of "
-                                f"levels for morris")
+        if n < 2:
+            raise ScenarioError(f"samples: {n} trajectories; expected at least 2 for morris")
+        if file.levels % 2:
+            raise ScenarioError(f"levels: {file.levels} is odd; expected an even number of "
+                                f"grid levels for morris (typically 4 to 10)")
     rows = (n * (len(file.vary) + 2) if file.indices else
             n * (len(file.vary) + 1) if file.sampler == "morris" else n)
     if rows > MAX_POINTS:

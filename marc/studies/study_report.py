@@ -189,7 +189,7 @@ def study_report(study: Study, table: pd.DataFrame) -> dict[str, Any]:
     report: dict[str, Any] = {
         "name": study.name, "baseline": study.baseline, "controllers": list(study.controllers),
         "keys": study.keys, "design": study.kind if study.kind != "draw" else study.file.sampler,
-        "samples": int(rows["sample"].nunique()),
+        "samples": int(rows["sample"].nunique()), "base_samples": study.file.samples,
         "rows": {"total": len(table), "failed": int((table["error"] != "").sum()),
                  "statistics": len(rows)},
         "metrics": {}, "ratios": {}, "indices": {}, "screening": {},
@@ -347,8 +347,12 @@ def report_markdown(report: dict[str, Any], figures: Sequence[str] = ()) -> str:
     over = ("over the points of the trajectories (a one-at-a-time grid, not a random sample: "
             "the quantiles describe the grid, not a probability)" if r["design"] == "morris"
             else "over the samples")
+    what = (f"{r['base_samples']} base samples, {r['samples']} points"
+            if r["design"] == "saltelli" else
+            f"{r['base_samples']} trajectories, {r['samples']} points"
+            if r["design"] == "morris" else f"{r['samples']} samples")
     lines = [f"# Study {r['name']}", "",
-             f"{r['samples']} samples ({r['design']}) of {', '.join(r['keys'])}; "
+             f"{what} ({r['design']}) of {', '.join(r['keys'])}; "
              f"{r['rows']['total']} rows, {r['rows']['failed']} failed. Median [5 %, 95 %] "
              f"{over}; ratios to {r['baseline']} in the same sample.", ""]
     for m, per in r["metrics"].items():

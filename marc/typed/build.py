@@ -311,7 +311,8 @@ def convert(tp: Any, value: Any, path: str, meta: typing.Mapping[str, Any] | Non
         if isinstance(value, float) and value.is_integer() and abs(value) <= 2.0**53:
             value = int(value)                     # 1e2, 1.31072e5: integers in paper notation
         if isinstance(value, bool) or not isinstance(value, int):
-            raise InputError(f"{path}: {describe(value)} is not an integer")
+            raise InputError(f"{path}: {describe(value)} is not an integer; expected a whole "
+                             f"number")
         _check(value, path, meta)
         return value
     if tp is float:
