@@ -387,7 +387,19 @@ def resonance(frf: control.FrequencyResponseData, f_lo_hz: float,
 def resonance_or_none(H: control.FrequencyResponseData, f_lo_hz: float,
                       f_hi_hz: float) -> Resonance | None:
     """:func:`resonance`, or None where |H| has no local maximum in the band (a mode the
-    measured output barely sees)."""
+    measured output barely sees).
+
+    Parameters
+    ----------
+    H : control.FrequencyResponseData
+        SISO frequency response.
+    f_lo_hz, f_hi_hz : float
+        The search band [Hz].
+
+    Returns
+    -------
+    Resonance or None
+    """
     try:
         return resonance(H, f_lo_hz, f_hi_hz)
     except ValueError:

@@ -389,14 +389,7 @@ def report_markdown(report: dict[str, Any], figures: Sequence[str] = ()) -> str:
                          f"({c['n_true']}/{c['n']}{_no_value(c)}) | [{c['low']:.1%}, "
                          f"{c['high']:.1%}] | {asked} | {verdict} |")
         lines.append("")
-    if r.get("failures"):
-        lines += ["## Failed rows", "", "| controller | failed rows | error (its rows, first "
-                  "sample) |", "|---|---|---|"]
-        for c, f in r["failures"].items():
-            for i, e in enumerate(f["errors"]):
-                lines.append(f"| {_cell(c) if i == 0 else ''} | {f['rows'] if i == 0 else ''} | "
-                             f"{_cell(e['error'])} ({e['rows']}, sample {e['sample']}) |")
-        lines += ["", "Every row's error is in `study.csv`'s `error` column.", ""]
+    lines += _failures_markdown(r.get("failures", {}))
     for w in r["inert"]:
         lines.append(f"- warning: `{w['key']}` moves no metric: {w['reason']}")
     if "posterior" in r:
@@ -404,6 +397,19 @@ def report_markdown(report: dict[str, Any], figures: Sequence[str] = ()) -> str:
     if figures:
         lines += ["", "## Figures", ""] + [f"![{Path(f).stem}]({f})" for f in figures]
     return "\n".join(lines).rstrip() + "\n"
+
+
+def _failures_markdown(failures: dict[str, dict[str, Any]]) -> list[str]:
+    """The Failed rows table: each controller's commonest errors (:func:`_failures`)."""
+    if not failures:
+        return []
+    lines = ["## Failed rows", "", "| controller | failed rows | error (its rows, first sample) |",
+             "|---|---|---|"]
+    for c, f in failures.items():
+        for i, e in enumerate(f["errors"]):
+            lines.append(f"| {_cell(c) if i == 0 else ''} | {f['rows'] if i == 0 else ''} | "
+                         f"{_cell(e['error'])} ({e['rows']}, sample {e['sample']}) |")
+    return lines + ["", "Every row's error is in `study.csv`'s `error` column.", ""]
 
 
 def _screening_markdown(r: dict[str, Any], m: str) -> list[str]:
