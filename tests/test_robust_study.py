@@ -97,6 +97,14 @@ def test_saltelli_design_with_indices(tmp_path):
      "expect[0].metric: 'wall' is not a metric of the table"),
     (("sampler: sobol", "sampler: grid"), "sampler: 'grid' is not a sampler; expected one of "
      "sobol, lhs, random"),
+    # a varied name or baseline would drop a compared controller from some samples (before:
+    # exit 0, PID's rows missing; the baseline failed every row at run time)
+    (("plant.J:", "controllers.PID.name: {choice: [X, Y]}\n  plant.J:"),
+     "vary.controllers.PID.name: names what the study compares"),
+    (("plant.J:", "baseline: {choice: [PID, I]}\n  plant.J:"),
+     "vary.baseline: names what the study compares"),
+    (("sampler: sobol", "sampler: lhs\nindices: true"), "sampler: lhs with indices: true, "
+     "whose Saltelli design is drawn from Sobol' points; expected sampler: sobol"),
 ])
 def test_bad_study_files_are_one_line_exit_2_and_write_nothing(tmp_path, capsys, change,
                                                                message):

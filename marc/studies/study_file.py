@@ -100,11 +100,25 @@ def _vary(value: Any, path: str) -> dict[str, Dist]:
         if key in ("seed", "sample", "design"):
             raise ScenarioError(f"{path}.{key}: is not a key a study may vary (each sample "
                                 f"has its own noise seed); expected a scenario key")
+        if _names_what_is_compared(key):
+            raise ScenarioError(f"{path}.{key}: names what the study compares (its "
+                                f"controllers, baseline and claims); expected a key of the "
+                                f"plant, trajectory, timing or a controller's parameters "
+                                f"(fix it in set)")
         try:
             dists[key] = from_spec(form, f"{path}.{key}")
         except ValueError as exc:
             raise ScenarioError(str(exc)) from None
     return dists
+
+
+def _names_what_is_compared(key: str) -> bool:
+    """Whether varying ``key`` would rename, drop or re-judge what the study's controllers,
+    baseline and claims name (a sample whose PID is called X has no PID row)."""
+    parts = key.split(".")
+    return (parts[0] in ("name", "description", "baseline", "expect", "variants")
+            or key == "controllers"
+            or (parts[0] == "controllers" and len(parts) == 3 and parts[2] in ("name", "kind")))
 
 
 def _count(value: Any, path: str) -> int:
@@ -312,6 +326,11 @@ class Study:
 def _check_counts(file: _StudyFile) -> None:
     """The sample count against the sampler and the indices (one line naming ``samples``)."""
     n = file.samples
+    if file.indices and file.sampler != "sobol":
+        raise ScenarioError(f"sampler: {file.sampler} with indices: true, whose Saltelli design "
+                            f"is drawn from Sobol' points; expected sampler: sobol, or no "
+                            f"indices" + (" (morris screens by itself)"
+                                          if file.sampler == "morris" else ""))
     sobol = file.sampler == "sobol" or file.indices
     if n > MAX_POINTS:                                # before the nearest powers: both over
         raise ScenarioError(f"samples: {n} is more than the {MAX_POINTS} points a study may "
