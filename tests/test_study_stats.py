@@ -370,3 +370,15 @@ def test_ecdf_steps_over_the_rows_that_did_not_fail():
     x, p = ecdf([3.0, np.nan, 1.0, 2.0, 2.0])
     assert x.tolist() == [1.0, 2.0, 2.0, 3.0]
     assert p.tolist() == [0.25, 0.5, 0.75, 1.0]
+
+
+def test_a_name_with_a_bar_stays_one_markdown_cell():
+    """A controller named 'P|D' (a valid name) in a study report's or the budget's table."""
+    from marc.studies.budget import format_budget
+    from marc.studies.markdown import cell
+    assert cell("P|D\nx") == "P\\|D x"
+    row = {"rmsd": 0.01, "reversal_peak": 0.02}
+    table = format_budget({"controllers": ["P|D"], "cases": {"none": {"P|D": row}},
+                           "shares": {"none": {}}})
+    header = table.splitlines()[0]
+    assert header.replace("\\|", "").count("|") == 1 + 4 + 1, header

@@ -32,6 +32,7 @@ from marc.results.summary import FailedController
 from marc.runs.build import build_run
 from marc.runs.runner import run
 from marc.sim.description import sides_of
+from marc.studies.markdown import cell
 
 __all__ = ["EFFECTS", "baseline_plant", "budget", "failed_cases", "format_budget",
            "plot_budget"]
@@ -229,7 +230,8 @@ def format_budget(result: dict[str, Any]) -> str:
     str
     """
     cs = result["controllers"]
-    head = " | ".join(f"{c} RMSD [mrad] | share | {c} rev. peak [mrad] | share" for c in cs)
+    head = " | ".join(f"{cell(c)} RMSD [mrad] | share | {cell(c)} rev. peak [mrad] | share"
+                      for c in cs)
     lines = [f"| case | {head} |", "|---" * (1 + 4 * len(cs)) + "|"]
     def mrad(value: float | None) -> str:
         return "" if value is None else f"{1e3 * value:.2f}"

@@ -37,6 +37,7 @@ from marc.studies.statistics import claim_probability, inert_keys, summarize
 from marc.studies.study_file import Claim, Study
 from marc.studies.study_run import ratio_column
 from marc.sweep.inert import inert_reason
+from marc.studies.markdown import cell
 from marc.system.files import replacing
 
 __all__ = ["study_report", "claim_values", "accepted_samples", "report_markdown",
@@ -308,11 +309,6 @@ def _failures(table: pd.DataFrame, most: int = 3) -> dict[str, dict[str, Any]]:
     return out
 
 
-def _cell(text: str) -> str:
-    """``text`` as one Markdown table cell: ``|`` escaped, line breaks as spaces."""
-    return " ".join(str(text).split()).replace("|", "\\|")
-
-
 def _ratio_band(ratio: dict[str, Any] | None, s: dict[str, Any]) -> str:
     """A ratio's band, or the baseline's own ratio: 1 where it has a value, else none."""
     return _band(ratio) if ratio else "1" if s["n_ok"] else "-"
@@ -360,7 +356,7 @@ def report_markdown(report: dict[str, Any], figures: Sequence[str] = ()) -> str:
                   "|---|---|---|"]
         for c, s in per.items():
             ratio = r["ratios"][m].get(c)
-            lines.append(f"| {_cell(c)} | {_band(s)} | {_ratio_band(ratio, s)} |")
+            lines.append(f"| {cell(c)} | {_band(s)} | {_ratio_band(ratio, s)} |")
         lines.append("")
         if m.startswith("settled_") and any(s["n_ok"] == 0 and s["n_failed"] > s.get("n_error", 0)
                                             for s in per.values()):
@@ -385,7 +381,7 @@ def report_markdown(report: dict[str, Any], figures: Sequence[str] = ()) -> str:
         for c in r["claims"]:
             asked = "-" if c["probability"] is None else f">= {c['probability']:.0%}"
             verdict = {None: "-", True: "holds", False: "FAILS"}[c["holds"]]
-            lines.append(f"| {_cell(c['metric'])} {c['bounds']} | {c['estimate']:.1%} "
+            lines.append(f"| {cell(c['metric'])} {c['bounds']} | {c['estimate']:.1%} "
                          f"({c['n_true']}/{c['n']}{_no_value(c)}) | [{c['low']:.1%}, "
                          f"{c['high']:.1%}] | {asked} | {verdict} |")
         lines.append("")
@@ -407,8 +403,8 @@ def _failures_markdown(failures: dict[str, dict[str, Any]]) -> list[str]:
              "|---|---|---|"]
     for c, f in failures.items():
         for i, e in enumerate(f["errors"]):
-            lines.append(f"| {_cell(c) if i == 0 else ''} | {f['rows'] if i == 0 else ''} | "
-                         f"{_cell(e['error'])} ({e['rows']}, sample {e['sample']}) |")
+            lines.append(f"| {cell(c) if i == 0 else ''} | {f['rows'] if i == 0 else ''} | "
+                         f"{cell(e['error'])} ({e['rows']}, sample {e['sample']}) |")
     return lines + ["", "Every row's error is in `study.csv`'s `error` column.", ""]
 
 
@@ -440,7 +436,7 @@ def _posterior_markdown(r: dict[str, Any]) -> list[str]:
                   f"| controller | value | ratio to {r['baseline']} |", "|---|---|---|"]
         for c, s in per.items():
             ratio = p["ratios"][m].get(c)
-            lines.append(f"| {_cell(c)} | {_band(s)} | {_ratio_band(ratio, s)} |")
+            lines.append(f"| {cell(c)} | {_band(s)} | {_ratio_band(ratio, s)} |")
     lines += ["", "Keys, prior and posterior:", "", "| key | prior | posterior |",
               "|---|---|---|"]
     lines += [f"| `{k}` | {_band(v['prior'])} | {_band(v['posterior'])} |" if "prior" in v
@@ -449,7 +445,7 @@ def _posterior_markdown(r: dict[str, Any]) -> list[str]:
     if p["claims"]:
         lines += ["", "| claim over the accepted samples | holds in | 95 % interval |",
                   "|---|---|---|"]
-        lines += [f"| {_cell(c['metric'])} {c['bounds']} | {c['estimate']:.1%} ({c['n_true']}/"
+        lines += [f"| {cell(c['metric'])} {c['bounds']} | {c['estimate']:.1%} ({c['n_true']}/"
                   f"{c['n']}) | [{c['low']:.1%}, {c['high']:.1%}] |" for c in p["claims"]]
     if p["representative"]:
         rep = dict(p["representative"])
