@@ -382,3 +382,13 @@ def test_a_name_with_a_bar_stays_one_markdown_cell():
                            "shares": {"none": {}}})
     header = table.splitlines()[0]
     assert header.replace("\\|", "").count("|") == 1 + 4 + 1, header
+
+
+def test_a_controller_name_with_a_space_can_be_claimed():
+    """Every name a scenario accepts can be named in expect (before: 'P D' was refused)."""
+    from marc.config import from_dict
+    sc = from_dict({"name": "x", "duration": 0.1, "plant": {"kind": "ideal"},
+                    "controllers": [{"name": "PID", "kind": "pid"},
+                                    {"name": "P D", "kind": "pid"}],
+                    "expect": [{"metric": "P D.rmsd / PID.rmsd", "max": 1.01}]})
+    assert sc.expect[0].metric == "P D.rmsd / PID.rmsd"

@@ -22,8 +22,9 @@ from marc.typed import InputError
 
 __all__ = ["check_scenario", "check_expectations_form", "METRIC_TERM"]
 
-METRIC_TERM = re.compile(r"^\s*([^./\s]+)\.([A-Za-z_][A-Za-z0-9_.]*)\s*$")
-"""One term of an expectation's metric: ``CONTROLLER.METRIC`` (metric paths dotted)."""
+METRIC_TERM = re.compile(r"^\s*([^./]*[^./\s])\.([A-Za-z_][A-Za-z0-9_.]*)\s*$")
+"""One term of an expectation's metric: ``CONTROLLER.METRIC`` (metric paths dotted; a
+controller name has no ``.`` or ``/`` and may hold spaces)."""
 
 
 def check_scenario(sc: Scenario) -> None:
