@@ -118,3 +118,18 @@ def test_schema_table_walks_lists_and_tagged_unions():
         "| `notes` | list of str | [] |  | filled in by the caller |",
         "| `size` | int or null | None |  | how many (nonnegative) |",
     ]
+
+
+@dataclass(frozen=True)
+class _Delay:
+    samples: Literal[0, 1] = 0
+
+
+def test_a_choice_of_integers_takes_an_integral_float_as_int_does():
+    """1.0 for Literal[0, 1] as for an int field (a study's mixed column, --set x=1.0)."""
+    assert build(_Delay, {"samples": 1.0}).samples == 1
+    assert type(build(_Delay, {"samples": 1.0}).samples) is int
+    with pytest.raises(InputError, match=r"^samples: 0.5 is not one of 0, 1$"):
+        build(_Delay, {"samples": 0.5})
+    with pytest.raises(InputError, match=r"^samples: True is not one of 0, 1$"):
+        build(_Delay, {"samples": True})

@@ -288,6 +288,9 @@ def convert(tp: Any, value: Any, path: str, meta: typing.Mapping[str, Any] | Non
         return convert(inner, value, path, meta)
     if origin is Literal:
         choices = typing.get_args(tp)
+        if (isinstance(value, float) and value.is_integer() and abs(value) <= 2.0**53
+                and all(type(c) is int for c in choices)):
+            value = int(value)                     # 1.0 for a choice of integers, as for int
         if isinstance(value, bool) or not any(value == c and type(value) is type(c)
                                               for c in choices):
             raise InputError(f"{path}: {describe(value)} is not one of "
