@@ -252,7 +252,7 @@ def test_a_changed_sweep_reruns_exactly_the_points_whose_identity_changed(tmp_pa
     same, ran, notes = again("axes: {plant.coulomb: [0.0, 0.02]}\n")
     assert ran == 0 and _table(same) == _table(first) and "2 of 2 points already done" in notes
     changed, ran, notes = again("set: {plant.D: 0.02}\naxes: {plant.coulomb: [0.0, 0.02]}\n")
-    assert ran == 2 and "2 journaled points no longer in this sweep" in notes
+    assert ran == 2 and "2 journaled points no longer in this sweep or study" in notes
     assert all(a["rmsd"] != b["rmsd"] for a, b in zip(changed, first))
     _, ran, _ = again("set: {plant.D: 0.02}\naxes: {plant.coulomb: [0.0, 0.01, 0.02]}\n")
     assert ran == 1                                          # only the new point

@@ -390,7 +390,8 @@ def test_two_sweeps_into_one_folder_are_locked(tmp_path):
     assert _sweep(tmp_path, out).returncode == 0
     with open(out / ".marc-sweep") as held:
         fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)   # as a running sweep holds it
-        _one_line(_sweep(tmp_path, out), 1, str(out), "another marc sweep is writing it")
+        _one_line(_sweep(tmp_path, out), 1, str(out),
+                  "another marc sweep or study is writing it")
 
 
 # -- failure 7: names matplotlib reads as mathtext; an estimator at 1e308 --------------------------

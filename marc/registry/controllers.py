@@ -66,9 +66,9 @@ class EstimatorParams:
                         "positive", 0.004)
     p0_D: float = _spec("initial covariance of D (per torque^2)", "(N m s/rad)^2/(N m)^2",
                         "positive", 0.1)
-    p0_U: float = _spec("initial covariance of U (per torque^2)", "-", "positive", 10.0)
+    p0_U: float = _spec("initial covariance of U (per torque^2)", "", "positive", 10.0)
     inflation: float = _spec("per_parameter: variance scale s, P_ii += (1/lambda_i - 1) s per "
-                             "update", "-", "positive", 1e-4)
+                             "update", "", "positive", 1e-4)
     J_min: float = _spec("projection bound (eq. 7)", "kg m^2", "positive", 2e-4)
     J_max: float = _spec("projection bound (eq. 7)", "kg m^2", "positive", 2e-2)
     D_min: float = _spec("projection bound (eq. 7)", "N m s/rad", "nonnegative", 0.0)
@@ -85,7 +85,7 @@ class EstimatorParams:
         None)
     lambda_Fc: float = _spec("forgetting factor of Fc (per_parameter, friction only)", "",
                              "factor", 0.950)
-    p0_Fc: float = _spec("initial covariance of Fc (friction only)", "-", "positive", 100.0)
+    p0_Fc: float = _spec("initial covariance of Fc (friction only)", "", "positive", 100.0)
     Fc_min: float = _spec("projection bound of Fc (friction only)", "N m", "nonnegative", 0.0)
     Fc_max: float = _spec("projection bound of Fc (friction only)", "N m", "positive", 0.1)
     friction_velocity: float = _spec("v_s of the smoothed sign tanh(v / v_s) in the friction "

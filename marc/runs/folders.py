@@ -340,7 +340,7 @@ def sweep_folder(out: str | Path) -> Iterator[Path]:
         fd = os.open(out / SWEEP_MARKER, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0),
                      0o666)
     except OSError as exc:
-        raise RunFolderError(f"{given}: cannot write a sweep folder here "
+        raise RunFolderError(f"{given}: cannot write a sweep or study folder here "
                              f"({exc.strerror})") from None
     try:
         # a forked child of this process (a user-code point's) shares the lock of a sweep
@@ -352,8 +352,8 @@ def sweep_folder(out: str | Path) -> Iterator[Path]:
                 break
             except BlockingIOError:
                 if time.monotonic() > deadline:
-                    raise RunFolderError(f"{given}: another marc sweep is writing it (lock "
-                                         f"{out / SWEEP_MARKER})") from None
+                    raise RunFolderError(f"{given}: another marc sweep or study is writing "
+                                         f"it (lock {out / SWEEP_MARKER})") from None
                 time.sleep(0.05)
         with naming(given):                           # a full disk says where
             if os.fstat(fd).st_size == 0:

@@ -188,8 +188,8 @@ def _resumed(journal: Path, points: list[Point], sweep: Sweep, note: Callable[[s
              f"again")
     if stale:
         note(f"{journal}: {stale} journaled point{'s' if stale > 1 else ''} no longer in this "
-             f"sweep (its set, base scenario, controllers or axes, or the marc version "
-             f"changed); ignored")
+             f"sweep or study (its set, base scenario, controllers, axes or distributions, or "
+             f"the marc version changed); ignored")
     if done:
         rest = len(points) - len(done)
         note(f"{journal}: {len(done)} of {len(points)} points already done; "
