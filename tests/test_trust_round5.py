@@ -429,6 +429,18 @@ def test_a_report_that_is_a_folder_is_named_not_its_temporary(study_dir, tmp_pat
     assert not [p for p in out.iterdir() if p.name.endswith(".tmp")]
 
 
+def test_a_study_into_a_folder_whose_report_is_a_folder_runs_nothing(study_dir, tmp_path):
+    """Before: every point ran, then report.md failed, study.csv and report.json rewritten."""
+    out = _copy(study_dir, tmp_path)
+    (out / "report.md").unlink()
+    (out / "report.md").mkdir()
+    (out / "points.jsonl").unlink()                   # every point would run again
+    before = (out / "study.csv").read_bytes()
+    r = marc_main("study", study_dir.parent / "s.yaml", "--out", out, "--workers", "1")
+    one_error_line(r, 1, str(out / "report.md"), "is a directory")
+    assert not (out / "points.jsonl").exists() and (out / "study.csv").read_bytes() == before
+
+
 def test_a_study_without_substeps_reports_again(tmp_path):
     """intersample_max_abs_error is empty in rows that ran when substeps are not recorded:
     the checks of --report must not take that for a damaged table."""

@@ -291,6 +291,9 @@ def _check_sweep_target(given: Path, out: Path) -> None:
         if (out / name).is_symlink():
             raise RunFolderError(f"{given / name}: is a symbolic link; marc writes its sweep "
                                  f"and study files itself, so remove it or choose another --out")
+        if (out / name).is_dir():                    # refused before a point runs
+            raise RunFolderError(f"{given / name}: is a directory, not a file marc writes; "
+                                 f"remove it or choose another --out")
 
 
 def check_sweep_folder(out: str | Path) -> None:
@@ -328,7 +331,8 @@ def sweep_folder(out: str | Path) -> Iterator[Path]:
     RunFolderError
         If ``out`` is a file, a symbolic link, the current folder, the root or a mount point,
         a run folder or inside one, a folder marc did not make as a sweep's, holds one of
-        :data:`SWEEP_FILES` or :data:`STUDY_FILES` as a symbolic link, or another sweep writes it.
+        :data:`SWEEP_FILES` or :data:`STUDY_FILES` as a symbolic link or a folder, or another
+        sweep writes it.
     OSError
         If the folder cannot be created or written.
     """
