@@ -162,3 +162,13 @@ def test_an_override_that_changes_a_form_keeps_only_the_keys_of_the_new_form():
     assert data["controllers"] == [{"name": "A", "kind": "pid", "pole": 40.0}]
     sc = from_dict(data)
     assert sc.trajectory.profile == "sine" and sc.controllers[0].kind == "pid"
+
+
+def test_a_huge_initial_covariance_is_refused_at_load():
+    """P0 = 1e308 overflowed the first RLS update (u = nan at 0.12 s, the attack round);
+    it is bounded at load, naming the field."""
+    from marc.config import ScenarioError, load
+    with pytest.raises(ScenarioError, match=r"estimator\.p0_J: 1e\+308 .* is outside 1e-30 "
+                                            r"\.\. 1e\+12"):
+        load(REPO / "scenarios" / "paper_hardware.yaml",
+             ["controllers.I-adaptive.estimator.p0_J=1e308"])

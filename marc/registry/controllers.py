@@ -23,6 +23,9 @@ from marc.registry.rates import Rates, ticks
 from marc.typed import InputError
 from marc.typed import spec as _spec
 
+P0_MAX = 1e12
+"""Largest initial covariance: P0 = 1e308 overflows the first update (u = nan at 0.12 s)."""
+
 __all__ = ["PidParams", "EstimatorParams", "MarcParams", "Kind", "KINDS", "load_class",
            "check_timing", "MAX_SPAN", "MAX_PE_WINDOW"]
 
@@ -63,10 +66,11 @@ class EstimatorParams:
     # model lacks); the paper leaves P0 open, and 100 I throws J, D and U onto their
     # projection bounds on the first update of some plants (docs/reports/robust.md)
     p0_J: float = _spec("initial covariance of J (per torque^2)", "(kg m^2)^2/(N m)^2",
-                        "positive", 0.004)
+                        "positive", 0.004, bounds=(1e-30, P0_MAX))
     p0_D: float = _spec("initial covariance of D (per torque^2)", "(N m s/rad)^2/(N m)^2",
-                        "positive", 0.1)
-    p0_U: float = _spec("initial covariance of U (per torque^2)", "", "positive", 10.0)
+                        "positive", 0.1, bounds=(1e-30, P0_MAX))
+    p0_U: float = _spec("initial covariance of U (per torque^2)", "", "positive", 10.0,
+                        bounds=(1e-30, P0_MAX))
     inflation: float = _spec("per_parameter: variance scale s, P_ii += (1/lambda_i - 1) s per "
                              "update", "", "positive", 1e-4)
     J_min: float = _spec("projection bound (eq. 7)", "kg m^2", "positive", 2e-4)
@@ -85,7 +89,8 @@ class EstimatorParams:
         None)
     lambda_Fc: float = _spec("forgetting factor of Fc (per_parameter, friction only)", "",
                              "factor", 0.950)
-    p0_Fc: float = _spec("initial covariance of Fc (friction only)", "", "positive", 100.0)
+    p0_Fc: float = _spec("initial covariance of Fc (friction only)", "", "positive", 100.0,
+                         bounds=(1e-30, P0_MAX))
     Fc_min: float = _spec("projection bound of Fc (friction only)", "N m", "nonnegative", 0.0)
     Fc_max: float = _spec("projection bound of Fc (friction only)", "N m", "positive", 0.1)
     friction_velocity: float = _spec("v_s of the smoothed sign tanh(v / v_s) in the friction "

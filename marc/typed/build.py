@@ -287,15 +287,7 @@ def convert(tp: Any, value: Any, path: str, meta: typing.Mapping[str, Any] | Non
         (inner,) = [a for a in args if a is not type(None)]
         return convert(inner, value, path, meta)
     if origin is Literal:
-        choices = typing.get_args(tp)
-        if (isinstance(value, float) and value.is_integer() and abs(value) <= 2.0**53
-                and all(type(c) is int for c in choices)):
-            value = int(value)                     # 1.0 for a choice of integers, as for int
-        if isinstance(value, bool) or not any(value == c and type(value) is type(c)
-                                              for c in choices):
-            raise InputError(f"{path}: {describe(value)} is not one of "
-                             f"{', '.join(map(str, choices))}")
-        return value
+        return _literal(typing.get_args(tp), value, path)
     if origin is tuple:
         item_tp = typing.get_args(tp)[0]
         if not isinstance(value, list):
@@ -342,6 +334,19 @@ def _check(value: float, path: str, meta: typing.Mapping[str, Any]) -> None:
     if bounds is not None and not bounds[0] <= value <= bounds[1]:
         raise InputError(f"{path}: {_with_unit(value, unit)} is outside {bounds[0]:g} .. "
                          f"{bounds[1]:g}{' ' + unit if unit else ''}")
+
+
+def _literal(choices: tuple, value: Any, path: str) -> Any:
+    """``value`` if it is one of ``choices`` (of the same type; an integral float counts as
+    the int, as for an ``int`` field), else the one-line error."""
+    if (isinstance(value, float) and value.is_integer() and abs(value) <= 2.0**53
+            and all(type(c) is int for c in choices)):
+        value = int(value)
+    if isinstance(value, bool) or not any(value == c and type(value) is type(c)
+                                          for c in choices):
+        raise InputError(f"{path}: {describe(value)} is not one of "
+                         f"{', '.join(map(str, choices))}")
+    return value
 
 
 def _build_tagged(tagged: TaggedUnion, union: Any, data: Any, path: str) -> Any:
