@@ -422,6 +422,23 @@ def test_error_budget_cases_and_shares(tmp_path):
     assert result["absent"] == [] and "cogging" in result["cases"]
 
 
+def test_the_budget_runs_no_effect_the_plant_lacks():
+    """No breakaway (breakaway equal to Coulomb, or no friction): the Stribeck case would
+    change only a velocity that acts on nothing; the ideal plant has no coupling."""
+    from marc.studies.budget import EFFECTS, baseline_plant
+    effect = {e.name: e for e in EFFECTS}
+
+    def present(name, **plant):
+        p = make_scenario(plant=plant).plant
+        return effect[name].present(baseline_plant(p), p)
+
+    assert not present("breakaway / Stribeck", coulomb=0.0)
+    assert not present("breakaway / Stribeck", coulomb=0.02, stribeck_velocity=0.05)
+    assert present("breakaway / Stribeck", coulomb=0.02, breakaway=0.03)
+    assert not present("coupling compliance", kind="ideal")
+    assert present("coupling compliance", kind="bench")
+
+
 @pytest.mark.parametrize("Plant", PLANTS)
 def test_a_sliding_body_stops_and_stays_stopped(Plant):
     """Pushed to 0.5 rad/s and released: friction brings it to rest, where it stays (no

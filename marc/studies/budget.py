@@ -110,11 +110,13 @@ EFFECTS = (
     Effect("Coulomb friction", lambda b, p: dataclasses.replace(b, coulomb=_friction(p)[0])),
     Effect("breakaway / Stribeck", lambda b, p: dataclasses.replace(
         b, coulomb=_friction(p)[0], breakaway=_friction(p)[1],
-        stribeck_velocity=p.stribeck_velocity), over="Coulomb friction"),
+        stribeck_velocity=p.stribeck_velocity), over="Coulomb friction",
+        inert=lambda p: _friction(p)[1] == _friction(p)[0]),     # no breakaway: no Stribeck
     Effect("side asymmetry", lambda b, p: dataclasses.replace(
         b, motor1_share=p.motor1_share, coupling=p.coupling, **_sides_without_friction(p)),
         over="coupling compliance"),
-    Effect("coupling compliance", lambda b, p: dataclasses.replace(b, coupling=p.coupling)),
+    Effect("coupling compliance", lambda b, p: dataclasses.replace(b, coupling=p.coupling),
+           inert=lambda p: p.kind == "ideal"),                   # one rigid body
     Effect("computation delay", lambda b, p: dataclasses.replace(
         b, actuator=dataclasses.replace(b.actuator, delay_samples=p.actuator.delay_samples))),
     Effect("current loop", lambda b, p: dataclasses.replace(
