@@ -133,3 +133,11 @@ def test_a_choice_of_integers_takes_an_integral_float_as_int_does():
         build(_Delay, {"samples": 0.5})
     with pytest.raises(InputError, match=r"^samples: True is not one of 0, 1$"):
         build(_Delay, {"samples": True})
+
+
+def test_an_empty_file_says_so(tmp_path):
+    """Before: an empty study or scenario file said 'name: missing'."""
+    (tmp_path / "e.yaml").write_text("# nothing yet\n")
+    with pytest.raises(InputError, match=r"e\.yaml: is empty \(or only comments\); expected a "
+                                         r"YAML mapping$"):
+        read_yaml_mapping(tmp_path / "e.yaml")

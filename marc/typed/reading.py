@@ -175,13 +175,13 @@ def read_yaml_mapping(path: str | Path) -> dict:
     Returns
     -------
     dict
-        Its contents (empty for an empty file).
+        Its contents.
 
     Raises
     ------
     InputError
         If the file cannot be read, is larger than :data:`MAX_FILE_BYTES`, is not UTF-8,
-        is not valid YAML or is not a mapping.
+        is not valid YAML, is empty or is not a mapping.
     """
     path = Path(path)
     text = read_text(path, MAX_FILE_BYTES, " (an input file is a few kilobytes of YAML)")
@@ -192,7 +192,7 @@ def read_yaml_mapping(path: str | Path) -> dict:
     except InputError as exc:
         raise InputError(f"{path}: {exc}") from None
     if data is None:
-        data = {}
+        raise InputError(f"{path}: is empty (or only comments); expected a YAML mapping")
     if not isinstance(data, dict):
         raise InputError(f"{path}: the top level is not a mapping")
     return data
