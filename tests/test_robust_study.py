@@ -254,6 +254,19 @@ def test_the_report_names_failed_rows_and_a_settled_window_a_run_is_too_short_fo
     assert "| PID | no value (not measured in the 4 rows that ran) |" in text
 
 
+def test_no_key_is_called_inert_when_no_metric_has_a_value(tmp_path):
+    """Runs shorter than the first period measure no settled RMSD: nothing can be said of
+    the keys (before: every key 'moves no metric', 'check that it reaches the simulation')."""
+    body = SMALL.replace("controllers: [PID, I]", "controllers: [PID, I]\n"
+                         "metrics: [settled_rmsd]")
+    study = load_study(_study(tmp_path, body))
+    report = study_report(study, run_study(study, tmp_path / "o", workers=1, progress=False))
+    assert report["inert"] == []
+    text = report_markdown(report)
+    assert "settled_rmsd is measured after the reference's first period" in text
+    assert "(10 of them at the probe points of the inert-key check)" in text
+
+
 def test_inert_reason_of_the_coupling():
     equal = from_dict({"name": "x", "controllers": [{"name": "PID", "kind": "pid"}]})
     assert "sides are equal" in inert_reason(equal, "plant.coupling.stiffness")

@@ -303,8 +303,10 @@ def test_a_claim_on_a_metric_not_measured_names_the_cause(tmp_path):
     assert "Traceback" not in r.stderr
     warned = [line for line in r.stderr.splitlines() if line.startswith("marc: warning:")]
     assert warned == ["marc: warning: claim PID.reversal_peak: 4 of 4 samples ran without a "
-                      "value of it (the controller does not measure it there); they count as "
-                      "the claim not holding"], r.stderr
+                      "value of it (the runs measured none: a settled metric needs a run past "
+                      "the reference's first period, a reversal peak a direction change, an "
+                      "estimate an adaptive controller); they count as the claim not holding"
+                      ], r.stderr
     assert "4 without a value: the metric not measured there" in (out / "report.md").read_text()
     claim = json.loads((out / "report.json").read_text())["claims"][0]
     assert (claim["n_no_value"], claim["n_true"]) == (4, 0)

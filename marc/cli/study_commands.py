@@ -73,10 +73,11 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
 
     def progress(i: int, cost: float) -> None:
         if sys.stderr.isatty():
-            print(f"\rrun {i}/{args.evaluations}: cost {cost:.3g}   ", end="", file=sys.stderr,
-                  flush=True)
+            print(f"\rrun {i} (at most {args.evaluations}): cost {cost:.3g}   ", end="",
+                  file=sys.stderr, flush=True)
         elif i % 10 == 0:                             # a log: a line every 10 runs
-            print(f"run {i}/{args.evaluations}: cost {cost:.3g}", file=sys.stderr, flush=True)
+            print(f"run {i} (at most {args.evaluations}): cost {cost:.3g}", file=sys.stderr,
+                  flush=True)
 
     result = calibrate(args.scenario, evaluations=args.evaluations, progress=progress)
     if sys.stderr.isatty():

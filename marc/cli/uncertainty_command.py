@@ -272,8 +272,10 @@ def _cmd_study(args: argparse.Namespace) -> int:
     for c in report["claims"]:
         if c.get("n_no_value"):
             print(f"marc: warning: claim {c['metric']}: {c['n_no_value']} of {c['n']} samples "
-                  f"ran without a value of it (the controller does not measure it there); "
-                  f"they count as the claim not holding", file=sys.stderr)
+                  f"ran without a value of it (the runs measured none: a settled metric needs "
+                  f"a run past the reference's first period, a reversal peak a direction "
+                  f"change, an estimate an adaptive controller); they count as the claim not "
+                  f"holding", file=sys.stderr)
     failed = report["rows"]["failed"]
     missed = [c for c in report["claims"] if c["holds"] is False]
     tables = [] if args.report else [n for n in ("study.csv", "study.parquet")

@@ -64,7 +64,7 @@ def distribution_figure(table, report: dict[str, Any]) -> Figure:
     styles = controller_styles(report["controllers"])
     fig = Figure(figsize=(max(COLUMN_WIDTH, 2.6 * len(metrics)), 2.6), layout="constrained")
     axes = fig.subplots(1, len(metrics), squeeze=False).ravel()
-    entries = []
+    entries: dict[str, tuple] = {}
     for ax, m in zip(axes, metrics):
         tidy(ax)
         for c in others:
@@ -74,12 +74,15 @@ def distribution_figure(table, report: dict[str, Any]) -> Figure:
             p = np.arange(1, x.size + 1) / x.size
             ax.step(x, p, where="post", **styles[c].line(1.2))
             s = report["ratios"][m][c]
-            ax.plot([s["median"]], [0.5], linestyle="none", marker=styles[c].marker,
-                    color=styles[c].color, markersize=3.5)
-            if ax is axes[0]:
-                failed = f", {s['n_failed']} failed" if s["n_failed"] else ""
-                entries.append((Line2D([], [], **styles[c].line(1.2)),
-                                f"{c} (n = {s['n_ok']}{failed})"))
+            median = {"marker": styles[c].marker, "color": styles[c].color, "markersize": 5,
+                      "markeredgecolor": "k", "markeredgewidth": 0.5}
+            ax.plot([s["median"]], [0.5], linestyle="none", **median)
+            failed = f", {s['n_failed']} without a value" if s["n_failed"] else ""
+            entries.setdefault(c, (Line2D([], [], **{**styles[c].line(1.2), **median}),
+                                   f"{c} (n = {s['n_ok']}{failed})"))
+        if not ax.lines:
+            ax.text(0.5, 0.5, "no values: every row\nfailed or measured none",
+                    transform=ax.transAxes, ha="center", va="center", fontsize=FONT)
         ax.axhspan(0.05, 0.95, color="0.9", zorder=0, linewidth=0)
         ax.set_xlabel(_ratio_label(m, report["baseline"]), fontsize=FONT)
         ax.set_ylim(0, 1.02)
@@ -87,7 +90,7 @@ def distribution_figure(table, report: dict[str, Any]) -> Figure:
     fig.suptitle(f"study {report['name']}: {report['samples']} samples; marker: median, "
                  f"grey: 5-95 %", fontsize=FONT)
     if entries:
-        legend(fig, entries)
+        legend(fig, list(entries.values()))
     return fig
 
 

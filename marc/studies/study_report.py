@@ -154,6 +154,8 @@ def _inert(study: Study, table: pd.DataFrame) -> list[dict[str, str]]:
     samples = samples.drop(columns=fixed)             # ask it, and must not stop on it
     metrics = rows[["sample", "controller", *study.metrics]]
     metrics = metrics.loc[:, metrics.notna().any()]
+    if len(metrics.columns) == 2:                     # no metric has a value: nothing to ask
+        return out
     try:
         keys = inert_keys(samples, metrics, rtol=INERT_RTOL) if len(samples.columns) > 1 else []
     except ValueError:
@@ -192,7 +194,7 @@ def study_report(study: Study, table: pd.DataFrame) -> dict[str, Any]:
         "keys": study.keys, "design": study.kind if study.kind != "draw" else study.file.sampler,
         "samples": int(rows["sample"].nunique()), "base_samples": study.file.samples,
         "rows": {"total": len(table), "failed": int((table["error"] != "").sum()),
-                 "statistics": len(rows)},
+                 "statistics": len(rows), "probe": int((table["design"] == "probe").sum())},
         "metrics": {}, "ratios": {}, "indices": {}, "screening": {},
         "influential": {}}
     failed = {c: set(rows[(rows["controller"] == c) & (rows["error"] != "")]["sample"])
@@ -349,7 +351,10 @@ def report_markdown(report: dict[str, Any], figures: Sequence[str] = ()) -> str:
             if r["design"] == "morris" else f"{r['samples']} samples")
     lines = [f"# Study {r['name']}", "",
              f"{what} ({r['design']}) of {', '.join(r['keys'])}; "
-             f"{r['rows']['total']} rows, {r['rows']['failed']} failed. Median [5 %, 95 %] "
+             f"{r['rows']['total']} rows"
+             + (f" ({r['rows']['probe']} of them at the probe points of the inert-key check)"
+                if r["rows"].get("probe") else "")
+             + f", {r['rows']['failed']} failed. Median [5 %, 95 %] "
              f"{over}; ratios to {r['baseline']} in the same sample.", ""]
     for m, per in r["metrics"].items():
         lines += [f"## {m}", "", "| controller | value | ratio to " + r["baseline"] + " |",
