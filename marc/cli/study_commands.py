@@ -7,9 +7,12 @@ their first names.
 from __future__ import annotations
 
 import argparse
+import errno
+import math
 import os
 import sys
 from pathlib import Path
+from typing import Sequence
 
 from marc.cli.common import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 
@@ -55,11 +58,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     p_bud.set_defaults(func=_cmd_budget)
 
 
-def _writable(folder: Path) -> None:
-    """Make ``folder`` (OSError naming it if it cannot be made or written)."""
+def _writable(folder: Path, files: Sequence[str]) -> None:
+    """Make ``folder``, before anything runs (OSError naming it if it cannot be made or
+    written, or naming one of ``files`` that is a folder there)."""
     folder.mkdir(parents=True, exist_ok=True)
     if not os.access(folder, os.W_OK):
-        raise PermissionError(13, "Permission denied", str(folder))
+        raise PermissionError(errno.EACCES, "Permission denied", str(folder))
+    for name in files:
+        if (folder / name).is_dir() and not (folder / name).is_symlink():
+            raise IsADirectoryError(errno.EISDIR, "is a directory, not a file marc writes; "
+                                    "remove it or choose another --out", str(folder / name))
 
 
 def _cmd_calibrate(args: argparse.Namespace) -> int:
@@ -69,7 +77,7 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
         print(f"marc: error: --evaluations: {args.evaluations} must be at least 1",
               file=sys.stderr)
         return EXIT_USAGE
-    _writable(args.out)
+    _writable(args.out, ["calibration.json"])
 
     def progress(i: int, cost: float) -> None:
         if sys.stderr.isatty():
@@ -85,6 +93,11 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
     print(format_report(result))
     write_json_atomic(args.out / "calibration.json", result)
     print(f"wrote {args.out / 'calibration.json'}")
+    unmeasured = [k for k, n in result["numbers"].items() if not math.isfinite(n["fitted"])]
+    if unmeasured:
+        print(f"marc: error: {', '.join(unmeasured)}: not measured at the fit (a Table 3 "
+              f"controller failed; marc run the scenario to see why)", file=sys.stderr)
+        return EXIT_FAILED
     return EXIT_OK
 
 
@@ -92,7 +105,7 @@ def _cmd_budget(args: argparse.Namespace) -> int:
     from marc.config import load
     from marc.studies.budget import budget, failed_cases, format_budget, plot_budget
     from marc.system.files import write_json_atomic
-    _writable(args.out)
+    _writable(args.out, ["budget.json", "budget.png", "budget.svg"])
     scenario = load(args.scenario)
     result = budget(scenario, args.controllers, progress=lambda name: print(
         f"running: {name}", file=sys.stderr) if sys.stderr.isatty() else None)

@@ -207,6 +207,14 @@ def calibrate(path: Path, free: Sequence[Parameter] = FREE, evaluations: int = 1
     if len(free) > 5:
         raise ValueError("at most five free parameters")
     base = load(path)
+    for p in free:
+        for key, _ in p.keys:
+            try:
+                _value(base, key, default=0.0)
+            except AttributeError:
+                raise ScenarioError(f"{key}: not a key of this scenario (trajectory profile "
+                                    f"{base.trajectory.profile}); expected a scenario that has "
+                                    f"it, since calibrate fits {p.name}") from None
     free = [p.bound_to(base) for p in free]
     missing = [n for n in ("PID", "I", "II", "I-adaptive", "II-adaptive")
                if n not in {c.name for c in base.controllers}]
@@ -240,16 +248,18 @@ def calibrate(path: Path, free: Sequence[Parameter] = FREE, evaluations: int = 1
     h = 0.05
     for i, p in enumerate(free):
         up, down = best.copy(), best.copy()
-        up[i] *= math.exp(h)
-        down[i] *= math.exp(-h)
+        up[i] = min(up[i] * math.exp(h), p.high)      # inside the bounds: a move time of 1 s
+        down[i] = max(down[i] * math.exp(-h), p.low)  # leaves no dwell to step into
         a, b = _evaluate(path, up, free), _evaluate(path, down, free)
         for k in TABLE3:
-            sens[k][p.name] = (math.log(a[k]) - math.log(b[k])) / (2 * h)
+            sens[k][p.name] = ((math.log(a[k]) - math.log(b[k])) / math.log(up[i] / down[i])
+                               if a[k] > 0 and b[k] > 0 else math.nan)   # nan: a run failed
     # Each row scaled by the number's relative tolerance: a unit singular value moves the
     # numbers by one tolerance per unit change of ln(parameter).
     S = np.array([[sens[k][p.name] * abs(TABLE3[k]) / TOLERANCE[k] for p in free]
                   for k in TABLE3])
-    _, sv, vt = np.linalg.svd(S)
+    sv, vt = (np.linalg.svd(S)[1:] if np.all(np.isfinite(S)) else
+              (None, None))                           # a failed run: no identifiability
     return {
         "scenario": str(path),
         "parameters": {p.name: {"value": float(v), "unit": p.unit, "low": p.low, "high": p.high,
@@ -258,8 +268,8 @@ def calibrate(path: Path, free: Sequence[Parameter] = FREE, evaluations: int = 1
                     for k in TABLE3},
         "cost": _cost(numbers),
         "sensitivity": sens,
-        "singular_values": sv.tolist(),
-        "weakest": {p.name: float(c) for p, c in zip(free, vt[-1])},
+        "singular_values": None if sv is None else sv.tolist(),
+        "weakest": None if vt is None else {p.name: float(c) for p, c in zip(free, vt[-1])},
         "short": {p.name: p.short for p in free},
         "evaluations": count[0] + 2 * len(free) + 1,
     }
@@ -307,8 +317,12 @@ def format_report(result: dict) -> str:
     for k, row in result["sensitivity"].items():
         lines.append(f"  {k:<20}" + "".join(f"{row[n]:>11.3f}" for n in names))
     sv = result["singular_values"]
+    if sv is None:
+        lines += ["", "singular values: not computed (a run of the sensitivity step failed or "
+                      "measured nothing: nan above)"]
+        return "\n".join(lines)
     lines += ["", "singular values of the scaled sensitivity: "
-              + ", ".join(f"{v:.3g}" for v in sv),
+              + ", ".join(f"{v + 0.0:.3g}" for v in sv),
               "least identified combination (d ln parameter): "
               + ", ".join(f"{result['short'][n]} {c:+.2f}" for n, c in result["weakest"].items())]
     return "\n".join(lines)
