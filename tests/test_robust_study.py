@@ -100,9 +100,9 @@ def test_saltelli_design_with_indices(tmp_path):
     # a varied name or baseline would drop a compared controller from some samples (before:
     # exit 0, PID's rows missing; the baseline failed every row at run time)
     (("plant.J:", "controllers.PID.name: {choice: [X, Y]}\n  plant.J:"),
-     "vary.controllers.PID.name: names what the study compares"),
+     "vary.controllers.PID.name: names what is compared"),
     (("plant.J:", "baseline: {choice: [PID, I]}\n  plant.J:"),
-     "vary.baseline: names what the study compares"),
+     "vary.baseline: names what is compared"),
     (("sampler: sobol", "sampler: lhs\nindices: true"), "sampler: lhs with indices: true, "
      "whose Saltelli design is drawn from Sobol' points; expected sampler: sobol"),
 ])

@@ -101,6 +101,11 @@ def test_points_are_the_product_with_stable_ids(tmp_path):
      "plant.D: {start: 0, stop: 1e-2, num: 400}}\n",
      r"^axes: 400 \(plant\.J\) x 400 \(plant\.D\) x 1 random sample x 1 seed = 160000 points is "
      r"more than the 100000"),
+    # a renamed controller drops its rows (the attack round: exit 0, PID's row gone at X)
+    ("axes: {controllers.PID.name: [PID, X]}\n",
+     r"^axes\.controllers\.PID\.name: names what is compared"),
+    ("random: {samples: 2, ranges: {baseline: [0, 1]}}\n",
+     r"^random\.ranges\.baseline: names what is compared"),
 ])
 def test_bad_sweep_files_name_the_field(tmp_path, body, message):
     with pytest.raises(ScenarioError, match=message):

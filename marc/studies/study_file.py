@@ -65,7 +65,7 @@ from marc.studies.statistics import check_probability
 from marc.studies.study_checks import (built, check_claim_metrics, check_keys, check_overlap,
     plain as _plain, refuse_output)
 from marc.sweep import METRICS, MAX_POINTS, Sweep
-from marc.sweep.spec import select_controllers
+from marc.sweep.spec import COMPARES, compares, select_controllers
 from marc.typed import build, describe, mapping, read_yaml_mapping, spec
 
 __all__ = ["Claim", "Study", "load_study", "STUDY_METRICS", "PROBE_QUANTILES"]
@@ -100,25 +100,13 @@ def _vary(value: Any, path: str) -> dict[str, Dist]:
         if key in ("seed", "sample", "design"):
             raise ScenarioError(f"{path}.{key}: is not a key a study may vary (each sample "
                                 f"has its own noise seed); expected a scenario key")
-        if _names_what_is_compared(key):
-            raise ScenarioError(f"{path}.{key}: names what the study compares (its "
-                                f"controllers, baseline and claims); expected a key of the "
-                                f"plant, trajectory, timing or a controller's parameters "
-                                f"(fix it in set)")
+        if compares(key):
+            raise ScenarioError(f"{path}.{key}: {COMPARES}")
         try:
             dists[key] = from_spec(form, f"{path}.{key}")
         except ValueError as exc:
             raise ScenarioError(str(exc)) from None
     return dists
-
-
-def _names_what_is_compared(key: str) -> bool:
-    """Whether varying ``key`` would rename, drop or re-judge what the study's controllers,
-    baseline and claims name (a sample whose PID is called X has no PID row)."""
-    parts = key.split(".")
-    return (parts[0] in ("name", "description", "baseline", "expect", "variants")
-            or key == "controllers"
-            or (parts[0] == "controllers" and len(parts) == 3 and parts[2] in ("name", "kind")))
 
 
 def _count(value: Any, path: str) -> int:

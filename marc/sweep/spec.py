@@ -18,7 +18,7 @@ from marc.sweep.points import MAX_POINTS, METRICS, WORKERS_PER_CORE, Sweep
 from marc.typed import (Check, build, convert, describe, mapping, read_yaml_mapping,
                         spec)
 
-__all__ = ["load_sweep", "check_workers", "cores"]
+__all__ = ["load_sweep", "check_workers", "cores", "compares", "COMPARES"]
 
 
 
@@ -86,11 +86,37 @@ class _Range:
     num: int = spec("number of values of the range, both ends included", check=_COUNT)
 
 
+COMPARES = ("names what is compared (the controllers, the baseline and the claims); expected "
+            "a key of the plant, trajectory, timing or a controller's parameters (fix it in set)")
+"""The refusal of a varied key that :func:`compares` names."""
+
+
+def compares(key: str) -> bool:
+    """Whether varying ``key`` in a sweep or study would rename, drop or re-judge what its
+    controllers, baseline and claims name (a point whose PID is called X has no PID row).
+
+    Parameters
+    ----------
+    key : str
+        A dotted scenario key.
+
+    Returns
+    -------
+    bool
+    """
+    parts = key.split(".")
+    return (parts[0] in ("name", "description", "baseline", "expect", "variants")
+            or key == "controllers"
+            or (parts[0] == "controllers" and len(parts) == 3 and parts[2] in ("name", "kind")))
+
+
 def _axes(value: Any, path: str) -> dict[str, list]:
     """``axes``: dotted keys to a list of values or a range {start, stop, num}."""
     axes = {}
     for key, axis in _dotted(value, path, "dotted keys to lists or ranges").items():
         where = f"{path}.{key}"
+        if compares(key):
+            raise ScenarioError(f"{where}: {COMPARES}")
         if isinstance(axis, dict):
             r = build(_Range, axis, where)
             axis = np.linspace(r.start, r.stop, r.num).tolist()
@@ -106,6 +132,8 @@ def _ranges(value: Any, path: str) -> dict[str, tuple[float, float]]:
     ranges = {}
     for key, bounds in _dotted(value, path, "dotted keys to [low, high]").items():
         where = f"{path}.{key}"
+        if compares(key):
+            raise ScenarioError(f"{where}: {COMPARES}")
         if not (isinstance(bounds, list) and len(bounds) == 2):
             raise ScenarioError(f"{where}: {describe(bounds)} is not [low, high]")
         lo, hi = (convert(float, b, where) for b in bounds)
