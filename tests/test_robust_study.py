@@ -103,6 +103,10 @@ def test_saltelli_design_with_indices(tmp_path):
      "vary.controllers.PID.name: names what is compared"),
     (("plant.J:", "baseline: {choice: [PID, I]}\n  plant.J:"),
      "vary.baseline: names what is compared"),
+    # a continuous distribution on an integer key: Sobol' points put its ends and middle on
+    # whole numbers, the other samples not (before: every such row failed at run time)
+    (("plant.J:", "plant.substeps: {uniform: [2, 4]}\n  plant.J:"),
+     "vary.plant.substeps: 2.1 is not an integer; expected a whole number"),
     (("sampler: sobol", "sampler: lhs\nindices: true"), "sampler: lhs with indices: true, "
      "whose Saltelli design is drawn from Sobol' points; expected sampler: sobol"),
 ])
@@ -128,7 +132,9 @@ def test_a_range_is_tried_at_its_ends_before_its_middle_sample():
     from marc.studies.study_checks import _ends
     tried = _ends(Uniform(-1.0, 1.0), pd.Series([0.5, -0.69, 0.1]))
     assert tried == [("the range's low end", -1.0), ("the range's high end", 1.0),
-                     ("its middle sample", -0.69)]
+                     ("its middle sample", -0.69), ("a sample that is not whole", 0.5)]
+    whole = _ends(Uniform(10.0, 40.0), pd.Series([25.0, 17.5, 32.5]))   # Sobol's first three
+    assert whole[-1] == ("a sample that is not whole", 17.5)
 
 
 def test_quantiles_of_a_known_distribution():

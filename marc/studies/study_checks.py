@@ -30,12 +30,17 @@ def plain(v: Any) -> Any:
 
 def _ends(dist: Dist, values: pd.Series) -> list[tuple[str, Any]]:
     """The values of a key to try the scenario at: each choice, or the range's ends (its
-    lowest and highest samples if it has none), then its middle sample. The ends come
+    lowest and highest samples if it has none), then its middle sample and one that is not
+    a whole number (a continuous distribution on an integer key). The ends come
     first, so a range that crosses what the key can take is named at its end whatever the
     draw (the middle sample of uniform [-1, 1] may be either side of 0)."""
     middle = [("its middle sample", plain(values.iloc[len(values) // 2]))]
     if isinstance(dist, Choice):
         return [("its choice", plain(v)) for v in dist.support] + middle
+    fraction = values[(values % 1) != 0]               # Sobol' points are dyadic: the ends
+    if len(fraction):                                  # and middle of [10, 40] are whole,
+        middle.append(("a sample that is not whole",   # which an integer key takes
+                       plain(fraction.iloc[0])))
     low, high = dist.support
     if not (math.isfinite(low) and math.isfinite(high)):
         return [("its lowest sample", plain(values.min())),

@@ -311,6 +311,11 @@ def _failures(table: pd.DataFrame, most: int = 3) -> dict[str, dict[str, Any]]:
     return out
 
 
+def _code(key: str) -> str:
+    """A key as inline code in one table cell (a controller's name in it may hold ``|``)."""
+    return cell(f"`{key}`")
+
+
 def _ratio_band(ratio: dict[str, Any] | None, s: dict[str, Any]) -> str:
     """A ratio's band, or the baseline's own ratio: 1 where it has a value, else none."""
     return _band(ratio) if ratio else "1" if s["n_ok"] else "-"
@@ -377,7 +382,7 @@ def report_markdown(report: dict[str, Any], figures: Sequence[str] = ()) -> str:
                 continue
             lines += ["", f"Sobol' indices of {c}/{r['baseline']} ({m}), 95 % intervals:",
                       "", "| key | S1 | ST |", "|---|---|---|"]
-            lines += [f"| `{t['parameter']}` | {t['S1']:.3f} ± {t['S1_conf']:.3f} | "
+            lines += [f"| {_code(t['parameter'])} | {t['S1']:.3f} ± {t['S1_conf']:.3f} | "
                       f"{t['ST']:.3f} ± {t['ST_conf']:.3f} |" for t in ind["table"]]
         lines.append("")
     if r["claims"]:
@@ -422,7 +427,7 @@ def _screening_markdown(r: dict[str, Any], m: str) -> list[str]:
         lines += ["", f"Morris screening of {c}/{r['baseline']} ({m}), mu_star with its 95 % "
                       f"interval; sigma: interactions or non-linearity:", "",
                   "| key | mu_star | sigma |", "|---|---|---|"]
-        lines += [f"| `{t['parameter']}` | {t['mu_star']:.3g} ± {t['mu_star_conf']:.2g} | "
+        lines += [f"| {_code(t['parameter'])} | {t['mu_star']:.3g} ± {t['mu_star_conf']:.2g} | "
                   f"{t['sigma']:.3g} |"
                   for t in sorted(ind["table"], key=lambda t: -t["mu_star"])]
     return lines
@@ -444,8 +449,8 @@ def _posterior_markdown(r: dict[str, Any]) -> list[str]:
             lines.append(f"| {cell(c)} | {_band(s)} | {_ratio_band(ratio, s)} |")
     lines += ["", "Keys, prior and posterior:", "", "| key | prior | posterior |",
               "|---|---|---|"]
-    lines += [f"| `{k}` | {_band(v['prior'])} | {_band(v['posterior'])} |" if "prior" in v
-              else f"| `{k}` | {v['prior_counts']} | {v['posterior_counts']} |"
+    lines += [f"| {_code(k)} | {_band(v['prior'])} | {_band(v['posterior'])} |" if "prior" in v
+              else f"| {_code(k)} | {v['prior_counts']} | {v['posterior_counts']} |"
               for k, v in p["keys"].items()]
     if p["claims"]:
         lines += ["", "| claim over the accepted samples | holds in | 95 % interval |",
