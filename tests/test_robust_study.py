@@ -107,6 +107,9 @@ def test_saltelli_design_with_indices(tmp_path):
     # whole numbers, the other samples not (before: every such row failed at run time)
     (("plant.J:", "plant.substeps: {uniform: [2, 4]}\n  plant.J:"),
      "vary.plant.substeps: 2.1 is not an integer; expected a whole number"),
+    (("seed: 3", "seed: 3\nexpect: [{metric: I.settled_rmsd / PID.settled_rmsd, max: 1}]"),
+     "expect[0].metric: I.settled_rmsd is measured after the reference's first period (2 s), "
+     "and duration 0.2 s leaves nothing after it"),
     (("sampler: sobol", "sampler: lhs\nindices: true"), "sampler: lhs with indices: true, "
      "whose Saltelli design is drawn from Sobol' points; expected sampler: sobol"),
 ])

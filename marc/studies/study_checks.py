@@ -178,7 +178,8 @@ def refuse_output(path: Path) -> None:
 
 def check_claim_metrics(claims: dict[str, tuple], base: Any) -> None:
     """Refuse a claim on an estimate its controller never produces (a controller without an
-    estimator, or Fc without friction), as ``marc run`` refuses such an expectation.
+    estimator, or Fc without friction), or on a settled metric of runs that end within the
+    reference's first period, as ``marc run`` refuses such an expectation.
 
     Parameters
     ----------
@@ -194,9 +195,16 @@ def check_claim_metrics(claims: dict[str, tuple], base: Any) -> None:
         estimator)``.
     """
     configs = {c.name: c for c in base.controllers}
+    period = base.trajectory.period
     for field_name, items in claims.items():
         for i, claim in enumerate(items):
             for name, metric in claim.terms():
+                if metric.startswith("settled_") and period is not None and \
+                        base.duration <= period:
+                    raise ScenarioError(f"{field_name}[{i}].metric: {name}.{metric} is measured "
+                                        f"after the reference's first period ({period:g} s), "
+                                        f"and duration {base.duration:g} s leaves nothing "
+                                        f"after it; expected a longer duration in set")
                 if not metric.endswith("_estimate"):
                     continue
                 # a kind: python class is loaded only when a run is built: assume its hook
