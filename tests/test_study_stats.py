@@ -382,8 +382,8 @@ def test_a_name_with_a_bar_stays_one_markdown_cell():
                            "shares": {"none": {}}})
     header = table.splitlines()[0]
     assert header.replace("\\|", "").count("|") == 1 + 4 + 1, header
-    from marc.studies.study_report import _code
-    assert _code("controllers.P|D.pole") == "`controllers.P\\|D.pole`"   # a key as a cell
+    from marc.studies.markdown import code
+    assert code("controllers.P|D.pole") == "`controllers.P\\|D.pole`"   # a key as a cell
 
 
 def test_a_controller_name_with_a_space_can_be_claimed():

@@ -26,6 +26,9 @@ from marc.typed import spec as _spec
 P0_MAX = 1e12
 """Largest initial covariance: P0 = 1e308 overflows the first update (u = nan at 0.12 s)."""
 
+LAMBDA_MIN = 1e-3
+"""Smallest forgetting factor: 1e-300 overflows P / lambda on the first update."""
+
 __all__ = ["PidParams", "EstimatorParams", "MarcParams", "Kind", "KINDS", "load_class",
            "check_timing", "MAX_SPAN", "MAX_PE_WINDOW"]
 
@@ -57,10 +60,14 @@ class EstimatorParams:
         "per_parameter: each parameter's variance inflated by (1/lambda_i - 1) inflation per "
         "update (Table 2 factors, see marc.control.rls); scalar: eq. 6 with lambda_scalar",
         default="per_parameter")
-    lambda_J: float = _spec("forgetting factor of J (per_parameter, Table 2)", "", "factor", 0.995)
-    lambda_D: float = _spec("forgetting factor of D (per_parameter, Table 2)", "", "factor", 0.950)
-    lambda_U: float = _spec("forgetting factor of U (per_parameter, Table 2)", "", "factor", 0.900)
-    lambda_scalar: float = _spec("forgetting factor of eq. 6 (scalar)", "", "factor", 0.995)
+    lambda_J: float = _spec("forgetting factor of J (per_parameter, Table 2)", "", "factor",
+                            0.995, bounds=(LAMBDA_MIN, 1.0))
+    lambda_D: float = _spec("forgetting factor of D (per_parameter, Table 2)", "", "factor",
+                            0.950, bounds=(LAMBDA_MIN, 1.0))
+    lambda_U: float = _spec("forgetting factor of U (per_parameter, Table 2)", "", "factor",
+                            0.900, bounds=(LAMBDA_MIN, 1.0))
+    lambda_scalar: float = _spec("forgetting factor of eq. 6 (scalar)", "", "factor", 0.995,
+                                 bounds=(LAMBDA_MIN, 1.0))
     # P0 (eq. 6's start): each parameter's Table 2 value as one standard deviation of its
     # prior, for an equation error of about 0.03 N m (the order of the Coulomb torque the
     # model lacks); the paper leaves P0 open, and 100 I throws J, D and U onto their
@@ -88,7 +95,7 @@ class EstimatorParams:
         "regressor is less excited)", "", "nonnegative",
         None)
     lambda_Fc: float = _spec("forgetting factor of Fc (per_parameter, friction only)", "",
-                             "factor", 0.950)
+                             "factor", 0.950, bounds=(LAMBDA_MIN, 1.0))
     p0_Fc: float = _spec("initial covariance of Fc (friction only)", "", "positive", 100.0,
                          bounds=(1e-30, P0_MAX))
     Fc_min: float = _spec("projection bound of Fc (friction only)", "N m", "nonnegative", 0.0)

@@ -244,6 +244,27 @@ def calibrate(path: Path, free: Sequence[Parameter] = FREE, evaluations: int = 1
                            max_nfev=evaluations, x_scale=1.0)
     best = np.exp(result.x)
     numbers = _evaluate(path, best, free)
+    sens, sv, vt = _sensitivities(path, best, free)
+    return {
+        "scenario": str(path),
+        "parameters": {p.name: {"value": float(v), "unit": p.unit, "low": p.low, "high": p.high,
+                                "start": float(s)} for p, v, s in zip(free, best, start)},
+        "numbers": {k: {"fitted": numbers[k], "paper": TABLE3[k], "tolerance": TOLERANCE[k]}
+                    for k in TABLE3},
+        "cost": _cost(numbers),
+        "sensitivity": sens,
+        "singular_values": None if sv is None else sv.tolist(),
+        "weakest": None if vt is None else {p.name: float(c) for p, c in zip(free, vt[-1])},
+        "short": {p.name: p.short for p in free},
+        "evaluations": count[0] + 2 * len(free) + 1,
+    }
+
+
+def _sensitivities(path: Path, best: np.ndarray, free: Sequence[Parameter]
+                   ) -> tuple[dict[str, dict[str, float]], np.ndarray | None, np.ndarray | None]:
+    """d ln(number) / d ln(parameter) at ``best`` by differences of +-5 % kept inside the
+    bounds, and the singular values and right singular vectors of the matrix with each row
+    scaled by its number's relative tolerance (None, None where a run failed: nan)."""
     sens: dict[str, dict[str, float]] = {k: {} for k in TABLE3}
     h = 0.05
     for i, p in enumerate(free):
@@ -258,21 +279,10 @@ def calibrate(path: Path, free: Sequence[Parameter] = FREE, evaluations: int = 1
     # numbers by one tolerance per unit change of ln(parameter).
     S = np.array([[sens[k][p.name] * abs(TABLE3[k]) / TOLERANCE[k] for p in free]
                   for k in TABLE3])
-    sv, vt = (np.linalg.svd(S)[1:] if np.all(np.isfinite(S)) else
-              (None, None))                           # a failed run: no identifiability
-    return {
-        "scenario": str(path),
-        "parameters": {p.name: {"value": float(v), "unit": p.unit, "low": p.low, "high": p.high,
-                                "start": float(s)} for p, v, s in zip(free, best, start)},
-        "numbers": {k: {"fitted": numbers[k], "paper": TABLE3[k], "tolerance": TOLERANCE[k]}
-                    for k in TABLE3},
-        "cost": _cost(numbers),
-        "sensitivity": sens,
-        "singular_values": None if sv is None else sv.tolist(),
-        "weakest": None if vt is None else {p.name: float(c) for p, c in zip(free, vt[-1])},
-        "short": {p.name: p.short for p in free},
-        "evaluations": count[0] + 2 * len(free) + 1,
-    }
+    if not np.all(np.isfinite(S)):                    # a failed run: no identifiability
+        return sens, None, None
+    _, sv, vt = np.linalg.svd(S)
+    return sens, sv, vt
 
 
 def _value(scenario: Scenario, key: str, default: float | None = None) -> float:

@@ -37,7 +37,7 @@ from marc.studies.statistics import claim_probability, inert_keys, summarize
 from marc.studies.study_file import Claim, Study
 from marc.studies.study_run import ratio_column
 from marc.sweep.inert import inert_reason
-from marc.studies.markdown import cell
+from marc.studies.markdown import cell, code, failures_table
 from marc.system.files import replacing
 
 __all__ = ["study_report", "claim_values", "accepted_samples", "report_markdown",
@@ -311,11 +311,6 @@ def _failures(table: pd.DataFrame, most: int = 3) -> dict[str, dict[str, Any]]:
     return out
 
 
-def _code(key: str) -> str:
-    """A key as inline code in one table cell (a controller's name in it may hold ``|``)."""
-    return cell(f"`{key}`")
-
-
 def _ratio_band(ratio: dict[str, Any] | None, s: dict[str, Any]) -> str:
     """A ratio's band, or the baseline's own ratio: 1 where it has a value, else none."""
     return _band(ratio) if ratio else "1" if s["n_ok"] else "-"
@@ -382,7 +377,7 @@ def report_markdown(report: dict[str, Any], figures: Sequence[str] = ()) -> str:
                 continue
             lines += ["", f"Sobol' indices of {c}/{r['baseline']} ({m}), 95 % intervals:",
                       "", "| key | S1 | ST |", "|---|---|---|"]
-            lines += [f"| {_code(t['parameter'])} | {t['S1']:.3f} ± {t['S1_conf']:.3f} | "
+            lines += [f"| {code(t['parameter'])} | {t['S1']:.3f} ± {t['S1_conf']:.3f} | "
                       f"{t['ST']:.3f} ± {t['ST_conf']:.3f} |" for t in ind["table"]]
         lines.append("")
     if r["claims"]:
@@ -395,7 +390,7 @@ def report_markdown(report: dict[str, Any], figures: Sequence[str] = ()) -> str:
                          f"({c['n_true']}/{c['n']}{_no_value(c)}) | [{c['low']:.1%}, "
                          f"{c['high']:.1%}] | {asked} | {verdict} |")
         lines.append("")
-    lines += _failures_markdown(r.get("failures", {}))
+    lines += failures_table(r.get("failures", {}))
     for w in r["inert"]:
         lines.append(f"- warning: `{w['key']}` moves no metric: {w['reason']}")
     if "posterior" in r:
@@ -403,19 +398,6 @@ def report_markdown(report: dict[str, Any], figures: Sequence[str] = ()) -> str:
     if figures:
         lines += ["", "## Figures", ""] + [f"![{Path(f).stem}]({f})" for f in figures]
     return "\n".join(lines).rstrip() + "\n"
-
-
-def _failures_markdown(failures: dict[str, dict[str, Any]]) -> list[str]:
-    """The Failed rows table: each controller's commonest errors (:func:`_failures`)."""
-    if not failures:
-        return []
-    lines = ["## Failed rows", "", "| controller | failed rows | error (its rows, first sample) |",
-             "|---|---|---|"]
-    for c, f in failures.items():
-        for i, e in enumerate(f["errors"]):
-            lines.append(f"| {cell(c) if i == 0 else ''} | {f['rows'] if i == 0 else ''} | "
-                         f"{cell(e['error'])} ({e['rows']}, sample {e['sample']}) |")
-    return lines + ["", "Every row's error is in `study.csv`'s `error` column.", ""]
 
 
 def _screening_markdown(r: dict[str, Any], m: str) -> list[str]:
@@ -427,7 +409,7 @@ def _screening_markdown(r: dict[str, Any], m: str) -> list[str]:
         lines += ["", f"Morris screening of {c}/{r['baseline']} ({m}), mu_star with its 95 % "
                       f"interval; sigma: interactions or non-linearity:", "",
                   "| key | mu_star | sigma |", "|---|---|---|"]
-        lines += [f"| {_code(t['parameter'])} | {t['mu_star']:.3g} ± {t['mu_star_conf']:.2g} | "
+        lines += [f"| {code(t['parameter'])} | {t['mu_star']:.3g} ± {t['mu_star_conf']:.2g} | "
                   f"{t['sigma']:.3g} |"
                   for t in sorted(ind["table"], key=lambda t: -t["mu_star"])]
     return lines
@@ -449,8 +431,8 @@ def _posterior_markdown(r: dict[str, Any]) -> list[str]:
             lines.append(f"| {cell(c)} | {_band(s)} | {_ratio_band(ratio, s)} |")
     lines += ["", "Keys, prior and posterior:", "", "| key | prior | posterior |",
               "|---|---|---|"]
-    lines += [f"| {_code(k)} | {_band(v['prior'])} | {_band(v['posterior'])} |" if "prior" in v
-              else f"| {_code(k)} | {v['prior_counts']} | {v['posterior_counts']} |"
+    lines += [f"| {code(k)} | {_band(v['prior'])} | {_band(v['posterior'])} |" if "prior" in v
+              else f"| {code(k)} | {v['prior_counts']} | {v['posterior_counts']} |"
               for k, v in p["keys"].items()]
     if p["claims"]:
         lines += ["", "| claim over the accepted samples | holds in | 95 % interval |",
