@@ -2,7 +2,7 @@
 # paper's numbers leave plausible, around the least-squares fit of the five Table 3 numbers
 # that paper_hardware.yaml was until a5e45de (docs/reports/hardware.md); paper_hardware.yaml
 # is now accepted sample 263 of this study, without its cogging.
-#   marc study studies/table3.yaml    (every core; about 14 min on 2 idle cores, 40 min on 2
+#   marc study studies/table3.yaml    (every core; 38 min on 2 idle cores, 40 min on 2
 #   shared ones; docs/reports/robust.md has the report)
 # The prior (each range argued in docs/reports/robust.md, "The prior"):
 #   J, U, Coulomb, breakaway, move time, cogging: the values that fit had, about
