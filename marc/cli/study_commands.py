@@ -64,10 +64,9 @@ def _writable(folder: Path, files: Sequence[str]) -> None:
     folder.mkdir(parents=True, exist_ok=True)
     if not os.access(folder, os.W_OK):
         raise PermissionError(errno.EACCES, "Permission denied", str(folder))
+    from marc.system.files import refuse_folder
     for name in files:
-        if (folder / name).is_dir() and not (folder / name).is_symlink():
-            raise IsADirectoryError(errno.EISDIR, "is a directory, not a file marc writes; "
-                                    "remove it or choose another --out", str(folder / name))
+        refuse_folder(folder / name, "another --out")
 
 
 def _cmd_calibrate(args: argparse.Namespace) -> int:

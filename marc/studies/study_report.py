@@ -154,7 +154,7 @@ def _inert(study: Study, table: pd.DataFrame) -> list[dict[str, str]]:
     samples = samples.drop(columns=fixed)             # ask it, and must not stop on it
     metrics = rows[["sample", "controller", *study.metrics]]
     metrics = metrics.loc[:, metrics.notna().any()]
-    if len(metrics.columns) == 2:                     # no metric has a value: nothing to ask
+    if set(metrics.columns) <= {"sample", "controller"}:   # no metric has a value: no answer
         return out
     try:
         keys = inert_keys(samples, metrics, rtol=INERT_RTOL) if len(samples.columns) > 1 else []
@@ -303,7 +303,7 @@ def _failures(table: pd.DataFrame, most: int = 3) -> dict[str, dict[str, Any]]:
     failed = table[table["error"] != ""]
     out = {}
     for c, mine in failed.groupby("controller", sort=False):
-        first = mine["error"].map(lambda e: e.splitlines()[0][:200] if e.strip() else e)
+        first = mine["error"].map(lambda e: (e.splitlines() or [e])[0][:200])
         common = first.value_counts(sort=True).head(most)
         out[str(c)] = {"rows": len(mine), "errors": [
             {"error": e, "rows": int(n), "sample": int(mine["sample"][first == e].iloc[0])}

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any, BinaryIO, Iterator
 
 __all__ = ["read_regular", "open_regular", "FileRefused", "write_json_atomic", "finite",
-           "naming", "replacing"]
+           "naming", "replacing", "refuse_folder"]
 
 
 class FileRefused(ValueError):
@@ -184,6 +184,22 @@ def naming(path: str | Path) -> Iterator[None]:
         raise
 
 
+def refuse_folder(path: Path, other: str = "another folder") -> None:
+    """Raise IsADirectoryError naming ``path`` if a folder (not a link) stands where marc
+    writes a file, so a command can refuse it before it runs.
+
+    Parameters
+    ----------
+    path : Path
+        A file marc is about to write.
+    other : str
+        What to choose instead, in the message ("another --out").
+    """
+    if path.is_dir() and not path.is_symlink():
+        raise IsADirectoryError(errno.EISDIR, "is a directory, not a file marc writes; "
+                                f"remove it or choose {other}", str(path))
+
+
 @contextmanager
 def replacing(path: Path) -> Iterator[str]:
     """A temporary file beside ``path`` that replaces it when the block ends without an
@@ -201,9 +217,7 @@ def replacing(path: Path) -> Iterator[str]:
     str
         The temporary file's path, to write the whole file to.
     """
-    if path.is_dir() and not path.is_symlink():      # os.replace would name the temporary
-        raise IsADirectoryError(errno.EISDIR, "is a directory, not a file marc writes; "
-                                "remove it or choose another folder", str(path))
+    refuse_folder(path)                               # os.replace would name the temporary
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     os.close(fd)
     try:
